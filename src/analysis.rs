@@ -1,0 +1,275 @@
+//! The paper's analysis of one design (MODEL.md §7): one cycle 180° → β_min (inflation rule) →
+//! 180° (slow), its failures, contact changes, and the crawling modes of the deflation path.
+
+use crate::crawl::{Anchor, Crawler, Failure, Phase, Step, ramp};
+use crate::geometry::{Design, DesignError, FlatSheet};
+use crate::kinematics::wrap;
+use crate::options::ModelOptions;
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// A piece of the deflation path: straight, or turning left (CCW) or right.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModeKind {
+    Straight,
+    Left,
+    Right,
+}
+
+/// A maximal β-run of one label on the deflation path.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Mode {
+    pub kind: ModeKind,
+    pub beta_min: f64,
+    pub beta_max: f64,
+    /// Arc length of the run, mm (L^m).
+    pub length_mm: f64,
+    /// Direction of the run's chord, degrees CCW from the sheet's initial x axis (α^m).
+    pub direction_deg: f64,
+    /// Net tangent change over the run, degrees.
+    pub tangent_change_deg: f64,
+}
+
+/// The class of a crawling design, by the modes it has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Class {
+    StraightOnly,
+    TurnOnly,
+    StraightAndTurn,
+    LeftAndRight,
+    TwoStraightDirections,
+    ThreeModes,
+}
+
+impl Class {
+    pub const ALL: [Class; 6] = [
+        Class::StraightOnly,
+        Class::TurnOnly,
+        Class::StraightAndTurn,
+        Class::LeftAndRight,
+        Class::TwoStraightDirections,
+        Class::ThreeModes,
+    ];
+    pub fn name(&self) -> &'static str {
+        match self {
+            Class::StraightOnly => "straight_only",
+            Class::TurnOnly => "turn_only",
+            Class::StraightAndTurn => "straight_and_turn",
+            Class::LeftAndRight => "left_and_right",
+            Class::TwoStraightDirections => "two_straight_directions",
+            Class::ThreeModes => "three_modes",
+        }
+    }
+}
+
+/// The §7 figures of one design.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub valid: bool,
+    pub failure: Option<Failure>,
+    /// β (degrees) where the failure showed.
+    pub failure_beta: Option<f64>,
+    pub n_change: usize,
+    pub modes: Vec<Mode>,
+    /// Present when the design crawls.
+    pub class: Option<Class>,
+    #[serde(rename = "L_mm")]
+    pub l_mm: f64,
+    /// Total tangent change Σ|Δθ| along the deflation path, radians.
+    #[serde(rename = "kappa_T_rad")]
+    pub kappa_t_rad: f64,
+    /// Net (signed) tangent change, degrees.
+    pub net_tangent_change_deg: f64,
+    /// Shortest mode, mm.
+    #[serde(rename = "L_min_mm")]
+    pub l_min_mm: f64,
+    /// Length of the turning modes together, mm.
+    #[serde(rename = "L_T_mm")]
+    pub l_t_mm: f64,
+    /// Largest difference between straight modes' directions, degrees.
+    pub alpha_deg: f64,
+    pub crawls: bool,
+    /// β (degrees) of each step whose contact set differs from the step before's.
+    pub contact_changes: Vec<f64>,
+}
+
+/// A report with the steps it was made from: the per-step rigid motions and resting facets,
+/// from which any β window's cycle can be composed without simulating again.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    pub report: Report,
+    /// The fast fold 180° → β_min, then the slow unfold back to 180°, step by step.
+    pub steps: Vec<Step>,
+    /// How many of `steps` are the fast fold.
+    pub inflation_steps: usize,
+}
+
+/// Validates and analyses a design.
+pub fn analyze(design: &Design, options: &ModelOptions) -> Result<Analysis, DesignError> {
+    let sheet = FlatSheet::new(design)?;
+    Ok(analyze_sheet(&sheet, options))
+}
+
+pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
+    let a = &options.analysis;
+    let step = options.step_deg.to_radians();
+    let low = a.beta_min_deg.to_radians();
+    let mut crawler = Crawler::new(sheet, options);
+    let mut steps = Vec::with_capacity(2 * ((PI - low) / step).ceil() as usize + 2);
+    let mut failure = None;
+    let mut inflation_steps = 0;
+    'outer: for (phase, to) in [(Phase::Inflate, low), (Phase::Deflate, PI)] {
+        for beta in ramp(crawler.beta(), to, step) {
+            match crawler.step(beta, phase) {
+                Ok(s) => steps.push(s),
+                Err(f) => {
+                    failure = Some((f, beta));
+                    break 'outer;
+                }
+            }
+        }
+        if phase == Phase::Inflate {
+            inflation_steps = steps.len();
+        }
+    }
+    let deflation = &steps[inflation_steps.min(steps.len())..];
+    if failure.is_none()
+        && let Some(beta) = persistent_slip(deflation, a.no_anchor_steps)
+    {
+        failure = Some((Failure::NoAnchor, beta));
+    }
+    let contact_changes: Vec<f64> = steps
+        .windows(2)
+        .filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet)
+        .map(|w| w[1].beta.to_degrees())
+        .collect();
+    let mut report = Report {
+        valid: failure.is_none(),
+        failure: failure.map(|f| f.0),
+        failure_beta: failure.map(|f| f.1.to_degrees()),
+        n_change: contact_changes.len(),
+        modes: Vec::new(),
+        class: None,
+        l_mm: 0.0,
+        kappa_t_rad: 0.0,
+        net_tangent_change_deg: 0.0,
+        l_min_mm: 0.0,
+        l_t_mm: 0.0,
+        alpha_deg: 0.0,
+        crawls: false,
+        contact_changes,
+    };
+    if failure.is_none() && inflation_steps > 0 {
+        let mut path = vec![(steps[inflation_steps - 1].beta, steps[inflation_steps - 1].com)];
+        path.extend(deflation.iter().map(|s| (s.beta, s.com)));
+        describe_path(&path, options, &mut report);
+    }
+    Analysis { report, steps, inflation_steps }
+}
+
+/// The β (radians) where a run of at least `limit` consecutive no-anchor steps begins.
+fn persistent_slip(deflation: &[Step], limit: usize) -> Option<f64> {
+    let mut run = 0;
+    for (i, s) in deflation.iter().enumerate() {
+        run = if s.anchor == Anchor::Slipping { run + 1 } else { 0 };
+        if run >= limit {
+            return Some(deflation[i + 1 - limit].beta);
+        }
+    }
+    None
+}
+
+/// Curvature labels, modes and path metrics of the COM path (β, position) of the slow unfold.
+pub fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, report: &mut Report) {
+    let a = &options.analysis;
+    // Per segment between consecutive points: length and tangent angle. A segment too short
+    // to have a direction takes its predecessor's.
+    let n = path.len().saturating_sub(1);
+    let mut len = vec![0.0; n];
+    let mut tangent = vec![0.0; n];
+    let eps = 1e-9;
+    for i in 0..n {
+        let d = path[i + 1].1 - path[i].1;
+        len[i] = d.norm();
+        tangent[i] = if len[i] > eps { d.y.atan2(d.x) } else if i > 0 { tangent[i - 1] } else { f64::NAN };
+    }
+    // A leading run of still segments takes the first real direction.
+    if let Some(first) = tangent.iter().copied().find(|t| t.is_finite()) {
+        for t in tangent.iter_mut().take_while(|t| t.is_nan()) {
+            *t = first;
+        }
+    } else {
+        tangent.iter_mut().for_each(|t| *t = 0.0);
+    }
+    // κ at segment i from the turn between i−1 and i over their mean length.
+    let mut label = vec![ModeKind::Straight; n];
+    let mut turn = vec![0.0; n];
+    for i in 1..n {
+        turn[i] = wrap(tangent[i] - tangent[i - 1]);
+        let ds = 0.5 * (len[i] + len[i - 1]);
+        let kappa = if ds > eps { turn[i].abs() / ds } else { 0.0 };
+        label[i] = if kappa < a.straight_kappa_per_mm {
+            ModeKind::Straight
+        } else if turn[i] > 0.0 {
+            ModeKind::Left
+        } else {
+            ModeKind::Right
+        };
+    }
+    if n > 1 {
+        label[0] = label[1];
+    }
+    report.l_mm = len.iter().sum();
+    report.kappa_t_rad = turn.iter().map(|t| t.abs()).sum();
+    report.net_tangent_change_deg = turn.iter().sum::<f64>().to_degrees();
+    report.crawls = report.l_mm >= a.crawl_min_length_mm;
+
+    let mut modes = Vec::new();
+    let mut start = 0;
+    for i in 1..=n {
+        if i == n || label[i] != label[start] {
+            let chord = path[i].1 - path[start].1;
+            let (b0, b1) = (path[start].0.to_degrees(), path[i].0.to_degrees());
+            modes.push(Mode {
+                kind: label[start],
+                beta_min: b0.min(b1),
+                beta_max: b0.max(b1),
+                length_mm: len[start..i].iter().sum(),
+                direction_deg: chord.y.atan2(chord.x).to_degrees(),
+                tangent_change_deg: turn[start + 1..i].iter().sum::<f64>().to_degrees(),
+            });
+            start = i;
+        }
+    }
+    report.l_min_mm = modes.iter().map(|m| m.length_mm).fold(f64::INFINITY, f64::min);
+    if !report.l_min_mm.is_finite() {
+        report.l_min_mm = 0.0;
+    }
+    report.l_t_mm = modes.iter().filter(|m| m.kind != ModeKind::Straight).map(|m| m.length_mm).sum();
+    let straight: Vec<f64> = modes.iter().filter(|m| m.kind == ModeKind::Straight).map(|m| m.direction_deg).collect();
+    report.alpha_deg = straight
+        .iter()
+        .flat_map(|x| straight.iter().map(move |y| wrap((x - y).to_radians()).abs().to_degrees()))
+        .fold(0.0, f64::max);
+    if report.crawls {
+        let has = |k: ModeKind| modes.iter().any(|m| m.kind == k);
+        let (s, l, r) = (has(ModeKind::Straight), has(ModeKind::Left), has(ModeKind::Right));
+        report.class = Some(if s && l && r {
+            Class::ThreeModes
+        } else if l && r {
+            Class::LeftAndRight
+        } else if s && (l || r) {
+            Class::StraightAndTurn
+        } else if s && report.alpha_deg > a.straight_direction_tol_deg {
+            Class::TwoStraightDirections
+        } else if s {
+            Class::StraightOnly
+        } else {
+            Class::TurnOnly
+        });
+    }
+    report.modes = modes;
+}

@@ -1,0 +1,378 @@
+//! Resting on the substrate (MODEL.md §3): the convex hull's facets, quasi-static facet
+//! tracking with tipping, and the normal forces.
+//!
+//! Frames: facets live in the body frame. The *ground frame* of a facet turns the body so that
+//! the facet's outward normal points along −z (the minimal rotation that does so); the world
+//! frame is the ground frame turned about z and shifted (see [`crate::crawl::Pose`]).
+
+use crate::geometry::{FlatSheet, PointId, PointSet};
+use crate::kinematics::FoldedShape;
+use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+
+/// A face of the folded sheet's convex hull: the points on it and its outward normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Facet {
+    pub points: PointSet,
+    /// Outward unit normal, body frame. When the sheet rests on this facet it is "down".
+    pub normal: Vector3<f64>,
+    /// Three points of the facet spanning the largest triangle; they define its plane.
+    pub triple: [PointId; 3],
+}
+
+/// Why the sheet cannot rest.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StandError {
+    /// No stable facet, or tipping did not settle.
+    NoStableFacet,
+    /// The resting facet contains the vertex.
+    VertexDown,
+    /// The resting facet puts the pouch side down.
+    PouchSideDown,
+}
+
+/// Absolute tolerance for coplanarity, as a fraction of the sheet's size.
+pub const COPLANAR_TOL: f64 = 1e-9;
+
+fn plane_of(points: &[Vector3<f64>; 9], t: [PointId; 3]) -> Option<Vector3<f64>> {
+    let [a, b, c] = t.map(|p| points[p.index()]);
+    let n = (b - a).cross(&(c - a));
+    let len = n.norm();
+    (len > 0.0).then(|| n / len)
+}
+
+/// Signed distances of all points from the plane through `origin` with normal `n`, and the set
+/// of points within `tol` of it. Returns None if some point lies above the plane by more
+/// than `tol` (so the plane does not support the hull on that side).
+fn support(points: &[Vector3<f64>; 9], origin: Vector3<f64>, n: Vector3<f64>, tol: f64) -> Option<PointSet> {
+    let mut on = PointSet::EMPTY;
+    for (i, p) in points.iter().enumerate() {
+        let d = n.dot(&(p - origin));
+        if d > tol {
+            return None;
+        }
+        if d >= -tol {
+            on = on.with(PointId::from_index(i));
+        }
+    }
+    Some(on)
+}
+
+/// The triple of `set` that spans the largest triangle (the best-conditioned plane).
+fn best_triple(points: &[Vector3<f64>; 9], set: PointSet) -> [PointId; 3] {
+    let ids: Vec<PointId> = set.iter().collect();
+    let mut best = ([ids[0], ids[1], ids[2]], -1.0);
+    for i in 0..ids.len() {
+        for j in i + 1..ids.len() {
+            for k in j + 1..ids.len() {
+                let [a, b, c] = [ids[i], ids[j], ids[k]].map(|p| points[p.index()]);
+                let area = (b - a).cross(&(c - a)).norm_squared();
+                if area > best.1 {
+                    best = ([ids[i], ids[j], ids[k]], area);
+                }
+            }
+        }
+    }
+    best.0
+}
+
+/// All facets of the convex hull of the nine points, coplanar triangles merged.
+pub fn hull_facets(points: &[Vector3<f64>; 9], tol: f64) -> Vec<Facet> {
+    let mut facets: Vec<Facet> = Vec::new();
+    let area_tol = tol * tol;
+    for i in 0..9 {
+        for j in i + 1..9 {
+            for k in j + 1..9 {
+                let (a, b, c) = (points[i], points[j], points[k]);
+                let cross = (b - a).cross(&(c - a));
+                if cross.norm() <= area_tol.max(1e-300) {
+                    continue;
+                }
+                let n = cross.normalize();
+                for n in [n, -n] {
+                    if let Some(on) = support(points, a, n, tol)
+                        && !facets.iter().any(|f| f.points == on)
+                    {
+                        let triple = best_triple(points, on);
+                        let mut normal = plane_of(points, triple).unwrap_or(n);
+                        if normal.dot(&n) < 0.0 {
+                            normal = -normal;
+                        }
+                        facets.push(Facet { points: on, normal, triple });
+                    }
+                }
+            }
+        }
+    }
+    facets
+}
+
+/// The minimal rotation taking the body frame's `normal` to −z.
+fn tilt(normal: &Vector3<f64>) -> Matrix3<f64> {
+    let down = -Vector3::z();
+    Rotation3::rotation_between(normal, &down)
+        .unwrap_or_else(|| Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
+        .into_inner()
+}
+
+/// The rotation taking the body frame to the ground frame of a facet with outward `normal`:
+/// tilt the normal to −z, then turn about z so that the four corners' ground projection best
+/// fits the flat sheet's (least squares). The heading of a pose is then the heading of the
+/// sheet as a whole, not of the fixed panel P2, which tilts and twists as the sheet folds.
+pub fn ground_rotation(sheet: &FlatSheet, shape: &FoldedShape, normal: &Vector3<f64>) -> Matrix3<f64> {
+    let t = tilt(normal);
+    let corners = PointId::CORNERS.map(|k| ((t * shape.point(k)).xy(), sheet.point(k)));
+    let qc = corners.iter().map(|c| c.0).sum::<Vector2<f64>>() / 4.0;
+    let fc = corners.iter().map(|c| c.1).sum::<Vector2<f64>>() / 4.0;
+    let (mut s, mut c) = (0.0, 0.0);
+    for (q, f) in &corners {
+        let (a, b) = (q - qc, f - fc);
+        s += a.perp(&b);
+        c += a.dot(&b);
+    }
+    let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), s.atan2(c)).into_inner();
+    turn * t
+}
+
+/// A facet in its ground frame: its contacts' planar coordinates and the COM's.
+#[derive(Clone, Copy, Debug)]
+pub struct Support {
+    pub facet: Facet,
+    pub rotation: Matrix3<f64>,
+    /// Ground-frame (x, y) of each of the nine points.
+    pub q: [Vector2<f64>; 9],
+    pub com: Vector2<f64>,
+}
+
+impl Support {
+    pub fn new(sheet: &FlatSheet, shape: &FoldedShape, facet: Facet) -> Support {
+        let rotation = ground_rotation(sheet, shape, &facet.normal);
+        let q = shape.points.map(|p| (rotation * p).xy());
+        let com = (rotation * shape.com).xy();
+        Support { facet, rotation, q, com }
+    }
+
+    /// The contact points and their ground coordinates, at most nine.
+    pub fn contacts(&self) -> impl Iterator<Item = (PointId, Vector2<f64>)> + '_ {
+        self.facet.points.iter().map(|p| (p, self.q[p.index()]))
+    }
+}
+
+/// Convex hull (CCW, collinear points dropped) of planar points, by the monotone chain.
+pub fn convex_hull_2d(pts: &mut Vec<(PointId, Vector2<f64>)>) -> Vec<(PointId, Vector2<f64>)> {
+    pts.sort_by(|a, b| a.1.x.total_cmp(&b.1.x).then(a.1.y.total_cmp(&b.1.y)));
+    let cross = |o: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>| (a - o).perp(&(b - o));
+    let mut hull: Vec<(PointId, Vector2<f64>)> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(PointId, Vector2<f64>)>> =
+            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
+        for &p in iter {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2].1, hull[hull.len() - 1].1, p.1) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// Where the COM stands relative to the contact polygon.
+pub enum Balance {
+    Stable,
+    /// The COM's projection has left the polygon over the edge between these two points.
+    TipsOver(PointId, PointId),
+}
+
+/// Checks the COM against the contact polygon; `margin` (mm) counts the boundary as inside.
+pub fn balance(support: &Support, margin: f64) -> Balance {
+    let mut pts: Vec<(PointId, Vector2<f64>)> = support.contacts().collect();
+    let hull = convex_hull_2d(&mut pts);
+    let c = support.com;
+    let m = hull.iter().map(|p| p.1).sum::<Vector2<f64>>() / hull.len() as f64;
+    let dir = c - m;
+    let mut exit: Option<(f64, PointId, PointId)> = None;
+    let mut outside = false;
+    for k in 0..hull.len() {
+        let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
+        let e = b.1 - a.1;
+        let outward = Vector2::new(e.y, -e.x).normalize();
+        if outward.dot(&(c - a.1)) > margin {
+            outside = true;
+        }
+        let rate = outward.dot(&dir);
+        if rate > 0.0 {
+            let t = outward.dot(&(a.1 - m)) / rate;
+            if exit.is_none_or(|x| t < x.0) {
+                exit = Some((t, a.0, b.0));
+            }
+        }
+    }
+    match (outside, exit) {
+        (true, Some((_, a, b))) => Balance::TipsOver(a, b),
+        _ => Balance::Stable,
+    }
+}
+
+/// Finds the facet the sheet rests on at this shape, starting from the previous one: keep
+/// the facet whose normal is closest to the previous down direction, then tip until stable.
+/// Returns the resting facet and the tips taken (each the edge tipped over).
+pub fn settle(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64) -> Result<(Facet, Vec<(PointId, PointId)>), StandError> {
+    let margin = tol;
+    let mut facet = match track(&shape.points, previous, tol) {
+        Some(f) => f,
+        None => {
+            let all = hull_facets(&shape.points, tol);
+            closest(&all, &previous.normal).ok_or(StandError::NoStableFacet)?
+        }
+    };
+    let mut tips = Vec::new();
+    let mut hull: Option<Vec<Facet>> = None;
+    loop {
+        let support = Support::new(sheet, shape, facet);
+        match balance(&support, margin) {
+            Balance::Stable => break,
+            Balance::TipsOver(a, b) => {
+                if tips.len() >= 16 {
+                    return Err(StandError::NoStableFacet);
+                }
+                let all = hull.get_or_insert_with(|| hull_facets(&shape.points, tol));
+                let next = all
+                    .iter()
+                    .filter(|f| f.points != facet.points && f.points.contains(a) && f.points.contains(b))
+                    .max_by(|x, y| x.normal.dot(&facet.normal).total_cmp(&y.normal.dot(&facet.normal)))
+                    .copied()
+                    .ok_or(StandError::NoStableFacet)?;
+                tips.push((a, b));
+                facet = next;
+            }
+        }
+    }
+    if facet.points.contains(PointId::V) {
+        return Err(StandError::VertexDown);
+    }
+    if shape.top_normal.dot(&facet.normal) > 0.0 {
+        return Err(StandError::PouchSideDown);
+    }
+    Ok((facet, tips))
+}
+
+fn closest(all: &[Facet], normal: &Vector3<f64>) -> Option<Facet> {
+    all.iter().max_by(|x, y| x.normal.dot(normal).total_cmp(&y.normal.dot(normal))).copied()
+}
+
+/// The previous facet at the new shape, if it is still exactly a facet (same point set, no
+/// point above it). The fast path of tracking: most steps change no contact.
+fn track(points: &[Vector3<f64>; 9], previous: &Facet, tol: f64) -> Option<Facet> {
+    let mut n = plane_of(points, previous.triple)?;
+    if n.dot(&previous.normal) < 0.0 {
+        n = -n;
+    }
+    let on = support(points, points[previous.triple[0].index()], n, tol)?;
+    (on == previous.points).then_some(Facet { normal: n, ..*previous })
+}
+
+/// The facet of the flat sheet at β = 180°: every point, normal −z (bottom side down).
+pub fn flat_facet(shape: &FoldedShape) -> Facet {
+    let all: PointSet = PointId::ALL.into_iter().collect();
+    Facet { points: all, normal: -Vector3::z(), triple: best_triple(&shape.points, all) }
+}
+
+/// Normal forces on the contacts for weight `weight` acting at `com` (ground coordinates).
+/// Three contacts: barycentric. More: the minimum-norm non-negative solution. Returns None if
+/// the COM is outside the contacts' hull. `out[k]` is the force on `contacts[k]`.
+pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Option<()> {
+    let n = contacts.len();
+    if n == 3 {
+        let (a, b, c) = (contacts[0], contacts[1], contacts[2]);
+        let area = (b - a).perp(&(c - a));
+        if area.abs() < 1e-300 {
+            return None;
+        }
+        out[0] = weight * (b - com).perp(&(c - com)) / area;
+        out[1] = weight * (c - com).perp(&(a - com)) / area;
+        out[2] = weight * (a - com).perp(&(b - com)) / area;
+        return out[..3].iter().all(|&x| x >= -1e-9 * weight).then(|| {
+            out[..3].iter_mut().for_each(|x| *x = x.max(0.0));
+        });
+    }
+    min_norm_forces(contacts, com, weight, out)
+}
+
+/// min ½|N|² s.t. ΣN = W, Σ N (q − c) = 0, N ≥ 0, through its dual: N = max(0, Gᵀλ), solved
+/// for λ ∈ R³ by semismooth Newton with backtracking on the (convex, C¹) dual objective.
+fn min_norm_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Option<()> {
+    let n = contacts.len();
+    let scale = contacts.iter().map(|q| (q - com).norm()).fold(0.0, f64::max).max(1e-300);
+    let col = |i: usize| {
+        let d = (contacts[i] - com) / scale;
+        Vector3::new(1.0, d.x, d.y)
+    };
+    let g = Vector3::new(1.0, 0.0, 0.0);
+    let forces = |lambda: &Vector3<f64>, out: &mut [f64]| {
+        for i in 0..n {
+            out[i] = col(i).dot(lambda).max(0.0);
+        }
+    };
+    let dual = |lambda: &Vector3<f64>| {
+        (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda)
+    };
+    // Start from the unconstrained minimum-norm solution, λ = (GGᵀ)⁻¹ g.
+    let mut ggt = Matrix3::zeros();
+    for i in 0..n {
+        ggt += col(i) * col(i).transpose();
+    }
+    let mut lambda = ggt.try_inverse()? * g;
+    for _ in 0..100 {
+        forces(&lambda, out);
+        let mut grad = -g;
+        let mut hess = Matrix3::identity() * 1e-14;
+        for i in 0..n {
+            grad += col(i) * out[i];
+            if col(i).dot(&lambda) > 0.0 {
+                hess += col(i) * col(i).transpose();
+            }
+        }
+        if grad.norm() < 1e-13 {
+            out[..n].iter_mut().for_each(|x| *x *= weight);
+            return Some(());
+        }
+        let step = hess.try_inverse()? * -grad;
+        let f0 = dual(&lambda);
+        let mut t = 1.0;
+        while dual(&(lambda + step * t)) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-12 {
+            t *= 0.5;
+        }
+        if t <= 1e-12 {
+            // No descent: the primal is infeasible (the COM is outside the contacts' hull).
+            return None;
+        }
+        lambda += step * t;
+    }
+    None
+}
+
+/// Reference solver for the normal forces: the same QP handed to Clarabel. For tests.
+pub fn normal_forces_clarabel(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64) -> Option<Vec<f64>> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+    let n = contacts.len();
+    let p = CscMatrix::identity(n);
+    let q = vec![0.0; n];
+    let mut rows: Vec<Vec<f64>> = vec![vec![1.0; n]];
+    rows.push(contacts.iter().map(|c| c.x - com.x).collect());
+    rows.push(contacts.iter().map(|c| c.y - com.y).collect());
+    for i in 0..n {
+        let mut r = vec![0.0; n];
+        r[i] = -1.0;
+        rows.push(r);
+    }
+    let a = CscMatrix::from(rows.iter().map(|r| r.iter()));
+    let mut b = vec![weight, 0.0, 0.0];
+    b.extend(std::iter::repeat_n(0.0, n));
+    let cones = [SupportedConeT::ZeroConeT(3), SupportedConeT::NonnegativeConeT(n)];
+    let settings = DefaultSettings { verbose: false, tol_gap_abs: 1e-12, tol_gap_rel: 1e-12, tol_feas: 1e-12, ..Default::default() };
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved).then(|| solver.solution.x.clone())
+}

@@ -1,0 +1,583 @@
+//! Steps, cycles and schedules (MODEL.md §4–§6): the crawler's state carried from β to β.
+//!
+//! World frame: z up, the table at z = 0. A [`Pose`] places the ground frame of the resting
+//! facet in the world: world (x, y) = Rz(φ)·q + t, for ground coordinates q.
+
+use crate::contact::{self, StandError, Support, COPLANAR_TOL};
+use crate::friction::{self, AnchorRule};
+use crate::geometry::{FlatSheet, Panel, PointId, PointSet};
+use crate::kinematics::{FoldedShape, MassModel};
+use crate::options::{InflationRule, ModelOptions, G_MN_PER_G};
+use nalgebra::{Matrix2, Rotation3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// A planar rigid motion: rotate by `phi` (radians, CCW), then translate by (x, y) mm.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Pose {
+    pub x: f64,
+    pub y: f64,
+    pub phi: f64,
+}
+
+fn rot2(phi: f64) -> Matrix2<f64> {
+    let (s, c) = phi.sin_cos();
+    Matrix2::new(c, -s, s, c)
+}
+
+impl Pose {
+    pub fn apply(&self, q: Vector2<f64>) -> Vector2<f64> {
+        rot2(self.phi) * q + Vector2::new(self.x, self.y)
+    }
+    /// `self ∘ other`: first `other`, then `self`.
+    pub fn compose(&self, other: &Pose) -> Pose {
+        let t = self.apply(Vector2::new(other.x, other.y));
+        Pose { x: t.x, y: t.y, phi: self.phi + other.phi }
+    }
+    pub fn inverse(&self) -> Pose {
+        let t = rot2(-self.phi) * -Vector2::new(self.x, self.y);
+        Pose { x: t.x, y: t.y, phi: -self.phi }
+    }
+    fn with_rotation_fixing(phi: f64, q: Vector2<f64>, world: Vector2<f64>) -> Pose {
+        let t = world - rot2(phi) * q;
+        Pose { x: t.x, y: t.y, phi }
+    }
+}
+
+/// What drives a β step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// A slow move outside the cycles (the first fold, and between segments).
+    Fold,
+    /// The fast fold of a cycle (§5).
+    Inflate,
+    /// The slow unfold of a cycle (§4).
+    Deflate,
+}
+
+/// What held the sheet during a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Anchor {
+    /// This contact stuck.
+    Point(PointId),
+    /// Every contact slipped (no anchor).
+    Slipping,
+    /// The facet changed: the points it shares with the old one kept their places.
+    Transition,
+    /// The step was a fast one, governed by the inflation rule.
+    Inertial,
+}
+
+impl Anchor {
+    pub fn point(&self) -> Option<PointId> {
+        match self {
+            Anchor::Point(p) => Some(*p),
+            _ => None,
+        }
+    }
+}
+
+/// Why the sheet cannot go on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Failure {
+    CannotStand,
+    FacetCollision,
+    NoAnchor,
+}
+
+impl Failure {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Failure::CannotStand => "cannot_stand",
+            Failure::FacetCollision => "facet_collision",
+            Failure::NoAnchor => "no_anchor",
+        }
+    }
+}
+
+impl From<StandError> for Failure {
+    fn from(_: StandError) -> Failure {
+        Failure::CannotStand
+    }
+}
+
+/// One β step's outcome. Copy and allocation-free: the hot path of the sweep.
+#[derive(Clone, Copy, Debug)]
+pub struct Step {
+    pub phase: Phase,
+    /// β at the end of the step, radians.
+    pub beta: f64,
+    /// The ground frame's placement after the step.
+    pub pose: Pose,
+    /// The rigid motion of the step in the ground frame before it: pose_after = pose_before ∘ motion.
+    pub motion: Pose,
+    /// COM ground position, world frame.
+    pub com: Vector2<f64>,
+    pub facet: PointSet,
+    pub anchor: Anchor,
+    /// Normal force (mN), friction coefficient and face angle ψ (radians) per point; zero off contact.
+    pub normal: [f64; 9],
+    pub mu: [f64; 9],
+    pub psi: [f64; 9],
+}
+
+/// A slow step's contact problem (see [`friction`]); the first `n` entries are used.
+#[derive(Clone, Copy, Debug)]
+pub struct SlipProblem {
+    pub ids: [PointId; 9],
+    /// World places of the contacts before the step.
+    pub old: [Vector2<f64>; 9],
+    /// Positions relative to `reference` and displacements, with the sheet at the trial pose.
+    pub r: [Vector2<f64>; 9],
+    pub d: [Vector2<f64>; 9],
+    /// μN per contact.
+    pub w: [f64; 9],
+    pub n: usize,
+    pub reference: Vector2<f64>,
+}
+
+/// The crawler between steps: its shape, resting facet and placement.
+#[derive(Clone, Debug)]
+pub struct Crawler<'a> {
+    pub sheet: &'a FlatSheet,
+    pub options: &'a ModelOptions,
+    pub mass: MassModel,
+    pub shape: FoldedShape,
+    pub support: Support,
+    pub pose: Pose,
+    weight: f64,
+    tol: f64,
+}
+
+impl<'a> Crawler<'a> {
+    /// Flat at β = 180°, lower-left corner at the world origin, x along world x.
+    pub fn new(sheet: &'a FlatSheet, options: &'a ModelOptions) -> Crawler<'a> {
+        Self::at(sheet, options, Pose::default())
+    }
+
+    /// Flat, with the sheet's lower-left corner placed by `start` (heading `start.phi`).
+    pub fn at(sheet: &'a FlatSheet, options: &'a ModelOptions, start: Pose) -> Crawler<'a> {
+        let mass = MassModel::new(sheet, options.areal_density_g_per_mm2, options.pouch_mass_g, options.pouch_position);
+        let shape = FoldedShape::new(sheet, &mass, PI);
+        let support = Support::new(sheet, &shape, contact::flat_facet(&shape));
+        let corner = support.q[PointId::KBL.index()];
+        let pose = start.compose(&Pose::with_rotation_fixing(0.0, corner, Vector2::zeros()));
+        let weight = mass.total * G_MN_PER_G;
+        let tol = COPLANAR_TOL * sheet.scale();
+        Crawler { sheet, options, mass, shape, support, pose, weight, tol }
+    }
+
+    pub fn beta(&self) -> f64 {
+        self.shape.beta
+    }
+
+    /// COM ground position, world frame.
+    pub fn com(&self) -> Vector2<f64> {
+        self.pose.apply(self.support.com)
+    }
+
+    /// World (x, y) of a point.
+    pub fn world(&self, p: PointId) -> Vector2<f64> {
+        self.pose.apply(self.support.q[p.index()])
+    }
+
+    /// Moves β to `beta` (radians) in one step.
+    pub fn step(&mut self, beta: f64, phase: Phase) -> Result<Step, Failure> {
+        let (shape, support, mut step) = self.preview(beta, phase)?;
+        let pose = if support.facet.points != self.support.facet.points {
+            self.reseat(&support)
+        } else if phase == Phase::Inflate && self.options.inflation != InflationRule::QuasiStatic {
+            step.anchor = Anchor::Inertial;
+            self.inflate(&shape, &support)
+        } else {
+            let (pose, anchor) = self.slip(&support, &step, self.options.anchor_rule);
+            step.anchor = anchor;
+            pose
+        };
+        step.motion = self.pose.inverse().compose(&pose);
+        step.pose = pose;
+        step.com = pose.apply(support.com);
+        self.shape = shape;
+        self.support = support;
+        self.pose = pose;
+        Ok(step)
+    }
+
+    /// The new shape, its resting support and forces at `beta`, before the sheet moves.
+    pub fn preview(&self, beta: f64, phase: Phase) -> Result<(FoldedShape, Support, Step), Failure> {
+        let shape = FoldedShape::new(self.sheet, &self.mass, beta);
+        if beta < PI && collides(self.sheet, &shape) {
+            return Err(Failure::FacetCollision);
+        }
+        let facet = if beta >= PI {
+            contact::flat_facet(&shape)
+        } else {
+            contact::settle(self.sheet, &shape, &self.support.facet, self.tol)?.0
+        };
+        let support = Support::new(self.sheet, &shape, facet);
+        let mut step = Step {
+            phase,
+            beta,
+            pose: self.pose,
+            motion: Pose::default(),
+            com: Vector2::zeros(),
+            facet: facet.points,
+            anchor: Anchor::Transition,
+            normal: [0.0; 9],
+            mu: [0.0; 9],
+            psi: [0.0; 9],
+        };
+        self.forces(&shape, &support, &mut step)?;
+        Ok((shape, support, step))
+    }
+
+    /// Normal forces, ψ and μ at every contact of the new support.
+    fn forces(&self, shape: &FoldedShape, support: &Support, step: &mut Step) -> Result<(), Failure> {
+        let mut ids = [PointId::V; 9];
+        let mut q = [Vector2::zeros(); 9];
+        let mut n = 0;
+        for (p, qp) in support.contacts() {
+            ids[n] = p;
+            q[n] = qp;
+            n += 1;
+        }
+        let mut normal = [0.0; 9];
+        contact::normal_forces(&q[..n], support.com, self.weight, &mut normal[..n]).ok_or(Failure::CannotStand)?;
+        let down = support.facet.normal;
+        for k in 0..n {
+            let i = ids[k].index();
+            step.normal[i] = normal[k];
+            // ψ: the panel at the smallest angle to the substrate among those holding the point.
+            let cos = self
+                .sheet
+                .panels_of(ids[k])
+                .map(|p: Panel| shape.panel_rot[p as usize].column(2).dot(&down).abs())
+                .fold(0.0f64, f64::max);
+            step.psi[i] = cos.min(1.0).acos();
+            step.mu[i] = self.options.friction.mu(step.psi[i]);
+        }
+        Ok(())
+    }
+
+    /// The slow step's problem if the sheet, reshaped to `new`, were placed at `pose`:
+    /// contacts relative to the COM, their displacement from their old places, and μN.
+    pub fn slip_problem(&self, new: &Support, step: &Step, pose: &Pose) -> SlipProblem {
+        let mut p = SlipProblem {
+            ids: [PointId::V; 9],
+            old: [Vector2::zeros(); 9],
+            r: [Vector2::zeros(); 9],
+            d: [Vector2::zeros(); 9],
+            w: [0.0; 9],
+            n: 0,
+            reference: self.com(),
+        };
+        for id in new.facet.points.iter() {
+            let (i, k) = (id.index(), p.n);
+            let x = pose.apply(new.q[i]);
+            p.ids[k] = id;
+            p.old[k] = self.pose.apply(self.support.q[i]);
+            p.r[k] = x - p.reference;
+            p.d[k] = x - p.old[k];
+            p.w[k] = step.mu[i] * step.normal[i];
+            p.n += 1;
+        }
+        p
+    }
+
+    /// A slow step on an unchanged facet: the minimum-dissipation (or max-friction) motion.
+    /// The step problem is linear in the rotation, so it is solved again about the motion it
+    /// found until the correction vanishes: the result is the finite motion's, whatever the
+    /// ground frame's own turning.
+    fn slip(&self, new: &Support, step: &Step, rule: AnchorRule) -> (Pose, Anchor) {
+        let scale = self.sheet.scale();
+        let (mut pose, mut anchor) = (self.pose, Anchor::Slipping);
+        for _ in 0..6 {
+            let p = self.slip_problem(new, step, &pose);
+            let n = p.n;
+            let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n]);
+            let phi = pose.phi + slip.dphi;
+            pose = match slip.anchor {
+                Some(k) => {
+                    anchor = Anchor::Point(p.ids[k]);
+                    Pose::with_rotation_fixing(phi, new.q[p.ids[k].index()], p.old[k])
+                }
+                None => {
+                    anchor = Anchor::Slipping;
+                    let c = p.reference;
+                    let t = c + rot2(slip.dphi) * (Vector2::new(pose.x, pose.y) - c) + slip.dt;
+                    Pose { x: t.x, y: t.y, phi }
+                }
+            };
+            if slip.dphi.abs() < 1e-15 && (slip.anchor.is_some() || slip.dt.norm() < 1e-13 * scale) {
+                break;
+            }
+        }
+        (pose, anchor)
+    }
+
+    /// The facet changed: the points the old and new facets share keep their world places
+    /// (a best fit when more than two are shared; with one, the heading is kept; with none,
+    /// the COM and heading are kept).
+    fn reseat(&self, new: &Support) -> Pose {
+        let shared = self.support.facet.points.intersection(new.facet.points);
+        let pairs: Vec<(Vector2<f64>, Vector2<f64>)> = shared
+            .iter()
+            .map(|p| (new.q[p.index()], self.world(p)))
+            .collect();
+        match pairs.len() {
+            0 => Pose::with_rotation_fixing(self.pose.phi, new.com, self.com()),
+            1 => Pose::with_rotation_fixing(self.pose.phi, pairs[0].0, pairs[0].1),
+            _ => {
+                let m = pairs.len() as f64;
+                let qc = pairs.iter().map(|p| p.0).sum::<Vector2<f64>>() / m;
+                let wc = pairs.iter().map(|p| p.1).sum::<Vector2<f64>>() / m;
+                let (mut s, mut c) = (0.0, 0.0);
+                for (q, w) in &pairs {
+                    let (a, b) = (q - qc, w - wc);
+                    s += a.perp(&b);
+                    c += a.dot(&b);
+                }
+                // Keep the heading continuous: the fit's angle is only known mod 2π.
+                let phi = self.pose.phi + crate::kinematics::wrap(s.atan2(c) - self.pose.phi);
+                Pose::with_rotation_fixing(phi, qc, wc)
+            }
+        }
+    }
+
+    /// A fast step: the COM's ground position stays; the heading follows the inflation rule.
+    fn inflate(&self, shape: &FoldedShape, new: &Support) -> Pose {
+        let dphi = match self.options.inflation {
+            InflationRule::Inertial => self.zero_spin_turn(shape, new),
+            _ => 0.0,
+        };
+        Pose::with_rotation_fixing(self.pose.phi + dphi, new.com, self.com())
+    }
+
+    /// The turn Δφ about the vertical that keeps the step's angular momentum about the COM
+    /// zero: Σ m (c̄ × Δc)_z + (Ī ω)_z = 0 over the panels (rigid plates) and the pouch, with
+    /// the new shape turned by Δφ. For the midpoint rule c̄ × Δc = c₀ × c₁ exactly; Newton's
+    /// method on Δφ (the derivative is the moment of inertia about the vertical).
+    fn zero_spin_turn(&self, shape: &FoldedShape, new: &Support) -> f64 {
+        let (r0, r1) = (self.support.rotation, new.rotation);
+        let (com0, com1) = (self.shape.com, shape.com);
+        let rel0: [Vector3<f64>; 5] = std::array::from_fn(|i| r0 * (self.mass_point(&self.shape, i) - com0));
+        let rel1: [Vector3<f64>; 5] = std::array::from_fn(|i| r1 * (self.mass_point(shape, i) - com1));
+        let masses = [self.mass.panel_mass[0], self.mass.panel_mass[1], self.mass.panel_mass[2], self.mass.panel_mass[3], self.mass.pouch_mass];
+        let spin_of = |dphi: f64| {
+            let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), dphi).into_inner();
+            let (mut l, mut inertia) = (0.0, 0.0);
+            for i in 0..5 {
+                let c1 = turn * rel1[i];
+                l += masses[i] * rel0[i].xy().perp(&c1.xy());
+                inertia += masses[i] * (0.5 * (rel0[i] + c1)).xy().norm_squared();
+            }
+            for i in 0..4 {
+                let (w0, w1) = (r0 * self.shape.panel_rot[i], turn * r1 * shape.panel_rot[i]);
+                let spin = Rotation3::from_matrix_unchecked(w1 * w0.transpose()).scaled_axis();
+                let inertia_p = self.mass.panel_inertia[i];
+                let tensor = (w0 * inertia_p * w0.transpose() + w1 * inertia_p * w1.transpose()) * 0.5;
+                l += (tensor * spin).z;
+                inertia += tensor[(2, 2)];
+            }
+            (l, inertia)
+        };
+        let mut dphi = 0.0;
+        for _ in 0..8 {
+            let (l, inertia) = spin_of(dphi);
+            if inertia <= 0.0 {
+                break;
+            }
+            let correction = l / inertia;
+            dphi -= correction;
+            if correction.abs() < 1e-15 {
+                break;
+            }
+        }
+        dphi
+    }
+
+    /// The body-frame places of the point masses: panel centroids 0..4, then the pouch.
+    fn mass_point(&self, shape: &FoldedShape, i: usize) -> Vector3<f64> {
+        if i < 4 { shape.panel_centroid[i] } else { self.mass.pouch_point }
+    }
+}
+
+/// Facet collision (MODEL.md §7): a fold angle reaching ±180° (on the mountain branch ρ_A,
+/// ρ_B, ρ_D stay negative; past −180° they wrap positive), or non-adjacent panels meeting.
+pub fn collides(sheet: &FlatSheet, shape: &FoldedShape) -> bool {
+    let rho = shape.rho.rho;
+    [rho[0], rho[1], rho[3]].iter().any(|&r| r > 0.0 || r <= -PI + 1e-9) || shape.panels_intersect(sheet)
+}
+
+/// The β values (radians) of a move from `from` to `to` in equal steps of at most `step`,
+/// excluding `from`, ending exactly at `to`.
+pub fn ramp(from: f64, to: f64, step: f64) -> impl Iterator<Item = f64> {
+    let n = if to == from { 0 } else { ((to - from).abs() / step - 1e-9).ceil().max(1.0) as usize };
+    (1..=n).map(move |k| if k == n { to } else { from + (to - from) * k as f64 / n as f64 })
+}
+
+/// One segment of a schedule: `cycles` cycles between `beta_min` and `beta_max` (degrees).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Segment {
+    pub beta_min: f64,
+    pub beta_max: f64,
+    pub cycles: u32,
+}
+
+/// An actuation schedule: segments run in order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Schedule {
+    pub segments: Vec<Segment>,
+}
+
+pub const MAX_CYCLES: u32 = 100_000;
+
+/// A bad schedule: the field (a JSON path) and the rule.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: {rule}")]
+pub struct ScheduleError {
+    pub field: String,
+    pub rule: String,
+}
+
+impl Schedule {
+    pub fn validate(&self) -> Result<(), ScheduleError> {
+        if self.segments.is_empty() {
+            return Err(ScheduleError { field: "segments".into(), rule: "needs at least one segment".into() });
+        }
+        for (i, s) in self.segments.iter().enumerate() {
+            let err = |f: &str, rule: String| Err(ScheduleError { field: format!("segments[{i}].{f}"), rule });
+            for (f, v) in [("beta_min", s.beta_min), ("beta_max", s.beta_max)] {
+                if !(v.is_finite() && (0.0..=180.0).contains(&v)) {
+                    return err(f, format!("β must be a finite angle in [0, 180] degrees (got {v})"));
+                }
+            }
+            if s.beta_min >= s.beta_max {
+                return err("beta_min", format!("must be < beta_max (got {} ≥ {})", s.beta_min, s.beta_max));
+            }
+            if s.cycles == 0 || s.cycles > MAX_CYCLES {
+                return err("cycles", format!("must lie in 1..={MAX_CYCLES} (got {})", s.cycles));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One cycle's rigid motion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CycleResult {
+    pub segment: usize,
+    pub cycle: u32,
+    /// COM ground position at the end of the cycle.
+    pub com: Vector2<f64>,
+    /// Heading at the end of the cycle, radians, continuous (not wrapped) since the start.
+    pub heading: f64,
+    pub step_mm: f64,
+    /// Heading change over the cycle, radians, CCW positive.
+    pub turn: f64,
+    /// The anchors of the cycle's slow unfold, in order of first appearance.
+    pub anchors: Vec<PointId>,
+    pub contacts: PointSet,
+}
+
+/// Where and why a run stopped early.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FailureAt {
+    pub failure: Failure,
+    pub beta: f64,
+    pub segment: Option<usize>,
+    pub cycle: Option<u32>,
+}
+
+/// A schedule's run.
+#[derive(Clone, Debug, Default)]
+pub struct Run {
+    pub cycles: Vec<CycleResult>,
+    /// Every step, when asked for.
+    pub steps: Vec<Step>,
+    pub failure: Option<FailureAt>,
+}
+
+/// Runs a schedule from the flat sheet at `start` (MODEL.md §6). `record_steps` keeps every step.
+pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, start: Pose, record_steps: bool) -> Run {
+    let mut crawler = Crawler::at(sheet, options, start);
+    let mut run = Run::default();
+    let step = options.step_deg.to_radians();
+    let go = |crawler: &mut Crawler, to: f64, phase: Phase, run: &mut Run, seg: Option<usize>, cyc: Option<u32>, anchors: Option<&mut Vec<PointId>>| -> bool {
+        let mut anchors = anchors;
+        for beta in ramp(crawler.beta(), to, step) {
+            match crawler.step(beta, phase) {
+                Ok(s) => {
+                    if let (Some(a), Some(p)) = (anchors.as_deref_mut(), s.anchor.point())
+                        && !a.contains(&p)
+                    {
+                        a.push(p);
+                    }
+                    if record_steps {
+                        run.steps.push(s);
+                    }
+                }
+                Err(failure) => {
+                    run.failure = Some(FailureAt { failure, beta, segment: seg, cycle: cyc });
+                    return false;
+                }
+            }
+        }
+        true
+    };
+    for (si, seg) in schedule.segments.iter().enumerate() {
+        if !go(&mut crawler, seg.beta_max.to_radians(), Phase::Fold, &mut run, Some(si), None, None) {
+            return run;
+        }
+        for c in 0..seg.cycles {
+            let (com0, phi0) = (crawler.com(), crawler.pose.phi);
+            let mut anchors = Vec::new();
+            if !go(&mut crawler, seg.beta_min.to_radians(), Phase::Inflate, &mut run, Some(si), Some(c), None)
+                || !go(&mut crawler, seg.beta_max.to_radians(), Phase::Deflate, &mut run, Some(si), Some(c), Some(&mut anchors))
+            {
+                return run;
+            }
+            let com = crawler.com();
+            run.cycles.push(CycleResult {
+                segment: si,
+                cycle: c,
+                com,
+                heading: crawler.pose.phi,
+                step_mm: (com - com0).norm(),
+                turn: crawler.pose.phi - phi0,
+                anchors,
+                contacts: crawler.support.facet.points,
+            });
+        }
+    }
+    run
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pose_algebra() {
+        let a = Pose { x: 1.0, y: -2.0, phi: 0.7 };
+        let b = Pose { x: -0.5, y: 3.0, phi: -1.9 };
+        let q = Vector2::new(0.3, 0.8);
+        assert!((a.compose(&b).apply(q) - a.apply(b.apply(q))).norm() < 1e-12);
+        assert!((a.inverse().apply(a.apply(q)) - q).norm() < 1e-12);
+    }
+
+    #[test]
+    fn ramp_ends_exactly_and_never_overshoots() {
+        let v: Vec<f64> = ramp(180.0, 163.0, 0.5).collect();
+        assert_eq!(v.len(), 34);
+        assert_eq!(*v.last().unwrap(), 163.0);
+        let v: Vec<f64> = ramp(157.0, 163.0, 0.7).collect();
+        assert_eq!(v.len(), 9);
+        assert!(v.windows(2).all(|w| w[1] > w[0]));
+        assert_eq!(ramp(1.0, 1.0, 0.5).count(), 0);
+    }
+}

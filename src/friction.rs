@@ -1,0 +1,297 @@
+//! Friction (MODEL.md §4): the friction law μ(ψ), and the quasi-static step's in-plane motion,
+//! the rigid motion that minimises frictional dissipation Σ μᵢ Nᵢ |Δpᵢ|.
+//!
+//! The step problem is posed in the world plane, linearised in the rotation: contact i moves by
+//! uᵢ = Δt + Δφ·J rᵢ + δᵢ, where rᵢ is its position relative to a reference point, δᵢ the
+//! displacement the shape change alone would give it, and J the quarter turn. A contact with
+//! uᵢ = 0 sticks: it is the anchor.
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// μ as a function of the angle ψ between the substrate and the face in contact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FrictionLaw {
+    /// μ independent of ψ (the default, μ = 0.4).
+    Constant { mu: f64 },
+    /// μ0 + (μ90 − μ0) sin ψ.
+    Sine { mu0: f64, mu90: f64 },
+    /// Linear interpolation in a table of (ψ in degrees, μ), clamped at its ends.
+    Table { points: Vec<[f64; 2]> },
+}
+
+impl Default for FrictionLaw {
+    fn default() -> Self {
+        FrictionLaw::Constant { mu: 0.4 }
+    }
+}
+
+impl FrictionLaw {
+    /// μ at ψ (radians).
+    pub fn mu(&self, psi: f64) -> f64 {
+        match self {
+            FrictionLaw::Constant { mu } => *mu,
+            FrictionLaw::Sine { mu0, mu90 } => mu0 + (mu90 - mu0) * psi.sin(),
+            FrictionLaw::Table { points } => {
+                let x = psi.to_degrees();
+                let k = points.partition_point(|p| p[0] < x);
+                if k == 0 {
+                    points[0][1]
+                } else if k == points.len() {
+                    points[k - 1][1]
+                } else {
+                    let (a, b) = (points[k - 1], points[k]);
+                    a[1] + (b[1] - a[1]) * (x - a[0]) / (b[0] - a[0])
+                }
+            }
+        }
+    }
+
+    /// Every μ must be finite and positive; a table needs increasing ψ in [0, 90].
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("friction.{name}: must be a finite number > 0 (got {v})")) }
+        };
+        match self {
+            FrictionLaw::Constant { mu } => positive("mu", *mu),
+            FrictionLaw::Sine { mu0, mu90 } => positive("mu0", *mu0).and(positive("mu90", *mu90)),
+            FrictionLaw::Table { points } => {
+                if points.is_empty() {
+                    return Err("friction.points: needs at least one [psi_deg, mu] pair".into());
+                }
+                for (i, p) in points.iter().enumerate() {
+                    positive("points", p[1])?;
+                    if !(p[0].is_finite() && (0.0..=90.0).contains(&p[0])) {
+                        return Err(format!("friction.points: psi must lie in [0, 90] degrees (got {})", p[0]));
+                    }
+                    if i > 0 && p[0] <= points[i - 1][0] {
+                        return Err("friction.points: psi must increase strictly".into());
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Which contact sticks during a slow step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AnchorRule {
+    /// The motion minimises dissipation; the anchor (if any) follows from its optimality.
+    #[default]
+    MinDissipation,
+    /// The paper's wording: the contact with the largest μN sticks; Δφ balances the moments of
+    /// the others.
+    MaxFriction,
+}
+
+/// The in-plane motion of one slow step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Slip {
+    pub dt: Vector2<f64>,
+    pub dphi: f64,
+    /// The index of the sticking contact, or None when every contact slips.
+    pub anchor: Option<usize>,
+    pub dissipation: f64,
+}
+
+fn perp(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v.y, v.x)
+}
+
+fn motion(r: Vector2<f64>, d: Vector2<f64>, dt: Vector2<f64>, dphi: f64) -> Vector2<f64> {
+    dt + perp(r) * dphi + d
+}
+
+fn dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector2<f64>, dphi: f64) -> f64 {
+    (0..r.len()).map(|i| w[i] * motion(r[i], d[i], dt, dphi).norm()).sum()
+}
+
+/// The step's motion under `rule`. `r`: contact positions relative to any reference point;
+/// `d`: their shape-change displacements; `w`: μN. All slices the same length (≥ 1).
+pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
+    match rule {
+        AnchorRule::MinDissipation => min_dissipation(r, d, w),
+        AnchorRule::MaxFriction => {
+            let k = (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])).unwrap_or(0);
+            stick_at(k, r, d, w).0
+        }
+    }
+}
+
+/// The exact minimum-dissipation motion: for each candidate anchor k (uₖ = 0) a 1-D convex
+/// problem in Δφ, accepted when the anchor's reaction fits in its friction cone; if none fits,
+/// the smooth no-stick problem by Newton's method.
+pub fn min_dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
+    let n = r.len();
+    let mut order = [0usize; 16];
+    for (i, o) in order.iter_mut().enumerate().take(n) {
+        *o = i;
+    }
+    order[..n].sort_by(|&a, &b| w[b].total_cmp(&w[a]));
+    let mut best: Option<(Slip, Vector2<f64>)> = None;
+    for &k in &order[..n] {
+        let (slip, reaction) = stick_at(k, r, d, w);
+        if reaction.norm() <= w[k] * (1.0 + 1e-12) {
+            return slip;
+        }
+        if best.as_ref().is_none_or(|b| slip.dissipation < b.0.dissipation) {
+            best = Some((slip, reaction));
+        }
+    }
+    let (start, reaction) = best.expect("at least one contact");
+    no_stick(r, d, w, start, reaction)
+}
+
+/// Contact k sticks: Δt = −δₖ − Δφ·J rₖ, and Δφ minimises the others' dissipation. Returns the
+/// motion and the friction force the others exert, which the anchor must hold (|·| ≤ wₖ).
+fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Slip, Vector2<f64>) {
+    let n = r.len();
+    let a = |i: usize| perp(r[i] - r[k]);
+    let b = |i: usize| d[i] - d[k];
+    let others = || (0..n).filter(move |&i| i != k);
+    // g'(s) = Σ wᵢ aᵢ·uᵢ/|uᵢ| with uᵢ = s aᵢ + bᵢ, increasing in s; its root lies between the
+    // terms' own minimisers.
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in others() {
+        let aa = a(i).norm_squared();
+        if aa > 0.0 {
+            let s = -a(i).dot(&b(i)) / aa;
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+    }
+    let s = if lo > hi {
+        0.0
+    } else {
+        let deriv = |s: f64| {
+            let (mut g1, mut g2) = (0.0, 0.0);
+            for i in others() {
+                let (ai, u) = (a(i), a(i) * s + b(i));
+                let un = u.norm();
+                if un > 1e-300 {
+                    g1 += w[i] * ai.dot(&u) / un;
+                    g2 += w[i] * (ai.norm_squared() * un * un - ai.dot(&u).powi(2)) / (un * un * un);
+                }
+            }
+            (g1, g2)
+        };
+        let mut s = 0.5 * (lo + hi);
+        for _ in 0..200 {
+            if hi - lo <= 1e-15 * (1.0 + s.abs()) {
+                break;
+            }
+            let (g1, g2) = deriv(s);
+            if g1 == 0.0 {
+                break;
+            }
+            if g1 > 0.0 { hi = s } else { lo = s }
+            let newton = s - g1 / g2;
+            s = if g2 > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        }
+        s
+    };
+    let dt = -d[k] - perp(r[k]) * s;
+    let mut reaction = Vector2::zeros();
+    for i in others() {
+        let u = motion(r[i], d[i], dt, s);
+        let un = u.norm();
+        if un > 1e-300 {
+            reaction += u * (w[i] / un);
+        }
+    }
+    let slip = Slip { dt, dphi: s, anchor: Some(k), dissipation: dissipation(r, d, w, dt, s) };
+    (slip, reaction)
+}
+
+/// Every contact slips: F(x) = Σ wᵢ|uᵢ(x)| is smooth at its minimum. Newton with backtracking,
+/// started just off the best failed anchor, in the direction its excess reaction pushes.
+fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], start: Slip, reaction: Vector2<f64>) -> Slip {
+    let n = r.len();
+    let scale = d.iter().map(|v| v.norm()).fold(0.0, f64::max).max(1e-300);
+    let mut x = Vector3::new(start.dt.x, start.dt.y, start.dphi);
+    let push = -reaction.normalize() * (1e-6 * scale);
+    x.x += push.x;
+    x.y += push.y;
+    let f = |x: &Vector3<f64>| dissipation(r, d, w, x.xy(), x.z);
+    let wsum: f64 = w.iter().sum();
+    for _ in 0..100 {
+        let mut grad = Vector3::zeros();
+        let mut hess = Matrix3::zeros();
+        for i in 0..n {
+            let u = motion(r[i], d[i], x.xy(), x.z);
+            let un = u.norm().max(1e-300);
+            let e = u / un;
+            let pr = perp(r[i]);
+            // Rows of Aᵢ = [I | J rᵢ]; gradient Aᵢᵀ e wᵢ, Hessian wᵢ Aᵢᵀ (I − e eᵀ) Aᵢ / |uᵢ|.
+            let cols = [Vector2::new(1.0, 0.0), Vector2::new(0.0, 1.0), pr];
+            let t = Vector2::new(-e.y, e.x);
+            let at = Vector3::new(cols[0].dot(&t), cols[1].dot(&t), cols[2].dot(&t));
+            grad += Vector3::new(cols[0].dot(&e), cols[1].dot(&e), cols[2].dot(&e)) * w[i];
+            hess += at * at.transpose() * (w[i] / un);
+        }
+        let lever = r.iter().map(|v| v.norm()).fold(1.0, f64::max);
+        if Vector3::new(grad.x, grad.y, grad.z / lever).norm() <= 1e-13 * wsum {
+            break;
+        }
+        let step = (hess + Matrix3::identity() * 1e-18 * wsum / scale).try_inverse().map(|h| -(h * grad)).unwrap_or(-grad);
+        let f0 = f(&x);
+        let mut t = 1.0;
+        while f(&(x + step * t)) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-14 {
+            t *= 0.5;
+        }
+        if t <= 1e-14 {
+            break;
+        }
+        x += step * t;
+    }
+    let slip = Slip { dt: x.xy(), dphi: x.z, anchor: None, dissipation: f(&x) };
+    if slip.dissipation <= start.dissipation { slip } else { start }
+}
+
+/// Reference solver: the same problem as a second-order cone program for Clarabel,
+/// min Σ wᵢ sᵢ s.t. |uᵢ(x)| ≤ sᵢ. The anchor is the contact whose |uᵢ| is below `stick_tol`.
+pub fn min_dissipation_clarabel(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], stick_tol: f64) -> Option<Slip> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+    let n = r.len();
+    let m = n + 3;
+    let p = CscMatrix::zeros((m, m));
+    let mut q = vec![0.0; 3];
+    q.extend_from_slice(w);
+    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(3 * n);
+    let mut b = Vec::with_capacity(3 * n);
+    for i in 0..n {
+        let mut rs = vec![0.0; m];
+        rs[3 + i] = -1.0;
+        rows.push(rs);
+        b.push(0.0);
+        rows.push(vec![-1.0, 0.0, r[i].y].into_iter().chain(std::iter::repeat_n(0.0, n)).collect());
+        b.push(d[i].x);
+        rows.push(vec![0.0, -1.0, -r[i].x].into_iter().chain(std::iter::repeat_n(0.0, n)).collect());
+        b.push(d[i].y);
+    }
+    let a = CscMatrix::from(rows.iter().map(|r| r.iter()));
+    let cones: Vec<SupportedConeT<f64>> = (0..n).map(|_| SupportedConeT::SecondOrderConeT(3)).collect();
+    let settings = DefaultSettings {
+        verbose: false,
+        tol_gap_abs: 1e-14,
+        tol_gap_rel: 1e-13,
+        tol_feas: 1e-13,
+        max_iter: 500,
+        ..Default::default()
+    };
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    if !matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return None;
+    }
+    let x = &solver.solution.x;
+    let (dt, dphi) = (Vector2::new(x[0], x[1]), x[2]);
+    let residual = |i: usize| motion(r[i], d[i], dt, dphi).norm();
+    let k = (0..n).min_by(|&a, &b| residual(a).total_cmp(&residual(b)))?;
+    let anchor = (residual(k) <= stick_tol).then_some(k);
+    Some(Slip { dt, dphi, anchor, dissipation: dissipation(r, d, w, dt, dphi) })
+}

@@ -1,0 +1,138 @@
+//! The fast exact step solver against the Clarabel SOCP, and the normal-force QP against
+//! Clarabel and the barycentric solution.
+
+mod common;
+
+use nalgebra::Vector2;
+use origami_crawl::contact;
+use origami_crawl::crawl::{Crawler, Phase, ramp};
+use origami_crawl::friction::{min_dissipation, min_dissipation_clarabel};
+use origami_crawl::geometry::FlatSheet;
+use origami_crawl::options::ModelOptions;
+use proptest::prelude::*;
+use std::f64::consts::PI;
+
+/// Compares the two solvers on one problem. Returns the relative objective difference
+/// (fast − clarabel) and whether the fast anchor is among the contacts Clarabel leaves still.
+fn compare(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (f64, bool, String) {
+    let fast = min_dissipation(r, d, w);
+    let dnorm = d.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let tol = 1e-6 * dnorm;
+    let reference = min_dissipation_clarabel(r, d, w, tol).expect("clarabel solves");
+    let floor = 1e-12 * (0..r.len()).map(|i| w[i] * d[i].norm()).sum::<f64>();
+    let rel = (fast.dissipation - reference.dissipation) / fast.dissipation.max(reference.dissipation).max(floor).max(1e-300);
+    let still: Vec<usize> = (0..r.len())
+        .filter(|&i| (reference.dt + Vector2::new(-r[i].y, r[i].x) * reference.dphi + d[i]).norm() <= tol)
+        .collect();
+    let same = match fast.anchor {
+        Some(k) => still.contains(&k),
+        None => still.is_empty(),
+    };
+    (rel, same, format!("fast {fast:?}, clarabel {reference:?}, still {still:?}"))
+}
+
+/// Generic problems: objectives within 1e-9 relative, and the same anchor.
+fn assert_agree(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) {
+    let (rel, same, msg) = compare(r, d, w);
+    assert!(rel.abs() <= 1e-9, "objective differs by {rel:e}: {msg}");
+    assert!(same, "anchors differ: {msg}");
+}
+
+fn vec2(range: f64) -> impl Strategy<Value = Vector2<f64>> {
+    (-range..range, -range..range).prop_map(|(x, y)| Vector2::new(x, y))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn fast_solver_equals_clarabel(
+        n in 3usize..=5,
+        r in prop::collection::vec(vec2(100.0), 5),
+        d in prop::collection::vec(vec2(1.0), 5),
+        w in prop::collection::vec(0.1f64..20.0, 5),
+    ) {
+        assert_agree(&r[..n], &d[..n], &w[..n]);
+    }
+
+    #[test]
+    fn min_norm_forces_match_clarabel_and_balance(
+        n in 3usize..=7,
+        q in prop::collection::vec(vec2(60.0), 7),
+        t in prop::collection::vec(0.05f64..1.0, 7),
+    ) {
+        // A COM strictly inside the contacts' hull: a convex combination of them.
+        let sum: f64 = t[..n].iter().sum();
+        let com = (0..n).map(|i| q[i] * (t[i] / sum)).sum::<Vector2<f64>>();
+        let mut fast = vec![0.0; n];
+        contact::normal_forces(&q[..n], com, 10.0, &mut fast).expect("COM inside");
+        // Force and moment balance.
+        let total: f64 = fast.iter().sum();
+        prop_assert!((total - 10.0).abs() < 1e-9);
+        let moment = (0..n).map(|i| (q[i] - com) * fast[i]).sum::<Vector2<f64>>();
+        prop_assert!(moment.norm() < 1e-8, "moment {moment}");
+        prop_assert!(fast.iter().all(|&f| f >= 0.0));
+        if n > 3 {
+            let reference = contact::normal_forces_clarabel(&q[..n], com, 10.0).expect("solved");
+            let err = fast.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            prop_assert!(err < 1e-6, "fast {fast:?} clarabel {reference:?}");
+        }
+    }
+}
+
+#[test]
+fn min_norm_forces_reduce_to_barycentric() {
+    // Four contacts of which one is the third's duplicate position split evenly, and a
+    // fourth far point carrying nothing in the min-norm sense is not forced; compare with the
+    // barycentric solution on three points: the QP path must give it when n = 3 data is padded
+    // by a point coincident with the COM's own triangle vertex.
+    let q = [Vector2::new(0.0, 0.0), Vector2::new(10.0, 0.0), Vector2::new(0.0, 10.0)];
+    let com = Vector2::new(2.0, 3.0);
+    let mut bary = [0.0; 3];
+    contact::normal_forces(&q, com, 1.0, &mut bary).unwrap();
+    assert!((bary[0] - 0.5).abs() < 1e-12 && (bary[1] - 0.2).abs() < 1e-12 && (bary[2] - 0.3).abs() < 1e-12);
+    let reference = contact::normal_forces_clarabel(&q, com, 1.0).unwrap();
+    for (a, b) in bary.iter().zip(&reference) {
+        assert!((a - b).abs() < 1e-7);
+    }
+    // Splitting a contact into two coincident ones halves its force in the min-norm solution.
+    let q4 = [q[0], q[1], q[2], q[2]];
+    let mut four = [0.0; 4];
+    contact::normal_forces(&q4, com, 1.0, &mut four).unwrap();
+    assert!((four[0] - 0.5).abs() < 1e-9 && (four[1] - 0.2).abs() < 1e-9);
+    assert!((four[2] - 0.15).abs() < 1e-9 && (four[3] - 0.15).abs() < 1e-9);
+    // Outside the hull there is no solution.
+    assert!(contact::normal_forces(&q4, Vector2::new(20.0, 20.0), 1.0, &mut four).is_none());
+}
+
+#[test]
+fn solvers_agree_on_every_slow_step_of_the_public_designs() {
+    // Real runs pass through ties where two contacts stick at once (an anchor hand-over).
+    // There an interior-point method stalls about 1e-8 short of the kink, so: the fast solver
+    // is never worse than Clarabel by more than 1e-9, Clarabel is within 1e-7 of it, the fast
+    // anchor is one that Clarabel also leaves still, and most steps meet the 1e-9 bound.
+    let options = ModelOptions::default();
+    let (mut checked, mut tight) = (0, 0);
+    for design in common::public_designs() {
+        let sheet = FlatSheet::new(&design).unwrap();
+        let mut crawler = Crawler::new(&sheet, &options);
+        let step = options.step_deg.to_radians();
+        for b in ramp(PI, 120f64.to_radians(), step) {
+            crawler.step(b, Phase::Inflate).unwrap();
+        }
+        for b in ramp(crawler.beta(), PI - step, step) {
+            let (_, support, s) = crawler.preview(b, Phase::Deflate).unwrap();
+            if support.facet.points == crawler.support.facet.points {
+                let p = crawler.slip_problem(&support, &s, &crawler.pose);
+                let (rel, same, msg) = compare(&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
+                assert!(rel <= 1e-9 && rel >= -1e-7, "β {}: objective differs by {rel:e}: {msg}", b.to_degrees());
+                assert!(same, "β {}: anchors differ: {msg}", b.to_degrees());
+                checked += 1;
+                tight += usize::from(rel.abs() <= 1e-9);
+            }
+            crawler.step(b, Phase::Deflate).unwrap();
+        }
+    }
+    assert!(checked > 300, "only {checked} steps compared");
+    assert!(tight * 10 >= checked * 9, "only {tight} of {checked} within 1e-9");
+}
