@@ -163,8 +163,10 @@ pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
         contact_changes,
     };
     if failure.is_none() && inflation_steps > 0 {
+        // The last step lays the sheet flat on all its points: a degenerate contact whose
+        // tiny re-seating motion has no direction worth labelling.
         let mut path = vec![(steps[inflation_steps - 1].beta, steps[inflation_steps - 1].com)];
-        path.extend(deflation.iter().map(|s| (s.beta, s.com)));
+        path.extend(deflation.iter().filter(|s| s.beta < PI).map(|s| (s.beta, s.com)));
         describe_path(&path, options, &mut report);
     }
     Analysis { report, steps, inflation_steps }

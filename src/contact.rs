@@ -157,24 +157,26 @@ impl Support {
     }
 }
 
-/// Convex hull (CCW, collinear points dropped) of planar points, by the monotone chain.
-pub fn convex_hull_2d(pts: &mut Vec<(PointId, Vector2<f64>)>) -> Vec<(PointId, Vector2<f64>)> {
-    pts.sort_by(|a, b| a.1.x.total_cmp(&b.1.x).then(a.1.y.total_cmp(&b.1.y)));
+/// Convex hull (CCW, collinear points dropped) of at most nine planar points, by the
+/// monotone chain; sorts `pts` in place. Returns the hull's vertices and their count.
+pub fn convex_hull_2d(pts: &mut [(PointId, Vector2<f64>)]) -> ([(PointId, Vector2<f64>); 18], usize) {
+    pts.sort_unstable_by(|a, b| a.1.x.total_cmp(&b.1.x).then(a.1.y.total_cmp(&b.1.y)));
     let cross = |o: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>| (a - o).perp(&(b - o));
-    let mut hull: Vec<(PointId, Vector2<f64>)> = Vec::with_capacity(2 * pts.len());
+    let mut hull = [(PointId::V, Vector2::zeros()); 18];
+    let mut len = 0;
     for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &(PointId, Vector2<f64>)>> =
-            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
-        for &p in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2].1, hull[hull.len() - 1].1, p.1) <= 0.0 {
-                hull.pop();
+        let start = len;
+        for k in 0..pts.len() {
+            let p = if pass == 0 { pts[k] } else { pts[pts.len() - 1 - k] };
+            while len >= start + 2 && cross(hull[len - 2].1, hull[len - 1].1, p.1) <= 0.0 {
+                len -= 1;
             }
-            hull.push(p);
+            hull[len] = p;
+            len += 1;
         }
-        hull.pop();
+        len -= 1;
     }
-    hull
+    (hull, len)
 }
 
 /// Where the COM stands relative to the contact polygon.
@@ -185,16 +187,23 @@ pub enum Balance {
 }
 
 /// Checks the COM against the contact polygon; `margin` (mm) counts the boundary as inside.
+/// Over which edge it tips: the one the ray from the polygon's centre to the COM leaves by.
 pub fn balance(support: &Support, margin: f64) -> Balance {
-    let mut pts: Vec<(PointId, Vector2<f64>)> = support.contacts().collect();
-    let hull = convex_hull_2d(&mut pts);
+    let mut pts = [(PointId::V, Vector2::zeros()); 9];
+    let mut n = 0;
+    for c in support.contacts() {
+        pts[n] = c;
+        n += 1;
+    }
+    let (hull, len) = convex_hull_2d(&mut pts[..n]);
+    let hull = &hull[..len];
     let c = support.com;
-    let m = hull.iter().map(|p| p.1).sum::<Vector2<f64>>() / hull.len() as f64;
+    let m = hull.iter().map(|p| p.1).sum::<Vector2<f64>>() / len as f64;
     let dir = c - m;
     let mut exit: Option<(f64, PointId, PointId)> = None;
     let mut outside = false;
-    for k in 0..hull.len() {
-        let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
+    for k in 0..len {
+        let (a, b) = (hull[k], hull[(k + 1) % len]);
         let e = b.1 - a.1;
         let outward = Vector2::new(e.y, -e.x).normalize();
         if outward.dot(&(c - a.1)) > margin {
@@ -216,8 +225,8 @@ pub fn balance(support: &Support, margin: f64) -> Balance {
 
 /// Finds the facet the sheet rests on at this shape, starting from the previous one: keep
 /// the facet whose normal is closest to the previous down direction, then tip until stable.
-/// Returns the resting facet and the tips taken (each the edge tipped over).
-pub fn settle(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64) -> Result<(Facet, Vec<(PointId, PointId)>), StandError> {
+/// Returns the resting facet in its ground frame.
+pub fn settle(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64) -> Result<Support, StandError> {
     let margin = tol;
     let mut facet = match track(&shape.points, previous, tol) {
         Some(f) => f,
@@ -226,35 +235,34 @@ pub fn settle(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64
             closest(&all, &previous.normal).ok_or(StandError::NoStableFacet)?
         }
     };
-    let mut tips = Vec::new();
     let mut hull: Option<Vec<Facet>> = None;
-    loop {
+    let mut tips = 0;
+    let support = loop {
         let support = Support::new(sheet, shape, facet);
         match balance(&support, margin) {
-            Balance::Stable => break,
+            Balance::Stable => break support,
             Balance::TipsOver(a, b) => {
-                if tips.len() >= 16 {
+                tips += 1;
+                if tips > 16 {
                     return Err(StandError::NoStableFacet);
                 }
                 let all = hull.get_or_insert_with(|| hull_facets(&shape.points, tol));
-                let next = all
+                facet = all
                     .iter()
                     .filter(|f| f.points != facet.points && f.points.contains(a) && f.points.contains(b))
                     .max_by(|x, y| x.normal.dot(&facet.normal).total_cmp(&y.normal.dot(&facet.normal)))
                     .copied()
                     .ok_or(StandError::NoStableFacet)?;
-                tips.push((a, b));
-                facet = next;
             }
         }
-    }
+    };
     if facet.points.contains(PointId::V) {
         return Err(StandError::VertexDown);
     }
     if shape.top_normal.dot(&facet.normal) > 0.0 {
         return Err(StandError::PouchSideDown);
     }
-    Ok((facet, tips))
+    Ok(support)
 }
 
 fn closest(all: &[Facet], normal: &Vector3<f64>) -> Option<Facet> {
@@ -360,8 +368,10 @@ pub fn normal_forces_clarabel(contacts: &[Vector2<f64>], com: Vector2<f64>, weig
     let p = CscMatrix::identity(n);
     let q = vec![0.0; n];
     let mut rows: Vec<Vec<f64>> = vec![vec![1.0; n]];
-    rows.push(contacts.iter().map(|c| c.x - com.x).collect());
-    rows.push(contacts.iter().map(|c| c.y - com.y).collect());
+    // Moment rows in units of the contacts' spread, for conditioning.
+    let spread = contacts.iter().map(|c| (c - com).norm()).fold(0.0, f64::max).max(1e-300);
+    rows.push(contacts.iter().map(|c| (c.x - com.x) / spread).collect());
+    rows.push(contacts.iter().map(|c| (c.y - com.y) / spread).collect());
     for i in 0..n {
         let mut r = vec![0.0; n];
         r[i] = -1.0;
@@ -371,7 +381,7 @@ pub fn normal_forces_clarabel(contacts: &[Vector2<f64>], com: Vector2<f64>, weig
     let mut b = vec![weight, 0.0, 0.0];
     b.extend(std::iter::repeat_n(0.0, n));
     let cones = [SupportedConeT::ZeroConeT(3), SupportedConeT::NonnegativeConeT(n)];
-    let settings = DefaultSettings { verbose: false, tol_gap_abs: 1e-12, tol_gap_rel: 1e-12, tol_feas: 1e-12, ..Default::default() };
+    let settings = DefaultSettings { verbose: false, tol_gap_abs: 1e-10, tol_gap_rel: 1e-10, tol_feas: 1e-10, max_iter: 500, ..Default::default() };
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
     matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved).then(|| solver.solution.x.clone())

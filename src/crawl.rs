@@ -211,12 +211,12 @@ impl<'a> Crawler<'a> {
         if beta < PI && collides(self.sheet, &shape) {
             return Err(Failure::FacetCollision);
         }
-        let facet = if beta >= PI {
-            contact::flat_facet(&shape)
+        let support = if beta >= PI {
+            Support::new(self.sheet, &shape, contact::flat_facet(&shape))
         } else {
-            contact::settle(self.sheet, &shape, &self.support.facet, self.tol)?.0
+            contact::settle(self.sheet, &shape, &self.support.facet, self.tol)?
         };
-        let support = Support::new(self.sheet, &shape, facet);
+        let facet = support.facet;
         let mut step = Step {
             phase,
             beta,
@@ -291,7 +291,6 @@ impl<'a> Crawler<'a> {
     /// found until the correction vanishes: the result is the finite motion's, whatever the
     /// ground frame's own turning.
     fn slip(&self, new: &Support, step: &Step, rule: AnchorRule) -> (Pose, Anchor) {
-        let scale = self.sheet.scale();
         let (mut pose, mut anchor) = (self.pose, Anchor::Slipping);
         for _ in 0..6 {
             let p = self.slip_problem(new, step, &pose);
@@ -310,7 +309,9 @@ impl<'a> Crawler<'a> {
                     Pose { x: t.x, y: t.y, phi }
                 }
             };
-            if slip.dphi.abs() < 1e-15 && (slip.anchor.is_some() || slip.dt.norm() < 1e-13 * scale) {
+            // Each pass applies its correction exactly, leaving an error of the order of the
+            // correction squared, so stopping below 1e-9 rad costs under 1e-7° a cycle.
+            if slip.dphi.abs() < 1e-9 {
                 break;
             }
         }

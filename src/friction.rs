@@ -178,18 +178,22 @@ fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Sli
             }
             (g1, g2)
         };
-        let mut s = 0.5 * (lo + hi);
-        for _ in 0..200 {
-            if hi - lo <= 1e-15 * (1.0 + s.abs()) {
-                break;
-            }
+        // Steps turn little: start Newton from no turn.
+        let mut s = 0.0f64.clamp(lo, hi);
+        for _ in 0..100 {
             let (g1, g2) = deriv(s);
             if g1 == 0.0 {
                 break;
             }
             if g1 > 0.0 { hi = s } else { lo = s }
             let newton = s - g1 / g2;
-            s = if g2 > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+            let next = if g2 > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+            // Converged when the step (Newton's, or the bracket's) is at rounding level.
+            let done = (next - s).abs() <= 1e-15 * (1.0 + s.abs()) || hi - lo <= 1e-15 * (1.0 + s.abs());
+            s = next;
+            if done {
+                break;
+            }
         }
         s
     };
@@ -239,13 +243,17 @@ fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], start: Slip, reac
         let step = (hess + Matrix3::identity() * 1e-18 * wsum / scale).try_inverse().map(|h| -(h * grad)).unwrap_or(-grad);
         let f0 = f(&x);
         let mut t = 1.0;
-        while f(&(x + step * t)) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-14 {
+        while f(&(x + step * t)) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-10 {
             t *= 0.5;
         }
-        if t <= 1e-14 {
+        if t <= 1e-10 {
             break;
         }
         x += step * t;
+        // Converged when the move is at rounding level of the solution.
+        if Vector3::new(step.x, step.y, step.z * lever).norm() * t <= 1e-15 * (scale + x.xy().norm() + x.z.abs() * lever) {
+            break;
+        }
     }
     let slip = Slip { dt: x.xy(), dphi: x.z, anchor: None, dissipation: f(&x) };
     if slip.dissipation <= start.dissipation { slip } else { start }
