@@ -1,7 +1,7 @@
 //! The paper's analysis of one design (MODEL.md §7): one cycle 180° → β_min (inflation rule) →
 //! 180° (slow), its failures, contact changes, and the crawling modes of the deflation path.
 
-use crate::crawl::{Anchor, Crawler, Failure, Phase, Step, ramp};
+use crate::crawl::{Anchor, Crawler, Failure, Phase, Step, beta_deg, ramp};
 use crate::geometry::{Design, DesignError, FlatSheet};
 use crate::kinematics::wrap;
 use crate::options::ModelOptions;
@@ -136,20 +136,20 @@ pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
         }
     }
     let deflation = &steps[inflation_steps.min(steps.len())..];
-    if failure.is_none()
-        && let Some(beta) = persistent_slip(deflation, a.no_anchor_steps)
-    {
-        failure = Some((Failure::NoAnchor, beta));
+    let slipping = deflation.iter().filter(|s| s.anchor == Anchor::Slipping).count();
+    if failure.is_none() && slipping as f64 > a.no_anchor_max_fraction * deflation.len() as f64 {
+        let first = deflation.iter().find(|s| s.anchor == Anchor::Slipping).map_or(PI, |s| s.beta);
+        failure = Some((Failure::NoAnchor, first));
     }
     let contact_changes: Vec<f64> = steps
         .windows(2)
         .filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet)
-        .map(|w| w[1].beta.to_degrees())
+        .map(|w| beta_deg(w[1].beta))
         .collect();
     let mut report = Report {
         valid: failure.is_none(),
         failure: failure.map(|f| f.0),
-        failure_beta: failure.map(|f| f.1.to_degrees()),
+        failure_beta: failure.map(|f| beta_deg(f.1)),
         n_change: contact_changes.len(),
         modes: Vec::new(),
         class: None,
@@ -170,18 +170,6 @@ pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
         describe_path(&path, options, &mut report);
     }
     Analysis { report, steps, inflation_steps }
-}
-
-/// The β (radians) where a run of at least `limit` consecutive no-anchor steps begins.
-fn persistent_slip(deflation: &[Step], limit: usize) -> Option<f64> {
-    let mut run = 0;
-    for (i, s) in deflation.iter().enumerate() {
-        run = if s.anchor == Anchor::Slipping { run + 1 } else { 0 };
-        if run >= limit {
-            return Some(deflation[i + 1 - limit].beta);
-        }
-    }
-    None
 }
 
 /// Curvature labels, modes and path metrics of the COM path (β, position) of the slow unfold.
@@ -224,9 +212,9 @@ pub fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, repor
     if n > 1 {
         label[0] = label[1];
     }
-    report.l_mm = len.iter().sum();
-    report.kappa_t_rad = turn.iter().map(|t| t.abs()).sum();
-    report.net_tangent_change_deg = turn.iter().sum::<f64>().to_degrees();
+    report.l_mm = len.iter().fold(0.0, |acc, l| acc + l);
+    report.kappa_t_rad = turn.iter().fold(0.0, |acc, t| acc + t.abs());
+    report.net_tangent_change_deg = turn.iter().fold(0.0, |acc, t| acc + t).to_degrees();
     report.crawls = report.l_mm >= a.crawl_min_length_mm;
 
     let mut modes = Vec::new();
@@ -234,14 +222,14 @@ pub fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, repor
     for i in 1..=n {
         if i == n || label[i] != label[start] {
             let chord = path[i].1 - path[start].1;
-            let (b0, b1) = (path[start].0.to_degrees(), path[i].0.to_degrees());
+            let (b0, b1) = (beta_deg(path[start].0), beta_deg(path[i].0));
             modes.push(Mode {
                 kind: label[start],
                 beta_min: b0.min(b1),
                 beta_max: b0.max(b1),
-                length_mm: len[start..i].iter().sum(),
+                length_mm: len[start..i].iter().fold(0.0, |acc, l| acc + l),
                 direction_deg: chord.y.atan2(chord.x).to_degrees(),
-                tangent_change_deg: turn[start + 1..i].iter().sum::<f64>().to_degrees(),
+                tangent_change_deg: turn[start + 1..i].iter().fold(0.0, |acc, t| acc + t).to_degrees(),
             });
             start = i;
         }
@@ -250,7 +238,7 @@ pub fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, repor
     if !report.l_min_mm.is_finite() {
         report.l_min_mm = 0.0;
     }
-    report.l_t_mm = modes.iter().filter(|m| m.kind != ModeKind::Straight).map(|m| m.length_mm).sum();
+    report.l_t_mm = modes.iter().filter(|m| m.kind != ModeKind::Straight).fold(0.0, |acc, m| acc + m.length_mm);
     let straight: Vec<f64> = modes.iter().filter(|m| m.kind == ModeKind::Straight).map(|m| m.direction_deg).collect();
     report.alpha_deg = straight
         .iter()

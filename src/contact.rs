@@ -225,14 +225,18 @@ pub fn balance(support: &Support, margin: f64) -> Balance {
 
 /// Finds the facet the sheet rests on at this shape, starting from the previous one: keep
 /// the facet whose normal is closest to the previous down direction, then tip until stable.
+/// "Previous down" is carried from the old shape to the new by the rotation that best fits
+/// the one's points to the other's, so that the choice belongs to the sheet as a whole and not
+/// to the frame of P2 (a mirrored design, whose fixed panel is another, chooses the mirror).
 /// Returns the resting facet in its ground frame.
-pub fn settle(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64) -> Result<Support, StandError> {
+pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previous: &Facet, tol: f64) -> Result<Support, StandError> {
     let margin = tol;
     let mut facet = match track(&shape.points, previous, tol) {
         Some(f) => f,
         None => {
             let all = hull_facets(&shape.points, tol);
-            closest(&all, &previous.normal).ok_or(StandError::NoStableFacet)?
+            let down = best_fit_rotation(&old.points, &shape.points) * previous.normal;
+            closest(&all, &down).ok_or(StandError::NoStableFacet)?
         }
     };
     let mut hull: Option<Vec<Facet>> = None;
@@ -263,6 +267,20 @@ pub fn settle(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64
         return Err(StandError::PouchSideDown);
     }
     Ok(support)
+}
+
+/// The rotation R minimising Σ |R (aᵢ − ā) − (bᵢ − b̄)|² (Kabsch).
+pub fn best_fit_rotation(a: &[Vector3<f64>; 9], b: &[Vector3<f64>; 9]) -> Matrix3<f64> {
+    let ca = a.iter().sum::<Vector3<f64>>() / 9.0;
+    let cb = b.iter().sum::<Vector3<f64>>() / 9.0;
+    let mut h = Matrix3::zeros();
+    for (p, q) in a.iter().zip(b) {
+        h += (q - cb) * (p - ca).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else { return Matrix3::identity() };
+    let d = (u * v_t).determinant().signum();
+    u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t
 }
 
 fn closest(all: &[Facet], normal: &Vector3<f64>) -> Option<Facet> {

@@ -214,7 +214,7 @@ impl<'a> Crawler<'a> {
         let support = if beta >= PI {
             Support::new(self.sheet, &shape, contact::flat_facet(&shape))
         } else {
-            contact::settle(self.sheet, &shape, &self.support.facet, self.tol)?
+            contact::settle(self.sheet, &self.shape, &shape, &self.support.facet, self.tol)?
         };
         let facet = support.facet;
         let mut step = Step {
@@ -409,7 +409,15 @@ impl<'a> Crawler<'a> {
 /// ρ_B, ρ_D stay negative; past −180° they wrap positive), or non-adjacent panels meeting.
 pub fn collides(sheet: &FlatSheet, shape: &FoldedShape) -> bool {
     let rho = shape.rho.rho;
-    [rho[0], rho[1], rho[3]].iter().any(|&r| r > 0.0 || r <= -PI + 1e-9) || shape.panels_intersect(sheet)
+    !crate::kinematics::reachable(sheet, shape.beta)
+        || [rho[0], rho[1], rho[3]].iter().any(|&r| r > 0.0 || r <= -PI + 1e-9)
+        || shape.panels_intersect(sheet)
+}
+
+/// β in degrees for output: radians back to degrees, rounded to 1e-9° so that grid values
+/// print as written.
+pub fn beta_deg(beta: f64) -> f64 {
+    (beta.to_degrees() * 1e9).round() / 1e9
 }
 
 /// The β values (radians) of a move from `from` to `to` in equal steps of at most `step`,

@@ -141,8 +141,7 @@ pub fn min_dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Sli
             best = Some((slip, reaction));
         }
     }
-    let (start, reaction) = best.expect("at least one contact");
-    no_stick(r, d, w, start, reaction)
+    no_stick(r, d, w, best.expect("at least one contact").0)
 }
 
 /// Contact k sticks: Δt = −δₖ − Δφ·J rₖ, and Δφ minimises the others' dissipation. Returns the
@@ -178,22 +177,22 @@ fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Sli
             }
             (g1, g2)
         };
-        // Steps turn little: start Newton from no turn.
+        // Safeguarded Newton on g' from no turn (steps turn little). Near a kink the curvature
+        // explodes and Newton's steps shrink without g' doing so: then bisect. Converged when
+        // g' vanishes to rounding or the bracket closes.
+        let gscale: f64 = others().map(|i| w[i] * a(i).norm()).sum();
         let mut s = 0.0f64.clamp(lo, hi);
-        for _ in 0..100 {
+        let mut last = f64::INFINITY;
+        for _ in 0..200 {
             let (g1, g2) = deriv(s);
-            if g1 == 0.0 {
+            if g1.abs() <= 1e-14 * gscale || hi - lo <= 1e-15 * (1.0 + s.abs()) {
                 break;
             }
             if g1 > 0.0 { hi = s } else { lo = s }
             let newton = s - g1 / g2;
-            let next = if g2 > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-            // Converged when the step (Newton's, or the bracket's) is at rounding level.
-            let done = (next - s).abs() <= 1e-15 * (1.0 + s.abs()) || hi - lo <= 1e-15 * (1.0 + s.abs());
-            s = next;
-            if done {
-                break;
-            }
+            let use_newton = g2 > 0.0 && newton > lo && newton < hi && g1.abs() < 0.5 * last;
+            s = if use_newton { newton } else { 0.5 * (lo + hi) };
+            last = g1.abs();
         }
         s
     };
@@ -210,53 +209,99 @@ fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Sli
     (slip, reaction)
 }
 
-/// Every contact slips: F(x) = Σ wᵢ|uᵢ(x)| is smooth at its minimum. Newton with backtracking,
-/// started just off the best failed anchor, in the direction its excess reaction pushes.
-fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], start: Slip, reaction: Vector2<f64>) -> Slip {
-    let n = r.len();
-    let scale = d.iter().map(|v| v.norm()).fold(0.0, f64::max).max(1e-300);
-    let mut x = Vector3::new(start.dt.x, start.dt.y, start.dphi);
-    let push = -reaction.normalize() * (1e-6 * scale);
-    x.x += push.x;
-    x.y += push.y;
-    let f = |x: &Vector3<f64>| dissipation(r, d, w, x.xy(), x.z);
-    let wsum: f64 = w.iter().sum();
-    for _ in 0..100 {
-        let mut grad = Vector3::zeros();
-        let mut hess = Matrix3::zeros();
-        for i in 0..n {
-            let u = motion(r[i], d[i], x.xy(), x.z);
-            let un = u.norm().max(1e-300);
-            let e = u / un;
-            let pr = perp(r[i]);
-            // Rows of Aᵢ = [I | J rᵢ]; gradient Aᵢᵀ e wᵢ, Hessian wᵢ Aᵢᵀ (I − e eᵀ) Aᵢ / |uᵢ|.
-            let cols = [Vector2::new(1.0, 0.0), Vector2::new(0.0, 1.0), pr];
-            let t = Vector2::new(-e.y, e.x);
-            let at = Vector3::new(cols[0].dot(&t), cols[1].dot(&t), cols[2].dot(&t));
-            grad += Vector3::new(cols[0].dot(&e), cols[1].dot(&e), cols[2].dot(&e)) * w[i];
-            hess += at * at.transpose() * (w[i] / un);
+/// Every contact slips. At the optimum the friction forces balance, Σ wᵢ ûᵢ = 0, and so do
+/// their moments. With three contacts the first fixes the ûᵢ up to one rotation θ (the force
+/// triangle, either way round), the second fixes θ (A cos θ + B sin θ = 0), and then
+/// Δt + Δφ J rᵢ − λᵢ ûᵢ = −δᵢ is a 6×6 linear system; a root with every λᵢ > 0 satisfies the
+/// optimality conditions, so it is the minimum. Otherwise (more contacts, or no such root)
+/// the smoothed problem Σ wᵢ √(|uᵢ|² + ε²) is solved by Newton's method as ε shrinks.
+fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], best_anchor: Slip) -> Slip {
+    let slip = if r.len() == 3 { force_triangle(r, d, w) } else { None }.unwrap_or_else(|| smoothed(r, d, w));
+    if slip.dissipation <= best_anchor.dissipation { slip } else { best_anchor }
+}
+
+fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<Slip> {
+    let cos12 = (w[2] * w[2] - w[0] * w[0] - w[1] * w[1]) / (2.0 * w[0] * w[1]);
+    if !(cos12 > -1.0 && cos12 < 1.0) {
+        return None;
+    }
+    let sin12 = (1.0 - cos12 * cos12).sqrt();
+    let mut best: Option<Slip> = None;
+    for side in [1.0, -1.0] {
+        let e0 = Vector2::new(1.0, 0.0);
+        let e1 = Vector2::new(cos12, side * sin12);
+        let e2 = -(e0 * w[0] + e1 * w[1]) / w[2];
+        let e = [e0, e1, e2];
+        let (mut a, mut b) = (0.0, 0.0);
+        for i in 0..3 {
+            a += w[i] * r[i].perp(&e[i]);
+            b += w[i] * r[i].dot(&e[i]);
         }
-        let lever = r.iter().map(|v| v.norm()).fold(1.0, f64::max);
-        if Vector3::new(grad.x, grad.y, grad.z / lever).norm() <= 1e-13 * wsum {
-            break;
-        }
-        let step = (hess + Matrix3::identity() * 1e-18 * wsum / scale).try_inverse().map(|h| -(h * grad)).unwrap_or(-grad);
-        let f0 = f(&x);
-        let mut t = 1.0;
-        while f(&(x + step * t)) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-10 {
-            t *= 0.5;
-        }
-        if t <= 1e-10 {
-            break;
-        }
-        x += step * t;
-        // Converged when the move is at rounding level of the solution.
-        if Vector3::new(step.x, step.y, step.z * lever).norm() * t <= 1e-15 * (scale + x.xy().norm() + x.z.abs() * lever) {
-            break;
+        let theta0 = (-a).atan2(b);
+        for theta in [theta0, theta0 + std::f64::consts::PI] {
+            let (st, ct) = theta.sin_cos();
+            let turn = |v: Vector2<f64>| Vector2::new(ct * v.x - st * v.y, st * v.x + ct * v.y);
+            let mut m = nalgebra::Matrix6::zeros();
+            let mut rhs = nalgebra::Vector6::zeros();
+            for i in 0..3 {
+                let u = turn(e[i]);
+                let pr = perp(r[i]);
+                for (row, k) in [(2 * i, 0), (2 * i + 1, 1)] {
+                    m[(row, k)] = 1.0;
+                    m[(row, 2)] = pr[k];
+                    m[(row, 3 + i)] = -u[k];
+                    rhs[row] = -d[i][k];
+                }
+            }
+            let Some(x) = m.lu().solve(&rhs) else { continue };
+            if x[3] > 0.0 && x[4] > 0.0 && x[5] > 0.0 {
+                let (dt, dphi) = (Vector2::new(x[0], x[1]), x[2]);
+                let slip = Slip { dt, dphi, anchor: None, dissipation: dissipation(r, d, w, dt, dphi) };
+                if best.as_ref().is_none_or(|s| slip.dissipation < s.dissipation) {
+                    best = Some(slip);
+                }
+            }
         }
     }
-    let slip = Slip { dt: x.xy(), dphi: x.z, anchor: None, dissipation: f(&x) };
-    if slip.dissipation <= start.dissipation { slip } else { start }
+    best
+}
+
+/// Σ wᵢ √(|uᵢ|² + ε²) by Newton with backtracking, ε from the motions' size down to rounding.
+fn smoothed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
+    let n = r.len();
+    let scale = d.iter().map(|v| v.norm()).fold(0.0, f64::max).max(1e-300);
+    let smooth = |x: &Vector3<f64>, eps: f64| {
+        (0..n).map(|i| w[i] * (motion(r[i], d[i], x.xy(), x.z).norm_squared() + eps * eps).sqrt()).sum::<f64>()
+    };
+    let mut x = Vector3::zeros();
+    let mut eps = scale;
+    while eps > 1e-13 * scale {
+        for _ in 0..50 {
+            let mut grad = Vector3::zeros();
+            let mut hess = Matrix3::zeros();
+            for i in 0..n {
+                let u = motion(r[i], d[i], x.xy(), x.z);
+                let s = (u.norm_squared() + eps * eps).sqrt();
+                let c = [Vector2::new(1.0, 0.0), Vector2::new(0.0, 1.0), perp(r[i])];
+                let au = Vector3::new(c[0].dot(&u), c[1].dot(&u), c[2].dot(&u));
+                let ata = Matrix3::from_fn(|a, b| c[a].dot(&c[b]));
+                grad += au * (w[i] / s);
+                hess += (ata / s - au * au.transpose() / (s * s * s)) * w[i];
+            }
+            let Some(step) = hess.try_inverse().map(|h| -(h * grad)) else { break };
+            let f0 = smooth(&x, eps);
+            let mut t = 1.0;
+            while smooth(&(x + step * t), eps) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-12 {
+                t *= 0.5;
+            }
+            x += step * t;
+            if (step * t).xy().norm() + (step.z * t).abs() * r.iter().map(|v| v.norm()).fold(1.0, f64::max) <= 1e-14 * scale {
+                break;
+            }
+        }
+        eps *= 0.1;
+    }
+    Slip { dt: x.xy(), dphi: x.z, anchor: None, dissipation: dissipation(r, d, w, x.xy(), x.z) }
 }
 
 /// Reference solver: the same problem as a second-order cone program for Clarabel,
@@ -271,14 +316,16 @@ pub fn min_dissipation_clarabel(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64
     q.extend_from_slice(w);
     let mut rows: Vec<Vec<f64>> = Vec::with_capacity(3 * n);
     let mut b = Vec::with_capacity(3 * n);
+    let lever = r.iter().map(|v| v.norm()).fold(0.0, f64::max).max(1e-300);
     for i in 0..n {
         let mut rs = vec![0.0; m];
         rs[3 + i] = -1.0;
         rows.push(rs);
         b.push(0.0);
-        rows.push(vec![-1.0, 0.0, r[i].y].into_iter().chain(std::iter::repeat_n(0.0, n)).collect());
+        // The rotation variable is Δφ·lever, a length like the others, for conditioning.
+        rows.push(vec![-1.0, 0.0, r[i].y / lever].into_iter().chain(std::iter::repeat_n(0.0, n)).collect());
         b.push(d[i].x);
-        rows.push(vec![0.0, -1.0, -r[i].x].into_iter().chain(std::iter::repeat_n(0.0, n)).collect());
+        rows.push(vec![0.0, -1.0, -r[i].x / lever].into_iter().chain(std::iter::repeat_n(0.0, n)).collect());
         b.push(d[i].y);
     }
     let a = CscMatrix::from(rows.iter().map(|r| r.iter()));
@@ -297,9 +344,35 @@ pub fn min_dissipation_clarabel(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64
         return None;
     }
     let x = &solver.solution.x;
-    let (dt, dphi) = (Vector2::new(x[0], x[1]), x[2]);
+    let (dt, dphi) = (Vector2::new(x[0], x[1]), x[2] / lever);
     let residual = |i: usize| motion(r[i], d[i], dt, dphi).norm();
     let k = (0..n).min_by(|&a, &b| residual(a).total_cmp(&residual(b)))?;
     let anchor = (residual(k) <= stick_tol).then_some(k);
     Some(Slip { dt, dphi, anchor, dissipation: dissipation(r, d, w, dt, dphi) })
+}
+
+#[cfg(test)]
+mod regression {
+    use super::*;
+
+    /// A step where every anchor's reaction exceeds its friction, beside a kink of a heavy
+    /// contact: a plain Newton start there stalls at the kink. Found by the mirror test.
+    #[test]
+    fn no_stick_beside_a_heavy_kink() {
+        let r = [Vector2::new(-28.9166520872813, -85.79808338212733), Vector2::new(40.19649422878024, 80.73558199683089), Vector2::new(-43.50085514142364, 80.82402748179882)];
+        let d = [Vector2::new(-0.015714772048546877, -0.04072422583200819), Vector2::new(0.05435696306503246, 0.22835501886493148), Vector2::new(0.053876977727952635, 0.019867221226036236)];
+        let w = [8.065029509308204, 7.271578223517664, 1.299662823206458];
+        for k in 0..3 {
+            let (_, reaction) = stick_at(k, &r, &d, &w);
+            assert!(reaction.norm() > w[k]);
+        }
+        let fast = min_dissipation(&r, &d, &w);
+        let reference = min_dissipation_clarabel(&r, &d, &w, 1e-7).unwrap();
+        assert_eq!(fast.anchor, None);
+        assert_eq!(reference.anchor, None);
+        assert!((fast.dissipation - reference.dissipation).abs() < 1e-12 * reference.dissipation);
+        // The smoothed fallback (used for four or more contacts) reaches the same minimum.
+        let smooth = smoothed(&r, &d, &w);
+        assert!((smooth.dissipation - reference.dissipation).abs() < 1e-10 * reference.dissipation);
+    }
 }

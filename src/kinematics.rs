@@ -41,7 +41,7 @@ pub fn fold_angles(sheet: &FlatSheet, beta: f64) -> FoldAngles {
     let (s3, c3) = t3.sin_cos();
     let (s4, c4) = t4.sin_cos();
     let (sb, cb) = beta.sin_cos();
-    let rho_a = -acos_clamped((c4 * c1 - c2 * c3 - s2 * s3 * cb) / (s4 * s1));
+    let rho_a = -acos_clamped(cos_rho_a(sheet, cb));
     // ρ_D is ρ_B under the mirror substitution θ1↔θ4, θ2↔θ3.
     let a_b = -s1 * (s2 * c3 - c2 * s3 * cb);
     let b_b = s1 * s3 * sb;
@@ -52,6 +52,17 @@ pub fn fold_angles(sheet: &FlatSheet, beta: f64) -> FoldAngles {
     let c_d = c1 - c4 * (c3 * c2 + s3 * s2 * cb);
     let rho_d = wrap(b_d.atan2(a_d) + acos_clamped(c_d / a_d.hypot(b_d)));
     FoldAngles { rho: [rho_a, rho_b, PI - beta, rho_d] }
+}
+
+fn cos_rho_a(sheet: &FlatSheet, cos_beta: f64) -> f64 {
+    let [t1, t2, t3, t4] = sheet.theta;
+    (t4.cos() * t1.cos() - t2.cos() * t3.cos() - t2.sin() * t3.sin() * cos_beta) / (t4.sin() * t1.sin())
+}
+
+/// Whether the vertex can fold to β at all: past the limit the diagonal B–D is shorter than
+/// |θ1 − θ4| and P1 and P4 would have to pass through each other (ρ_A beyond −180°).
+pub fn reachable(sheet: &FlatSheet, beta: f64) -> bool {
+    cos_rho_a(sheet, beta.cos()) >= -1.0
 }
 
 /// Rodrigues rotation about the flat unit axis `k` (z = 0) by `angle`.

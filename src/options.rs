@@ -34,8 +34,11 @@ pub struct AnalysisOptions {
     pub straight_kappa_per_mm: f64,
     /// Two straight runs whose chord directions differ by more than this are two modes.
     pub straight_direction_tol_deg: f64,
-    /// Consecutive deflation steps with no sticking contact that make the "no anchor" failure.
-    pub no_anchor_steps: usize,
+    /// The "no anchor" failure: more than this fraction of the slow unfold's steps have no
+    /// sticking contact. (Near flat the COM sits on the sheet's diagonal and two contacts carry
+    /// nearly all the weight, so short anchor-less stretches are common; "persists" is read
+    /// as "for most of the unfold".)
+    pub no_anchor_max_fraction: f64,
     /// A design crawls if its deflation path is at least this long (mm).
     pub crawl_min_length_mm: f64,
 }
@@ -46,7 +49,7 @@ impl Default for AnalysisOptions {
             beta_min_deg: 120.0,
             straight_kappa_per_mm: 5e-3,
             straight_direction_tol_deg: 5.0,
-            no_anchor_steps: 4,
+            no_anchor_max_fraction: 0.5,
             crawl_min_length_mm: 1.0,
         }
     }
@@ -125,8 +128,8 @@ impl ModelOptions {
                 return err(field, format!("must be a finite number ≥ 0 (got {v})"));
             }
         }
-        if a.no_anchor_steps == 0 {
-            return err("analysis.no_anchor_steps", "must be ≥ 1".into());
+        if !(a.no_anchor_max_fraction.is_finite() && (0.0..=1.0).contains(&a.no_anchor_max_fraction)) {
+            return err("analysis.no_anchor_max_fraction", format!("must lie in [0, 1] (got {})", a.no_anchor_max_fraction));
         }
         Ok(())
     }

@@ -1,7 +1,7 @@
 //! The JSON documents the interfaces print and serve (degrees and mm), and strict parsing of
 //! the ones they read. Shared by the CLI and, later, the HTTP API.
 
-use crate::crawl::{Anchor, CycleResult, FailureAt, Phase, Run, Step};
+use crate::crawl::{Anchor, CycleResult, FailureAt, Phase, Run, Step, beta_deg};
 use crate::geometry::{Design, PointId};
 use crate::options::ModelOptions;
 use serde::de::DeserializeOwned;
@@ -108,7 +108,7 @@ impl From<&Step> for StepOut {
     fn from(s: &Step) -> Self {
         StepOut {
             phase: s.phase,
-            beta: deg(s.beta),
+            beta: beta_deg(s.beta),
             pose: PoseOut { x: s.pose.x, y: s.pose.y, heading_deg: deg(s.pose.phi) },
             com: [s.com.x, s.com.y],
             contacts: s
@@ -140,7 +140,7 @@ pub struct FailureOut {
 
 impl From<&FailureAt> for FailureOut {
     fn from(f: &FailureAt) -> Self {
-        FailureOut { failure: f.failure.name(), beta: deg(f.beta), segment: f.segment, cycle: f.cycle }
+        FailureOut { failure: f.failure.name(), beta: beta_deg(f.beta), segment: f.segment, cycle: f.cycle }
     }
 }
 
@@ -172,8 +172,8 @@ impl<'a> SimulationOut<'a> {
             cycles: run.cycles.iter().map(CycleOut::from).collect(),
             summary: SummaryOut {
                 cycles: run.cycles.len(),
-                distance_mm: run.cycles.iter().map(|c| c.step_mm).sum(),
-                net_turn_deg: deg(run.cycles.iter().map(|c| c.turn).sum()),
+                distance_mm: run.cycles.iter().fold(0.0, |acc, c| acc + c.step_mm),
+                net_turn_deg: deg(run.cycles.iter().fold(0.0, |acc, c| acc + c.turn)),
             },
             failure: run.failure.as_ref().map(FailureOut::from),
             steps: with_steps.then(|| run.steps.iter().map(StepOut::from).collect()),

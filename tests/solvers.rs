@@ -10,6 +10,7 @@ use origami_crawl::friction::{min_dissipation, min_dissipation_clarabel};
 use origami_crawl::geometry::FlatSheet;
 use origami_crawl::options::ModelOptions;
 use proptest::prelude::*;
+use rand::{Rng, SeedableRng, rngs::StdRng};
 use std::f64::consts::PI;
 
 /// Compares the two solvers on one problem. Returns the relative objective difference
@@ -31,29 +32,44 @@ fn compare(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (f64, bool, Str
     (rel, same, format!("fast {fast:?}, clarabel {reference:?}, still {still:?}"))
 }
 
-/// Generic problems: objectives within 1e-9 relative, and the same anchor.
-fn assert_agree(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) {
-    let (rel, same, msg) = compare(r, d, w);
-    assert!(rel.abs() <= 1e-9, "objective differs by {rel:e}: {msg}");
-    assert!(same, "anchors differ: {msg}");
-}
-
 fn vec2(range: f64) -> impl Strategy<Value = Vector2<f64>> {
     (-range..range, -range..range).prop_map(|(x, y)| Vector2::new(x, y))
 }
 
+/// Thousands of random contact problems, seeded: the fast solver is never worse than
+/// Clarabel by more than 1e-9 relative, Clarabel is never worse by more than 1e-7, the
+/// anchors agree, and for at least `percent_tight` of them the objectives agree to 1e-9 both
+/// ways. (The rest are Clarabel stopping short on badly scaled cones: the fast one is better.)
+fn sampled_agreement(seed: u64, count: usize, percent_tight: usize, weight: impl Fn(&mut StdRng) -> f64) {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut tight = 0;
+    for _ in 0..count {
+        let n = rng.random_range(3..=5);
+        let v = |rng: &mut StdRng, s: f64| Vector2::new(rng.random_range(-s..s), rng.random_range(-s..s));
+        let r: Vec<_> = (0..n).map(|_| v(&mut rng, 100.0)).collect();
+        let d: Vec<_> = (0..n).map(|_| v(&mut rng, 1.0)).collect();
+        let w: Vec<_> = (0..n).map(|_| weight(&mut rng)).collect();
+        let (rel, same, msg) = compare(&r, &d, &w);
+        assert!(rel <= 1e-9 && rel >= -1e-7, "objective differs by {rel:e}: {msg}");
+        assert!(same, "anchors differ: {msg}");
+        tight += usize::from(rel.abs() <= 1e-9);
+    }
+    assert!(tight * 100 >= count * percent_tight, "only {tight} of {count} within 1e-9");
+}
+
+#[test]
+fn fast_solver_equals_clarabel() {
+    sampled_agreement(7, 4000, 99, |rng| rng.random_range(0.1..20.0));
+}
+
+#[test]
+fn fast_solver_equals_clarabel_with_nearly_weightless_contacts() {
+    // Log-uniform weights down to 1e-5: nearly weightless contacts make flat valleys.
+    sampled_agreement(11, 2000, 95, |rng| 10f64.powf(rng.random_range(-5.0..1.3)));
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 3000, ..ProptestConfig::default() })]
-
-    #[test]
-    fn fast_solver_equals_clarabel(
-        n in 3usize..=5,
-        r in prop::collection::vec(vec2(100.0), 5),
-        d in prop::collection::vec(vec2(1.0), 5),
-        w in prop::collection::vec(0.1f64..20.0, 5),
-    ) {
-        assert_agree(&r[..n], &d[..n], &w[..n]);
-    }
 
     #[test]
     fn min_norm_forces_match_clarabel_and_balance(

@@ -13,3 +13,12 @@ pub fn design_iii() -> Design {
 pub fn public_designs() -> [Design; 3] {
     [design_i(), design_ii(), design_iii()]
 }
+
+use proptest::prelude::*;
+
+/// Random valid designs over a wide range (not only the paper's grid).
+pub fn valid_design() -> impl Strategy<Value = Design> {
+    (60.0f64..150.0, 60.0f64..200.0, 15.0f64..170.0, 15.0f64..165.0, 15.0f64..165.0, 0.0f64..360.0, 0.1f64..0.9, 0.1f64..0.9)
+        .prop_map(|(b, h, t1, t2, t3, tv, fx, fy)| Design { b, h, theta1: t1, theta2: t2, theta3: t3, theta_v: tv, x_v: fx * b, y_v: fy * h })
+        .prop_filter("valid design", |d| d.validate().is_ok() && d.theta4() > 10.0)
+}

@@ -1,0 +1,60 @@
+//! Closed-form kinematics: closure of the rotation chain and agreement with a direct
+//! spherical solve, over random valid designs and β.
+
+mod common;
+
+use origami_crawl::geometry::{FlatSheet, PointId};
+use origami_crawl::kinematics::{FoldedShape, MassModel, fold_angles, fold_angles_spherical, panel_rotations, reachable, rotation, wrap};
+use proptest::prelude::*;
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn closure_and_spherical_solve(design in common::valid_design(), beta_deg in 60.0f64..179.9) {
+        let sheet = FlatSheet::new(&design).unwrap();
+        let beta = beta_deg.to_radians();
+        // Past the lock-up angle no configuration exists; margin for the double root there.
+        prop_assume!(reachable(&sheet, beta - 0.5f64.to_radians()));
+        let f = fold_angles(&sheet, beta);
+        let r = panel_rotations(&sheet, &f);
+        // R_P4 · Rot(A, ρ_A) = R_P1.
+        let closure = (r[3] * rotation(sheet.crease_dir[0].push(0.0), f.rho[0]) - r[0]).norm();
+        prop_assert!(closure < 1e-9, "closure error {closure}");
+        let g = fold_angles_spherical(&sheet, beta);
+        for i in 0..4 {
+            let diff = wrap(f.rho[i] - g.rho[i]).abs().to_degrees();
+            prop_assert!(diff < 1e-7, "crease {i}: closed form {f:?} vs spherical {g:?}");
+        }
+        // The mountain branch: A, B, D fold the other way from the valley C.
+        prop_assert!(f.rho[2] > 0.0);
+    }
+
+    #[test]
+    fn folding_preserves_every_length_within_a_panel(design in common::valid_design(), beta_deg in 100.0f64..179.9) {
+        let sheet = FlatSheet::new(&design).unwrap();
+        prop_assume!(reachable(&sheet, beta_deg.to_radians()));
+        let mass = MassModel::new(&sheet, 3e-4, 0.0, 0.5);
+        let shape = FoldedShape::new(&sheet, &mass, beta_deg.to_radians());
+        for panel in &sheet.panels {
+            for &a in &panel.polygon {
+                for &b in &panel.polygon {
+                    let flat = (sheet.point(a) - sheet.point(b)).norm();
+                    let folded = (shape.point(a) - shape.point(b)).norm();
+                    prop_assert!((flat - folded).abs() < 1e-9, "{a}–{b}: {flat} vs {folded}");
+                }
+            }
+        }
+        // Mass is conserved and the COM is the area-weighted mean of panel centroids.
+        let com = (0..4).map(|i| shape.panel_centroid[i] * sheet.panels[i].area).sum::<nalgebra::Vector3<f64>>() / sheet.area;
+        prop_assert!((com - shape.com).norm() < 1e-9);
+        prop_assert!(shape.point(PointId::V).norm() == 0.0);
+    }
+}
+
+#[test]
+fn flat_at_180() {
+    let sheet = FlatSheet::new(&common::design_iii()).unwrap();
+    let f = fold_angles(&sheet, std::f64::consts::PI);
+    assert_eq!(f.rho, [0.0; 4]);
+}

@@ -1,0 +1,126 @@
+//! Invariants of every step: force and moment balance, non-negative normal forces, the slow
+//! step's motion minimising dissipation, and the anchor staying put.
+
+mod common;
+
+use nalgebra::Vector2;
+use origami_crawl::crawl::{Anchor, Crawler, Phase, ramp};
+use origami_crawl::friction::{self, min_dissipation};
+use origami_crawl::geometry::FlatSheet;
+use origami_crawl::options::{G_MN_PER_G, ModelOptions};
+use proptest::prelude::*;
+use std::f64::consts::PI;
+
+/// Runs 180° → 125° (fast) → 180° (slow) and checks every step's statics.
+fn check_statics(crawler: &mut Crawler, options: &ModelOptions) -> Result<usize, TestCaseError> {
+    let weight = crawler.mass.total * G_MN_PER_G;
+    let step = options.step_deg.to_radians();
+    let mut checked = 0;
+    for (phase, to) in [(Phase::Inflate, 125f64.to_radians()), (Phase::Deflate, PI - step)] {
+        for b in ramp(crawler.beta(), to, step) {
+            let Ok(s) = crawler.step(b, phase) else { return Ok(checked) };
+            let q = &crawler.support.q;
+            let com = crawler.support.com;
+            let total: f64 = s.normal.iter().sum();
+            prop_assert!((total - weight).abs() < 1e-9 * weight, "ΣN = {total}, W = {weight}");
+            let moment: Vector2<f64> = (0..9).map(|i| (q[i] - com) * s.normal[i]).sum();
+            prop_assert!(moment.norm() < 1e-8 * weight * 100.0, "moment {moment}");
+            prop_assert!(s.normal.iter().all(|&n| n >= 0.0));
+            for p in s.facet.iter() {
+                prop_assert!(s.mu[p.index()] > 0.0);
+            }
+            checked += 1;
+        }
+    }
+    Ok(checked)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn force_and_moment_balance_on_every_step(design in common::valid_design()) {
+        let options = ModelOptions::default();
+        let sheet = FlatSheet::new(&design).unwrap();
+        let mut crawler = Crawler::new(&sheet, &options);
+        check_statics(&mut crawler, &options)?;
+    }
+
+    #[test]
+    fn slow_step_minimises_dissipation(design in common::valid_design(), trial in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)) {
+        // No rigid motion near the solver's does better: the step's motion is the minimum.
+        let options = ModelOptions::default();
+        let sheet = FlatSheet::new(&design).unwrap();
+        let mut crawler = Crawler::new(&sheet, &options);
+        let step = options.step_deg.to_radians();
+        for b in ramp(PI, 150f64.to_radians(), step) {
+            if crawler.step(b, Phase::Fold).is_err() {
+                return Ok(());
+            }
+        }
+        let Ok((_, support, s)) = crawler.preview(crawler.beta() + step, Phase::Deflate) else { return Ok(()) };
+        prop_assume!(support.facet.points == crawler.support.facet.points);
+        let p = crawler.slip_problem(&support, &s, &crawler.pose);
+        let (r, d, w) = (&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
+        let best = min_dissipation(r, d, w);
+        let cost = |dt: Vector2<f64>, dphi: f64| (0..r.len()).map(|i| w[i] * (dt + Vector2::new(-r[i].y, r[i].x) * dphi + d[i]).norm()).sum::<f64>();
+        let scale = d.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        for size in [1e-1, 1e-3, 1e-5] {
+            let (dx, dy, dp) = (trial.0 * scale * size, trial.1 * scale * size, trial.2 * scale * size / sheet.scale());
+            let other = cost(best.dt + Vector2::new(dx, dy), best.dphi + dp);
+            prop_assert!(other >= best.dissipation * (1.0 - 1e-12), "{other} < {}", best.dissipation);
+        }
+        // Dissipation is never negative and never more than holding the sheet still would cost.
+        prop_assert!(best.dissipation >= 0.0);
+        prop_assert!(best.dissipation <= cost(Vector2::zeros(), 0.0) * (1.0 + 1e-12));
+    }
+}
+
+#[test]
+fn anchors_stay_put_and_max_friction_rule_anchors_the_heaviest() {
+    for rule in [friction::AnchorRule::MinDissipation, friction::AnchorRule::MaxFriction] {
+        let options = ModelOptions { anchor_rule: rule, ..ModelOptions::default() };
+        for design in common::public_designs() {
+            let sheet = FlatSheet::new(&design).unwrap();
+            let mut crawler = Crawler::new(&sheet, &options);
+            let step = options.step_deg.to_radians();
+            for b in ramp(PI, 120f64.to_radians(), step) {
+                crawler.step(b, Phase::Inflate).unwrap();
+            }
+            let mut anchored = 0;
+            for b in ramp(crawler.beta(), PI - step, step) {
+                let before = crawler.clone();
+                let s = crawler.step(b, Phase::Deflate).unwrap();
+                if let Anchor::Point(p) = s.anchor {
+                    let moved = (crawler.world(p) - before.world(p)).norm();
+                    assert!(moved < 1e-9, "{rule:?}: anchor {p} moved {moved} mm");
+                    if rule == friction::AnchorRule::MaxFriction {
+                        let heaviest = s.facet.iter().max_by(|a, b| (s.mu[a.index()] * s.normal[a.index()]).total_cmp(&(s.mu[b.index()] * s.normal[b.index()]))).unwrap();
+                        assert_eq!(p, heaviest);
+                    }
+                    anchored += 1;
+                }
+            }
+            assert!(anchored > 0);
+        }
+    }
+}
+
+#[test]
+fn a_quasi_static_cycle_is_reversible_for_a_symmetric_design() {
+    // Treating the fast fold as slow too, Design II (mirror-symmetric) comes back to where it
+    // started: dissipation-minimising motion without the inertial rule's asymmetry is
+    // reversible for it. Its ordinary cycle, in contrast, moves it forwards.
+    let design = common::design_ii();
+    let sheet = FlatSheet::new(&design).unwrap();
+    let schedule = origami_crawl::crawl::Schedule {
+        segments: vec![origami_crawl::crawl::Segment { beta_min: 140.0, beta_max: 170.0, cycles: 3 }],
+    };
+    let slow = ModelOptions { inflation: origami_crawl::options::InflationRule::QuasiStatic, ..ModelOptions::default() };
+    let run = origami_crawl::crawl::run_schedule(&sheet, &slow, &schedule, Default::default(), false);
+    for c in &run.cycles {
+        assert!(c.step_mm < 1e-6, "moved {} mm", c.step_mm);
+    }
+    let run = origami_crawl::crawl::run_schedule(&sheet, &ModelOptions::default(), &schedule, Default::default(), false);
+    assert!(run.cycles.iter().all(|c| c.step_mm > 1.0));
+}
