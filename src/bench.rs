@@ -46,6 +46,8 @@ pub struct BenchReport {
     pub mean_grid_design_us: f64,
     /// Median time of one 0.5° slow (quasi-static) step.
     pub median_quasi_static_step_us: f64,
+    /// Median time of one 0.5° fast (inflation) step.
+    pub median_inflation_step_us: f64,
     /// Baseline in the same process: the closed-form fold alone (angles, rotations, 9 points, COM).
     pub median_fold_only_step_us: f64,
     pub step_over_fold_ratio: f64,
@@ -68,7 +70,7 @@ fn median(v: &mut [f64]) -> f64 {
 pub fn run(designs: usize, seed: u64) -> BenchReport {
     let options = ModelOptions::default();
     let mut rng = StdRng::seed_from_u64(seed);
-    let (mut analysis_us, mut all_us, mut qs_us, mut fold_us) = (vec![], vec![], vec![], vec![]);
+    let (mut analysis_us, mut all_us, mut qs_us, mut fold_us, mut inflation_us) = (vec![], vec![], vec![], vec![], vec![]);
     let mut problems: Vec<(Vec<Vector2<f64>>, Vec<Vector2<f64>>, Vec<f64>)> = vec![];
     let mut valid_shape = 0;
     for _ in 0..designs {
@@ -87,12 +89,15 @@ pub fn run(designs: usize, seed: u64) -> BenchReport {
             continue;
         }
         analysis_us.push(us);
-        // Slow steps alone: fold fast to 120°, then time the unfold.
+        // Fast steps alone (the fold to 120°), then slow steps alone (the unfold).
         let mut c = Crawler::new(&sheet, &options);
         let step = options.step_deg.to_radians();
-        for b in ramp(PI, 120f64.to_radians(), step) {
-            c.step(b, Phase::Inflate).ok();
+        let fast: Vec<f64> = ramp(PI, 120f64.to_radians(), step).collect();
+        let t1 = Instant::now();
+        for &b in &fast {
+            let _ = std::hint::black_box(c.step(b, Phase::Inflate));
         }
+        inflation_us.push(t1.elapsed().as_secs_f64() * 1e6 / fast.len() as f64);
         let betas: Vec<f64> = ramp(c.beta(), PI - step, step).collect();
         let t1 = Instant::now();
         for &b in &betas {
@@ -132,6 +137,7 @@ pub fn run(designs: usize, seed: u64) -> BenchReport {
         median_analysis_us: median(&mut analysis_us),
         mean_grid_design_us: mean_all,
         median_quasi_static_step_us: qs,
+        median_inflation_step_us: median(&mut inflation_us),
         median_fold_only_step_us: fold,
         step_over_fold_ratio: qs / fold,
         median_fast_solver_ns: fast,

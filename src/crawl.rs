@@ -27,7 +27,13 @@ fn rot2(phi: f64) -> Matrix2<f64> {
 
 impl Pose {
     pub fn apply(&self, q: Vector2<f64>) -> Vector2<f64> {
-        rot2(self.phi) * q + Vector2::new(self.x, self.y)
+        rot2(self.phi) * q + self.translation()
+    }
+    pub fn rotation(&self) -> Matrix2<f64> {
+        rot2(self.phi)
+    }
+    pub fn translation(&self) -> Vector2<f64> {
+        Vector2::new(self.x, self.y)
     }
     /// `self ∘ other`: first `other`, then `self`.
     pub fn compose(&self, other: &Pose) -> Pose {
@@ -149,6 +155,8 @@ pub struct Crawler<'a> {
     pub pose: Pose,
     weight: f64,
     tol: f64,
+    /// What held the sheet in the last step (a hint for the next).
+    last_hold: Anchor,
 }
 
 impl<'a> Crawler<'a> {
@@ -166,7 +174,7 @@ impl<'a> Crawler<'a> {
         let pose = start.compose(&Pose::with_rotation_fixing(0.0, corner, Vector2::zeros()));
         let weight = mass.total * G_MN_PER_G;
         let tol = COPLANAR_TOL * sheet.scale();
-        Crawler { sheet, options, mass, shape, support, pose, weight, tol }
+        Crawler { sheet, options, mass, shape, support, pose, weight, tol, last_hold: Anchor::Transition }
     }
 
     pub fn beta(&self) -> f64 {
@@ -197,6 +205,7 @@ impl<'a> Crawler<'a> {
             pose
         };
         step.motion = self.pose.inverse().compose(&pose);
+        self.last_hold = step.anchor;
         step.pose = pose;
         step.com = pose.apply(support.com);
         self.shape = shape;
@@ -273,11 +282,12 @@ impl<'a> Crawler<'a> {
             n: 0,
             reference: self.com(),
         };
+        let (now, before) = (pose.rotation(), self.pose.rotation());
         for id in new.facet.points.iter() {
             let (i, k) = (id.index(), p.n);
-            let x = pose.apply(new.q[i]);
+            let x = now * new.q[i] + pose.translation();
             p.ids[k] = id;
-            p.old[k] = self.pose.apply(self.support.q[i]);
+            p.old[k] = before * self.support.q[i] + self.pose.translation();
             p.r[k] = x - p.reference;
             p.d[k] = x - p.old[k];
             p.w[k] = step.mu[i] * step.normal[i];
@@ -292,10 +302,17 @@ impl<'a> Crawler<'a> {
     /// ground frame's own turning.
     fn slip(&self, new: &Support, step: &Step, rule: AnchorRule) -> (Pose, Anchor) {
         let (mut pose, mut anchor) = (self.pose, Anchor::Slipping);
+        // The outcome usually carries over from the last step, and from pass to pass.
+        let mut hint = match self.last_hold {
+            Anchor::Point(a) => new.facet.points.iter().position(|p| p == a).map(Some),
+            Anchor::Slipping => Some(None),
+            _ => None,
+        };
         for _ in 0..6 {
             let p = self.slip_problem(new, step, &pose);
             let n = p.n;
-            let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n]);
+            let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], hint);
+            hint = Some(slip.anchor);
             let phi = pose.phi + slip.dphi;
             pose = match slip.anchor {
                 Some(k) => {
@@ -392,7 +409,7 @@ impl<'a> Crawler<'a> {
             }
             let correction = l / inertia;
             dphi -= correction;
-            if correction.abs() < 1e-15 {
+            if correction.abs() < 1e-12 {
                 break;
             }
         }

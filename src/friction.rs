@@ -111,9 +111,10 @@ fn dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector2<f6
 
 /// The step's motion under `rule`. `r`: contact positions relative to any reference point;
 /// `d`: their shape-change displacements; `w`: μN. All slices the same length (≥ 1).
-pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
+/// `hint`: the likely outcome (Some(anchor index) or None for no-stick), checked first.
+pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
     match rule {
-        AnchorRule::MinDissipation => min_dissipation(r, d, w),
+        AnchorRule::MinDissipation => min_dissipation_hinted(r, d, w, hint),
         AnchorRule::MaxFriction => {
             let k = (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])).unwrap_or(0);
             stick_at(k, r, d, w).0
@@ -125,28 +126,49 @@ pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &
 /// problem in Δφ, accepted when the anchor's reaction fits in its friction cone; if none fits,
 /// the smooth no-stick problem by Newton's method.
 pub fn min_dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
+    min_dissipation_hinted(r, d, w, None)
+}
+
+/// [`min_dissipation`], first testing the outcome `hint` against the optimality conditions
+/// (both are exact certificates, so a confirmed hint is the answer).
+pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
     let n = r.len();
+    match hint {
+        Some(Some(k)) if k < n => {
+            let (slip, holds) = stick_at(k, r, d, w);
+            if holds {
+                return slip;
+            }
+        }
+        Some(None) if n == 3 => {
+            if let Some(slip) = force_triangle(r, d, w) {
+                return slip;
+            }
+        }
+        _ => {}
+    }
     let mut order = [0usize; 16];
     for (i, o) in order.iter_mut().enumerate().take(n) {
         *o = i;
     }
     order[..n].sort_by(|&a, &b| w[b].total_cmp(&w[a]));
-    let mut best: Option<(Slip, Vector2<f64>)> = None;
+    let mut best: Option<Slip> = None;
     for &k in &order[..n] {
-        let (slip, reaction) = stick_at(k, r, d, w);
-        if reaction.norm() <= w[k] * (1.0 + 1e-12) {
+        let (slip, holds) = stick_at(k, r, d, w);
+        if holds {
             return slip;
         }
-        if best.as_ref().is_none_or(|b| slip.dissipation < b.0.dissipation) {
-            best = Some((slip, reaction));
+        if best.as_ref().is_none_or(|b| slip.dissipation < b.dissipation) {
+            best = Some(slip);
         }
     }
-    no_stick(r, d, w, best.expect("at least one contact").0)
+    no_stick(r, d, w, best.expect("at least one contact"))
 }
 
 /// Contact k sticks: Δt = −δₖ − Δφ·J rₖ, and Δφ minimises the others' dissipation. Returns the
-/// motion and the friction force the others exert, which the anchor must hold (|·| ≤ wₖ).
-fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Slip, Vector2<f64>) {
+/// motion and whether it is optimal: whether the anchor can hold the others' friction
+/// (|F| ≤ wₖ), shared with a second contact where one is left still too.
+fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Slip, bool) {
     let n = r.len();
     let a = |i: usize| perp(r[i] - r[k]);
     let b = |i: usize| d[i] - d[k];
@@ -197,23 +219,62 @@ fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Sli
         s
     };
     let dt = -d[k] - perp(r[k]) * s;
-    let mut reaction = Vector2::zeros();
+    let slip = Slip { dt, dphi: s, anchor: Some(k), dissipation: dissipation(r, d, w, dt, s) };
+    // The slipping contacts' friction, which the anchor (and any contact left still with it)
+    // must hold: force F and moment M about the origin of r.
+    let still_tol = 1e-9 * d.iter().map(|v| v.norm()).fold(0.0, f64::max) + 1e-300;
+    let (mut force, mut moment) = (Vector2::zeros(), 0.0);
+    let mut still = None;
+    let mut n_still = 0;
     for i in others() {
         let u = motion(r[i], d[i], dt, s);
         let un = u.norm();
-        if un > 1e-300 {
-            reaction += u * (w[i] / un);
+        if un <= still_tol {
+            still = Some(i);
+            n_still += 1;
+        } else {
+            let f = u * (w[i] / un);
+            force += f;
+            moment += r[i].perp(&f);
         }
     }
-    let slip = Slip { dt, dphi: s, anchor: Some(k), dissipation: dissipation(r, d, w, dt, s) };
-    (slip, reaction)
+    let holds = match (n_still, still) {
+        (0, _) => force.norm() <= w[k] * (1.0 + 1e-12),
+        (1, Some(j)) => pair_holds(r[k], r[j], w[k], w[j], force, moment),
+        // Three or more contacts still: the sheet as a whole does not move.
+        _ => true,
+    };
+    (slip, holds)
+}
+
+/// Two still contacts k and j share the load (F, M): Rₖ + Rⱼ = F, rₖ×Rₖ + rⱼ×Rⱼ = M. The
+/// component along the line jk is indeterminate (a rigid bar), so they hold if some split
+/// keeps |Rₖ| ≤ wₖ and |Rⱼ| ≤ wⱼ.
+fn pair_holds(rk: Vector2<f64>, rj: Vector2<f64>, wk: f64, wj: f64, force: Vector2<f64>, moment: f64) -> bool {
+    let bar = rj - rk;
+    let len = bar.norm();
+    if len <= 1e-300 {
+        return force.norm() <= (wk + wj) * (1.0 + 1e-12);
+    }
+    let e = bar / len;
+    let n = perp(e);
+    // (rₖ − rⱼ) × Rₖ = M − rⱼ × F fixes Rₖ's component across the bar.
+    let p = -(moment - rj.perp(&force)) / len;
+    let slack = 1.0 + 1e-12;
+    let (ak, fn_) = (wk * wk * slack - p * p, force.dot(&n) - p);
+    let aj = wj * wj * slack - fn_ * fn_;
+    if ak < 0.0 || aj < 0.0 {
+        return false;
+    }
+    force.dot(&e).abs() <= ak.sqrt() + aj.sqrt()
 }
 
 /// Every contact slips. At the optimum the friction forces balance, Σ wᵢ ûᵢ = 0, and so do
 /// their moments. With three contacts the first fixes the ûᵢ up to one rotation θ (the force
 /// triangle, either way round), the second fixes θ (A cos θ + B sin θ = 0), and then
 /// Δt + Δφ J rᵢ − λᵢ ûᵢ = −δᵢ is a 6×6 linear system; a root with every λᵢ > 0 satisfies the
-/// optimality conditions, so it is the minimum. Otherwise (more contacts, or no such root)
+/// optimality conditions, so it is the minimum. (Projecting each equation across ûᵢ removes
+/// the λᵢ and leaves 3×3.) Otherwise (more contacts, or no such root)
 /// the smoothed problem Σ wᵢ √(|uᵢ|² + ε²) is solved by Newton's method as ε shrinks.
 fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], best_anchor: Slip) -> Slip {
     let slip = if r.len() == 3 { force_triangle(r, d, w) } else { None }.unwrap_or_else(|| smoothed(r, d, w));
@@ -240,22 +301,17 @@ fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<S
         let theta0 = (-a).atan2(b);
         for theta in [theta0, theta0 + std::f64::consts::PI] {
             let (st, ct) = theta.sin_cos();
-            let turn = |v: Vector2<f64>| Vector2::new(ct * v.x - st * v.y, st * v.x + ct * v.y);
-            let mut m = nalgebra::Matrix6::zeros();
-            let mut rhs = nalgebra::Vector6::zeros();
-            for i in 0..3 {
-                let u = turn(e[i]);
-                let pr = perp(r[i]);
-                for (row, k) in [(2 * i, 0), (2 * i + 1, 1)] {
-                    m[(row, k)] = 1.0;
-                    m[(row, 2)] = pr[k];
-                    m[(row, 3 + i)] = -u[k];
-                    rhs[row] = -d[i][k];
-                }
-            }
-            let Some(x) = m.lu().solve(&rhs) else { continue };
-            if x[3] > 0.0 && x[4] > 0.0 && x[5] > 0.0 {
-                let (dt, dphi) = (Vector2::new(x[0], x[1]), x[2]);
+            // Across each ûᵢ the motion has no component: nᵢ·(Δt + Δφ J rᵢ) = −nᵢ·δᵢ with
+            // nᵢ = J ûᵢ, three equations for (Δt, Δφ); then λᵢ = ûᵢ·uᵢ must be positive.
+            let u: [Vector2<f64>; 3] = std::array::from_fn(|i| Vector2::new(ct * e[i].x - st * e[i].y, st * e[i].x + ct * e[i].y));
+            let m = Matrix3::from_fn(|i, k| {
+                let nrm = perp(u[i]);
+                [nrm.x, nrm.y, nrm.dot(&perp(r[i]))][k]
+            });
+            let rhs = Vector3::new(-perp(u[0]).dot(&d[0]), -perp(u[1]).dot(&d[1]), -perp(u[2]).dot(&d[2]));
+            let Some(x) = m.try_inverse().map(|inv| inv * rhs) else { continue };
+            let (dt, dphi) = (x.xy(), x.z);
+            if (0..3).all(|i| u[i].dot(&motion(r[i], d[i], dt, dphi)) > 0.0) {
                 let slip = Slip { dt, dphi, anchor: None, dissipation: dissipation(r, d, w, dt, dphi) };
                 if best.as_ref().is_none_or(|s| slip.dissipation < s.dissipation) {
                     best = Some(slip);
@@ -363,8 +419,7 @@ mod regression {
         let d = [Vector2::new(-0.015714772048546877, -0.04072422583200819), Vector2::new(0.05435696306503246, 0.22835501886493148), Vector2::new(0.053876977727952635, 0.019867221226036236)];
         let w = [8.065029509308204, 7.271578223517664, 1.299662823206458];
         for k in 0..3 {
-            let (_, reaction) = stick_at(k, &r, &d, &w);
-            assert!(reaction.norm() > w[k]);
+            assert!(!stick_at(k, &r, &d, &w).1);
         }
         let fast = min_dissipation(&r, &d, &w);
         let reference = min_dissipation_clarabel(&r, &d, &w, 1e-7).unwrap();
