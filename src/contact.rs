@@ -7,7 +7,7 @@
 
 use crate::geometry::{FlatSheet, PointId, PointSet};
 use crate::kinematics::FoldedShape;
-use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 
 /// A face of the folded sheet's convex hull: the points on it and its outward normal.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,12 +106,16 @@ pub fn hull_facets(points: &[Vector3<f64>; 9], tol: f64) -> Vec<Facet> {
     facets
 }
 
-/// The minimal rotation taking the body frame's `normal` to −z.
+/// The minimal rotation taking the body frame's unit `normal` to −z (Rodrigues, no trig).
 fn tilt(normal: &Vector3<f64>) -> Matrix3<f64> {
     let down = -Vector3::z();
-    Rotation3::rotation_between(normal, &down)
-        .unwrap_or_else(|| Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
-        .into_inner()
+    let axis = normal.cross(&down);
+    let (sin, cos) = (axis.norm(), normal.dot(&down));
+    if sin < 1e-12 {
+        return if cos > 0.0 { Matrix3::identity() } else { Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)) };
+    }
+    let k = axis / sin;
+    Matrix3::identity() * cos + k.cross_matrix() * sin + k * k.transpose() * (1.0 - cos)
 }
 
 /// The rotation taking the body frame to the ground frame of a facet with outward `normal`:
@@ -129,7 +133,9 @@ pub fn ground_rotation(sheet: &FlatSheet, shape: &FoldedShape, normal: &Vector3<
         s += a.perp(&b);
         c += a.dot(&b);
     }
-    let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), s.atan2(c)).into_inner();
+    let h = s.hypot(c);
+    let (s, c) = if h > 0.0 { (s / h, c / h) } else { (0.0, 1.0) };
+    let turn = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
     turn * t
 }
 

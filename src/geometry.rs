@@ -269,6 +269,8 @@ pub struct FlatSheet {
     pub design: Design,
     /// Sector angles θ1..θ4, radians.
     pub theta: [f64; 4],
+    /// (sin θi, cos θi), for the closed forms.
+    pub theta_sin_cos: [(f64, f64); 4],
     /// Flat unit direction of each crease A..D.
     pub crease_dir: [Vector2<f64>; 4],
     /// Flat position of each point, relative to V, indexed by [`PointId::index`].
@@ -344,7 +346,8 @@ impl FlatSheet {
             }
         });
         let area = panels.iter().map(|p| p.area).sum();
-        Ok(FlatSheet { design: *design, theta, crease_dir, points, panels, point_panels, home_panel, area })
+        let theta_sin_cos = theta.map(f64::sin_cos);
+        Ok(FlatSheet { design: *design, theta, theta_sin_cos, crease_dir, points, panels, point_panels, home_panel, area })
     }
 
     pub fn point(&self, p: PointId) -> Vector2<f64> {

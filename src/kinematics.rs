@@ -35,11 +35,7 @@ pub fn fold_angles(sheet: &FlatSheet, beta: f64) -> FoldAngles {
         // The roots are double at flat; rounding under the square root would give ~1e-8.
         return FoldAngles { rho: [0.0; 4] };
     }
-    let [t1, t2, t3, t4] = sheet.theta;
-    let (s1, c1) = t1.sin_cos();
-    let (s2, c2) = t2.sin_cos();
-    let (s3, c3) = t3.sin_cos();
-    let (s4, c4) = t4.sin_cos();
+    let [(s1, c1), (s2, c2), (s3, c3), (s4, c4)] = sheet.theta_sin_cos;
     let (sb, cb) = beta.sin_cos();
     let rho_a = -acos_clamped(cos_rho_a(sheet, cb));
     // ρ_D is ρ_B under the mirror substitution θ1↔θ4, θ2↔θ3.
@@ -55,8 +51,8 @@ pub fn fold_angles(sheet: &FlatSheet, beta: f64) -> FoldAngles {
 }
 
 fn cos_rho_a(sheet: &FlatSheet, cos_beta: f64) -> f64 {
-    let [t1, t2, t3, t4] = sheet.theta;
-    (t4.cos() * t1.cos() - t2.cos() * t3.cos() - t2.sin() * t3.sin() * cos_beta) / (t4.sin() * t1.sin())
+    let [(s1, c1), (s2, c2), (s3, c3), (s4, c4)] = sheet.theta_sin_cos;
+    (c4 * c1 - c2 * c3 - s2 * s3 * cos_beta) / (s4 * s1)
 }
 
 /// Whether the vertex can fold to β at all: past the limit the diagonal B–D is shorter than
