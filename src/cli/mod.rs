@@ -1,4 +1,8 @@
 //! The command line: thin adapters from files and flags to the library, and back to JSON.
+//! One submodule per group of commands; this file holds the shared parsing and dispatch.
+
+pub mod calibrate;
+pub mod sweep;
 
 use crate::analysis;
 use crate::crawl::{self, Pose, Schedule};
@@ -44,6 +48,14 @@ pub enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Fit the model's open options to measured trajectories.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Analyse every design of a grid in parallel and store the results in SQLite.
+    Sweep(sweep::SweepArgs),
+    /// Join sweep databases (for example shards run on several machines).
+    Merge(sweep::MergeArgs),
+    /// Query a stored sweep; prints JSON lines, one design per line.
+    Query(sweep::QueryArgs),
 }
 
 /// What went wrong, and the exit status it maps to.
@@ -117,6 +129,10 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
             let report = crate::bench::run(designs, seed);
             serde_json::to_writer_pretty(&mut *out, &report).map_err(anyhow::Error::from)?;
         }
+        Command::Calibrate(args) => return calibrate::run(args, out),
+        Command::Sweep(args) => return sweep::run_sweep(args, out),
+        Command::Merge(args) => return sweep::run_merge(args, out),
+        Command::Query(args) => return sweep::run_query(args, out),
     }
     writeln!(out).map_err(anyhow::Error::from)?;
     Ok(())
