@@ -1,7 +1,7 @@
 //! The paper's analysis of one design (MODEL.md §7): one cycle 180° → β_min (inflation rule) →
 //! 180° (slow), its failures, contact changes, and the crawling modes of the deflation path.
 
-use crate::crawl::{Anchor, Crawler, Failure, Phase, Step, beta_deg, ramp};
+use crate::crawl::{Anchor, Crawler, Failure, PathGeometry, Phase, Step, beta_deg, ramp};
 use crate::geometry::{Design, DesignError, FlatSheet};
 use crate::kinematics::wrap;
 use crate::options::ModelOptions;
@@ -175,30 +175,12 @@ pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
 /// Curvature labels, modes and path metrics of the COM path (β, position) of the slow unfold.
 pub fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, report: &mut Report) {
     let a = &options.analysis;
-    // Per segment between consecutive points: length and tangent angle. A segment too short
-    // to have a direction takes its predecessor's.
-    let n = path.len().saturating_sub(1);
-    let mut len = vec![0.0; n];
-    let mut tangent = vec![0.0; n];
+    let PathGeometry { len, tangent: _, turn } = PathGeometry::of(path.iter().map(|p| p.1));
+    let n = len.len();
     let eps = 1e-9;
-    for i in 0..n {
-        let d = path[i + 1].1 - path[i].1;
-        len[i] = d.norm();
-        tangent[i] = if len[i] > eps { d.y.atan2(d.x) } else if i > 0 { tangent[i - 1] } else { f64::NAN };
-    }
-    // A leading run of still segments takes the first real direction.
-    if let Some(first) = tangent.iter().copied().find(|t| t.is_finite()) {
-        for t in tangent.iter_mut().take_while(|t| t.is_nan()) {
-            *t = first;
-        }
-    } else {
-        tangent.iter_mut().for_each(|t| *t = 0.0);
-    }
     // κ at segment i from the turn between i−1 and i over their mean length.
     let mut label = vec![ModeKind::Straight; n];
-    let mut turn = vec![0.0; n];
     for i in 1..n {
-        turn[i] = wrap(tangent[i] - tangent[i - 1]);
         let ds = 0.5 * (len[i] + len[i - 1]);
         let kappa = if ds > eps { turn[i].abs() / ds } else { 0.0 };
         label[i] = if kappa < a.straight_kappa_per_mm {

@@ -444,6 +444,45 @@ pub fn ramp(from: f64, to: f64, step: f64) -> impl Iterator<Item = f64> {
     (1..=n).map(move |k| if k == n { to } else { from + (to - from) * k as f64 / n as f64 })
 }
 
+/// The shape of a COM path: per segment between consecutive points its length, tangent
+/// angle, and the turn from the previous segment's tangent (0 for the first). A segment too
+/// short to have a direction (1e-9 mm) takes its predecessor's (a leading run, the first
+/// real one's).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PathGeometry {
+    pub len: Vec<f64>,
+    pub tangent: Vec<f64>,
+    pub turn: Vec<f64>,
+}
+
+impl PathGeometry {
+    pub fn of(points: impl Iterator<Item = Vector2<f64>>) -> PathGeometry {
+        let points: Vec<Vector2<f64>> = points.collect();
+        let n = points.len().saturating_sub(1);
+        let (mut len, mut tangent) = (vec![0.0; n], vec![f64::NAN; n]);
+        for i in 0..n {
+            let d = points[i + 1] - points[i];
+            len[i] = d.norm();
+            tangent[i] = if len[i] > 1e-9 { d.y.atan2(d.x) } else if i > 0 { tangent[i - 1] } else { f64::NAN };
+        }
+        let first = tangent.iter().copied().find(|t| t.is_finite()).unwrap_or(0.0);
+        for t in tangent.iter_mut().take_while(|t| t.is_nan()) {
+            *t = first;
+        }
+        let turn = (0..n).map(|i| if i == 0 { 0.0 } else { crate::kinematics::wrap(tangent[i] - tangent[i - 1]) }).collect();
+        PathGeometry { len, tangent, turn }
+    }
+
+    /// Net change of the tangent direction along the path, radians (CCW positive).
+    pub fn net_turn(&self) -> f64 {
+        self.turn.iter().fold(0.0, |acc, t| acc + t)
+    }
+
+    pub fn length(&self) -> f64 {
+        self.len.iter().fold(0.0, |acc, l| acc + l)
+    }
+}
+
 /// One segment of a schedule: `cycles` cycles between `beta_min` and `beta_max` (degrees).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -505,6 +544,10 @@ pub struct CycleResult {
     pub step_mm: f64,
     /// Heading change over the cycle, radians, CCW positive.
     pub turn: f64,
+    /// Net tangent change of the COM path within the cycle (its slow unfold; the fast fold
+    /// keeps the COM still), radians. Not the heading change: the path can bend while the
+    /// sheet's heading returns.
+    pub tangent_change: f64,
     /// The anchors of the cycle's slow unfold, in order of first appearance.
     pub anchors: Vec<PointId>,
     pub contacts: PointSet,
@@ -533,15 +576,20 @@ pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedu
     let mut crawler = Crawler::at(sheet, options, start);
     let mut run = Run::default();
     let step = options.step_deg.to_radians();
-    let go = |crawler: &mut Crawler, to: f64, phase: Phase, run: &mut Run, seg: Option<usize>, cyc: Option<u32>, anchors: Option<&mut Vec<PointId>>| -> bool {
-        let mut anchors = anchors;
+    // `trace`: the unfold's anchors and COM path, for the cycle summary.
+    type Trace = (Vec<PointId>, Vec<Vector2<f64>>);
+    let go = |crawler: &mut Crawler, to: f64, phase: Phase, run: &mut Run, seg: Option<usize>, cyc: Option<u32>, trace: Option<&mut Trace>| -> bool {
+        let mut trace = trace;
         for beta in ramp(crawler.beta(), to, step) {
             match crawler.step(beta, phase) {
                 Ok(s) => {
-                    if let (Some(a), Some(p)) = (anchors.as_deref_mut(), s.anchor.point())
-                        && !a.contains(&p)
-                    {
-                        a.push(p);
+                    if let Some((anchors, path)) = trace.as_deref_mut() {
+                        if let Some(p) = s.anchor.point()
+                            && !anchors.contains(&p)
+                        {
+                            anchors.push(p);
+                        }
+                        path.push(s.com);
                     }
                     if record_steps {
                         run.steps.push(s);
@@ -561,12 +609,14 @@ pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedu
         }
         for c in 0..seg.cycles {
             let (com0, phi0) = (crawler.com(), crawler.pose.phi);
-            let mut anchors = Vec::new();
-            if !go(&mut crawler, seg.beta_min.to_radians(), Phase::Inflate, &mut run, Some(si), Some(c), None)
-                || !go(&mut crawler, seg.beta_max.to_radians(), Phase::Deflate, &mut run, Some(si), Some(c), Some(&mut anchors))
-            {
+            if !go(&mut crawler, seg.beta_min.to_radians(), Phase::Inflate, &mut run, Some(si), Some(c), None) {
                 return run;
             }
+            let mut trace: Trace = (Vec::new(), vec![crawler.com()]);
+            if !go(&mut crawler, seg.beta_max.to_radians(), Phase::Deflate, &mut run, Some(si), Some(c), Some(&mut trace)) {
+                return run;
+            }
+            let (anchors, path) = trace;
             let com = crawler.com();
             run.cycles.push(CycleResult {
                 segment: si,
@@ -575,6 +625,7 @@ pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedu
                 heading: crawler.pose.phi,
                 step_mm: (com - com0).norm(),
                 turn: crawler.pose.phi - phi0,
+                tangent_change: PathGeometry::of(path.into_iter()).net_turn(),
                 anchors,
                 contacts: crawler.support.facet.points,
             });

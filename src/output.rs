@@ -56,6 +56,7 @@ pub struct CycleOut {
     pub heading_deg: f64,
     pub step_mm: f64,
     pub turn_deg: f64,
+    pub tangent_change_deg: f64,
     pub anchors: Vec<&'static str>,
     pub contacts: Vec<&'static str>,
 }
@@ -69,6 +70,7 @@ impl From<&CycleResult> for CycleOut {
             heading_deg: deg(c.heading),
             step_mm: c.step_mm,
             turn_deg: deg(c.turn),
+            tangent_change_deg: deg(c.tangent_change),
             anchors: c.anchors.iter().map(|p| p.name()).collect(),
             contacts: c.contacts.names(),
         }

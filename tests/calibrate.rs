@@ -1,0 +1,112 @@
+//! Calibration recovers parameters from observations the model itself made, and the public
+//! measurement file parses, validates and improves under fitting.
+
+mod common;
+
+use origami_crawl::calibrate::{self, Measured, Observation, Observations, Parameter, Reading};
+use origami_crawl::crawl::{Pose, Schedule, Segment, run_schedule};
+use origami_crawl::geometry::{Design, FlatSheet};
+use origami_crawl::options::ModelOptions;
+
+/// An observation of `design` under `truth`: the mean step, heading change and tangent change
+/// of cycles 1.. of one window, as the model itself predicts them.
+fn synthetic(name: &str, design: Design, lo: f64, hi: f64, truth: &ModelOptions) -> Observation {
+    let schedule = Schedule { segments: vec![Segment { beta_min: lo, beta_max: hi, cycles: 3 }] };
+    let run = run_schedule(&FlatSheet::new(&design).unwrap(), truth, &schedule, Pose::default(), false);
+    assert!(run.failure.is_none());
+    let later = &run.cycles[1..];
+    let mean = |f: &dyn Fn(&origami_crawl::crawl::CycleResult) -> f64| later.iter().map(f).sum::<f64>() / later.len() as f64;
+    Observation {
+        name: name.into(),
+        note: None,
+        design,
+        schedule,
+        segment: 0,
+        cycles: None,
+        step_mm: Some(Measured { value: mean(&|c| c.step_mm), sigma: 0.05 }),
+        heading_change_deg: Some(Measured { value: mean(&|c| c.turn.to_degrees()), sigma: 0.05 }),
+        tangent_change_deg: Some(Measured { value: mean(&|c| c.tangent_change.to_degrees()), sigma: 0.05 }),
+        turn_sense: None,
+        com_path: None,
+        contact_changes: None,
+        contacts: None,
+    }
+}
+
+#[test]
+fn recovers_known_parameters_from_synthetic_observations() {
+    let mut truth = ModelOptions::default();
+    Parameter::FrictionRatio.set(&mut truth, 1.8);
+    Parameter::PouchMass.set(&mut truth, 1.2);
+    let obs = Observations {
+        observations: vec![
+            synthetic("III high", common::design_iii(), 157.0, 163.0, &truth),
+            synthetic("III low", common::design_iii(), 130.0, 135.0, &truth),
+            synthetic("I", common::design_i(), 140.0, 170.0, &truth),
+        ],
+    };
+    obs.validate().unwrap();
+    let base = ModelOptions::default();
+    let start = calibrate::cost(&obs.observations.iter().flat_map(|o| calibrate::residuals(o, &base, Reading::LowerLeft)).collect::<Vec<_>>());
+    let fit = calibrate::fit(&obs, &base, &[Parameter::FrictionRatio, Parameter::PouchMass], Reading::LowerLeft, 3, 7);
+    let got: Vec<f64> = fit.parameters.iter().map(|p| p.value).collect();
+    assert!(start > 100.0, "the defaults should not already fit (cost {start})");
+    assert!(fit.cost < 1e-2, "cost {} at {got:?}", fit.cost);
+    assert!((got[0] - 1.8).abs() < 0.02 && (got[1] - 1.2).abs() < 0.02, "recovered {got:?}");
+    // Exact synthetic data: the uncertainties are small and finite.
+    for p in &fit.parameters {
+        let s = p.sigma.expect("identifiable");
+        assert!(s.is_finite() && s < 0.05, "{}: σ = {s}", p.name);
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_fit() {
+    // 0.5 g lies where this figure varies smoothly with the pouch mass; from about 0.8 g to
+    // 1.7 g the anchor hands over within the cycle and the tangent change jumps.
+    let truth = ModelOptions { pouch_mass_g: 0.5, ..ModelOptions::default() };
+    let obs = Observations { observations: vec![synthetic("III low", common::design_iii(), 130.0, 135.0, &truth)] };
+    let a = calibrate::fit(&obs, &ModelOptions::default(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3);
+    let b = calibrate::fit(&obs, &ModelOptions::default(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3);
+    assert_eq!(a.parameters, b.parameters);
+    assert!((a.parameters[0].value - 0.5).abs() < 0.01, "{:?} cost {}", a.parameters, a.cost);
+}
+
+#[test]
+fn the_public_measurements_parse_and_fitting_never_worsens_them() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/calibration/paper.json")).unwrap();
+    let obs: Observations = origami_crawl::output::parse(&text, "paper.json").unwrap();
+    obs.validate().unwrap();
+    assert_eq!(obs.observations.len(), 4);
+    let base = ModelOptions::default();
+    let before = calibrate::fit(&obs, &base, &[], Reading::LowerLeft, 1, 1);
+    let after = calibrate::fit(&obs, &base, &[Parameter::PouchPosition], Reading::LowerLeft, 1, 1);
+    assert!(after.cost <= before.cost);
+    // Every residual is finite, and every model figure present is finite.
+    for r in &after.residuals {
+        assert!(r.residual.is_finite() && r.model.is_none_or(f64::is_finite), "{r:?}");
+    }
+}
+
+#[test]
+fn readings_transform_the_design_as_named() {
+    let d = common::design_iii();
+    assert_eq!(Reading::LowerLeft.apply(&d), d);
+    assert_eq!(Reading::UpperRight.apply(&d).x_v, 90.0 - 27.0);
+    assert_eq!(Reading::UpperRight.apply(&d).y_v, 135.0 - 36.0);
+    assert_eq!(Reading::LowerLeftClockwise.apply(&d).theta_v, 300.0);
+}
+
+#[test]
+fn bad_measurement_files_name_the_field() {
+    let o = synthetic("x", common::design_iii(), 130.0, 135.0, &ModelOptions::default());
+    let mut bad = o.clone();
+    bad.step_mm = Some(Measured { value: 1.0, sigma: 0.0 });
+    let e = Observations { observations: vec![bad] }.validate().unwrap_err();
+    assert_eq!(e.field, "observations[0].step_mm.sigma");
+    let mut bad = o.clone();
+    bad.cycles = Some(vec![5]);
+    assert_eq!(Observations { observations: vec![bad] }.validate().unwrap_err().field, "observations[0].cycles");
+    let e = Observations { observations: vec![o.clone(), o] }.validate().unwrap_err();
+    assert_eq!(e.field, "observations[1].name");
+}
