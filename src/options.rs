@@ -4,7 +4,7 @@ use crate::friction::{AnchorRule, FrictionLaw};
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever a default or a rule changes what the model predicts; stored beside results.
-pub const MODEL_VERSION: &str = "1.0.0";
+pub const MODEL_VERSION: &str = "1.1.0";
 
 /// Standard gravity, mN per gram.
 pub const G_MN_PER_G: f64 = 9.806_65;
@@ -73,8 +73,24 @@ pub struct ModelOptions {
     pub analysis: AnalysisOptions,
 }
 
+/// The defaults are calibrated (model version 1.1.0) against the paper's public figures:
+/// `origami-crawl calibrate --data examples/calibration/paper.json
+/// --fit friction,pouch_mass,pouch_position --seed 1` (README, "Calibration"). The pouch mass
+/// sits at its 5 g bound, relative to the assumed areal density.
 impl Default for ModelOptions {
     fn default() -> Self {
+        ModelOptions {
+            friction: FrictionLaw::Sine { mu0: 0.4, mu90: 0.2564 },
+            pouch_mass_g: 5.0,
+            pouch_position: 0.65,
+            ..ModelOptions::specification()
+        }
+    }
+}
+
+impl ModelOptions {
+    /// MODEL.md's own defaults (model version 1.0.0): constant μ = 0.4, no pouch mass.
+    pub fn specification() -> Self {
         ModelOptions {
             friction: FrictionLaw::default(),
             anchor_rule: AnchorRule::default(),

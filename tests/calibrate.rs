@@ -35,7 +35,8 @@ fn synthetic(name: &str, design: Design, lo: f64, hi: f64, truth: &ModelOptions)
 
 #[test]
 fn recovers_known_parameters_from_synthetic_observations() {
-    let mut truth = ModelOptions::default();
+    // From MODEL.md's defaults, so the test does not move when calibrated defaults do.
+    let mut truth = ModelOptions::specification();
     Parameter::FrictionRatio.set(&mut truth, 1.8);
     Parameter::PouchMass.set(&mut truth, 1.2);
     let obs = Observations {
@@ -46,7 +47,7 @@ fn recovers_known_parameters_from_synthetic_observations() {
         ],
     };
     obs.validate().unwrap();
-    let base = ModelOptions::default();
+    let base = ModelOptions::specification();
     let start = calibrate::cost(&obs.observations.iter().flat_map(|o| calibrate::residuals(o, &base, Reading::LowerLeft)).collect::<Vec<_>>());
     let fit = calibrate::fit(&obs, &base, &[Parameter::FrictionRatio, Parameter::PouchMass], Reading::LowerLeft, 3, 7);
     let got: Vec<f64> = fit.parameters.iter().map(|p| p.value).collect();
@@ -64,10 +65,10 @@ fn recovers_known_parameters_from_synthetic_observations() {
 fn the_same_seed_gives_the_same_fit() {
     // 0.5 g lies where this figure varies smoothly with the pouch mass; from about 0.8 g to
     // 1.7 g the anchor hands over within the cycle and the tangent change jumps.
-    let truth = ModelOptions { pouch_mass_g: 0.5, ..ModelOptions::default() };
+    let truth = ModelOptions { pouch_mass_g: 0.5, ..ModelOptions::specification() };
     let obs = Observations { observations: vec![synthetic("III low", common::design_iii(), 130.0, 135.0, &truth)] };
-    let a = calibrate::fit(&obs, &ModelOptions::default(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3);
-    let b = calibrate::fit(&obs, &ModelOptions::default(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3);
+    let a = calibrate::fit(&obs, &ModelOptions::specification(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3);
+    let b = calibrate::fit(&obs, &ModelOptions::specification(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3);
     assert_eq!(a.parameters, b.parameters);
     assert!((a.parameters[0].value - 0.5).abs() < 0.01, "{:?} cost {}", a.parameters, a.cost);
 }
