@@ -74,8 +74,9 @@ pub struct ModelOptions {
 }
 
 /// The defaults are calibrated (model version 1.1.0) against the paper's public figures:
-/// `origami-crawl calibrate --data examples/calibration/paper.json
-/// --fit friction,pouch_mass,pouch_position --seed 1` (README, "Calibration"). The pouch mass
+/// `origami-crawl calibrate --data examples/calibration/paper.json --fit
+/// friction,pouch_mass,pouch_position --seed 1 --options examples/calibration/specification.json`
+/// (README, "Calibration"). The pouch mass
 /// sits at its 5 g bound, relative to the assumed areal density.
 impl Default for ModelOptions {
     fn default() -> Self {

@@ -95,3 +95,29 @@ proptest! {
         assert_mirrored(&design, 140.0, 170.0)?;
     }
 }
+
+#[test]
+fn window_cycles_composed_from_the_analysis_match_simulation() {
+    let options = ModelOptions::default();
+    let mut compared = 0;
+    for (design, lo, hi) in [
+        (common::design_iii(), 157.0, 163.0),
+        (common::design_iii(), 130.0, 135.0),
+        (common::design_ii(), 150.0, 170.0),
+        (common::design_i(), 140.0, 170.0),
+    ] {
+        let a = analysis::analyze(&design, &options).unwrap();
+        let w = a.window_cycle(lo, hi).expect("window on the grid");
+        let r = run(&design, lo, hi, 3);
+        let c = &r.cycles[2];
+        if w.consistent {
+            assert!((w.step_mm - c.step_mm).abs() < 1e-6, "{lo}–{hi}: composed {} vs simulated {}", w.step_mm, c.step_mm);
+            assert!((w.turn - c.turn).abs() < 1e-8, "{lo}–{hi}: composed {} vs simulated {}", w.turn, c.turn);
+            compared += 1;
+        }
+    }
+    assert!(compared >= 2, "only {compared} windows were consistent");
+    let a = analysis::analyze(&common::design_ii(), &options).unwrap();
+    assert!(a.window_cycle(150.2, 170.0).is_none(), "off the β grid");
+    assert!(a.window_cycle(170.0, 150.0).is_none());
+}
