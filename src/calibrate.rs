@@ -527,7 +527,11 @@ pub fn cost_per_observation(obs: &Observations, fit: &Fit) -> Vec<f64> {
     obs.observations.iter().map(|o| fit.residuals.iter().filter(|r| r.observation == o.name).map(|r| r.residual * r.residual).sum()).collect()
 }
 
-pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize, seed: u64) -> Calibration {
+/// The number of alternatives [`calibrate`] fits (for progress reporting).
+pub const ALTERNATIVES: usize = 6 + Reading::ALL.len();
+
+/// `progress` is called once per alternative fitted (from rayon's threads).
+pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Calibration {
     let rules: Vec<(AnchorRule, InflationRule)> = [AnchorRule::MinDissipation, AnchorRule::MaxFriction]
         .into_iter()
         .flat_map(|a| [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic].map(|i| (a, i)))
@@ -536,10 +540,19 @@ pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], 
         .par_iter()
         .map(|&(anchor_rule, inflation)| {
             let o = ModelOptions { anchor_rule, inflation, ..base.clone() };
-            fit(obs, &o, params, Reading::LowerLeft, restarts, seed)
+            let f = fit(obs, &o, params, Reading::LowerLeft, restarts, seed);
+            progress();
+            f
         })
         .collect();
-    let readings: Vec<Fit> = Reading::ALL.par_iter().map(|&r| fit(obs, base, params, r, restarts, seed)).collect();
+    let readings: Vec<Fit> = Reading::ALL
+        .par_iter()
+        .map(|&r| {
+            let f = fit(obs, base, params, r, restarts, seed);
+            progress();
+            f
+        })
+        .collect();
     let reference = &readings[0];
     let baseline = cost_per_observation(obs, reference);
     let better = |f: &&Fit| cost_per_observation(obs, f).iter().zip(&baseline).all(|(a, b)| a < b);

@@ -82,11 +82,8 @@ fn anchors_stay_put_and_max_friction_rule_anchors_the_heaviest() {
         let options = ModelOptions { anchor_rule: rule, ..ModelOptions::default() };
         for design in common::public_designs() {
             let sheet = FlatSheet::new(&design).unwrap();
-            let mut crawler = Crawler::new(&sheet, &options);
+            let mut crawler = common::folded_fast(&sheet, &options, 120.0);
             let step = options.step_deg.to_radians();
-            for b in ramp(PI, 120f64.to_radians(), step) {
-                crawler.step(b, Phase::Inflate).unwrap();
-            }
             let mut anchored = 0;
             for b in ramp(crawler.beta(), PI - step, step) {
                 let before = crawler.clone();

@@ -5,7 +5,7 @@ mod common;
 
 use nalgebra::Vector2;
 use origami_crawl::contact;
-use origami_crawl::crawl::{Crawler, Phase, ramp};
+use origami_crawl::crawl::{Phase, ramp};
 use origami_crawl::friction::{min_dissipation, min_dissipation_clarabel};
 use origami_crawl::geometry::FlatSheet;
 use origami_crawl::options::ModelOptions;
@@ -131,11 +131,8 @@ fn solvers_agree_on_every_slow_step_of_the_public_designs() {
     let (mut checked, mut tight) = (0, 0);
     for design in common::public_designs() {
         let sheet = FlatSheet::new(&design).unwrap();
-        let mut crawler = Crawler::new(&sheet, &options);
+        let mut crawler = common::folded_fast(&sheet, &options, 120.0);
         let step = options.step_deg.to_radians();
-        for b in ramp(PI, 120f64.to_radians(), step) {
-            crawler.step(b, Phase::Inflate).unwrap();
-        }
         for b in ramp(crawler.beta(), PI - step, step) {
             let (_, support, s) = crawler.preview(b, Phase::Deflate).unwrap();
             if support.facet.points == crawler.support.facet.points {

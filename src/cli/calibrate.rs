@@ -40,7 +40,9 @@ pub fn run(args: CalibrateArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
         return Err(InputError::new("--restarts", "restarts", "must lie in 1..=100").into());
     }
     let base = load_options(args.options.as_deref())?;
-    let result = calibrate::calibrate(&obs, &base, &params, args.restarts, args.seed);
+    let bar = super::progress_bar(calibrate::ALTERNATIVES as u64, "fitting alternatives");
+    let result = calibrate::calibrate(&obs, &base, &params, args.restarts, args.seed, &|| bar.inc(1));
+    bar.finish_and_clear();
     serde_json::to_writer(&mut *out, &result).map_err(anyhow::Error::from)?;
     writeln!(out).map_err(anyhow::Error::from)?;
     Ok(())

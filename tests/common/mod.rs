@@ -22,3 +22,13 @@ pub fn valid_design() -> impl Strategy<Value = Design> {
         .prop_map(|(b, h, t1, t2, t3, tv, fx, fy)| Design { b, h, theta1: t1, theta2: t2, theta3: t3, theta_v: tv, x_v: fx * b, y_v: fy * h })
         .prop_filter("valid design", |d| d.validate().is_ok() && d.theta4() > 10.0)
 }
+
+/// A crawler on `sheet`, folded fast from flat to `beta_deg` (the first half of the §7 cycle).
+pub fn folded_fast<'a>(sheet: &'a origami_crawl::geometry::FlatSheet, options: &'a origami_crawl::options::ModelOptions, beta_deg: f64) -> origami_crawl::crawl::Crawler<'a> {
+    use origami_crawl::crawl::{Crawler, Phase, ramp};
+    let mut crawler = Crawler::new(sheet, options);
+    for b in ramp(std::f64::consts::PI, beta_deg.to_radians(), options.step_deg.to_radians()) {
+        crawler.step(b, Phase::Inflate).unwrap();
+    }
+    crawler
+}
