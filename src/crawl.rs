@@ -155,8 +155,9 @@ pub struct Crawler<'a> {
     pub pose: Pose,
     weight: f64,
     tol: f64,
-    /// What held the sheet in the last step (a hint for the next).
+    /// What held the sheet in the last step, and how far it turned (hints for the next).
     last_hold: Anchor,
+    last_turn: f64,
 }
 
 impl<'a> Crawler<'a> {
@@ -174,7 +175,7 @@ impl<'a> Crawler<'a> {
         let pose = start.compose(&Pose::with_rotation_fixing(0.0, corner, Vector2::zeros()));
         let weight = mass.total * G_MN_PER_G;
         let tol = COPLANAR_TOL * sheet.scale();
-        Crawler { sheet, options, mass, shape, support, pose, weight, tol, last_hold: Anchor::Transition }
+        Crawler { sheet, options, mass, shape, support, pose, weight, tol, last_hold: Anchor::Transition, last_turn: 0.0 }
     }
 
     pub fn beta(&self) -> f64 {
@@ -206,6 +207,7 @@ impl<'a> Crawler<'a> {
         };
         step.motion = self.pose.inverse().compose(&pose);
         self.last_hold = step.anchor;
+        self.last_turn = pose.phi - self.pose.phi;
         step.pose = pose;
         step.com = pose.apply(support.com);
         self.shape = shape;
@@ -301,13 +303,15 @@ impl<'a> Crawler<'a> {
     /// found until the correction vanishes: the result is the finite motion's, whatever the
     /// ground frame's own turning.
     fn slip(&self, new: &Support, step: &Step, rule: AnchorRule) -> (Pose, Anchor) {
-        let (mut pose, mut anchor) = (self.pose, Anchor::Slipping);
-        // The outcome usually carries over from the last step, and from pass to pass.
-        let mut hint = match self.last_hold {
-            Anchor::Point(a) => new.facet.points.iter().position(|p| p == a).map(Some),
-            Anchor::Slipping => Some(None),
-            _ => None,
+        // The outcome usually carries over from the last step, and from pass to pass; so does
+        // the turn, which makes the first pass's correction small.
+        let (mut hint, turn) = match self.last_hold {
+            Anchor::Point(a) => (new.facet.points.iter().position(|p| p == a).map(Some), self.last_turn),
+            Anchor::Slipping => (Some(None), self.last_turn),
+            _ => (None, 0.0),
         };
+        let mut pose = Pose::with_rotation_fixing(self.pose.phi + turn, new.com, self.com());
+        let mut anchor = Anchor::Slipping;
         for _ in 0..6 {
             let p = self.slip_problem(new, step, &pose);
             let n = p.n;
