@@ -7,30 +7,17 @@ use crate::friction;
 use crate::geometry::{Design, FlatSheet};
 use crate::kinematics::{FoldedShape, MassModel};
 use crate::options::ModelOptions;
+use crate::sweep::Grid;
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::time::Instant;
 
-/// The paper's grid (MODEL.md §1), one axis per parameter.
-pub fn paper_axes() -> [Vec<f64>; 8] {
-    let thetas: Vec<f64> = (2..=17).map(|k| 10.0 * k as f64).collect();
-    [
-        vec![90.0],
-        vec![90.0, 135.0],
-        thetas.clone(),
-        thetas.clone(),
-        thetas,
-        (0..18).map(|k| 10.0 + 20.0 * k as f64).collect(),
-        vec![27.0, 45.0, 63.0],
-        vec![36.0, 54.0, 72.0, 90.0, 108.0],
-    ]
-}
-
 fn random_grid_design(rng: &mut StdRng) -> Design {
-    let ax = paper_axes();
-    let mut pick = |i: usize| ax[i][rng.random_range(0..ax[i].len())];
+    let grid = Grid::paper();
+    let ax = grid.axes();
+    let mut pick = |i: usize| ax[i].1[rng.random_range(0..ax[i].1.len())];
     Design { b: pick(0), h: pick(1), theta1: pick(2), theta2: pick(3), theta3: pick(4), theta_v: pick(5), x_v: pick(6), y_v: pick(7) }
 }
 

@@ -16,3 +16,5 @@ pub mod geometry;
 pub mod kinematics;
 pub mod options;
 pub mod output;
+pub mod store;
+pub mod sweep;

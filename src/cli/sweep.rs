@@ -1,26 +1,47 @@
-//! `sweep`, `merge` and `query`: adapters over [`crate::sweep`] and [`crate::store`].
-//! (Placeholder until issue 4 lands: every command reports that it is not built yet.)
+//! `sweep`, `merge` and `query`: adapters over [`crate::sweep`] and [`crate::store`]. The store
+//! is async (sqlx); each command runs it on its own single-threaded tokio runtime, and the
+//! sweep computes on a separate rayon pool.
 
-use super::CliError;
+use super::{CliError, load_options, read};
+use crate::analysis::ModeKind;
+use crate::output::InputError;
+use crate::store::{self, DesignQuery, Order, Store, StoreError};
+use crate::sweep::{self, Grid, Plan, Shard};
 use clap::Args;
-use std::path::PathBuf;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Where the flags' errors are said to come from.
+const ARGS: &str = "arguments";
+
+/// The database when neither `--db` nor this variable is given is `origami-crawl.db`.
+pub const DB_ENV: &str = "ORIGAMI_CRAWL_DB";
 
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// `paper` or a grid JSON file.
+    /// `paper` or a grid JSON file ({"b":[..],"h":[..],"theta1":[..],…,"y_v":[..]}).
     #[arg(long, default_value = "paper")]
     pub grid: String,
+    /// SQLite database (default: $ORIGAMI_CRAWL_DB, else origami-crawl.db).
     #[arg(long)]
     pub db: Option<PathBuf>,
-    /// I/N: run the I-th of N deterministic slices.
+    /// I/N: run the I-th (1-based) of N deterministic slices.
     #[arg(long)]
     pub shard: Option<String>,
+    /// Compute threads (default: all cores).
     #[arg(long)]
-    pub threads: Option<usize>,
+    pub threads: Option<String>,
+    /// Model options JSON (default: the documented defaults).
+    #[arg(long)]
+    pub options: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
 pub struct MergeArgs {
+    /// Sweep databases to join.
+    #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
     #[arg(long)]
     pub into: PathBuf,
@@ -30,18 +51,232 @@ pub struct MergeArgs {
 pub struct QueryArgs {
     #[arg(long)]
     pub db: Option<PathBuf>,
+    /// Sweep id (default: the latest sweep).
+    #[arg(long, allow_hyphen_values = true)]
+    pub sweep: Option<String>,
+    /// straight_only, turn_only, straight_and_turn, left_and_right, two_straight_directions, three_modes.
+    #[arg(long)]
+    pub class: Option<String>,
+    /// Keep designs whose deflation path is at least this long, mm.
+    #[arg(long = "min-L", allow_hyphen_values = true)]
+    pub min_l: Option<String>,
+    #[arg(long, allow_hyphen_values = true)]
+    pub max_n_change: Option<String>,
+    /// straight, left or right; repeat to require several.
+    #[arg(long)]
+    pub mode: Vec<String>,
+    /// L_min, L_T, L, alpha or index (grid order, the default). Designs without the metric are left out.
+    #[arg(long)]
+    pub order: Option<String>,
+    #[arg(long)]
+    pub desc: bool,
+    /// At most this many designs (default: all).
+    #[arg(long, allow_hyphen_values = true)]
+    pub limit: Option<String>,
 }
 
-fn not_built() -> CliError {
-    CliError::Other(anyhow::anyhow!("the sweep commands are not built yet (issue 4)"))
+fn flag_error(flag: &str, rule: impl Into<String>) -> CliError {
+    CliError::Input(InputError::new(ARGS, flag, rule))
 }
 
-pub fn run_sweep(_: SweepArgs, _: &mut dyn std::io::Write) -> Result<(), CliError> {
-    Err(not_built())
+fn parse_number<T: std::str::FromStr>(flag: &str, text: &str, what: &str) -> Result<T, CliError> {
+    text.trim().parse().map_err(|_| flag_error(flag, format!("must be {what} (got {text:?})")))
 }
-pub fn run_merge(_: MergeArgs, _: &mut dyn std::io::Write) -> Result<(), CliError> {
-    Err(not_built())
+
+/// `--db` > $ORIGAMI_CRAWL_DB > origami-crawl.db.
+pub fn db_path(flag: Option<&Path>) -> PathBuf {
+    flag.map(Path::to_path_buf)
+        .or_else(|| std::env::var_os(DB_ENV).filter(|v| !v.is_empty()).map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("origami-crawl.db"))
 }
-pub fn run_query(_: QueryArgs, _: &mut dyn std::io::Write) -> Result<(), CliError> {
-    Err(not_built())
+
+fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
+    tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| CliError::Other(e.into()))
+}
+
+fn store_error(e: StoreError) -> CliError {
+    match e {
+        StoreError::Bad { field, rule } => flag_error(&format!("--{field}"), rule),
+        e => CliError::Other(e.into()),
+    }
+}
+
+fn write_json(out: &mut dyn Write, value: &impl serde::Serialize) -> Result<(), CliError> {
+    serde_json::to_writer(&mut *out, value).map_err(anyhow::Error::from)?;
+    writeln!(out).map_err(anyhow::Error::from)?;
+    Ok(())
+}
+
+fn load_grid(arg: &str) -> Result<Grid, CliError> {
+    if arg == "paper" {
+        return Ok(Grid::paper());
+    }
+    let path = Path::new(arg);
+    Ok(Grid::from_json(&read(path)?, &path.display().to_string())?)
+}
+
+pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    let grid = load_grid(&args.grid)?;
+    let shard = match &args.shard {
+        None => Shard::WHOLE,
+        Some(s) => s.parse::<Shard>().map_err(|rule| flag_error("--shard", rule))?,
+    };
+    let threads = match &args.threads {
+        None => 0, // rayon's default: every core
+        Some(t) => match parse_number::<usize>("--threads", t, "a whole number ≥ 1")? {
+            0 => return Err(flag_error("--threads", "must be a whole number ≥ 1 (got 0)")),
+            n => n,
+        },
+    };
+    let options = load_options(args.options.as_deref())?;
+    let plan = Plan::new(grid, shard);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("sweep-{i}"))
+        .build()
+        .map_err(|e| CliError::Other(e.into()))?;
+    let path = db_path(args.db.as_deref());
+
+    let bar = ProgressBar::with_draw_target(
+        Some(plan.designs()),
+        if std::io::stderr().is_terminal() { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() },
+    )
+    .with_style(
+        ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} designs ({percent}%), eta {eta}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let mut resumed_at = None;
+    let progress = |stored: u64, _total: u64| {
+        bar.set_position(stored);
+        // A resumed sweep starts part way: the rate (and ETA) should count only this run's work.
+        if resumed_at.replace(stored).is_none() {
+            bar.reset_eta();
+        }
+    };
+    let outcome = runtime()?.block_on(async {
+        let store = Store::open(&path).await.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let outcome = store::run_sweep(&store, &plan, &options, Arc::new(pool), None, progress).await;
+        store.close().await;
+        outcome.map_err(store_error)
+    });
+    bar.finish_and_clear();
+    write_json(out, &outcome?.summary)
+}
+
+pub fn run_merge(args: MergeArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    let into_canon = std::fs::canonicalize(&args.into).ok();
+    for input in &args.inputs {
+        let name = input.display().to_string();
+        if !input.is_file() {
+            return Err(CliError::Input(InputError::new(&name, "(file)", "no such database")));
+        }
+        if into_canon.is_some() && std::fs::canonicalize(input).ok() == into_canon {
+            return Err(CliError::Input(InputError::new(&name, "(file)", "is the --into database itself")));
+        }
+    }
+    let merged = runtime()?.block_on(async {
+        let store = Store::open(&args.into).await.map_err(|e| anyhow::anyhow!("{}: {e}", args.into.display()))?;
+        let mut all = Vec::new();
+        for input in &args.inputs {
+            match store.merge_from(input).await {
+                Ok(m) => all.extend(m),
+                Err(StoreError::Bad { rule, .. }) => {
+                    store.close().await;
+                    return Err(CliError::Input(InputError::new(&input.display().to_string(), "(file)", rule)));
+                }
+                Err(e) => {
+                    store.close().await;
+                    return Err(CliError::Other(anyhow::anyhow!("{}: {e}", input.display())));
+                }
+            }
+        }
+        // One line per whole-grid sweep of the result, with its counts.
+        let mut ids: Vec<i64> = all.iter().map(|m| m.sweep_id).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let mut sweeps = Vec::new();
+        for id in ids {
+            let info = store.sweep(id).await.map_err(store_error)?;
+            let counts = store.counts(id).await.map_err(store_error)?;
+            let added: u64 = all.iter().filter(|m| m.sweep_id == id).map(|m| m.added).sum();
+            sweeps.push(serde_json::json!({
+                "sweep_id": id,
+                "status": info.map(|i| i.status),
+                "added": added,
+                "counts": counts,
+            }));
+        }
+        store.close().await;
+        Ok::<_, CliError>(sweeps)
+    })?;
+    write_json(out, &serde_json::json!({ "into": args.into.display().to_string(), "sweeps": merged }))
+}
+
+/// The query flags as a [`DesignQuery`] (limit and cursor left to the caller).
+fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError> {
+    let mut q = DesignQuery::default();
+    if let Some(s) = &args.sweep {
+        q.sweep_id = Some(parse_number::<i64>("--sweep", s, "a sweep id")?);
+    }
+    if let Some(c) = &args.class {
+        let names: Vec<&str> = crate::analysis::Class::ALL.iter().map(|c| c.name()).collect();
+        q.class = Some(sweep::class_from_name(c).ok_or_else(|| flag_error("--class", format!("must be one of {} (got {c:?})", names.join(", "))))?);
+    }
+    if let Some(m) = &args.min_l {
+        let v: f64 = parse_number("--min-L", m, "a number of mm")?;
+        if !v.is_finite() {
+            return Err(flag_error("--min-L", format!("must be a finite number of mm (got {m:?})")));
+        }
+        q.min_l_mm = Some(v);
+    }
+    if let Some(k) = &args.max_n_change {
+        q.max_n_change = Some(parse_number::<u32>("--max-n-change", k, "a whole number ≥ 0")?);
+    }
+    for m in &args.mode {
+        let kind: ModeKind = sweep::mode_kind_from_name(m).ok_or_else(|| flag_error("--mode", format!("must be straight, left or right (got {m:?})")))?;
+        if !q.modes.contains(&kind) {
+            q.modes.push(kind);
+        }
+    }
+    if let Some(o) = &args.order {
+        q.order = Order::from_name(o).ok_or_else(|| flag_error("--order", format!("must be L_min, L_T, L, alpha or index (got {o:?})")))?;
+    }
+    q.descending = args.desc;
+    let limit = match &args.limit {
+        None => None,
+        Some(l) => Some(parse_number::<u64>("--limit", l, "a whole number ≥ 0")?),
+    };
+    Ok((q, limit))
+}
+
+pub fn run_query(args: QueryArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    let (mut q, limit) = design_query(&args)?;
+    let path = db_path(args.db.as_deref());
+    if !path.is_file() {
+        return Err(flag_error("--db", format!("no database at {}", path.display())));
+    }
+    runtime()?.block_on(async {
+        let store = Store::open_existing(&path).await.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let result = async {
+            let mut left = limit.unwrap_or(u64::MAX);
+            // Page through with the library's cursor so memory stays bounded for any result size.
+            while left > 0 {
+                q.limit = left.min(1000) as u32;
+                let page = store.query(&q).await.map_err(store_error)?;
+                for row in &page.rows {
+                    write_json(out, row)?;
+                }
+                left -= page.rows.len() as u64;
+                match page.next_cursor {
+                    Some(c) => q.cursor = Some(c),
+                    None => break,
+                }
+            }
+            Ok::<_, CliError>(())
+        }
+        .await;
+        store.close().await;
+        result
+    })
 }

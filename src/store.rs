@@ -1,0 +1,817 @@
+//! The SQLite adapter of the sweep: sweeps and their designs stored chunk by chunk (each chunk
+//! with its completion mark in one transaction, so a killed run resumes cleanly), the driver
+//! that pipelines rayon computation with inserts, merging of shard databases, and the design
+//! queries (keyset pagination) shared by the CLI and the HTTP API.
+
+use crate::analysis::{Class, ModeKind};
+use crate::options::{MODEL_VERSION, ModelOptions};
+use crate::sweep::{self, Counts, DesignRecord, FailureCode, Grid, Plan, Shard, Summary};
+use serde::Serialize;
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteRow, SqliteSynchronous};
+use sqlx::{Acquire, QueryBuilder, Row, Sqlite};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
+
+/// Rows per INSERT statement: 25 bound values a row stays under SQLite's 32766 parameters.
+const INSERT_ROWS: usize = 1000;
+
+/// Largest page a query returns.
+pub const MAX_PAGE: u32 = 10_000;
+
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("database: {0}")]
+    Db(#[from] sqlx::Error),
+    #[error("database schema: {0}")]
+    Migrate(#[from] sqlx::migrate::MigrateError),
+    /// A missing database, sweep or input file.
+    #[error("{0}")]
+    NotFound(String),
+    /// A query parameter or input that cannot be used: the field and the rule.
+    #[error("{field}: {rule}")]
+    Bad { field: String, rule: String },
+    /// The database holds something this version cannot read.
+    #[error("database content: {0}")]
+    Corrupt(String),
+    /// The analysis of a chunk failed (a panic in the model).
+    #[error("{0}")]
+    Compute(String),
+}
+
+fn bad(field: &str, rule: impl Into<String>) -> StoreError {
+    StoreError::Bad { field: field.into(), rule: rule.into() }
+}
+
+/// A sweep as stored.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepInfo {
+    pub id: i64,
+    /// Canonical grid JSON ([`Grid::spec_json`]).
+    pub grid: String,
+    /// Model options JSON.
+    pub options: String,
+    pub model_version: String,
+    pub shard: Shard,
+    pub chunk_size: u64,
+    /// Designs in this sweep's slice.
+    pub designs: u64,
+    /// "running" or "done".
+    pub status: String,
+    /// The counts, once done.
+    pub counts: Option<Counts>,
+    pub started_at: String,
+    pub finished_at: Option<String>,
+}
+
+impl SweepInfo {
+    pub fn plan(&self) -> Result<Plan, StoreError> {
+        let grid: Grid = serde_json::from_str(&self.grid).map_err(|e| StoreError::Corrupt(format!("sweep {} grid: {e}", self.id)))?;
+        if self.chunk_size == 0 {
+            return Err(StoreError::Corrupt(format!("sweep {} has chunk size 0", self.id)));
+        }
+        Ok(Plan { grid, shard: self.shard, chunk_size: self.chunk_size })
+    }
+}
+
+/// Which chunks of a sweep are stored: one bit per chunk of the grid, so bounded by the grid's
+/// size cap rather than by memory of rows.
+#[derive(Clone, Debug)]
+pub struct ChunkSet {
+    bits: Vec<u64>,
+    len: u64,
+}
+
+impl ChunkSet {
+    pub fn new(n_chunks: u64) -> ChunkSet {
+        ChunkSet { bits: vec![0; n_chunks.div_ceil(64) as usize], len: 0 }
+    }
+    pub fn contains(&self, chunk: u64) -> bool {
+        self.bits.get((chunk / 64) as usize).is_some_and(|w| w & (1 << (chunk % 64)) != 0)
+    }
+    /// Ignores chunks outside the grid.
+    pub fn insert(&mut self, chunk: u64) {
+        if let Some(w) = self.bits.get_mut((chunk / 64) as usize) {
+            if *w & (1 << (chunk % 64)) == 0 {
+                self.len += 1;
+            }
+            *w |= 1 << (chunk % 64);
+        }
+    }
+    pub fn len(&self) -> u64 {
+        self.len
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// A stored design: its row id, its sweep, and the record.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StoredDesign {
+    pub id: i64,
+    pub sweep_id: i64,
+    #[serde(flatten)]
+    pub record: DesignRecord,
+}
+
+/// What a query is ordered by. Ties (and the default order) go by grid index.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Order {
+    /// Grid order.
+    #[default]
+    Index,
+    L,
+    LMin,
+    LT,
+    Alpha,
+}
+
+impl Order {
+    pub const ALL: [Order; 5] = [Order::Index, Order::L, Order::LMin, Order::LT, Order::Alpha];
+
+    /// The API name: index, L, L_min, L_T, alpha.
+    pub fn name(self) -> &'static str {
+        match self {
+            Order::Index => "index",
+            Order::L => "L",
+            Order::LMin => "L_min",
+            Order::LT => "L_T",
+            Order::Alpha => "alpha",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Order> {
+        Order::ALL.into_iter().find(|o| o.name() == name)
+    }
+
+    /// The metric column; None for grid order.
+    fn column(self) -> Option<&'static str> {
+        match self {
+            Order::Index => None,
+            Order::L => Some("l_mm"),
+            Order::LMin => Some("l_min_mm"),
+            Order::LT => Some("l_t_mm"),
+            Order::Alpha => Some("alpha_deg"),
+        }
+    }
+
+    /// The metric of a record this order sorts by.
+    pub fn value(self, r: &DesignRecord) -> Option<f64> {
+        match self {
+            Order::Index => None,
+            Order::L => r.l_mm,
+            Order::LMin => r.l_min_mm,
+            Order::LT => r.l_t_mm,
+            Order::Alpha => r.alpha_deg,
+        }
+    }
+}
+
+/// Designs of one sweep that pass every given filter. Ordering by a metric keeps only the
+/// designs that have it (the valid ones).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DesignQuery {
+    /// None: the latest sweep.
+    pub sweep_id: Option<i64>,
+    pub class: Option<Class>,
+    /// L ≥ this, mm.
+    pub min_l_mm: Option<f64>,
+    pub max_n_change: Option<u32>,
+    /// The design has every one of these mode kinds.
+    pub modes: Vec<ModeKind>,
+    pub order: Order,
+    pub descending: bool,
+    /// 1 ..= [`MAX_PAGE`].
+    pub limit: u32,
+    /// From the previous page's `next_cursor`.
+    pub cursor: Option<String>,
+}
+
+impl Default for DesignQuery {
+    fn default() -> Self {
+        DesignQuery {
+            sweep_id: None,
+            class: None,
+            min_l_mm: None,
+            max_n_change: None,
+            modes: Vec::new(),
+            order: Order::Index,
+            descending: false,
+            limit: 100,
+            cursor: None,
+        }
+    }
+}
+
+impl DesignQuery {
+    /// Does a record pass the filters (the in-memory twin of the SQL, for checks)?
+    pub fn matches(&self, r: &DesignRecord) -> bool {
+        self.class.is_none_or(|c| r.class == Some(c))
+            && self.min_l_mm.is_none_or(|m| r.l_mm.is_some_and(|l| l >= m))
+            && self.max_n_change.is_none_or(|k| r.n_change.is_some_and(|n| n <= k))
+            && self.modes.iter().all(|k| r.has_mode(*k))
+            && (self.order == Order::Index || self.order.value(r).is_some())
+    }
+}
+
+/// One page of a query; pass `next_cursor` back for the next one (None: no more rows).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Page {
+    pub sweep_id: i64,
+    pub rows: Vec<StoredDesign>,
+    pub next_cursor: Option<String>,
+}
+
+/// Where a page ended: the last row's (order value, grid index), tied to the query's sweep,
+/// order and direction so that it cannot silently continue a different listing.
+#[derive(Clone, Debug, PartialEq)]
+struct Cursor {
+    sweep_id: i64,
+    order: Order,
+    descending: bool,
+    value: Option<f64>,
+    index: u64,
+}
+
+impl Cursor {
+    fn encode(&self) -> String {
+        let value = self.value.map_or("-".to_string(), |v| format!("{:016x}", v.to_bits()));
+        let dir = if self.descending { "desc" } else { "asc" };
+        format!("{}.{}.{}.{}.{}", self.sweep_id, self.order.name(), dir, value, self.index)
+    }
+
+    fn decode(s: &str) -> Option<Cursor> {
+        let mut parts = s.split('.');
+        let sweep_id = parts.next()?.parse().ok()?;
+        let order = Order::from_name(parts.next()?)?;
+        let descending = match parts.next()? {
+            "asc" => false,
+            "desc" => true,
+            _ => return None,
+        };
+        let value = match parts.next()? {
+            "-" => None,
+            hex => Some(f64::from_bits(u64::from_str_radix(hex, 16).ok()?)).filter(|v| v.is_finite()),
+        };
+        let index = parts.next()?.parse().ok()?;
+        if parts.next().is_some() || (order == Order::Index) != value.is_none() {
+            return None;
+        }
+        Some(Cursor { sweep_id, order, descending, value, index })
+    }
+}
+
+/// What one input added to a merged database.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MergedSweep {
+    /// The sweep in the input.
+    pub from_sweep: i64,
+    pub from_shard: Shard,
+    /// The whole-grid sweep it joined in the merged database.
+    pub sweep_id: i64,
+    /// Designs new to the merged database.
+    pub added: u64,
+    pub status: String,
+}
+
+/// How a sweep run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOutcome {
+    pub summary: Summary,
+    /// Every chunk of the slice is stored and the sweep is marked done.
+    pub complete: bool,
+}
+
+/// A sweep database.
+#[derive(Clone, Debug)]
+pub struct Store {
+    pool: SqlitePool,
+    path: PathBuf,
+}
+
+impl Store {
+    /// Opens the database, creating the file if missing, and applies the migrations.
+    pub async fn open(path: &Path) -> Result<Store, StoreError> {
+        Store::connect(path, true).await
+    }
+
+    /// Opens an existing database (for reading: no empty file is left behind on a typo).
+    pub async fn open_existing(path: &Path) -> Result<Store, StoreError> {
+        if !path.is_file() {
+            return Err(StoreError::NotFound(format!("no database at {}", path.display())));
+        }
+        Store::connect(path, false).await
+    }
+
+    async fn connect(path: &Path, create: bool) -> Result<Store, StoreError> {
+        let options = SqliteConnectOptions::new()
+            .filename(path)
+            .create_if_missing(create)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Normal)
+            .busy_timeout(Duration::from_secs(60))
+            // 64 MiB page cache: the metric indexes take random inserts.
+            .pragma("cache_size", "-65536");
+        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+        MIGRATOR.run(&pool).await?;
+        Ok(Store { pool, path: path.to_path_buf() })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Closes the connections (checkpointing the WAL).
+    pub async fn close(self) {
+        self.pool.close().await;
+    }
+
+    /// The sweep of this plan and these options, created if new (re-running resumes it).
+    pub async fn begin_sweep(&self, plan: &Plan, options: &ModelOptions) -> Result<SweepInfo, StoreError> {
+        let options_json = serde_json::to_string(options).map_err(|e| bad("options", e.to_string()))?;
+        let mut conn = self.pool.acquire().await?;
+        let id = find_or_create_sweep(&mut conn, &plan.grid.spec_json(), &options_json, MODEL_VERSION, plan.shard, plan.chunk_size, plan.designs()).await?;
+        drop(conn);
+        self.sweep(id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))
+    }
+
+    pub async fn sweep(&self, id: i64) -> Result<Option<SweepInfo>, StoreError> {
+        let row = sqlx::query(SWEEP_SELECT_BY_ID).bind(id).fetch_optional(&self.pool).await?;
+        row.map(|r| sweep_from_row(&r)).transpose()
+    }
+
+    /// Every sweep, oldest first.
+    pub async fn sweeps(&self) -> Result<Vec<SweepInfo>, StoreError> {
+        let rows = sqlx::query(SWEEP_SELECT_ALL).fetch_all(&self.pool).await?;
+        rows.iter().map(sweep_from_row).collect()
+    }
+
+    /// The most recently created sweep.
+    pub async fn latest_sweep(&self) -> Result<Option<i64>, StoreError> {
+        Ok(sqlx::query_scalar("SELECT max(id) FROM sweeps").fetch_one(&self.pool).await?)
+    }
+
+    /// The chunks of a sweep already stored.
+    pub async fn done_chunks(&self, sweep_id: i64, n_chunks: u64) -> Result<ChunkSet, StoreError> {
+        let mut set = ChunkSet::new(n_chunks);
+        let mut after = -1i64;
+        // Paged, so that a huge grid's bookkeeping never sits in memory as rows.
+        loop {
+            let page: Vec<i64> = sqlx::query_scalar("SELECT chunk FROM sweep_chunks WHERE sweep_id = ? AND chunk > ? ORDER BY chunk LIMIT 65536")
+                .bind(sweep_id)
+                .bind(after)
+                .fetch_all(&self.pool)
+                .await?;
+            let Some(&last) = page.last() else { break };
+            page.iter().for_each(|&c| set.insert(c as u64));
+            after = last;
+        }
+        Ok(set)
+    }
+
+    /// Stores one chunk's records and marks the chunk done, in one transaction. Designs already
+    /// stored (another run of the same sweep) are left as they are.
+    pub async fn insert_chunk(&self, sweep_id: i64, chunk: u64, records: &[DesignRecord]) -> Result<(), StoreError> {
+        let mut tx = self.pool.begin().await?;
+        for batch in records.chunks(INSERT_ROWS) {
+            let mut qb = QueryBuilder::<Sqlite>::new(format!("INSERT INTO designs ({DESIGN_COLUMNS}) "));
+            let mut bad_modes = None;
+            qb.push_values(batch, |mut b, r| {
+                let modes = if r.modes.is_empty() {
+                    None
+                } else {
+                    serde_json::to_string(&r.modes).map_err(|e| bad_modes = Some(e.to_string())).ok()
+                };
+                let d = &r.design;
+                b.push_bind(sweep_id)
+                    .push_bind(r.index as i64)
+                    .push_bind(d.b)
+                    .push_bind(d.h)
+                    .push_bind(d.theta1)
+                    .push_bind(d.theta2)
+                    .push_bind(d.theta3)
+                    .push_bind(d.theta_v)
+                    .push_bind(d.x_v)
+                    .push_bind(d.y_v)
+                    .push_bind(r.valid)
+                    .push_bind(r.crawls)
+                    .push_bind(r.failure.map(FailureCode::name))
+                    .push_bind(r.failure_beta)
+                    .push_bind(r.error.clone())
+                    .push_bind(r.class.map(|c| c.name()))
+                    .push_bind(r.n_change.map(i64::from))
+                    .push_bind(r.l_mm)
+                    .push_bind(r.kappa_t_rad)
+                    .push_bind(r.l_min_mm)
+                    .push_bind(r.l_t_mm)
+                    .push_bind(r.alpha_deg)
+                    .push_bind(r.has_mode(ModeKind::Straight))
+                    .push_bind(r.has_mode(ModeKind::Left))
+                    .push_bind(r.has_mode(ModeKind::Right))
+                    .push_bind(modes);
+            });
+            if let Some(e) = bad_modes {
+                return Err(StoreError::Compute(format!("chunk {chunk}: modes not serialisable: {e}")));
+            }
+            qb.push(" ON CONFLICT (sweep_id, design_index) DO NOTHING");
+            qb.build().execute(&mut *tx).await?;
+        }
+        sqlx::query(
+            "INSERT INTO sweep_chunks (sweep_id, chunk, designs, finished_at)
+             VALUES (?, ?, ?, strftime('%Y-%m-%dT%H:%M:%fZ', 'now')) ON CONFLICT DO NOTHING",
+        )
+        .bind(sweep_id)
+        .bind(chunk as i64)
+        .bind(records.len() as i64)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// The counts of what a sweep has stored so far.
+    pub async fn counts(&self, sweep_id: i64) -> Result<Counts, StoreError> {
+        let row = sqlx::query(COUNTS_SELECT).bind(sweep_id).fetch_one(&self.pool).await?;
+        let n = |i: usize| -> Result<u64, StoreError> { Ok(row.try_get::<i64, _>(i)?.max(0) as u64) };
+        let mut c = Counts { designs: n(0)?, valid: n(1)?, crawl: n(2)?, ..Counts::default() };
+        for (k, f) in FailureCode::ALL.into_iter().enumerate() {
+            *c.failure_mut(f) = n(3 + k)?;
+        }
+        for (k, class) in Class::ALL.into_iter().enumerate() {
+            *c.class_mut(class) = n(3 + FailureCode::ALL.len() + k)?;
+        }
+        Ok(c)
+    }
+
+    /// Marks the sweep done with its counts if every chunk of its slice is stored; returns the
+    /// counts then (None while chunks are missing). Idempotent.
+    pub async fn finish_sweep(&self, sweep_id: i64) -> Result<Option<Counts>, StoreError> {
+        let info = self.sweep(sweep_id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {sweep_id}")))?;
+        if let (Some(counts), "done") = (info.counts, info.status.as_str()) {
+            return Ok(Some(counts));
+        }
+        let expected = info.plan()?.chunks().count() as i64;
+        let stored: i64 = sqlx::query_scalar("SELECT count(*) FROM sweep_chunks WHERE sweep_id = ?").bind(sweep_id).fetch_one(&self.pool).await?;
+        if stored < expected {
+            return Ok(None);
+        }
+        let counts = self.counts(sweep_id).await?;
+        let json = serde_json::to_string(&counts).expect("counts serialise");
+        sqlx::query("UPDATE sweeps SET status = 'done', counts = ?, finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?")
+            .bind(json)
+            .bind(sweep_id)
+            .execute(&self.pool)
+            .await?;
+        // Approximate statistics so the planner picks the right index for queries.
+        sqlx::query("PRAGMA analysis_limit = 1000").execute(&self.pool).await?;
+        sqlx::query("ANALYZE").execute(&self.pool).await?;
+        Ok(Some(counts))
+    }
+
+    /// Every stored design of a sweep, in grid order (checks and exports; small sweeps).
+    pub async fn designs(&self, sweep_id: i64) -> Result<Vec<StoredDesign>, StoreError> {
+        let sql = format!("SELECT id, {DESIGN_COLUMNS} FROM designs WHERE sweep_id = ? ORDER BY design_index");
+        let rows = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(sweep_id).fetch_all(&self.pool).await?;
+        rows.iter().map(design_from_row).collect()
+    }
+
+    /// One page of designs matching the query.
+    pub async fn query(&self, q: &DesignQuery) -> Result<Page, StoreError> {
+        if q.limit == 0 || q.limit > MAX_PAGE {
+            return Err(bad("limit", format!("must lie in 1..={MAX_PAGE} (got {})", q.limit)));
+        }
+        if q.min_l_mm.is_some_and(|m| !m.is_finite()) {
+            return Err(bad("min_L", "must be a finite number"));
+        }
+        let sweep_id = match q.sweep_id {
+            Some(id) => {
+                if self.sweep(id).await?.is_none() {
+                    return Err(bad("sweep", format!("no sweep {id} in {}", self.path.display())));
+                }
+                id
+            }
+            None => self.latest_sweep().await?.ok_or_else(|| bad("sweep", format!("no sweep in {}", self.path.display())))?,
+        };
+        let cursor = match &q.cursor {
+            None => None,
+            Some(s) => {
+                let c = Cursor::decode(s).ok_or_else(|| bad("cursor", "not a cursor this API made"))?;
+                if (c.sweep_id, c.order, c.descending) != (sweep_id, q.order, q.descending) {
+                    return Err(bad("cursor", "made for another sweep, order or direction"));
+                }
+                Some(c)
+            }
+        };
+
+        let mut qb = QueryBuilder::<Sqlite>::new(format!("SELECT id, {DESIGN_COLUMNS} FROM designs WHERE sweep_id = "));
+        qb.push_bind(sweep_id);
+        if let Some(c) = q.class {
+            qb.push(" AND class = ").push_bind(c.name());
+        }
+        if let Some(m) = q.min_l_mm {
+            qb.push(" AND l_mm >= ").push_bind(m);
+        }
+        if let Some(k) = q.max_n_change {
+            qb.push(" AND n_change <= ").push_bind(i64::from(k));
+        }
+        for kind in &q.modes {
+            qb.push(match kind {
+                ModeKind::Straight => " AND has_straight = 1",
+                ModeKind::Left => " AND has_left = 1",
+                ModeKind::Right => " AND has_right = 1",
+            });
+        }
+        let (cmp, cmp_eq, dir) = if q.descending { ("<", "<=", "DESC") } else { (">", ">=", "ASC") };
+        match q.order.column() {
+            None => {
+                if let Some(c) = &cursor {
+                    qb.push(format!(" AND design_index {cmp} ")).push_bind(c.index as i64);
+                }
+                qb.push(format!(" ORDER BY design_index {dir}"));
+            }
+            Some(col) => {
+                qb.push(format!(" AND {col} IS NOT NULL"));
+                if let Some(c) = &cursor {
+                    let v = c.value.expect("decoded metric cursors carry a value");
+                    // The redundant range term lets SQLite seek the index to the cursor.
+                    qb.push(format!(" AND {col} {cmp_eq} ")).push_bind(v);
+                    qb.push(format!(" AND ({col} {cmp} ")).push_bind(v);
+                    qb.push(format!(" OR design_index {cmp} ")).push_bind(c.index as i64).push(")");
+                }
+                qb.push(format!(" ORDER BY {col} {dir}, design_index {dir}"));
+            }
+        }
+        // One row more than asked tells whether another page exists.
+        qb.push(" LIMIT ").push_bind(i64::from(q.limit) + 1);
+        let rows = qb.build().fetch_all(&self.pool).await?;
+        let mut rows = rows.iter().map(design_from_row).collect::<Result<Vec<_>, _>>()?;
+        let more = rows.len() > q.limit as usize;
+        rows.truncate(q.limit as usize);
+        let next_cursor = match rows.last() {
+            Some(last) if more => Some(
+                Cursor { sweep_id, order: q.order, descending: q.descending, value: q.order.value(&last.record), index: last.record.index }.encode(),
+            ),
+            _ => None,
+        };
+        Ok(Page { sweep_id, rows, next_cursor })
+    }
+
+    /// Copies every sweep of the database at `input` into this one. Sweeps of the same grid,
+    /// options, model version and chunk size join one whole-grid sweep, whatever shard they
+    /// were, so merged shards equal the unsharded run. Idempotent: designs and chunks already
+    /// here are skipped. Each input sweep is copied in one transaction.
+    pub async fn merge_from(&self, input: &Path) -> Result<Vec<MergedSweep>, StoreError> {
+        if !input.is_file() {
+            return Err(StoreError::NotFound(format!("no database at {}", input.display())));
+        }
+        let name = input.to_str().ok_or_else(|| bad("input", "the path must be valid UTF-8"))?.to_string();
+        let mut conn = self.pool.acquire().await?;
+        sqlx::query("ATTACH DATABASE ? AS merge_src")
+            .bind(&name)
+            .persistent(false)
+            .execute(&mut *conn)
+            .await
+            .map_err(|e| bad("input", format!("cannot open as a database ({e})")))?;
+        let result = merge_attached(&mut conn).await;
+        // Detach whatever happened, so the pooled connection is clean again.
+        let detached = sqlx::query("DETACH DATABASE merge_src").persistent(false).execute(&mut *conn).await;
+        let merged = result?;
+        detached?;
+        drop(conn);
+        for m in &merged {
+            self.finish_sweep(m.sweep_id).await?;
+        }
+        let mut out = Vec::with_capacity(merged.len());
+        for mut m in merged {
+            m.status = self.sweep(m.sweep_id).await?.map_or_else(String::new, |s| s.status);
+            out.push(m);
+        }
+        Ok(out)
+    }
+}
+
+async fn find_or_create_sweep(
+    conn: &mut sqlx::SqliteConnection,
+    grid: &str,
+    options: &str,
+    model_version: &str,
+    shard: Shard,
+    chunk_size: u64,
+    designs: u64,
+) -> Result<i64, StoreError> {
+    sqlx::query(
+        "INSERT INTO sweeps (grid, options, model_version, shard_index, shard_count, chunk_size, designs, status, started_at)
+         VALUES (?, ?, ?, ?, ?, ?, ?, 'running', strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+         ON CONFLICT (grid, options, model_version, shard_index, shard_count, chunk_size) DO NOTHING",
+    )
+    .bind(grid)
+    .bind(options)
+    .bind(model_version)
+    .bind(shard.index as i64)
+    .bind(shard.count as i64)
+    .bind(chunk_size as i64)
+    .bind(designs as i64)
+    .execute(&mut *conn)
+    .await?;
+    let id = sqlx::query_scalar(
+        "SELECT id FROM sweeps WHERE grid = ? AND options = ? AND model_version = ? AND shard_index = ? AND shard_count = ? AND chunk_size = ?",
+    )
+    .bind(grid)
+    .bind(options)
+    .bind(model_version)
+    .bind(shard.index as i64)
+    .bind(shard.count as i64)
+    .bind(chunk_size as i64)
+    .fetch_one(&mut *conn)
+    .await?;
+    Ok(id)
+}
+
+async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedSweep>, StoreError> {
+    let is_store: i64 = sqlx::query_scalar("SELECT count(*) FROM merge_src.sqlite_master WHERE type = 'table' AND name IN ('sweeps', 'designs', 'sweep_chunks', '_sqlx_migrations')")
+        .persistent(false)
+        .fetch_one(&mut *conn)
+        .await
+        .map_err(|e| bad("input", format!("not a sweep database ({e})")))?;
+    if is_store != 4 {
+        return Err(bad("input", "not a sweep database"));
+    }
+    let ours: Option<i64> = sqlx::query_scalar("SELECT max(version) FROM main._sqlx_migrations").persistent(false).fetch_one(&mut *conn).await?;
+    let theirs: Option<i64> = sqlx::query_scalar("SELECT max(version) FROM merge_src._sqlx_migrations").persistent(false).fetch_one(&mut *conn).await?;
+    if ours != theirs {
+        return Err(bad("input", format!("schema version {theirs:?} differs from this program's {ours:?}; open it with this version first")));
+    }
+    let sources = sqlx::query(
+        "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, started_at FROM merge_src.sweeps ORDER BY id",
+    )
+    .persistent(false)
+    .fetch_all(&mut *conn)
+    .await?;
+    let mut merged = Vec::with_capacity(sources.len());
+    for src in &sources {
+        let (src_id, grid, options, version): (i64, String, String, String) = (src.try_get(0)?, src.try_get(1)?, src.try_get(2)?, src.try_get(3)?);
+        let from_shard = Shard { index: src.try_get::<i64, _>(4)? as u32, count: src.try_get::<i64, _>(5)? as u32 };
+        let chunk_size: i64 = src.try_get(6)?;
+        let started_at: String = src.try_get(7)?;
+        let parsed: Grid = serde_json::from_str(&grid).map_err(|e| StoreError::Corrupt(format!("input sweep {src_id} grid: {e}")))?;
+        let mut tx = conn.begin().await?;
+        let target = find_or_create_sweep(&mut tx, &grid, &options, &version, Shard::WHOLE, chunk_size as u64, parsed.len()).await?;
+        let added = sqlx::query(MERGE_DESIGNS).bind(target).bind(src_id).persistent(false).execute(&mut *tx).await?.rows_affected();
+        sqlx::query(
+            "INSERT INTO sweep_chunks (sweep_id, chunk, designs, finished_at)
+             SELECT ?, chunk, designs, finished_at FROM merge_src.sweep_chunks WHERE sweep_id = ? ON CONFLICT DO NOTHING",
+        )
+        .bind(target)
+        .bind(src_id)
+        .persistent(false)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query("UPDATE sweeps SET started_at = min(started_at, ?) WHERE id = ?").bind(started_at).bind(target).execute(&mut *tx).await?;
+        tx.commit().await?;
+        merged.push(MergedSweep { from_sweep: src_id, from_shard, sweep_id: target, added, status: String::new() });
+    }
+    Ok(merged)
+}
+
+/// Analyses the plan's chunks not yet stored and stores them: rayon computes chunk k+1 on
+/// `pool` while chunk k is inserted, so at most two chunks of records are in memory. Stops
+/// after `max_chunks` new chunks if given (the sweep then stays "running", as after a kill).
+/// `progress(stored, total)` is called with designs of the slice stored so far.
+pub async fn run_sweep(
+    store: &Store,
+    plan: &Plan,
+    options: &ModelOptions,
+    pool: Arc<rayon::ThreadPool>,
+    max_chunks: Option<u64>,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<RunOutcome, StoreError> {
+    let t0 = Instant::now();
+    let info = store.begin_sweep(plan, options).await?;
+    let done = store.done_chunks(info.id, plan.n_chunks()).await?;
+    let size = |c: u64| {
+        let r = plan.chunk_range(c);
+        r.end - r.start
+    };
+    let total = plan.designs();
+    let mut stored: u64 = plan.chunks().filter(|&c| done.contains(c)).map(size).sum();
+    progress(stored, total);
+
+    let grid = Arc::new(plan.grid.clone());
+    let options_arc = Arc::new(options.clone());
+    let spawn = |c: u64| {
+        let (grid, options, pool, range) = (grid.clone(), options_arc.clone(), pool.clone(), plan.chunk_range(c));
+        tokio::task::spawn_blocking(move || pool.install(|| sweep::analyze_chunk(&grid, range, &options)))
+    };
+    let limit = max_chunks.map_or(usize::MAX, |k| k.min(usize::MAX as u64) as usize);
+    let mut todo = plan.chunks().filter(|&c| !done.contains(c)).take(limit);
+    let mut computed = 0;
+    let mut next = todo.next().map(|c| (c, spawn(c)));
+    while let Some((c, handle)) = next.take() {
+        let records = handle.await.map_err(|e| StoreError::Compute(format!("chunk {c} (designs {:?}): {e}", plan.chunk_range(c))))?;
+        next = todo.next().map(|c| (c, spawn(c)));
+        store.insert_chunk(info.id, c, &records).await?;
+        computed += records.len() as u64;
+        stored += records.len() as u64;
+        progress(stored, total);
+    }
+    let finished = store.finish_sweep(info.id).await?;
+    let complete = finished.is_some();
+    let counts = match finished {
+        Some(c) => c,
+        None => store.counts(info.id).await?,
+    };
+    let summary = Summary { sweep_id: info.id, counts, computed, seconds: t0.elapsed().as_secs_f64() };
+    Ok(RunOutcome { summary, complete })
+}
+
+const DESIGN_COLUMNS: &str = "sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, failure, \
+     failure_beta, error, class, n_change, l_mm, kappa_t_rad, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes";
+
+const MERGE_DESIGNS: &str = "INSERT INTO designs (sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, \
+     failure, failure_beta, error, class, n_change, l_mm, kappa_t_rad, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes)
+     SELECT ?, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, failure, failure_beta, error, class, n_change, \
+     l_mm, kappa_t_rad, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes
+     FROM merge_src.designs WHERE sweep_id = ? ON CONFLICT (sweep_id, design_index) DO NOTHING";
+
+const COUNTS_SELECT: &str = "SELECT count(*), coalesce(sum(valid), 0), coalesce(sum(valid AND crawls), 0),
+     coalesce(sum(failure = 'cannot_stand'), 0), coalesce(sum(failure = 'facet_collision'), 0),
+     coalesce(sum(failure = 'no_anchor'), 0), coalesce(sum(failure = 'invalid'), 0),
+     coalesce(sum(class = 'straight_only'), 0), coalesce(sum(class = 'turn_only'), 0),
+     coalesce(sum(class = 'straight_and_turn'), 0), coalesce(sum(class = 'left_and_right'), 0),
+     coalesce(sum(class = 'two_straight_directions'), 0), coalesce(sum(class = 'three_modes'), 0)
+     FROM designs WHERE sweep_id = ?";
+
+const SWEEP_SELECT_BY_ID: &str = "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, designs, status, counts, \
+     started_at, finished_at FROM sweeps WHERE id = ?";
+const SWEEP_SELECT_ALL: &str = "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, designs, status, counts, \
+     started_at, finished_at FROM sweeps ORDER BY id";
+
+fn sweep_from_row(r: &SqliteRow) -> Result<SweepInfo, StoreError> {
+    let id: i64 = r.try_get(0)?;
+    let counts: Option<String> = r.try_get(9)?;
+    let counts = counts
+        .map(|c| serde_json::from_str(&c).map_err(|e| StoreError::Corrupt(format!("sweep {id} counts: {e}"))))
+        .transpose()?;
+    Ok(SweepInfo {
+        id,
+        grid: r.try_get(1)?,
+        options: r.try_get(2)?,
+        model_version: r.try_get(3)?,
+        shard: Shard { index: r.try_get::<i64, _>(4)? as u32, count: r.try_get::<i64, _>(5)? as u32 },
+        chunk_size: r.try_get::<i64, _>(6)?.max(0) as u64,
+        designs: r.try_get::<i64, _>(7)?.max(0) as u64,
+        status: r.try_get(8)?,
+        counts,
+        started_at: r.try_get(10)?,
+        finished_at: r.try_get(11)?,
+    })
+}
+
+/// A row of `SELECT id, {DESIGN_COLUMNS}`.
+fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
+    let id: i64 = r.try_get(0)?;
+    let corrupt = |what: &str| StoreError::Corrupt(format!("design {id}: {what}"));
+    let failure: Option<String> = r.try_get(13)?;
+    let failure = failure.map(|f| FailureCode::from_name(&f).ok_or_else(|| corrupt("unknown failure"))).transpose()?;
+    let class: Option<String> = r.try_get(16)?;
+    let class = class.map(|c| sweep::class_from_name(&c).ok_or_else(|| corrupt("unknown class"))).transpose()?;
+    let modes: Option<String> = r.try_get(26)?;
+    let modes = match modes {
+        None => Vec::new(),
+        Some(m) => serde_json::from_str(&m).map_err(|e| corrupt(&format!("modes: {e}")))?,
+    };
+    let n_change: Option<i64> = r.try_get(17)?;
+    Ok(StoredDesign {
+        id,
+        sweep_id: r.try_get(1)?,
+        record: DesignRecord {
+            index: r.try_get::<i64, _>(2)?.max(0) as u64,
+            design: crate::geometry::Design {
+                b: r.try_get(3)?,
+                h: r.try_get(4)?,
+                theta1: r.try_get(5)?,
+                theta2: r.try_get(6)?,
+                theta3: r.try_get(7)?,
+                theta_v: r.try_get(8)?,
+                x_v: r.try_get(9)?,
+                y_v: r.try_get(10)?,
+            },
+            valid: r.try_get(11)?,
+            crawls: r.try_get(12)?,
+            failure,
+            failure_beta: r.try_get(14)?,
+            error: r.try_get(15)?,
+            class,
+            n_change: n_change.map(|n| n.clamp(0, u32::MAX as i64) as u32),
+            l_mm: r.try_get(18)?,
+            kappa_t_rad: r.try_get(19)?,
+            l_min_mm: r.try_get(20)?,
+            l_t_mm: r.try_get(21)?,
+            alpha_deg: r.try_get(22)?,
+            modes,
+        },
+    })
+}

@@ -1,0 +1,458 @@
+//! The design-space sweep as pure computation: the grid and its deterministic numbering, the
+//! per-design record, chunks and shards, and the counts a sweep reports. No I/O here; the
+//! SQLite adapter is [`crate::store`].
+
+use crate::analysis::{self, Class, Mode, ModeKind};
+use crate::crawl::Failure;
+use crate::geometry::{Design, FlatSheet};
+use crate::options::ModelOptions;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+
+/// Designs per chunk: the unit of parallel work, of one store transaction and of resumption.
+/// About a second of work on two cores, a few MB of records.
+pub const DEFAULT_CHUNK_SIZE: u64 = 16_384;
+
+/// Largest grid accepted: keeps design indexes inside SQLite's signed 64-bit integers and the
+/// resume bookkeeping (one bit per chunk) small.
+pub const MAX_GRID_DESIGNS: u64 = 1 << 40;
+
+/// A grid of designs: one list of values per parameter, every combination is a design.
+/// Values are in the units of [`Design`] (mm, degrees).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grid {
+    pub b: Vec<f64>,
+    pub h: Vec<f64>,
+    pub theta1: Vec<f64>,
+    pub theta2: Vec<f64>,
+    pub theta3: Vec<f64>,
+    pub theta_v: Vec<f64>,
+    pub x_v: Vec<f64>,
+    pub y_v: Vec<f64>,
+}
+
+/// A bad grid: the field (axis, or axis[i]) and the rule it breaks.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: {rule}")]
+pub struct GridError {
+    pub field: String,
+    pub rule: String,
+}
+
+impl Grid {
+    /// The paper's grid (MODEL.md §1): 2,211,840 designs.
+    pub fn paper() -> Grid {
+        let thetas: Vec<f64> = (2..=17).map(|k| 10.0 * k as f64).collect();
+        Grid {
+            b: vec![90.0],
+            h: vec![90.0, 135.0],
+            theta1: thetas.clone(),
+            theta2: thetas.clone(),
+            theta3: thetas,
+            theta_v: (0..18).map(|k| 10.0 + 20.0 * k as f64).collect(),
+            x_v: vec![27.0, 45.0, 63.0],
+            y_v: vec![36.0, 54.0, 72.0, 90.0, 108.0],
+        }
+    }
+
+    /// The axes in index order (b varies slowest, y_v fastest), with their field names.
+    pub fn axes(&self) -> [(&'static str, &[f64]); 8] {
+        [
+            ("b", &self.b),
+            ("h", &self.h),
+            ("theta1", &self.theta1),
+            ("theta2", &self.theta2),
+            ("theta3", &self.theta3),
+            ("theta_v", &self.theta_v),
+            ("x_v", &self.x_v),
+            ("y_v", &self.y_v),
+        ]
+    }
+
+    /// Parses and validates a user's grid document; errors name the field.
+    pub fn from_json(text: &str, source_name: &str) -> Result<Grid, crate::output::InputError> {
+        let grid: Grid = crate::output::parse(text, source_name)?;
+        grid.validate().map_err(|e| crate::output::InputError::new(source_name, e.field, e.rule))?;
+        Ok(grid)
+    }
+
+    /// Every axis non-empty, finite, without repeats; the grid not too large. Designs that break
+    /// MODEL.md §1 are allowed: the sweep records them as invalid.
+    pub fn validate(&self) -> Result<(), GridError> {
+        let err = |field: String, rule: String| Err(GridError { field, rule });
+        let mut len: u64 = 1;
+        for (name, axis) in self.axes() {
+            if axis.is_empty() {
+                return err(name.into(), "must list at least one value".into());
+            }
+            for (i, v) in axis.iter().enumerate() {
+                if !v.is_finite() {
+                    return err(format!("{name}[{i}]"), "must be a finite number".into());
+                }
+                // A repeated value would analyse the same design under two indexes.
+                if axis[..i].contains(v) {
+                    return err(format!("{name}[{i}]"), format!("repeats the value {v}"));
+                }
+            }
+            len = match len.checked_mul(axis.len() as u64) {
+                Some(n) if n <= MAX_GRID_DESIGNS => n,
+                _ => return err(name.into(), format!("the grid may hold at most {MAX_GRID_DESIGNS} designs")),
+            };
+        }
+        Ok(())
+    }
+
+    /// Number of designs (the product of the axis lengths).
+    pub fn len(&self) -> u64 {
+        self.axes().iter().map(|(_, a)| a.len() as u64).product()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The design with this index, by mixed radix over [`Grid::axes`] (y_v fastest).
+    /// Panics if `index >= len()`.
+    pub fn design(&self, index: u64) -> Design {
+        assert!(index < self.len(), "design index {index} outside a grid of {}", self.len());
+        let mut v = [0.0; 8];
+        let mut rest = index;
+        for (slot, (_, axis)) in v.iter_mut().zip(self.axes()).rev() {
+            let n = axis.len() as u64;
+            *slot = axis[(rest % n) as usize];
+            rest /= n;
+        }
+        Design { b: v[0], h: v[1], theta1: v[2], theta2: v[3], theta3: v[4], theta_v: v[5], x_v: v[6], y_v: v[7] }
+    }
+
+    /// The canonical JSON of the grid: what identifies a sweep's grid in the store.
+    pub fn spec_json(&self) -> String {
+        serde_json::to_string(self).expect("a grid of finite numbers serialises")
+    }
+}
+
+/// Why a design has no crawl: a failure of the analysis, or a design that breaks MODEL.md §1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureCode {
+    CannotStand,
+    FacetCollision,
+    NoAnchor,
+    Invalid,
+}
+
+impl FailureCode {
+    pub const ALL: [FailureCode; 4] =
+        [FailureCode::CannotStand, FailureCode::FacetCollision, FailureCode::NoAnchor, FailureCode::Invalid];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureCode::CannotStand => "cannot_stand",
+            FailureCode::FacetCollision => "facet_collision",
+            FailureCode::NoAnchor => "no_anchor",
+            FailureCode::Invalid => "invalid",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<FailureCode> {
+        FailureCode::ALL.into_iter().find(|f| f.name() == name)
+    }
+}
+
+impl From<Failure> for FailureCode {
+    fn from(f: Failure) -> FailureCode {
+        match f {
+            Failure::CannotStand => FailureCode::CannotStand,
+            Failure::FacetCollision => FailureCode::FacetCollision,
+            Failure::NoAnchor => FailureCode::NoAnchor,
+        }
+    }
+}
+
+/// A class by its API name (`straight_only`, …).
+pub fn class_from_name(name: &str) -> Option<Class> {
+    Class::ALL.into_iter().find(|c| c.name() == name)
+}
+
+/// A mode kind by its API name (`straight`, `left`, `right`).
+pub fn mode_kind_from_name(name: &str) -> Option<ModeKind> {
+    [ModeKind::Straight, ModeKind::Left, ModeKind::Right].into_iter().find(|k| mode_kind_name(*k) == name)
+}
+
+pub fn mode_kind_name(kind: ModeKind) -> &'static str {
+    match kind {
+        ModeKind::Straight => "straight",
+        ModeKind::Left => "left",
+        ModeKind::Right => "right",
+    }
+}
+
+/// What the sweep stores of one design. Path metrics are present only for valid designs (a
+/// failed analysis has no deflation path to measure); `n_change` is absent only for designs
+/// that were not analysed (invalid). Every number is finite.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DesignRecord {
+    /// Position in the grid ([`Grid::design`]).
+    pub index: u64,
+    pub design: Design,
+    /// No failure of any kind.
+    pub valid: bool,
+    pub failure: Option<FailureCode>,
+    /// β (degrees) where an analysis failure showed.
+    pub failure_beta: Option<f64>,
+    /// The broken MODEL.md §1 condition of an invalid design ([`crate::geometry::DesignError::code`]).
+    pub error: Option<String>,
+    /// Valid, and the deflation path is long enough to count as crawling.
+    pub crawls: bool,
+    pub class: Option<Class>,
+    pub n_change: Option<u32>,
+    #[serde(rename = "L_mm")]
+    pub l_mm: Option<f64>,
+    #[serde(rename = "kappa_T_rad")]
+    pub kappa_t_rad: Option<f64>,
+    #[serde(rename = "L_min_mm")]
+    pub l_min_mm: Option<f64>,
+    #[serde(rename = "L_T_mm")]
+    pub l_t_mm: Option<f64>,
+    pub alpha_deg: Option<f64>,
+    pub modes: Vec<Mode>,
+}
+
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+impl DesignRecord {
+    /// Analyses grid design `index`.
+    pub fn analyze(grid: &Grid, index: u64, options: &ModelOptions) -> DesignRecord {
+        DesignRecord::of_design(index, grid.design(index), options)
+    }
+
+    /// Analyses one design (validation, then the §7 analysis).
+    pub fn of_design(index: u64, design: Design, options: &ModelOptions) -> DesignRecord {
+        let mut rec = DesignRecord {
+            index,
+            design,
+            valid: false,
+            failure: Some(FailureCode::Invalid),
+            failure_beta: None,
+            error: None,
+            crawls: false,
+            class: None,
+            n_change: None,
+            l_mm: None,
+            kappa_t_rad: None,
+            l_min_mm: None,
+            l_t_mm: None,
+            alpha_deg: None,
+            modes: Vec::new(),
+        };
+        let sheet = match FlatSheet::new(&design) {
+            Ok(sheet) => sheet,
+            Err(e) => {
+                rec.error = Some(e.code().to_string());
+                return rec;
+            }
+        };
+        let r = analysis::analyze_sheet(&sheet, options).report;
+        rec.n_change = Some(r.n_change.min(u32::MAX as usize) as u32);
+        rec.failure = r.failure.map(FailureCode::from);
+        rec.failure_beta = r.failure_beta.and_then(finite);
+        rec.valid = r.failure.is_none();
+        if rec.valid {
+            rec.crawls = r.crawls;
+            rec.class = r.class;
+            rec.l_mm = finite(r.l_mm);
+            rec.kappa_t_rad = finite(r.kappa_t_rad);
+            rec.l_min_mm = finite(r.l_min_mm);
+            rec.l_t_mm = finite(r.l_t_mm);
+            rec.alpha_deg = finite(r.alpha_deg);
+            rec.modes = r.modes;
+        }
+        rec
+    }
+
+    pub fn has_mode(&self, kind: ModeKind) -> bool {
+        self.modes.iter().any(|m| m.kind == kind)
+    }
+}
+
+/// Analyses the designs `range` of the grid in parallel on the current rayon pool; the records
+/// come back in index order.
+pub fn analyze_chunk(grid: &Grid, range: Range<u64>, options: &ModelOptions) -> Vec<DesignRecord> {
+    let n = (range.end.saturating_sub(range.start)) as usize;
+    (0..n).into_par_iter().map(|k| DesignRecord::analyze(grid, range.start + k as u64, options)).collect()
+}
+
+/// One deterministic slice of a sweep: the chunks whose number c has c mod count = index − 1.
+/// `index` is 1-based (1 ≤ index ≤ count), as batch-scheduler array jobs number their tasks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Shard {
+    /// The whole grid.
+    pub const WHOLE: Shard = Shard { index: 1, count: 1 };
+
+    pub fn new(index: u32, count: u32) -> Result<Shard, String> {
+        if count == 0 || index == 0 || index > count {
+            return Err(format!("must be I/N with 1 ≤ I ≤ N (got {index}/{count})"));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Does this slice own chunk `chunk`?
+    pub fn owns(self, chunk: u64) -> bool {
+        chunk % self.count as u64 == (self.index - 1) as u64
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    /// "I/N", 1-based.
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let bad = || format!("must be I/N with whole numbers 1 ≤ I ≤ N (got {s:?})");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let i: u32 = i.trim().parse().map_err(|_| bad())?;
+        let n: u32 = n.trim().parse().map_err(|_| bad())?;
+        Shard::new(i, n)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// What one sweep computes: a grid cut into chunks, and the slice of chunks this run owns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    pub grid: Grid,
+    pub shard: Shard,
+    pub chunk_size: u64,
+}
+
+impl Plan {
+    pub fn new(grid: Grid, shard: Shard) -> Plan {
+        Plan { grid, shard, chunk_size: DEFAULT_CHUNK_SIZE }
+    }
+
+    /// Smaller chunks (tests; finer resumption). Panics on 0.
+    pub fn with_chunk_size(mut self, chunk_size: u64) -> Plan {
+        assert!(chunk_size > 0, "chunk size must be positive");
+        self.chunk_size = chunk_size;
+        self
+    }
+
+    /// Chunks of the whole grid (every shard's).
+    pub fn n_chunks(&self) -> u64 {
+        self.grid.len().div_ceil(self.chunk_size)
+    }
+
+    /// The design indexes of chunk `chunk`.
+    pub fn chunk_range(&self, chunk: u64) -> Range<u64> {
+        let start = chunk * self.chunk_size;
+        start..(start + self.chunk_size).min(self.grid.len())
+    }
+
+    /// This slice's chunks, in increasing order.
+    pub fn chunks(&self) -> impl Iterator<Item = u64> + use<> {
+        (self.shard.index as u64 - 1..self.n_chunks()).step_by(self.shard.count as usize)
+    }
+
+    /// Designs in this slice.
+    pub fn designs(&self) -> u64 {
+        self.chunks().map(|c| self.chunk_range(c).end - self.chunk_range(c).start).sum()
+    }
+}
+
+/// Failures by kind ("invalid" = breaks MODEL.md §1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FailureCounts {
+    pub cannot_stand: u64,
+    pub facet_collision: u64,
+    pub no_anchor: u64,
+    pub invalid: u64,
+}
+
+/// Crawling designs by class.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ClassCounts {
+    pub straight_only: u64,
+    pub turn_only: u64,
+    pub straight_and_turn: u64,
+    pub left_and_right: u64,
+    pub two_straight_directions: u64,
+    pub three_modes: u64,
+}
+
+/// The counts of a sweep (or of any set of records).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counts {
+    pub designs: u64,
+    /// Designs with no failure of any kind.
+    pub valid: u64,
+    /// Valid designs that crawl.
+    pub crawl: u64,
+    pub failures: FailureCounts,
+    pub classes: ClassCounts,
+}
+
+impl Counts {
+    pub fn add(&mut self, r: &DesignRecord) {
+        self.designs += 1;
+        self.valid += r.valid as u64;
+        self.crawl += (r.valid && r.crawls) as u64;
+        if let Some(f) = r.failure {
+            *self.failure_mut(f) += 1;
+        }
+        if let Some(c) = r.class {
+            *self.class_mut(c) += 1;
+        }
+    }
+
+    pub fn of<'a>(records: impl IntoIterator<Item = &'a DesignRecord>) -> Counts {
+        let mut counts = Counts::default();
+        records.into_iter().for_each(|r| counts.add(r));
+        counts
+    }
+
+    pub fn failure_mut(&mut self, f: FailureCode) -> &mut u64 {
+        let c = &mut self.failures;
+        match f {
+            FailureCode::CannotStand => &mut c.cannot_stand,
+            FailureCode::FacetCollision => &mut c.facet_collision,
+            FailureCode::NoAnchor => &mut c.no_anchor,
+            FailureCode::Invalid => &mut c.invalid,
+        }
+    }
+
+    pub fn class_mut(&mut self, class: Class) -> &mut u64 {
+        let c = &mut self.classes;
+        match class {
+            Class::StraightOnly => &mut c.straight_only,
+            Class::TurnOnly => &mut c.turn_only,
+            Class::StraightAndTurn => &mut c.straight_and_turn,
+            Class::LeftAndRight => &mut c.left_and_right,
+            Class::TwoStraightDirections => &mut c.two_straight_directions,
+            Class::ThreeModes => &mut c.three_modes,
+        }
+    }
+}
+
+/// What `origami-crawl sweep` prints.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub sweep_id: i64,
+    #[serde(flatten)]
+    pub counts: Counts,
+    /// Designs analysed by this run (less than `designs` when it resumed a sweep).
+    pub computed: u64,
+    /// Wall time of this run, seconds.
+    pub seconds: f64,
+}

@@ -1,0 +1,557 @@
+//! The design-space sweep: grid numbering and shards, counts against a direct loop over
+//! `analyze`, resumption after a crash, merged shards, queries, and the CLI end to end.
+
+use origami_crawl::analysis::{self, Class, ModeKind};
+use origami_crawl::options::ModelOptions;
+use origami_crawl::store::{self, DesignQuery, Order, Store, StoredDesign};
+use origami_crawl::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// A database path under the temp dir, removed (with its WAL files) on drop.
+struct TempDb(PathBuf);
+
+impl TempDb {
+    fn new(tag: &str) -> TempDb {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let k = N.fetch_add(1, Ordering::SeqCst);
+        let path = std::env::temp_dir().join(format!("origami-crawl-sweep-{}-{tag}-{k}.db", std::process::id()));
+        let db = TempDb(path);
+        db.remove();
+        db
+    }
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn remove(&self) {
+        for suffix in ["", "-wal", "-shm"] {
+            let _ = std::fs::remove_file(format!("{}{suffix}", self.0.display()));
+        }
+    }
+}
+
+impl Drop for TempDb {
+    fn drop(&mut self) {
+        self.remove();
+    }
+}
+
+fn block_on<F: std::future::Future>(f: F) -> F::Output {
+    tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap().block_on(f)
+}
+
+fn pool() -> Arc<rayon::ThreadPool> {
+    Arc::new(rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap())
+}
+
+/// 576 designs, about half invalid (θ2 + θ3 ≥ 180°, θ4 out of range), with failures of
+/// each kind and several crawling classes among the rest.
+fn small_grid() -> Grid {
+    Grid {
+        b: vec![90.0],
+        h: vec![90.0, 135.0],
+        theta1: vec![60.0, 140.0],
+        theta2: vec![40.0, 80.0, 120.0],
+        theta3: vec![40.0, 60.0, 100.0],
+        theta_v: vec![10.0, 90.0, 170.0, 250.0],
+        x_v: vec![27.0, 63.0],
+        y_v: vec![36.0, 72.0],
+    }
+}
+
+/// A bigger grid for queries: 972 designs, 440 crawling across five classes.
+fn query_grid() -> Grid {
+    Grid {
+        b: vec![90.0],
+        h: vec![135.0],
+        theta1: vec![60.0, 100.0, 140.0],
+        theta2: vec![40.0, 80.0, 120.0],
+        theta3: vec![40.0, 60.0, 100.0],
+        theta_v: vec![10.0, 90.0, 170.0, 250.0],
+        x_v: vec![27.0, 45.0, 63.0],
+        y_v: vec![36.0, 72.0, 108.0],
+    }
+}
+
+/// Runs (or resumes) a sweep to the end in a store at `path`.
+fn sweep_to_end(path: &Path, plan: &Plan) -> (store::RunOutcome, Vec<StoredDesign>) {
+    block_on(async {
+        let store = Store::open(path).await.unwrap();
+        let outcome = store::run_sweep(&store, plan, &ModelOptions::default(), pool(), None, |_, _| {}).await.unwrap();
+        let rows = store.designs(outcome.summary.sweep_id).await.unwrap();
+        store.close().await;
+        (outcome, rows)
+    })
+}
+
+fn records(rows: &[StoredDesign]) -> Vec<DesignRecord> {
+    rows.iter().map(|r| r.record.clone()).collect()
+}
+
+#[test]
+fn grid_numbering_is_mixed_radix_over_every_combination() {
+    let paper = Grid::paper();
+    assert_eq!(paper.len(), 2_211_840);
+    paper.validate().unwrap();
+    let first = paper.design(0);
+    assert_eq!((first.b, first.h, first.theta1, first.theta_v, first.x_v, first.y_v), (90.0, 90.0, 20.0, 10.0, 27.0, 36.0));
+    let last = paper.design(paper.len() - 1);
+    assert_eq!((last.h, last.theta1, last.theta2, last.theta3, last.theta_v, last.x_v, last.y_v), (135.0, 170.0, 170.0, 170.0, 350.0, 63.0, 108.0));
+    // y_v varies fastest.
+    assert_eq!(paper.design(1).y_v, 54.0);
+    assert_eq!(paper.design(5).x_v, 45.0);
+
+    let g = small_grid();
+    let designs: Vec<_> = (0..g.len()).map(|i| g.design(i)).collect();
+    let mut keys: Vec<String> = designs.iter().map(|d| format!("{d:?}")).collect();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(keys.len() as u64, g.len(), "every index is a different design");
+    for d in &designs {
+        assert!(g.b.contains(&d.b) && g.h.contains(&d.h) && g.theta_v.contains(&d.theta_v) && g.y_v.contains(&d.y_v));
+    }
+}
+
+#[test]
+fn grid_files_are_validated_with_field_names() {
+    let ok = r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#;
+    assert_eq!(Grid::from_json(ok, "g.json").unwrap().len(), 1);
+    let cases = [
+        (r#"{"b":[],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "b"),
+        (r#"{"b":[90],"h":[135,135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "h[1]"),
+        (r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27]}"#, "(document)"),
+        (r#"{"b":[90],"h":[135],"theta1":["a"],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "theta1[0]"),
+        (r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36],"z":[1]}"#, "z"),
+    ];
+    for (text, field) in cases {
+        let e = Grid::from_json(text, "g.json").unwrap_err();
+        assert!(e.field == field || (field == "(document)" && e.rule.contains("y_v")), "{text}: {e}");
+    }
+    // Too many designs.
+    let axis: Vec<f64> = (0..300).map(f64::from).collect();
+    let huge = Grid { b: axis.clone(), h: axis.clone(), theta1: axis.clone(), theta2: axis.clone(), theta3: axis.clone(), theta_v: axis.clone(), x_v: axis.clone(), y_v: axis };
+    assert!(huge.validate().is_err());
+}
+
+#[test]
+fn shards_parse_one_based_and_partition_the_chunks() {
+    assert_eq!("2/3".parse::<Shard>().unwrap(), Shard { index: 2, count: 3 });
+    for bad in ["0/3", "4/3", "1/0", "a/b", "3", "", "-1/3", "1/3/4"] {
+        assert!(bad.parse::<Shard>().is_err(), "{bad}");
+    }
+    let g = small_grid();
+    let whole = Plan::new(g.clone(), Shard::WHOLE).with_chunk_size(10);
+    let mut all: Vec<u64> = (1..=3).flat_map(|i| Plan::new(g.clone(), Shard::new(i, 3).unwrap()).with_chunk_size(10).chunks().collect::<Vec<_>>()).collect();
+    all.sort_unstable();
+    assert_eq!(all, whole.chunks().collect::<Vec<_>>());
+    let designs: u64 = (1..=3).map(|i| Plan::new(g.clone(), Shard::new(i, 3).unwrap()).with_chunk_size(10).designs()).sum();
+    assert_eq!(designs, g.len());
+    // The last chunk is short, and the chunks tile the grid.
+    assert_eq!(whole.chunk_range(whole.n_chunks() - 1).end, g.len());
+}
+
+#[test]
+fn small_grid_counts_equal_a_direct_loop_over_analyze() {
+    let grid = small_grid();
+    let options = ModelOptions::default();
+    // The direct loop, counted from the analysis reports alone.
+    let mut direct = Counts::default();
+    for i in 0..grid.len() {
+        direct.designs += 1;
+        match analysis::analyze(&grid.design(i), &options) {
+            Err(_) => direct.failures.invalid += 1,
+            Ok(a) => match a.report.failure {
+                Some(f) => *direct.failure_mut(f.into()) += 1,
+                None => {
+                    direct.valid += 1;
+                    direct.crawl += a.report.crawls as u64;
+                    if let Some(c) = a.report.class {
+                        *direct.class_mut(c) += 1;
+                    }
+                }
+            },
+        }
+    }
+    assert!(direct.failures.invalid > 0 && direct.valid > 0 && direct.crawl > 0, "{direct:?}");
+    assert!(direct.failures.cannot_stand + direct.failures.facet_collision + direct.failures.no_anchor > 0, "{direct:?}");
+
+    let db = TempDb::new("direct");
+    let plan = Plan::new(grid.clone(), Shard::WHOLE).with_chunk_size(50);
+    let (outcome, rows) = sweep_to_end(db.path(), &plan);
+    assert!(outcome.complete);
+    assert_eq!(outcome.summary.counts, direct);
+    assert_eq!(outcome.summary.computed, grid.len());
+    assert_eq!(rows.len() as u64, grid.len());
+
+    // Each stored row is the design's record, field by field as the report says.
+    for (i, row) in rows.iter().enumerate() {
+        let r = &row.record;
+        assert_eq!(r.index, i as u64);
+        assert_eq!(r.design, grid.design(i as u64));
+        match analysis::analyze(&r.design, &options) {
+            Err(e) => {
+                assert_eq!(r.failure, Some(FailureCode::Invalid));
+                assert_eq!(r.error.as_deref(), Some(e.code()));
+                assert!(!r.valid && r.n_change.is_none() && r.l_mm.is_none());
+            }
+            Ok(a) => {
+                let rep = a.report;
+                assert_eq!(r.valid, rep.failure.is_none());
+                assert_eq!(r.failure, rep.failure.map(FailureCode::from));
+                assert_eq!(r.class, rep.class);
+                assert_eq!(r.n_change, Some(rep.n_change as u32));
+                if r.valid {
+                    assert_eq!(r.l_mm, Some(rep.l_mm));
+                    assert_eq!(r.l_min_mm, Some(rep.l_min_mm));
+                    assert_eq!(r.l_t_mm, Some(rep.l_t_mm));
+                    assert_eq!(r.alpha_deg, Some(rep.alpha_deg));
+                    assert_eq!(r.kappa_t_rad, Some(rep.kappa_t_rad));
+                    assert_eq!(r.modes.len(), rep.modes.len());
+                    for (m, n) in r.modes.iter().zip(&rep.modes) {
+                        assert_eq!(m.kind, n.kind);
+                        // JSON text round trip: equal to the last bit or two.
+                        assert!((m.length_mm - n.length_mm).abs() <= 1e-12 * n.length_mm.abs().max(1.0));
+                        assert!((m.direction_deg - n.direction_deg).abs() <= 1e-12 * n.direction_deg.abs().max(1.0));
+                    }
+                } else {
+                    assert!(r.l_mm.is_none() && r.modes.is_empty());
+                }
+            }
+        }
+        // Never NaN: absent numbers are None.
+        for x in [r.l_mm, r.l_min_mm, r.l_t_mm, r.alpha_deg, r.kappa_t_rad, r.failure_beta].into_iter().flatten() {
+            assert!(x.is_finite());
+        }
+    }
+    // Re-running the finished sweep computes nothing and reports the same counts.
+    let (again, rows_again) = sweep_to_end(db.path(), &plan);
+    assert_eq!((again.summary.sweep_id, again.summary.counts, again.summary.computed), (outcome.summary.sweep_id, direct, 0));
+    assert_eq!(rows_again, rows);
+}
+
+#[test]
+fn resume_after_a_crash_gives_identical_results() {
+    let grid = small_grid();
+    let plan = Plan::new(grid.clone(), Shard::WHOLE).with_chunk_size(37);
+    assert!(plan.n_chunks() >= 6);
+    let whole_db = TempDb::new("uninterrupted");
+    let (whole, whole_rows) = sweep_to_end(whole_db.path(), &plan);
+
+    let db = TempDb::new("crash");
+    let options = ModelOptions::default();
+    block_on(async {
+        // "Crash" after 2 chunks, then after 3 more: the sweep stays running, and each stored
+        // chunk is whole.
+        for (k, stored_after) in [(2u64, 2 * 37), (3, 5 * 37)] {
+            let store = Store::open(db.path()).await.unwrap();
+            let out = store::run_sweep(&store, &plan, &options, pool(), Some(k), |_, _| {}).await.unwrap();
+            assert!(!out.complete);
+            assert_eq!(out.summary.computed, k * 37);
+            assert_eq!(out.summary.counts.designs, stored_after);
+            let info = store.sweep(out.summary.sweep_id).await.unwrap().unwrap();
+            assert_eq!(info.status, "running");
+            assert!(info.counts.is_none());
+            drop(store); // no orderly close either
+        }
+    });
+    let (resumed, rows) = sweep_to_end(db.path(), &plan);
+    assert!(resumed.complete);
+    assert_eq!(resumed.summary.computed, grid.len() - 5 * 37);
+    assert_eq!(resumed.summary.counts, whole.summary.counts);
+    assert_eq!(records(&rows), records(&whole_rows));
+    block_on(async {
+        let store = Store::open(db.path()).await.unwrap();
+        let info = store.sweep(resumed.summary.sweep_id).await.unwrap().unwrap();
+        assert_eq!((info.status.as_str(), info.counts), ("done", Some(whole.summary.counts)));
+        assert_eq!(store.sweeps().await.unwrap().len(), 1, "the same command resumed the same sweep");
+        // Storing a chunk again (a second process racing on it) adds nothing.
+        let chunk: Vec<DesignRecord> = records(&rows)[..37].to_vec();
+        store.insert_chunk(info.id, 0, &chunk).await.unwrap();
+        assert_eq!(store.counts(info.id).await.unwrap(), whole.summary.counts);
+        store.close().await;
+    });
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_run() {
+    let grid = small_grid();
+    let whole_db = TempDb::new("unsharded");
+    let whole_plan = Plan::new(grid.clone(), Shard::WHOLE).with_chunk_size(40);
+    let (whole, whole_rows) = sweep_to_end(whole_db.path(), &whole_plan);
+
+    let shard_dbs: Vec<TempDb> = (1..=3).map(|i| TempDb::new(&format!("shard{i}"))).collect();
+    let mut total = Counts::default();
+    for (i, db) in (1..=3).zip(&shard_dbs) {
+        let plan = Plan::new(grid.clone(), Shard::new(i, 3).unwrap()).with_chunk_size(40);
+        let (out, rows) = sweep_to_end(db.path(), &plan);
+        assert!(out.complete);
+        assert_eq!(out.summary.counts.designs, plan.designs());
+        assert_eq!(rows.len() as u64, plan.designs());
+        total.designs += out.summary.counts.designs;
+        total.valid += out.summary.counts.valid;
+    }
+    assert_eq!((total.designs, total.valid), (whole.summary.counts.designs, whole.summary.counts.valid));
+
+    let merged_db = TempDb::new("merged");
+    block_on(async {
+        let store = Store::open(merged_db.path()).await.unwrap();
+        // Shards 3 and 1 first: the merged sweep is incomplete until shard 2 joins.
+        for (k, db) in [&shard_dbs[2], &shard_dbs[0]].into_iter().enumerate() {
+            let m = store.merge_from(db.path()).await.unwrap();
+            assert_eq!(m.len(), 1);
+            assert_eq!(m[0].status, "running", "after {} shard(s)", k + 1);
+        }
+        let m = store.merge_from(shard_dbs[1].path()).await.unwrap();
+        assert_eq!(m[0].status, "done");
+        let id = m[0].sweep_id;
+        let info = store.sweep(id).await.unwrap().unwrap();
+        assert_eq!(info.shard, Shard::WHOLE);
+        assert_eq!(info.counts, Some(whole.summary.counts));
+        let rows = store.designs(id).await.unwrap();
+        assert_eq!(records(&rows), records(&whole_rows));
+        // Merging again stores nothing twice.
+        for db in &shard_dbs {
+            let again = store.merge_from(db.path()).await.unwrap();
+            assert_eq!((again[0].sweep_id, again[0].added), (id, 0));
+        }
+        assert_eq!(store.designs(id).await.unwrap().len() as u64, grid.len());
+        assert_eq!(store.counts(id).await.unwrap(), whole.summary.counts);
+        // The unsharded command on the merged database finds everything done.
+        let out = store::run_sweep(&store, &whole_plan, &ModelOptions::default(), pool(), None, |_, _| {}).await.unwrap();
+        assert_eq!((out.summary.sweep_id, out.summary.computed, out.summary.counts), (id, 0, whole.summary.counts));
+        // A file that is no sweep database is refused, and a missing one too.
+        let not_db = TempDb::new("not-a-db");
+        std::fs::write(not_db.path(), b"hello").unwrap();
+        assert!(matches!(store.merge_from(not_db.path()).await, Err(store::StoreError::Bad { .. })));
+        assert!(store.merge_from(Path::new("/nonexistent/x.db")).await.is_err());
+        store.close().await;
+    });
+}
+
+/// The in-memory twin of a query: filter, then sort by (metric, grid index).
+fn expected(all: &[DesignRecord], q: &DesignQuery) -> Vec<u64> {
+    let mut keep: Vec<&DesignRecord> = all.iter().filter(|r| q.matches(r)).collect();
+    keep.sort_by(|a, b| {
+        let key = |r: &DesignRecord| q.order.value(r).unwrap_or(0.0);
+        key(a).total_cmp(&key(b)).then(a.index.cmp(&b.index))
+    });
+    if q.descending {
+        keep.reverse();
+    }
+    keep.iter().map(|r| r.index).collect()
+}
+
+/// Every page of a query, following the cursors.
+async fn all_pages(store: &Store, q: &DesignQuery) -> Vec<u64> {
+    let mut q = q.clone();
+    let mut got = Vec::new();
+    for _ in 0..10_000 {
+        let page = store.query(&q).await.unwrap();
+        assert!(page.rows.len() <= q.limit as usize);
+        got.extend(page.rows.iter().map(|r| r.record.index));
+        match page.next_cursor {
+            Some(c) => q.cursor = Some(c),
+            None => return got,
+        }
+    }
+    panic!("pagination does not end");
+}
+
+#[test]
+fn queries_filter_and_order_like_an_in_memory_filter() {
+    let db = TempDb::new("query");
+    let plan = Plan::new(query_grid(), Shard::WHOLE).with_chunk_size(200);
+    let (outcome, rows) = sweep_to_end(db.path(), &plan);
+    let all = records(&rows);
+    let present: Vec<Class> = Class::ALL.into_iter().filter(|c| all.iter().any(|r| r.class == Some(*c))).collect();
+    assert!(present.len() >= 4, "{present:?}");
+    let l_median = {
+        let mut l: Vec<f64> = all.iter().filter_map(|r| r.l_mm).collect();
+        l.sort_by(f64::total_cmp);
+        l[l.len() / 2]
+    };
+
+    let mut queries = Vec::new();
+    for order in Order::ALL {
+        for descending in [false, true] {
+            queries.push(DesignQuery { order, descending, ..DesignQuery::default() });
+            queries.push(DesignQuery { order, descending, min_l_mm: Some(l_median), max_n_change: Some(1), ..DesignQuery::default() });
+        }
+    }
+    for class in &present {
+        queries.push(DesignQuery { class: Some(*class), order: Order::LMin, descending: true, ..DesignQuery::default() });
+        queries.push(DesignQuery { class: Some(*class), ..DesignQuery::default() });
+    }
+    for modes in [vec![ModeKind::Straight], vec![ModeKind::Left, ModeKind::Right], vec![ModeKind::Straight, ModeKind::Left, ModeKind::Right]] {
+        queries.push(DesignQuery { modes: modes.clone(), order: Order::Alpha, ..DesignQuery::default() });
+        queries.push(DesignQuery { modes, max_n_change: Some(0), order: Order::LT, descending: true, ..DesignQuery::default() });
+    }
+    queries.push(DesignQuery { min_l_mm: Some(1e9), ..DesignQuery::default() });
+
+    block_on(async {
+        let store = Store::open(db.path()).await.unwrap();
+        for mut q in queries {
+            let want = expected(&all, &q);
+            for limit in [7, 1000] {
+                q.limit = limit;
+                let got = all_pages(&store, &q).await;
+                assert_eq!(got, want, "{q:?}");
+            }
+            // The page holds full rows with their ids and the latest sweep by default.
+            q.limit = 3;
+            let page = store.query(&q).await.unwrap();
+            assert_eq!(page.sweep_id, outcome.summary.sweep_id);
+            for row in &page.rows {
+                let r = &rows[row.record.index as usize];
+                assert_eq!((row.id, &row.record), (r.id, &r.record));
+            }
+        }
+        // Filters checked directly on the rows too, not only against the twin.
+        let q = DesignQuery { class: Some(present[0]), min_l_mm: Some(l_median), max_n_change: Some(2), modes: vec![ModeKind::Left], limit: 10_000, ..DesignQuery::default() };
+        for row in store.query(&q).await.unwrap().rows {
+            let r = row.record;
+            assert!(r.class == Some(present[0]) && r.l_mm.unwrap() >= l_median && r.n_change.unwrap() <= 2 && r.has_mode(ModeKind::Left));
+        }
+        store.close().await;
+    });
+}
+
+#[test]
+fn queries_reject_bad_parameters() {
+    let db = TempDb::new("query-bad");
+    let plan = Plan::new(small_grid(), Shard::WHOLE).with_chunk_size(400);
+    let (outcome, _) = sweep_to_end(db.path(), &plan);
+    block_on(async {
+        let store = Store::open(db.path()).await.unwrap();
+        let base = DesignQuery { order: Order::L, limit: 5, ..DesignQuery::default() };
+        let page = store.query(&base).await.unwrap();
+        let cursor = page.next_cursor.clone().expect("more than 5 rows");
+        let store = &store;
+        let field = |q: DesignQuery| async move {
+            match store.query(&q).await {
+                Err(store::StoreError::Bad { field, .. }) => field,
+                other => panic!("{q:?}: {other:?}"),
+            }
+        };
+        assert_eq!(field(DesignQuery { limit: 0, ..base.clone() }).await, "limit");
+        assert_eq!(field(DesignQuery { limit: store::MAX_PAGE + 1, ..base.clone() }).await, "limit");
+        assert_eq!(field(DesignQuery { min_l_mm: Some(f64::NAN), ..base.clone() }).await, "min_L");
+        assert_eq!(field(DesignQuery { sweep_id: Some(outcome.summary.sweep_id + 7), ..base.clone() }).await, "sweep");
+        assert_eq!(field(DesignQuery { cursor: Some("garbage".into()), ..base.clone() }).await, "cursor");
+        assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), order: Order::Alpha, ..base.clone() }).await, "cursor");
+        assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), descending: true, ..base.clone() }).await, "cursor");
+        let next = store.query(&DesignQuery { cursor: Some(cursor), ..base.clone() }).await.unwrap();
+        assert!(next.rows.iter().all(|r| !page.rows.iter().any(|p| p.id == r.id)));
+        store.clone().close().await;
+    });
+}
+
+// ---- The command line, end to end ----
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
+}
+
+fn write_grid(db: &TempDb, grid: &Grid) -> PathBuf {
+    let path = PathBuf::from(format!("{}.grid.json", db.path().display()));
+    std::fs::write(&path, serde_json::to_string(grid).unwrap()).unwrap();
+    path
+}
+
+fn stdout_json(out: &std::process::Output) -> serde_json::Value {
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON document")
+}
+
+/// Exit status 2 and one stderr line that names `field`.
+fn assert_input_error(out: &std::process::Output, field: &str) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(field), "{field} in {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn cli_sweep_query_and_merge() {
+    let db = TempDb::new("cli");
+    let grid = small_grid();
+    let grid_path = write_grid(&db, &grid);
+    let out = bin().args(["sweep", "--threads", "2", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap();
+    let summary = stdout_json(&out);
+    assert!(out.stderr.is_empty(), "no progress bar when stderr is not a terminal");
+    for key in ["sweep_id", "designs", "valid", "crawl", "failures", "classes", "seconds"] {
+        assert!(summary.get(key).is_some(), "{key} in {summary}");
+    }
+    assert_eq!(summary["designs"], grid.len());
+    let failures: u64 = ["cannot_stand", "facet_collision", "no_anchor", "invalid"].iter().map(|k| summary["failures"][k].as_u64().unwrap()).sum();
+    assert_eq!(failures + summary["valid"].as_u64().unwrap(), grid.len());
+    let classes: u64 = Class::ALL.iter().map(|c| summary["classes"][c.name()].as_u64().unwrap()).sum();
+    assert_eq!(classes, summary["crawl"].as_u64().unwrap());
+
+    // The same command again resumes (here: finds it done) with the same counts.
+    let again = stdout_json(&bin().args(["sweep", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap());
+    assert_eq!((&again["sweep_id"], &again["classes"], &again["failures"], &again["computed"]), (&summary["sweep_id"], &summary["classes"], &summary["failures"], &serde_json::json!(0)));
+
+    // Query: JSON lines with ids, filtered and ordered; the DB from the environment variable.
+    let out = bin()
+        .args(["query", "--order", "L_min", "--desc", "--mode", "left", "--min-L", "5", "--max-n-change", "3", "--limit", "4"])
+        .env("ORIGAMI_CRAWL_DB", db.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(!lines.is_empty() && lines.len() <= 4);
+    let mut last = f64::INFINITY;
+    for l in &lines {
+        assert!(l["id"].as_i64().is_some());
+        let l_min = l["L_min_mm"].as_f64().unwrap();
+        assert!(l_min <= last && l["L_mm"].as_f64().unwrap() >= 5.0 && l["n_change"].as_u64().unwrap() <= 3);
+        assert!(l["modes"].as_array().unwrap().iter().any(|m| m["kind"] == "left"));
+        last = l_min;
+    }
+    let out = bin().args(["query", "--class", "turn_only"]).arg("--db").arg(db.path()).output().unwrap();
+    let n = String::from_utf8(out.stdout).unwrap().lines().filter(|l| l.contains("\"class\":\"turn_only\"")).count();
+    assert_eq!(n as u64, summary["classes"]["turn_only"].as_u64().unwrap());
+
+    // Bad flags: exit 2, one line naming the flag.
+    let run = |args: &[&str]| bin().args(args).arg("--db").arg(db.path()).output().unwrap();
+    assert_input_error(&run(&["sweep", "--shard", "4/3"]), "--shard");
+    assert_input_error(&run(&["sweep", "--shard", "x"]), "--shard");
+    assert_input_error(&run(&["sweep", "--threads", "0"]), "--threads");
+    assert_input_error(&run(&["query", "--class", "flying"]), "--class");
+    assert_input_error(&run(&["query", "--mode", "up"]), "--mode");
+    assert_input_error(&run(&["query", "--order", "beauty"]), "--order");
+    assert_input_error(&run(&["query", "--limit", "-1"]), "--limit");
+    assert_input_error(&run(&["query", "--max-n-change", "-2"]), "--max-n-change");
+    assert_input_error(&run(&["query", "--min-L", "abc"]), "--min-L");
+    assert_input_error(&run(&["query", "--sweep", "999"]), "--sweep");
+    let bad_grid = PathBuf::from(format!("{}.bad.json", db.path().display()));
+    std::fs::write(&bad_grid, r#"{"b":[90],"h":[],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#).unwrap();
+    assert_input_error(&bin().args(["sweep", "--grid"]).arg(&bad_grid).arg("--db").arg(db.path()).output().unwrap(), "h");
+    let missing = TempDb::new("missing");
+    assert_input_error(&bin().args(["query", "--db"]).arg(missing.path()).output().unwrap(), "--db");
+    assert!(!missing.path().exists(), "a query does not create a database");
+
+    // Shards on "several machines", merged: the same counts as the one run.
+    let shards: Vec<TempDb> = (1..=2).map(|i| TempDb::new(&format!("cli-shard{i}"))).collect();
+    for (i, s) in shards.iter().enumerate() {
+        let out = bin().args(["sweep", "--shard", &format!("{}/2", i + 1), "--grid"]).arg(&grid_path).arg("--db").arg(s.path()).output().unwrap();
+        stdout_json(&out);
+    }
+    let merged = TempDb::new("cli-merged");
+    let out = bin().arg("merge").arg(shards[0].path()).arg(shards[1].path()).arg("--into").arg(merged.path()).output().unwrap();
+    let doc = stdout_json(&out);
+    let sweep = &doc["sweeps"][0];
+    assert_eq!(sweep["status"], "done");
+    assert_eq!(sweep["counts"]["classes"], summary["classes"]);
+    assert_eq!(sweep["counts"]["failures"], summary["failures"]);
+    assert_eq!(sweep["added"], grid.len());
+    assert_input_error(&bin().arg("merge").arg(missing.path()).arg("--into").arg(merged.path()).output().unwrap(), "missing");
+    assert_input_error(&bin().arg("merge").arg(merged.path()).arg("--into").arg(merged.path()).output().unwrap(), "cli-merged");
+    for p in [grid_path, bad_grid] {
+        let _ = std::fs::remove_file(p);
+    }
+}
