@@ -8,8 +8,7 @@ use crate::output::InputError;
 use crate::store::{self, DesignQuery, Order, Store, StoreError};
 use crate::sweep::{self, Grid, Plan, Shard};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -137,15 +136,7 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
         .map_err(|e| CliError::Other(e.into()))?;
     let path = db_path(args.db.as_deref());
 
-    let bar = ProgressBar::with_draw_target(
-        Some(plan.designs()),
-        if std::io::stderr().is_terminal() { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() },
-    )
-    .with_style(
-        ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} designs ({percent}%), eta {eta}")
-            .expect("a valid template")
-            .progress_chars("=> "),
-    );
+    let bar = super::progress_bar(plan.designs(), "designs");
     let mut resumed_at = None;
     let progress = |stored: u64, _total: u64| {
         bar.set_position(stored);
