@@ -88,7 +88,7 @@ fn mirrored_public_designs_turn_the_other_way() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 60, ..ProptestConfig::default() })]
+    #![proptest_config(common::seeded(60, 101))]
 
     #[test]
     fn mirrored_designs_crawl_as_mirror_images(design in common::valid_design()) {

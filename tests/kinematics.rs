@@ -8,7 +8,7 @@ use origami_crawl::kinematics::{FoldedShape, MassModel, fold_angles, fold_angles
 use proptest::prelude::*;
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+    #![proptest_config(common::seeded(2000, 102))]
 
     #[test]
     fn closure_and_spherical_solve(design in common::valid_design(), beta_deg in 60.0f64..179.9) {

@@ -36,7 +36,7 @@ fn check_statics(crawler: &mut Crawler, options: &ModelOptions) -> Result<usize,
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+    #![proptest_config(common::seeded(200, 103))]
 
     #[test]
     fn force_and_moment_balance_on_every_step(design in common::valid_design()) {

@@ -69,7 +69,7 @@ fn fast_solver_equals_clarabel_with_nearly_weightless_contacts() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 3000, ..ProptestConfig::default() })]
+    #![proptest_config(common::seeded(3000, 104))]
 
     #[test]
     fn min_norm_forces_match_clarabel_and_balance(

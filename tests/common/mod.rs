@@ -32,3 +32,9 @@ pub fn folded_fast<'a>(sheet: &'a origami_crawl::geometry::FlatSheet, options: &
     }
     crawler
 }
+
+/// Proptest settings with a fixed seed: CI runs the same cases every time (a failure found
+/// once is found again), and `cases` sets how many.
+pub fn seeded(cases: u32, seed: u64) -> ProptestConfig {
+    ProptestConfig { cases, rng_seed: proptest::test_runner::RngSeed::Fixed(seed), ..ProptestConfig::default() }
+}
