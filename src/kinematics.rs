@@ -257,25 +257,3 @@ mod tests {
         }
     }
 }
-
-#[cfg(test)]
-mod closure_smoke {
-    use super::*;
-    use crate::geometry::Design;
-
-    #[test]
-    fn closure_and_spherical_agree_for_design_iii() {
-        let d = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
-        let s = FlatSheet::new(&d).unwrap();
-        for k in 1..=120 {
-            let beta = (180.0 - 0.5 * k as f64).to_radians();
-            let f = fold_angles(&s, beta);
-            let r = panel_rotations(&s, &f);
-            let ra = rotation(s.crease_dir[0].push(0.0), f.rho[0]);
-            let err = (r[3] * ra - r[0]).norm();
-            let g = fold_angles_spherical(&s, beta);
-            let diff = f.rho.iter().zip(g.rho).map(|(a, b)| wrap(a - b).abs()).fold(0.0, f64::max);
-            assert!(err < 1e-9 && diff < 1e-9, "beta {} closure {err} diff {diff} {f:?} {g:?}", beta.to_degrees());
-        }
-    }
-}

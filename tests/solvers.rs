@@ -54,6 +54,7 @@ fn sampled_agreement(seed: u64, count: usize, percent_tight: usize, weight: impl
         assert!(same, "anchors differ: {msg}");
         tight += usize::from(rel.abs() <= 1e-9);
     }
+    eprintln!("{tight} of {count} within 1e-9 both ways");
     assert!(tight * 100 >= count * percent_tight, "only {tight} of {count} within 1e-9");
 }
 
