@@ -115,10 +115,10 @@ fn dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector2<f6
 pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
     match rule {
         AnchorRule::MinDissipation => min_dissipation_hinted(r, d, w, hint),
-        AnchorRule::MaxFriction => {
-            let k = (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])).unwrap_or(0);
-            stick_at(k, r, d, w).0
-        }
+        AnchorRule::MaxFriction => match (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])) {
+            Some(k) => stick_at(k, r, d, w).0,
+            None => Slip { dt: Vector2::zeros(), dphi: 0.0, anchor: None, dissipation: 0.0 },
+        },
     }
 }
 
@@ -133,6 +133,9 @@ pub fn min_dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Sli
 /// (both are exact certificates, so a confirmed hint is the answer).
 pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
     let n = r.len();
+    if n == 0 {
+        return Slip { dt: Vector2::zeros(), dphi: 0.0, anchor: None, dissipation: 0.0 };
+    }
     match hint {
         Some(Some(k)) if k < n => {
             let (slip, holds) = stick_at(k, r, d, w);
@@ -162,7 +165,10 @@ pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64],
             best = Some(slip);
         }
     }
-    no_stick(r, d, w, best.expect("at least one contact"))
+    match best {
+        Some(best) => no_stick(r, d, w, best),
+        None => Slip { dt: Vector2::zeros(), dphi: 0.0, anchor: None, dissipation: 0.0 },
+    }
 }
 
 /// Contact k sticks: Δt = −δₖ − Δφ·J rₖ, and Δφ minimises the others' dissipation. Returns the
