@@ -97,6 +97,11 @@ pub struct Slip {
     pub dissipation: f64,
 }
 
+impl Slip {
+    /// No contacts: nothing moves.
+    pub const NONE: Slip = Slip { dt: Vector2::new(0.0, 0.0), dphi: 0.0, anchor: None, dissipation: 0.0 };
+}
+
 fn perp(v: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-v.y, v.x)
 }
@@ -117,7 +122,7 @@ pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &
         AnchorRule::MinDissipation => min_dissipation_hinted(r, d, w, hint),
         AnchorRule::MaxFriction => match (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])) {
             Some(k) => stick_at(k, r, d, w).0,
-            None => Slip { dt: Vector2::zeros(), dphi: 0.0, anchor: None, dissipation: 0.0 },
+            None => Slip::NONE,
         },
     }
 }
@@ -134,7 +139,7 @@ pub fn min_dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Sli
 pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
     let n = r.len();
     if n == 0 {
-        return Slip { dt: Vector2::zeros(), dphi: 0.0, anchor: None, dissipation: 0.0 };
+        return Slip::NONE;
     }
     match hint {
         Some(Some(k)) if k < n => {
@@ -167,7 +172,7 @@ pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64],
     }
     match best {
         Some(best) => no_stick(r, d, w, best),
-        None => Slip { dt: Vector2::zeros(), dphi: 0.0, anchor: None, dissipation: 0.0 },
+        None => Slip::NONE,
     }
 }
 
