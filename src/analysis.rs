@@ -18,6 +18,21 @@ pub enum ModeKind {
     Right,
 }
 
+impl ModeKind {
+    pub const ALL: [ModeKind; 3] = [ModeKind::Straight, ModeKind::Left, ModeKind::Right];
+    pub fn name(&self) -> &'static str {
+        match self {
+            ModeKind::Straight => "straight",
+            ModeKind::Left => "left",
+            ModeKind::Right => "right",
+        }
+    }
+    /// The kind by its API name (`straight`, `left`, `right`).
+    pub fn from_name(name: &str) -> Option<ModeKind> {
+        ModeKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
 /// A maximal β-run of one label on the deflation path.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Mode {
@@ -62,6 +77,10 @@ impl Class {
             Class::TwoStraightDirections => "two_straight_directions",
             Class::ThreeModes => "three_modes",
         }
+    }
+    /// The class by its API name (`straight_only`, …).
+    pub fn from_name(name: &str) -> Option<Class> {
+        Class::ALL.into_iter().find(|c| c.name() == name)
     }
 }
 

@@ -777,7 +777,7 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
     let failure: Option<String> = r.try_get(13)?;
     let failure = failure.map(|f| FailureCode::from_name(&f).ok_or_else(|| corrupt("unknown failure"))).transpose()?;
     let class: Option<String> = r.try_get(16)?;
-    let class = class.map(|c| sweep::class_from_name(&c).ok_or_else(|| corrupt("unknown class"))).transpose()?;
+    let class = class.map(|c| Class::from_name(&c).ok_or_else(|| corrupt("unknown class"))).transpose()?;
     let modes: Option<String> = r.try_get(26)?;
     let modes = match modes {
         None => Vec::new(),

@@ -149,9 +149,9 @@ impl FailureCode {
 
     pub fn name(self) -> &'static str {
         match self {
-            FailureCode::CannotStand => "cannot_stand",
-            FailureCode::FacetCollision => "facet_collision",
-            FailureCode::NoAnchor => "no_anchor",
+            FailureCode::CannotStand => Failure::CannotStand.name(),
+            FailureCode::FacetCollision => Failure::FacetCollision.name(),
+            FailureCode::NoAnchor => Failure::NoAnchor.name(),
             FailureCode::Invalid => "invalid",
         }
     }
@@ -168,24 +168,6 @@ impl From<Failure> for FailureCode {
             Failure::FacetCollision => FailureCode::FacetCollision,
             Failure::NoAnchor => FailureCode::NoAnchor,
         }
-    }
-}
-
-/// A class by its API name (`straight_only`, …).
-pub fn class_from_name(name: &str) -> Option<Class> {
-    Class::ALL.into_iter().find(|c| c.name() == name)
-}
-
-/// A mode kind by its API name (`straight`, `left`, `right`).
-pub fn mode_kind_from_name(name: &str) -> Option<ModeKind> {
-    [ModeKind::Straight, ModeKind::Left, ModeKind::Right].into_iter().find(|k| mode_kind_name(*k) == name)
-}
-
-pub fn mode_kind_name(kind: ModeKind) -> &'static str {
-    match kind {
-        ModeKind::Straight => "straight",
-        ModeKind::Left => "left",
-        ModeKind::Right => "right",
     }
 }
 

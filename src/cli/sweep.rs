@@ -3,10 +3,10 @@
 //! sweep computes on a separate rayon pool.
 
 use super::{CliError, load_options, read};
-use crate::analysis::ModeKind;
+use crate::analysis::{Class, ModeKind};
 use crate::output::InputError;
 use crate::store::{self, DesignQuery, Order, Store, StoreError};
-use crate::sweep::{self, Grid, Plan, Shard};
+use crate::sweep::{Grid, Plan, Shard};
 use clap::Args;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -211,8 +211,8 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
         q.sweep_id = Some(parse_number::<i64>("--sweep", s, "a sweep id")?);
     }
     if let Some(c) = &args.class {
-        let names: Vec<&str> = crate::analysis::Class::ALL.iter().map(|c| c.name()).collect();
-        q.class = Some(sweep::class_from_name(c).ok_or_else(|| flag_error("--class", format!("must be one of {} (got {c:?})", names.join(", "))))?);
+        let names: Vec<&str> = Class::ALL.iter().map(|c| c.name()).collect();
+        q.class = Some(Class::from_name(c).ok_or_else(|| flag_error("--class", format!("must be one of {} (got {c:?})", names.join(", "))))?);
     }
     if let Some(m) = &args.min_l {
         let v: f64 = parse_number("--min-L", m, "a number of mm")?;
@@ -225,7 +225,7 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
         q.max_n_change = Some(parse_number::<u32>("--max-n-change", k, "a whole number ≥ 0")?);
     }
     for m in &args.mode {
-        let kind: ModeKind = sweep::mode_kind_from_name(m).ok_or_else(|| flag_error("--mode", format!("must be straight, left or right (got {m:?})")))?;
+        let kind: ModeKind = ModeKind::from_name(m).ok_or_else(|| flag_error("--mode", format!("must be straight, left or right (got {m:?})")))?;
         if !q.modes.contains(&kind) {
             q.modes.push(kind);
         }
