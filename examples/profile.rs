@@ -1,5 +1,5 @@
 //! Profiling aid: analyses the three public designs many times.
-use origami_crawl::{analysis, geometry::Design, options::ModelOptions};
+use origami_crawl::{Design, ModelOptions, analyze};
 fn main() {
     let designs = [
         Design { b: 90.0, h: 130.0, theta1: 109.0, theta2: 79.0, theta3: 80.0, theta_v: 45.0, x_v: 45.0, y_v: 80.0 },
@@ -11,7 +11,7 @@ fn main() {
     let mut n = 0;
     for _ in 0..3000 {
         for d in &designs {
-            std::hint::black_box(analysis::analyze(d, &o).unwrap());
+            std::hint::black_box(analyze(d, &o).unwrap());
             n += 1;
         }
     }

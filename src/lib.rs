@@ -1,20 +1,49 @@
 //! origami-crawl: predicts, sweeps and designs single-vertex origami crawlers.
 //!
-//! Data flows one way: design → flat sheet ([`geometry`]) → folded shape(β) ([`kinematics`])
-//! → resting facet and normal forces ([`contact`]) → friction and the slow step's motion
-//! ([`friction`]) → steps, cycles, schedules ([`crawl`]) → the one-design analysis
-//! ([`analysis`]). [`options`] holds every open model choice; [`cli`] is a thin adapter.
+//! # Architecture
+//!
+//! Dependencies point one way, from the adapters down to the model:
+//!
+//! ```text
+//! model            the forward model (MODEL.md): design → sheet → folded(β) → facet → forces
+//!   ↑                → step → schedule → analysis. Pure: no I/O, no async.
+//! calibrate, inverse, sweep, reference
+//!   ↑              pure computation over the model (fits, inverse design, the design grid,
+//!                  the reference solvers tests compare against)
+//! store, jobs, io  SQLite (sqlx), the workers that run long work, JSON documents
+//!   ↑
+//! http, cli        thin adapters: requests and flags in, documents out
+//! ```
+//!
+//! [`math`] (small geometry) and [`error`] ([`FieldError`], the one error for bad input) sit
+//! under everything. Every public entry point validates all it takes and caps the work it will
+//! do. Units at every interface: mm and degrees.
+//!
+//! ```
+//! use origami_crawl::{Design, ModelOptions, Schedule, FlatSheet, run_schedule};
+//! let design = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
+//! let sheet = FlatSheet::new(&design).unwrap();
+//! let run = run_schedule(&sheet, &ModelOptions::default(), &Schedule::single(157.0, 163.0, 3), false).unwrap();
+//! assert!(run.failure.is_none() && run.cycles[2].step_mm > 1.0);
+//! ```
 
-pub mod analysis;
 pub mod bench;
 pub mod calibrate;
 pub mod cli;
-pub mod contact;
-pub mod crawl;
-pub mod friction;
-pub mod geometry;
-pub mod kinematics;
-pub mod options;
-pub mod output;
+pub mod error;
+pub mod io;
+pub mod jobs;
+pub mod math;
+pub mod model;
+pub mod reference;
 pub mod store;
 pub mod sweep;
+
+pub use error::FieldError;
+pub use model::analysis::{Analysis, Class, Mode, ModeKind, Report, analyze, analyze_sheet};
+pub use model::crawl::{Anchor, Crawler, Failure, Phase, Pose, Step};
+pub use model::design::{Design, DesignError, PointId, PointSet};
+pub use model::friction::{AnchorRule, FrictionLaw};
+pub use model::options::{AnalysisOptions, InflationRule, MODEL_VERSION, ModelOptions};
+pub use model::schedule::{CycleResult, FailureAt, Run, Schedule, Segment, Start, run_schedule};
+pub use model::sheet::FlatSheet;

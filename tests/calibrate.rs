@@ -4,18 +4,18 @@
 mod common;
 
 use origami_crawl::calibrate::{self, Measured, Observation, Observations, Parameter, Reading};
-use origami_crawl::crawl::{Pose, Schedule, Segment, run_schedule};
-use origami_crawl::geometry::{Design, FlatSheet};
-use origami_crawl::options::ModelOptions;
+use origami_crawl::{Schedule, run_schedule};
+use origami_crawl::{Design, FlatSheet};
+use origami_crawl::ModelOptions;
 
 /// An observation of `design` under `truth`: the mean step, heading change and tangent change
 /// of cycles 1.. of one window, as the model itself predicts them.
 fn synthetic(name: &str, design: Design, lo: f64, hi: f64, truth: &ModelOptions) -> Observation {
-    let schedule = Schedule { segments: vec![Segment { beta_min: lo, beta_max: hi, cycles: 3 }] };
-    let run = run_schedule(&FlatSheet::new(&design).unwrap(), truth, &schedule, Pose::default(), false);
+    let schedule = Schedule::single(lo, hi, 3);
+    let run = run_schedule(&FlatSheet::new(&design).unwrap(), truth, &schedule, false).unwrap();
     assert!(run.failure.is_none());
     let later = &run.cycles[1..];
-    let mean = |f: &dyn Fn(&origami_crawl::crawl::CycleResult) -> f64| later.iter().map(f).sum::<f64>() / later.len() as f64;
+    let mean = |f: &dyn Fn(&origami_crawl::CycleResult) -> f64| later.iter().map(f).sum::<f64>() / later.len() as f64;
     Observation {
         name: name.into(),
         note: None,
@@ -49,7 +49,7 @@ fn recovers_known_parameters_from_synthetic_observations() {
     obs.validate().unwrap();
     let base = ModelOptions::specification();
     let start = calibrate::cost(&obs.observations.iter().flat_map(|o| calibrate::residuals(o, &base, Reading::LowerLeft)).collect::<Vec<_>>());
-    let fit = calibrate::fit(&obs, &base, &[Parameter::FrictionRatio, Parameter::PouchMass], Reading::LowerLeft, 3, 7);
+    let fit = calibrate::fit(&obs, &base, &[Parameter::FrictionRatio, Parameter::PouchMass], Reading::LowerLeft, 3, 7).unwrap();
     let got: Vec<f64> = fit.parameters.iter().map(|p| p.value).collect();
     assert!(start > 100.0, "the defaults should not already fit (cost {start})");
     assert!(fit.cost < 1e-2, "cost {} at {got:?}", fit.cost);
@@ -67,23 +67,35 @@ fn the_same_seed_gives_the_same_fit() {
     // 1.7 g the anchor hands over within the cycle and the tangent change jumps.
     let truth = ModelOptions { pouch_mass_g: 0.5, ..ModelOptions::specification() };
     let obs = Observations { observations: vec![synthetic("III low", common::design_iii(), 130.0, 135.0, &truth)] };
-    let a = calibrate::fit(&obs, &ModelOptions::specification(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3);
-    let b = calibrate::fit(&obs, &ModelOptions::specification(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3);
+    let a = calibrate::fit(&obs, &ModelOptions::specification(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
+    let b = calibrate::fit(&obs, &ModelOptions::specification(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
     assert_eq!(a.parameters, b.parameters);
     assert!((a.parameters[0].value - 0.5).abs() < 0.01, "{:?} cost {}", a.parameters, a.cost);
 }
 
 #[test]
-fn the_public_measurements_parse_and_fitting_never_worsens_them() {
+fn the_public_measurements_parse_and_their_residuals_are_the_models_figures() {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/calibration/paper.json")).unwrap();
-    let obs: Observations = origami_crawl::output::parse(&text, "paper.json").unwrap();
+    let obs: Observations = origami_crawl::io::parse(&text).unwrap();
     obs.validate().unwrap();
     assert_eq!(obs.observations.len(), 4);
-    let base = ModelOptions::default();
-    let before = calibrate::fit(&obs, &base, &[], Reading::LowerLeft, 1, 1);
-    let after = calibrate::fit(&obs, &base, &[Parameter::PouchPosition], Reading::LowerLeft, 1, 1);
-    assert!(after.cost <= before.cost);
-    // Every residual is finite, and every model figure present is finite.
+    // Each step residual is (model − seen)/σ, the model's figure the mean step of cycles 1..
+    // of a fresh run: recomputed here without the calibration code.
+    let options = ModelOptions::specification();
+    for o in &obs.observations {
+        let Some(seen) = o.step_mm else { continue };
+        let run = run_schedule(&FlatSheet::new(&o.design).unwrap(), &options, &o.schedule, false).unwrap();
+        let later = &run.cycles[1..];
+        let model = later.iter().map(|c| c.step_mm).sum::<f64>() / later.len() as f64;
+        let r = calibrate::residuals(o, &options, Reading::LowerLeft);
+        let step = r.iter().find(|r| r.quantity == "step_mm").expect("a step residual");
+        assert!((step.residual - (model - seen.value) / seen.sigma).abs() < 1e-12, "{}: {step:?} vs model {model}", o.name);
+    }
+    // MODEL.md's own options misfit the paper; fitting the friction ratio alone improves that
+    // by a clear margin, and every residual stays finite.
+    let before = calibrate::fit(&obs, &options, &[], Reading::LowerLeft, 1, 1).unwrap();
+    let after = calibrate::fit(&obs, &options, &[Parameter::FrictionRatio], Reading::LowerLeft, 2, 1).unwrap();
+    assert!(after.cost < 0.8 * before.cost, "{} vs {}", after.cost, before.cost);
     for r in &after.residuals {
         assert!(r.residual.is_finite() && r.model.is_none_or(f64::is_finite), "{r:?}");
     }
@@ -104,10 +116,10 @@ fn bad_measurement_files_name_the_field() {
     let mut bad = o.clone();
     bad.step_mm = Some(Measured { value: 1.0, sigma: 0.0 });
     let e = Observations { observations: vec![bad] }.validate().unwrap_err();
-    assert_eq!(e.field, "observations[0].step_mm.sigma");
+    assert_eq!(e.path, "observations[0].step_mm.sigma");
     let mut bad = o.clone();
     bad.cycles = Some(vec![5]);
-    assert_eq!(Observations { observations: vec![bad] }.validate().unwrap_err().field, "observations[0].cycles");
+    assert_eq!(Observations { observations: vec![bad] }.validate().unwrap_err().path, "observations[0].cycles");
     let e = Observations { observations: vec![o.clone(), o] }.validate().unwrap_err();
-    assert_eq!(e.field, "observations[1].name");
+    assert_eq!(e.path, "observations[1].name");
 }

@@ -211,7 +211,7 @@ fn options_change_the_model_and_are_echoed() {
     assert_eq!(doc["options"]["anchor_rule"], "max_friction");
     assert_eq!(doc["options"]["pouch_mass_g"], 0.5);
     // Fields not given keep their defaults.
-    let defaults = serde_json::to_value(origami_crawl::options::ModelOptions::default()).unwrap();
+    let defaults = serde_json::to_value(origami_crawl::ModelOptions::default()).unwrap();
     assert_eq!(doc["options"]["friction"], defaults["friction"]);
     assert_eq!(doc["options"]["analysis"], defaults["analysis"]);
 }

@@ -2,16 +2,16 @@
 
 mod common;
 
-use origami_crawl::analysis::{self, Class, ModeKind};
-use origami_crawl::crawl::{Pose, Run, Schedule, Segment, run_schedule};
-use origami_crawl::geometry::{Design, FlatSheet};
-use origami_crawl::options::ModelOptions;
+use origami_crawl::{Class, ModeKind, analyze};
+use origami_crawl::{Run, Schedule, run_schedule};
+use origami_crawl::{Design, FlatSheet};
+use origami_crawl::ModelOptions;
 use proptest::prelude::*;
 
 fn run(design: &Design, beta_min: f64, beta_max: f64, cycles: u32) -> Run {
     let sheet = FlatSheet::new(design).unwrap();
-    let schedule = Schedule { segments: vec![Segment { beta_min, beta_max, cycles }] };
-    run_schedule(&sheet, &ModelOptions::default(), &schedule, Pose::default(), false)
+    let schedule = Schedule::single(beta_min, beta_max, cycles);
+    run_schedule(&sheet, &ModelOptions::default(), &schedule, false).unwrap()
 }
 
 #[test]
@@ -25,7 +25,7 @@ fn design_ii_goes_straight() {
         }
         assert!(r.cycles.last().unwrap().step_mm > 0.5, "{lo}–{hi}: does not crawl");
     }
-    let a = analysis::analyze(&common::design_ii(), &ModelOptions::default()).unwrap().report;
+    let a = analyze(&common::design_ii(), &ModelOptions::default()).unwrap().report;
     assert_eq!(a.class, Some(Class::StraightOnly));
     assert!(a.modes.iter().all(|m| m.kind == ModeKind::Straight));
 }
@@ -47,7 +47,7 @@ fn design_i_turns_and_keeps_its_sense_across_windows() {
         .collect();
     assert!(turns.iter().all(|t| t.abs() > 0.1), "turns per cycle {turns:?}");
     assert!(turns.iter().all(|t| t.signum() == turns[0].signum()), "turns per cycle {turns:?}");
-    let a = analysis::analyze(&common::design_i(), &ModelOptions::default()).unwrap().report;
+    let a = analyze(&common::design_i(), &ModelOptions::default()).unwrap().report;
     assert!(a.valid && a.crawls);
     assert!(a.modes.iter().any(|m| m.kind != ModeKind::Straight));
 }
@@ -58,7 +58,7 @@ fn design_iii_has_a_straight_and_a_turning_window() {
     let turning = run(&common::design_iii(), 130.0, 135.0, 3);
     let (s, t) = (straight.cycles.last().unwrap(), turning.cycles.last().unwrap());
     assert!(s.step_mm > t.step_mm, "the high window must step further");
-    let a = analysis::analyze(&common::design_iii(), &ModelOptions::default()).unwrap().report;
+    let a = analyze(&common::design_iii(), &ModelOptions::default()).unwrap().report;
     assert!(a.valid && a.crawls);
 }
 
@@ -106,7 +106,7 @@ fn window_cycles_composed_from_the_analysis_match_simulation() {
         (common::design_ii(), 150.0, 170.0),
         (common::design_i(), 140.0, 170.0),
     ] {
-        let a = analysis::analyze(&design, &options).unwrap();
+        let a = analyze(&design, &options).unwrap();
         let w = a.window_cycle(lo, hi).expect("window on the grid");
         let r = run(&design, lo, hi, 3);
         let c = &r.cycles[2];
@@ -117,7 +117,7 @@ fn window_cycles_composed_from_the_analysis_match_simulation() {
         }
     }
     assert!(compared >= 2, "only {compared} windows were consistent");
-    let a = analysis::analyze(&common::design_ii(), &options).unwrap();
+    let a = analyze(&common::design_ii(), &options).unwrap();
     assert!(a.window_cycle(150.2, 170.0).is_none(), "off the β grid");
     assert!(a.window_cycle(170.0, 150.0).is_none());
 }

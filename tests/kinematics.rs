@@ -3,8 +3,11 @@
 
 mod common;
 
-use origami_crawl::geometry::{FlatSheet, PointId};
-use origami_crawl::kinematics::{FoldedShape, MassModel, fold_angles, fold_angles_spherical, panel_rotations, reachable, rotation, wrap};
+use origami_crawl::FlatSheet;
+use origami_crawl::model::design::Panel;
+use origami_crawl::math::{rotation, wrap};
+use origami_crawl::model::kinematics::{FoldedShape, MassModel, fold_angles, panel_rotations, reachable};
+use origami_crawl::reference::fold_angles_spherical;
 use proptest::prelude::*;
 
 proptest! {
@@ -19,7 +22,7 @@ proptest! {
         let f = fold_angles(&sheet, beta);
         let r = panel_rotations(&sheet, &f);
         // R_P4 · Rot(A, ρ_A) = R_P1.
-        let closure = (r[3] * rotation(sheet.crease_dir[0].push(0.0), f.rho[0]) - r[0]).norm();
+        let closure = (r[3] * rotation(sheet.crease_dir()[0].push(0.0), f.rho[0]) - r[0]).norm();
         prop_assert!(closure < 1e-9, "closure error {closure}");
         let g = fold_angles_spherical(&sheet, beta);
         for i in 0..4 {
@@ -36,7 +39,7 @@ proptest! {
         prop_assume!(reachable(&sheet, beta_deg.to_radians()));
         let mass = MassModel::new(&sheet, 3e-4, 0.0, 0.5);
         let shape = FoldedShape::new(&sheet, &mass, beta_deg.to_radians());
-        for panel in &sheet.panels {
+        for panel in sheet.panels() {
             for &a in &panel.polygon {
                 for &b in &panel.polygon {
                     let flat = (sheet.point(a) - sheet.point(b)).norm();
@@ -45,10 +48,18 @@ proptest! {
                 }
             }
         }
-        // Mass is conserved and the COM is the area-weighted mean of panel centroids.
-        let com = (0..4).map(|i| shape.panel_centroid[i] * sheet.panels[i].area).sum::<nalgebra::Vector3<f64>>() / sheet.area;
-        prop_assert!((com - shape.com).norm() < 1e-9);
-        prop_assert!(shape.point(PointId::V).norm() == 0.0);
+        // The COM is the area-weighted mean of the panels' folded centroids.
+        let com = Panel::ALL.iter().map(|&p| shape.panel_centroid(p) * sheet.panels()[p as usize].area).sum::<nalgebra::Vector3<f64>>() / sheet.area();
+        prop_assert!((com - shape.com()).norm() < 1e-9);
+        // The sheet really folds as asked: the dihedral angle between P2 and P3 across crease C
+        // is ρ_C = 180° − β, and every fold angle is the angle between its panels' normals.
+        let normal = |p: Panel| shape.panel_rotation(p).column(2).into_owned();
+        let rho = shape.fold_angles().rho;
+        for (a, b, crease) in [(Panel::P1, Panel::P2, 1), (Panel::P2, Panel::P3, 2), (Panel::P3, Panel::P4, 3), (Panel::P4, Panel::P1, 0)] {
+            let between = normal(a).dot(&normal(b)).clamp(-1.0, 1.0).acos();
+            prop_assert!((between - rho[crease].abs()).abs() < 1e-7, "crease {crease}: normals {between} vs |ρ| {}", rho[crease].abs());
+        }
+        prop_assert!((rho[2] - (std::f64::consts::PI - beta_deg.to_radians())).abs() < 1e-12);
     }
 }
 

@@ -4,47 +4,64 @@
 mod common;
 
 use nalgebra::Vector2;
-use origami_crawl::crawl::{Anchor, Crawler, Phase, ramp};
-use origami_crawl::friction::{self, min_dissipation};
-use origami_crawl::geometry::FlatSheet;
-use origami_crawl::options::{G_MN_PER_G, ModelOptions};
+use origami_crawl::model::crawl::{Anchor, Crawler, Failure, Phase, ramp};
+use origami_crawl::PointId;
+use origami_crawl::model::friction::min_dissipation;
+use origami_crawl::FlatSheet;
+use origami_crawl::model::options::{G_MN_PER_G, ModelOptions};
 use proptest::prelude::*;
 use std::f64::consts::PI;
 
-/// Runs 180° → 125° (fast) → 180° (slow) and checks every step's statics.
-fn check_statics(crawler: &mut Crawler, options: &ModelOptions) -> Result<usize, TestCaseError> {
-    let weight = crawler.mass.total * G_MN_PER_G;
+/// Runs 180° → 125° (fast) → 180° (slow) and checks every step's statics. Returns the steps
+/// checked and the failure that ended the run early, if one did.
+fn check_statics(crawler: &mut Crawler, options: &ModelOptions) -> (usize, Option<Failure>) {
+    let weight = crawler.mass().total() * G_MN_PER_G;
     let step = options.step_deg.to_radians();
     let mut checked = 0;
     for (phase, to) in [(Phase::Inflate, 125f64.to_radians()), (Phase::Deflate, PI - step)] {
         for b in ramp(crawler.beta(), to, step) {
-            let Ok(s) = crawler.step(b, phase) else { return Ok(checked) };
-            let q = &crawler.support.q;
-            let com = crawler.support.com;
+            let s = match crawler.step(b, phase) {
+                Ok(s) => s,
+                Err(f) => return (checked, Some(f)),
+            };
+            let support = crawler.support();
+            let com = support.com();
             let total: f64 = s.normal.iter().sum();
-            prop_assert!((total - weight).abs() < 1e-9 * weight, "ΣN = {total}, W = {weight}");
-            let moment: Vector2<f64> = (0..9).map(|i| (q[i] - com) * s.normal[i]).sum();
-            prop_assert!(moment.norm() < 1e-8 * weight * 100.0, "moment {moment}");
-            prop_assert!(s.normal.iter().all(|&n| n >= 0.0));
-            for p in s.facet.iter() {
-                prop_assert!(s.mu[p.index()] > 0.0);
+            assert!((total - weight).abs() < 1e-9 * weight, "ΣN = {total}, W = {weight}");
+            let moment: Vector2<f64> = PointId::ALL.iter().map(|&p| (support.ground(p) - com) * s.normal[p.index()]).sum();
+            assert!(moment.norm() < 1e-8 * weight * 100.0, "moment {moment}");
+            assert!(s.normal.iter().all(|&n| n >= 0.0));
+            // Every contact carries friction; nothing off the facet carries a force.
+            for p in PointId::ALL {
+                assert_eq!(s.facet.contains(p), s.mu[p.index()] > 0.0, "{p} at β {}", b.to_degrees());
+                assert!(s.facet.contains(p) || s.normal[p.index()] == 0.0);
             }
             checked += 1;
         }
     }
-    Ok(checked)
+    (checked, None)
+}
+
+#[test]
+fn force_and_moment_balance_on_every_step() {
+    let options = ModelOptions::default();
+    let designs = common::sample(common::valid_design(), 200, 103);
+    let (mut complete, mut steps) = (0, 0);
+    for design in &designs {
+        let sheet = FlatSheet::new(design).unwrap();
+        let mut crawler = Crawler::new(&sheet, &options);
+        let (checked, failure) = check_statics(&mut crawler, &options);
+        assert_ne!(failure, Some(Failure::Numerical), "{design:?}");
+        steps += checked;
+        complete += usize::from(failure.is_none());
+    }
+    // Most designs stand through the whole cycle, so the balance was checked on many steps.
+    assert!(complete * 2 > designs.len(), "only {complete} of {} designs completed the cycle", designs.len());
+    assert!(steps > 100 * designs.len() / 2, "only {steps} steps checked");
 }
 
 proptest! {
     #![proptest_config(common::seeded(200, 103))]
-
-    #[test]
-    fn force_and_moment_balance_on_every_step(design in common::valid_design()) {
-        let options = ModelOptions::default();
-        let sheet = FlatSheet::new(&design).unwrap();
-        let mut crawler = Crawler::new(&sheet, &options);
-        check_statics(&mut crawler, &options)?;
-    }
 
     #[test]
     fn slow_step_minimises_dissipation(design in common::valid_design(), trial in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)) {
@@ -59,8 +76,8 @@ proptest! {
             }
         }
         let Ok((_, support, s)) = crawler.preview(crawler.beta() + step, Phase::Deflate) else { return Ok(()) };
-        prop_assume!(support.facet.points == crawler.support.facet.points);
-        let p = crawler.slip_problem(&support, &s, &crawler.pose);
+        prop_assume!(support.facet().points == crawler.support().facet().points);
+        let p = crawler.slip_problem(&support, &s, crawler.pose());
         let (r, d, w) = (&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
         let best = min_dissipation(r, d, w);
         let cost = |dt: Vector2<f64>, dphi: f64| (0..r.len()).map(|i| w[i] * (dt + Vector2::new(-r[i].y, r[i].x) * dphi + d[i]).norm()).sum::<f64>();
@@ -78,7 +95,7 @@ proptest! {
 
 #[test]
 fn anchors_stay_put_and_max_friction_rule_anchors_the_heaviest() {
-    for rule in [friction::AnchorRule::MinDissipation, friction::AnchorRule::MaxFriction] {
+    for rule in [origami_crawl::AnchorRule::MinDissipation, origami_crawl::AnchorRule::MaxFriction] {
         let options = ModelOptions { anchor_rule: rule, ..ModelOptions::default() };
         for design in common::public_designs() {
             let sheet = FlatSheet::new(&design).unwrap();
@@ -91,7 +108,7 @@ fn anchors_stay_put_and_max_friction_rule_anchors_the_heaviest() {
                 if let Anchor::Point(p) = s.anchor {
                     let moved = (crawler.world(p) - before.world(p)).norm();
                     assert!(moved < 1e-9, "{rule:?}: anchor {p} moved {moved} mm");
-                    if rule == friction::AnchorRule::MaxFriction {
+                    if rule == origami_crawl::AnchorRule::MaxFriction {
                         let heaviest = s.facet.iter().max_by(|a, b| (s.mu[a.index()] * s.normal[a.index()]).total_cmp(&(s.mu[b.index()] * s.normal[b.index()]))).unwrap();
                         assert_eq!(p, heaviest);
                     }
@@ -110,14 +127,12 @@ fn a_quasi_static_cycle_is_reversible_for_a_symmetric_design() {
     // reversible for it. Its ordinary cycle, in contrast, moves it forwards.
     let design = common::design_ii();
     let sheet = FlatSheet::new(&design).unwrap();
-    let schedule = origami_crawl::crawl::Schedule {
-        segments: vec![origami_crawl::crawl::Segment { beta_min: 140.0, beta_max: 170.0, cycles: 3 }],
-    };
-    let slow = ModelOptions { inflation: origami_crawl::options::InflationRule::QuasiStatic, ..ModelOptions::default() };
-    let run = origami_crawl::crawl::run_schedule(&sheet, &slow, &schedule, Default::default(), false);
+    let schedule = origami_crawl::Schedule::single(140.0, 170.0, 3);
+    let slow = ModelOptions { inflation: origami_crawl::InflationRule::QuasiStatic, ..ModelOptions::default() };
+    let run = origami_crawl::run_schedule(&sheet, &slow, &schedule, false).unwrap();
     for c in &run.cycles {
         assert!(c.step_mm < 1e-6, "moved {} mm", c.step_mm);
     }
-    let run = origami_crawl::crawl::run_schedule(&sheet, &ModelOptions::default(), &schedule, Default::default(), false);
+    let run = origami_crawl::run_schedule(&sheet, &ModelOptions::default(), &schedule, false).unwrap();
     assert!(run.cycles.iter().all(|c| c.step_mm > 1.0));
 }

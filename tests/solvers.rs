@@ -4,11 +4,13 @@
 mod common;
 
 use nalgebra::Vector2;
-use origami_crawl::contact;
-use origami_crawl::crawl::{Phase, ramp};
-use origami_crawl::friction::{min_dissipation, min_dissipation_clarabel};
-use origami_crawl::geometry::FlatSheet;
-use origami_crawl::options::ModelOptions;
+use origami_crawl::model::contact;
+use origami_crawl::reference;
+use origami_crawl::model::crawl::{Phase, ramp};
+use origami_crawl::model::friction::min_dissipation;
+use origami_crawl::reference::min_dissipation_clarabel;
+use origami_crawl::FlatSheet;
+use origami_crawl::ModelOptions;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 use std::f64::consts::PI;
@@ -90,7 +92,7 @@ proptest! {
         prop_assert!(moment.norm() < 1e-8, "moment {moment}");
         prop_assert!(fast.iter().all(|&f| f >= 0.0));
         if n > 3 {
-            let reference = contact::normal_forces_clarabel(&q[..n], com, 10.0).expect("solved");
+            let reference = reference::normal_forces_clarabel(&q[..n], com, 10.0).expect("solved");
             let err = fast.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             prop_assert!(err < 1e-6, "fast {fast:?} clarabel {reference:?}");
         }
@@ -108,7 +110,7 @@ fn min_norm_forces_reduce_to_barycentric() {
     let mut bary = [0.0; 3];
     contact::normal_forces(&q, com, 1.0, &mut bary).unwrap();
     assert!((bary[0] - 0.5).abs() < 1e-12 && (bary[1] - 0.2).abs() < 1e-12 && (bary[2] - 0.3).abs() < 1e-12);
-    let reference = contact::normal_forces_clarabel(&q, com, 1.0).unwrap();
+    let reference = reference::normal_forces_clarabel(&q, com, 1.0).unwrap();
     for (a, b) in bary.iter().zip(&reference) {
         assert!((a - b).abs() < 1e-7);
     }
@@ -119,7 +121,7 @@ fn min_norm_forces_reduce_to_barycentric() {
     assert!((four[0] - 0.5).abs() < 1e-9 && (four[1] - 0.2).abs() < 1e-9);
     assert!((four[2] - 0.15).abs() < 1e-9 && (four[3] - 0.15).abs() < 1e-9);
     // Outside the hull there is no solution.
-    assert!(contact::normal_forces(&q4, Vector2::new(20.0, 20.0), 1.0, &mut four).is_none());
+    assert_eq!(contact::normal_forces(&q4, Vector2::new(20.0, 20.0), 1.0, &mut four), Err(contact::ForceError::Outside));
 }
 
 #[test]
@@ -136,8 +138,8 @@ fn solvers_agree_on_every_slow_step_of_the_public_designs() {
         let step = options.step_deg.to_radians();
         for b in ramp(crawler.beta(), PI - step, step) {
             let (_, support, s) = crawler.preview(b, Phase::Deflate).unwrap();
-            if support.facet.points == crawler.support.facet.points {
-                let p = crawler.slip_problem(&support, &s, &crawler.pose);
+            if support.facet().points == crawler.support().facet().points {
+                let p = crawler.slip_problem(&support, &s, crawler.pose());
                 let (rel, same, msg) = compare(&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
                 assert!(rel <= 1e-9 && rel >= -1e-7, "β {}: objective differs by {rel:e}: {msg}", b.to_degrees());
                 assert!(same, "β {}: anchors differ: {msg}", b.to_degrees());

@@ -1,9 +1,10 @@
 //! The design-space sweep: grid numbering and shards, counts against a direct loop over
 //! `analyze`, resumption after a crash, merged shards, queries, and the CLI end to end.
 
-use origami_crawl::analysis::{self, Class, ModeKind};
-use origami_crawl::options::ModelOptions;
-use origami_crawl::store::{self, DesignQuery, Order, Store, StoredDesign};
+use origami_crawl::{Class, ModeKind, analyze};
+use origami_crawl::ModelOptions;
+use origami_crawl::jobs::sweep::{RunOutcome, run_sweep};
+use origami_crawl::store::{DesignQuery, Order, Store, StoredDesign};
 use origami_crawl::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -76,10 +77,10 @@ fn query_grid() -> Grid {
 }
 
 /// Runs (or resumes) a sweep to the end in a store at `path`.
-fn sweep_to_end(path: &Path, plan: &Plan) -> (store::RunOutcome, Vec<StoredDesign>) {
+fn sweep_to_end(path: &Path, plan: &Plan) -> (RunOutcome, Vec<StoredDesign>) {
     block_on(async {
         let store = Store::open(path).await.unwrap();
-        let outcome = store::run_sweep(&store, plan, &ModelOptions::default(), pool(), None, |_, _| {}).await.unwrap();
+        let outcome = run_sweep(&store, plan, &ModelOptions::default(), pool(), None, |_, _| {}).await.unwrap();
         let rows = store.designs(outcome.summary.sweep_id).await.unwrap();
         store.close().await;
         (outcome, rows)
@@ -90,21 +91,28 @@ fn records(rows: &[StoredDesign]) -> Vec<DesignRecord> {
     rows.iter().map(|r| r.record.clone()).collect()
 }
 
+/// A grid document parsed and checked, as `sweep --grid FILE` reads it.
+fn grid_json(text: &str) -> Result<Grid, origami_crawl::FieldError> {
+    let grid: Grid = origami_crawl::io::parse(text)?;
+    grid.validate()?;
+    Ok(grid)
+}
+
 #[test]
 fn grid_numbering_is_mixed_radix_over_every_combination() {
     let paper = Grid::paper();
     assert_eq!(paper.len(), 2_211_840);
     paper.validate().unwrap();
-    let first = paper.design(0);
+    let first = paper.design(0).unwrap();
     assert_eq!((first.b, first.h, first.theta1, first.theta_v, first.x_v, first.y_v), (90.0, 90.0, 20.0, 10.0, 27.0, 36.0));
-    let last = paper.design(paper.len() - 1);
+    let last = paper.design(paper.len() - 1).unwrap();
     assert_eq!((last.h, last.theta1, last.theta2, last.theta3, last.theta_v, last.x_v, last.y_v), (135.0, 170.0, 170.0, 170.0, 350.0, 63.0, 108.0));
     // y_v varies fastest.
-    assert_eq!(paper.design(1).y_v, 54.0);
-    assert_eq!(paper.design(5).x_v, 45.0);
+    assert_eq!(paper.design(1).unwrap().y_v, 54.0);
+    assert_eq!(paper.design(5).unwrap().x_v, 45.0);
 
     let g = small_grid();
-    let designs: Vec<_> = (0..g.len()).map(|i| g.design(i)).collect();
+    let designs: Vec<_> = (0..g.len()).map(|i| g.design(i).unwrap()).collect();
     let mut keys: Vec<String> = designs.iter().map(|d| format!("{d:?}")).collect();
     keys.sort();
     keys.dedup();
@@ -117,17 +125,17 @@ fn grid_numbering_is_mixed_radix_over_every_combination() {
 #[test]
 fn grid_files_are_validated_with_field_names() {
     let ok = r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#;
-    assert_eq!(Grid::from_json(ok, "g.json").unwrap().len(), 1);
+    assert_eq!(grid_json(ok).unwrap().len(), 1);
     let cases = [
         (r#"{"b":[],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "b"),
         (r#"{"b":[90],"h":[135,135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "h[1]"),
-        (r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27]}"#, "(document)"),
+        (r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27]}"#, "y_v"),
         (r#"{"b":[90],"h":[135],"theta1":["a"],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "theta1[0]"),
         (r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36],"z":[1]}"#, "z"),
     ];
     for (text, field) in cases {
-        let e = Grid::from_json(text, "g.json").unwrap_err();
-        assert!(e.field == field || (field == "(document)" && e.rule.contains("y_v")), "{text}: {e}");
+        let e = grid_json(text).unwrap_err();
+        assert_eq!(e.path, field, "{text}: {e}");
     }
     // Too many designs.
     let axis: Vec<f64> = (0..300).map(f64::from).collect();
@@ -160,7 +168,7 @@ fn small_grid_counts_equal_a_direct_loop_over_analyze() {
     let mut direct = Counts::default();
     for i in 0..grid.len() {
         direct.designs += 1;
-        match analysis::analyze(&grid.design(i), &options) {
+        match analyze(&grid.design(i).unwrap(), &options) {
             Err(_) => direct.failures.invalid += 1,
             Ok(a) => match a.report.failure {
                 Some(f) => *direct.failure_mut(f.into()) += 1,
@@ -189,11 +197,12 @@ fn small_grid_counts_equal_a_direct_loop_over_analyze() {
     for (i, row) in rows.iter().enumerate() {
         let r = &row.record;
         assert_eq!(r.index, i as u64);
-        assert_eq!(r.design, grid.design(i as u64));
-        match analysis::analyze(&r.design, &options) {
+        assert_eq!(r.design, grid.design(i as u64).unwrap());
+        match analyze(&r.design, &options) {
             Err(e) => {
                 assert_eq!(r.failure, Some(FailureCode::Invalid));
-                assert_eq!(r.error.as_deref(), Some(e.code()));
+                assert_eq!(r.error.as_deref(), Some(r.design.validate().unwrap_err().code()));
+                let _ = e;
                 assert!(!r.valid && r.n_change.is_none() && r.l_mm.is_none());
             }
             Ok(a) => {
@@ -207,7 +216,7 @@ fn small_grid_counts_equal_a_direct_loop_over_analyze() {
                     assert_eq!(r.l_min_mm, Some(rep.l_min_mm));
                     assert_eq!(r.l_t_mm, Some(rep.l_t_mm));
                     assert_eq!(r.alpha_deg, Some(rep.alpha_deg));
-                    assert_eq!(r.kappa_t_rad, Some(rep.kappa_t_rad));
+                    assert_eq!(r.kappa_t_deg, Some(rep.kappa_t_deg));
                     assert_eq!(r.modes.len(), rep.modes.len());
                     for (m, n) in r.modes.iter().zip(&rep.modes) {
                         assert_eq!(m.kind, n.kind);
@@ -221,7 +230,7 @@ fn small_grid_counts_equal_a_direct_loop_over_analyze() {
             }
         }
         // Never NaN: absent numbers are None.
-        for x in [r.l_mm, r.l_min_mm, r.l_t_mm, r.alpha_deg, r.kappa_t_rad, r.failure_beta].into_iter().flatten() {
+        for x in [r.l_mm, r.l_min_mm, r.l_t_mm, r.alpha_deg, r.kappa_t_deg, r.failure_beta].into_iter().flatten() {
             assert!(x.is_finite());
         }
     }
@@ -246,7 +255,7 @@ fn resume_after_a_crash_gives_identical_results() {
         // chunk is whole.
         for (k, stored_after) in [(2u64, 2 * 37), (3, 5 * 37)] {
             let store = Store::open(db.path()).await.unwrap();
-            let out = store::run_sweep(&store, &plan, &options, pool(), Some(k), |_, _| {}).await.unwrap();
+            let out = run_sweep(&store, &plan, &options, pool(), Some(k), |_, _| {}).await.unwrap();
             assert!(!out.complete);
             assert_eq!(out.summary.computed, k * 37);
             assert_eq!(out.summary.counts.designs, stored_after);
@@ -319,12 +328,12 @@ fn shards_merged_equal_the_unsharded_run() {
         assert_eq!(store.designs(id).await.unwrap().len() as u64, grid.len());
         assert_eq!(store.counts(id).await.unwrap(), whole.summary.counts);
         // The unsharded command on the merged database finds everything done.
-        let out = store::run_sweep(&store, &whole_plan, &ModelOptions::default(), pool(), None, |_, _| {}).await.unwrap();
+        let out = run_sweep(&store, &whole_plan, &ModelOptions::default(), pool(), None, |_, _| {}).await.unwrap();
         assert_eq!((out.summary.sweep_id, out.summary.computed, out.summary.counts), (id, 0, whole.summary.counts));
         // A file that is no sweep database is refused, and a missing one too.
         let not_db = TempDb::new("not-a-db");
         std::fs::write(not_db.path(), b"hello").unwrap();
-        assert!(matches!(store.merge_from(not_db.path()).await, Err(store::StoreError::Bad { .. })));
+        assert!(matches!(store.merge_from(not_db.path()).await, Err(origami_crawl::store::StoreError::Bad { .. })));
         assert!(store.merge_from(Path::new("/nonexistent/x.db")).await.is_err());
         store.close().await;
     });
@@ -431,14 +440,15 @@ fn queries_reject_bad_parameters() {
         let store = &store;
         let field = |q: DesignQuery| async move {
             match store.query(&q).await {
-                Err(store::StoreError::Bad { field, .. }) => field,
+                Err(origami_crawl::store::StoreError::Bad(e)) => e.path,
                 other => panic!("{q:?}: {other:?}"),
             }
         };
         assert_eq!(field(DesignQuery { limit: 0, ..base.clone() }).await, "limit");
-        assert_eq!(field(DesignQuery { limit: store::MAX_PAGE + 1, ..base.clone() }).await, "limit");
+        assert_eq!(field(DesignQuery { limit: origami_crawl::store::MAX_PAGE + 1, ..base.clone() }).await, "limit");
         assert_eq!(field(DesignQuery { min_l_mm: Some(f64::NAN), ..base.clone() }).await, "min_L");
-        assert_eq!(field(DesignQuery { sweep_id: Some(outcome.summary.sweep_id + 7), ..base.clone() }).await, "sweep");
+        let missing = store.query(&DesignQuery { sweep_id: Some(outcome.summary.sweep_id + 7), ..base.clone() }).await;
+        assert!(matches!(missing, Err(origami_crawl::store::StoreError::NotFound(_))), "{missing:?}");
         assert_eq!(field(DesignQuery { cursor: Some("garbage".into()), ..base.clone() }).await, "cursor");
         assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), order: Order::Alpha, ..base.clone() }).await, "cursor");
         assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), descending: true, ..base.clone() }).await, "cursor");
@@ -486,7 +496,7 @@ fn cli_sweep_query_and_merge() {
         assert!(summary.get(key).is_some(), "{key} in {summary}");
     }
     assert_eq!(summary["designs"], grid.len());
-    let failures: u64 = ["cannot_stand", "facet_collision", "no_anchor", "invalid"].iter().map(|k| summary["failures"][k].as_u64().unwrap()).sum();
+    let failures: u64 = ["cannot_stand", "facet_collision", "no_anchor", "numerical", "invalid"].iter().map(|k| summary["failures"][k].as_u64().unwrap()).sum();
     assert_eq!(failures + summary["valid"].as_u64().unwrap(), grid.len());
     let classes: u64 = Class::ALL.iter().map(|c| summary["classes"][c.name()].as_u64().unwrap()).sum();
     assert_eq!(classes, summary["crawl"].as_u64().unwrap());

@@ -4,11 +4,13 @@
 pub mod calibrate;
 pub mod sweep;
 
-use crate::analysis;
-use crate::crawl::{self, Pose, Schedule};
-use crate::geometry::{Design, FlatSheet};
-use crate::options::ModelOptions;
-use crate::output::{self, InputError, SimulationOut};
+use crate::error::FieldError;
+use crate::io::documents::{AnalysisOut, SimulationOut};
+use crate::model::analysis;
+use crate::model::design::Design;
+use crate::model::options::ModelOptions;
+use crate::model::schedule::{self, Schedule};
+use crate::model::sheet::FlatSheet;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
@@ -32,6 +34,9 @@ pub enum Command {
         /// Also print every β step (pose, COM, contacts with N and μ, anchor).
         #[arg(long)]
         steps: bool,
+        /// With --steps, also each step's nine points in world coordinates.
+        #[arg(long, requires = "steps")]
+        points: bool,
     },
     /// The paper's one-design analysis (180° → 120° → 180°) as JSON.
     Analyze {
@@ -58,53 +63,72 @@ pub enum Command {
     Query(sweep::QueryArgs),
 }
 
-/// What went wrong, and the exit status it maps to.
+/// What went wrong, and the exit status it maps to. Displayed as one line:
+/// `where: field: rule` for bad input (where is a file, `--flag` or a database).
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
     /// Bad input: exit status 2.
+    #[error("{place}: {error}")]
+    Input { place: String, error: FieldError },
+    /// The work could not be done: exit status 1.
     #[error("{0}")]
-    Input(#[from] InputError),
+    Failed(String),
+    /// Writing the output failed (a closed pipe ends the program quietly).
     #[error("{0}")]
-    Other(#[from] anyhow::Error),
+    Output(#[from] std::io::Error),
 }
 
 impl CliError {
+    pub fn input(place: impl Into<String>, error: FieldError) -> CliError {
+        CliError::Input { place: place.into(), error }
+    }
     pub fn exit_code(&self) -> i32 {
         match self {
-            CliError::Input(_) => 2,
-            CliError::Other(_) => 1,
+            CliError::Input { .. } => 2,
+            CliError::Failed(_) | CliError::Output(_) => 1,
         }
     }
 }
 
-fn read(path: &Path) -> Result<String, InputError> {
-    std::fs::read_to_string(path).map_err(|e| InputError::new(&path.display().to_string(), "(file)", format!("cannot read: {e}")))
+impl From<serde_json::Error> for CliError {
+    fn from(e: serde_json::Error) -> CliError {
+        match e.io_error_kind() {
+            Some(kind) => CliError::Output(kind.into()),
+            None => CliError::Failed(e.to_string()),
+        }
+    }
 }
 
-pub fn load_design(path: &Path) -> Result<Design, InputError> {
+fn read(path: &Path) -> Result<String, CliError> {
     let name = path.display().to_string();
-    let design: Design = output::parse(&read(path)?, &name)?;
-    design.validate().map_err(|e| {
-        let rule = e.to_string();
-        let rule = rule.split_once(": ").map(|(_, r)| r.to_string()).unwrap_or(rule);
-        InputError::new(&name, e.field(), rule)
-    })?;
-    Ok(design)
+    let text = if path == Path::new("-") {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin(), &mut s).map(|_| s)
+    } else {
+        std::fs::read_to_string(path)
+    };
+    text.map_err(|e| CliError::input(name, FieldError::new("", format!("cannot read: {e}"))))
 }
 
-pub fn load_options(path: Option<&Path>) -> Result<ModelOptions, InputError> {
+/// Reads and parses a JSON file, then checks it; errors name the file and the field.
+fn load<T: serde::de::DeserializeOwned>(path: &Path, check: impl FnOnce(&T) -> Result<(), FieldError>) -> Result<T, CliError> {
+    let name = if path == Path::new("-") { "standard input".to_string() } else { path.display().to_string() };
+    let value: T = crate::io::parse(&read(path)?).map_err(|e| CliError::input(&name, e))?;
+    check(&value).map_err(|e| CliError::input(&name, e))?;
+    Ok(value)
+}
+
+pub fn load_design(path: &Path) -> Result<Design, CliError> {
+    load(path, |d: &Design| d.validate().map_err(FieldError::from))
+}
+
+pub fn load_options(path: Option<&Path>) -> Result<ModelOptions, CliError> {
     let Some(path) = path else { return Ok(ModelOptions::default()) };
-    let name = path.display().to_string();
-    let options: ModelOptions = output::parse(&read(path)?, &name)?;
-    options.validate().map_err(|e| InputError::new(&name, e.field, e.rule))?;
-    Ok(options)
+    load(path, ModelOptions::validate)
 }
 
-pub fn load_schedule(path: &Path) -> Result<Schedule, InputError> {
-    let name = path.display().to_string();
-    let schedule: Schedule = output::parse(&read(path)?, &name)?;
-    schedule.validate().map_err(|e| InputError::new(&name, e.field, e.rule))?;
-    Ok(schedule)
+pub fn load_schedule(path: &Path) -> Result<Schedule, CliError> {
+    load(path, Schedule::validate)
 }
 
 /// A progress bar on stderr, drawn only when stderr is a terminal.
@@ -124,30 +148,71 @@ pub fn progress_bar(len: u64, message: &'static str) -> indicatif::ProgressBar {
 /// Runs one command, writing its JSON to `out`.
 pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     match cli.command {
-        Command::Simulate { design, schedule, options, steps } => {
-            let design = load_design(&design)?;
-            let schedule = load_schedule(&schedule)?;
+        Command::Simulate { design: design_path, schedule: schedule_path, options, steps, points } => {
+            let design = load_design(&design_path)?;
+            let schedule = load_schedule(&schedule_path)?;
             let options = load_options(options.as_deref())?;
-            let sheet = FlatSheet::new(&design).map_err(|e| anyhow::anyhow!("{e}"))?;
-            let run = crawl::run_schedule(&sheet, &options, &schedule, Pose::default(), steps);
-            let doc = SimulationOut::new(&design, &options, &run, steps);
-            serde_json::to_writer(&mut *out, &doc).map_err(anyhow::Error::from)?;
+            let sheet = FlatSheet::new(&design).map_err(|e| CliError::input(design_path.display().to_string(), e.into()))?;
+            let run = schedule::run_schedule(&sheet, &options, &schedule, steps).map_err(|e| CliError::input(schedule_path.display().to_string(), e))?;
+            let doc = SimulationOut::new(&design, &options, &run, steps, points);
+            serde_json::to_writer(&mut *out, &doc)?;
         }
-        Command::Analyze { design, options } => {
-            let design = load_design(&design)?;
+        Command::Analyze { design: design_path, options } => {
+            let design = load_design(&design_path)?;
             let options = load_options(options.as_deref())?;
-            let analysis = analysis::analyze(&design, &options).map_err(|e| anyhow::anyhow!("{e}"))?;
-            serde_json::to_writer(&mut *out, &analysis.report).map_err(anyhow::Error::from)?;
+            let analysis = analysis::analyze(&design, &options).map_err(|e| CliError::input(design_path.display().to_string(), e))?;
+            serde_json::to_writer(&mut *out, &AnalysisOut::new(&design, &options, &analysis))?;
         }
         Command::Bench { designs, seed } => {
-            let report = crate::bench::run(designs, seed);
-            serde_json::to_writer_pretty(&mut *out, &report).map_err(anyhow::Error::from)?;
+            let report = crate::bench::run(designs, seed).map_err(|e| CliError::input("--designs", FieldError::new("", e.rule)))?;
+            serde_json::to_writer_pretty(&mut *out, &report)?;
         }
         Command::Calibrate(args) => return calibrate::run(args, out),
         Command::Sweep(args) => return sweep::run_sweep(args, out),
         Command::Merge(args) => return sweep::run_merge(args, out),
         Command::Query(args) => return sweep::run_query(args, out),
     }
-    writeln!(out).map_err(anyhow::Error::from)?;
+    writeln!(out)?;
     Ok(())
+}
+
+/// Reports a command-line parse failure clap found, in the one error form, and returns the exit
+/// status: 0 after `--help` or `--version` (printed as clap renders them), 2 otherwise.
+pub fn report_usage(e: clap::Error) -> i32 {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    use std::io::Write;
+    if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+        let _ = e.print();
+        return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand { 2 } else { 0 };
+    }
+    let context = |kind: ContextKind| match e.get(kind) {
+        Some(ContextValue::String(s)) => Some(s.clone()),
+        Some(ContextValue::Strings(v)) => Some(v.join(", ")),
+        _ => None,
+    };
+    // The argument as the user wrote it, without clap's value placeholder ("--design <DESIGN>").
+    let arg = context(ContextKind::InvalidArg).map(|a| a.split(' ').next().unwrap_or_default().to_string());
+    let line = match (e.kind(), arg) {
+        (ErrorKind::MissingRequiredArgument, Some(arg)) => format!("{arg}: is required"),
+        (ErrorKind::UnknownArgument, Some(arg)) => {
+            let hint = context(ContextKind::SuggestedArg).map(|s| format!(" (did you mean {s}?)")).unwrap_or_default();
+            format!("{}: is not an option of this command{hint}; see --help", crate::error::quote(&arg).trim_matches('"'))
+        }
+        (ErrorKind::InvalidValue | ErrorKind::ValueValidation, Some(arg)) => {
+            let value = context(ContextKind::InvalidValue).map(|v| format!(" {}", crate::error::quote(&v))).unwrap_or_default();
+            format!("{arg}: invalid value{value}")
+        }
+        (ErrorKind::InvalidSubcommand, _) => {
+            let sub = context(ContextKind::InvalidSubcommand).unwrap_or_default();
+            format!("{}: is not a command; see --help", crate::error::quote(&sub))
+        }
+        (ErrorKind::ArgumentConflict, Some(arg)) => format!("{arg}: cannot be used with {}", context(ContextKind::PriorArg).unwrap_or_default()),
+        _ => {
+            let rendered = e.render().to_string();
+            let first = rendered.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ").to_string();
+            crate::error::quote(&first).trim_matches('"').to_string()
+        }
+    };
+    let _ = writeln!(std::io::stderr(), "error: {line}");
+    2
 }

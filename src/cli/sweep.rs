@@ -2,18 +2,19 @@
 //! is async (sqlx); each command runs it on its own single-threaded tokio runtime, and the
 //! sweep computes on a separate rayon pool.
 
-use super::{CliError, load_options, read};
-use crate::analysis::{Class, ModeKind};
-use crate::output::InputError;
-use crate::store::{self, DesignQuery, Order, Store, StoreError};
+use super::{CliError, load, load_options};
+use crate::error::{FieldError, quote};
+use crate::jobs;
+use crate::model::analysis::{Class, ModeKind};
+use crate::store::{DesignQuery, Order, Store, StoreError};
 use crate::sweep::{Grid, Plan, Shard};
 use clap::Args;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// Where the flags' errors are said to come from.
-const ARGS: &str = "arguments";
+/// Most compute threads a sweep may ask for.
+pub const MAX_THREADS: usize = 256;
 
 /// The database when neither `--db` nor this variable is given is `origami-crawl.db`.
 pub const DB_ENV: &str = "ORIGAMI_CRAWL_DB";
@@ -75,11 +76,11 @@ pub struct QueryArgs {
 }
 
 fn flag_error(flag: &str, rule: impl Into<String>) -> CliError {
-    CliError::Input(InputError::new(ARGS, flag, rule))
+    CliError::input(flag, FieldError::new("", rule))
 }
 
 fn parse_number<T: std::str::FromStr>(flag: &str, text: &str, what: &str) -> Result<T, CliError> {
-    text.trim().parse().map_err(|_| flag_error(flag, format!("must be {what} (got {text:?})")))
+    text.trim().parse().map_err(|_| flag_error(flag, format!("must be {what} (got {})", quote(text))))
 }
 
 /// `--db` > $ORIGAMI_CRAWL_DB > origami-crawl.db.
@@ -90,19 +91,26 @@ pub fn db_path(flag: Option<&Path>) -> PathBuf {
 }
 
 fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
-    tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| CliError::Other(e.into()))
+    tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| CliError::Failed(e.to_string()))
 }
 
-fn store_error(e: StoreError) -> CliError {
+/// A store error as the CLI reports it: `db` names the database the error is about.
+fn store_error(db: &Path, e: StoreError) -> CliError {
+    let db = db.display().to_string();
     match e {
-        StoreError::Bad { field, rule } => flag_error(&format!("--{field}"), rule),
-        e => CliError::Other(e.into()),
+        StoreError::Bad(e) => match e.path.as_str() {
+            "min_L" => flag_error("--min-L", e.rule),
+            "" => CliError::input(db, e),
+            flag => flag_error(&format!("--{}", flag.replace('_', "-")), e.rule),
+        },
+        StoreError::NotAStore(rule) | StoreError::NotFound(rule) => CliError::input(db, FieldError::new("", rule)),
+        e => CliError::Failed(format!("{db}: {e}")),
     }
 }
 
 fn write_json(out: &mut dyn Write, value: &impl serde::Serialize) -> Result<(), CliError> {
-    serde_json::to_writer(&mut *out, value).map_err(anyhow::Error::from)?;
-    writeln!(out).map_err(anyhow::Error::from)?;
+    serde_json::to_writer(&mut *out, value)?;
+    writeln!(out)?;
     Ok(())
 }
 
@@ -110,8 +118,7 @@ fn load_grid(arg: &str) -> Result<Grid, CliError> {
     if arg == "paper" {
         return Ok(Grid::paper());
     }
-    let path = Path::new(arg);
-    Ok(Grid::from_json(&read(path)?, &path.display().to_string())?)
+    load(Path::new(arg), Grid::validate)
 }
 
 pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -122,9 +129,9 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
     };
     let threads = match &args.threads {
         None => 0, // rayon's default: every core
-        Some(t) => match parse_number::<usize>("--threads", t, "a whole number ≥ 1")? {
-            0 => return Err(flag_error("--threads", "must be a whole number ≥ 1 (got 0)")),
-            n => n,
+        Some(t) => match parse_number::<usize>("--threads", t, &format!("a whole number in 1..={MAX_THREADS}"))? {
+            n @ 1..=MAX_THREADS => n,
+            n => return Err(flag_error("--threads", format!("must be a whole number in 1..={MAX_THREADS} (got {n})"))),
         },
     };
     let options = load_options(args.options.as_deref())?;
@@ -133,7 +140,7 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
         .num_threads(threads)
         .thread_name(|i| format!("sweep-{i}"))
         .build()
-        .map_err(|e| CliError::Other(e.into()))?;
+        .map_err(|e| CliError::Failed(e.to_string()))?;
     let path = db_path(args.db.as_deref());
 
     let bar = super::progress_bar(plan.designs(), "designs");
@@ -146,10 +153,10 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
     };
     let outcome = runtime()?.block_on(async {
-        let store = Store::open(&path).await.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        let outcome = store::run_sweep(&store, &plan, &options, Arc::new(pool), None, progress).await;
+        let store = Store::open(&path).await.map_err(|e| store_error(&path, e))?;
+        let outcome = jobs::sweep::run_sweep(&store, &plan, &options, Arc::new(pool), None, progress).await;
         store.close().await;
-        outcome.map_err(store_error)
+        outcome.map_err(|e| store_error(&path, e))
     });
     bar.finish_and_clear();
     write_json(out, &outcome?.summary)
@@ -160,25 +167,24 @@ pub fn run_merge(args: MergeArgs, out: &mut dyn Write) -> Result<(), CliError> {
     for input in &args.inputs {
         let name = input.display().to_string();
         if !input.is_file() {
-            return Err(CliError::Input(InputError::new(&name, "(file)", "no such database")));
+            return Err(CliError::input(name, FieldError::new("", "no such database")));
         }
         if into_canon.is_some() && std::fs::canonicalize(input).ok() == into_canon {
-            return Err(CliError::Input(InputError::new(&name, "(file)", "is the --into database itself")));
+            return Err(CliError::input(name, FieldError::new("", "is the --into database itself")));
         }
     }
     let merged = runtime()?.block_on(async {
-        let store = Store::open(&args.into).await.map_err(|e| anyhow::anyhow!("{}: {e}", args.into.display()))?;
+        let store = Store::open(&args.into).await.map_err(|e| store_error(&args.into, e))?;
         let mut all = Vec::new();
         for input in &args.inputs {
             match store.merge_from(input).await {
                 Ok(m) => all.extend(m),
-                Err(StoreError::Bad { rule, .. }) => {
-                    store.close().await;
-                    return Err(CliError::Input(InputError::new(&input.display().to_string(), "(file)", rule)));
-                }
                 Err(e) => {
                     store.close().await;
-                    return Err(CliError::Other(anyhow::anyhow!("{}: {e}", input.display())));
+                    return Err(match e {
+                        StoreError::Bad(e) => CliError::input(input.display().to_string(), FieldError::new("", e.rule)),
+                        e => store_error(input, e),
+                    });
                 }
             }
         }
@@ -188,8 +194,8 @@ pub fn run_merge(args: MergeArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ids.dedup();
         let mut sweeps = Vec::new();
         for id in ids {
-            let info = store.sweep(id).await.map_err(store_error)?;
-            let counts = store.counts(id).await.map_err(store_error)?;
+            let info = store.sweep(id).await.map_err(|e| store_error(&args.into, e))?;
+            let counts = store.counts(id).await.map_err(|e| store_error(&args.into, e))?;
             let added: u64 = all.iter().filter(|m| m.sweep_id == id).map(|m| m.added).sum();
             sweeps.push(serde_json::json!({
                 "sweep_id": id,
@@ -212,12 +218,12 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
     }
     if let Some(c) = &args.class {
         let names: Vec<&str> = Class::ALL.iter().map(|c| c.name()).collect();
-        q.class = Some(Class::from_name(c).ok_or_else(|| flag_error("--class", format!("must be one of {} (got {c:?})", names.join(", "))))?);
+        q.class = Some(Class::from_name(c).ok_or_else(|| flag_error("--class", format!("must be one of {} (got {})", names.join(", "), quote(c))))?);
     }
     if let Some(m) = &args.min_l {
         let v: f64 = parse_number("--min-L", m, "a number of mm")?;
         if !v.is_finite() {
-            return Err(flag_error("--min-L", format!("must be a finite number of mm (got {m:?})")));
+            return Err(flag_error("--min-L", format!("must be a finite number of mm (got {})", quote(m))));
         }
         q.min_l_mm = Some(v);
     }
@@ -225,13 +231,13 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
         q.max_n_change = Some(parse_number::<u32>("--max-n-change", k, "a whole number ≥ 0")?);
     }
     for m in &args.mode {
-        let kind: ModeKind = ModeKind::from_name(m).ok_or_else(|| flag_error("--mode", format!("must be straight, left or right (got {m:?})")))?;
+        let kind: ModeKind = ModeKind::from_name(m).ok_or_else(|| flag_error("--mode", format!("must be straight, left or right (got {})", quote(m))))?;
         if !q.modes.contains(&kind) {
             q.modes.push(kind);
         }
     }
     if let Some(o) = &args.order {
-        q.order = Order::from_name(o).ok_or_else(|| flag_error("--order", format!("must be L_min, L_T, L, alpha or index (got {o:?})")))?;
+        q.order = Order::from_name(o).ok_or_else(|| flag_error("--order", format!("must be L_min, L_T, L, alpha or index (got {})", quote(o))))?;
     }
     q.descending = args.desc;
     let limit = match &args.limit {
@@ -248,13 +254,16 @@ pub fn run_query(args: QueryArgs, out: &mut dyn Write) -> Result<(), CliError> {
         return Err(flag_error("--db", format!("no database at {}", path.display())));
     }
     runtime()?.block_on(async {
-        let store = Store::open_existing(&path).await.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let store = Store::open_read_only(&path).await.map_err(|e| store_error(&path, e))?;
         let result = async {
             let mut left = limit.unwrap_or(u64::MAX);
             // Page through with the library's cursor so memory stays bounded for any result size.
             while left > 0 {
                 q.limit = left.min(1000) as u32;
-                let page = store.query(&q).await.map_err(store_error)?;
+                let page = store.query(&q).await.map_err(|e| match e {
+                    StoreError::NotFound(rule) if q.sweep_id.is_some() => flag_error("--sweep", rule),
+                    e => store_error(&path, e),
+                })?;
                 for row in &page.rows {
                     write_json(out, row)?;
                 }

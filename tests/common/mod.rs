@@ -1,5 +1,5 @@
 #![allow(dead_code)]
-use origami_crawl::geometry::Design;
+use origami_crawl::Design;
 
 pub fn design_i() -> Design {
     Design { b: 90.0, h: 130.0, theta1: 109.0, theta2: 79.0, theta3: 80.0, theta_v: 45.0, x_v: 45.0, y_v: 80.0 }
@@ -15,6 +15,7 @@ pub fn public_designs() -> [Design; 3] {
 }
 
 use proptest::prelude::*;
+use proptest::strategy::ValueTree;
 
 /// Random valid designs over a wide range (not only the paper's grid).
 pub fn valid_design() -> impl Strategy<Value = Design> {
@@ -24,8 +25,8 @@ pub fn valid_design() -> impl Strategy<Value = Design> {
 }
 
 /// A crawler on `sheet`, folded fast from flat to `beta_deg` (the first half of the §7 cycle).
-pub fn folded_fast<'a>(sheet: &'a origami_crawl::geometry::FlatSheet, options: &'a origami_crawl::options::ModelOptions, beta_deg: f64) -> origami_crawl::crawl::Crawler<'a> {
-    use origami_crawl::crawl::{Crawler, Phase, ramp};
+pub fn folded_fast<'a>(sheet: &'a origami_crawl::FlatSheet, options: &'a origami_crawl::ModelOptions, beta_deg: f64) -> origami_crawl::Crawler<'a> {
+    use origami_crawl::model::crawl::{Crawler, Phase, ramp};
     let mut crawler = Crawler::new(sheet, options);
     for b in ramp(std::f64::consts::PI, beta_deg.to_radians(), options.step_deg.to_radians()) {
         crawler.step(b, Phase::Inflate).unwrap();
@@ -37,4 +38,10 @@ pub fn folded_fast<'a>(sheet: &'a origami_crawl::geometry::FlatSheet, options: &
 /// once is found again), and `cases` sets how many.
 pub fn seeded(cases: u32, seed: u64) -> ProptestConfig {
     ProptestConfig { cases, rng_seed: proptest::test_runner::RngSeed::Fixed(seed), ..ProptestConfig::default() }
+}
+
+/// `n` values of a strategy, drawn with a fixed seed: for tests that judge a sample as a whole.
+pub fn sample<S: Strategy>(strategy: S, n: usize, seed: u64) -> Vec<S::Value> {
+    let mut runner = proptest::test_runner::TestRunner::new(seeded(n as u32, seed));
+    (0..n).map(|_| strategy.new_tree(&mut runner).expect("a value").current()).collect()
 }

@@ -1,11 +1,13 @@
 //! The design-space sweep as pure computation: the grid and its deterministic numbering, the
-//! per-design record, chunks and shards, and the counts a sweep reports. No I/O here; the
-//! SQLite adapter is [`crate::store`].
+//! per-design record, chunks and shards, and the counts a sweep reports. No I/O here: the
+//! SQLite adapter is [`crate::store`], the pipeline that feeds it [`crate::jobs::sweep`].
 
-use crate::analysis::{self, Class, Mode, ModeKind};
-use crate::crawl::Failure;
-use crate::geometry::{Design, FlatSheet};
-use crate::options::ModelOptions;
+use crate::error::{FieldError, num};
+use crate::model::analysis::{self, Class, Mode, ModeKind};
+use crate::model::crawl::Failure;
+use crate::model::design::Design;
+use crate::model::options::ModelOptions;
+use crate::model::sheet::FlatSheet;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -33,13 +35,8 @@ pub struct Grid {
     pub y_v: Vec<f64>,
 }
 
-/// A bad grid: the field (axis, or axis[i]) and the rule it breaks.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{field}: {rule}")]
-pub struct GridError {
-    pub field: String,
-    pub rule: String,
-}
+/// Most values one axis of a grid may list.
+pub const MAX_AXIS_VALUES: usize = 100_000;
 
 impl Grid {
     /// The paper's grid (MODEL.md §1): 2,211,840 designs.
@@ -71,30 +68,24 @@ impl Grid {
         ]
     }
 
-    /// Parses and validates a user's grid document; errors name the field.
-    pub fn from_json(text: &str, source_name: &str) -> Result<Grid, crate::output::InputError> {
-        let grid: Grid = crate::output::parse(text, source_name)?;
-        grid.validate().map_err(|e| crate::output::InputError::new(source_name, e.field, e.rule))?;
-        Ok(grid)
-    }
-
-    /// Every axis non-empty, finite, without repeats; the grid not too large. Designs that break
-    /// MODEL.md §1 are allowed: the sweep records them as invalid.
-    pub fn validate(&self) -> Result<(), GridError> {
-        let err = |field: String, rule: String| Err(GridError { field, rule });
+    /// Every axis lists 1 to [`MAX_AXIS_VALUES`] finite values without repeats; the grid holds
+    /// at most [`MAX_GRID_DESIGNS`]. Designs that break MODEL.md §1 are allowed: the sweep
+    /// records them as invalid.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let err = |field: String, rule: String| Err(FieldError::new(field, rule));
         let mut len: u64 = 1;
         for (name, axis) in self.axes() {
-            if axis.is_empty() {
-                return err(name.into(), "must list at least one value".into());
+            if axis.is_empty() || axis.len() > MAX_AXIS_VALUES {
+                return err(name.into(), format!("must list 1 to {MAX_AXIS_VALUES} values (got {})", axis.len()));
             }
-            for (i, v) in axis.iter().enumerate() {
-                if !v.is_finite() {
-                    return err(format!("{name}[{i}]"), "must be a finite number".into());
-                }
-                // A repeated value would analyse the same design under two indexes.
-                if axis[..i].contains(v) {
-                    return err(format!("{name}[{i}]"), format!("repeats the value {v}"));
-                }
+            if let Some(i) = axis.iter().position(|v| !v.is_finite()) {
+                return err(format!("{name}[{i}]"), "must be a finite number".into());
+            }
+            // A repeated value would analyse the same design under two indexes.
+            let mut order: Vec<usize> = (0..axis.len()).collect();
+            order.sort_by(|&a, &b| axis[a].total_cmp(&axis[b]).then(a.cmp(&b)));
+            if let Some(w) = order.windows(2).find(|w| axis[w[0]] == axis[w[1]]) {
+                return err(format!("{name}[{}]", w[1]), format!("repeats the value {}", num(axis[w[1]])));
             }
             len = match len.checked_mul(axis.len() as u64) {
                 Some(n) if n <= MAX_GRID_DESIGNS => n,
@@ -113,10 +104,12 @@ impl Grid {
         self.len() == 0
     }
 
-    /// The design with this index, by mixed radix over [`Grid::axes`] (y_v fastest).
-    /// Panics if `index >= len()`.
-    pub fn design(&self, index: u64) -> Design {
-        assert!(index < self.len(), "design index {index} outside a grid of {}", self.len());
+    /// The design with this index, by mixed radix over [`Grid::axes`] (y_v fastest); None past
+    /// the end.
+    pub fn design(&self, index: u64) -> Option<Design> {
+        if index >= self.len() {
+            return None;
+        }
         let mut v = [0.0; 8];
         let mut rest = index;
         for (slot, (_, axis)) in v.iter_mut().zip(self.axes()).rev() {
@@ -124,7 +117,7 @@ impl Grid {
             *slot = axis[(rest % n) as usize];
             rest /= n;
         }
-        Design { b: v[0], h: v[1], theta1: v[2], theta2: v[3], theta3: v[4], theta_v: v[5], x_v: v[6], y_v: v[7] }
+        Some(Design { b: v[0], h: v[1], theta1: v[2], theta2: v[3], theta3: v[4], theta_v: v[5], x_v: v[6], y_v: v[7] })
     }
 
     /// The canonical JSON of the grid: what identifies a sweep's grid in the store.
@@ -140,18 +133,21 @@ pub enum FailureCode {
     CannotStand,
     FacetCollision,
     NoAnchor,
+    /// A solver did not converge: numerics, not physics.
+    Numerical,
     Invalid,
 }
 
 impl FailureCode {
-    pub const ALL: [FailureCode; 4] =
-        [FailureCode::CannotStand, FailureCode::FacetCollision, FailureCode::NoAnchor, FailureCode::Invalid];
+    pub const ALL: [FailureCode; 5] =
+        [FailureCode::CannotStand, FailureCode::FacetCollision, FailureCode::NoAnchor, FailureCode::Numerical, FailureCode::Invalid];
 
     pub fn name(self) -> &'static str {
         match self {
             FailureCode::CannotStand => Failure::CannotStand.name(),
             FailureCode::FacetCollision => Failure::FacetCollision.name(),
             FailureCode::NoAnchor => Failure::NoAnchor.name(),
+            FailureCode::Numerical => Failure::Numerical.name(),
             FailureCode::Invalid => "invalid",
         }
     }
@@ -167,6 +163,7 @@ impl From<Failure> for FailureCode {
             Failure::CannotStand => FailureCode::CannotStand,
             Failure::FacetCollision => FailureCode::FacetCollision,
             Failure::NoAnchor => FailureCode::NoAnchor,
+            Failure::Numerical => FailureCode::Numerical,
         }
     }
 }
@@ -184,7 +181,7 @@ pub struct DesignRecord {
     pub failure: Option<FailureCode>,
     /// β (degrees) where an analysis failure showed.
     pub failure_beta: Option<f64>,
-    /// The broken MODEL.md §1 condition of an invalid design ([`crate::geometry::DesignError::code`]).
+    /// The broken MODEL.md §1 condition of an invalid design ([`crate::model::design::DesignError::code`]).
     pub error: Option<String>,
     /// Valid, and the deflation path is long enough to count as crawling.
     pub crawls: bool,
@@ -192,8 +189,8 @@ pub struct DesignRecord {
     pub n_change: Option<u32>,
     #[serde(rename = "L_mm")]
     pub l_mm: Option<f64>,
-    #[serde(rename = "kappa_T_rad")]
-    pub kappa_t_rad: Option<f64>,
+    #[serde(rename = "kappa_T_deg")]
+    pub kappa_t_deg: Option<f64>,
     #[serde(rename = "L_min_mm")]
     pub l_min_mm: Option<f64>,
     #[serde(rename = "L_T_mm")]
@@ -207,13 +204,15 @@ fn finite(x: f64) -> Option<f64> {
 }
 
 impl DesignRecord {
-    /// Analyses grid design `index`.
-    pub fn analyze(grid: &Grid, index: u64, options: &ModelOptions) -> DesignRecord {
-        DesignRecord::of_design(index, grid.design(index), options)
+    /// Analyses one design as the sweep does (validation, then the §7 analysis), after checking
+    /// the options.
+    pub fn of_design(index: u64, design: Design, options: &ModelOptions) -> Result<DesignRecord, FieldError> {
+        options.validate().map_err(|e| e.within("options"))?;
+        Ok(DesignRecord::of_checked(index, design, options))
     }
 
-    /// Analyses one design (validation, then the §7 analysis).
-    pub fn of_design(index: u64, design: Design, options: &ModelOptions) -> DesignRecord {
+    /// [`DesignRecord::of_design`] with options already checked.
+    fn of_checked(index: u64, design: Design, options: &ModelOptions) -> DesignRecord {
         let mut rec = DesignRecord {
             index,
             design,
@@ -225,7 +224,7 @@ impl DesignRecord {
             class: None,
             n_change: None,
             l_mm: None,
-            kappa_t_rad: None,
+            kappa_t_deg: None,
             l_min_mm: None,
             l_t_mm: None,
             alpha_deg: None,
@@ -238,7 +237,7 @@ impl DesignRecord {
                 return rec;
             }
         };
-        let r = analysis::analyze_sheet(&sheet, options).report;
+        let r = analysis::analyze_validated(&sheet, options).report;
         rec.n_change = Some(r.n_change.min(u32::MAX as usize) as u32);
         rec.failure = r.failure.map(FailureCode::from);
         rec.failure_beta = r.failure_beta.and_then(finite);
@@ -247,7 +246,7 @@ impl DesignRecord {
             rec.crawls = r.crawls;
             rec.class = r.class;
             rec.l_mm = finite(r.l_mm);
-            rec.kappa_t_rad = finite(r.kappa_t_rad);
+            rec.kappa_t_deg = finite(r.kappa_t_deg);
             rec.l_min_mm = finite(r.l_min_mm);
             rec.l_t_mm = finite(r.l_t_mm);
             rec.alpha_deg = finite(r.alpha_deg);
@@ -261,11 +260,28 @@ impl DesignRecord {
     }
 }
 
-/// Analyses the designs `range` of the grid in parallel on the current rayon pool; the records
-/// come back in index order.
-pub fn analyze_chunk(grid: &Grid, range: Range<u64>, options: &ModelOptions) -> Vec<DesignRecord> {
-    let n = (range.end.saturating_sub(range.start)) as usize;
-    (0..n).into_par_iter().map(|k| DesignRecord::analyze(grid, range.start + k as u64, options)).collect()
+/// Most designs one call of [`analyze_chunk`] takes (a chunk's records sit in memory).
+pub const MAX_CHUNK: u64 = 1 << 20;
+
+/// Analyses the designs `range` of the grid (clipped to it; at most [`MAX_CHUNK`]) in parallel
+/// on the current rayon pool, after checking the grid and the options. The records come back
+/// in index order.
+pub fn analyze_chunk(grid: &Grid, range: Range<u64>, options: &ModelOptions) -> Result<Vec<DesignRecord>, FieldError> {
+    grid.validate().map_err(|e| e.within("grid"))?;
+    options.validate().map_err(|e| e.within("options"))?;
+    let end = range.end.min(grid.len());
+    if end.saturating_sub(range.start) > MAX_CHUNK {
+        return Err(FieldError::new("range", format!("at most {MAX_CHUNK} designs at a time")));
+    }
+    Ok(analyze_checked(grid, range.start..end, options))
+}
+
+/// [`analyze_chunk`] for a grid and options already checked, a range inside the grid.
+pub(crate) fn analyze_checked(grid: &Grid, range: Range<u64>, options: &ModelOptions) -> Vec<DesignRecord> {
+    (range.start..range.end.max(range.start))
+        .into_par_iter()
+        .filter_map(|i| grid.design(i).map(|d| DesignRecord::of_checked(i, d, options)))
+        .collect()
 }
 
 /// One deterministic slice of a sweep: the chunks whose number c has c mod count = index − 1.
@@ -280,9 +296,12 @@ impl Shard {
     /// The whole grid.
     pub const WHOLE: Shard = Shard { index: 1, count: 1 };
 
+    /// Most shards a sweep may be cut into.
+    pub const MAX_COUNT: u32 = 100_000;
+
     pub fn new(index: u32, count: u32) -> Result<Shard, String> {
-        if count == 0 || index == 0 || index > count {
-            return Err(format!("must be I/N with 1 ≤ I ≤ N (got {index}/{count})"));
+        if count == 0 || index == 0 || index > count || count > Shard::MAX_COUNT {
+            return Err(format!("must be I/N with 1 ≤ I ≤ N ≤ {} (got {index}/{count})", Shard::MAX_COUNT));
         }
         Ok(Shard { index, count })
     }
@@ -297,7 +316,7 @@ impl std::str::FromStr for Shard {
     type Err = String;
     /// "I/N", 1-based.
     fn from_str(s: &str) -> Result<Shard, String> {
-        let bad = || format!("must be I/N with whole numbers 1 ≤ I ≤ N (got {s:?})");
+        let bad = || format!("must be I/N with whole numbers 1 ≤ I ≤ N (got {})", crate::error::quote(s));
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let i: u32 = i.trim().parse().map_err(|_| bad())?;
         let n: u32 = n.trim().parse().map_err(|_| bad())?;
@@ -324,10 +343,9 @@ impl Plan {
         Plan { grid, shard, chunk_size: DEFAULT_CHUNK_SIZE }
     }
 
-    /// Smaller chunks (tests; finer resumption). Panics on 0.
+    /// Other chunks (tests; finer resumption), clamped to 1..=[`MAX_CHUNK`].
     pub fn with_chunk_size(mut self, chunk_size: u64) -> Plan {
-        assert!(chunk_size > 0, "chunk size must be positive");
-        self.chunk_size = chunk_size;
+        self.chunk_size = chunk_size.clamp(1, MAX_CHUNK);
         self
     }
 
@@ -359,6 +377,7 @@ pub struct FailureCounts {
     pub cannot_stand: u64,
     pub facet_collision: u64,
     pub no_anchor: u64,
+    pub numerical: u64,
     pub invalid: u64,
 }
 
@@ -410,6 +429,7 @@ impl Counts {
             FailureCode::CannotStand => &mut c.cannot_stand,
             FailureCode::FacetCollision => &mut c.facet_collision,
             FailureCode::NoAnchor => &mut c.no_anchor,
+            FailureCode::Numerical => &mut c.numerical,
             FailureCode::Invalid => &mut c.invalid,
         }
     }

@@ -4,11 +4,14 @@
 //! An observation is an experiment (design, schedule) and what was seen, each figure with its
 //! uncertainty σ; the residual of a figure is (model − seen)/σ and the cost is Σ residual².
 
-use crate::analysis;
-use crate::crawl::{Pose, Run, Schedule, run_schedule};
-use crate::friction::{AnchorRule, FrictionLaw};
-use crate::geometry::{Design, FlatSheet, PointId};
-use crate::options::{InflationRule, ModelOptions};
+use crate::error::FieldError;
+use crate::model::analysis;
+use crate::model::crawl::beta_deg;
+use crate::model::design::{Design, PointId, PointSet};
+use crate::model::friction::{AnchorRule, FrictionLaw};
+use crate::model::options::{InflationRule, ModelOptions};
+use crate::model::schedule::{Run, Schedule, run_schedule};
+use crate::model::sheet::FlatSheet;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::{DMatrix, Vector2};
@@ -108,30 +111,46 @@ pub struct Observations {
     pub observations: Vec<Observation>,
 }
 
-/// A bad measurement file: the field and the rule.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{field}: {rule}")]
-pub struct ObservationError {
-    pub field: String,
-    pub rule: String,
+/// Most observations a file may hold, and most COM points one may list.
+pub const MAX_OBSERVATIONS: usize = 100;
+pub const MAX_PATH_POINTS: usize = 1000;
+/// Most cycles one observation's schedule may ask for (a fit runs it hundreds of times).
+pub const MAX_OBSERVATION_CYCLES: u64 = 1000;
+
+impl Observation {
+    /// The number of figures this observation gives (a fit needs at least one).
+    pub fn figures(&self) -> usize {
+        [self.step_mm.is_some(), self.heading_change_deg.is_some(), self.tangent_change_deg.is_some(), self.turn_sense.is_some()]
+            .iter()
+            .filter(|&&b| b)
+            .count()
+            + self.com_path.as_ref().map_or(0, Vec::len)
+            + self.contact_changes.as_ref().map_or(0, |c| c.beta.len())
+            + usize::from(self.contacts.is_some())
+    }
 }
 
 impl Observations {
-    pub fn validate(&self) -> Result<(), ObservationError> {
-        let err = |field: String, rule: String| Err(ObservationError { field, rule });
-        if self.observations.is_empty() {
-            return err("observations".into(), "needs at least one observation".into());
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let err = |field: String, rule: String| Err(FieldError::new(field, rule));
+        if self.observations.is_empty() || self.observations.len() > MAX_OBSERVATIONS {
+            return err("observations".into(), format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", self.observations.len()));
         }
         for (i, o) in self.observations.iter().enumerate() {
             let at = |f: &str| format!("observations[{i}].{f}");
             if self.observations[..i].iter().any(|p| p.name == o.name) {
-                return err(at("name"), format!("names must be unique (\"{}\" repeats)", o.name));
+                return err(at("name"), format!("names must be unique ({} repeats)", crate::error::quote(&o.name)));
             }
-            if let Err(e) = o.design.validate() {
-                return err(at(&format!("design.{}", e.field())), e.to_string());
+            o.design.validate().map_err(|e| FieldError::from(e).within(&at("design")))?;
+            o.schedule.validate().map_err(|e| e.within(&at("schedule")))?;
+            if o.schedule.cycles() > MAX_OBSERVATION_CYCLES {
+                return err(at("schedule"), format!("may have at most {MAX_OBSERVATION_CYCLES} cycles"));
             }
-            if let Err(e) = o.schedule.validate() {
-                return err(at(&format!("schedule.{}", e.field)), e.rule);
+            if o.figures() == 0 {
+                return err(format!("observations[{i}]"), "gives no figure to fit (step_mm, heading_change_deg, tangent_change_deg, turn_sense, com_path, contact_changes or contacts)".into());
+            }
+            if o.com_path.as_ref().is_some_and(|p| p.len() > MAX_PATH_POINTS) {
+                return err(at("com_path"), format!("may list at most {MAX_PATH_POINTS} points"));
             }
             if o.segment >= o.schedule.segments.len() {
                 return err(at("segment"), format!("the schedule has {} segments", o.schedule.segments.len()));
@@ -164,7 +183,7 @@ impl Observations {
                 }
             }
             if let Some(c) = &o.contact_changes
-                && c.beta.iter().any(|b| !(0.0..=180.0).contains(b))
+                && (c.beta.len() > MAX_PATH_POINTS || c.beta.iter().any(|b| !(0.0..=180.0).contains(b)))
             {
                 return err(at("contact_changes.beta"), "β must lie in [0, 180]".into());
             }
@@ -257,11 +276,7 @@ impl Parameter {
     pub fn set(&self, o: &mut ModelOptions, v: f64) {
         match self {
             Parameter::FrictionRatio => {
-                let mu0 = match &o.friction {
-                    FrictionLaw::Sine { mu0, .. } => *mu0,
-                    FrictionLaw::Constant { mu } => *mu,
-                    FrictionLaw::Table { points } => points[0][1],
-                };
+                let mu0 = o.friction.mu_flat();
                 o.friction = FrictionLaw::Sine { mu0, mu90: mu0 * v };
             }
             Parameter::PouchMass => o.pouch_mass_g = v,
@@ -294,7 +309,7 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
 pub fn residuals(o: &Observation, options: &ModelOptions, reading: Reading) -> Vec<Residual> {
     let design = reading.apply(&o.design);
     let sheet = FlatSheet::new(&design);
-    let run: Option<Run> = sheet.as_ref().ok().map(|s| run_schedule(s, options, &o.schedule, Pose::default(), false));
+    let run: Option<Run> = sheet.as_ref().ok().and_then(|s| run_schedule(s, options, &o.schedule, false).ok());
     let cycles: Vec<_> = run
         .iter()
         .flat_map(|r| r.cycles.iter())
@@ -335,14 +350,14 @@ pub fn residuals(o: &Observation, options: &ModelOptions, reading: Reading) -> V
         }
     }
     if o.contact_changes.is_some() || o.contacts.is_some() {
-        let report = sheet.as_ref().ok().map(|s| analysis::analyze_sheet(s, options));
+        let report = sheet.as_ref().ok().and_then(|s| analysis::analyze_sheet(s, options).ok());
         if let Some(c) = &o.contact_changes {
             // Changes while folding from flat (the first half of the §7 cycle).
             let model: Vec<f64> = report
                 .iter()
                 .flat_map(|a| a.steps[..a.inflation_steps].windows(2))
                 .filter(|w| w[0].facet != w[1].facet && w[0].beta < std::f64::consts::PI)
-                .map(|w| crate::crawl::beta_deg(w[1].beta))
+                .map(|w| beta_deg(w[1].beta))
                 .collect();
             for b in &c.beta {
                 let nearest = model.iter().copied().min_by(|x, y| (x - b).abs().total_cmp(&(y - b).abs()));
@@ -351,11 +366,9 @@ pub fn residuals(o: &Observation, options: &ModelOptions, reading: Reading) -> V
             }
         }
         if let Some(c) = &o.contacts {
-            let seen: crate::geometry::PointSet = c.points.iter().copied().collect();
-            let at = report.as_ref().and_then(|a| {
-                a.steps[..a.inflation_steps].iter().find(|s| crate::crawl::beta_deg(s.beta) <= c.beta + 1e-9).map(|s| s.facet)
-            });
-            let miss = at.map(|m| (m.0 ^ seen.0).count_ones() as f64);
+            let seen: PointSet = c.points.iter().copied().collect();
+            let at = report.as_ref().and_then(|a| a.steps[..a.inflation_steps].iter().find(|s| beta_deg(s.beta) <= c.beta + 1e-9).map(|s| s.facet));
+            let miss = at.map(|m| m.differences(seen) as f64);
             push("contacts_mismatched", miss, 0.0, c.sigma, Some(miss.map_or(FAILED, |m| m / c.sigma)));
         }
     }
@@ -432,7 +445,31 @@ pub struct Fit {
 
 /// Nelder–Mead with seeded restarts over the bounded parameters; uncertainties from the
 /// residuals' Jacobian at the optimum, cov = σ̂²(JᵀJ)⁻¹ with σ̂² = cost/(m − n) when m > n.
-pub fn fit(obs: &Observations, base: &ModelOptions, params: &[Parameter], reading: Reading, restarts: usize, seed: u64) -> Fit {
+pub fn fit(obs: &Observations, base: &ModelOptions, params: &[Parameter], reading: Reading, restarts: usize, seed: u64) -> Result<Fit, FieldError> {
+    check(obs, base, params, restarts)?;
+    Ok(fit_checked(obs, base, params, reading, restarts, seed))
+}
+
+/// Most Nelder–Mead runs per alternative.
+pub const MAX_RESTARTS: usize = 100;
+
+/// What [`fit`] and [`calibrate`] take: valid observations and options, each parameter once,
+/// 1 to [`MAX_RESTARTS`] restarts.
+fn check(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize) -> Result<(), FieldError> {
+    obs.validate()?;
+    base.validate().map_err(|e| e.within("options"))?;
+    for (i, p) in params.iter().enumerate() {
+        if params[..i].contains(p) {
+            return Err(FieldError::new("fit", format!("names {} twice", p.name())));
+        }
+    }
+    if restarts == 0 || restarts > MAX_RESTARTS {
+        return Err(FieldError::new("restarts", format!("must lie in 1..={MAX_RESTARTS} (got {restarts})")));
+    }
+    Ok(())
+}
+
+fn fit_checked(obs: &Observations, base: &ModelOptions, params: &[Parameter], reading: Reading, restarts: usize, seed: u64) -> Fit {
     let problem = Problem { obs, base, params, reading };
     let mut best_x: Vec<f64> = params.iter().map(|p| p.get(base)).collect();
     let mut best_cost = problem.cost(&best_x).unwrap_or(f64::INFINITY);
@@ -531,7 +568,8 @@ pub fn cost_per_observation(obs: &Observations, fit: &Fit) -> Vec<f64> {
 pub const ALTERNATIVES: usize = 6 + Reading::ALL.len();
 
 /// `progress` is called once per alternative fitted (from rayon's threads).
-pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Calibration {
+pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Result<Calibration, FieldError> {
+    check(obs, base, params, restarts)?;
     let rules: Vec<(AnchorRule, InflationRule)> = [AnchorRule::MinDissipation, AnchorRule::MaxFriction]
         .into_iter()
         .flat_map(|a| [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic].map(|i| (a, i)))
@@ -540,7 +578,7 @@ pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], 
         .par_iter()
         .map(|&(anchor_rule, inflation)| {
             let o = ModelOptions { anchor_rule, inflation, ..base.clone() };
-            let f = fit(obs, &o, params, Reading::LowerLeft, restarts, seed);
+            let f = fit_checked(obs, &o, params, Reading::LowerLeft, restarts, seed);
             progress();
             f
         })
@@ -548,7 +586,7 @@ pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], 
     let readings: Vec<Fit> = Reading::ALL
         .par_iter()
         .map(|&r| {
-            let f = fit(obs, base, params, r, restarts, seed);
+            let f = fit_checked(obs, base, params, r, restarts, seed);
             progress();
             f
         })
@@ -562,12 +600,12 @@ pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], 
         // Both a rule and a reading win on their own: fit them together.
         (Some(r), Some(g)) => {
             let o = ModelOptions { anchor_rule: r.anchor_rule, inflation: r.inflation, ..base.clone() };
-            let both = fit(obs, &o, params, g.reading, restarts, seed);
+            let both = fit_checked(obs, &o, params, g.reading, restarts, seed);
             if both.cost < r.cost.min(g.cost) { both } else if r.cost <= g.cost { r.clone() } else { g.clone() }
         }
         (Some(r), None) => r.clone(),
         (None, Some(g)) => g.clone(),
         (None, None) => reference.clone(),
     };
-    Calibration { recommended, discrete, readings, seed }
+    Ok(Calibration { recommended, discrete, readings, seed })
 }

@@ -3,10 +3,13 @@
 //!
 //! Frames: facets live in the body frame. The *ground frame* of a facet turns the body so that
 //! the facet's outward normal points along −z (the minimal rotation that does so); the world
-//! frame is the ground frame turned about z and shifted (see [`crate::crawl::Pose`]).
+//! frame is the ground frame turned about z and shifted (see [`crate::model::crawl::Pose`]).
 
-use crate::geometry::{FlatSheet, PointId, PointSet};
-use crate::kinematics::FoldedShape;
+use super::design::{PointId, PointSet};
+use super::friction::SolveStatus;
+use super::kinematics::FoldedShape;
+use super::sheet::FlatSheet;
+use crate::math::{fit_rotation_2d, kabsch, rodrigues};
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 /// A face of the folded sheet's convex hull: the points on it and its outward normal.
@@ -57,9 +60,20 @@ fn support(points: &[Vector3<f64>; 9], origin: Vector3<f64>, n: Vector3<f64>, to
     Some(on)
 }
 
-/// The triple of `set` that spans the largest triangle (the best-conditioned plane).
+/// The triple of `set` that spans the largest triangle (the best-conditioned plane). A set of
+/// fewer than three points (no facet has one) repeats its last point.
 fn best_triple(points: &[Vector3<f64>; 9], set: PointSet) -> [PointId; 3] {
-    let ids: Vec<PointId> = set.iter().collect();
+    let mut ids = [PointId::V; 9];
+    let mut n = 0;
+    for p in set.iter() {
+        ids[n] = p;
+        n += 1;
+    }
+    if n < 3 {
+        let last = ids[n.saturating_sub(1)];
+        return [ids[0], if n > 1 { ids[1] } else { last }, last];
+    }
+    let ids = &ids[..n];
     let mut best = ([ids[0], ids[1], ids[2]], -1.0);
     for i in 0..ids.len() {
         for j in i + 1..ids.len() {
@@ -114,8 +128,7 @@ fn tilt(normal: &Vector3<f64>) -> Matrix3<f64> {
     if sin < 1e-12 {
         return if cos > 0.0 { Matrix3::identity() } else { Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)) };
     }
-    let k = axis / sin;
-    Matrix3::identity() * cos + k.cross_matrix() * sin + k * k.transpose() * (1.0 - cos)
+    rodrigues(axis / sin, sin, cos)
 }
 
 /// The rotation taking the body frame to the ground frame of a facet with outward `normal`:
@@ -125,16 +138,7 @@ fn tilt(normal: &Vector3<f64>) -> Matrix3<f64> {
 pub fn ground_rotation(sheet: &FlatSheet, shape: &FoldedShape, normal: &Vector3<f64>) -> Matrix3<f64> {
     let t = tilt(normal);
     let corners = PointId::CORNERS.map(|k| ((t * shape.point(k)).xy(), sheet.point(k)));
-    let qc = corners.iter().map(|c| c.0).sum::<Vector2<f64>>() / 4.0;
-    let fc = corners.iter().map(|c| c.1).sum::<Vector2<f64>>() / 4.0;
-    let (mut s, mut c) = (0.0, 0.0);
-    for (q, f) in &corners {
-        let (a, b) = (q - qc, f - fc);
-        s += a.perp(&b);
-        c += a.dot(&b);
-    }
-    let h = s.hypot(c);
-    let (s, c) = if h > 0.0 { (s / h, c / h) } else { (0.0, 1.0) };
+    let ((s, c), _, _) = fit_rotation_2d(corners.iter().copied());
     let turn = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
     turn * t
 }
@@ -142,11 +146,11 @@ pub fn ground_rotation(sheet: &FlatSheet, shape: &FoldedShape, normal: &Vector3<
 /// A facet in its ground frame: its contacts' planar coordinates and the COM's.
 #[derive(Clone, Copy, Debug)]
 pub struct Support {
-    pub facet: Facet,
-    pub rotation: Matrix3<f64>,
+    pub(crate) facet: Facet,
+    pub(crate) rotation: Matrix3<f64>,
     /// Ground-frame (x, y) of each of the nine points.
-    pub q: [Vector2<f64>; 9],
-    pub com: Vector2<f64>,
+    pub(crate) q: [Vector2<f64>; 9],
+    pub(crate) com: Vector2<f64>,
 }
 
 impl Support {
@@ -157,23 +161,46 @@ impl Support {
         Support { facet, rotation, q, com }
     }
 
+    pub fn facet(&self) -> &Facet {
+        &self.facet
+    }
+    /// The body-to-ground rotation.
+    pub fn rotation(&self) -> &Matrix3<f64> {
+        &self.rotation
+    }
+    /// Ground-frame (x, y) of a point, mm.
+    pub fn ground(&self, p: PointId) -> Vector2<f64> {
+        self.q[p.index()]
+    }
+    /// Ground-frame (x, y) of the COM, mm.
+    pub fn com(&self) -> Vector2<f64> {
+        self.com
+    }
+
     /// The contact points and their ground coordinates, at most nine.
     pub fn contacts(&self) -> impl Iterator<Item = (PointId, Vector2<f64>)> + '_ {
         self.facet.points.iter().map(|p| (p, self.q[p.index()]))
     }
 }
 
-/// Convex hull (CCW, collinear points dropped) of at most nine planar points, by the
-/// monotone chain; sorts `pts` in place. Returns the hull's vertices and their count.
+/// Convex hull (CCW, collinear points dropped) of at most nine planar points (the rest are
+/// ignored), by the monotone chain; sorts `pts` in place. Returns the hull's vertices and their
+/// count (fewer than three points come back as they are).
 pub fn convex_hull_2d(pts: &mut [(PointId, Vector2<f64>)]) -> ([(PointId, Vector2<f64>); 18], usize) {
+    let n = pts.len().min(9);
+    let pts = &mut pts[..n];
     pts.sort_unstable_by(|a, b| a.1.x.total_cmp(&b.1.x).then(a.1.y.total_cmp(&b.1.y)));
-    let cross = |o: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>| (a - o).perp(&(b - o));
     let mut hull = [(PointId::V, Vector2::zeros()); 18];
+    if n < 3 {
+        hull[..n].copy_from_slice(pts);
+        return (hull, n);
+    }
+    let cross = |o: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>| (a - o).perp(&(b - o));
     let mut len = 0;
     for pass in 0..2 {
         let start = len;
-        for k in 0..pts.len() {
-            let p = if pass == 0 { pts[k] } else { pts[pts.len() - 1 - k] };
+        for k in 0..n {
+            let p = if pass == 0 { pts[k] } else { pts[n - 1 - k] };
             while len >= start + 2 && cross(hull[len - 2].1, hull[len - 1].1, p.1) <= 0.0 {
                 len -= 1;
             }
@@ -202,6 +229,9 @@ pub fn balance(support: &Support, margin: f64) -> Balance {
         n += 1;
     }
     let (hull, len) = convex_hull_2d(&mut pts[..n]);
+    if len == 0 {
+        return Balance::Stable;
+    }
     let hull = &hull[..len];
     let c = support.com;
     let m = hull.iter().map(|p| p.1).sum::<Vector2<f64>>() / len as f64;
@@ -241,7 +271,7 @@ pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previou
         Some(f) => f,
         None => {
             let all = hull_facets(&shape.points, tol);
-            let down = best_fit_rotation(&old.points, &shape.points) * previous.normal;
+            let down = kabsch(&old.points, &shape.points) * previous.normal;
             closest(&all, &down).ok_or(StandError::NoStableFacet)?
         }
     };
@@ -275,20 +305,6 @@ pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previou
     Ok(support)
 }
 
-/// The rotation R minimising Σ |R (aᵢ − ā) − (bᵢ − b̄)|² (Kabsch).
-pub fn best_fit_rotation(a: &[Vector3<f64>; 9], b: &[Vector3<f64>; 9]) -> Matrix3<f64> {
-    let ca = a.iter().sum::<Vector3<f64>>() / 9.0;
-    let cb = b.iter().sum::<Vector3<f64>>() / 9.0;
-    let mut h = Matrix3::zeros();
-    for (p, q) in a.iter().zip(b) {
-        h += (q - cb) * (p - ca).transpose();
-    }
-    let svd = h.svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else { return Matrix3::identity() };
-    let d = (u * v_t).determinant().signum();
-    u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t
-}
-
 fn closest(all: &[Facet], normal: &Vector3<f64>) -> Option<Facet> {
     all.iter().max_by(|x, y| x.normal.dot(normal).total_cmp(&y.normal.dot(normal))).copied()
 }
@@ -310,31 +326,58 @@ pub fn flat_facet(shape: &FoldedShape) -> Facet {
     Facet { points: all, normal: -Vector3::z(), triple: best_triple(&shape.points, all) }
 }
 
+/// Why no normal forces balance the weight.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ForceError {
+    /// The COM lies outside the contacts' hull: the sheet cannot stand on them.
+    Outside,
+    /// The minimum-norm solve did not converge (numerics, not physics).
+    NotConverged(SolveStatus),
+}
+
 /// Normal forces on the contacts for weight `weight` acting at `com` (ground coordinates).
-/// Three contacts: barycentric. More: the minimum-norm non-negative solution. Returns None if
-/// the COM is outside the contacts' hull. `out[k]` is the force on `contacts[k]`.
-pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Option<()> {
-    let n = contacts.len();
+/// Three contacts spanning a proper triangle: barycentric. More, or three nearly collinear: the
+/// minimum-norm non-negative solution. `out[k]` is the force on `contacts[k]`.
+///
+/// ```
+/// use nalgebra::Vector2;
+/// use origami_crawl::model::contact::normal_forces;
+/// let q = [Vector2::new(0.0, 0.0), Vector2::new(10.0, 0.0), Vector2::new(0.0, 10.0)];
+/// let mut n = [0.0; 3];
+/// normal_forces(&q, Vector2::new(2.0, 3.0), 1.0, &mut n).unwrap();
+/// assert!((n[0] - 0.5).abs() < 1e-12 && (n[1] - 0.2).abs() < 1e-12 && (n[2] - 0.3).abs() < 1e-12);
+/// ```
+pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Result<SolveStatus, ForceError> {
+    let n = contacts.len().min(out.len());
+    let (contacts, out) = (&contacts[..n], &mut out[..n]);
     if n == 3 {
         let (a, b, c) = (contacts[0], contacts[1], contacts[2]);
         let area = (b - a).perp(&(c - a));
-        if area.abs() < 1e-300 {
-            return None;
+        let size = (b - a).norm_squared().max((c - a).norm_squared()).max((c - b).norm_squared());
+        // A sliver triangle makes the barycentric weights cancel: it is nearly a line contact,
+        // which the minimum-norm solve handles.
+        if area.abs() > 1e-9 * size {
+            out[0] = weight * (b - com).perp(&(c - com)) / area;
+            out[1] = weight * (c - com).perp(&(a - com)) / area;
+            out[2] = weight * (a - com).perp(&(b - com)) / area;
+            if out.iter().any(|&x| x < -1e-9 * weight) {
+                return Err(ForceError::Outside);
+            }
+            out.iter_mut().for_each(|x| *x = x.max(0.0));
+            return Ok(SolveStatus::EXACT);
         }
-        out[0] = weight * (b - com).perp(&(c - com)) / area;
-        out[1] = weight * (c - com).perp(&(a - com)) / area;
-        out[2] = weight * (a - com).perp(&(b - com)) / area;
-        return out[..3].iter().all(|&x| x >= -1e-9 * weight).then(|| {
-            out[..3].iter_mut().for_each(|x| *x = x.max(0.0));
-        });
     }
     min_norm_forces(contacts, com, weight, out)
 }
 
 /// min ½|N|² s.t. ΣN = W, Σ N (q − c) = 0, N ≥ 0, through its dual: N = max(0, Gᵀλ), solved
-/// for λ ∈ R³ by semismooth Newton with backtracking on the (convex, C¹) dual objective.
-fn min_norm_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Option<()> {
+/// for λ ∈ R³ by semismooth Newton with backtracking on the (convex, C¹) dual objective. Its
+/// gradient is the primal residual, so the solve has converged when that vanishes.
+fn min_norm_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Result<SolveStatus, ForceError> {
     let n = contacts.len();
+    if n == 0 {
+        return Err(ForceError::Outside);
+    }
     let scale = contacts.iter().map(|q| (q - com).norm()).fold(0.0, f64::max).max(1e-300);
     let col = |i: usize| {
         let d = (contacts[i] - com) / scale;
@@ -349,13 +392,16 @@ fn min_norm_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, ou
     let dual = |lambda: &Vector3<f64>| {
         (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda)
     };
-    // Start from the unconstrained minimum-norm solution, λ = (GGᵀ)⁻¹ g.
-    let mut ggt = Matrix3::zeros();
+    // Start from the unconstrained minimum-norm solution, λ = (GGᵀ)⁻¹ g; collinear contacts
+    // make GGᵀ singular along a direction the dual is flat in, hence the ridge.
+    let mut ggt = Matrix3::identity() * 1e-12;
     for i in 0..n {
         ggt += col(i) * col(i).transpose();
     }
-    let mut lambda = ggt.try_inverse()? * g;
-    for _ in 0..100 {
+    let not_converged = |iterations: u32, residual: f64| ForceError::NotConverged(SolveStatus { converged: false, iterations, residual });
+    let mut lambda = ggt.try_inverse().ok_or(not_converged(0, f64::INFINITY))? * g;
+    let mut residual = f64::INFINITY;
+    for it in 1..=100 {
         forces(&lambda, out);
         let mut grad = -g;
         let mut hess = Matrix3::identity() * 1e-14;
@@ -365,48 +411,41 @@ fn min_norm_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, ou
                 hess += col(i) * col(i).transpose();
             }
         }
-        if grad.norm() < 1e-13 {
-            out[..n].iter_mut().for_each(|x| *x *= weight);
-            return Some(());
+        residual = grad.norm();
+        // The residual is relative to the weight; rounding leaves about 1e-13 of it.
+        if residual < 1e-11 {
+            out.iter_mut().for_each(|x| *x *= weight);
+            return Ok(SolveStatus { converged: true, iterations: it, residual });
         }
-        let step = hess.try_inverse()? * -grad;
+        let step = hess.try_inverse().ok_or(not_converged(it, residual))? * -grad;
         let f0 = dual(&lambda);
         let mut t = 1.0;
         while dual(&(lambda + step * t)) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-12 {
             t *= 0.5;
         }
         if t <= 1e-12 {
-            // No descent: the primal is infeasible (the COM is outside the contacts' hull).
-            return None;
+            break;
         }
         lambda += step * t;
     }
-    None
+    // Outside the contacts' hull the primal is infeasible and the dual unbounded: that is
+    // physics. Inside it, the solve fell short: that is numerics.
+    if in_hull(contacts, com, 1e-9 * scale) { Err(not_converged(100, residual)) } else { Err(ForceError::Outside) }
 }
 
-/// Reference solver for the normal forces: the same QP handed to Clarabel. For tests.
-pub fn normal_forces_clarabel(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64) -> Option<Vec<f64>> {
-    use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-    let n = contacts.len();
-    let p = CscMatrix::identity(n);
-    let q = vec![0.0; n];
-    let mut rows: Vec<Vec<f64>> = vec![vec![1.0; n]];
-    // Moment rows in units of the contacts' spread, for conditioning.
-    let spread = contacts.iter().map(|c| (c - com).norm()).fold(0.0, f64::max).max(1e-300);
-    rows.push(contacts.iter().map(|c| (c.x - com.x) / spread).collect());
-    rows.push(contacts.iter().map(|c| (c.y - com.y) / spread).collect());
-    for i in 0..n {
-        let mut r = vec![0.0; n];
-        r[i] = -1.0;
-        rows.push(r);
+/// Whether `com` lies in the convex hull of `contacts` (to `tol` mm): it does unless the
+/// directions to the contacts leave a gap wider than a half turn.
+fn in_hull(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64) -> bool {
+    let mut angles = Vec::with_capacity(contacts.len());
+    for q in contacts {
+        let d = q - com;
+        if d.norm() <= tol {
+            return true;
+        }
+        angles.push(d.y.atan2(d.x));
     }
-    let a = CscMatrix::from(rows.iter().map(|r| r.iter()));
-    let mut b = vec![weight, 0.0, 0.0];
-    b.extend(std::iter::repeat_n(0.0, n));
-    let cones = [SupportedConeT::ZeroConeT(3), SupportedConeT::NonnegativeConeT(n)];
-    let settings = DefaultSettings { verbose: false, tol_gap_abs: 1e-10, tol_gap_rel: 1e-10, tol_feas: 1e-10, max_iter: 500, ..Default::default() };
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved).then(|| solver.solution.x.clone())
+    angles.sort_by(f64::total_cmp);
+    let (Some(first), Some(last)) = (angles.first(), angles.last()) else { return false };
+    let gap = angles.windows(2).map(|w| w[1] - w[0]).fold(first + std::f64::consts::TAU - last, f64::max);
+    gap <= std::f64::consts::PI + 1e-9
 }

@@ -1,54 +1,18 @@
-//! The JSON documents the interfaces print and serve (degrees and mm), and strict parsing of
-//! the ones they read. Shared by the CLI and, later, the HTTP API.
+//! The JSON documents the interfaces print and serve (degrees and mm).
 
-use crate::crawl::{Anchor, CycleResult, FailureAt, Phase, Run, Step, beta_deg};
-use crate::geometry::{Design, PointId};
-use crate::options::ModelOptions;
-use serde::de::DeserializeOwned;
+use crate::model::analysis::{Analysis, Report};
+use crate::model::crawl::{Anchor, Phase, Step, beta_deg};
+use crate::model::design::{Design, PointId};
+use crate::model::options::{MODEL_VERSION, ModelOptions};
+use crate::model::schedule::{CycleResult, FailureAt, Run};
+use nalgebra::Vector3;
 use serde::Serialize;
-
-/// Bad input: which field, and which rule it breaks. One line when displayed.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{source_name}: {field}: {rule}")]
-pub struct InputError {
-    /// What was read (a file name, or "request body").
-    pub source_name: String,
-    pub field: String,
-    pub rule: String,
-}
-
-impl InputError {
-    pub fn new(source_name: &str, field: impl Into<String>, rule: impl Into<String>) -> InputError {
-        InputError { source_name: source_name.into(), field: field.into(), rule: rule.into() }
-    }
-}
-
-/// Parses `text` as a `T`, rejecting unknown fields; errors name the JSON path of the field.
-pub fn parse<T: DeserializeOwned>(text: &str, source_name: &str) -> Result<T, InputError> {
-    let mut de = serde_json::Deserializer::from_str(text);
-    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let mut msg = inner.to_string();
-        // serde_json appends " at line L column C"; keep the message to one short line.
-        if let Some(i) = msg.find(" at line ") {
-            msg.truncate(i);
-        }
-        if inner.is_syntax() || inner.is_eof() {
-            msg = format!("not valid JSON ({msg}; numbers must be finite, NaN and Infinity are not JSON)");
-        }
-        let field = if path == "." { "(document)".to_string() } else { path };
-        InputError::new(source_name, field, msg)
-    })?;
-    de.end().map_err(|e| InputError::new(source_name, "(document)", format!("trailing characters: {e}")))?;
-    Ok(value)
-}
 
 pub fn deg(rad: f64) -> f64 {
     rad.to_degrees()
 }
 
-#[derive(Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct CycleOut {
     pub segment: usize,
     pub cycle: u32,
@@ -77,14 +41,14 @@ impl From<&CycleResult> for CycleOut {
     }
 }
 
-#[derive(Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct PoseOut {
     pub x: f64,
     pub y: f64,
     pub heading_deg: f64,
 }
 
-#[derive(Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct ContactOut {
     pub point: &'static str,
     #[serde(rename = "N_mN")]
@@ -93,7 +57,42 @@ pub struct ContactOut {
     pub psi_deg: f64,
 }
 
-#[derive(Serialize)]
+/// The nine points of one step in world coordinates, mm ([x, y, z], z above the table).
+#[derive(Clone, Debug, Serialize)]
+#[allow(non_snake_case)]
+pub struct PointsOut {
+    pub V: [f64; 3],
+    pub E_A: [f64; 3],
+    pub E_B: [f64; 3],
+    pub E_C: [f64; 3],
+    pub E_D: [f64; 3],
+    pub K_BL: [f64; 3],
+    pub K_BR: [f64; 3],
+    pub K_TR: [f64; 3],
+    pub K_TL: [f64; 3],
+}
+
+impl From<&[Vector3<f64>; 9]> for PointsOut {
+    fn from(p: &[Vector3<f64>; 9]) -> Self {
+        let at = |id: PointId| {
+            let v = p[id.index()];
+            [v.x, v.y, v.z]
+        };
+        PointsOut {
+            V: at(PointId::V),
+            E_A: at(PointId::EA),
+            E_B: at(PointId::EB),
+            E_C: at(PointId::EC),
+            E_D: at(PointId::ED),
+            K_BL: at(PointId::KBL),
+            K_BR: at(PointId::KBR),
+            K_TR: at(PointId::KTR),
+            K_TL: at(PointId::KTL),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
 pub struct StepOut {
     pub phase: Phase,
     pub beta: f64,
@@ -104,10 +103,12 @@ pub struct StepOut {
     pub anchor: Option<&'static str>,
     /// stick, slipping (no anchor), transition (facet change) or inertial (fast step).
     pub hold: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub points: Option<PointsOut>,
 }
 
-impl From<&Step> for StepOut {
-    fn from(s: &Step) -> Self {
+impl StepOut {
+    pub fn new(s: &Step, points: Option<&[Vector3<f64>; 9]>) -> Self {
         StepOut {
             phase: s.phase,
             beta: beta_deg(s.beta),
@@ -128,11 +129,12 @@ impl From<&Step> for StepOut {
                 Anchor::Transition => "transition",
                 Anchor::Inertial => "inertial",
             },
+            points: points.map(PointsOut::from),
         }
     }
 }
 
-#[derive(Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct FailureOut {
     pub failure: &'static str,
     pub beta: f64,
@@ -146,18 +148,27 @@ impl From<&FailureAt> for FailureOut {
     }
 }
 
-#[derive(Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct SummaryOut {
     pub cycles: usize,
     pub distance_mm: f64,
     pub net_turn_deg: f64,
 }
 
-#[derive(Serialize)]
+/// Where the flat sheet started: COM and heading.
+#[derive(Clone, Debug, Serialize)]
+pub struct StartOut {
+    pub com: [f64; 2],
+    pub heading_deg: f64,
+}
+
+/// What `simulate` prints and `POST /v1/simulate` answers.
+#[derive(Clone, Debug, Serialize)]
 pub struct SimulationOut<'a> {
     pub design: &'a Design,
     pub options: &'a ModelOptions,
     pub model_version: &'static str,
+    pub start: StartOut,
     pub cycles: Vec<CycleOut>,
     pub summary: SummaryOut,
     pub failure: Option<FailureOut>,
@@ -166,11 +177,13 @@ pub struct SimulationOut<'a> {
 }
 
 impl<'a> SimulationOut<'a> {
-    pub fn new(design: &'a Design, options: &'a ModelOptions, run: &Run, with_steps: bool) -> Self {
+    /// `with_points` adds each recorded step's nine world points.
+    pub fn new(design: &'a Design, options: &'a ModelOptions, run: &Run, with_steps: bool, with_points: bool) -> Self {
         SimulationOut {
             design,
             options,
-            model_version: crate::options::MODEL_VERSION,
+            model_version: MODEL_VERSION,
+            start: StartOut { com: [run.start_com.x, run.start_com.y], heading_deg: deg(run.start_heading) },
             cycles: run.cycles.iter().map(CycleOut::from).collect(),
             summary: SummaryOut {
                 cycles: run.cycles.len(),
@@ -178,7 +191,25 @@ impl<'a> SimulationOut<'a> {
                 net_turn_deg: deg(run.cycles.iter().fold(0.0, |acc, c| acc + c.turn)),
             },
             failure: run.failure.as_ref().map(FailureOut::from),
-            steps: with_steps.then(|| run.steps.iter().map(StepOut::from).collect()),
+            steps: with_steps.then(|| {
+                run.steps.iter().enumerate().map(|(i, s)| StepOut::new(s, if with_points { run.points.get(i) } else { None })).collect()
+            }),
         }
+    }
+}
+
+/// What `analyze` prints and `POST /v1/analyze` answers: the report with what made it.
+#[derive(Clone, Debug, Serialize)]
+pub struct AnalysisOut<'a> {
+    pub design: &'a Design,
+    pub options: &'a ModelOptions,
+    pub model_version: &'static str,
+    #[serde(flatten)]
+    pub report: &'a Report,
+}
+
+impl<'a> AnalysisOut<'a> {
+    pub fn new(design: &'a Design, options: &'a ModelOptions, analysis: &'a Analysis) -> Self {
+        AnalysisOut { design, options, model_version: MODEL_VERSION, report: &analysis.report }
     }
 }

@@ -3,7 +3,9 @@
 //! Fold angles ρ are signed, valley positive, seen from the top side; flat is 0. The actuated
 //! crease C has ρ_C = π − β. Panel P2 is fixed: the *body frame* is the sheet frame of P2.
 
-use crate::geometry::{Crease, FlatSheet, Panel, PointId};
+use super::design::{Crease, Panel, PointId};
+use super::sheet::FlatSheet;
+use crate::math::{angle_about, rotation, wrap};
 use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
 
@@ -17,14 +19,14 @@ impl FoldAngles {
     pub fn of(&self, c: Crease) -> f64 {
         self.rho[c as usize]
     }
+    /// Every angle is a number (the closed forms give NaN only where the vertex is degenerate).
+    pub fn is_finite(&self) -> bool {
+        self.rho.iter().all(|r| r.is_finite())
+    }
 }
 
-/// Wraps an angle to (−π, π].
-pub fn wrap(a: f64) -> f64 {
-    let w = a.rem_euclid(2.0 * PI);
-    if w > PI { w - 2.0 * PI } else { w }
-}
-
+/// arccos of a cosine that rounding may push just past ±1. NaN stays NaN (clamp keeps it), so
+/// a degenerate vertex shows as a non-finite angle, never as a plausible one.
 fn acos_clamped(x: f64) -> f64 {
     x.clamp(-1.0, 1.0).acos()
 }
@@ -42,12 +44,17 @@ pub fn fold_angles(sheet: &FlatSheet, beta: f64) -> FoldAngles {
     let a_b = -s1 * (s2 * c3 - c2 * s3 * cb);
     let b_b = s1 * s3 * sb;
     let c_b = c4 - c1 * (c2 * c3 + s2 * s3 * cb);
-    let rho_b = wrap(b_b.atan2(a_b) + acos_clamped(c_b / a_b.hypot(b_b)));
+    // hypot(a_B, b_B) = 0 only at β = 0 with θ2 = θ3: c_B/0 is ±∞ or NaN, never a clamped ±1.
+    let rho_b = wrap(b_b.atan2(a_b) + acos_ratio(c_b, a_b.hypot(b_b)));
     let a_d = -s4 * (s3 * c2 - c3 * s2 * cb);
     let b_d = s4 * s2 * sb;
     let c_d = c1 - c4 * (c3 * c2 + s3 * s2 * cb);
-    let rho_d = wrap(b_d.atan2(a_d) + acos_clamped(c_d / a_d.hypot(b_d)));
+    let rho_d = wrap(b_d.atan2(a_d) + acos_ratio(c_d, a_d.hypot(b_d)));
     FoldAngles { rho: [rho_a, rho_b, PI - beta, rho_d] }
+}
+
+fn acos_ratio(num: f64, den: f64) -> f64 {
+    if den > 0.0 { acos_clamped(num / den) } else { f64::NAN }
 }
 
 fn cos_rho_a(sheet: &FlatSheet, cos_beta: f64) -> f64 {
@@ -61,13 +68,6 @@ pub fn reachable(sheet: &FlatSheet, beta: f64) -> bool {
     cos_rho_a(sheet, beta.cos()) >= -1.0
 }
 
-/// Rodrigues rotation about the flat unit axis `k` (z = 0) by `angle`.
-pub fn rotation(k: Vector3<f64>, angle: f64) -> Matrix3<f64> {
-    let (s, c) = angle.sin_cos();
-    let kx = k.cross_matrix();
-    Matrix3::identity() * c + kx * s + k * k.transpose() * (1.0 - c)
-}
-
 /// The panel rotations of MODEL.md §2: R_P2 = I, R_P3 = Rot(C, ρ_C), R_P4 = R_P3·Rot(D, ρ_D),
 /// R_P1 = Rot(B, −ρ_B).
 pub fn panel_rotations(sheet: &FlatSheet, rho: &FoldAngles) -> [Matrix3<f64>; 4] {
@@ -79,56 +79,16 @@ pub fn panel_rotations(sheet: &FlatSheet, rho: &FoldAngles) -> [Matrix3<f64>; 4]
     [r1, r2, r3, r4]
 }
 
-/// Signed angle of the rotation about unit `k` that takes `u` to `v` (components ⊥ k).
-fn angle_about(k: Vector3<f64>, u: Vector3<f64>, v: Vector3<f64>) -> f64 {
-    let up = u - k * k.dot(&u);
-    let vp = v - k * k.dot(&v);
-    k.dot(&up.cross(&vp)).atan2(up.dot(&vp))
-}
-
-/// A direct spherical-closure solve of the fold angles, independent of the closed forms: with
-/// P2 fixed and P3 turned by ρ_C, crease A is the unit vector at θ1 from B and θ4 from D (two
-/// cone intersections); the root on the mountain-B branch is kept. Reference for tests.
-pub fn fold_angles_spherical(sheet: &FlatSheet, beta: f64) -> FoldAngles {
-    let [t1, _, _, t4] = sheet.theta;
-    let axis = |c: Crease| sheet.crease_dir[c as usize].push(0.0);
-    let rho_c = PI - beta;
-    let r3 = rotation(axis(Crease::C), rho_c);
-    let b = axis(Crease::B);
-    let d = r3 * axis(Crease::D);
-    let g = b.dot(&d);
-    let det = 1.0 - g * g;
-    let alpha = (t1.cos() - g * t4.cos()) / det;
-    let gamma = (t4.cos() - g * t1.cos()) / det;
-    let base = alpha * b + gamma * d;
-    let n = b.cross(&d).normalize();
-    let tau = (1.0 - base.norm_squared()).max(0.0).sqrt();
-    let flat_a = axis(Crease::A);
-    let solve = |a: Vector3<f64>| {
-        let rho_b = -angle_about(b, flat_a, a);
-        let rho_d = angle_about(axis(Crease::D), flat_a, r3.transpose() * a);
-        let r1 = rotation(b, -rho_b);
-        let r4 = r3 * rotation(axis(Crease::D), rho_d);
-        let flat_b = axis(Crease::B);
-        let rho_a = angle_about(flat_a, flat_b, r4.transpose() * r1 * flat_b);
-        FoldAngles { rho: [rho_a, rho_b, rho_c, rho_d] }
-    };
-    let (p, m) = (solve(base + tau * n), solve(base - tau * n));
-    // Both roots can have B negative; the mountain branch has A, B and D all mountains.
-    let score = |f: &FoldAngles| [0, 1, 3].iter().filter(|&&i| f.rho[i] <= 0.0).count();
-    if score(&p) >= score(&m) { p } else { m }
-}
-
 /// How mass is spread over the sheet: uniform areal density plus an optional pouch point mass.
 #[derive(Clone, Debug)]
 pub struct MassModel {
-    pub panel_mass: [f64; 4],
+    pub(crate) panel_mass: [f64; 4],
     /// Inertia tensor of each panel about its own centroid, in the flat sheet frame (g·mm²).
-    pub panel_inertia: [Matrix3<f64>; 4],
-    pub pouch_mass: f64,
+    pub(crate) panel_inertia: [Matrix3<f64>; 4],
+    pub(crate) pouch_mass: f64,
     /// The pouch's place on crease C (body frame; crease C lies in P2, so it never moves).
-    pub pouch_point: Vector3<f64>,
-    pub total: f64,
+    pub(crate) pouch_point: Vector3<f64>,
+    pub(crate) total: f64,
 }
 
 impl MassModel {
@@ -144,21 +104,26 @@ impl MassModel {
         let total = panel_mass.iter().sum::<f64>() + pouch_mass;
         MassModel { panel_mass, panel_inertia, pouch_mass, pouch_point, total }
     }
+
+    /// Total mass, grams.
+    pub fn total(&self) -> f64 {
+        self.total
+    }
 }
 
 /// The sheet folded at one β, in the body frame (P2 fixed, V at the origin).
 #[derive(Clone, Debug)]
 pub struct FoldedShape {
-    pub beta: f64,
-    pub rho: FoldAngles,
-    pub panel_rot: [Matrix3<f64>; 4],
+    pub(crate) beta: f64,
+    pub(crate) rho: FoldAngles,
+    pub(crate) panel_rot: [Matrix3<f64>; 4],
     /// The nine points, indexed by [`PointId::index`].
-    pub points: [Vector3<f64>; 9],
+    pub(crate) points: [Vector3<f64>; 9],
     /// Each panel's centroid.
-    pub panel_centroid: [Vector3<f64>; 4],
-    pub com: Vector3<f64>,
+    pub(crate) panel_centroid: [Vector3<f64>; 4],
+    pub(crate) com: Vector3<f64>,
     /// Area-weighted mean of the panels' top (pouch-side) normals.
-    pub top_normal: Vector3<f64>,
+    pub(crate) top_normal: Vector3<f64>,
 }
 
 impl FoldedShape {
@@ -182,8 +147,31 @@ impl FoldedShape {
         FoldedShape { beta, rho, panel_rot, points, panel_centroid, com, top_normal }
     }
 
+    /// β, radians.
+    pub fn beta(&self) -> f64 {
+        self.beta
+    }
+    pub fn fold_angles(&self) -> &FoldAngles {
+        &self.rho
+    }
+    /// Body-frame place of a point, mm.
     pub fn point(&self, p: PointId) -> Vector3<f64> {
         self.points[p.index()]
+    }
+    /// The nine points, indexed by [`PointId::index`].
+    pub fn points(&self) -> &[Vector3<f64>; 9] {
+        &self.points
+    }
+    /// Rotation of a panel from the flat sheet frame to the body frame.
+    pub fn panel_rotation(&self, p: Panel) -> &Matrix3<f64> {
+        &self.panel_rot[p as usize]
+    }
+    pub fn panel_centroid(&self, p: Panel) -> Vector3<f64> {
+        self.panel_centroid[p as usize]
+    }
+    /// Centre of mass, body frame.
+    pub fn com(&self) -> Vector3<f64> {
+        self.com
     }
 
     /// Largest |ρ|: at π a mountain beside the valley has folded flat onto its neighbour.
@@ -233,7 +221,7 @@ impl FoldedShape {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Design;
+    use crate::model::design::Design;
 
     fn deg(x: f64) -> f64 {
         x * PI / 180.0

@@ -1,6 +1,7 @@
 //! Every choice MODEL.md leaves open, in one place, with its documented default.
 
-use crate::friction::{AnchorRule, FrictionLaw};
+use super::friction::{AnchorRule, FrictionLaw};
+use crate::error::{FieldError, in_range, num};
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever a default or a rule changes what the model predicts; stored beside results.
@@ -105,49 +106,70 @@ impl ModelOptions {
     }
 }
 
-/// A bad option: the field (dotted path) and the rule it breaks.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{field}: {rule}")]
-pub struct OptionsError {
-    pub field: String,
-    pub rule: String,
-}
+/// The β step's range, degrees. Below a hundredth of a degree a single cycle takes tens of
+/// thousands of steps and changes nothing a user could see.
+pub const STEP_DEG_RANGE: (f64, f64) = (0.01, 10.0);
 
 impl ModelOptions {
-    pub fn validate(&self) -> Result<(), OptionsError> {
-        let err = |field: &str, rule: String| Err(OptionsError { field: field.into(), rule });
-        if let Err(msg) = self.friction.validate() {
-            let (field, rule) = msg.split_once(": ").unwrap_or(("friction", &msg));
-            return err(field, rule.to_string());
+    /// Checks every option against its documented range; the path names the field.
+    ///
+    /// ```
+    /// use origami_crawl::ModelOptions;
+    /// let o = ModelOptions { step_deg: 1e-9, ..ModelOptions::default() };
+    /// assert_eq!(o.validate().unwrap_err().path, "step_deg");
+    /// ```
+    pub fn validate(&self) -> Result<(), FieldError> {
+        self.friction.validate().map_err(|e| e.within("friction"))?;
+        in_range("step_deg", self.step_deg, STEP_DEG_RANGE.0, STEP_DEG_RANGE.1, "°")?;
+        if !(self.areal_density_g_per_mm2 > 0.0 && self.areal_density_g_per_mm2 <= 1.0) {
+            return Err(FieldError::new("areal_density_g_per_mm2", format!("must lie in (0, 1] g/mm² (got {})", num(self.areal_density_g_per_mm2))));
         }
-        if !(self.step_deg.is_finite() && self.step_deg > 0.0 && self.step_deg <= 10.0) {
-            return err("step_deg", format!("must lie in (0, 10] degrees (got {})", self.step_deg));
-        }
-        if !(self.areal_density_g_per_mm2.is_finite() && self.areal_density_g_per_mm2 > 0.0) {
-            return err("areal_density_g_per_mm2", format!("must be a finite number > 0 (got {})", self.areal_density_g_per_mm2));
-        }
-        if !(self.pouch_mass_g.is_finite() && self.pouch_mass_g >= 0.0) {
-            return err("pouch_mass_g", format!("must be a finite number ≥ 0 (got {})", self.pouch_mass_g));
-        }
-        if !(self.pouch_position.is_finite() && (0.0..=1.0).contains(&self.pouch_position)) {
-            return err("pouch_position", format!("must lie in [0, 1] (got {})", self.pouch_position));
-        }
+        in_range("pouch_mass_g", self.pouch_mass_g, 0.0, 10_000.0, " g")?;
+        in_range("pouch_position", self.pouch_position, 0.0, 1.0, "")?;
         let a = &self.analysis;
-        if !(a.beta_min_deg.is_finite() && a.beta_min_deg > 0.0 && a.beta_min_deg < 180.0) {
-            return err("analysis.beta_min_deg", format!("must lie in (0, 180) degrees (got {})", a.beta_min_deg));
+        if !(a.beta_min_deg > 0.0 && a.beta_min_deg < 180.0) {
+            return Err(FieldError::new("analysis.beta_min_deg", format!("must lie in (0, 180) degrees (got {})", num(a.beta_min_deg))));
         }
-        for (field, v) in [
-            ("analysis.straight_kappa_per_mm", a.straight_kappa_per_mm),
-            ("analysis.straight_direction_tol_deg", a.straight_direction_tol_deg),
-            ("analysis.crawl_min_length_mm", a.crawl_min_length_mm),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return err(field, format!("must be a finite number ≥ 0 (got {v})"));
-            }
-        }
-        if !(a.no_anchor_max_fraction.is_finite() && (0.0..=1.0).contains(&a.no_anchor_max_fraction)) {
-            return err("analysis.no_anchor_max_fraction", format!("must lie in [0, 1] (got {})", a.no_anchor_max_fraction));
-        }
+        in_range("analysis.straight_kappa_per_mm", a.straight_kappa_per_mm, 0.0, 1e3, " 1/mm")?;
+        in_range("analysis.straight_direction_tol_deg", a.straight_direction_tol_deg, 0.0, 180.0, "°")?;
+        in_range("analysis.crawl_min_length_mm", a.crawl_min_length_mm, 0.0, 1e6, " mm")?;
+        in_range("analysis.no_anchor_max_fraction", a.no_anchor_max_fraction, 0.0, 1.0, "")?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_differ_from_the_specification_only_where_calibrated() {
+        ModelOptions::default().validate().unwrap();
+        ModelOptions::specification().validate().unwrap();
+        let (d, s) = (ModelOptions::default(), ModelOptions::specification());
+        assert_eq!((d.anchor_rule, d.inflation, d.step_deg, &d.analysis), (s.anchor_rule, s.inflation, s.step_deg, &s.analysis));
+    }
+
+    #[test]
+    fn every_bad_option_names_its_path() {
+        let ok = ModelOptions::default();
+        let cases: Vec<(ModelOptions, &str)> = vec![
+            (ModelOptions { friction: FrictionLaw::Constant { mu: f64::NAN }, ..ok.clone() }, "friction.mu"),
+            (ModelOptions { friction: FrictionLaw::Sine { mu0: 0.4, mu90: 0.0 }, ..ok.clone() }, "friction.mu90"),
+            (ModelOptions { friction: FrictionLaw::Table { points: vec![] }, ..ok.clone() }, "friction.points"),
+            (ModelOptions { friction: FrictionLaw::Table { points: vec![[0.0, 0.4], [0.0, 0.3]] }, ..ok.clone() }, "friction.points[1]"),
+            (ModelOptions { step_deg: 0.0, ..ok.clone() }, "step_deg"),
+            (ModelOptions { step_deg: 11.0, ..ok.clone() }, "step_deg"),
+            (ModelOptions { areal_density_g_per_mm2: f64::INFINITY, ..ok.clone() }, "areal_density_g_per_mm2"),
+            (ModelOptions { pouch_mass_g: -1.0, ..ok.clone() }, "pouch_mass_g"),
+            (ModelOptions { pouch_position: 1.5, ..ok.clone() }, "pouch_position"),
+            (ModelOptions { analysis: AnalysisOptions { beta_min_deg: 180.0, ..ok.analysis.clone() }, ..ok.clone() }, "analysis.beta_min_deg"),
+            (ModelOptions { analysis: AnalysisOptions { no_anchor_max_fraction: 2.0, ..ok.analysis.clone() }, ..ok.clone() }, "analysis.no_anchor_max_fraction"),
+        ];
+        for (o, path) in cases {
+            let e = o.validate().unwrap_err();
+            assert_eq!(e.path, path, "{e}");
+            assert!(!e.rule.starts_with(path), "the rule repeats the path: {e}");
+        }
     }
 }

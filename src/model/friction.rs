@@ -6,6 +6,7 @@
 //! displacement the shape change alone would give it, and J the quarter turn. A contact with
 //! uᵢ = 0 sticks: it is the anchor.
 
+use crate::error::{FieldError, num};
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -27,8 +28,22 @@ impl Default for FrictionLaw {
     }
 }
 
+/// Largest friction coefficient accepted: well above any paper on a table.
+pub const MAX_MU: f64 = 10.0;
+
+/// Most rows a friction table may have.
+pub const MAX_TABLE_POINTS: usize = 1000;
+
 impl FrictionLaw {
-    /// μ at ψ (radians).
+    /// μ at ψ (radians), for a law that passes [`FrictionLaw::validate`] (NaN for an empty table).
+    ///
+    /// ```
+    /// use origami_crawl::FrictionLaw;
+    /// let law = FrictionLaw::Sine { mu0: 0.4, mu90: 0.2 };
+    /// assert!((law.mu(std::f64::consts::FRAC_PI_2) - 0.2).abs() < 1e-15);
+    /// let table = FrictionLaw::Table { points: vec![[0.0, 0.4], [90.0, 0.2]] };
+    /// assert!((table.mu(45f64.to_radians()) - 0.3).abs() < 1e-12);
+    /// ```
     pub fn mu(&self, psi: f64) -> f64 {
         match self {
             FrictionLaw::Constant { mu } => *mu,
@@ -36,37 +51,46 @@ impl FrictionLaw {
             FrictionLaw::Table { points } => {
                 let x = psi.to_degrees();
                 let k = points.partition_point(|p| p[0] < x);
-                if k == 0 {
-                    points[0][1]
-                } else if k == points.len() {
-                    points[k - 1][1]
-                } else {
-                    let (a, b) = (points[k - 1], points[k]);
-                    a[1] + (b[1] - a[1]) * (x - a[0]) / (b[0] - a[0])
+                match (points.get(k.wrapping_sub(1)), points.get(k)) {
+                    (None, Some(b)) => b[1],
+                    (Some(a), None) => a[1],
+                    (Some(a), Some(b)) => a[1] + (b[1] - a[1]) * (x - a[0]) / (b[0] - a[0]),
+                    (None, None) => f64::NAN,
                 }
             }
         }
     }
 
-    /// Every μ must be finite and positive; a table needs increasing ψ in [0, 90].
-    pub fn validate(&self) -> Result<(), String> {
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("friction.{name}: must be a finite number > 0 (got {v})")) }
+    /// μ at ψ = 0, the face lying flat: the scale that every other μ is measured against.
+    pub fn mu_flat(&self) -> f64 {
+        self.mu(0.0)
+    }
+
+    /// Every μ must be finite in (0, 10]; a table needs 1 to 1000 rows with ψ increasing
+    /// strictly in [0°, 90°]. Paths are relative to the law (`mu`, `points[2]`).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let positive = |path: &str, v: f64| {
+            if v.is_finite() && v > 0.0 && v <= MAX_MU {
+                Ok(())
+            } else {
+                Err(FieldError::new(path, format!("must be a finite number in (0, {MAX_MU}] (got {})", num(v))))
+            }
         };
         match self {
             FrictionLaw::Constant { mu } => positive("mu", *mu),
             FrictionLaw::Sine { mu0, mu90 } => positive("mu0", *mu0).and(positive("mu90", *mu90)),
             FrictionLaw::Table { points } => {
-                if points.is_empty() {
-                    return Err("friction.points: needs at least one [psi_deg, mu] pair".into());
+                if points.is_empty() || points.len() > MAX_TABLE_POINTS {
+                    return Err(FieldError::new("points", format!("needs 1 to {MAX_TABLE_POINTS} [psi_deg, mu] rows (got {})", points.len())));
                 }
                 for (i, p) in points.iter().enumerate() {
-                    positive("points", p[1])?;
+                    let at = format!("points[{i}]");
+                    positive(&at, p[1])?;
                     if !(p[0].is_finite() && (0.0..=90.0).contains(&p[0])) {
-                        return Err(format!("friction.points: psi must lie in [0, 90] degrees (got {})", p[0]));
+                        return Err(FieldError::new(at, format!("ψ must lie in [0, 90] degrees (got {})", num(p[0]))));
                     }
                     if i > 0 && p[0] <= points[i - 1][0] {
-                        return Err("friction.points: psi must increase strictly".into());
+                        return Err(FieldError::new(at, "ψ must increase strictly from row to row"));
                     }
                 }
                 Ok(())
@@ -87,6 +111,20 @@ pub enum AnchorRule {
     MaxFriction,
 }
 
+/// How an iterative solve ended, as Clarabel reports a `SolverStatus`: whether its convergence
+/// test passed, after how many iterations, and what that test measured at the end (a relative
+/// quantity, dimensionless). A closed-form solve is converged after one iteration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveStatus {
+    pub converged: bool,
+    pub iterations: u32,
+    pub residual: f64,
+}
+
+impl SolveStatus {
+    pub const EXACT: SolveStatus = SolveStatus { converged: true, iterations: 1, residual: 0.0 };
+}
+
 /// The in-plane motion of one slow step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Slip {
@@ -95,29 +133,36 @@ pub struct Slip {
     /// The index of the sticking contact, or None when every contact slips.
     pub anchor: Option<usize>,
     pub dissipation: f64,
+    pub status: SolveStatus,
 }
 
 impl Slip {
     /// No contacts: nothing moves.
-    pub const NONE: Slip = Slip { dt: Vector2::new(0.0, 0.0), dphi: 0.0, anchor: None, dissipation: 0.0 };
+    pub const NONE: Slip = Slip { dt: Vector2::new(0.0, 0.0), dphi: 0.0, anchor: None, dissipation: 0.0, status: SolveStatus::EXACT };
 }
 
 fn perp(v: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-v.y, v.x)
 }
 
-fn motion(r: Vector2<f64>, d: Vector2<f64>, dt: Vector2<f64>, dphi: f64) -> Vector2<f64> {
+/// The world displacement of a contact at `r` whose shape change alone moves it by `d`, when
+/// the sheet moves by (`dt`, `dphi`) to first order in the rotation.
+pub fn motion(r: Vector2<f64>, d: Vector2<f64>, dt: Vector2<f64>, dphi: f64) -> Vector2<f64> {
     dt + perp(r) * dphi + d
 }
 
-fn dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector2<f64>, dphi: f64) -> f64 {
+/// Σ wᵢ |uᵢ|: the frictional dissipation of the motion (`dt`, `dphi`), in the units of w × mm.
+pub fn dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector2<f64>, dphi: f64) -> f64 {
     (0..r.len()).map(|i| w[i] * motion(r[i], d[i], dt, dphi).norm()).sum()
 }
 
 /// The step's motion under `rule`. `r`: contact positions relative to any reference point;
-/// `d`: their shape-change displacements; `w`: μN. All slices the same length (≥ 1).
-/// `hint`: the likely outcome (Some(anchor index) or None for no-stick), checked first.
+/// `d`: their shape-change displacements; `w`: μN (the first n of each, n the shortest length;
+/// none gives [`Slip::NONE`]). `hint`: the likely outcome (Some(anchor index) or None for
+/// no-stick), checked first.
 pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
+    let n = r.len().min(d.len()).min(w.len());
+    let (r, d, w) = (&r[..n], &d[..n], &w[..n]);
     match rule {
         AnchorRule::MinDissipation => min_dissipation_hinted(r, d, w, hint),
         AnchorRule::MaxFriction => match (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])) {
@@ -137,7 +182,8 @@ pub fn min_dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Sli
 /// [`min_dissipation`], first testing the outcome `hint` against the optimality conditions
 /// (both are exact certificates, so a confirmed hint is the answer).
 pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
-    let n = r.len();
+    let n = r.len().min(d.len()).min(w.len());
+    let (r, d, w) = (&r[..n], &d[..n], &w[..n]);
     if n == 0 {
         return Slip::NONE;
     }
@@ -155,13 +201,21 @@ pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64],
         }
         _ => {}
     }
-    let mut order = [0usize; 16];
-    for (i, o) in order.iter_mut().enumerate().take(n) {
+    // Heaviest first: the likeliest anchor. (A sheet has at most nine contacts; longer inputs
+    // from other callers take the heap.)
+    let (mut small, mut large) = ([0usize; 9], Vec::new());
+    let order: &mut [usize] = if n <= small.len() {
+        &mut small[..n]
+    } else {
+        large.resize(n, 0);
+        &mut large
+    };
+    for (i, o) in order.iter_mut().enumerate() {
         *o = i;
     }
-    order[..n].sort_by(|&a, &b| w[b].total_cmp(&w[a]));
+    order.sort_by(|&a, &b| w[b].total_cmp(&w[a]));
     let mut best: Option<Slip> = None;
-    for &k in &order[..n] {
+    for &k in order.iter() {
         let (slip, holds) = stick_at(k, r, d, w);
         if holds {
             return slip;
@@ -195,6 +249,7 @@ fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Sli
             hi = hi.max(s);
         }
     }
+    let mut status = SolveStatus::EXACT;
     let s = if lo > hi {
         0.0
     } else {
@@ -216,9 +271,13 @@ fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Sli
         let gscale: f64 = others().map(|i| w[i] * a(i).norm()).sum();
         let mut s = 0.0f64.clamp(lo, hi);
         let mut last = f64::INFINITY;
-        for _ in 0..200 {
+        status = SolveStatus { converged: false, iterations: 0, residual: f64::INFINITY };
+        for it in 1..=200 {
             let (g1, g2) = deriv(s);
+            status.iterations = it;
+            status.residual = g1.abs() / gscale.max(1e-300);
             if g1.abs() <= 1e-14 * gscale || hi - lo <= 1e-15 * (1.0 + s.abs()) {
+                status.converged = true;
                 break;
             }
             if g1 > 0.0 { hi = s } else { lo = s }
@@ -230,7 +289,7 @@ fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Sli
         s
     };
     let dt = -d[k] - perp(r[k]) * s;
-    let slip = Slip { dt, dphi: s, anchor: Some(k), dissipation: dissipation(r, d, w, dt, s) };
+    let slip = Slip { dt, dphi: s, anchor: Some(k), dissipation: dissipation(r, d, w, dt, s), status };
     // The slipping contacts' friction, which the anchor (and any contact left still with it)
     // must hold: force F and moment M about the origin of r.
     let still_tol = 1e-9 * d.iter().map(|v| v.norm()).fold(0.0, f64::max) + 1e-300;
@@ -289,7 +348,14 @@ fn pair_holds(rk: Vector2<f64>, rj: Vector2<f64>, wk: f64, wj: f64, force: Vecto
 /// the smoothed problem Σ wᵢ √(|uᵢ|² + ε²) is solved by Newton's method as ε shrinks.
 fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], best_anchor: Slip) -> Slip {
     let slip = if r.len() == 3 { force_triangle(r, d, w) } else { None }.unwrap_or_else(|| smoothed(r, d, w));
-    if slip.dissipation <= best_anchor.dissipation { slip } else { best_anchor }
+    if slip.dissipation <= best_anchor.dissipation {
+        return slip;
+    }
+    // No anchor can hold, so the minimum slips everywhere and lies at or below every anchored
+    // motion. Above the best of them beyond rounding, the no-stick solve fell short.
+    let gap = (slip.dissipation - best_anchor.dissipation) / best_anchor.dissipation.max(1e-300);
+    let converged = slip.status.converged && gap <= 1e-9;
+    Slip { status: SolveStatus { converged, iterations: slip.status.iterations, residual: gap.max(slip.status.residual) }, ..best_anchor }
 }
 
 fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<Slip> {
@@ -323,7 +389,7 @@ fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<S
             let Some(x) = m.try_inverse().map(|inv| inv * rhs) else { continue };
             let (dt, dphi) = (x.xy(), x.z);
             if (0..3).all(|i| u[i].dot(&motion(r[i], d[i], dt, dphi)) > 0.0) {
-                let slip = Slip { dt, dphi, anchor: None, dissipation: dissipation(r, d, w, dt, dphi) };
+                let slip = Slip { dt, dphi, anchor: None, dissipation: dissipation(r, d, w, dt, dphi), status: SolveStatus::EXACT };
                 if best.as_ref().is_none_or(|s| slip.dissipation < s.dissipation) {
                     best = Some(slip);
                 }
@@ -340,10 +406,14 @@ fn smoothed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
     let smooth = |x: &Vector3<f64>, eps: f64| {
         (0..n).map(|i| w[i] * (motion(r[i], d[i], x.xy(), x.z).norm_squared() + eps * eps).sqrt()).sum::<f64>()
     };
+    let lever = r.iter().map(|v| v.norm()).fold(1.0, f64::max);
     let mut x = Vector3::zeros();
     let mut eps = scale;
+    let mut status = SolveStatus { converged: false, iterations: 0, residual: f64::INFINITY };
     while eps > 1e-13 * scale {
+        status.converged = false;
         for _ in 0..50 {
+            status.iterations += 1;
             let mut grad = Vector3::zeros();
             let mut hess = Matrix3::zeros();
             for i in 0..n {
@@ -362,65 +432,21 @@ fn smoothed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
                 t *= 0.5;
             }
             x += step * t;
-            if (step * t).xy().norm() + (step.z * t).abs() * r.iter().map(|v| v.norm()).fold(1.0, f64::max) <= 1e-14 * scale {
+            status.residual = ((step * t).xy().norm() + (step.z * t).abs() * lever) / scale;
+            if status.residual <= 1e-12 {
+                status.converged = true;
                 break;
             }
         }
         eps *= 0.1;
     }
-    Slip { dt: x.xy(), dphi: x.z, anchor: None, dissipation: dissipation(r, d, w, x.xy(), x.z) }
-}
-
-/// Reference solver: the same problem as a second-order cone program for Clarabel,
-/// min Σ wᵢ sᵢ s.t. |uᵢ(x)| ≤ sᵢ. The anchor is the contact whose |uᵢ| is below `stick_tol`.
-pub fn min_dissipation_clarabel(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], stick_tol: f64) -> Option<Slip> {
-    use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-    let n = r.len();
-    let m = n + 3;
-    let p = CscMatrix::zeros((m, m));
-    let mut q = vec![0.0; 3];
-    q.extend_from_slice(w);
-    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(3 * n);
-    let mut b = Vec::with_capacity(3 * n);
-    let lever = r.iter().map(|v| v.norm()).fold(0.0, f64::max).max(1e-300);
-    for i in 0..n {
-        let mut rs = vec![0.0; m];
-        rs[3 + i] = -1.0;
-        rows.push(rs);
-        b.push(0.0);
-        // The rotation variable is Δφ·lever, a length like the others, for conditioning.
-        rows.push(vec![-1.0, 0.0, r[i].y / lever].into_iter().chain(std::iter::repeat_n(0.0, n)).collect());
-        b.push(d[i].x);
-        rows.push(vec![0.0, -1.0, -r[i].x / lever].into_iter().chain(std::iter::repeat_n(0.0, n)).collect());
-        b.push(d[i].y);
-    }
-    let a = CscMatrix::from(rows.iter().map(|r| r.iter()));
-    let cones: Vec<SupportedConeT<f64>> = (0..n).map(|_| SupportedConeT::SecondOrderConeT(3)).collect();
-    let settings = DefaultSettings {
-        verbose: false,
-        tol_gap_abs: 1e-14,
-        tol_gap_rel: 1e-13,
-        tol_feas: 1e-13,
-        max_iter: 500,
-        ..Default::default()
-    };
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    if !matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        return None;
-    }
-    let x = &solver.solution.x;
-    let (dt, dphi) = (Vector2::new(x[0], x[1]), x[2] / lever);
-    let residual = |i: usize| motion(r[i], d[i], dt, dphi).norm();
-    let k = (0..n).min_by(|&a, &b| residual(a).total_cmp(&residual(b)))?;
-    let anchor = (residual(k) <= stick_tol).then_some(k);
-    Some(Slip { dt, dphi, anchor, dissipation: dissipation(r, d, w, dt, dphi) })
+    Slip { dt: x.xy(), dphi: x.z, anchor: None, dissipation: dissipation(r, d, w, x.xy(), x.z), status }
 }
 
 #[cfg(test)]
 mod regression {
     use super::*;
+    use crate::reference::min_dissipation_clarabel;
 
     /// A step where every anchor's reaction exceeds its friction, beside a kink of a heavy
     /// contact: a plain Newton start there stalls at the kink. Found by the mirror test.

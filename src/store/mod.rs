@@ -1,17 +1,17 @@
-//! The SQLite adapter of the sweep: sweeps and their designs stored chunk by chunk (each chunk
-//! with its completion mark in one transaction, so a killed run resumes cleanly), the driver
-//! that pipelines rayon computation with inserts, merging of shard databases, and the design
-//! queries (keyset pagination) shared by the CLI and the HTTP API.
+//! The SQLite store, and nothing else: sweeps and their designs stored chunk by chunk (each
+//! chunk with its completion mark in one transaction, so a killed run resumes cleanly), merging
+//! of shard databases, and the design queries (keyset pagination) shared by the CLI and the
+//! HTTP API. Readers open the file read-only and never migrate it.
 
-use crate::analysis::{Class, ModeKind};
-use crate::options::{MODEL_VERSION, ModelOptions};
-use crate::sweep::{self, Counts, DesignRecord, FailureCode, Grid, Plan, Shard, Summary};
+use crate::error::FieldError;
+use crate::model::analysis::{Class, ModeKind};
+use crate::model::options::{MODEL_VERSION, ModelOptions};
+use crate::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard};
 use serde::Serialize;
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteRow, SqliteSynchronous};
 use sqlx::{Acquire, QueryBuilder, Row, Sqlite};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
 
@@ -24,15 +24,18 @@ pub const MAX_PAGE: u32 = 10_000;
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
     #[error("database: {0}")]
-    Db(#[from] sqlx::Error),
+    Db(sqlx::Error),
     #[error("database schema: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
+    /// The file is not a database of this program (not SQLite, or another program's tables).
+    #[error("{0}")]
+    NotAStore(String),
     /// A missing database, sweep or input file.
     #[error("{0}")]
     NotFound(String),
-    /// A query parameter or input that cannot be used: the field and the rule.
-    #[error("{field}: {rule}")]
-    Bad { field: String, rule: String },
+    /// A query parameter or input that cannot be used.
+    #[error("{0}")]
+    Bad(#[from] FieldError),
     /// The database holds something this version cannot read.
     #[error("database content: {0}")]
     Corrupt(String),
@@ -41,8 +44,20 @@ pub enum StoreError {
     Compute(String),
 }
 
+impl From<sqlx::Error> for StoreError {
+    fn from(e: sqlx::Error) -> StoreError {
+        // SQLITE_NOTADB (26): the file is not a database at all.
+        if let sqlx::Error::Database(d) = &e
+            && d.code().as_deref() == Some("26")
+        {
+            return StoreError::NotAStore("not an SQLite database".into());
+        }
+        StoreError::Db(e)
+    }
+}
+
 fn bad(field: &str, rule: impl Into<String>) -> StoreError {
-    StoreError::Bad { field: field.into(), rule: rule.into() }
+    StoreError::Bad(FieldError::new(field, rule))
 }
 
 /// A sweep as stored.
@@ -277,14 +292,6 @@ pub struct MergedSweep {
     pub status: String,
 }
 
-/// How a sweep run ended.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RunOutcome {
-    pub summary: Summary,
-    /// Every chunk of the slice is stored and the sweep is marked done.
-    pub complete: bool,
-}
-
 /// A sweep database.
 #[derive(Clone, Debug)]
 pub struct Store {
@@ -293,31 +300,62 @@ pub struct Store {
 }
 
 impl Store {
-    /// Opens the database, creating the file if missing, and applies the migrations.
+    /// Opens the database for writing, creating the file if missing, and applies the migrations.
     pub async fn open(path: &Path) -> Result<Store, StoreError> {
-        Store::connect(path, true).await
-    }
-
-    /// Opens an existing database (for reading: no empty file is left behind on a typo).
-    pub async fn open_existing(path: &Path) -> Result<Store, StoreError> {
-        if !path.is_file() {
-            return Err(StoreError::NotFound(format!("no database at {}", path.display())));
-        }
-        Store::connect(path, false).await
-    }
-
-    async fn connect(path: &Path, create: bool) -> Result<Store, StoreError> {
         let options = SqliteConnectOptions::new()
             .filename(path)
-            .create_if_missing(create)
+            .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
             .busy_timeout(Duration::from_secs(60))
             // 64 MiB page cache: the metric indexes take random inserts.
             .pragma("cache_size", "-65536");
         let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
-        MIGRATOR.run(&pool).await?;
+        if let Err(e) = MIGRATOR.run(&pool).await {
+            pool.close().await;
+            return Err(match e {
+                sqlx::migrate::MigrateError::Execute(db) => StoreError::from(db),
+                e => e.into(),
+            });
+        }
         Ok(Store { pool, path: path.to_path_buf() })
+    }
+
+    /// Opens an existing database read-only: nothing is created, migrated or written, so a
+    /// typo leaves no file behind and an archive on read-only media can be queried. It must be
+    /// a database this version wrote.
+    pub async fn open_read_only(path: &Path) -> Result<Store, StoreError> {
+        if !path.is_file() {
+            return Err(StoreError::NotFound(format!("no database at {}", path.display())));
+        }
+        let options = SqliteConnectOptions::new().filename(path).read_only(true).busy_timeout(Duration::from_secs(10));
+        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+        let store = Store { pool, path: path.to_path_buf() };
+        if let Err(e) = store.check_schema().await {
+            store.pool.close().await;
+            return Err(e);
+        }
+        Ok(store)
+    }
+
+    /// The schema is the one this program's migrations make, all of them applied.
+    async fn check_schema(&self) -> Result<(), StoreError> {
+        let tables: i64 = sqlx::query_scalar("SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name IN ('sweeps', 'designs', 'sweep_chunks', '_sqlx_migrations')")
+            .fetch_one(&self.pool)
+            .await?;
+        if tables != 4 {
+            return Err(StoreError::NotAStore("not an origami-crawl database (no sweep tables)".into()));
+        }
+        let applied: Option<i64> = sqlx::query_scalar("SELECT max(version) FROM _sqlx_migrations WHERE success").fetch_one(&self.pool).await?;
+        let ours = MIGRATOR.iter().map(|m| m.version).max();
+        if applied != ours {
+            return Err(StoreError::NotAStore(format!(
+                "schema version {} differs from this program's {}; open it once for writing (sweep or merge) to migrate it",
+                applied.unwrap_or(0),
+                ours.unwrap_or(0)
+            )));
+        }
+        Ok(())
     }
 
     pub fn path(&self) -> &Path {
@@ -404,7 +442,7 @@ impl Store {
                     .push_bind(r.class.map(|c| c.name()))
                     .push_bind(r.n_change.map(i64::from))
                     .push_bind(r.l_mm)
-                    .push_bind(r.kappa_t_rad)
+                    .push_bind(r.kappa_t_deg)
                     .push_bind(r.l_min_mm)
                     .push_bind(r.l_t_mm)
                     .push_bind(r.alpha_deg)
@@ -489,11 +527,11 @@ impl Store {
         let sweep_id = match q.sweep_id {
             Some(id) => {
                 if self.sweep(id).await?.is_none() {
-                    return Err(bad("sweep", format!("no sweep {id} in {}", self.path.display())));
+                    return Err(StoreError::NotFound(format!("no sweep {id} in {}", self.path.display())));
                 }
                 id
             }
-            None => self.latest_sweep().await?.ok_or_else(|| bad("sweep", format!("no sweep in {}", self.path.display())))?,
+            None => self.latest_sweep().await?.ok_or_else(|| StoreError::NotFound(format!("no sweep in {}", self.path.display())))?,
         };
         let cursor = match &q.cursor {
             None => None,
@@ -676,69 +714,18 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
     Ok(merged)
 }
 
-/// Analyses the plan's chunks not yet stored and stores them: rayon computes chunk k+1 on
-/// `pool` while chunk k is inserted, so at most two chunks of records are in memory. Stops
-/// after `max_chunks` new chunks if given (the sweep then stays "running", as after a kill).
-/// `progress(stored, total)` is called with designs of the slice stored so far.
-pub async fn run_sweep(
-    store: &Store,
-    plan: &Plan,
-    options: &ModelOptions,
-    pool: Arc<rayon::ThreadPool>,
-    max_chunks: Option<u64>,
-    mut progress: impl FnMut(u64, u64),
-) -> Result<RunOutcome, StoreError> {
-    let t0 = Instant::now();
-    let info = store.begin_sweep(plan, options).await?;
-    let done = store.done_chunks(info.id, plan.n_chunks()).await?;
-    let size = |c: u64| {
-        let r = plan.chunk_range(c);
-        r.end - r.start
-    };
-    let total = plan.designs();
-    let mut stored: u64 = plan.chunks().filter(|&c| done.contains(c)).map(size).sum();
-    progress(stored, total);
-
-    let grid = Arc::new(plan.grid.clone());
-    let options_arc = Arc::new(options.clone());
-    let spawn = |c: u64| {
-        let (grid, options, pool, range) = (grid.clone(), options_arc.clone(), pool.clone(), plan.chunk_range(c));
-        tokio::task::spawn_blocking(move || pool.install(|| sweep::analyze_chunk(&grid, range, &options)))
-    };
-    let limit = max_chunks.map_or(usize::MAX, |k| k.min(usize::MAX as u64) as usize);
-    let mut todo = plan.chunks().filter(|&c| !done.contains(c)).take(limit);
-    let mut computed = 0;
-    let mut next = todo.next().map(|c| (c, spawn(c)));
-    while let Some((c, handle)) = next.take() {
-        let records = handle.await.map_err(|e| StoreError::Compute(format!("chunk {c} (designs {:?}): {e}", plan.chunk_range(c))))?;
-        next = todo.next().map(|c| (c, spawn(c)));
-        store.insert_chunk(info.id, c, &records).await?;
-        computed += records.len() as u64;
-        stored += records.len() as u64;
-        progress(stored, total);
-    }
-    let finished = store.finish_sweep(info.id).await?;
-    let complete = finished.is_some();
-    let counts = match finished {
-        Some(c) => c,
-        None => store.counts(info.id).await?,
-    };
-    let summary = Summary { sweep_id: info.id, counts, computed, seconds: t0.elapsed().as_secs_f64() };
-    Ok(RunOutcome { summary, complete })
-}
-
 const DESIGN_COLUMNS: &str = "sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, failure, \
-     failure_beta, error, class, n_change, l_mm, kappa_t_rad, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes";
+     failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes";
 
 const MERGE_DESIGNS: &str = "INSERT INTO designs (sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, \
-     failure, failure_beta, error, class, n_change, l_mm, kappa_t_rad, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes)
+     failure, failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes)
      SELECT ?, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, failure, failure_beta, error, class, n_change, \
-     l_mm, kappa_t_rad, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes
+     l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes
      FROM merge_src.designs WHERE sweep_id = ? ON CONFLICT (sweep_id, design_index) DO NOTHING";
 
 const COUNTS_SELECT: &str = "SELECT count(*), coalesce(sum(valid), 0), coalesce(sum(valid AND crawls), 0),
      coalesce(sum(failure = 'cannot_stand'), 0), coalesce(sum(failure = 'facet_collision'), 0),
-     coalesce(sum(failure = 'no_anchor'), 0), coalesce(sum(failure = 'invalid'), 0),
+     coalesce(sum(failure = 'no_anchor'), 0), coalesce(sum(failure = 'numerical'), 0), coalesce(sum(failure = 'invalid'), 0),
      coalesce(sum(class = 'straight_only'), 0), coalesce(sum(class = 'turn_only'), 0),
      coalesce(sum(class = 'straight_and_turn'), 0), coalesce(sum(class = 'left_and_right'), 0),
      coalesce(sum(class = 'two_straight_directions'), 0), coalesce(sum(class = 'three_modes'), 0)
@@ -789,7 +776,7 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
         sweep_id: r.try_get(1)?,
         record: DesignRecord {
             index: r.try_get::<i64, _>(2)?.max(0) as u64,
-            design: crate::geometry::Design {
+            design: crate::model::design::Design {
                 b: r.try_get(3)?,
                 h: r.try_get(4)?,
                 theta1: r.try_get(5)?,
@@ -807,7 +794,7 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
             class,
             n_change: n_change.map(|n| n.clamp(0, u32::MAX as i64) as u32),
             l_mm: r.try_get(18)?,
-            kappa_t_rad: r.try_get(19)?,
+            kappa_t_deg: r.try_get(19)?,
             l_min_mm: r.try_get(20)?,
             l_t_mm: r.try_get(21)?,
             alpha_deg: r.try_get(22)?,

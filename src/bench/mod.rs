@@ -1,12 +1,15 @@
 //! The forward model's benchmark (`origami-crawl bench`): medians over designs drawn from the
 //! paper's grid, with in-process baselines so that ratios survive a noisy machine.
 
-use crate::analysis::analyze_sheet;
-use crate::crawl::{Crawler, Phase, ramp};
-use crate::friction;
-use crate::geometry::{Design, FlatSheet};
-use crate::kinematics::{FoldedShape, MassModel};
-use crate::options::ModelOptions;
+use crate::error::FieldError;
+use crate::model::analysis::analyze_validated;
+use crate::model::crawl::{Crawler, Phase, ramp};
+use crate::model::design::Design;
+use crate::model::friction;
+use crate::model::kinematics::{FoldedShape, MassModel};
+use crate::model::options::ModelOptions;
+use crate::model::sheet::FlatSheet;
+use crate::reference;
 use crate::sweep::Grid;
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng, rngs::StdRng};
@@ -21,40 +24,48 @@ fn random_grid_design(rng: &mut StdRng) -> Design {
     Design { b: pick(0), h: pick(1), theta1: pick(2), theta2: pick(3), theta3: pick(4), theta_v: pick(5), x_v: pick(6), y_v: pick(7) }
 }
 
+/// What `bench` prints. A median is null when no sampled design gave a sample for it.
 #[derive(Serialize, Debug)]
 pub struct BenchReport {
     pub designs_sampled: usize,
     pub designs_valid_shape: usize,
     pub designs_without_failure: usize,
     /// Median wall time of one full §7 analysis (flat sheet to report), designs without failure.
-    pub median_analysis_us: f64,
+    pub median_analysis_us: Option<f64>,
     /// Mean analysis time over every sampled grid design, failures and invalid ones included:
     /// what the sweep pays per design.
     pub mean_grid_design_us: f64,
     /// Median time of one 0.5° slow (quasi-static) step.
-    pub median_quasi_static_step_us: f64,
+    pub median_quasi_static_step_us: Option<f64>,
     /// Median time of one 0.5° fast (inflation) step.
-    pub median_inflation_step_us: f64,
+    pub median_inflation_step_us: Option<f64>,
     /// Baseline in the same process: the closed-form fold alone (angles, rotations, 9 points, COM).
-    pub median_fold_only_step_us: f64,
-    pub step_over_fold_ratio: f64,
+    pub median_fold_only_step_us: Option<f64>,
+    pub step_over_fold_ratio: Option<f64>,
     /// The step solver alone on recorded contact problems: fast exact vs Clarabel SOCP.
-    pub median_fast_solver_ns: f64,
-    pub median_clarabel_solver_us: f64,
-    pub clarabel_over_fast_ratio: f64,
+    pub median_fast_solver_ns: Option<f64>,
+    pub median_clarabel_solver_us: Option<f64>,
+    pub clarabel_over_fast_ratio: Option<f64>,
     /// Sweep estimate for the 2,211,840-design grid on this machine's cores, from the mean.
     pub projected_paper_sweep_s_per_core: f64,
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
+fn median(v: &mut [f64]) -> Option<f64> {
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    v.get(v.len() / 2).copied()
 }
 
-pub fn run(designs: usize, seed: u64) -> BenchReport {
+fn ratio(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    a.zip(b).map(|(a, b)| a / b).filter(|r| r.is_finite())
+}
+
+/// Most designs one benchmark run samples.
+pub const MAX_DESIGNS: usize = 1_000_000;
+
+pub fn run(designs: usize, seed: u64) -> Result<BenchReport, FieldError> {
+    if designs == 0 || designs > MAX_DESIGNS {
+        return Err(FieldError::new("designs", format!("must lie in 1..={MAX_DESIGNS} (got {designs})")));
+    }
     let options = ModelOptions::default();
     let mut rng = StdRng::seed_from_u64(seed);
     let (mut analysis_us, mut all_us, mut qs_us, mut fold_us, mut inflation_us) = (vec![], vec![], vec![], vec![], vec![]);
@@ -69,7 +80,7 @@ pub fn run(designs: usize, seed: u64) -> BenchReport {
             continue;
         };
         valid_shape += 1;
-        let a = analyze_sheet(&sheet, &options);
+        let a = analyze_validated(&sheet, &options);
         let us = t0.elapsed().as_secs_f64() * 1e6;
         all_us.push(us);
         if a.report.failure.is_some() {
@@ -109,7 +120,7 @@ pub fn run(designs: usize, seed: u64) -> BenchReport {
         }
         fast_ns.push(t.elapsed().as_secs_f64() * 1e9 / 100.0);
         let t = Instant::now();
-        std::hint::black_box(friction::min_dissipation_clarabel(r, d, w, 1e-7));
+        std::hint::black_box(reference::min_dissipation_clarabel(r, d, w, 1e-7));
         clarabel_us.push(t.elapsed().as_secs_f64() * 1e6);
     }
     let mean_all = all_us.iter().sum::<f64>() / all_us.len().max(1) as f64;
@@ -117,7 +128,7 @@ pub fn run(designs: usize, seed: u64) -> BenchReport {
     let fold = median(&mut fold_us);
     let fast = median(&mut fast_ns);
     let clar = median(&mut clarabel_us);
-    BenchReport {
+    Ok(BenchReport {
         designs_sampled: designs,
         designs_valid_shape: valid_shape,
         designs_without_failure: analysis_us.len(),
@@ -126,12 +137,12 @@ pub fn run(designs: usize, seed: u64) -> BenchReport {
         median_quasi_static_step_us: qs,
         median_inflation_step_us: median(&mut inflation_us),
         median_fold_only_step_us: fold,
-        step_over_fold_ratio: qs / fold,
+        step_over_fold_ratio: ratio(qs, fold),
         median_fast_solver_ns: fast,
         median_clarabel_solver_us: clar,
-        clarabel_over_fast_ratio: clar * 1e3 / fast,
+        clarabel_over_fast_ratio: ratio(clar.map(|c| c * 1e3), fast),
         projected_paper_sweep_s_per_core: mean_all * 1e-6 * 2_211_840.0,
-    }
+    })
 }
 
 /// A realistic step problem: the contacts of the design at 150° and their motion to 150.5°.
@@ -142,8 +153,8 @@ fn contact_problem(sheet: &FlatSheet, options: &ModelOptions) -> (Vec<Vector2<f6
         c.step(b, Phase::Fold).ok();
     }
     match c.preview(c.beta() + step, Phase::Fold) {
-        Ok((_, support, s)) if support.facet.points == c.support.facet.points => {
-            let p = c.slip_problem(&support, &s, &c.pose);
+        Ok((_, support, s)) if support.facet().points == c.support().facet().points => {
+            let p = c.slip_problem(&support, &s, c.pose());
             (p.r[..p.n].to_vec(), p.d[..p.n].to_vec(), p.w[..p.n].to_vec())
         }
         _ => (

@@ -1,13 +1,56 @@
 //! The paper's analysis of one design (MODEL.md §7): one cycle 180° → β_min (inflation rule) →
-//! 180° (slow), its failures, contact changes, and the crawling modes of the deflation path.
+//! 180° (slow), its failures, contact changes, and the crawling modes of the deflation path;
+//! and the shape of a COM path ([`PathGeometry`]), which schedules use too.
 
-use crate::crawl::{Anchor, Crawler, Failure, PathGeometry, Phase, Pose, Step, beta_deg, ramp};
-use crate::geometry::{Design, DesignError, FlatSheet};
-use crate::kinematics::wrap;
-use crate::options::ModelOptions;
+use super::crawl::{Anchor, Crawler, Failure, Phase, Pose, Step, beta_deg, ramp, ramp_len};
+use super::design::Design;
+use super::options::ModelOptions;
+use super::sheet::FlatSheet;
+use crate::error::FieldError;
+use crate::math::wrap;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// The shape of a COM path: per segment between consecutive points its length, tangent
+/// angle, and the turn from the previous segment's tangent (0 for the first). A segment too
+/// short to have a direction (1e-9 mm) takes its predecessor's (a leading run, the first
+/// real one's).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PathGeometry {
+    pub len: Vec<f64>,
+    pub tangent: Vec<f64>,
+    pub turn: Vec<f64>,
+}
+
+impl PathGeometry {
+    pub fn of(points: impl Iterator<Item = Vector2<f64>>) -> PathGeometry {
+        let points: Vec<Vector2<f64>> = points.collect();
+        let n = points.len().saturating_sub(1);
+        let (mut len, mut tangent) = (vec![0.0; n], vec![f64::NAN; n]);
+        for i in 0..n {
+            let d = points[i + 1] - points[i];
+            len[i] = d.norm();
+            tangent[i] = if len[i] > 1e-9 { d.y.atan2(d.x) } else if i > 0 { tangent[i - 1] } else { f64::NAN };
+        }
+        let first = tangent.iter().copied().find(|t| t.is_finite()).unwrap_or(0.0);
+        for t in tangent.iter_mut().take_while(|t| t.is_nan()) {
+            *t = first;
+        }
+        let turn = (0..n).map(|i| if i == 0 { 0.0 } else { wrap(tangent[i] - tangent[i - 1]) }).collect();
+        PathGeometry { len, tangent, turn }
+    }
+
+    /// Net change of the tangent direction along the path, radians (CCW positive).
+    pub fn net_turn(&self) -> f64 {
+        self.turn.iter().fold(0.0, |acc, t| acc + t)
+    }
+
+    pub fn length(&self) -> f64 {
+        self.len.iter().fold(0.0, |acc, l| acc + l)
+    }
+}
+
 
 /// A piece of the deflation path: straight, or turning left (CCW) or right.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -97,9 +140,9 @@ pub struct Report {
     pub class: Option<Class>,
     #[serde(rename = "L_mm")]
     pub l_mm: f64,
-    /// Total tangent change Σ|Δθ| along the deflation path, radians.
-    #[serde(rename = "kappa_T_rad")]
-    pub kappa_t_rad: f64,
+    /// Total tangent change Σ|Δθ| along the deflation path, degrees.
+    #[serde(rename = "kappa_T_deg")]
+    pub kappa_t_deg: f64,
     /// Net (signed) tangent change, degrees.
     pub net_tangent_change_deg: f64,
     /// Shortest mode, mm.
@@ -171,18 +214,33 @@ impl Analysis {
     }
 }
 
-/// Validates and analyses a design.
-pub fn analyze(design: &Design, options: &ModelOptions) -> Result<Analysis, DesignError> {
-    let sheet = FlatSheet::new(design)?;
-    Ok(analyze_sheet(&sheet, options))
+/// Validates a design and the options, then analyses the design (MODEL.md §7).
+///
+/// ```
+/// use origami_crawl::{Design, ModelOptions, analyze};
+/// let d = Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 };
+/// let report = analyze(&d, &ModelOptions::default()).unwrap().report;
+/// assert!(report.valid && report.crawls);
+/// assert_eq!(report.class.unwrap().name(), "straight_only"); // Design II
+/// ```
+pub fn analyze(design: &Design, options: &ModelOptions) -> Result<Analysis, FieldError> {
+    let sheet = FlatSheet::new(design).map_err(|e| FieldError::from(e).within("design"))?;
+    analyze_sheet(&sheet, options)
 }
 
-pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
+/// [`analyze`] on a sheet already made (so from a valid design); checks the options.
+pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Result<Analysis, FieldError> {
+    options.validate().map_err(|e| e.within("options"))?;
+    Ok(analyze_validated(sheet, options))
+}
+
+/// [`analyze_sheet`] for callers that validated the options once for many designs (the sweep).
+pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
     let a = &options.analysis;
     let step = options.step_deg.to_radians();
     let low = a.beta_min_deg.to_radians();
     let mut crawler = Crawler::new(sheet, options);
-    let mut steps = Vec::with_capacity(2 * ((PI - low) / step).ceil() as usize + 2);
+    let mut steps = Vec::with_capacity(2 * ramp_len(PI, low, step) + 2);
     let mut failure = None;
     let mut inflation_steps = 0;
     'outer: for (phase, to) in [(Phase::Inflate, low), (Phase::Deflate, PI)] {
@@ -218,7 +276,7 @@ pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
         modes: Vec::new(),
         class: None,
         l_mm: 0.0,
-        kappa_t_rad: 0.0,
+        kappa_t_deg: 0.0,
         net_tangent_change_deg: 0.0,
         l_min_mm: 0.0,
         l_t_mm: 0.0,
@@ -237,7 +295,7 @@ pub fn analyze_sheet(sheet: &FlatSheet, options: &ModelOptions) -> Analysis {
 }
 
 /// Curvature labels, modes and path metrics of the COM path (β, position) of the slow unfold.
-pub fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, report: &mut Report) {
+pub(crate) fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, report: &mut Report) {
     let a = &options.analysis;
     let PathGeometry { len, tangent: _, turn } = PathGeometry::of(path.iter().map(|p| p.1));
     let n = len.len();
@@ -259,7 +317,7 @@ pub fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, repor
         label[0] = label[1];
     }
     report.l_mm = len.iter().fold(0.0, |acc, l| acc + l);
-    report.kappa_t_rad = turn.iter().fold(0.0, |acc, t| acc + t.abs());
+    report.kappa_t_deg = turn.iter().fold(0.0, |acc, t| acc + t.abs()).to_degrees();
     report.net_tangent_change_deg = turn.iter().fold(0.0, |acc, t| acc + t).to_degrees();
     report.crawls = report.l_mm >= a.crawl_min_length_mm;
 

@@ -1,13 +1,16 @@
-//! Steps, cycles and schedules (MODEL.md §4–§6): the crawler's state carried from β to β.
+//! One β step at a time (MODEL.md §3–§5): the crawler's state carried from β to β, the slow
+//! step's minimum-dissipation motion, the fast step's inflation rule, facet changes.
 //!
 //! World frame: z up, the table at z = 0. A [`Pose`] places the ground frame of the resting
 //! facet in the world: world (x, y) = Rz(φ)·q + t, for ground coordinates q.
 
-use crate::contact::{self, StandError, Support, COPLANAR_TOL};
-use crate::friction::{self, AnchorRule};
-use crate::geometry::{FlatSheet, Panel, PointId, PointSet};
-use crate::kinematics::{FoldedShape, MassModel};
-use crate::options::{InflationRule, ModelOptions, G_MN_PER_G};
+use super::contact::{self, COPLANAR_TOL, ForceError, StandError, Support};
+use super::design::{Panel, PointId, PointSet};
+use super::friction::{self, AnchorRule};
+use super::kinematics::{FoldedShape, MassModel};
+use super::options::{G_MN_PER_G, InflationRule, ModelOptions};
+use super::sheet::FlatSheet;
+use crate::math::{fit_rotation_2d, wrap};
 use nalgebra::{Matrix2, Rotation3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -84,22 +87,31 @@ impl Anchor {
     }
 }
 
-/// Why the sheet cannot go on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Why the sheet cannot go on. The first three are physics (MODEL.md §7); `Numerical` is a
+/// solver that did not converge, reported apart so that it is never counted as physics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Failure {
     CannotStand,
     FacetCollision,
     NoAnchor,
+    Numerical,
 }
 
 impl Failure {
+    pub const ALL: [Failure; 4] = [Failure::CannotStand, Failure::FacetCollision, Failure::NoAnchor, Failure::Numerical];
+
     pub fn name(&self) -> &'static str {
         match self {
             Failure::CannotStand => "cannot_stand",
             Failure::FacetCollision => "facet_collision",
             Failure::NoAnchor => "no_anchor",
+            Failure::Numerical => "numerical",
         }
+    }
+
+    pub fn from_name(name: &str) -> Option<Failure> {
+        Failure::ALL.into_iter().find(|f| f.name() == name)
     }
 }
 
@@ -144,15 +156,17 @@ pub struct SlipProblem {
     pub reference: Vector2<f64>,
 }
 
-/// The crawler between steps: its shape, resting facet and placement.
+/// The crawler between steps: its shape, resting facet and placement. Its options must pass
+/// [`ModelOptions::validate`]; the public runs ([`crate::model::schedule::run_schedule`],
+/// [`crate::model::analysis::analyze`]) check them.
 #[derive(Clone, Debug)]
 pub struct Crawler<'a> {
-    pub sheet: &'a FlatSheet,
-    pub options: &'a ModelOptions,
-    pub mass: MassModel,
-    pub shape: FoldedShape,
-    pub support: Support,
-    pub pose: Pose,
+    sheet: &'a FlatSheet,
+    options: &'a ModelOptions,
+    mass: MassModel,
+    shape: FoldedShape,
+    support: Support,
+    pose: Pose,
     weight: f64,
     tol: f64,
     /// What held the sheet in the last step, and how far it turned (hints for the next).
@@ -182,9 +196,46 @@ impl<'a> Crawler<'a> {
         self.shape.beta
     }
 
+    pub fn sheet(&self) -> &FlatSheet {
+        self.sheet
+    }
+    pub fn mass(&self) -> &MassModel {
+        &self.mass
+    }
+    /// The folded shape, body frame.
+    pub fn shape(&self) -> &FoldedShape {
+        &self.shape
+    }
+    /// The resting facet in its ground frame.
+    pub fn support(&self) -> &Support {
+        &self.support
+    }
+    /// Where the ground frame sits in the world.
+    pub fn pose(&self) -> &Pose {
+        &self.pose
+    }
+
+    /// The lower-left corner's pose for [`Crawler::at`] that puts the flat sheet's COM at `com`
+    /// (world, mm) with heading `heading` (radians).
+    pub fn corner_pose_for(sheet: &'a FlatSheet, options: &'a ModelOptions, com: Vector2<f64>, heading: f64) -> Pose {
+        let origin = Crawler::new(sheet, options);
+        Pose::with_rotation_fixing(heading, origin.support.com, com).compose(&origin.pose.inverse())
+    }
+
     /// COM ground position, world frame.
     pub fn com(&self) -> Vector2<f64> {
         self.pose.apply(self.support.com)
+    }
+
+    /// The nine points in world coordinates, mm, z the height above the table.
+    pub fn world_points(&self) -> [Vector3<f64>; 9] {
+        let r = self.support.rotation;
+        let floor = (r * self.shape.point(self.support.facet.triple[0])).z;
+        std::array::from_fn(|i| {
+            let g = r * self.shape.points[i];
+            let xy = self.pose.apply(g.xy());
+            Vector3::new(xy.x, xy.y, g.z - floor)
+        })
     }
 
     /// World (x, y) of a point.
@@ -199,12 +250,15 @@ impl<'a> Crawler<'a> {
             self.reseat(&support)
         } else if phase == Phase::Inflate && self.options.inflation != InflationRule::QuasiStatic {
             step.anchor = Anchor::Inertial;
-            self.inflate(&shape, &support)
+            self.inflate(&shape, &support)?
         } else {
-            let (pose, anchor) = self.slip(&support, &step, self.options.anchor_rule);
+            let (pose, anchor) = self.slip(&support, &step, self.options.anchor_rule)?;
             step.anchor = anchor;
             pose
         };
+        if !(pose.x.is_finite() && pose.y.is_finite() && pose.phi.is_finite()) {
+            return Err(Failure::Numerical);
+        }
         step.motion = self.pose.inverse().compose(&pose);
         self.last_hold = step.anchor;
         self.last_turn = pose.phi - self.pose.phi;
@@ -219,6 +273,10 @@ impl<'a> Crawler<'a> {
     /// The new shape, its resting support and forces at `beta`, before the sheet moves.
     pub fn preview(&self, beta: f64, phase: Phase) -> Result<(FoldedShape, Support, Step), Failure> {
         let shape = FoldedShape::new(self.sheet, &self.mass, beta);
+        if !shape.rho.is_finite() || !shape.points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
+            // Past lock-up the closed forms have no real root: a collision, not a numerical fault.
+            return Err(if crate::model::kinematics::reachable(self.sheet, beta) { Failure::Numerical } else { Failure::FacetCollision });
+        }
         if beta < PI && collides(self.sheet, &shape) {
             return Err(Failure::FacetCollision);
         }
@@ -255,7 +313,10 @@ impl<'a> Crawler<'a> {
             n += 1;
         }
         let mut normal = [0.0; 9];
-        contact::normal_forces(&q[..n], support.com, self.weight, &mut normal[..n]).ok_or(Failure::CannotStand)?;
+        contact::normal_forces(&q[..n], support.com, self.weight, &mut normal[..n]).map_err(|e| match e {
+            ForceError::Outside => Failure::CannotStand,
+            ForceError::NotConverged(_) => Failure::Numerical,
+        })?;
         let down = support.facet.normal;
         for k in 0..n {
             let i = ids[k].index();
@@ -301,8 +362,8 @@ impl<'a> Crawler<'a> {
     /// A slow step on an unchanged facet: the minimum-dissipation (or max-friction) motion.
     /// The step problem is linear in the rotation, so it is solved again about the motion it
     /// found until the correction vanishes: the result is the finite motion's, whatever the
-    /// ground frame's own turning.
-    fn slip(&self, new: &Support, step: &Step, rule: AnchorRule) -> (Pose, Anchor) {
+    /// ground frame's own turning. A solve or a re-posing that does not converge is numerical.
+    fn slip(&self, new: &Support, step: &Step, rule: AnchorRule) -> Result<(Pose, Anchor), Failure> {
         // The outcome usually carries over from the last step, and from pass to pass; so does
         // the turn, which makes the first pass's correction small.
         let (mut hint, turn) = match self.last_hold {
@@ -311,32 +372,31 @@ impl<'a> Crawler<'a> {
             _ => (None, 0.0),
         };
         let mut pose = Pose::with_rotation_fixing(self.pose.phi + turn, new.com, self.com());
-        let mut anchor = Anchor::Slipping;
-        for _ in 0..6 {
+        for _ in 0..SLIP_PASSES {
             let p = self.slip_problem(new, step, &pose);
             let n = p.n;
             let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], hint);
+            if !slip.status.converged {
+                return Err(Failure::Numerical);
+            }
             hint = Some(slip.anchor);
             let phi = pose.phi + slip.dphi;
-            pose = match slip.anchor {
-                Some(k) => {
-                    anchor = Anchor::Point(p.ids[k]);
-                    Pose::with_rotation_fixing(phi, new.q[p.ids[k].index()], p.old[k])
-                }
+            let anchor;
+            (pose, anchor) = match slip.anchor {
+                Some(k) => (Pose::with_rotation_fixing(phi, new.q[p.ids[k].index()], p.old[k]), Anchor::Point(p.ids[k])),
                 None => {
-                    anchor = Anchor::Slipping;
                     let c = p.reference;
                     let t = c + rot2(slip.dphi) * (Vector2::new(pose.x, pose.y) - c) + slip.dt;
-                    Pose { x: t.x, y: t.y, phi }
+                    (Pose { x: t.x, y: t.y, phi }, Anchor::Slipping)
                 }
             };
             // Each pass applies its correction exactly, leaving an error of the order of the
             // correction squared, so stopping below 1e-9 rad costs under 1e-7° a cycle.
             if slip.dphi.abs() < 1e-9 {
-                break;
+                return Ok((pose, anchor));
             }
         }
-        (pose, anchor)
+        Err(Failure::Numerical)
     }
 
     /// The facet changed: the points the old and new facets share keep their world places
@@ -344,44 +404,36 @@ impl<'a> Crawler<'a> {
     /// the COM and heading are kept).
     fn reseat(&self, new: &Support) -> Pose {
         let shared = self.support.facet.points.intersection(new.facet.points);
-        let pairs: Vec<(Vector2<f64>, Vector2<f64>)> = shared
-            .iter()
-            .map(|p| (new.q[p.index()], self.world(p)))
-            .collect();
-        match pairs.len() {
+        let pairs = shared.iter().map(|p| (new.q[p.index()], self.world(p)));
+        match shared.len() {
             0 => Pose::with_rotation_fixing(self.pose.phi, new.com, self.com()),
-            1 => Pose::with_rotation_fixing(self.pose.phi, pairs[0].0, pairs[0].1),
+            1 => {
+                let (q, w) = pairs.clone().next().expect("one shared point");
+                Pose::with_rotation_fixing(self.pose.phi, q, w)
+            }
             _ => {
-                let m = pairs.len() as f64;
-                let qc = pairs.iter().map(|p| p.0).sum::<Vector2<f64>>() / m;
-                let wc = pairs.iter().map(|p| p.1).sum::<Vector2<f64>>() / m;
-                let (mut s, mut c) = (0.0, 0.0);
-                for (q, w) in &pairs {
-                    let (a, b) = (q - qc, w - wc);
-                    s += a.perp(&b);
-                    c += a.dot(&b);
-                }
+                let ((s, c), qc, wc) = fit_rotation_2d(pairs);
                 // Keep the heading continuous: the fit's angle is only known mod 2π.
-                let phi = self.pose.phi + crate::kinematics::wrap(s.atan2(c) - self.pose.phi);
+                let phi = self.pose.phi + wrap(s.atan2(c) - self.pose.phi);
                 Pose::with_rotation_fixing(phi, qc, wc)
             }
         }
     }
 
     /// A fast step: the COM's ground position stays; the heading follows the inflation rule.
-    fn inflate(&self, shape: &FoldedShape, new: &Support) -> Pose {
+    fn inflate(&self, shape: &FoldedShape, new: &Support) -> Result<Pose, Failure> {
         let dphi = match self.options.inflation {
-            InflationRule::Inertial => self.zero_spin_turn(shape, new),
+            InflationRule::Inertial => self.zero_spin_turn(shape, new)?,
             _ => 0.0,
         };
-        Pose::with_rotation_fixing(self.pose.phi + dphi, new.com, self.com())
+        Ok(Pose::with_rotation_fixing(self.pose.phi + dphi, new.com, self.com()))
     }
 
     /// The turn Δφ about the vertical that keeps the step's angular momentum about the COM
     /// zero: Σ m (c̄ × Δc)_z + (Ī ω)_z = 0 over the panels (rigid plates) and the pouch, with
     /// the new shape turned by Δφ. For the midpoint rule c̄ × Δc = c₀ × c₁ exactly; Newton's
     /// method on Δφ (the derivative is the moment of inertia about the vertical).
-    fn zero_spin_turn(&self, shape: &FoldedShape, new: &Support) -> f64 {
+    fn zero_spin_turn(&self, shape: &FoldedShape, new: &Support) -> Result<f64, Failure> {
         let (r0, r1) = (self.support.rotation, new.rotation);
         let (com0, com1) = (self.shape.com, shape.com);
         let rel0: [Vector3<f64>; 5] = std::array::from_fn(|i| r0 * (self.mass_point(&self.shape, i) - com0));
@@ -408,16 +460,17 @@ impl<'a> Crawler<'a> {
         let mut dphi = 0.0;
         for _ in 0..8 {
             let (l, inertia) = spin_of(dphi);
-            if inertia <= 0.0 {
+            if !(inertia > 0.0) {
                 break;
             }
             let correction = l / inertia;
             dphi -= correction;
-            if correction.abs() < 1e-12 {
-                break;
+            // The momentum sum cancels large terms: its rounding floor is about 1e-12 rad.
+            if correction.abs() < 1e-10 {
+                return Ok(dphi);
             }
         }
-        dphi
+        Err(Failure::Numerical)
     }
 
     /// The body-frame places of the point masses: panel centroids 0..4, then the pouch.
@@ -428,12 +481,16 @@ impl<'a> Crawler<'a> {
 
 /// Facet collision (MODEL.md §7): a fold angle reaching ±180° (on the mountain branch ρ_A,
 /// ρ_B, ρ_D stay negative; past −180° they wrap positive), or non-adjacent panels meeting.
+/// Written so that a NaN angle collides: it is not inside the open range.
 pub fn collides(sheet: &FlatSheet, shape: &FoldedShape) -> bool {
     let rho = shape.rho.rho;
-    !crate::kinematics::reachable(sheet, shape.beta)
-        || [rho[0], rho[1], rho[3]].iter().any(|&r| r > 0.0 || r <= -PI + 1e-9)
+    !super::kinematics::reachable(sheet, shape.beta)
+        || [rho[0], rho[1], rho[3]].iter().any(|&r| !(r <= 0.0 && r > -PI + 1e-9))
         || shape.panels_intersect(sheet)
 }
+
+/// Re-posings of one slow step before it counts as not converging (it takes two or three).
+const SLIP_PASSES: usize = 8;
 
 /// β in degrees for output: radians back to degrees, rounded to 1e-9° so that grid values
 /// print as written.
@@ -444,198 +501,18 @@ pub fn beta_deg(beta: f64) -> f64 {
 /// The β values (radians) of a move from `from` to `to` in equal steps of at most `step`,
 /// excluding `from`, ending exactly at `to`.
 pub fn ramp(from: f64, to: f64, step: f64) -> impl Iterator<Item = f64> {
-    let n = if to == from { 0 } else { ((to - from).abs() / step - 1e-9).ceil().max(1.0) as usize };
+    let n = ramp_len(from, to, step);
     (1..=n).map(move |k| if k == n { to } else { from + (to - from) * k as f64 / n as f64 })
 }
 
-/// The shape of a COM path: per segment between consecutive points its length, tangent
-/// angle, and the turn from the previous segment's tangent (0 for the first). A segment too
-/// short to have a direction (1e-9 mm) takes its predecessor's (a leading run, the first
-/// real one's).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct PathGeometry {
-    pub len: Vec<f64>,
-    pub tangent: Vec<f64>,
-    pub turn: Vec<f64>,
-}
-
-impl PathGeometry {
-    pub fn of(points: impl Iterator<Item = Vector2<f64>>) -> PathGeometry {
-        let points: Vec<Vector2<f64>> = points.collect();
-        let n = points.len().saturating_sub(1);
-        let (mut len, mut tangent) = (vec![0.0; n], vec![f64::NAN; n]);
-        for i in 0..n {
-            let d = points[i + 1] - points[i];
-            len[i] = d.norm();
-            tangent[i] = if len[i] > 1e-9 { d.y.atan2(d.x) } else if i > 0 { tangent[i - 1] } else { f64::NAN };
-        }
-        let first = tangent.iter().copied().find(|t| t.is_finite()).unwrap_or(0.0);
-        for t in tangent.iter_mut().take_while(|t| t.is_nan()) {
-            *t = first;
-        }
-        let turn = (0..n).map(|i| if i == 0 { 0.0 } else { crate::kinematics::wrap(tangent[i] - tangent[i - 1]) }).collect();
-        PathGeometry { len, tangent, turn }
+/// How many steps [`ramp`] takes (saturating: a step too small for the distance gives a count
+/// no caller accepts, never an overflow).
+pub fn ramp_len(from: f64, to: f64, step: f64) -> usize {
+    if to == from {
+        return 0;
     }
-
-    /// Net change of the tangent direction along the path, radians (CCW positive).
-    pub fn net_turn(&self) -> f64 {
-        self.turn.iter().fold(0.0, |acc, t| acc + t)
-    }
-
-    pub fn length(&self) -> f64 {
-        self.len.iter().fold(0.0, |acc, l| acc + l)
-    }
-}
-
-/// One segment of a schedule: `cycles` cycles between `beta_min` and `beta_max` (degrees).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Segment {
-    pub beta_min: f64,
-    pub beta_max: f64,
-    pub cycles: u32,
-}
-
-/// An actuation schedule: segments run in order.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Schedule {
-    pub segments: Vec<Segment>,
-}
-
-pub const MAX_CYCLES: u32 = 100_000;
-
-/// A bad schedule: the field (a JSON path) and the rule.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{field}: {rule}")]
-pub struct ScheduleError {
-    pub field: String,
-    pub rule: String,
-}
-
-impl Schedule {
-    pub fn validate(&self) -> Result<(), ScheduleError> {
-        if self.segments.is_empty() {
-            return Err(ScheduleError { field: "segments".into(), rule: "needs at least one segment".into() });
-        }
-        for (i, s) in self.segments.iter().enumerate() {
-            let err = |f: &str, rule: String| Err(ScheduleError { field: format!("segments[{i}].{f}"), rule });
-            for (f, v) in [("beta_min", s.beta_min), ("beta_max", s.beta_max)] {
-                if !(v.is_finite() && (0.0..=180.0).contains(&v)) {
-                    return err(f, format!("β must be a finite angle in [0, 180] degrees (got {v})"));
-                }
-            }
-            if s.beta_min >= s.beta_max {
-                return err("beta_min", format!("must be < beta_max (got {} ≥ {})", s.beta_min, s.beta_max));
-            }
-            if s.cycles == 0 || s.cycles > MAX_CYCLES {
-                return err("cycles", format!("must lie in 1..={MAX_CYCLES} (got {})", s.cycles));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// One cycle's rigid motion.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CycleResult {
-    pub segment: usize,
-    pub cycle: u32,
-    /// COM ground position at the end of the cycle.
-    pub com: Vector2<f64>,
-    /// Heading at the end of the cycle, radians, continuous (not wrapped) since the start.
-    pub heading: f64,
-    pub step_mm: f64,
-    /// Heading change over the cycle, radians, CCW positive.
-    pub turn: f64,
-    /// Net tangent change of the COM path within the cycle (its slow unfold; the fast fold
-    /// keeps the COM still), radians. Not the heading change: the path can bend while the
-    /// sheet's heading returns.
-    pub tangent_change: f64,
-    /// The anchors of the cycle's slow unfold, in order of first appearance.
-    pub anchors: Vec<PointId>,
-    pub contacts: PointSet,
-}
-
-/// Where and why a run stopped early.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FailureAt {
-    pub failure: Failure,
-    pub beta: f64,
-    pub segment: Option<usize>,
-    pub cycle: Option<u32>,
-}
-
-/// A schedule's run.
-#[derive(Clone, Debug, Default)]
-pub struct Run {
-    pub cycles: Vec<CycleResult>,
-    /// Every step, when asked for.
-    pub steps: Vec<Step>,
-    pub failure: Option<FailureAt>,
-}
-
-/// Runs a schedule from the flat sheet at `start` (MODEL.md §6). `record_steps` keeps every step.
-pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, start: Pose, record_steps: bool) -> Run {
-    let mut crawler = Crawler::at(sheet, options, start);
-    let mut run = Run::default();
-    let step = options.step_deg.to_radians();
-    // `trace`: the unfold's anchors and COM path, for the cycle summary.
-    type Trace = (Vec<PointId>, Vec<Vector2<f64>>);
-    let go = |crawler: &mut Crawler, to: f64, phase: Phase, run: &mut Run, seg: Option<usize>, cyc: Option<u32>, trace: Option<&mut Trace>| -> bool {
-        let mut trace = trace;
-        for beta in ramp(crawler.beta(), to, step) {
-            match crawler.step(beta, phase) {
-                Ok(s) => {
-                    if let Some((anchors, path)) = trace.as_deref_mut() {
-                        if let Some(p) = s.anchor.point()
-                            && !anchors.contains(&p)
-                        {
-                            anchors.push(p);
-                        }
-                        path.push(s.com);
-                    }
-                    if record_steps {
-                        run.steps.push(s);
-                    }
-                }
-                Err(failure) => {
-                    run.failure = Some(FailureAt { failure, beta, segment: seg, cycle: cyc });
-                    return false;
-                }
-            }
-        }
-        true
-    };
-    for (si, seg) in schedule.segments.iter().enumerate() {
-        if !go(&mut crawler, seg.beta_max.to_radians(), Phase::Fold, &mut run, Some(si), None, None) {
-            return run;
-        }
-        for c in 0..seg.cycles {
-            let (com0, phi0) = (crawler.com(), crawler.pose.phi);
-            if !go(&mut crawler, seg.beta_min.to_radians(), Phase::Inflate, &mut run, Some(si), Some(c), None) {
-                return run;
-            }
-            let mut trace: Trace = (Vec::new(), vec![crawler.com()]);
-            if !go(&mut crawler, seg.beta_max.to_radians(), Phase::Deflate, &mut run, Some(si), Some(c), Some(&mut trace)) {
-                return run;
-            }
-            let (anchors, path) = trace;
-            let com = crawler.com();
-            run.cycles.push(CycleResult {
-                segment: si,
-                cycle: c,
-                com,
-                heading: crawler.pose.phi,
-                step_mm: (com - com0).norm(),
-                turn: crawler.pose.phi - phi0,
-                tangent_change: PathGeometry::of(path.into_iter()).net_turn(),
-                anchors,
-                contacts: crawler.support.facet.points,
-            });
-        }
-    }
-    run
+    let n = ((to - from).abs() / step - 1e-9).ceil().max(1.0);
+    if n.is_finite() && n < usize::MAX as f64 { n as usize } else { usize::MAX }
 }
 
 #[cfg(test)]

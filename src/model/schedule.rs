@@ -1,0 +1,315 @@
+//! Actuation schedules and their runs (MODEL.md §6): segments of β windows, the start pose, the
+//! per-cycle rigid motions, and the caps that bound the work one run may do.
+
+use super::analysis::PathGeometry;
+use super::crawl::{Crawler, Failure, Phase, Pose, Step, ramp, ramp_len};
+use super::design::{PointId, PointSet};
+use super::options::ModelOptions;
+use super::sheet::FlatSheet;
+use crate::error::{FieldError, num};
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// One segment of a schedule: `cycles` cycles between `beta_min` and `beta_max` (degrees).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Segment {
+    pub beta_min: f64,
+    pub beta_max: f64,
+    pub cycles: u32,
+}
+
+/// Where the flat sheet starts: its COM on the table (mm) and its heading (degrees CCW from
+/// world x, the direction of the sheet's own x axis).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Start {
+    pub com: [f64; 2],
+    pub heading_deg: f64,
+}
+
+/// An actuation schedule: segments run in order, from `start` (default: the sheet's lower-left
+/// corner at the origin, heading 0).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Schedule {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<Start>,
+    pub segments: Vec<Segment>,
+}
+
+/// Most cycles in one schedule, over all its segments.
+pub const MAX_CYCLES: u32 = 100_000;
+/// Most segments in one schedule.
+pub const MAX_SEGMENTS: usize = 1_000;
+/// Most β steps one run may take: about a minute of work on one core.
+pub const MAX_STEPS: u64 = 20_000_000;
+/// Most steps a run keeps when asked to record them (each is printed as a document).
+pub const MAX_RECORDED_STEPS: u64 = 100_000;
+/// The start's COM may lie this far from the origin, mm (ten metres).
+pub const MAX_START_MM: f64 = 10_000.0;
+
+impl Schedule {
+    /// One segment run from the default start.
+    pub fn single(beta_min: f64, beta_max: f64, cycles: u32) -> Schedule {
+        Schedule { start: None, segments: vec![Segment { beta_min, beta_max, cycles }] }
+    }
+
+    /// Checks every segment and the caps: 1 to [`MAX_SEGMENTS`] segments, β in [0°, 180°],
+    /// `beta_min < beta_max`, 1 or more cycles, at most [`MAX_CYCLES`] in all.
+    ///
+    /// ```
+    /// use origami_crawl::Schedule;
+    /// let bad = Schedule::single(163.0, 157.0, 2);
+    /// assert_eq!(bad.validate().unwrap_err().to_string(), "segments[0].beta_min: must be < beta_max (got 163 ≥ 157)");
+    /// ```
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if self.segments.is_empty() || self.segments.len() > MAX_SEGMENTS {
+            return Err(FieldError::new("segments", format!("needs 1 to {MAX_SEGMENTS} segments (got {})", self.segments.len())));
+        }
+        if let Some(start) = &self.start {
+            for (i, v) in start.com.iter().enumerate() {
+                crate::error::in_range(&format!("start.com[{i}]"), *v, -MAX_START_MM, MAX_START_MM, " mm")?;
+            }
+            crate::error::in_range("start.heading_deg", start.heading_deg, -3600.0, 3600.0, "°")?;
+        }
+        let mut total: u64 = 0;
+        for (i, s) in self.segments.iter().enumerate() {
+            let at = |f: &str| format!("segments[{i}].{f}");
+            for (f, v) in [("beta_min", s.beta_min), ("beta_max", s.beta_max)] {
+                crate::error::in_range(&at(f), v, 0.0, 180.0, "°")?;
+            }
+            if s.beta_min >= s.beta_max {
+                return Err(FieldError::new(at("beta_min"), format!("must be < beta_max (got {} ≥ {})", num(s.beta_min), num(s.beta_max))));
+            }
+            if s.cycles == 0 {
+                return Err(FieldError::new(at("cycles"), "must be at least 1"));
+            }
+            total += u64::from(s.cycles);
+            if total > u64::from(MAX_CYCLES) {
+                return Err(FieldError::new(at("cycles"), format!("the schedule may have at most {MAX_CYCLES} cycles in all")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Cycles over all segments.
+    pub fn cycles(&self) -> u64 {
+        self.segments.iter().map(|s| u64::from(s.cycles)).sum()
+    }
+
+    /// The number of β steps a run of this schedule takes with steps of `step_deg`.
+    pub fn steps(&self, step_deg: f64) -> u64 {
+        let step = step_deg.to_radians();
+        let mut beta = PI;
+        let mut total: u64 = 0;
+        for s in &self.segments {
+            let (lo, hi) = (s.beta_min.to_radians(), s.beta_max.to_radians());
+            let cycle = ramp_len(hi, lo, step) as u64 + ramp_len(lo, hi, step) as u64;
+            total = total.saturating_add(ramp_len(beta, hi, step) as u64).saturating_add(cycle.saturating_mul(u64::from(s.cycles)));
+            beta = hi;
+        }
+        total
+    }
+
+    /// The start as a pose of the lower-left corner on `sheet` (see [`Crawler::at`]).
+    pub fn start_pose(&self, sheet: &FlatSheet, options: &ModelOptions) -> Pose {
+        match &self.start {
+            None => Pose::default(),
+            Some(s) => Crawler::corner_pose_for(sheet, options, Vector2::new(s.com[0], s.com[1]), s.heading_deg.to_radians()),
+        }
+    }
+}
+
+/// One cycle's rigid motion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CycleResult {
+    pub segment: usize,
+    pub cycle: u32,
+    /// COM ground position at the end of the cycle.
+    pub com: Vector2<f64>,
+    /// Heading at the end of the cycle, radians, continuous (not wrapped) since the start.
+    pub heading: f64,
+    pub step_mm: f64,
+    /// Heading change over the cycle, radians, CCW positive.
+    pub turn: f64,
+    /// Net tangent change of the COM path within the cycle (its slow unfold; the fast fold
+    /// keeps the COM still), radians. Not the heading change: the path can bend while the
+    /// sheet's heading returns.
+    pub tangent_change: f64,
+    /// The anchors of the cycle's slow unfold, in order of first appearance.
+    pub anchors: Vec<PointId>,
+    pub contacts: PointSet,
+}
+
+/// Where and why a run stopped early.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FailureAt {
+    pub failure: Failure,
+    pub beta: f64,
+    pub segment: Option<usize>,
+    pub cycle: Option<u32>,
+}
+
+/// A schedule's run.
+#[derive(Clone, Debug, Default)]
+pub struct Run {
+    /// The COM and heading of the flat sheet before the first step.
+    pub start_com: Vector2<f64>,
+    pub start_heading: f64,
+    pub cycles: Vec<CycleResult>,
+    /// Every step, when asked for.
+    pub steps: Vec<Step>,
+    /// With every recorded step, the nine points in world coordinates (mm; z above the table).
+    pub points: Vec<[Vector3<f64>; 9]>,
+    pub failure: Option<FailureAt>,
+}
+
+/// Runs a schedule from its start (MODEL.md §6), after checking the options, the schedule and
+/// the work it asks for ([`MAX_STEPS`]; [`MAX_RECORDED_STEPS`] when `record_steps` keeps every
+/// step).
+///
+/// ```
+/// use origami_crawl::{Design, FlatSheet, ModelOptions, Schedule, run_schedule};
+/// let d = Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 };
+/// let run = run_schedule(&FlatSheet::new(&d).unwrap(), &ModelOptions::default(), &Schedule::single(150.0, 180.0, 3), false).unwrap();
+/// assert_eq!(run.cycles.len(), 3);
+/// assert!(run.cycles[2].step_mm > 1.0 && run.cycles[2].turn.abs() < 1e-6); // Design II goes straight
+/// ```
+pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, record_steps: bool) -> Result<Run, FieldError> {
+    options.validate().map_err(|e| e.within("options"))?;
+    schedule.validate()?;
+    let steps = schedule.steps(options.step_deg);
+    let cap = if record_steps { MAX_RECORDED_STEPS } else { MAX_STEPS };
+    if steps > cap {
+        let what = if record_steps { "with every step recorded, a run" } else { "a run" };
+        return Err(FieldError::new("segments", format!("{what} may take at most {cap} steps of step_deg (this one takes {steps})")));
+    }
+    Ok(run_validated(sheet, options, schedule, record_steps))
+}
+
+fn run_validated(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, record_steps: bool) -> Run {
+    let mut crawler = Crawler::at(sheet, options, schedule.start_pose(sheet, options));
+    let mut run = Run { start_com: crawler.com(), start_heading: crawler.pose().phi, ..Run::default() };
+    let step = options.step_deg.to_radians();
+    // `trace`: the unfold's anchors and COM path, for the cycle summary.
+    type Trace = (Vec<PointId>, Vec<Vector2<f64>>);
+    let go = |crawler: &mut Crawler, to: f64, phase: Phase, run: &mut Run, seg: Option<usize>, cyc: Option<u32>, trace: Option<&mut Trace>| -> bool {
+        let mut trace = trace;
+        for beta in ramp(crawler.beta(), to, step) {
+            match crawler.step(beta, phase) {
+                Ok(s) => {
+                    if let Some((anchors, path)) = trace.as_deref_mut() {
+                        if let Some(p) = s.anchor.point()
+                            && !anchors.contains(&p)
+                        {
+                            anchors.push(p);
+                        }
+                        path.push(s.com);
+                    }
+                    if record_steps {
+                        run.steps.push(s);
+                        run.points.push(crawler.world_points());
+                    }
+                }
+                Err(failure) => {
+                    run.failure = Some(FailureAt { failure, beta, segment: seg, cycle: cyc });
+                    return false;
+                }
+            }
+        }
+        true
+    };
+    for (si, seg) in schedule.segments.iter().enumerate() {
+        if !go(&mut crawler, seg.beta_max.to_radians(), Phase::Fold, &mut run, Some(si), None, None) {
+            return run;
+        }
+        for c in 0..seg.cycles {
+            let (com0, phi0) = (crawler.com(), crawler.pose().phi);
+            if !go(&mut crawler, seg.beta_min.to_radians(), Phase::Inflate, &mut run, Some(si), Some(c), None) {
+                return run;
+            }
+            let mut trace: Trace = (Vec::new(), vec![crawler.com()]);
+            if !go(&mut crawler, seg.beta_max.to_radians(), Phase::Deflate, &mut run, Some(si), Some(c), Some(&mut trace)) {
+                return run;
+            }
+            let (anchors, path) = trace;
+            let com = crawler.com();
+            run.cycles.push(CycleResult {
+                segment: si,
+                cycle: c,
+                com,
+                heading: crawler.pose().phi,
+                step_mm: (com - com0).norm(),
+                turn: crawler.pose().phi - phi0,
+                tangent_change: PathGeometry::of(path.into_iter()).net_turn(),
+                anchors,
+                contacts: crawler.support().facet().points,
+            });
+        }
+    }
+    run
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::design::Design;
+
+    fn design_ii() -> FlatSheet {
+        FlatSheet::new(&Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 }).unwrap()
+    }
+
+    #[test]
+    fn step_count_is_what_a_run_takes() {
+        let sheet = design_ii();
+        let options = ModelOptions::default();
+        let schedule = Schedule {
+            start: None,
+            segments: vec![Segment { beta_min: 170.0, beta_max: 175.0, cycles: 2 }, Segment { beta_min: 150.5, beta_max: 160.2, cycles: 1 }],
+        };
+        let run = run_schedule(&sheet, &options, &schedule, true).unwrap();
+        assert!(run.failure.is_none());
+        assert_eq!(run.steps.len() as u64, schedule.steps(options.step_deg));
+        assert_eq!(run.points.len(), run.steps.len());
+    }
+
+    #[test]
+    fn caps_bound_the_work_and_the_memory() {
+        let sheet = design_ii();
+        let options = ModelOptions::default();
+        // 100,000 cycles of 120 steps: under the cap unrecorded, far over it recorded.
+        let long = Schedule::single(150.0, 180.0, MAX_CYCLES);
+        assert!(long.steps(0.5) <= MAX_STEPS);
+        let e = run_schedule(&sheet, &options, &long, true).unwrap_err();
+        assert_eq!(e.path, "segments");
+        // Too many segments, too many cycles in all.
+        let many = Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 160.0, cycles: 1 }; MAX_SEGMENTS + 1] };
+        assert_eq!(many.validate().unwrap_err().path, "segments");
+        let over = Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 160.0, cycles: MAX_CYCLES / 2 + 1 }; 2] };
+        assert_eq!(over.validate().unwrap_err().path, "segments[1].cycles");
+        // A tiny β step makes even one cycle too long.
+        let fine = ModelOptions { step_deg: 1e-6, ..options.clone() };
+        assert_eq!(run_schedule(&sheet, &fine, &Schedule::single(0.0, 180.0, 1), false).unwrap_err().path, "options.step_deg");
+    }
+
+    #[test]
+    fn the_start_places_the_flat_com_and_heading() {
+        let sheet = design_ii();
+        let options = ModelOptions::default();
+        let schedule = Schedule { start: Some(Start { com: [100.0, -50.0], heading_deg: 90.0 }), segments: vec![Segment { beta_min: 150.0, beta_max: 180.0, cycles: 3 }] };
+        let moved = run_schedule(&sheet, &options, &schedule, false).unwrap();
+        assert!((moved.start_com - Vector2::new(100.0, -50.0)).norm() < 1e-9);
+        assert!((moved.start_heading - PI / 2.0).abs() < 1e-12);
+        // The same crawl, turned a quarter and shifted: Design II heads along its own +y, so
+        // heading 90° sends it along world −x.
+        let plain = run_schedule(&sheet, &options, &Schedule { start: None, ..schedule.clone() }, false).unwrap();
+        for (a, b) in plain.cycles.iter().zip(&moved.cycles) {
+            let d = a.com - plain.start_com;
+            let rotated = Vector2::new(-d.y, d.x) + moved.start_com;
+            assert!((rotated - b.com).norm() < 1e-6, "{rotated} vs {}", b.com);
+        }
+        assert!(moved.cycles[2].com.x < 100.0 - 10.0);
+    }
+}
