@@ -31,6 +31,7 @@ pub mod bench;
 pub mod calibrate;
 pub mod cli;
 pub mod error;
+pub mod inverse;
 pub mod io;
 pub mod jobs;
 pub mod math;

@@ -2,6 +2,7 @@
 //! One submodule per group of commands; this file holds the shared parsing and dispatch.
 
 pub mod calibrate;
+pub mod optimise;
 pub mod sweep;
 
 use crate::error::FieldError;
@@ -61,6 +62,8 @@ pub enum Command {
     Merge(sweep::MergeArgs),
     /// Query a stored sweep; prints JSON lines, one design per line.
     Query(sweep::QueryArgs),
+    /// Inverse design: find a sheet and a schedule whose predicted path follows a target.
+    Optimise(optimise::OptimiseArgs),
 }
 
 /// What went wrong, and the exit status it maps to. Displayed as one line:
@@ -73,6 +76,9 @@ pub enum CliError {
     /// The work could not be done: exit status 1.
     #[error("{0}")]
     Failed(String),
+    /// An inverse-design job ended without meeting its tolerance: exit status 1.
+    #[error("{0}")]
+    NotMet(String),
     /// Writing the output failed (a closed pipe ends the program quietly).
     #[error("{0}")]
     Output(#[from] std::io::Error),
@@ -85,7 +91,7 @@ impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
             CliError::Input { .. } => 2,
-            CliError::Failed(_) | CliError::Output(_) => 1,
+            CliError::Failed(_) | CliError::NotMet(_) | CliError::Output(_) => 1,
         }
     }
 }
@@ -171,6 +177,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Sweep(args) => return sweep::run_sweep(args, out),
         Command::Merge(args) => return sweep::run_merge(args, out),
         Command::Query(args) => return sweep::run_query(args, out),
+        Command::Optimise(args) => return optimise::run(args, out),
     }
     writeln!(out)?;
     Ok(())

@@ -90,12 +90,12 @@ pub fn db_path(flag: Option<&Path>) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("origami-crawl.db"))
 }
 
-fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
+pub(super) fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
     tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| CliError::Failed(e.to_string()))
 }
 
 /// A store error as the CLI reports it: `db` names the database the error is about.
-fn store_error(db: &Path, e: StoreError) -> CliError {
+pub(super) fn store_error(db: &Path, e: StoreError) -> CliError {
     let db = db.display().to_string();
     match e {
         StoreError::Bad(e) => match e.path.as_str() {

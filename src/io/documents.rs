@@ -213,3 +213,54 @@ impl<'a> AnalysisOut<'a> {
         AnalysisOut { design, options, model_version: MODEL_VERSION, report: &analysis.report }
     }
 }
+
+/// An inverse-design answer's predicted path.
+#[derive(Clone, Debug, Serialize)]
+pub struct PredictedOut {
+    /// The start COM, then the COM at the end of every cycle, exactly as `simulate` reports it.
+    pub path: Vec<[f64; 2]>,
+    pub cycles: Vec<CycleOut>,
+}
+
+/// What `optimise` prints and a finished job holds. The cache keeps it as JSON and answers
+/// with `cached` set.
+#[derive(Clone, Debug, Serialize)]
+pub struct InverseOut<'a> {
+    pub design: &'a Design,
+    pub schedule: &'a crate::model::schedule::Schedule,
+    pub predicted: PredictedOut,
+    pub error: crate::inverse::PathError,
+    pub met: bool,
+    /// Why the search ended: met, evaluations, time or cancelled.
+    pub ending: crate::inverse::Ending,
+    pub evaluations: u64,
+    pub seconds: f64,
+    pub seed: u64,
+    pub model_version: &'static str,
+    /// Answered from the result cache.
+    pub cached: bool,
+    pub sensitivity: &'a crate::inverse::Sensitivity,
+}
+
+impl<'a> InverseOut<'a> {
+    pub fn new(o: &'a crate::inverse::Outcome) -> InverseOut<'a> {
+        let run = &o.verified.run;
+        InverseOut {
+            design: &o.verified.design,
+            schedule: &o.verified.schedule,
+            predicted: PredictedOut {
+                path: crate::inverse::refine::path_of(run).iter().map(|p| [p.x, p.y]).collect(),
+                cycles: run.cycles.iter().map(CycleOut::from).collect(),
+            },
+            error: o.verified.error,
+            met: o.met,
+            ending: o.ending,
+            evaluations: o.evaluations,
+            seconds: o.seconds,
+            seed: o.seed,
+            model_version: MODEL_VERSION,
+            cached: false,
+            sensitivity: &o.sensitivity,
+        }
+    }
+}

@@ -1,4 +1,5 @@
-//! Long work run off the request path: the sweep pipeline ([`sweep`]) and, for the service,
-//! the workers that run queued jobs.
+//! Long work run off the request path, over the store: the sweep pipeline ([`sweep`]) and
+//! inverse-design jobs with their result cache ([`inverse`]).
 
+pub mod inverse;
 pub mod sweep;

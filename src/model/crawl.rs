@@ -47,7 +47,8 @@ impl Pose {
         let t = rot2(-self.phi) * -Vector2::new(self.x, self.y);
         Pose { x: t.x, y: t.y, phi: -self.phi }
     }
-    fn with_rotation_fixing(phi: f64, q: Vector2<f64>, world: Vector2<f64>) -> Pose {
+    /// The pose with heading `phi` that puts ground point `q` at `world`.
+    pub fn with_rotation_fixing(phi: f64, q: Vector2<f64>, world: Vector2<f64>) -> Pose {
         let t = world - rot2(phi) * q;
         Pose { x: t.x, y: t.y, phi }
     }
@@ -196,8 +197,11 @@ impl<'a> Crawler<'a> {
         self.shape.beta
     }
 
-    pub fn sheet(&self) -> &FlatSheet {
+    pub fn sheet(&self) -> &'a FlatSheet {
         self.sheet
+    }
+    pub fn options(&self) -> &'a ModelOptions {
+        self.options
     }
     pub fn mass(&self) -> &MassModel {
         &self.mass

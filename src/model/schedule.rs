@@ -190,15 +190,104 @@ pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedu
 }
 
 fn run_validated(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, record_steps: bool) -> Run {
-    let mut crawler = Crawler::at(sheet, options, schedule.start_pose(sheet, options));
-    let mut run = Run { start_com: crawler.com(), start_heading: crawler.pose().phi, ..Run::default() };
-    let step = options.step_deg.to_radians();
-    // `trace`: the unfold's anchors and COM path, for the cycle summary.
-    type Trace = (Vec<PointId>, Vec<Vector2<f64>>);
-    let go = |crawler: &mut Crawler, to: f64, phase: Phase, run: &mut Run, seg: Option<usize>, cyc: Option<u32>, trace: Option<&mut Trace>| -> bool {
-        let mut trace = trace;
-        for beta in ramp(crawler.beta(), to, step) {
-            match crawler.step(beta, phase) {
+    let mut runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), record_steps);
+    for segment in &schedule.segments {
+        if !runner.segment(segment) {
+            break;
+        }
+    }
+    runner.into_run()
+}
+
+/// A run in progress, advanced one segment or one cycle at a time: [`run_schedule`] drives one
+/// to the end, and inverse design branches from clones of one. Its options must be valid
+/// (the public entry points check them).
+#[derive(Clone, Debug)]
+pub struct Runner<'a> {
+    crawler: Crawler<'a>,
+    run: Run,
+    record_steps: bool,
+    /// Segments begun so far; the index of the current one is this minus one.
+    segments: usize,
+    /// Cycles run in the current segment.
+    cycle: u32,
+}
+
+impl<'a> Runner<'a> {
+    /// The flat sheet with its lower-left corner at `start` (see [`Schedule::start_pose`]).
+    pub fn new(sheet: &'a FlatSheet, options: &'a ModelOptions, start: Pose, record_steps: bool) -> Runner<'a> {
+        let crawler = Crawler::at(sheet, options, start);
+        let run = Run { start_com: crawler.com(), start_heading: crawler.pose().phi, ..Run::default() };
+        Runner { crawler, run, record_steps, segments: 0, cycle: 0 }
+    }
+
+    /// Runs a whole segment: the slow move to its β_max, then its cycles. False once the run
+    /// has failed (see [`Run::failure`]).
+    pub fn segment(&mut self, segment: &Segment) -> bool {
+        self.begin(segment.beta_max) && (0..segment.cycles).all(|_| self.cycle(segment))
+    }
+
+    /// Starts a segment: β moves slowly to `beta_max` (degrees), from flat or the last segment's.
+    pub fn begin(&mut self, beta_max: f64) -> bool {
+        self.segments += 1;
+        self.cycle = 0;
+        let seg = Some(self.segments - 1);
+        self.go(beta_max.to_radians(), Phase::Fold, seg, None, None)
+    }
+
+    /// One cycle of `segment` (begun with [`Runner::begin`] at its β_max): a fast fold to β_min,
+    /// then a slow unfold back to β_max.
+    pub fn cycle(&mut self, segment: &Segment) -> bool {
+        if self.run.failure.is_some() {
+            return false;
+        }
+        let (si, c) = (self.segments.saturating_sub(1), self.cycle);
+        let (com0, phi0) = (self.crawler.com(), self.crawler.pose().phi);
+        if !self.go(segment.beta_min.to_radians(), Phase::Inflate, Some(si), Some(c), None) {
+            return false;
+        }
+        let mut trace: Trace = (Vec::new(), vec![self.crawler.com()]);
+        if !self.go(segment.beta_max.to_radians(), Phase::Deflate, Some(si), Some(c), Some(&mut trace)) {
+            return false;
+        }
+        let (anchors, path) = trace;
+        let com = self.crawler.com();
+        self.run.cycles.push(CycleResult {
+            segment: si,
+            cycle: c,
+            com,
+            heading: self.crawler.pose().phi,
+            step_mm: (com - com0).norm(),
+            turn: self.crawler.pose().phi - phi0,
+            tangent_change: PathGeometry::of(path.into_iter()).net_turn(),
+            anchors,
+            contacts: self.crawler.support().facet().points,
+        });
+        self.cycle += 1;
+        true
+    }
+
+    pub fn crawler(&self) -> &Crawler<'a> {
+        &self.crawler
+    }
+
+    /// The run so far.
+    pub fn run(&self) -> &Run {
+        &self.run
+    }
+
+    pub fn into_run(self) -> Run {
+        self.run
+    }
+
+    /// Steps β to `to` in one phase. `trace` collects the unfold's anchors and COM path.
+    fn go(&mut self, to: f64, phase: Phase, seg: Option<usize>, cyc: Option<u32>, mut trace: Option<&mut Trace>) -> bool {
+        if self.run.failure.is_some() {
+            return false;
+        }
+        let step = self.crawler.options().step_deg.to_radians();
+        for beta in ramp(self.crawler.beta(), to, step) {
+            match self.crawler.step(beta, phase) {
                 Ok(s) => {
                     if let Some((anchors, path)) = trace.as_deref_mut() {
                         if let Some(p) = s.anchor.point()
@@ -208,49 +297,23 @@ fn run_validated(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule,
                         }
                         path.push(s.com);
                     }
-                    if record_steps {
-                        run.steps.push(s);
-                        run.points.push(crawler.world_points());
+                    if self.record_steps {
+                        self.run.steps.push(s);
+                        self.run.points.push(self.crawler.world_points());
                     }
                 }
                 Err(failure) => {
-                    run.failure = Some(FailureAt { failure, beta, segment: seg, cycle: cyc });
+                    self.run.failure = Some(FailureAt { failure, beta, segment: seg, cycle: cyc });
                     return false;
                 }
             }
         }
         true
-    };
-    for (si, seg) in schedule.segments.iter().enumerate() {
-        if !go(&mut crawler, seg.beta_max.to_radians(), Phase::Fold, &mut run, Some(si), None, None) {
-            return run;
-        }
-        for c in 0..seg.cycles {
-            let (com0, phi0) = (crawler.com(), crawler.pose().phi);
-            if !go(&mut crawler, seg.beta_min.to_radians(), Phase::Inflate, &mut run, Some(si), Some(c), None) {
-                return run;
-            }
-            let mut trace: Trace = (Vec::new(), vec![crawler.com()]);
-            if !go(&mut crawler, seg.beta_max.to_radians(), Phase::Deflate, &mut run, Some(si), Some(c), Some(&mut trace)) {
-                return run;
-            }
-            let (anchors, path) = trace;
-            let com = crawler.com();
-            run.cycles.push(CycleResult {
-                segment: si,
-                cycle: c,
-                com,
-                heading: crawler.pose().phi,
-                step_mm: (com - com0).norm(),
-                turn: crawler.pose().phi - phi0,
-                tangent_change: PathGeometry::of(path.into_iter()).net_turn(),
-                anchors,
-                contacts: crawler.support().facet().points,
-            });
-        }
     }
-    run
 }
+
+/// The unfold's anchors, in order of first appearance, and its COM path.
+type Trace = (Vec<PointId>, Vec<Vector2<f64>>);
 
 #[cfg(test)]
 mod tests {

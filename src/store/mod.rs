@@ -13,6 +13,9 @@ use sqlx::{Acquire, QueryBuilder, Row, Sqlite};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+mod results;
+pub use results::result_key;
+
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
 
 /// Rows per INSERT statement: 25 bound values a row stays under SQLite's 32766 parameters.

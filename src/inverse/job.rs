@@ -1,0 +1,327 @@
+//! An inverse-design job as users write it, its defaults, its checks and its canonical form.
+
+use crate::error::{FieldError, in_range, num};
+use crate::model::design::{Design, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
+use crate::model::options::ModelOptions;
+use crate::model::schedule::MAX_CYCLES;
+use serde::{Deserialize, Serialize};
+
+/// Most points a target may list.
+pub const MAX_TARGET_POINTS: usize = 1000;
+/// Targets lie within this distance of the origin, mm, and are at most this long.
+pub const MAX_TARGET_MM: f64 = 10_000.0;
+/// Shortest target, mm: below this there is nothing to follow.
+pub const MIN_TARGET_LENGTH_MM: f64 = 1.0;
+/// The budget's caps: no job runs longer than ten minutes or more evaluations than this.
+pub const MAX_SECONDS: f64 = 600.0;
+pub const MAX_EVALUATIONS: u64 = 10_000_000;
+/// Most segments a job may ask for.
+pub const MAX_SEGMENTS: u32 = 64;
+
+/// The path the centre of mass should follow, mm.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    pub points: Vec<[f64; 2]>,
+}
+
+/// A fixed start heading of the flat sheet, degrees CCW from world x.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartHeading {
+    pub heading_deg: f64,
+}
+
+/// How long the search may go on: whichever runs out first ends it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Budget {
+    pub seconds: f64,
+    /// Runs of the forward model: analyses and exact simulations.
+    pub evaluations: u64,
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Budget { seconds: 30.0, evaluations: 200_000 }
+    }
+}
+
+/// The design parameters' search ranges, each [lo, hi] (lo = hi fixes it). Missing ones take
+/// the defaults: b fixed at 90 mm, h in [90, 135] mm, the others their valid ranges.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Bounds {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub b: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub h: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theta1: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theta2: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theta3: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theta_v: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub x_v: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub y_v: Option<[f64; 2]>,
+}
+
+/// The eight design parameters in [`Design`]'s order, with their names.
+pub const PARAMETERS: [&str; 8] = ["b", "h", "theta1", "theta2", "theta3", "theta_v", "x_v", "y_v"];
+
+impl Bounds {
+    /// Every parameter's range, defaults filled in, in [`PARAMETERS`] order.
+    pub fn ranges(&self) -> [[f64; 2]; 8] {
+        let s = [SECTOR_RANGE_DEG.0, SECTOR_RANGE_DEG.1];
+        let b = self.b.unwrap_or([90.0, 90.0]);
+        let h = self.h.unwrap_or([90.0, 135.0]);
+        // The vertex inside the sheet: a margin of 1 mm from every edge of the smallest sheet.
+        let x_v = self.x_v.unwrap_or([1.0, b[0] - 1.0]);
+        let y_v = self.y_v.unwrap_or([1.0, h[1] - 1.0]);
+        [b, h, self.theta1.unwrap_or(s), self.theta2.unwrap_or(s), self.theta3.unwrap_or(s), self.theta_v.unwrap_or([0.0, 360.0]), x_v, y_v]
+    }
+
+    fn given(&self) -> [Option<[f64; 2]>; 8] {
+        [self.b, self.h, self.theta1, self.theta2, self.theta3, self.theta_v, self.x_v, self.y_v]
+    }
+
+    /// Each given range lies within the parameter's valid range, with lo ≤ hi.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let valid = [LENGTH_RANGE_MM, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG, (0.0, LENGTH_RANGE_MM.1), (0.0, LENGTH_RANGE_MM.1)];
+        for ((name, range), (vlo, vhi)) in PARAMETERS.iter().zip(self.given()).zip(valid) {
+            let Some([lo, hi]) = range else { continue };
+            for (i, v) in [lo, hi].into_iter().enumerate() {
+                let path = format!("{name}[{i}]");
+                in_range(&path, v, vlo, vhi, if name.starts_with("theta") { "°" } else { " mm" })?;
+            }
+            if lo > hi {
+                return Err(FieldError::new(*name, format!("lo must be ≤ hi (got [{}, {}])", num(lo), num(hi))));
+            }
+        }
+        let [b, h, .., x_v, y_v] = self.ranges();
+        if x_v[0] >= b[1] || x_v[1] <= 0.0 {
+            return Err(FieldError::new("x_v", format!("must reach inside the sheet, 0 < x_v < b ≤ {}", num(b[1]))));
+        }
+        if y_v[0] >= h[1] || y_v[1] <= 0.0 {
+            return Err(FieldError::new("y_v", format!("must reach inside the sheet, 0 < y_v < h ≤ {}", num(h[1]))));
+        }
+        Ok(())
+    }
+
+    /// The design at `x`, the free parameters' positions in [0, 1] (fixed ones skipped).
+    pub fn design(&self, x: &[f64]) -> Design {
+        let mut free = x.iter();
+        let v: Vec<f64> = self.ranges().iter().map(|[lo, hi]| if hi > lo { lo + (hi - lo) * free.next().copied().unwrap_or(0.5).clamp(0.0, 1.0) } else { *lo }).collect();
+        Design { b: v[0], h: v[1], theta1: v[2], theta2: v[3], theta3: v[4], theta_v: v[5], x_v: v[6], y_v: v[7] }
+    }
+
+    /// Where `design` lies in the free parameters' [0, 1] box (None if outside the bounds).
+    pub fn position(&self, design: &Design) -> Option<Vec<f64>> {
+        let values = [design.b, design.h, design.theta1, design.theta2, design.theta3, design.theta_v, design.x_v, design.y_v];
+        let mut x = Vec::new();
+        for ([lo, hi], v) in self.ranges().into_iter().zip(values) {
+            if hi > lo {
+                if !(lo..=hi).contains(&v) {
+                    return None;
+                }
+                x.push((v - lo) / (hi - lo));
+            } else if v != lo {
+                return None;
+            }
+        }
+        Some(x)
+    }
+
+    /// How many parameters are free.
+    pub fn dimensions(&self) -> usize {
+        self.ranges().iter().filter(|[lo, hi]| hi > lo).count()
+    }
+}
+
+fn default_beta_range() -> [f64; 2] {
+    [120.0, 180.0]
+}
+fn default_max_segments() -> u32 {
+    8
+}
+fn default_max_cycles() -> u32 {
+    500
+}
+
+/// An inverse-design job. Only `target` and `tolerance_mm` are required.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Job {
+    pub target: Target,
+    /// None: the start heading is free (the search chooses it).
+    #[serde(default)]
+    pub start: Option<StartHeading>,
+    pub tolerance_mm: f64,
+    #[serde(default)]
+    pub budget: Budget,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub bounds: Bounds,
+    /// The β range the schedule may use, degrees (the pouch's range by default).
+    #[serde(default = "default_beta_range")]
+    pub beta_range: [f64; 2],
+    #[serde(default = "default_max_segments")]
+    pub max_segments: u32,
+    /// Most cycles in the whole schedule.
+    #[serde(default = "default_max_cycles")]
+    pub max_cycles: u32,
+    #[serde(default)]
+    pub options: ModelOptions,
+}
+
+impl Job {
+    /// A job with every default: follow `points` to within `tolerance_mm`.
+    pub fn new(points: Vec<[f64; 2]>, tolerance_mm: f64) -> Job {
+        Job {
+            target: Target { points },
+            start: None,
+            tolerance_mm,
+            budget: Budget::default(),
+            seed: 0,
+            bounds: Bounds::default(),
+            beta_range: default_beta_range(),
+            max_segments: default_max_segments(),
+            max_cycles: default_max_cycles(),
+            options: ModelOptions::default(),
+        }
+    }
+
+    /// Checks every field; the path names the first that is wrong.
+    ///
+    /// ```
+    /// use origami_crawl::inverse::Job;
+    /// let job = Job::new(vec![[0.0, 0.0], [300.0, 0.0]], 6.0);
+    /// assert!(job.validate().is_ok());
+    /// let one_point = Job::new(vec![[0.0, 0.0]], 6.0);
+    /// assert_eq!(one_point.validate().unwrap_err().path, "target.points");
+    /// ```
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let points = &self.target.points;
+        if points.len() < 2 || points.len() > MAX_TARGET_POINTS {
+            return Err(FieldError::new("target.points", format!("needs 2 to {MAX_TARGET_POINTS} points (got {})", points.len())));
+        }
+        for (i, p) in points.iter().enumerate() {
+            for (k, v) in p.iter().enumerate() {
+                in_range(&format!("target.points[{i}][{k}]"), *v, -MAX_TARGET_MM, MAX_TARGET_MM, " mm")?;
+            }
+        }
+        let length: f64 = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
+        if !(MIN_TARGET_LENGTH_MM..=MAX_TARGET_MM).contains(&length) {
+            return Err(FieldError::new("target.points", format!("the path must be {} to {} mm long (got {})", num(MIN_TARGET_LENGTH_MM), num(MAX_TARGET_MM), num(length))));
+        }
+        if let Some(s) = &self.start {
+            in_range("start.heading_deg", s.heading_deg, -3600.0, 3600.0, "°")?;
+        }
+        if !(self.tolerance_mm.is_finite() && self.tolerance_mm > 0.0 && self.tolerance_mm <= MAX_TARGET_MM) {
+            return Err(FieldError::new("tolerance_mm", format!("must be a finite number in (0, {}] mm (got {})", num(MAX_TARGET_MM), num(self.tolerance_mm))));
+        }
+        if !(self.budget.seconds.is_finite() && self.budget.seconds > 0.0 && self.budget.seconds <= MAX_SECONDS) {
+            return Err(FieldError::new("budget.seconds", format!("must lie in (0, {}] s (got {})", num(MAX_SECONDS), num(self.budget.seconds))));
+        }
+        if self.budget.evaluations == 0 || self.budget.evaluations > MAX_EVALUATIONS {
+            return Err(FieldError::new("budget.evaluations", format!("must lie in 1..={MAX_EVALUATIONS} (got {})", self.budget.evaluations)));
+        }
+        self.bounds.validate().map_err(|e| e.within("bounds"))?;
+        let [lo, hi] = self.beta_range;
+        in_range("beta_range[0]", lo, 0.0, 180.0, "°")?;
+        in_range("beta_range[1]", hi, 0.0, 180.0, "°")?;
+        if hi - lo < 1.0 {
+            return Err(FieldError::new("beta_range", format!("must span at least 1° (got [{}, {}])", num(lo), num(hi))));
+        }
+        if self.max_segments == 0 || self.max_segments > MAX_SEGMENTS {
+            return Err(FieldError::new("max_segments", format!("must lie in 1..={MAX_SEGMENTS} (got {})", self.max_segments)));
+        }
+        if self.max_cycles == 0 || self.max_cycles > MAX_CYCLES {
+            return Err(FieldError::new("max_cycles", format!("must lie in 1..={MAX_CYCLES} (got {})", self.max_cycles)));
+        }
+        self.options.validate().map_err(|e| e.within("options"))?;
+        if self.options.step_deg > hi - lo {
+            return Err(FieldError::new("options.step_deg", "must be no more than the width of beta_range"));
+        }
+        Ok(())
+    }
+
+    /// The job's canonical JSON, defaults written out: equal jobs have equal canonical forms,
+    /// so this (with the model version) keys the result cache.
+    pub fn canonical(&self) -> String {
+        serde_json::to_string(self).expect("a job of finite numbers serialises")
+    }
+
+    /// The target's length, mm.
+    pub fn target_length(&self) -> f64 {
+        self.target.points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn job() -> Job {
+        Job::new(vec![[0.0, 0.0], [300.0, 0.0]], 6.0)
+    }
+
+    #[test]
+    fn defaults_fill_in_and_the_canonical_form_ignores_how_they_were_written() {
+        let short: Job = crate::io::parse(r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6}"#).unwrap();
+        let long: Job = crate::io::parse(
+            r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6,"budget":{"seconds":30},"seed":0,"beta_range":[120,180],"max_segments":8,"max_cycles":500}"#,
+        )
+        .unwrap();
+        assert_eq!(short, job());
+        assert_eq!(short.canonical(), long.canonical());
+        assert_ne!(short.canonical(), Job { seed: 1, ..job() }.canonical());
+    }
+
+    #[test]
+    fn bad_jobs_name_the_field() {
+        let cases: Vec<(Job, &str)> = vec![
+            (Job::new(vec![], 6.0), "target.points"),
+            (Job::new(vec![[0.0, 0.0]], 6.0), "target.points"),
+            (Job::new(vec![[1.0, 1.0], [1.0, 1.0]], 6.0), "target.points"),
+            (Job::new(vec![[0.0, 0.0], [f64::NAN, 0.0]], 6.0), "target.points[1][0]"),
+            (Job::new(vec![[0.0, 0.0], [f64::INFINITY, 0.0]], 6.0), "target.points[1][0]"),
+            (Job { tolerance_mm: 0.0, ..job() }, "tolerance_mm"),
+            (Job { tolerance_mm: -1.0, ..job() }, "tolerance_mm"),
+            (Job { budget: Budget { seconds: 0.0, evaluations: 10 }, ..job() }, "budget.seconds"),
+            (Job { budget: Budget { seconds: 1e9, evaluations: 10 }, ..job() }, "budget.seconds"),
+            (Job { budget: Budget { seconds: 10.0, evaluations: 0 }, ..job() }, "budget.evaluations"),
+            (Job { budget: Budget { seconds: 10.0, evaluations: u64::MAX }, ..job() }, "budget.evaluations"),
+            (Job { bounds: Bounds { theta1: Some([100.0, 50.0]), ..Bounds::default() }, ..job() }, "bounds.theta1"),
+            (Job { bounds: Bounds { theta2: Some([0.0, 50.0]), ..Bounds::default() }, ..job() }, "bounds.theta2[0]"),
+            (Job { bounds: Bounds { h: Some([90.0, 1e6]), ..Bounds::default() }, ..job() }, "bounds.h[1]"),
+            (Job { beta_range: [-1.0, 180.0], ..job() }, "beta_range[0]"),
+            (Job { beta_range: [120.0, 181.0], ..job() }, "beta_range[1]"),
+            (Job { beta_range: [150.0, 150.0], ..job() }, "beta_range"),
+            (Job { max_segments: 0, ..job() }, "max_segments"),
+            (Job { max_cycles: 0, ..job() }, "max_cycles"),
+        ];
+        for (j, path) in cases {
+            let e = j.validate().unwrap_err();
+            assert_eq!(e.path, path, "{e}");
+        }
+        let e = crate::io::parse::<Job>(r#"{"target":{"points":[[0,0],[1,1]]},"tolerance_mm":1,"colour":"red"}"#).unwrap_err();
+        assert_eq!(e.path, "colour");
+    }
+
+    #[test]
+    fn bounds_map_the_unit_box_onto_designs_and_back() {
+        let b = Bounds::default();
+        assert_eq!(b.dimensions(), 7);
+        let x = vec![0.5, 0.25, 0.5, 0.1, 0.7, 0.3, 0.9];
+        let d = b.design(&x);
+        assert_eq!(d.b, 90.0);
+        let back = b.position(&d).unwrap();
+        assert!(back.iter().zip(&x).all(|(a, b)| (a - b).abs() < 1e-12));
+    }
+}

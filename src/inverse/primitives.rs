@@ -1,0 +1,250 @@
+//! The motion primitives of one design, from one analysis: the steady cycle of every β window
+//! and the slow moves between windows, composed from the analysis's per-step rigid motions by
+//! prefix products (no new simulation), and the "turtle" that strings them together.
+//!
+//! Frames: a [`Pose`] places the resting facet's ground frame in the world, and composing a
+//! motion on the right moves the sheet (`pose_after = pose_before ∘ motion`). Every top β (the
+//! state a segment's cycles start from) has its own ground-frame COM `q`; the COM's world place
+//! is `pose.apply(q)`.
+
+use crate::model::analysis::Analysis;
+use crate::model::crawl::{Phase, Pose, beta_deg};
+use crate::model::design::PointSet;
+use nalgebra::Vector2;
+
+/// One top state: β (degrees), the slow prefix S(β) (the composed slow unfold from the bottom
+/// of the analysis up to β) and the ground-frame COM there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Top {
+    pub beta: f64,
+    pub slow: Pose,
+    pub q: Vector2<f64>,
+}
+
+/// A β window: cycles between `beta_min` and the β of top `top`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Window {
+    pub beta_min: f64,
+    pub top: usize,
+    /// The cycle's rigid motion in the ground frame at the top.
+    pub motion: Pose,
+    /// Per cycle: the COM's displacement in that frame (mm) and the heading change (radians).
+    pub step: Vector2<f64>,
+    pub turn: f64,
+}
+
+/// The primitives of one design: its tops and windows, and which top is the flat sheet.
+#[derive(Clone, Debug)]
+pub struct Library {
+    tops: Vec<Top>,
+    windows: Vec<Window>,
+    flat: usize,
+}
+
+/// How the library is made from an analysis.
+#[derive(Clone, Copy, Debug)]
+pub struct Grid {
+    /// Windows' ends lie on every `stride`-th β of the analysis, counted from its bottom.
+    pub stride: usize,
+    /// The β range the windows must lie in, degrees.
+    pub beta_range: [f64; 2],
+}
+
+impl Library {
+    /// A library from parts, for planners tried on made-up primitives. `flat` is the start
+    /// state's top; windows name their tops by index.
+    pub fn from_parts(tops: Vec<Top>, windows: Vec<(f64, usize, Pose)>, flat: usize) -> Library {
+        let windows = windows
+            .into_iter()
+            .map(|(beta_min, top, motion)| {
+                let q = tops[top].q;
+                Window { beta_min, top, motion, step: motion.apply(q) - q, turn: motion.phi }
+            })
+            .collect();
+        Library { tops, windows, flat }
+    }
+
+    /// The windows of an analysis that ran its whole cycle (the fast fold down to the bottom of
+    /// `grid.beta_range` or below, then the slow unfold to flat), on `grid`. Only windows whose
+    /// composed cycle is the one a schedule would repeat are kept: the resting facets at both
+    /// ends agree between the fast fold and the slow unfold. None if the analysis stopped early.
+    /// `flat_com` is the flat sheet's ground-frame COM (before the first step).
+    pub fn from_analysis(analysis: &Analysis, flat_com: Vector2<f64>, grid: Grid) -> Option<Library> {
+        let steps = &analysis.steps;
+        let (fast, slow) = steps.split_at(analysis.inflation_steps.min(steps.len()));
+        if fast.is_empty() || slow.len() != fast.len() || slow.iter().any(|s| s.phase != Phase::Deflate) {
+            return None;
+        }
+        let n = fast.len();
+        // Index i is β_i ascending: i = 0 the bottom, i = n flat. Fast step k ends at n-1-k,
+        // slow step k at k+1.
+        let beta = |i: usize| if i == n { 180.0 } else { beta_deg(fast[n - 1 - i].beta) };
+        let mut fast_prefix = vec![Pose::default(); n + 1];
+        let mut q_fast = vec![flat_com; n + 1];
+        let mut facet_fast = vec![PointSet::ALL; n + 1];
+        for k in 0..n {
+            let i = n - 1 - k;
+            let s = &fast[k];
+            fast_prefix[i] = fast_prefix[i + 1].compose(&s.motion);
+            q_fast[i] = s.pose.inverse().apply(s.com);
+            facet_fast[i] = s.facet;
+        }
+        let mut slow_prefix = vec![Pose::default(); n + 1];
+        let mut q_slow = q_fast.clone();
+        let mut facet_slow = facet_fast.clone();
+        for (k, s) in slow.iter().enumerate() {
+            let i = k + 1;
+            slow_prefix[i] = slow_prefix[i - 1].compose(&s.motion);
+            q_slow[i] = s.pose.inverse().apply(s.com);
+            facet_slow[i] = s.facet;
+        }
+        // The flat end: the slow unfold re-seats on every point; the flat sheet is the start.
+        q_slow[n] = flat_com;
+        let [lo, hi] = grid.beta_range;
+        let on_grid = |i: usize| i % grid.stride.max(1) == 0 && (lo - 1e-9..=hi + 1e-9).contains(&beta(i));
+        let mut tops = Vec::new();
+        let mut top_of = vec![usize::MAX; n + 1];
+        for i in (0..=n).filter(|&i| on_grid(i) || i == n) {
+            top_of[i] = tops.len();
+            tops.push(Top { beta: beta(i), slow: slow_prefix[i], q: q_slow[i] });
+        }
+        let mut windows = Vec::new();
+        for b in (1..=n).filter(|&b| on_grid(b)) {
+            for a in (0..b).filter(|&a| on_grid(a)) {
+                if facet_fast[b] != facet_slow[b] || facet_fast[a] != facet_slow[a] {
+                    continue;
+                }
+                let motion = fast_prefix[b].inverse().compose(&fast_prefix[a]).compose(&slow_prefix[a].inverse().compose(&slow_prefix[b]));
+                let q = q_slow[b];
+                windows.push(Window { beta_min: beta(a), top: top_of[b], motion, step: motion.apply(q) - q, turn: motion.phi });
+            }
+        }
+        Some(Library { tops, windows, flat: top_of[n] })
+    }
+
+    pub fn windows(&self) -> &[Window] {
+        &self.windows
+    }
+
+    pub fn tops(&self) -> &[Top] {
+        &self.tops
+    }
+
+    pub fn flat(&self) -> usize {
+        self.flat
+    }
+
+    /// β_max of window `w`, degrees.
+    pub fn beta_max(&self, w: usize) -> f64 {
+        self.tops[self.windows[w].top].beta
+    }
+
+    /// The slow move from top `from` to top `to`: the composed slow unfold between them, or its
+    /// inverse when folding (a quasi-static move reversed, to first order).
+    pub fn transition(&self, from: usize, to: usize) -> Pose {
+        self.tops[from].slow.inverse().compose(&self.tops[to].slow)
+    }
+}
+
+/// The planner's model of a run: a pose and a top, moved cycle by cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Turtle {
+    pub pose: Pose,
+    pub top: usize,
+}
+
+impl Turtle {
+    /// The flat sheet with its COM at `com` and heading `heading` (radians).
+    pub fn flat(library: &Library, com: Vector2<f64>, heading: f64) -> Turtle {
+        let top = library.flat;
+        Turtle { pose: Pose::with_rotation_fixing(heading, library.tops[top].q, com), top }
+    }
+
+    pub fn com(&self, library: &Library) -> Vector2<f64> {
+        self.pose.apply(library.tops[self.top].q)
+    }
+
+    /// Moves slowly to window `w`'s top, if not there.
+    pub fn begin(&mut self, library: &Library, w: usize) {
+        let to = library.windows[w].top;
+        if to != self.top {
+            self.pose = self.pose.compose(&library.transition(self.top, to));
+            self.top = to;
+        }
+    }
+
+    /// One cycle of window `w` (begun); returns the COM at its end.
+    pub fn cycle(&mut self, library: &Library, w: usize) -> Vector2<f64> {
+        self.pose = self.pose.compose(&library.windows[w].motion);
+        self.com(library)
+    }
+}
+
+/// The windows the planner chooses among: a few that span what the design can do (binned by
+/// signed curvature, turn per mm of step: the longest steps of each bin, so that fast straight
+/// crawling, gentle and sharp turns both ways, and turning on the spot are all represented),
+/// and for each curvature the target asks for, the windows nearest to it on either side (so
+/// that the planner can follow it, and mix two to correct a drift).
+pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64) -> Vec<usize> {
+    const BINS: usize = 12;
+    // atan maps curvature × scale onto (−π/2, π/2): straight in the middle, spinning at the ends.
+    let u = |kappa: f64| (kappa * scale_mm).atan();
+    let usable: Vec<(usize, f64, f64)> = library
+        .windows
+        .iter()
+        .enumerate()
+        .filter_map(|(i, w)| {
+            let len = w.step.norm();
+            let ok = len.is_finite() && w.turn.is_finite() && (len >= 0.05 || w.turn.abs() >= 1e-3);
+            // Rank by progress per cycle, with turning on the spot ranked by its turn.
+            ok.then(|| (i, u(w.turn / len.max(1e-9)), len + w.turn.abs() * scale_mm * 0.1))
+        })
+        .collect();
+    let mut out = Vec::new();
+    let mut bins: Vec<Vec<(f64, usize)>> = vec![Vec::new(); BINS];
+    for &(i, ui, rank) in &usable {
+        let bin = (((ui / std::f64::consts::PI + 0.5) * BINS as f64) as usize).min(BINS - 1);
+        bins[bin].push((rank, i));
+    }
+    for mut b in bins {
+        b.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+        out.extend(b.iter().take(1).map(|x| x.1));
+    }
+    for &kappa in needs {
+        let want = u(kappa);
+        for side in [-1.0, 1.0] {
+            // The best of the windows within a band beside the wanted curvature.
+            let band = |lo: f64, hi: f64| {
+                usable.iter().filter(|(_, ui, _)| (*ui - want) * side >= lo && (*ui - want) * side < hi).max_by(|a, b| a.2.total_cmp(&b.2).then(b.0.cmp(&a.0))).map(|x| x.0)
+            };
+            out.extend(band(0.0, 0.03).or_else(|| band(0.03, 0.15)));
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The signed curvatures (1/mm, CCW positive) a target asks for: those of its stretches of
+/// about `span` mm, at a few quantiles, and straight.
+pub fn curvatures_needed(points: &[Vector2<f64>], span: f64) -> Vec<f64> {
+    let line = super::target::Polyline::new(points.to_vec());
+    let length = line.length();
+    let n = (length / span).floor() as usize;
+    let mut kappas: Vec<f64> = (0..n)
+        .map(|k| {
+            let (a, b) = (line.tangent(k as f64 * span + 0.5), line.tangent((k + 1) as f64 * span - 0.5));
+            a.perp(&b).atan2(a.dot(&b)) / span
+        })
+        .collect();
+    kappas.sort_by(f64::total_cmp);
+    let mut out = vec![0.0];
+    if !kappas.is_empty() {
+        for q in [0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0] {
+            out.push(kappas[((kappas.len() - 1) as f64 * q).round() as usize]);
+        }
+    }
+    out.sort_by(f64::total_cmp);
+    out.dedup_by(|a, b| (*a - *b).abs() < 1e-4);
+    out
+}

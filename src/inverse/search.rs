@@ -1,0 +1,366 @@
+//! The geometry search: which sheet to cut. Every candidate design is analysed once, its
+//! primitives planned against the target, and scored by the planner's error over the
+//! tolerance. A seeded screen of random designs (and any stored ones) starts a particle swarm
+//! (argmin), Nelder–Mead polishes the best. The work is metered in evaluations, reserved a batch
+//! at a time so that the same seed and budget give the same answer on any number of threads.
+
+use super::job::Job;
+use super::planner::{Plan, PlanSpec, plan};
+use super::primitives::{Grid, Library, curvatures_needed, representatives};
+use super::target::Polyline;
+use crate::model::analysis::analyze_validated;
+use crate::model::crawl::{Crawler, Failure};
+use crate::model::design::Design;
+use crate::model::options::ModelOptions;
+use crate::model::sheet::FlatSheet;
+use argmin::core::{CostFunction, Error, Executor};
+use argmin::solver::neldermead::NelderMead;
+use argmin::solver::particleswarm::{Particle, ParticleSwarm};
+use argmin::core::PopulationState;
+use rand::{Rng, SeedableRng, rngs::StdRng};
+use rayon::prelude::*;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// Why the search stopped before its own end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stop {
+    Evaluations,
+    Time,
+    Cancelled,
+}
+
+/// The job's budget, counted: evaluations reserved in order, a deadline, a cancel flag. The
+/// search may use only part of it; the rest is kept for checking and mending its answers.
+pub struct Meter<'a> {
+    used: AtomicU64,
+    limit: u64,
+    search_limit: u64,
+    started: Instant,
+    deadline: Instant,
+    search_deadline: Instant,
+    cancel: &'a AtomicBool,
+}
+
+/// The share of the budget the search may spend before its answers are checked.
+const SEARCH_SHARE: f64 = 0.85;
+
+impl<'a> Meter<'a> {
+    pub fn new(limit: u64, seconds: f64, cancel: &'a AtomicBool) -> Meter<'a> {
+        let started = Instant::now();
+        Meter {
+            used: AtomicU64::new(0),
+            limit,
+            search_limit: ((limit as f64 * SEARCH_SHARE) as u64).max(1),
+            started,
+            deadline: started + Duration::from_secs_f64(seconds),
+            search_deadline: started + Duration::from_secs_f64(seconds * SEARCH_SHARE),
+            cancel,
+        }
+    }
+
+    /// Whether the time is up or the job was cancelled (checked often, so cheap).
+    pub fn interrupted(&self) -> Option<Stop> {
+        if self.cancel.load(Ordering::Relaxed) {
+            Some(Stop::Cancelled)
+        } else if Instant::now() >= self.deadline {
+            Some(Stop::Time)
+        } else {
+            None
+        }
+    }
+
+    fn take(&self, n: u64, limit: u64, deadline: Instant) -> Result<(), Stop> {
+        if let Some(stop) = self.interrupted() {
+            return Err(stop);
+        }
+        if Instant::now() >= deadline {
+            return Err(Stop::Time);
+        }
+        let used = self.used.load(Ordering::SeqCst);
+        if used + n > limit {
+            return Err(Stop::Evaluations);
+        }
+        self.used.store(used + n, Ordering::SeqCst);
+        Ok(())
+    }
+
+    /// Reserves `n` evaluations for the search, all or none. Called from one thread at a time,
+    /// so the outcome depends only on the order of the calls.
+    pub fn reserve(&self, n: u64) -> Result<(), Stop> {
+        self.take(n, self.search_limit, self.search_deadline)
+    }
+
+    /// Reserves `n` evaluations for checking answers: the whole budget.
+    pub fn reserve_final(&self, n: u64) -> Result<(), Stop> {
+        self.take(n, self.limit, self.deadline)
+    }
+
+    /// Gives back evaluations reserved but not used.
+    pub fn refund(&self, n: u64) {
+        self.used.fetch_sub(n.min(self.used.load(Ordering::SeqCst)), Ordering::SeqCst);
+    }
+
+    pub fn used(&self) -> u64 {
+        self.used.load(Ordering::SeqCst)
+    }
+
+    /// Whether the search's share is spent.
+    pub fn search_spent(&self) -> bool {
+        self.used() >= self.search_limit
+    }
+
+    pub fn seconds(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+}
+
+/// What every evaluation shares: the target, the planner's settings, the options.
+pub struct Context {
+    pub job: Job,
+    /// The target resampled for planning, and the curvatures it asks for.
+    pub coarse: Polyline,
+    pub needs: Vec<f64>,
+    /// The options the analyses run with: the job's, analysing down to the bottom of its β range.
+    pub options: ModelOptions,
+}
+
+/// Spacing of the target's points when planning, mm.
+const PLAN_STEP_MM: f64 = 2.0;
+
+impl Context {
+    pub fn new(job: &Job) -> Context {
+        let points: Vec<_> = job.target.points.iter().map(|p| nalgebra::Vector2::new(p[0], p[1])).collect();
+        let coarse = Polyline::new(points.clone()).resampled(PLAN_STEP_MM);
+        let needs = curvatures_needed(&points, (coarse.length() / 20.0).clamp(5.0, 40.0));
+        let mut options = job.options.clone();
+        options.analysis.beta_min_deg = job.beta_range[0].max(options.step_deg).min(179.0);
+        Context { job: job.clone(), coarse, needs, options }
+    }
+
+    /// The planner's settings: `beam` nodes kept at each of `stations`.
+    pub fn spec(&self, library: &Library, beam: usize, stations: usize) -> PlanSpec {
+        PlanSpec {
+            max_segments: self.job.max_segments as usize,
+            max_cycles: self.job.max_cycles,
+            heading: self.job.start.map(|s| s.heading_deg.to_radians()),
+            beam,
+            stations,
+            windows: representatives(library, &self.needs, 50.0),
+            tolerance_mm: self.job.tolerance_mm,
+        }
+    }
+
+    /// The primitives of a design: one analysis, or two when the first meets a facet collision
+    /// inside the β range (the second stops above it). Returns the library and the analyses run.
+    pub fn library(&self, design: &Design) -> (Option<Library>, u64) {
+        let Ok(sheet) = FlatSheet::new(design) else { return (None, 0) };
+        let flat = Crawler::new(&sheet, &self.options).support().com();
+        let step = self.options.step_deg;
+        let mut options = self.options.clone();
+        let [_, hi] = self.job.beta_range;
+        for run in 1..=2 {
+            let analysis = analyze_validated(&sheet, &options);
+            let grid = Grid { stride: (1.0 / step).round().max(1.0) as usize, beta_range: [options.analysis.beta_min_deg, hi] };
+            match analysis.report.failure {
+                None | Some(Failure::NoAnchor) => return (Library::from_analysis(&analysis, flat, grid), run),
+                Some(_) => {
+                    let Some(at) = analysis.report.failure_beta else { return (None, run) };
+                    let bottom = ((at + 2.0 * step) / step).ceil() * step;
+                    if run == 2 || bottom > hi - 2.0 {
+                        return (None, run);
+                    }
+                    options.analysis.beta_min_deg = bottom;
+                }
+            }
+        }
+        (None, 2)
+    }
+}
+
+/// One scored design: its place in the search box, the design, the planner's error over the
+/// tolerance (below 1: the plan is within it), and the plan.
+#[derive(Clone, Debug)]
+pub struct Scored {
+    pub x: Vec<f64>,
+    pub design: Design,
+    pub cost: f64,
+    pub plan: Option<Plan>,
+}
+
+/// How far a design is from valid (0 when valid): degrees and mm beyond the limits.
+fn invalidity(d: &Design) -> f64 {
+    let t4 = d.theta4();
+    let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
+    over(t4, 1.0, 179.0) + (d.theta2 + d.theta3 - 179.0).max(0.0) + over(d.y_v, 0.5, d.h - 0.5) + over(d.x_v, 0.5, d.b - 0.5)
+}
+
+/// Scores a design by a quick plan. Returns the score and the analyses it ran.
+pub fn score(cx: &Context, x: &[f64], beam: usize, stations: usize) -> (Scored, u64) {
+    let design = cx.job.bounds.design(x);
+    let bad = invalidity(&design);
+    if bad > 0.0 || design.validate().is_err() {
+        return (Scored { x: x.to_vec(), design, cost: 1e3 + bad, plan: None }, 0);
+    }
+    let (library, runs) = cx.library(&design);
+    let plan = library.as_ref().and_then(|lib| plan(lib, &cx.coarse, &cx.spec(lib, beam, stations)));
+    let cost = match (&library, &plan) {
+        (None, _) => 500.0,
+        (Some(_), None) => 200.0,
+        (Some(_), Some(p)) => p.error_mm / cx.job.tolerance_mm,
+    };
+    (Scored { x: x.to_vec(), design, cost, plan }, runs)
+}
+
+/// The best designs seen, kept in a deterministic order (by cost, then position).
+pub struct Archive {
+    best: Mutex<Vec<Scored>>,
+    size: usize,
+}
+
+impl Archive {
+    pub fn new(size: usize) -> Archive {
+        Archive { best: Mutex::new(Vec::new()), size }
+    }
+
+    pub fn add(&self, s: Scored) {
+        let mut best = self.best.lock().unwrap_or_else(|p| p.into_inner());
+        if best.iter().any(|b| b.x == s.x) {
+            return;
+        }
+        best.push(s);
+        best.sort_by(|a, b| a.cost.total_cmp(&b.cost).then_with(|| a.x.partial_cmp(&b.x).unwrap_or(std::cmp::Ordering::Equal)));
+        best.truncate(self.size);
+    }
+
+    pub fn top(&self, n: usize) -> Vec<Scored> {
+        self.best.lock().unwrap_or_else(|p| p.into_inner()).iter().take(n).cloned().collect()
+    }
+}
+
+/// The objective argmin's solvers call: scores designs and meters the analyses.
+struct Objective<'a> {
+    cx: &'a Context,
+    meter: &'a Meter<'a>,
+    archive: &'a Archive,
+    beam: usize,
+    stations: usize,
+    /// Why the objective last refused a batch: the solvers see only an error.
+    stop: &'a Mutex<Option<Stop>>,
+}
+
+impl Objective<'_> {
+    fn evaluate(&self, xs: &[&Vec<f64>]) -> Result<Vec<f64>, Error> {
+        // Two analyses at most per design; what is not used is given back.
+        let reserved = 2 * xs.len() as u64;
+        let refuse = |stop: Stop| {
+            *self.stop.lock().unwrap_or_else(|p| p.into_inner()) = Some(stop);
+            Error::msg(format!("{stop:?}"))
+        };
+        self.meter.reserve(reserved).map_err(refuse)?;
+        // A cancel or the deadline stops the batch within one design's work.
+        let scored: Vec<Option<(Scored, u64)>> =
+            xs.par_iter().map(|x| self.meter.interrupted().is_none().then(|| score(self.cx, x, self.beam, self.stations))).collect();
+        self.meter.refund(reserved - scored.iter().flatten().map(|s| s.1).sum::<u64>());
+        if let Some(stop) = self.meter.interrupted() {
+            return Err(refuse(stop));
+        }
+        Ok(scored
+            .into_iter()
+            .flatten()
+            .map(|(s, _)| {
+                let c = s.cost;
+                self.archive.add(s);
+                c
+            })
+            .collect())
+    }
+}
+
+impl CostFunction for Objective<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, Error> {
+        let clamped: Vec<f64> = x.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+        // Outside the box: the clamped design's cost plus a wall, so Nelder–Mead comes back.
+        let wall: f64 = x.iter().map(|v| (v - v.clamp(0.0, 1.0)).powi(2) * 1e3).sum();
+        Ok(self.evaluate(&[&clamped])?[0] + wall)
+    }
+
+    fn bulk_cost<P>(&self, params: &[P]) -> Result<Vec<f64>, Error>
+    where
+        P: std::borrow::Borrow<Vec<f64>> + argmin::core::SyncAlias,
+    {
+        let xs: Vec<&Vec<f64>> = params.iter().map(|p| p.borrow()).collect();
+        self.evaluate(&xs)
+    }
+}
+
+/// The search's knobs: sizes of the screen, the swarm and the planner's beam.
+#[derive(Clone, Copy, Debug)]
+pub struct Effort {
+    pub screen: usize,
+    pub particles: usize,
+    pub iterations: u64,
+    pub polish_iterations: u64,
+    pub beam: usize,
+    pub stations: usize,
+}
+
+impl Default for Effort {
+    fn default() -> Self {
+        Effort { screen: 192, particles: 24, iterations: 25, polish_iterations: 40, beam: 4, stations: 14 }
+    }
+}
+
+/// One round of the search: screen `starts` and random designs, swarm from the best, polish the
+/// best. Everything scored goes into `archive`. `round` varies the random stream.
+pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>], effort: Effort, seed: u64, round: u64) -> Result<(), Stop> {
+    let dims = cx.job.bounds.dimensions();
+    let stop = Mutex::new(None);
+    let objective = Objective { cx, meter, archive, beam: effort.beam, stations: effort.stations, stop: &stop };
+    let mut rng = StdRng::seed_from_u64(seed ^ round.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    // The solvers stop when the objective refuses a batch: the budget, the clock or a cancel.
+    let fail = |_: Error| stop.lock().unwrap_or_else(|p| p.into_inner()).unwrap_or(Stop::Evaluations);
+    if dims == 0 {
+        objective.evaluate(&[&Vec::new()]).map_err(fail)?;
+        return Ok(());
+    }
+    // The screen: the starts, then random designs.
+    let mut screen: Vec<Vec<f64>> = starts.to_vec();
+    while screen.len() < effort.screen.max(starts.len()) {
+        screen.push((0..dims).map(|_| rng.random::<f64>()).collect());
+    }
+    let refs: Vec<&Vec<f64>> = screen.iter().collect();
+    let costs = objective.evaluate(&refs).map_err(fail)?;
+    let mut ranked: Vec<(f64, Vec<f64>)> = costs.into_iter().zip(screen).collect();
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal)));
+
+    // The swarm starts from the best of the screen, with random velocities.
+    let population: Vec<Particle<Vec<f64>, f64>> = ranked
+        .iter()
+        .take(effort.particles)
+        .map(|(c, x)| Particle::new(x.clone(), *c, (0..dims).map(|_| rng.random_range(-0.1..0.1)).collect()))
+        .collect();
+    let particles = population.len();
+    let swarm = ParticleSwarm::new((vec![0.0; dims], vec![1.0; dims]), particles).with_rng_generator(StdRng::seed_from_u64(rng.random()));
+    let result = Executor::new(objective, swarm)
+        .configure(|state: PopulationState<Particle<Vec<f64>, f64>, f64>| state.population(population).max_iters(effort.iterations))
+        .run();
+    result.map_err(fail)?;
+
+    // Nelder–Mead from the best so far, a simplex of a tenth of the box.
+    let Some(best) = archive.top(1).into_iter().next() else { return Ok(()) };
+    let mut simplex = vec![best.x.clone()];
+    for i in 0..dims {
+        let mut v = best.x.clone();
+        v[i] = if v[i] + 0.1 <= 1.0 { v[i] + 0.1 } else { v[i] - 0.1 };
+        simplex.push(v);
+    }
+    let objective = Objective { cx, meter, archive, beam: effort.beam, stations: effort.stations, stop: &stop };
+    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-4).map_err(fail)?;
+    Executor::new(objective, solver).configure(|s| s.max_iters(effort.polish_iterations)).run().map_err(fail)?;
+    Ok(())
+}

@@ -1,0 +1,53 @@
+//! Inverse-design jobs over the store: answered from the result cache when the same job ran
+//! before under this model version, else searched (starting from the stored sweep's designs
+//! that turn both ways, when there is a sweep) and kept.
+
+use crate::inverse::{InverseError, Job, Progress, optimise};
+use crate::io::documents::InverseOut;
+use crate::model::analysis::ModeKind;
+use crate::model::design::Design;
+use crate::model::options::MODEL_VERSION;
+use crate::store::{DesignQuery, Order, Store, StoreError, result_key};
+use std::sync::atomic::AtomicBool;
+
+/// Stored designs considered as starting points.
+const SEED_QUERY: u32 = 256;
+
+/// The cache key of a job under this model version.
+pub fn key(job: &Job) -> String {
+    result_key(MODEL_VERSION, &job.canonical())
+}
+
+/// The cached answer to `job`, marked `"cached": true`.
+pub async fn cached(store: &Store, job: &Job) -> Result<Option<serde_json::Value>, StoreError> {
+    let Some(text) = store.cached_result(&key(job)).await? else { return Ok(None) };
+    let mut doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| StoreError::Corrupt(format!("cached result: {e}")))?;
+    doc["cached"] = serde_json::Value::Bool(true);
+    Ok(Some(doc))
+}
+
+/// Designs of the latest stored sweep that turn both ways, longest paths first, inside the
+/// job's bounds: starting points for the search. None without a sweep.
+pub async fn seeds(store: &Store, job: &Job) -> Result<Vec<Design>, StoreError> {
+    let query = DesignQuery { modes: vec![ModeKind::Left, ModeKind::Right], order: Order::L, descending: true, limit: SEED_QUERY, ..DesignQuery::default() };
+    match store.query(&query).await {
+        Ok(page) => Ok(page.rows.into_iter().map(|r| r.record.design).filter(|d| job.bounds.position(d).is_some()).collect()),
+        Err(StoreError::NotFound(_)) => Ok(Vec::new()),
+        Err(e) => Err(e),
+    }
+}
+
+/// Runs the search (CPU-bound: call from a blocking thread) and returns the answer's document.
+pub fn solve(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Sync), cancel: &AtomicBool) -> Result<serde_json::Value, InverseError> {
+    let outcome = optimise(job, seeds, progress, cancel)?;
+    Ok(serde_json::to_value(InverseOut::new(&outcome)).expect("the result document serialises"))
+}
+
+/// Keeps an answer in the cache. A cancelled search's answer is not kept: the job did not end
+/// on its own terms.
+pub async fn keep(store: &Store, job: &Job, doc: &serde_json::Value) -> Result<(), StoreError> {
+    if doc["ending"] == "cancelled" {
+        return Ok(());
+    }
+    store.store_result(&key(job), MODEL_VERSION, &doc.to_string()).await
+}
