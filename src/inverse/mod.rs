@@ -30,7 +30,7 @@ use crate::model::friction::FrictionLaw;
 use crate::model::options::ModelOptions;
 use crate::model::sheet::FlatSheet;
 use refine::{path_of, simulate, verify};
-use search::{Archive, Context, Effort, Meter, Stop};
+use search::{Archive, Context, Effort, Meter, Pause, Stop};
 use serde::Serialize;
 use std::collections::HashSet;
 use std::sync::atomic::AtomicBool;
@@ -56,6 +56,8 @@ pub enum Ending {
     /// The time budget is spent.
     Time,
     Cancelled,
+    /// Nothing is left to try: every design the bounds allow was checked (all fixed).
+    Exhausted,
 }
 
 impl From<Stop> for Ending {
@@ -135,9 +137,10 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
         progress(&Progress { evaluations: meter.used(), best_error_mm: best.as_ref().map(|b| b.error.hausdorff_mm), elapsed_s: meter.seconds() })
     };
     let mut ending = Ending::Evaluations;
-    'rounds: for r in 0.. {
-        let searched = search::round(&cx, &meter, &archive, &starts, effort, job.seed, r);
-        let candidates: Vec<_> = archive.top(4 * CHECKED_PER_ROUND).into_iter().filter(|s| s.plan.is_some() && !checked.contains(&key(&s.x))).take(CHECKED_PER_ROUND).collect();
+    // After each stage: the best few plans not yet checked, checked exactly.
+    let mut checkpoint = || {
+        let candidates: Vec<_> =
+            archive.top(4 * CHECKED_PER_ROUND).into_iter().filter(|s| s.plan.is_some() && !checked.contains(&key(&s.x))).take(CHECKED_PER_ROUND).collect();
         for cand in candidates {
             checked.insert(key(&cand.x));
             match check(&cx, &fine, &cand.design, cand.plan.as_ref(), &meter) {
@@ -148,19 +151,33 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
                     report(&best);
                     if best.as_ref().is_some_and(|b| b.error.hausdorff_mm <= job.tolerance_mm) {
                         ending = Ending::Met;
-                        break 'rounds;
+                        return Pause::Halt;
                     }
                 }
                 Ok(None) => {}
                 Err(stop) => {
                     ending = stop.into();
-                    break 'rounds;
+                    return Pause::Halt;
                 }
             }
         }
         report(&best);
-        if let Err(stop) = searched {
-            ending = stop.into();
+        Pause::Go
+    };
+    for r in 0.. {
+        match search::round(&cx, &meter, &archive, &starts, effort, job.seed, r, &mut checkpoint) {
+            Ok(Pause::Halt) => break,
+            Ok(Pause::Go) => {}
+            Err(stop) => {
+                // The search's share is spent: check what it found with the rest.
+                if checkpoint() == Pause::Go {
+                    ending = stop.into();
+                }
+                break;
+            }
+        }
+        if job.bounds.dimensions() == 0 {
+            ending = Ending::Exhausted;
             break;
         }
         // The next round starts from the best so far, and new random designs.
@@ -183,7 +200,7 @@ fn check(cx: &Context, fine: &Polyline, design: &Design, quick: Option<&planner:
     let (library, runs) = cx.library(design);
     meter.refund(2 - runs.min(2));
     let Some(library) = library else { return Ok(None) };
-    let wide = planner::plan(&library, &cx.coarse, &cx.spec(&library, 16, 24));
+    let wide = planner::plan(&library, &cx.coarse, &cx.spec(&library, 16, 24, true));
     let plan = match (wide, quick) {
         (Some(w), Some(q)) => if w.error_mm <= q.error_mm { w } else { q.clone() },
         (Some(w), None) => w,

@@ -23,6 +23,11 @@ pub struct PlanSpec {
     pub windows: Vec<usize>,
     /// The tolerance the result is judged by, mm: it scales the penalties.
     pub tolerance_mm: f64,
+    /// When the nodes that stay near the target all die before its end, plan again keeping
+    /// more (slower; a partial plan's error already ranks designs for the search).
+    pub relax: bool,
+    /// Most cycles the planner simulates in one pass; past it the plan stops where it is.
+    pub work: u64,
 }
 
 /// One planned segment: a window and its cycles.
@@ -41,6 +46,8 @@ pub struct Plan {
     pub path: Vec<Vector2<f64>>,
     /// The planner's estimate of the Hausdorff distance, mm.
     pub error_mm: f64,
+    /// How far along the target the plan got, mm (its length when it reached the end).
+    pub reached: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -85,11 +92,14 @@ struct Context<'a> {
     spec: &'a PlanSpec,
     /// Nodes whose error passes this are dropped.
     prune: f64,
+    /// Cycles simulated so far: a plan stops growing past [`PlanSpec::work`].
+    work: std::cell::Cell<u64>,
 }
 
 impl Context<'_> {
     /// Adds one cycle of window `w` to `node` (begun), updating its errors and progress.
     fn cycle(&self, node: &mut Node, w: usize) {
+        self.work.set(self.work.get() + 1);
         let p = node.turtle.cycle(self.library, w);
         let prev = node.last;
         let chord = p - prev;
@@ -175,11 +185,34 @@ fn distance_to_segment(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64
 }
 
 /// Plans a schedule on `library` that takes the COM from the target's start along it (`target`
-/// resampled at a few mm is plenty). Returns None when no window makes progress along it.
+/// resampled at a few mm is plenty). Nodes that stray far from the target are dropped; when
+/// that leaves no node reaching the end, the plan is made again dropping fewer, so that a poor
+/// design still gets its (poor) plan and the search can tell it from a worse one. None only
+/// when no window makes progress along the target.
 pub fn plan(library: &Library, target: &Polyline, spec: &PlanSpec) -> Option<Plan> {
+    let prune = (4.0 * spec.tolerance_mm).max(0.02 * target.length());
+    let mut best: Option<Plan> = None;
+    let prunes: &[f64] = if spec.relax { &[prune, 4.0 * prune, f64::INFINITY] } else { &[prune] };
+    for &p in prunes {
+        let Some(plan) = plan_within(library, target, spec, p) else { continue };
+        let complete = plan.reached >= target.length() - 1e-6;
+        if best.as_ref().is_none_or(|b| plan.error_mm < b.error_mm) {
+            best = Some(plan);
+        }
+        if complete {
+            break;
+        }
+    }
+    best.map(|mut b| {
+        b.reached = b.reached.min(target.length());
+        b
+    })
+}
+
+fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64) -> Option<Plan> {
     let length = target.length();
     let tol = spec.tolerance_mm;
-    let cx = Context { library, target, spec, prune: (4.0 * tol).max(0.02 * length) };
+    let cx = Context { library, target, spec, prune, work: std::cell::Cell::new(0) };
     let stations = spec.stations.max(1);
     let station = |j: usize| length * j as f64 / stations as f64;
     let start = target.start();
@@ -217,6 +250,9 @@ pub fn plan(library: &Library, target: &Polyline, spec: &PlanSpec) -> Option<Pla
     select(&mut beam, spec.beam, tol);
 
     for j in 2..=stations {
+        if cx.work.get() > spec.work {
+            break;
+        }
         let until = station(j);
         let mut next = Vec::new();
         for node in &beam {
@@ -268,8 +304,10 @@ pub fn plan(library: &Library, target: &Polyline, spec: &PlanSpec) -> Option<Pla
     }
     let (error_mm, node) = finished?;
     let node = count_cycles(node);
+    // A node that got within a cycle's reach of the end reached it.
+    let reached = if node.s >= length - 3.0 * tol.max(0.02 * length) { length } else { node.s };
     let segments: Vec<PlannedSegment> = node.segments.into_iter().filter(|s| s.cycles > 0).collect();
-    (!segments.is_empty()).then_some(Plan { heading: node.heading, segments, path: node.path, error_mm })
+    (!segments.is_empty()).then_some(Plan { heading: node.heading, segments, path: node.path, error_mm, reached })
 }
 
 /// Recounts the cycles of each segment from the node's total (the last segment gets the rest).
@@ -293,8 +331,10 @@ fn select(nodes: &mut Vec<Node>, width: usize, tol: f64) {
     };
     let last = |n: &Node| n.segments.last().map(|s| s.window);
     let mut taken = vec![false; nodes.len()];
+    // Only nodes not much worse than the best earn a place for their window.
+    let good_enough = nodes.first().map_or(f64::INFINITY, |n| 2.0 * n.score(tol) + tol);
     for i in 0..nodes.len() {
-        if kept.len() >= width.div_ceil(2) {
+        if kept.len() >= width.div_ceil(2) || nodes[i].score(tol) > good_enough {
             break;
         }
         if !kept.iter().any(|k| last(k) == last(&nodes[i])) && !duplicate(&kept, &nodes[i]) {
@@ -356,7 +396,7 @@ mod tests {
     }
 
     fn spec(windows: Vec<usize>) -> PlanSpec {
-        PlanSpec { max_segments: 4, max_cycles: 500, heading: None, beam: 16, stations: 20, windows, tolerance_mm: 2.0 }
+        PlanSpec { max_segments: 4, max_cycles: 500, heading: None, beam: 16, stations: 20, windows, tolerance_mm: 2.0, relax: true, work: 1_000_000 }
     }
 
     #[test]

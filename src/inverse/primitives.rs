@@ -136,7 +136,12 @@ impl Library {
 
     /// β_max of window `w`, degrees.
     pub fn beta_max(&self, w: usize) -> f64 {
-        self.tops[self.windows[w].top].beta
+        self.beta_max_of(&self.windows[w])
+    }
+
+    /// β_max of a window of this library, degrees.
+    pub fn beta_max_of(&self, w: &Window) -> f64 {
+        self.tops[w.top].beta
     }
 
     /// The slow move from top `from` to top `to`: the composed slow unfold between them, or its
@@ -184,8 +189,10 @@ impl Turtle {
 /// signed curvature, turn per mm of step: the longest steps of each bin, so that fast straight
 /// crawling, gentle and sharp turns both ways, and turning on the spot are all represented),
 /// and for each curvature the target asks for, the windows nearest to it on either side (so
-/// that the planner can follow it, and mix two to correct a drift).
-pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64) -> Vec<usize> {
+/// that the planner can follow it, and mix two to correct a drift). With `depth` above 1, each
+/// of those comes in as many lengths of step (the longest, and shorter ones down to a third of
+/// it), for finer control of where the path goes.
+pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64, depth: usize) -> Vec<usize> {
     const BINS: usize = 12;
     // atan maps curvature × scale onto (−π/2, π/2): straight in the middle, spinning at the ends.
     let u = |kappa: f64| (kappa * scale_mm).atan();
@@ -200,6 +207,18 @@ pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64) -> Vec<u
             ok.then(|| (i, u(w.turn / len.max(1e-9)), len + w.turn.abs() * scale_mm * 0.1))
         })
         .collect();
+    // From a group of windows: the best-ranked, and (depth > 1) those nearest to lower ranks.
+    let pick = |group: &mut Vec<(f64, usize)>, out: &mut Vec<usize>| {
+        group.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+        let Some(&(top, first)) = group.first() else { return };
+        out.push(first);
+        for k in 1..depth {
+            let want = top * (1.0 - (2.0 / 3.0) * k as f64 / (depth - 1).max(1) as f64);
+            if let Some(&(_, i)) = group.iter().min_by(|a, b| (a.0 - want).abs().total_cmp(&(b.0 - want).abs())) {
+                out.push(i);
+            }
+        }
+    };
     let mut out = Vec::new();
     let mut bins: Vec<Vec<(f64, usize)>> = vec![Vec::new(); BINS];
     for &(i, ui, rank) in &usable {
@@ -207,17 +226,20 @@ pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64) -> Vec<u
         bins[bin].push((rank, i));
     }
     for mut b in bins {
-        b.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
-        out.extend(b.iter().take(1).map(|x| x.1));
+        pick(&mut b, &mut out);
     }
     for &kappa in needs {
         let want = u(kappa);
         for side in [-1.0, 1.0] {
-            // The best of the windows within a band beside the wanted curvature.
-            let band = |lo: f64, hi: f64| {
-                usable.iter().filter(|(_, ui, _)| (*ui - want) * side >= lo && (*ui - want) * side < hi).max_by(|a, b| a.2.total_cmp(&b.2).then(b.0.cmp(&a.0))).map(|x| x.0)
+            // The windows within a band beside the wanted curvature (a wider one if it is empty).
+            let band = |lo: f64, hi: f64| -> Vec<(f64, usize)> {
+                usable.iter().filter(|(_, ui, _)| (*ui - want) * side >= lo && (*ui - want) * side < hi).map(|&(i, _, rank)| (rank, i)).collect()
             };
-            out.extend(band(0.0, 0.03).or_else(|| band(0.03, 0.15)));
+            let mut near = band(0.0, 0.03);
+            if near.is_empty() {
+                near = band(0.03, 0.15);
+            }
+            pick(&mut near, &mut out);
         }
     }
     out.sort_unstable();

@@ -64,35 +64,43 @@ pub fn simulate(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, 
 }
 
 /// The rotation about `centre` (radians) that brings `path` closest to the target, within
-/// ±`span`: a grid of one degree, then golden sections about its best.
-fn best_turn(target: &Polyline, path: &[Vector2<f64>], centre: Vector2<f64>, span: f64) -> (f64, PathError) {
-    let rotated = |t: f64| {
+/// ±`span`: a grid of one degree, then golden sections about its best. The search measures
+/// against the coarse target without resampling the path (each try is cheap); the error
+/// returned is measured in full at the rotation found.
+fn best_turn(coarse: &Polyline, fine: &Polyline, path: &[Vector2<f64>], centre: Vector2<f64>, span: f64) -> (f64, PathError) {
+    let turned = |t: f64| -> Vec<Vector2<f64>> {
         let (s, c) = t.sin_cos();
-        let turned: Vec<_> = path.iter().map(|p| {
+        path.iter().map(|p| {
             let d = p - centre;
             centre + Vector2::new(c * d.x - s * d.y, s * d.x + c * d.y)
-        }).collect();
-        path_error(target, &turned)
+        }).collect()
+    };
+    let rough = |t: f64| {
+        let pts = turned(t);
+        let line = Polyline::new(pts.clone());
+        let there = pts.iter().map(|p| coarse.nearest(*p).distance).fold(0.0, f64::max);
+        let back = coarse.points().iter().map(|q| line.nearest(*q).distance).fold(0.0, f64::max);
+        there.max(back)
     };
     let step = 1f64.to_radians();
     let n = (span / step).round() as i64;
-    let (mut best_t, mut best) = (0.0, rotated(0.0));
+    let (mut best_t, mut best) = (0.0, rough(0.0));
     for k in -n..=n {
         let t = k as f64 * step;
-        let e = rotated(t);
-        if e.hausdorff_mm < best.hausdorff_mm {
+        let e = rough(t);
+        if e < best {
             (best_t, best) = (t, e);
         }
     }
     let (mut a, mut b) = (best_t - step, best_t + step);
     let g = 0.5 * (5f64.sqrt() - 1.0);
-    for _ in 0..30 {
+    for _ in 0..20 {
         let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if rotated(c).hausdorff_mm < rotated(d).hausdorff_mm { b = d } else { a = c }
+        if rough(c) < rough(d) { b = d } else { a = c }
     }
     let mid = 0.5 * (a + b);
-    let e = rotated(mid);
-    if e.hausdorff_mm < best.hausdorff_mm { (mid, e) } else { (best_t, best) }
+    let t = if rough(mid) < best { mid } else { best_t };
+    (t, path_error(fine, &turned(t)))
 }
 
 /// Checks a plan exactly and mends it. `fine` is the target at 0.5 mm.
@@ -110,7 +118,7 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
         let path = path_of(&run);
         let mut schedule = schedule.clone();
         let error = if free_heading {
-            let (turn, e) = best_turn(fine, &path, run.start_com, 15f64.to_radians());
+            let (turn, e) = best_turn(&cx.coarse, fine, &path, run.start_com, 15f64.to_radians());
             if let Some(start) = schedule.start.as_mut() {
                 start.heading_deg += turn.to_degrees();
             }
@@ -123,7 +131,7 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     let Some((mut schedule, mut error)) = evaluate(&schedule_of(library, plan, fine.start()))? else { return Ok(None) };
     // Mend the cycle counts: each segment one more or one fewer, kept when the exact path is
     // closer, until nothing helps or the tolerance is met.
-    for _ in 0..3 {
+    for _ in 0..2 {
         let mut improved = false;
         for i in 0..schedule.segments.len() {
             for delta in [1i64, -1] {

@@ -139,16 +139,20 @@ impl Context {
         Context { job: job.clone(), coarse, needs, options }
     }
 
-    /// The planner's settings: `beam` nodes kept at each of `stations`.
-    pub fn spec(&self, library: &Library, beam: usize, stations: usize) -> PlanSpec {
+    /// The planner's settings: `beam` nodes kept at each of `stations`, `relax` to keep
+    /// straying nodes when nothing else reaches the end.
+    pub fn spec(&self, library: &Library, beam: usize, stations: usize, relax: bool) -> PlanSpec {
         PlanSpec {
             max_segments: self.job.max_segments as usize,
             max_cycles: self.job.max_cycles,
             heading: self.job.start.map(|s| s.heading_deg.to_radians()),
             beam,
             stations,
-            windows: representatives(library, &self.needs, 50.0),
+            windows: representatives(library, &self.needs, 50.0, if relax { 3 } else { 1 }),
             tolerance_mm: self.job.tolerance_mm,
+            relax,
+            // About 20 ms of planning for a quick score, ten times that for a careful plan.
+            work: if relax { 400_000 } else { 40_000 },
         }
     }
 
@@ -179,8 +183,8 @@ impl Context {
     }
 }
 
-/// One scored design: its place in the search box, the design, the planner's error over the
-/// tolerance (below 1: the plan is within it), and the plan.
+/// One scored design: its place in the search box, the design, the planner's error (mm), and
+/// the plan.
 #[derive(Clone, Debug)]
 pub struct Scored {
     pub x: Vec<f64>,
@@ -196,19 +200,26 @@ fn invalidity(d: &Design) -> f64 {
     over(t4, 1.0, 179.0) + (d.theta2 + d.theta3 - 179.0).max(0.0) + over(d.y_v, 0.5, d.h - 0.5) + over(d.x_v, 0.5, d.b - 0.5)
 }
 
-/// Scores a design by a quick plan. Returns the score and the analyses it ran.
+/// Costs of designs with no plan, above any planned error (mm; a target is at most 10 m long):
+/// invalid (plus how far from valid), failing the analysis, making no progress.
+const INVALID: f64 = 1e8;
+const CANNOT_CRAWL: f64 = 1e7;
+const CANNOT_FOLLOW: f64 = 1e6;
+
+/// Scores a design by a quick plan: the planner's estimate of its Hausdorff error, mm. Returns
+/// the score and the analyses it ran.
 pub fn score(cx: &Context, x: &[f64], beam: usize, stations: usize) -> (Scored, u64) {
     let design = cx.job.bounds.design(x);
     let bad = invalidity(&design);
     if bad > 0.0 || design.validate().is_err() {
-        return (Scored { x: x.to_vec(), design, cost: 1e3 + bad, plan: None }, 0);
+        return (Scored { x: x.to_vec(), design, cost: INVALID + bad, plan: None }, 0);
     }
     let (library, runs) = cx.library(&design);
-    let plan = library.as_ref().and_then(|lib| plan(lib, &cx.coarse, &cx.spec(lib, beam, stations)));
+    let plan = library.as_ref().and_then(|lib| plan(lib, &cx.coarse, &cx.spec(lib, beam, stations, false)));
     let cost = match (&library, &plan) {
-        (None, _) => 500.0,
-        (Some(_), None) => 200.0,
-        (Some(_), Some(p)) => p.error_mm / cx.job.tolerance_mm,
+        (None, _) => CANNOT_CRAWL,
+        (Some(_), None) => CANNOT_FOLLOW,
+        (Some(_), Some(p)) => p.error_mm,
     };
     (Scored { x: x.to_vec(), design, cost, plan }, runs)
 }
@@ -238,6 +249,9 @@ impl Archive {
         self.best.lock().unwrap_or_else(|p| p.into_inner()).iter().take(n).cloned().collect()
     }
 }
+
+/// The cost of an evaluation the budget refused.
+const REFUSED: f64 = 1e12;
 
 /// The objective argmin's solvers call: scores designs and meters the analyses.
 struct Objective<'a> {
@@ -282,11 +296,13 @@ impl CostFunction for Objective<'_> {
     type Param = Vec<f64>;
     type Output = f64;
 
+    /// Nelder–Mead's calls. Its start-up unwraps the cost, so a refused evaluation is a cost no
+    /// design reaches rather than an error; the round sees the refusal in `stop`.
     fn cost(&self, x: &Vec<f64>) -> Result<f64, Error> {
         let clamped: Vec<f64> = x.iter().map(|v| v.clamp(0.0, 1.0)).collect();
         // Outside the box: the clamped design's cost plus a wall, so Nelder–Mead comes back.
         let wall: f64 = x.iter().map(|v| (v - v.clamp(0.0, 1.0)).powi(2) * 1e3).sum();
-        Ok(self.evaluate(&[&clamped])?[0] + wall)
+        Ok(self.evaluate(&[&clamped]).map_or(REFUSED, |c| c[0]) + wall)
     }
 
     fn bulk_cost<P>(&self, params: &[P]) -> Result<Vec<f64>, Error>
@@ -315,9 +331,18 @@ impl Default for Effort {
     }
 }
 
+/// Whether the search goes on after a checkpoint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pause {
+    Go,
+    Halt,
+}
+
 /// One round of the search: screen `starts` and random designs, swarm from the best, polish the
-/// best. Everything scored goes into `archive`. `round` varies the random stream.
-pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>], effort: Effort, seed: u64, round: u64) -> Result<(), Stop> {
+/// best. Everything scored goes into `archive`; `checkpoint` runs after the screen and after
+/// the swarm (to check the best answers exactly) and may halt the round. `round` varies the
+/// random stream.
+pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>], effort: Effort, seed: u64, round: u64, checkpoint: &mut dyn FnMut() -> Pause) -> Result<Pause, Stop> {
     let dims = cx.job.bounds.dimensions();
     let stop = Mutex::new(None);
     let objective = Objective { cx, meter, archive, beam: effort.beam, stations: effort.stations, stop: &stop };
@@ -326,7 +351,7 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
     let fail = |_: Error| stop.lock().unwrap_or_else(|p| p.into_inner()).unwrap_or(Stop::Evaluations);
     if dims == 0 {
         objective.evaluate(&[&Vec::new()]).map_err(fail)?;
-        return Ok(());
+        return Ok(checkpoint());
     }
     // The screen: the starts, then random designs.
     let mut screen: Vec<Vec<f64>> = starts.to_vec();
@@ -337,6 +362,9 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
     let costs = objective.evaluate(&refs).map_err(fail)?;
     let mut ranked: Vec<(f64, Vec<f64>)> = costs.into_iter().zip(screen).collect();
     ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal)));
+    if checkpoint() == Pause::Halt {
+        return Ok(Pause::Halt);
+    }
 
     // The swarm starts from the best of the screen, with random velocities.
     let population: Vec<Particle<Vec<f64>, f64>> = ranked
@@ -350,9 +378,12 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
         .configure(|state: PopulationState<Particle<Vec<f64>, f64>, f64>| state.population(population).max_iters(effort.iterations))
         .run();
     result.map_err(fail)?;
+    if checkpoint() == Pause::Halt {
+        return Ok(Pause::Halt);
+    }
 
     // Nelder–Mead from the best so far, a simplex of a tenth of the box.
-    let Some(best) = archive.top(1).into_iter().next() else { return Ok(()) };
+    let Some(best) = archive.top(1).into_iter().next() else { return Ok(Pause::Go) };
     let mut simplex = vec![best.x.clone()];
     for i in 0..dims {
         let mut v = best.x.clone();
@@ -362,5 +393,8 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
     let objective = Objective { cx, meter, archive, beam: effort.beam, stations: effort.stations, stop: &stop };
     let solver = NelderMead::new(simplex).with_sd_tolerance(1e-4).map_err(fail)?;
     Executor::new(objective, solver).configure(|s| s.max_iters(effort.polish_iterations)).run().map_err(fail)?;
-    Ok(())
+    if let Some(refused) = *stop.lock().unwrap_or_else(|p| p.into_inner()) {
+        return Err(refused);
+    }
+    Ok(checkpoint())
 }

@@ -1,0 +1,145 @@
+//! Inverse design: known answers recovered, the prediction a fresh simulation, the same answer
+//! for the same job and seed on any number of threads, the heading turn exact, the cache.
+
+use nalgebra::Vector2;
+use origami_crawl::inverse::refine::path_of;
+use origami_crawl::inverse::{Bounds, Budget, Ending, Job, optimise};
+use origami_crawl::io::documents::InverseOut;
+use origami_crawl::{Design, FlatSheet, ModelOptions, Schedule, Segment, Start, run_schedule};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// A design that crawls straight and turns both ways under the default options.
+fn crawler() -> Design {
+    Design { b: 90.0, h: 135.0, theta1: 50.0, theta2: 40.0, theta3: 120.0, theta_v: 110.0, x_v: 27.0, y_v: 108.0 }
+}
+
+fn known_schedule() -> Schedule {
+    Schedule {
+        start: Some(Start { com: [0.0, 0.0], heading_deg: 0.0 }),
+        segments: vec![
+            Segment { beta_min: 150.0, beta_max: 180.0, cycles: 6 },
+            Segment { beta_min: 130.0, beta_max: 160.0, cycles: 8 },
+            Segment { beta_min: 140.0, beta_max: 170.0, cycles: 6 },
+        ],
+    }
+}
+
+/// The COM path of a known design and schedule, as a target with a 2% tolerance.
+fn known_job(design: &Design, schedule: &Schedule) -> Job {
+    let run = run_schedule(&FlatSheet::new(design).unwrap(), &ModelOptions::default(), schedule, false).unwrap();
+    assert!(run.failure.is_none());
+    let points: Vec<[f64; 2]> = path_of(&run).iter().map(|p| [p.x, p.y]).collect();
+    let length: f64 = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
+    assert!(length > 100.0, "the known path is {length} mm");
+    Job { budget: Budget { seconds: 120.0, evaluations: 4000 }, ..Job::new(points, 0.02 * length) }
+}
+
+fn fixed(d: &Design) -> Bounds {
+    let f = |v: f64| Some([v, v]);
+    Bounds { b: f(d.b), h: f(d.h), theta1: f(d.theta1), theta2: f(d.theta2), theta3: f(d.theta3), theta_v: f(d.theta_v), x_v: f(d.x_v), y_v: f(d.y_v) }
+}
+
+fn quiet() -> impl Fn(&origami_crawl::inverse::Progress) + Sync {
+    |_| {}
+}
+
+#[test]
+fn a_known_design_and_schedule_are_recovered_within_the_tolerance() {
+    let design = crawler();
+    let job = known_job(&design, &known_schedule());
+    // The design given: the planner and the exact check alone must follow the path.
+    let given = Job { bounds: fixed(&design), ..job.clone() };
+    let out = optimise(&given, &[], &quiet(), &AtomicBool::new(false)).unwrap();
+    assert!(out.met, "error {:?} against tolerance {}", out.verified.error, job.tolerance_mm);
+    assert_eq!(out.verified.design, design);
+    // Searched for, near the design: some design within the bounds follows it too.
+    let near = |v: f64, r: f64| Some([v - r, v + r]);
+    let bounds = Bounds { theta1: near(design.theta1, 5.0), theta2: near(design.theta2, 5.0), theta_v: near(design.theta_v, 5.0), x_v: near(design.x_v, 3.0), ..fixed(&design) };
+    let searched = optimise(&Job { bounds, ..job.clone() }, &[], &quiet(), &AtomicBool::new(false)).unwrap();
+    assert!(searched.met, "error {:?} against tolerance {}", searched.verified.error, job.tolerance_mm);
+    assert_eq!(searched.ending, Ending::Met);
+}
+
+#[test]
+fn the_reported_prediction_is_a_fresh_simulation_of_the_reported_schedule() {
+    let job = Job { budget: Budget { seconds: 120.0, evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [150.0, 0.0], [250.0, 60.0]], 5.0) };
+    let out = optimise(&job, &[crawler()], &quiet(), &AtomicBool::new(false)).unwrap();
+    let v = &out.verified;
+    let fresh = run_schedule(&FlatSheet::new(&v.design).unwrap(), &job.options, &v.schedule, false).unwrap();
+    assert_eq!(path_of(&fresh), path_of(&v.run));
+    // It starts at the target's first point, and the document says the same.
+    assert!((fresh.start_com - Vector2::new(0.0, 0.0)).norm() < 1e-9);
+    let doc = serde_json::to_value(InverseOut::new(&out)).unwrap();
+    assert_eq!(doc["predicted"]["path"].as_array().unwrap().len(), fresh.cycles.len() + 1);
+    assert_eq!(doc["schedule"]["start"]["com"], serde_json::json!([0.0, 0.0]));
+    for key in ["design", "schedule", "predicted", "error", "met", "evaluations", "seconds", "seed", "model_version", "cached", "sensitivity"] {
+        assert!(doc.get(key).is_some(), "{key}");
+    }
+    let s = &out.sensitivity;
+    assert!(s.lower.is_some() && s.upper.is_some());
+}
+
+/// The answer without its time.
+fn answer(job: &Job) -> serde_json::Value {
+    let out = optimise(job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
+    let mut doc = serde_json::to_value(InverseOut::new(&out)).unwrap();
+    doc.as_object_mut().unwrap().remove("seconds");
+    doc
+}
+
+#[test]
+fn the_same_job_and_seed_give_the_same_answer_on_any_number_of_threads() {
+    // A tolerance no design meets, so that the evaluation budget ends the search.
+    let job = Job { budget: Budget { seconds: 300.0, evaluations: 900 }, seed: 5, ..Job::new(vec![[0.0, 0.0], [120.0, 30.0]], 1e-3) };
+    let pool = |n: usize| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+    let one = pool(1).install(|| answer(&job));
+    let two = pool(2).install(|| answer(&job));
+    assert_eq!(one["ending"], "evaluations");
+    assert_eq!(one, two);
+    let other_seed = pool(2).install(|| answer(&Job { seed: 6, ..job.clone() }));
+    assert_ne!(one["design"], other_seed["design"], "the seed must matter");
+}
+
+#[test]
+fn turning_the_start_turns_the_whole_path_about_it() {
+    let sheet = FlatSheet::new(&crawler()).unwrap();
+    let options = ModelOptions::default();
+    let mut schedule = known_schedule();
+    let a = path_of(&run_schedule(&sheet, &options, &schedule, false).unwrap());
+    schedule.start = Some(Start { com: [0.0, 0.0], heading_deg: 37.0 });
+    let b = path_of(&run_schedule(&sheet, &options, &schedule, false).unwrap());
+    let (s, c) = 37f64.to_radians().sin_cos();
+    for (p, q) in a.iter().zip(&b) {
+        assert!((Vector2::new(c * p.x - s * p.y, s * p.x + c * p.y) - q).norm() < 1e-8, "{p} turned is not {q}");
+    }
+}
+
+#[test]
+fn a_cancel_ends_the_search_soon_with_the_best_answer_so_far() {
+    let job = Job { budget: Budget { seconds: 300.0, evaluations: 10_000_000 }, ..Job::new(vec![[0.0, 0.0], [200.0, 0.0], [200.0, 200.0]], 1e-3) };
+    let cancel = AtomicBool::new(false);
+    let answered = AtomicBool::new(false);
+    let progress = |p: &origami_crawl::inverse::Progress| {
+        if p.best_error_mm.is_some() {
+            answered.store(true, Ordering::SeqCst);
+        }
+    };
+    let (out, latency) = std::thread::scope(|scope| {
+        let search = scope.spawn(|| optimise(&job, &[crawler()], &progress, &cancel));
+        // Cancel a moment after the first answer was checked, in the middle of the search.
+        while !answered.load(Ordering::SeqCst) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        let at = Instant::now();
+        cancel.store(true, Ordering::SeqCst);
+        let out = search.join().unwrap();
+        (out, at.elapsed())
+    });
+    // The README quotes the measured latency; here only a bound no loaded machine misses.
+    assert!(latency < Duration::from_secs(2), "took {latency:?} to stop");
+    let out = out.expect("an answer was checked before the cancel");
+    assert_eq!(out.ending, Ending::Cancelled);
+    assert!(!out.met);
+}
