@@ -23,7 +23,7 @@ pub const MAX_PAGE: u32 = 10_000;
 
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
-    #[error("database: {0}")]
+    #[error("database: {}", sqlite_message(.0))]
     Db(sqlx::Error),
     #[error("database schema: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
@@ -33,6 +33,9 @@ pub enum StoreError {
     /// A missing database, sweep or input file.
     #[error("{0}")]
     NotFound(String),
+    /// The file cannot be opened or created as asked (a missing directory, no permission).
+    #[error("{0}")]
+    CannotOpen(String),
     /// A query parameter or input that cannot be used.
     #[error("{0}")]
     Bad(#[from] FieldError),
@@ -46,14 +49,71 @@ pub enum StoreError {
 
 impl From<sqlx::Error> for StoreError {
     fn from(e: sqlx::Error) -> StoreError {
-        // SQLITE_NOTADB (26): the file is not a database at all.
-        if let sqlx::Error::Database(d) = &e
-            && d.code().as_deref() == Some("26")
-        {
-            return StoreError::NotAStore("not an SQLite database".into());
+        match sqlite_code(&e) {
+            Some(SQLITE_NOTADB) => StoreError::NotAStore("not an SQLite database".into()),
+            Some(SQLITE_CANTOPEN) => StoreError::CannotOpen("cannot open or create the file (is its directory there, and may it be written?)".into()),
+            Some(SQLITE_READONLY) => StoreError::CannotOpen("the file is read-only (sweep and merge write to it; query only reads)".into()),
+            _ => StoreError::Db(e),
         }
-        StoreError::Db(e)
     }
+}
+
+const SQLITE_BUSY: i32 = 5;
+const SQLITE_READONLY: i32 = 8;
+const SQLITE_CANTOPEN: i32 = 14;
+const SQLITE_NOTADB: i32 = 26;
+
+/// SQLite's primary result code of a database error (extended codes carry it in the low byte).
+fn sqlite_code(e: &sqlx::Error) -> Option<i32> {
+    match e {
+        sqlx::Error::Database(d) => d.code()?.parse::<i32>().ok().map(|c| c & 0xff),
+        _ => None,
+    }
+}
+
+/// SQLite's own words for an error, without sqlx's "error returned from database: (code: N)".
+fn sqlite_message(e: &sqlx::Error) -> String {
+    match e {
+        sqlx::Error::Database(d) => d.message().to_string(),
+        e => e.to_string(),
+    }
+}
+
+/// A pool for writing. Entering WAL mode needs the file to itself, and that lock is not waited
+/// for by SQLite's busy timeout: a reader holding it for a moment is waited for here.
+async fn connect_for_writing(options: SqliteConnectOptions) -> Result<SqlitePool, StoreError> {
+    let mut waited = Duration::ZERO;
+    loop {
+        match SqlitePoolOptions::new().max_connections(4).connect_with(options.clone()).await {
+            Err(e) if sqlite_code(&e) == Some(SQLITE_BUSY) && waited < Duration::from_secs(60) => {
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                waited += Duration::from_millis(50);
+            }
+            other => return Ok(other?),
+        }
+    }
+}
+
+/// The schema version this program's migrations make.
+fn schema_version() -> i64 {
+    MIGRATOR.iter().map(|m| m.version).max().unwrap_or(0)
+}
+
+fn newer_schema(applied: i64) -> StoreError {
+    StoreError::NotAStore(format!("written by a newer origami-crawl (schema {applied}, this version's is {})", schema_version()))
+}
+
+/// `path` with `suffix` appended to its file name, as SQLite names its -wal and -shm files.
+fn sibling(path: &Path, suffix: &str) -> PathBuf {
+    let mut name = path.as_os_str().to_os_string();
+    name.push(suffix);
+    PathBuf::from(name)
+}
+
+/// Does the file's header say WAL mode (format versions 2 at bytes 18 and 19)?
+fn in_wal_mode(path: &Path) -> bool {
+    let mut header = [0u8; 20];
+    std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut header)).is_ok() && header[18] == 2 && header[19] == 2
 }
 
 fn bad(field: &str, rule: impl Into<String>) -> StoreError {
@@ -97,23 +157,26 @@ impl SweepInfo {
 pub struct ChunkSet {
     bits: Vec<u64>,
     len: u64,
+    n_chunks: u64,
 }
 
 impl ChunkSet {
     pub fn new(n_chunks: u64) -> ChunkSet {
-        ChunkSet { bits: vec![0; n_chunks.div_ceil(64) as usize], len: 0 }
+        ChunkSet { bits: vec![0; n_chunks.div_ceil(64) as usize], len: 0, n_chunks }
     }
     pub fn contains(&self, chunk: u64) -> bool {
-        self.bits.get((chunk / 64) as usize).is_some_and(|w| w & (1 << (chunk % 64)) != 0)
+        chunk < self.n_chunks && self.bits[(chunk / 64) as usize] & (1 << (chunk % 64)) != 0
     }
     /// Ignores chunks outside the grid.
     pub fn insert(&mut self, chunk: u64) {
-        if let Some(w) = self.bits.get_mut((chunk / 64) as usize) {
-            if *w & (1 << (chunk % 64)) == 0 {
-                self.len += 1;
-            }
-            *w |= 1 << (chunk % 64);
+        if chunk >= self.n_chunks {
+            return;
         }
+        let w = &mut self.bits[(chunk / 64) as usize];
+        if *w & (1 << (chunk % 64)) == 0 {
+            self.len += 1;
+        }
+        *w |= 1 << (chunk % 64);
     }
     pub fn len(&self) -> u64 {
         self.len
@@ -297,10 +360,13 @@ pub struct MergedSweep {
 pub struct Store {
     pool: SqlitePool,
     path: PathBuf,
+    /// Opened by [`Store::open`]; closing a writer leaves the file in rollback-journal mode.
+    writer: bool,
 }
 
 impl Store {
     /// Opens the database for writing, creating the file if missing, and applies the migrations.
+    /// A file that already holds another program's tables is refused rather than written into.
     pub async fn open(path: &Path) -> Result<Store, StoreError> {
         let options = SqliteConnectOptions::new()
             .filename(path)
@@ -310,15 +376,39 @@ impl Store {
             .busy_timeout(Duration::from_secs(60))
             // 64 MiB page cache: the metric indexes take random inserts.
             .pragma("cache_size", "-65536");
-        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
-        if let Err(e) = MIGRATOR.run(&pool).await {
-            pool.close().await;
-            return Err(match e {
-                sqlx::migrate::MigrateError::Execute(db) => StoreError::from(db),
-                e => e.into(),
-            });
+        if std::fs::metadata(path).is_ok_and(|m| m.len() > 0) {
+            Store::refuse_foreign(path).await?;
         }
-        Ok(Store { pool, path: path.to_path_buf() })
+        let pool = connect_for_writing(options).await?;
+        let store = Store { pool, path: path.to_path_buf(), writer: true };
+        if let Err(e) = store.migrate().await {
+            store.pool.close().await;
+            return Err(e);
+        }
+        Ok(store)
+    }
+
+    /// Refuses, before writing a byte, a file that is not SQLite or holds another program's
+    /// tables: a mistyped --db must not gain sweep tables.
+    async fn refuse_foreign(path: &Path) -> Result<(), StoreError> {
+        let options = SqliteConnectOptions::new().filename(path).read_only(true).busy_timeout(Duration::from_secs(10));
+        let mut conn = sqlx::ConnectOptions::connect(&options).await?;
+        let tables: Result<Vec<String>, sqlx::Error> = sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(&mut conn).await;
+        let _ = sqlx::Connection::close(conn).await;
+        let tables = tables?;
+        if !tables.is_empty() && !tables.iter().any(|t| t == "_sqlx_migrations") {
+            return Err(StoreError::NotAStore("not an origami-crawl database (it holds other tables)".into()));
+        }
+        Ok(())
+    }
+
+    async fn migrate(&self) -> Result<(), StoreError> {
+        match MIGRATOR.run(&self.pool).await {
+            Ok(()) => Ok(()),
+            Err(sqlx::migrate::MigrateError::Execute(db)) => Err(StoreError::from(db)),
+            Err(sqlx::migrate::MigrateError::VersionMissing(v)) => Err(newer_schema(v)),
+            Err(e) => Err(e.into()),
+        }
     }
 
     /// Opens an existing database read-only: nothing is created, migrated or written, so a
@@ -329,13 +419,24 @@ impl Store {
             return Err(StoreError::NotFound(format!("no database at {}", path.display())));
         }
         let options = SqliteConnectOptions::new().filename(path).read_only(true).busy_timeout(Duration::from_secs(10));
-        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
-        let store = Store { pool, path: path.to_path_buf() };
+        let store = match Store::connect_read_only(path, options.clone()).await {
+            // A WAL-mode file needs a -shm beside it; on read-only media none can be made. With
+            // no -wal file no writer has it open, so it can be read as immutable.
+            Err(StoreError::CannotOpen(_)) if in_wal_mode(path) && !sibling(path, "-wal").exists() => {
+                Store::connect_read_only(path, options.immutable(true)).await?
+            }
+            other => other?,
+        };
         if let Err(e) = store.check_schema().await {
             store.pool.close().await;
             return Err(e);
         }
         Ok(store)
+    }
+
+    async fn connect_read_only(path: &Path, options: SqliteConnectOptions) -> Result<Store, StoreError> {
+        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+        Ok(Store { pool, path: path.to_path_buf(), writer: false })
     }
 
     /// The schema is the one this program's migrations make, all of them applied.
@@ -346,13 +447,14 @@ impl Store {
         if tables != 4 {
             return Err(StoreError::NotAStore("not an origami-crawl database (no sweep tables)".into()));
         }
-        let applied: Option<i64> = sqlx::query_scalar("SELECT max(version) FROM _sqlx_migrations WHERE success").fetch_one(&self.pool).await?;
-        let ours = MIGRATOR.iter().map(|m| m.version).max();
-        if applied != ours {
+        let applied: i64 = sqlx::query_scalar("SELECT coalesce(max(version), 0) FROM _sqlx_migrations WHERE success").fetch_one(&self.pool).await?;
+        let ours = schema_version();
+        if applied > ours {
+            return Err(newer_schema(applied));
+        }
+        if applied < ours {
             return Err(StoreError::NotAStore(format!(
-                "schema version {} differs from this program's {}; open it once for writing (sweep or merge) to migrate it",
-                applied.unwrap_or(0),
-                ours.unwrap_or(0)
+                "written by an older origami-crawl (schema {applied}, this version's is {ours}); open it once for writing (sweep or merge) to migrate it"
             )));
         }
         Ok(())
@@ -362,9 +464,18 @@ impl Store {
         &self.path
     }
 
-    /// Closes the connections (checkpointing the WAL).
+    /// Closes the connections (checkpointing the WAL). A writer then turns the file back to
+    /// rollback-journal mode when no one else has it open, so that readers need no -wal or
+    /// -shm file beside it: an archive on read-only media opens, and a query creates nothing.
     pub async fn close(self) {
         self.pool.close().await;
+        if self.writer {
+            let options = SqliteConnectOptions::new().filename(&self.path).journal_mode(SqliteJournalMode::Delete).busy_timeout(Duration::ZERO);
+            // Best effort: another process still writing keeps it in WAL mode, which is fine.
+            if let Ok(conn) = sqlx::ConnectOptions::connect(&options).await {
+                let _ = sqlx::Connection::close(conn).await;
+            }
+        }
     }
 
     /// The sweep of this plan and these options, created if new (re-running resumes it).
@@ -612,7 +723,10 @@ impl Store {
             .persistent(false)
             .execute(&mut *conn)
             .await
-            .map_err(|e| bad("input", format!("cannot open as a database ({e})")))?;
+            .map_err(|e| match StoreError::from(e) {
+                StoreError::NotAStore(rule) | StoreError::CannotOpen(rule) => bad("input", rule),
+                e => bad("input", format!("cannot open as a database: {e}")),
+            })?;
         let result = merge_attached(&mut conn).await;
         // Detach whatever happened, so the pooled connection is clean again.
         let detached = sqlx::query("DETACH DATABASE merge_src").persistent(false).execute(&mut *conn).await;
@@ -673,14 +787,18 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
         .persistent(false)
         .fetch_one(&mut *conn)
         .await
-        .map_err(|e| bad("input", format!("not a sweep database ({e})")))?;
+        .map_err(|e| match StoreError::from(e) {
+            StoreError::NotAStore(rule) => bad("input", rule),
+            e => bad("input", format!("not a sweep database: {e}")),
+        })?;
     if is_store != 4 {
-        return Err(bad("input", "not a sweep database"));
+        return Err(bad("input", "not an origami-crawl database (no sweep tables)"));
     }
-    let ours: Option<i64> = sqlx::query_scalar("SELECT max(version) FROM main._sqlx_migrations").persistent(false).fetch_one(&mut *conn).await?;
-    let theirs: Option<i64> = sqlx::query_scalar("SELECT max(version) FROM merge_src._sqlx_migrations").persistent(false).fetch_one(&mut *conn).await?;
-    if ours != theirs {
-        return Err(bad("input", format!("schema version {theirs:?} differs from this program's {ours:?}; open it with this version first")));
+    let theirs: i64 = sqlx::query_scalar("SELECT coalesce(max(version), 0) FROM merge_src._sqlx_migrations WHERE success").persistent(false).fetch_one(&mut *conn).await?;
+    let ours = schema_version();
+    if theirs != ours {
+        let age = if theirs < ours { "an older" } else { "a newer" };
+        return Err(bad("input", format!("written by {age} origami-crawl (schema {theirs}, this version's is {ours}); open it with this version first")));
     }
     let sources = sqlx::query(
         "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, started_at FROM merge_src.sweeps ORDER BY id",
@@ -801,4 +919,191 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
             modes,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn block_on<F: std::future::Future>(f: F) -> F::Output {
+        tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap().block_on(f)
+    }
+
+    /// A path under the temp dir, removed (with SQLite's -wal and -shm files) on drop.
+    struct TempPath(PathBuf);
+
+    impl TempPath {
+        fn new(tag: &str) -> TempPath {
+            static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+            let k = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            let p = TempPath(std::env::temp_dir().join(format!("origami-crawl-store-unit-{}-{tag}-{k}.db", std::process::id())));
+            p.remove();
+            p
+        }
+        fn remove(&self) {
+            for suffix in ["", "-wal", "-shm"] {
+                let _ = std::fs::remove_file(sibling(&self.0, suffix));
+            }
+        }
+    }
+
+    impl Drop for TempPath {
+        fn drop(&mut self) {
+            self.remove();
+        }
+    }
+
+    #[test]
+    fn cursors_round_trip() {
+        let cursors = [
+            Cursor { sweep_id: 1, order: Order::Index, descending: false, value: None, index: 0 },
+            Cursor { sweep_id: 42, order: Order::Index, descending: true, value: None, index: u64::MAX },
+            Cursor { sweep_id: 3, order: Order::L, descending: false, value: Some(12.345), index: 17 },
+            Cursor { sweep_id: 3, order: Order::Alpha, descending: true, value: Some(-0.0), index: 2_211_839 },
+            Cursor { sweep_id: -1, order: Order::LMin, descending: true, value: Some(f64::MIN_POSITIVE), index: 5 },
+            Cursor { sweep_id: 7, order: Order::LT, descending: false, value: Some(-1e300), index: 9 },
+        ];
+        for c in cursors {
+            let decoded = Cursor::decode(&c.encode()).unwrap_or_else(|| panic!("{c:?} as {}", c.encode()));
+            assert_eq!(decoded, c);
+            // The value's bits survive, not only its value (−0 stays −0).
+            assert_eq!(decoded.value.map(f64::to_bits), c.value.map(f64::to_bits));
+        }
+    }
+
+    #[test]
+    fn malformed_cursors_are_rejected() {
+        let one = format!("{:016x}", 1.0f64.to_bits());
+        let bad = [
+            String::new(),
+            "garbage".into(),
+            "1.index.asc.-".into(),
+            "1.index.asc.-.5.6".into(),
+            "x.index.asc.-.5".into(),
+            "1.bogus.asc.-.5".into(),
+            "1.index.up.-.5".into(),
+            "1.index.ASC.-.5".into(),
+            format!("1.index.asc.{one}.5"),
+            "1.L.asc.-.5".into(),
+            "1.L.asc.zz.5".into(),
+            format!("1.L.asc.{:016x}.5", f64::INFINITY.to_bits()),
+            format!("1.L.asc.{:016x}.5", f64::NAN.to_bits()),
+            format!("1.L.asc.{one}.-5"),
+            format!("1.L.asc.{one}.18446744073709551616"),
+            format!("1.L.asc.1{one}.5"),
+            "9223372036854775808.index.asc.-.5".into(),
+            "1..asc.-.5".into(),
+        ];
+        for s in bad {
+            assert_eq!(Cursor::decode(&s), None, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn chunk_sets_count_each_chunk_once_and_ignore_chunks_outside() {
+        let mut set = ChunkSet::new(130);
+        assert!(set.is_empty() && !set.contains(0));
+        for c in [0, 63, 64, 129, 129, 0] {
+            set.insert(c);
+        }
+        assert_eq!(set.len(), 4);
+        assert!([0, 63, 64, 129].iter().all(|&c| set.contains(c)));
+        assert!([1, 62, 65, 128].iter().all(|&c| !set.contains(c)));
+        // Chunks outside the grid are ignored, within the last word's spare bits too.
+        for c in [130, 191, 192, u64::MAX] {
+            set.insert(c);
+            assert!(!set.contains(c), "{c}");
+        }
+        assert_eq!(set.len(), 4);
+
+        let mut empty = ChunkSet::new(0);
+        empty.insert(0);
+        assert!(empty.is_empty() && !empty.contains(0));
+        let mut exact = ChunkSet::new(64);
+        (0..64).for_each(|c| exact.insert(c));
+        assert_eq!(exact.len(), 64);
+    }
+
+    #[test]
+    fn orders_are_found_by_their_api_names_only() {
+        for o in Order::ALL {
+            assert_eq!(Order::from_name(o.name()), Some(o));
+            assert_eq!(o.column().is_none(), o == Order::Index);
+        }
+        let names: Vec<&str> = Order::ALL.iter().map(|o| o.name()).collect();
+        assert_eq!(names, ["index", "L", "L_min", "L_T", "alpha"]);
+        for name in ["", "l", "l_min", "L_MIN", "LMin", "Index", "alpha ", "kappa_T"] {
+            assert_eq!(Order::from_name(name), None, "{name:?}");
+        }
+    }
+
+    #[test]
+    fn read_only_opens_refuse_what_is_not_a_store_and_change_nothing() {
+        let text = TempPath::new("text");
+        std::fs::write(&text.0, "hello, not a database\n").unwrap();
+        let empty = TempPath::new("empty");
+        std::fs::write(&empty.0, b"").unwrap();
+        let other = TempPath::new("other");
+        block_on(async {
+            let options = SqliteConnectOptions::new().filename(&other.0).create_if_missing(true);
+            let mut conn = sqlx::ConnectOptions::connect(&options).await.unwrap();
+            sqlx::query("CREATE TABLE t (x)").execute(&mut conn).await.unwrap();
+            sqlx::Connection::close(conn).await.unwrap();
+        });
+        for (file, word) in [(&text, "not an SQLite database"), (&empty, "not an origami-crawl database"), (&other, "not an origami-crawl database")] {
+            let before = std::fs::read(&file.0).unwrap();
+            match block_on(Store::open_read_only(&file.0)) {
+                Err(StoreError::NotAStore(rule)) => assert!(rule.contains(word), "{rule}"),
+                other => panic!("{}: {other:?}", file.0.display()),
+            }
+            assert_eq!(std::fs::read(&file.0).unwrap(), before, "{}", file.0.display());
+            assert!(!sibling(&file.0, "-wal").exists() && !sibling(&file.0, "-shm").exists());
+        }
+        let missing = TempPath::new("missing");
+        assert!(matches!(block_on(Store::open_read_only(&missing.0)), Err(StoreError::NotFound(_))));
+        assert!(!missing.0.exists());
+        // Opened for writing, another program's database is refused too, before any write.
+        let before = std::fs::read(&other.0).unwrap();
+        assert!(matches!(block_on(Store::open(&other.0)), Err(StoreError::NotAStore(_))));
+        assert_eq!(std::fs::read(&other.0).unwrap(), before);
+        assert!(matches!(block_on(Store::open(&text.0)), Err(StoreError::NotAStore(_))));
+    }
+
+    #[test]
+    fn a_closed_store_is_read_with_no_files_beside_it() {
+        let db = TempPath::new("closed");
+        block_on(async { Store::open(&db.0).await.unwrap().close().await });
+        // The writer left rollback-journal mode: no -wal or -shm is needed to read it.
+        assert!(!in_wal_mode(&db.0));
+        assert!(!sibling(&db.0, "-wal").exists() && !sibling(&db.0, "-shm").exists());
+        let before = std::fs::read(&db.0).unwrap();
+        block_on(async {
+            let store = Store::open_read_only(&db.0).await.unwrap();
+            assert_eq!(store.latest_sweep().await.unwrap(), None);
+            store.close().await;
+        });
+        assert_eq!(std::fs::read(&db.0).unwrap(), before);
+        assert!(!sibling(&db.0, "-wal").exists() && !sibling(&db.0, "-shm").exists());
+    }
+
+    #[test]
+    fn a_store_another_writer_holds_stays_in_wal_mode() {
+        let db = TempPath::new("two-writers");
+        block_on(async {
+            let first = Store::open(&db.0).await.unwrap();
+            let second = Store::open(&db.0).await.unwrap();
+            second.close().await;
+            assert!(in_wal_mode(&db.0), "the first writer still has it open");
+            assert_eq!(first.latest_sweep().await.unwrap(), None);
+            first.close().await;
+        });
+        assert!(!in_wal_mode(&db.0));
+    }
+
+    #[test]
+    fn sqlite_errors_read_as_plain_words() {
+        let e = block_on(Store::open(Path::new("/nonexistent-origami-dir/sub/x.db"))).unwrap_err();
+        assert!(matches!(e, StoreError::CannotOpen(_)), "{e:?}");
+        assert!(!e.to_string().contains("code:"), "{e}");
+    }
 }
