@@ -86,3 +86,19 @@ pub fn in_range(path: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), 
         Err(FieldError::new(path, format!("must lie in [{}, {}]{unit} (got {})", num(lo), num(hi), num(v))))
     }
 }
+
+/// The message a panic carried, for the one line that reports it.
+///
+/// ```
+/// let payload = std::panic::catch_unwind(|| panic!("boom {}", 1)).unwrap_err();
+/// assert_eq!(origami_crawl::error::panic_message(&*payload), "boom 1");
+/// ```
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    let text = payload.downcast_ref::<&str>().copied().or_else(|| payload.downcast_ref::<String>().map(String::as_str)).unwrap_or("a panic without a message");
+    // One line, and short: the message may hold data.
+    let line = text.lines().next().unwrap_or_default();
+    match line.char_indices().nth(200) {
+        Some((i, _)) => format!("{}…", &line[..i]),
+        None => line.to_string(),
+    }
+}

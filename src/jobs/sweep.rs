@@ -51,7 +51,7 @@ pub async fn run_sweep(
     let mut computed = 0;
     let mut next = todo.next().map(|c| (c, spawn(c)));
     while let Some((c, handle)) = next.take() {
-        let records = handle.await.map_err(|e| StoreError::Compute(format!("chunk {c} (designs {:?}): {e}", plan.chunk_range(c))))?;
+        let records = handle.await.map_err(|e| chunk_failed(plan.chunk_range(c), e))?;
         next = todo.next().map(|c| (c, spawn(c)));
         store.insert_chunk(info.id, c, &records).await?;
         computed += records.len() as u64;
@@ -68,3 +68,26 @@ pub async fn run_sweep(
     Ok(RunOutcome { summary, complete })
 }
 
+
+/// A chunk's analysis that did not finish: a panic in the model (a bug), or a cancelled task.
+fn chunk_failed(designs: std::ops::Range<u64>, e: tokio::task::JoinError) -> StoreError {
+    let why = match e.try_into_panic() {
+        Ok(payload) => format!("internal error: {} (a bug; please report it)", crate::error::panic_message(&*payload)),
+        Err(_) => "the analysis was cancelled".to_string(),
+    };
+    StoreError::Compute(format!("designs {}..{}: {why}", designs.start, designs.end))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panicking_chunk_is_one_plain_line() {
+        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+        let e = rt.block_on(async { tokio::task::spawn_blocking(|| panic!("boom at step 3")).await.unwrap_err() });
+        let text = chunk_failed(0..16384, e).to_string();
+        assert_eq!(text, "designs 0..16384: internal error: boom at step 3 (a bug; please report it)");
+        assert!(!text.contains("panicked") && !text.contains("chunk"), "{text}");
+    }
+}
