@@ -94,6 +94,24 @@ async fn connect_for_writing(options: SqliteConnectOptions) -> Result<SqlitePool
     }
 }
 
+/// Turns the file to rollback-journal mode. Best effort: while another writer has it open it
+/// stays in WAL mode, which is fine. Leaving WAL needs the file to itself, a lock SQLite's busy
+/// timeout does not wait for, and a connection just closed may hold it a moment longer: a few
+/// short retries.
+async fn leave_wal(path: &Path) {
+    let options = SqliteConnectOptions::new().filename(path).busy_timeout(Duration::from_millis(100));
+    for _ in 0..10 {
+        let Ok(mut conn) = sqlx::ConnectOptions::connect(&options).await else { return };
+        let mode: Result<String, sqlx::Error> = sqlx::query_scalar("PRAGMA journal_mode = DELETE").fetch_one(&mut conn).await;
+        let _ = sqlx::Connection::close(conn).await;
+        match mode {
+            Ok(m) if m.eq_ignore_ascii_case("delete") => return,
+            Err(e) if sqlite_code(&e) != Some(SQLITE_BUSY) => return,
+            _ => tokio::time::sleep(Duration::from_millis(20)).await,
+        }
+    }
+}
+
 /// The schema version this program's migrations make.
 fn schema_version() -> i64 {
     MIGRATOR.iter().map(|m| m.version).max().unwrap_or(0)
@@ -470,11 +488,7 @@ impl Store {
     pub async fn close(self) {
         self.pool.close().await;
         if self.writer {
-            let options = SqliteConnectOptions::new().filename(&self.path).journal_mode(SqliteJournalMode::Delete).busy_timeout(Duration::ZERO);
-            // Best effort: another process still writing keeps it in WAL mode, which is fine.
-            if let Ok(conn) = sqlx::ConnectOptions::connect(&options).await {
-                let _ = sqlx::Connection::close(conn).await;
-            }
+            leave_wal(&self.path).await;
         }
     }
 
