@@ -565,3 +565,229 @@ fn cli_sweep_query_and_merge() {
         let _ = std::fs::remove_file(p);
     }
 }
+
+/// A four-design grid: a sweep of it takes milliseconds.
+fn tiny_grid(theta_v: f64) -> Grid {
+    Grid { b: vec![90.0], h: vec![135.0], theta1: vec![140.0], theta2: vec![100.0, 80.0], theta3: vec![60.0], theta_v: vec![theta_v, 90.0], x_v: vec![27.0], y_v: vec![36.0] }
+}
+
+/// `sweep` of `grid` into `db` through the command line; returns the summary.
+fn cli_sweep(db: &TempDb, grid: &Grid) -> serde_json::Value {
+    let grid_path = write_grid(db, grid);
+    let out = bin().args(["sweep", "--threads", "1", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap();
+    let _ = std::fs::remove_file(grid_path);
+    stdout_json(&out)
+}
+
+/// What a write would change: the file's length and a hash of its bytes, its modification time,
+/// and whether SQLite files sit beside it (a hash, so that a failure prints one line).
+fn snapshot(path: &Path) -> (usize, u64, std::time::SystemTime, bool) {
+    use std::hash::{Hash, Hasher};
+    let bytes = std::fs::read(path).unwrap();
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    bytes.hash(&mut h);
+    let beside = ["-wal", "-shm"].iter().any(|s| Path::new(&format!("{}{s}", path.display())).exists());
+    (bytes.len(), h.finish(), std::fs::metadata(path).unwrap().modified().unwrap(), beside)
+}
+
+fn lines(out: &std::process::Output) -> Vec<serde_json::Value> {
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+#[test]
+fn cli_query_never_writes_its_database() {
+    let empty = TempDb::new("q-empty");
+    std::fs::write(empty.path(), b"").unwrap();
+    let other = TempDb::new("q-other");
+    block_on(async {
+        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(other.path()).create_if_missing(true);
+        let mut conn = sqlx::ConnectOptions::connect(&options).await.unwrap();
+        sqlx::query("CREATE TABLE t (x)").execute(&mut conn).await.unwrap();
+        sqlx::Connection::close(conn).await.unwrap();
+    });
+    for db in [&empty, &other] {
+        let before = snapshot(db.path());
+        let out = bin().arg("query").arg("--db").arg(db.path()).output().unwrap();
+        assert_input_error(&out, db.path().file_name().unwrap().to_str().unwrap());
+        assert!(String::from_utf8_lossy(&out.stderr).contains("not an origami-crawl database"));
+        assert_eq!(snapshot(db.path()), before, "{}", db.path().display());
+    }
+    // Writers refuse another program's database too, before writing a byte of it.
+    let before = snapshot(other.path());
+    let grid_path = write_grid(&other, &tiny_grid(60.0));
+    assert_input_error(&bin().args(["sweep", "--grid"]).arg(&grid_path).arg("--db").arg(other.path()).output().unwrap(), "other");
+    assert_input_error(&bin().arg("merge").arg(empty.path()).arg("--into").arg(other.path()).output().unwrap(), "q-empty");
+    assert_eq!(snapshot(other.path()), before);
+    let _ = std::fs::remove_file(grid_path);
+}
+
+#[test]
+fn cli_a_file_that_is_not_sqlite_is_bad_input_everywhere() {
+    let text = TempDb::new("not-sqlite");
+    std::fs::write(text.path(), "just text\n").unwrap();
+    let store = TempDb::new("not-sqlite-store");
+    cli_sweep(&store, &tiny_grid(60.0));
+    let name = text.path().file_name().unwrap().to_str().unwrap();
+    let grid_path = write_grid(&store, &tiny_grid(60.0));
+    let runs = [
+        bin().arg("sweep").arg("--grid").arg(&grid_path).arg("--db").arg(text.path()).output().unwrap(),
+        bin().arg("query").arg("--db").arg(text.path()).output().unwrap(),
+        bin().arg("merge").arg(text.path()).arg("--into").arg(store.path()).output().unwrap(),
+        bin().arg("merge").arg(store.path()).arg("--into").arg(text.path()).output().unwrap(),
+    ];
+    let _ = std::fs::remove_file(grid_path);
+    for out in &runs {
+        assert_input_error(out, name);
+        assert!(String::from_utf8_lossy(&out.stderr).contains("not an SQLite database"), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    assert_eq!(std::fs::read_to_string(text.path()).unwrap(), "just text\n");
+}
+
+/// A database with only the first migration applied, as the first release wrote it.
+fn old_schema_db(db: &TempDb) {
+    let dir = std::env::temp_dir().join(format!("origami-crawl-old-migrations-{}-{}", std::process::id(), db.path().file_name().unwrap().to_str().unwrap()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations/0001_sweeps.sql"), dir.join("0001_sweeps.sql")).unwrap();
+    block_on(async {
+        let migrator = sqlx::migrate::Migrator::new(dir.as_path()).await.unwrap();
+        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db.path()).create_if_missing(true);
+        let pool = sqlx::sqlite::SqlitePoolOptions::new().max_connections(1).connect_with(options).await.unwrap();
+        migrator.run(&pool).await.unwrap();
+        pool.close().await;
+    });
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn cli_an_older_schema_is_to_be_migrated_and_a_newer_refused() {
+    let db = TempDb::new("old-schema");
+    old_schema_db(&db);
+    let before = snapshot(db.path());
+    let out = bin().arg("query").arg("--db").arg(db.path()).output().unwrap();
+    assert_input_error(&out, "old-schema");
+    let line = String::from_utf8_lossy(&out.stderr);
+    assert!(line.contains("older") && line.contains("migrate") && line.contains("sweep or merge"), "{line}");
+    assert_eq!(snapshot(db.path()), before, "query migrates nothing");
+    // Opened for writing, it is migrated, and then read.
+    cli_sweep(&db, &tiny_grid(60.0));
+    assert_eq!(lines(&bin().arg("query").arg("--db").arg(db.path()).output().unwrap()).len(), 4);
+
+    // A schema from a later version is refused by readers and writers alike.
+    block_on(async {
+        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db.path());
+        let mut conn = sqlx::ConnectOptions::connect(&options).await.unwrap();
+        sqlx::query("INSERT INTO _sqlx_migrations (version, description, success, checksum, execution_time) VALUES (99, 'future', 1, x'00', 0)")
+            .execute(&mut conn)
+            .await
+            .unwrap();
+        sqlx::Connection::close(conn).await.unwrap();
+    });
+    let grid_path = write_grid(&db, &tiny_grid(30.0));
+    let runs = [bin().arg("query").arg("--db").arg(db.path()).output().unwrap(), bin().arg("sweep").arg("--grid").arg(&grid_path).arg("--db").arg(db.path()).output().unwrap()];
+    let _ = std::fs::remove_file(grid_path);
+    for out in runs {
+        assert_input_error(&out, "old-schema");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("newer"), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn cli_a_read_only_archive_is_queried_without_a_write() {
+    use std::os::unix::fs::PermissionsExt;
+    let db = TempDb::new("archive");
+    cli_sweep(&db, &tiny_grid(60.0));
+    std::fs::set_permissions(db.path(), std::fs::Permissions::from_mode(0o444)).unwrap();
+    let before = snapshot(db.path());
+    assert!(!before.3, "a clean close leaves no -wal or -shm file");
+    // CI runs as root, whom 0444 does not stop: the bytes, the time and the directory tell.
+    let rows = lines(&bin().args(["query", "--limit", "3"]).arg("--db").arg(db.path()).output().unwrap());
+    assert_eq!(rows.len(), 3);
+    assert_eq!(snapshot(db.path()), before);
+
+    // A WAL-mode file whose writer closed (no -wal file) opens read-only too.
+    std::fs::set_permissions(db.path(), std::fs::Permissions::from_mode(0o644)).unwrap();
+    block_on(async {
+        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db.path()).journal_mode(sqlx::sqlite::SqliteJournalMode::Wal);
+        sqlx::Connection::close(sqlx::ConnectOptions::connect(&options).await.unwrap()).await.unwrap();
+    });
+    std::fs::set_permissions(db.path(), std::fs::Permissions::from_mode(0o444)).unwrap();
+    assert_eq!(&std::fs::read(db.path()).unwrap()[18..20], &[2, 2], "in WAL mode");
+    let before = snapshot(db.path());
+    assert!(!before.3);
+    assert_eq!(lines(&bin().arg("query").arg("--db").arg(db.path()).output().unwrap()).len(), 4);
+    // SQLite makes the -shm it needs for a WAL file (the directory is writable); the file itself
+    // stays as it was.
+    let after = snapshot(db.path());
+    assert_eq!((after.0, after.1, after.2), (before.0, before.1, before.2));
+    std::fs::set_permissions(db.path(), std::fs::Permissions::from_mode(0o644)).unwrap();
+}
+
+/// stderr is the one line `query: sweep ID of DB (how)`; a long DB path may be shortened.
+fn assert_note(out: &std::process::Output, id: &serde_json::Value, db: &TempDb, how: &str) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let name = db.path().file_name().unwrap().to_str().unwrap();
+    assert!(stderr.starts_with(&format!("query: sweep {id} of ")) && stderr.ends_with(&format!("{name} {how}")), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+}
+
+#[test]
+fn cli_query_says_which_sweep_it_read() {
+    let db = TempDb::new("which-sweep");
+    let first = cli_sweep(&db, &tiny_grid(60.0));
+    let second = cli_sweep(&db, &tiny_grid(30.0));
+    assert_ne!(first["sweep_id"], second["sweep_id"]);
+    let out = bin().arg("query").arg("--db").arg(db.path()).output().unwrap();
+    assert!(lines(&out).iter().all(|r| r["sweep_id"] == second["sweep_id"]));
+    assert_note(&out, &second["sweep_id"], &db, "(the latest of 2 sweeps; done, 4 designs)\n");
+    let out = bin().arg("query").arg("--db").arg(db.path()).arg("--sweep").arg(first["sweep_id"].to_string()).output().unwrap();
+    assert!(lines(&out).iter().all(|r| r["sweep_id"] == first["sweep_id"]));
+    assert_note(&out, &first["sweep_id"], &db, &format!("(one of 2 sweeps; the latest is {}; done, 4 designs)\n", second["sweep_id"]));
+    let out = bin().args(["query", "--quiet"]).arg("--db").arg(db.path()).output().unwrap();
+    assert_eq!(lines(&out).len(), 4);
+    assert!(out.stderr.is_empty());
+    // A database with no sweep yet says so.
+    let fresh = TempDb::new("no-sweep");
+    block_on(async { Store::open(fresh.path()).await.unwrap().close().await });
+    let out = bin().arg("query").arg("--db").arg(fresh.path()).output().unwrap();
+    assert_input_error(&out, "no sweep");
+}
+
+#[test]
+fn cli_query_into_a_closed_pipe_ends_quietly() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let db = TempDb::new("pipe");
+    let summary = cli_sweep(&db, &small_grid());
+    for quiet in [false, true] {
+        let mut cmd = bin();
+        cmd.arg("query").arg("--db").arg(db.path());
+        if quiet {
+            cmd.arg("--quiet");
+        }
+        let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+        // `| head -1`: one line read, then the pipe closed while hundreds of rows remain.
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+        assert_eq!(serde_json::from_str::<serde_json::Value>(&first).unwrap()["index"], 0);
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success(), "{:?}", out.status);
+        if quiet {
+            assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+        } else {
+            assert_note(&out, &summary["sweep_id"], &db, "(its only sweep; done, 576 designs)\n");
+        }
+    }
+}
+
+#[test]
+fn cli_sweep_reads_its_grid_from_standard_input() {
+    use std::io::Write;
+    use std::process::Stdio;
+    let db = TempDb::new("grid-stdin");
+    let mut child = bin().args(["sweep", "--grid", "-", "--db"]).arg(db.path()).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    child.stdin.take().unwrap().write_all(serde_json::to_string(&tiny_grid(60.0)).unwrap().as_bytes()).unwrap();
+    let summary = stdout_json(&child.wait_with_output().unwrap());
+    assert_eq!(summary["designs"], 4);
+}

@@ -4,7 +4,7 @@
 pub mod calibrate;
 pub mod sweep;
 
-use crate::error::FieldError;
+use crate::error::{FieldError, quote};
 use crate::io::documents::{AnalysisOut, SimulationOut};
 use crate::model::analysis;
 use crate::model::design::Design;
@@ -14,8 +14,39 @@ use crate::model::sheet::FlatSheet;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
+/// The exit status and error form, shared by every command's help.
+macro_rules! exit_status_help {
+    () => {
+        "Exit status: 0 done; 1 the work failed; 2 bad input, with one line on stderr:\n  \
+         error: <file, --flag or database>: <field>: <rule>"
+    };
+}
+
+/// The design and options formats, shared by the commands that read them.
+macro_rules! design_help {
+    () => {
+        "  design   {\"b\":90,\"h\":135,\"theta1\":140,\"theta2\":100,\"theta3\":60,\"theta_v\":60,\"x_v\":27,\"y_v\":36}\n"
+    };
+}
+macro_rules! options_help {
+    () => {
+        "  options  {\"anchor_rule\":\"max_friction\",\"pouch_mass_g\":0.5}  (ModelOptions; every field optional)\n"
+    };
+}
+macro_rules! stdin_help {
+    () => {
+        "All JSON, in mm and degrees; unknown fields are rejected. A file given as - is read from\n\
+         standard input (one file at most).\n"
+    };
+}
+
 #[derive(Parser, Debug)]
-#[command(name = "origami-crawl", version, about = "Predict, sweep and design single-vertex origami crawlers")]
+#[command(
+    name = "origami-crawl",
+    version,
+    about = "Predict, sweep and design single-vertex origami crawlers",
+    after_help = concat!("Run `origami-crawl <COMMAND> --help` for a command's files and an example.\n\n", exit_status_help!())
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -24,11 +55,21 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run an actuation schedule on a design; prints the cycles (and steps) as JSON.
+    #[command(after_help = concat!(
+        "Reads:\n", design_help!(),
+        "  schedule {\"segments\":[{\"beta_min\":157,\"beta_max\":163,\"cycles\":14}]}\n", options_help!(), stdin_help!(),
+        "\nPrints {\"design\",\"options\",\"model_version\",\"start\",\"cycles\":[…],\"summary\",\"failure\"} (and \"steps\").\n\n",
+        "Example:\n  origami-crawl simulate --design examples/design-iii.json --schedule examples/schedule-iii.json\n\n",
+        exit_status_help!()
+    ))]
     Simulate {
+        /// The design JSON file.
         #[arg(long)]
         design: PathBuf,
+        /// The actuation schedule JSON file: β windows and their cycles.
         #[arg(long)]
         schedule: PathBuf,
+        /// Model options JSON file (default: the model's documented defaults).
         #[arg(long)]
         options: Option<PathBuf>,
         /// Also print every β step (pose, COM, contacts with N and μ, anchor).
@@ -39,27 +80,75 @@ pub enum Command {
         points: bool,
     },
     /// The paper's one-design analysis (180° → 120° → 180°) as JSON.
+    #[command(after_help = concat!(
+        "Reads:\n", design_help!(), options_help!(), stdin_help!(),
+        "\nPrints the report with the design, options and model_version it came from.\n\n",
+        "Example:\n  origami-crawl analyze --design examples/design-ii.json\n\n",
+        exit_status_help!()
+    ))]
     Analyze {
+        /// The design JSON file.
         #[arg(long)]
         design: PathBuf,
+        /// Model options JSON file (default: the model's documented defaults).
         #[arg(long)]
         options: Option<PathBuf>,
     },
     /// Time the forward model (per step, per analysed design) over many designs.
+    #[command(after_help = concat!(
+        "Reads no file. Prints the medians and ratios as one JSON document.\n\n",
+        "Example:\n  origami-crawl bench --designs 500 --seed 2\n\n",
+        exit_status_help!()
+    ))]
     Bench {
-        /// Designs drawn from the paper's grid.
-        #[arg(long, default_value_t = 2000)]
+        /// Designs drawn from the paper's grid, 1 to 1000000.
+        #[arg(long, default_value_t = 2000, allow_hyphen_values = true)]
         designs: usize,
-        #[arg(long, default_value_t = 1)]
+        /// Seed of the random draw of designs.
+        #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
         seed: u64,
     },
     /// Fit the model's open options to measured trajectories.
+    #[command(after_help = concat!(
+        "Reads:\n",
+        "  measurements {\"observations\":[{\"name\":\"II\",\"design\":{…},\"schedule\":{…},\"step_mm\":{\"value\":15,\"sigma\":3}}]}\n",
+        "               (see examples/calibration/paper.json)\n",
+        options_help!(), stdin_help!(),
+        "\nPrints the recommended options, every alternative's fit and the residuals as JSON.\n\n",
+        "Example:\n  origami-crawl calibrate --data examples/calibration/paper.json --fit friction,pouch_mass\n\n",
+        exit_status_help!()
+    ))]
     Calibrate(calibrate::CalibrateArgs),
     /// Analyse every design of a grid in parallel and store the results in SQLite.
+    #[command(after_help = concat!(
+        "Reads:\n",
+        "  grid     {\"b\":[90],\"h\":[90,135],\"theta1\":[20,30],\"theta2\":[40],\"theta3\":[60],\"theta_v\":[10,30],\"x_v\":[27],\"y_v\":[36]}\n",
+        "           (or the word paper: the paper's 2,211,840 designs)\n",
+        options_help!(), stdin_help!(),
+        "\nThe database is --db, else $ORIGAMI_CRAWL_DB, else ./origami-crawl.db (created if missing).\n",
+        "Running the same command again resumes the sweep. Prints the sweep's id and counts as JSON.\n\n",
+        "Example:\n  origami-crawl sweep --grid my-grid.json --db my.db --threads 2\n\n",
+        exit_status_help!()
+    ))]
     Sweep(sweep::SweepArgs),
     /// Join sweep databases (for example shards run on several machines).
+    #[command(after_help = concat!(
+        "Reads sweep databases written by `origami-crawl sweep` and checks them all before --into is\n",
+        "touched. Sweeps of one grid, options and model version join one whole-grid sweep.\n",
+        "Prints {\"into\",\"sweeps\":[{\"sweep_id\",\"status\",\"added\",\"counts\"}]}.\n\n",
+        "Example:\n  origami-crawl merge shard1.db shard2.db --into all.db\n\n",
+        exit_status_help!()
+    ))]
     Merge(sweep::MergeArgs),
     /// Query a stored sweep; prints JSON lines, one design per line.
+    #[command(after_help = concat!(
+        "The database is --db, else $ORIGAMI_CRAWL_DB, else ./origami-crawl.db; it is opened\n",
+        "read-only. The latest sweep in it is read unless --sweep names another; one line on\n",
+        "stderr says which (--quiet leaves it out). Prints one JSON line per design: its id,\n",
+        "sweep_id, index, design and the analysis (valid, failure, class, n_change, L_mm, …).\n\n",
+        "Example:\n  origami-crawl query --class straight_only --order L --desc --limit 10\n\n",
+        exit_status_help!()
+    ))]
     Query(sweep::QueryArgs),
 }
 
@@ -80,13 +169,17 @@ pub enum CliError {
 
 impl CliError {
     pub fn input(place: impl Into<String>, error: FieldError) -> CliError {
-        CliError::Input { place: place.into(), error }
+        CliError::Input { place: shorten_place(&place.into()), error }
     }
     pub fn exit_code(&self) -> i32 {
         match self {
             CliError::Input { .. } => 2,
             CliError::Failed(_) | CliError::Output(_) => 1,
         }
+    }
+    /// Output stopped because its reader went away (`… | head`): not an error to report.
+    pub fn is_broken_pipe(&self) -> bool {
+        matches!(self, CliError::Output(e) if e.kind() == std::io::ErrorKind::BrokenPipe)
     }
 }
 
@@ -99,22 +192,77 @@ impl From<serde_json::Error> for CliError {
     }
 }
 
+/// Bad input given by a flag itself (not a file it names).
+pub(crate) fn flag_error(flag: &str, rule: impl Into<String>) -> CliError {
+    CliError::input(flag, FieldError::new("", rule))
+}
+
+/// Longest place (a file or database path) an error line repeats, in characters.
+const PLACE_CHARS: usize = 64;
+
+/// A place as an error line names it: a long path keeps its end, where the file name is.
+fn shorten_place(place: &str) -> String {
+    let n = place.chars().count();
+    if n <= PLACE_CHARS {
+        return place.to_string();
+    }
+    let tail: String = place.chars().skip(n - (PLACE_CHARS - 1)).collect();
+    format!("…{}", tail.escape_debug())
+}
+
+/// A file as messages name it: `-` is standard input.
+pub(crate) fn shown(path: &Path) -> String {
+    if path == Path::new("-") { "standard input".to_string() } else { shorten_place(&path.display().to_string()) }
+}
+
+/// Standard input can be read only once: at most one of a command's files may be `-`.
+pub(crate) fn one_standard_input(files: &[(&str, Option<&Path>)]) -> Result<(), CliError> {
+    let mut readers = files.iter().filter(|(_, p)| *p == Some(Path::new("-"))).map(|(flag, _)| *flag);
+    match (readers.next(), readers.next()) {
+        (Some(first), Some(second)) => Err(flag_error(second, format!("standard input is already read by {first}; give a file"))),
+        _ => Ok(()),
+    }
+}
+
+/// Largest input file read, in bytes: documents are small, and `/dev/zero` must not fill memory.
+const MAX_INPUT_BYTES: u64 = 64 << 20;
+
 fn read(path: &Path) -> Result<String, CliError> {
-    let name = path.display().to_string();
-    let text = if path == Path::new("-") {
-        let mut s = String::new();
-        std::io::Read::read_to_string(&mut std::io::stdin(), &mut s).map(|_| s)
+    use std::io::Read;
+    let fail = |rule: String| CliError::input(shown(path), FieldError::new("", rule));
+    let source: Box<dyn Read> = if path == Path::new("-") {
+        Box::new(std::io::stdin())
     } else {
-        std::fs::read_to_string(path)
+        if path.is_dir() {
+            return Err(fail("cannot read: is a directory".into()));
+        }
+        Box::new(std::fs::File::open(path).map_err(|e| fail(format!("cannot read: {}", io_reason(&e))))?)
     };
-    text.map_err(|e| CliError::input(name, FieldError::new("", format!("cannot read: {e}"))))
+    let mut bytes = Vec::new();
+    source.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(|e| fail(format!("cannot read: {}", io_reason(&e))))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(fail(format!("is larger than {} MiB", MAX_INPUT_BYTES >> 20)));
+    }
+    String::from_utf8(bytes).map_err(|e| fail(format!("is not UTF-8 text (byte {})", e.utf8_error().valid_up_to())))
+}
+
+/// An I/O error in a few words, without the OS's error number.
+fn io_reason(e: &std::io::Error) -> String {
+    use std::io::ErrorKind;
+    match e.kind() {
+        ErrorKind::NotFound => "no such file".into(),
+        ErrorKind::PermissionDenied => "permission denied".into(),
+        _ => {
+            let text = e.to_string();
+            text.split(" (os error").next().unwrap_or(&text).to_lowercase()
+        }
+    }
 }
 
 /// Reads and parses a JSON file, then checks it; errors name the file and the field.
 fn load<T: serde::de::DeserializeOwned>(path: &Path, check: impl FnOnce(&T) -> Result<(), FieldError>) -> Result<T, CliError> {
-    let name = if path == Path::new("-") { "standard input".to_string() } else { path.display().to_string() };
-    let value: T = crate::io::parse(&read(path)?).map_err(|e| CliError::input(&name, e))?;
-    check(&value).map_err(|e| CliError::input(&name, e))?;
+    let value: T = crate::io::parse(&read(path)?).map_err(|e| CliError::input(shown(path), e))?;
+    check(&value).map_err(|e| CliError::input(shown(path), e))?;
     Ok(value)
 }
 
@@ -131,7 +279,8 @@ pub fn load_schedule(path: &Path) -> Result<Schedule, CliError> {
     load(path, Schedule::validate)
 }
 
-/// A progress bar on stderr, drawn only when stderr is a terminal.
+/// A progress bar on stderr, drawn only when stderr is a terminal. (indicatif ignores write
+/// errors, so a terminal that goes away cannot fail the work.)
 pub fn progress_bar(len: u64, message: &'static str) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
     if !std::io::stderr().is_terminal() {
@@ -148,23 +297,10 @@ pub fn progress_bar(len: u64, message: &'static str) -> indicatif::ProgressBar {
 /// Runs one command, writing its JSON to `out`.
 pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     match cli.command {
-        Command::Simulate { design: design_path, schedule: schedule_path, options, steps, points } => {
-            let design = load_design(&design_path)?;
-            let schedule = load_schedule(&schedule_path)?;
-            let options = load_options(options.as_deref())?;
-            let sheet = FlatSheet::new(&design).map_err(|e| CliError::input(design_path.display().to_string(), e.into()))?;
-            let run = schedule::run_schedule(&sheet, &options, &schedule, steps).map_err(|e| CliError::input(schedule_path.display().to_string(), e))?;
-            let doc = SimulationOut::new(&design, &options, &run, steps, points);
-            serde_json::to_writer(&mut *out, &doc)?;
-        }
-        Command::Analyze { design: design_path, options } => {
-            let design = load_design(&design_path)?;
-            let options = load_options(options.as_deref())?;
-            let analysis = analysis::analyze(&design, &options).map_err(|e| CliError::input(design_path.display().to_string(), e))?;
-            serde_json::to_writer(&mut *out, &AnalysisOut::new(&design, &options, &analysis))?;
-        }
+        Command::Simulate { design, schedule, options, steps, points } => simulate(&design, &schedule, options.as_deref(), steps, points, out)?,
+        Command::Analyze { design, options } => analyze(&design, options.as_deref(), out)?,
         Command::Bench { designs, seed } => {
-            let report = crate::bench::run(designs, seed).map_err(|e| CliError::input("--designs", FieldError::new("", e.rule)))?;
+            let report = crate::bench::run(designs, seed).map_err(|e| flag_error("--designs", e.rule))?;
             serde_json::to_writer_pretty(&mut *out, &report)?;
         }
         Command::Calibrate(args) => return calibrate::run(args, out),
@@ -176,43 +312,112 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     Ok(())
 }
 
+fn simulate(design_path: &Path, schedule_path: &Path, options: Option<&Path>, steps: bool, points: bool, out: &mut dyn std::io::Write) -> Result<(), CliError> {
+    one_standard_input(&[("--design", Some(design_path)), ("--schedule", Some(schedule_path)), ("--options", options)])?;
+    let design = load_design(design_path)?;
+    let schedule = load_schedule(schedule_path)?;
+    let options = load_options(options)?;
+    let sheet = FlatSheet::new(&design).map_err(|e| CliError::input(shown(design_path), e.into()))?;
+    let run = schedule::run_schedule(&sheet, &options, &schedule, steps).map_err(|e| CliError::input(shown(schedule_path), e))?;
+    serde_json::to_writer(&mut *out, &SimulationOut::new(&design, &options, &run, steps, points))?;
+    Ok(())
+}
+
+fn analyze(design_path: &Path, options: Option<&Path>, out: &mut dyn std::io::Write) -> Result<(), CliError> {
+    one_standard_input(&[("--design", Some(design_path)), ("--options", options)])?;
+    let design = load_design(design_path)?;
+    let options = load_options(options)?;
+    let analysis = analysis::analyze(&design, &options).map_err(|e| CliError::input(shown(design_path), e))?;
+    serde_json::to_writer(&mut *out, &AnalysisOut::new(&design, &options, &analysis))?;
+    Ok(())
+}
+
 /// Reports a command-line parse failure clap found, in the one error form, and returns the exit
 /// status: 0 after `--help` or `--version` (printed as clap renders them), 2 otherwise.
 pub fn report_usage(e: clap::Error) -> i32 {
-    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    use clap::error::ErrorKind;
     use std::io::Write;
-    if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
-        let _ = e.print();
-        return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand { 2 } else { 0 };
+    if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+        // A closed stdout (`--help | head`) is not an error either.
+        let _ = write!(std::io::stdout(), "{}", e.render());
+        return 0;
     }
-    let context = |kind: ContextKind| match e.get(kind) {
-        Some(ContextValue::String(s)) => Some(s.clone()),
-        Some(ContextValue::Strings(v)) => Some(v.join(", ")),
-        _ => None,
-    };
-    // The argument as the user wrote it, without clap's value placeholder ("--design <DESIGN>").
-    let arg = context(ContextKind::InvalidArg).map(|a| a.split(' ').next().unwrap_or_default().to_string());
-    let line = match (e.kind(), arg) {
-        (ErrorKind::MissingRequiredArgument, Some(arg)) => format!("{arg}: is required"),
-        (ErrorKind::UnknownArgument, Some(arg)) => {
-            let hint = context(ContextKind::SuggestedArg).map(|s| format!(" (did you mean {s}?)")).unwrap_or_default();
-            format!("{}: is not an option of this command{hint}; see --help", crate::error::quote(&arg).trim_matches('"'))
-        }
-        (ErrorKind::InvalidValue | ErrorKind::ValueValidation, Some(arg)) => {
-            let value = context(ContextKind::InvalidValue).map(|v| format!(" {}", crate::error::quote(&v))).unwrap_or_default();
-            format!("{arg}: invalid value{value}")
-        }
-        (ErrorKind::InvalidSubcommand, _) => {
-            let sub = context(ContextKind::InvalidSubcommand).unwrap_or_default();
-            format!("{}: is not a command; see --help", crate::error::quote(&sub))
-        }
-        (ErrorKind::ArgumentConflict, Some(arg)) => format!("{arg}: cannot be used with {}", context(ContextKind::PriorArg).unwrap_or_default()),
-        _ => {
-            let rendered = e.render().to_string();
-            let first = rendered.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ").to_string();
-            crate::error::quote(&first).trim_matches('"').to_string()
-        }
-    };
-    let _ = writeln!(std::io::stderr(), "error: {line}");
+    let _ = writeln!(std::io::stderr(), "error: {}", usage_line(&e));
     2
+}
+
+/// A clap error as `place: rule`, one line.
+fn usage_line(e: &clap::Error) -> String {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    let strings = |kind: ContextKind| match e.get(kind) {
+        Some(ContextValue::String(s)) => vec![s.clone()],
+        Some(ContextValue::Strings(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    let first = |kind: ContextKind| strings(kind).into_iter().next();
+    // Arguments as the user writes them, without clap's value placeholder ("--design <DESIGN>").
+    let args: Vec<String> = strings(ContextKind::InvalidArg).iter().map(|a| arg_name(a)).collect();
+    let arg = args.first().cloned();
+    match (e.kind(), arg) {
+        (ErrorKind::MissingSubcommand | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand, _) => {
+            "command: is required (simulate, analyze, bench, calibrate, sweep, merge or query); see --help".into()
+        }
+        (ErrorKind::MissingRequiredArgument, Some(arg)) => {
+            let others = if args.len() > 1 { format!(" (and {})", args[1..].join(", ")) } else { String::new() };
+            format!("{arg}: is required{others}; see --help")
+        }
+        (ErrorKind::UnknownArgument, Some(arg)) => {
+            let hint = first(ContextKind::SuggestedArg).map(|s| format!(" (did you mean {}?)", arg_name(&s))).unwrap_or_default();
+            let what = if arg.starts_with('-') { "an option" } else { "an argument" };
+            format!("{arg}: is not {what} of this command{hint}; see --help")
+        }
+        (ErrorKind::InvalidValue | ErrorKind::ValueValidation, Some(arg)) => match first(ContextKind::InvalidValue) {
+            Some(v) if v.is_empty() => format!("{arg}: needs a value"),
+            Some(v) => {
+                let reason = std::error::Error::source(e).map(|r| format!(" ({})", shorten(&r.to_string()))).unwrap_or_default();
+                format!("{arg}: invalid value {}{reason}", quote(&v))
+            }
+            None => format!("{arg}: needs a value"),
+        },
+        (ErrorKind::InvalidSubcommand, _) => {
+            let sub = first(ContextKind::InvalidSubcommand).unwrap_or_default();
+            let hint = first(ContextKind::SuggestedSubcommand).map(|s| format!(" (did you mean {s}?)")).unwrap_or_default();
+            format!("{}: is not a command{hint}; see --help", unquoted(&sub))
+        }
+        (ErrorKind::ArgumentConflict, Some(arg)) => match first(ContextKind::PriorArg).map(|p| arg_name(&p)) {
+            Some(prior) if prior == arg => format!("{arg}: is given more than once"),
+            Some(prior) => format!("{arg}: cannot be used with {prior}"),
+            None => format!("{arg}: cannot be used with the other options given"),
+        },
+        (_, arg) => {
+            // Anything else: clap's own first line, kept short.
+            let rendered = e.render().to_string();
+            let line = rendered.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ").replace('\'', "");
+            match arg {
+                Some(arg) => format!("{arg}: {}", shorten(&line)),
+                None => format!("command line: {}", shorten(&line)),
+            }
+        }
+    }
+}
+
+/// `--design <DESIGN>` → `--design`; a positional `<DB>...` → `DB`; long names cut short.
+fn arg_name(arg: &str) -> String {
+    let name = arg.split(' ').next().unwrap_or_default();
+    let name = if name.starts_with('<') { name.trim_start_matches('<').trim_end_matches('.').trim_end_matches('>') } else { name };
+    unquoted(name)
+}
+
+/// User text as a place: one line, a short prefix, no quotes around it.
+fn unquoted(text: &str) -> String {
+    let q = quote(text);
+    q[1..q.len() - 1].to_string()
+}
+
+fn shorten(text: &str) -> String {
+    const MAX: usize = 160;
+    match text.char_indices().nth(MAX) {
+        Some((i, _)) => format!("{}…", &text[..i]),
+        None => text.to_string(),
+    }
 }

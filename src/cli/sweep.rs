@@ -2,7 +2,7 @@
 //! is async (sqlx); each command runs it on its own single-threaded tokio runtime, and the
 //! sweep computes on a separate rayon pool.
 
-use super::{CliError, load, load_options};
+use super::{CliError, flag_error, load, load_options, one_standard_input, shown};
 use crate::error::{FieldError, quote};
 use crate::jobs;
 use crate::model::analysis::{Class, ModeKind};
@@ -21,62 +21,67 @@ pub const DB_ENV: &str = "ORIGAMI_CRAWL_DB";
 
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// `paper` or a grid JSON file ({"b":[..],"h":[..],"theta1":[..],…,"y_v":[..]}).
+    /// `paper` (the paper's grid) or a grid JSON file listing each design field's values.
     #[arg(long, default_value = "paper")]
     pub grid: String,
-    /// SQLite database (default: $ORIGAMI_CRAWL_DB, else origami-crawl.db).
+    /// SQLite database, created if missing (default: $ORIGAMI_CRAWL_DB, else ./origami-crawl.db).
     #[arg(long)]
     pub db: Option<PathBuf>,
     /// I/N: run the I-th (1-based) of N deterministic slices.
     #[arg(long)]
     pub shard: Option<String>,
-    /// Compute threads (default: all cores).
-    #[arg(long)]
+    /// Compute threads, 1 to 256 (default: all cores).
+    #[arg(long, allow_hyphen_values = true)]
     pub threads: Option<String>,
-    /// Model options JSON (default: the documented defaults).
+    /// Model options JSON file (default: the model's documented defaults).
     #[arg(long)]
     pub options: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
 pub struct MergeArgs {
-    /// Sweep databases to join.
-    #[arg(required = true)]
+    /// Sweep databases to join (read, never written).
+    #[arg(required = true, value_name = "DB")]
     pub inputs: Vec<PathBuf>,
+    /// The database to join them into, created if missing.
     #[arg(long)]
     pub into: PathBuf,
 }
 
 #[derive(Args, Debug)]
 pub struct QueryArgs {
+    /// Sweep database, opened read-only (default: $ORIGAMI_CRAWL_DB, else ./origami-crawl.db).
     #[arg(long)]
     pub db: Option<PathBuf>,
     /// Sweep id (default: the latest sweep).
     #[arg(long, allow_hyphen_values = true)]
     pub sweep: Option<String>,
-    /// straight_only, turn_only, straight_and_turn, left_and_right, two_straight_directions, three_modes.
+    /// Keep designs of this class: straight_only, turn_only, straight_and_turn, left_and_right,
+    /// two_straight_directions or three_modes.
     #[arg(long)]
     pub class: Option<String>,
     /// Keep designs whose deflation path is at least this long, mm.
     #[arg(long = "min-L", allow_hyphen_values = true)]
     pub min_l: Option<String>,
+    /// Keep designs with at most this many contact-set changes (N_change).
     #[arg(long, allow_hyphen_values = true)]
     pub max_n_change: Option<String>,
-    /// straight, left or right; repeat to require several.
+    /// Keep designs with a mode of this kind: straight, left or right; repeat to require several.
     #[arg(long)]
     pub mode: Vec<String>,
-    /// L_min, L_T, L, alpha or index (grid order, the default). Designs without the metric are left out.
+    /// Order by L_min, L_T, L, alpha or index (grid order, the default); designs without the
+    /// metric are left out.
     #[arg(long)]
     pub order: Option<String>,
+    /// Largest first (default: smallest first).
     #[arg(long)]
     pub desc: bool,
     /// At most this many designs (default: all).
     #[arg(long, allow_hyphen_values = true)]
     pub limit: Option<String>,
-}
-
-fn flag_error(flag: &str, rule: impl Into<String>) -> CliError {
-    CliError::input(flag, FieldError::new("", rule))
+    /// Do not say on stderr which sweep was read.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 fn parse_number<T: std::str::FromStr>(flag: &str, text: &str, what: &str) -> Result<T, CliError> {
@@ -90,20 +95,32 @@ pub fn db_path(flag: Option<&Path>) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("origami-crawl.db"))
 }
 
+/// No file where the query looks: named by where the path came from, so that a user who gave
+/// no --db learns which default was used.
+fn missing_database(flag_given: bool, path: &Path) -> CliError {
+    let from_env = std::env::var_os(DB_ENV).is_some_and(|v| !v.is_empty());
+    match (flag_given, from_env) {
+        (true, _) => flag_error("--db", format!("no database at {}", shown(path))),
+        (false, true) => flag_error(&format!("${DB_ENV}"), format!("no database at {}", shown(path))),
+        (false, false) => CliError::input(shown(path), FieldError::new("", format!("no database here (the default without --db or ${DB_ENV})"))),
+    }
+}
+
 fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
     tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| CliError::Failed(e.to_string()))
 }
 
 /// A store error as the CLI reports it: `db` names the database the error is about.
 fn store_error(db: &Path, e: StoreError) -> CliError {
-    let db = db.display().to_string();
+    let db = shown(db);
     match e {
         StoreError::Bad(e) => match e.path.as_str() {
             "min_L" => flag_error("--min-L", e.rule),
-            "" => CliError::input(db, e),
+            "" | "input" => CliError::input(db, FieldError::new("", e.rule)),
             flag => flag_error(&format!("--{}", flag.replace('_', "-")), e.rule),
         },
-        StoreError::NotAStore(rule) | StoreError::NotFound(rule) => CliError::input(db, FieldError::new("", rule)),
+        StoreError::NotAStore(rule) | StoreError::NotFound(rule) | StoreError::CannotOpen(rule) => CliError::input(db, FieldError::new("", rule)),
+        StoreError::Compute(rule) => CliError::Failed(format!("sweep: {rule}")),
         e => CliError::Failed(format!("{db}: {e}")),
     }
 }
@@ -115,6 +132,9 @@ fn write_json(out: &mut dyn Write, value: &impl serde::Serialize) -> Result<(), 
 }
 
 fn load_grid(arg: &str) -> Result<Grid, CliError> {
+    if arg.is_empty() {
+        return Err(flag_error("--grid", "needs a value: paper or a grid JSON file"));
+    }
     if arg == "paper" {
         return Ok(Grid::paper());
     }
@@ -122,6 +142,7 @@ fn load_grid(arg: &str) -> Result<Grid, CliError> {
 }
 
 pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    one_standard_input(&[("--grid", Some(Path::new(&args.grid))), ("--options", args.options.as_deref())])?;
     let grid = load_grid(&args.grid)?;
     let shard = match &args.shard {
         None => Shard::WHOLE,
@@ -165,49 +186,48 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
 pub fn run_merge(args: MergeArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let into_canon = std::fs::canonicalize(&args.into).ok();
     for input in &args.inputs {
-        let name = input.display().to_string();
         if !input.is_file() {
-            return Err(CliError::input(name, FieldError::new("", "no such database")));
+            return Err(CliError::input(shown(input), FieldError::new("", "no such database")));
         }
         if into_canon.is_some() && std::fs::canonicalize(input).ok() == into_canon {
-            return Err(CliError::input(name, FieldError::new("", "is the --into database itself")));
+            return Err(CliError::input(shown(input), FieldError::new("", "is the --into database itself")));
         }
     }
     let merged = runtime()?.block_on(async {
-        let store = Store::open(&args.into).await.map_err(|e| store_error(&args.into, e))?;
-        let mut all = Vec::new();
+        // Every input is checked before --into is created or changed.
         for input in &args.inputs {
-            match store.merge_from(input).await {
-                Ok(m) => all.extend(m),
-                Err(e) => {
-                    store.close().await;
-                    return Err(match e {
-                        StoreError::Bad(e) => CliError::input(input.display().to_string(), FieldError::new("", e.rule)),
-                        e => store_error(input, e),
-                    });
-                }
-            }
+            Store::open_read_only(input).await.map_err(|e| store_error(input, e))?.close().await;
         }
-        // One line per whole-grid sweep of the result, with its counts.
-        let mut ids: Vec<i64> = all.iter().map(|m| m.sweep_id).collect();
-        ids.sort_unstable();
-        ids.dedup();
-        let mut sweeps = Vec::new();
-        for id in ids {
-            let info = store.sweep(id).await.map_err(|e| store_error(&args.into, e))?;
-            let counts = store.counts(id).await.map_err(|e| store_error(&args.into, e))?;
-            let added: u64 = all.iter().filter(|m| m.sweep_id == id).map(|m| m.added).sum();
-            sweeps.push(serde_json::json!({
-                "sweep_id": id,
-                "status": info.map(|i| i.status),
-                "added": added,
-                "counts": counts,
-            }));
-        }
+        let store = Store::open(&args.into).await.map_err(|e| store_error(&args.into, e))?;
+        let merged = merge_all(&store, &args).await;
         store.close().await;
-        Ok::<_, CliError>(sweeps)
+        merged
     })?;
     write_json(out, &serde_json::json!({ "into": args.into.display().to_string(), "sweeps": merged }))
+}
+
+/// Merges every input into `store`; one entry per whole-grid sweep of the result, with its counts.
+async fn merge_all(store: &Store, args: &MergeArgs) -> Result<Vec<serde_json::Value>, CliError> {
+    let mut all = Vec::new();
+    for input in &args.inputs {
+        all.extend(store.merge_from(input).await.map_err(|e| store_error(input, e))?);
+    }
+    let mut ids: Vec<i64> = all.iter().map(|m| m.sweep_id).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let mut sweeps = Vec::new();
+    for id in ids {
+        let info = store.sweep(id).await.map_err(|e| store_error(&args.into, e))?;
+        let counts = store.counts(id).await.map_err(|e| store_error(&args.into, e))?;
+        let added: u64 = all.iter().filter(|m| m.sweep_id == id).map(|m| m.added).sum();
+        sweeps.push(serde_json::json!({
+            "sweep_id": id,
+            "status": info.map(|i| i.status),
+            "added": added,
+            "counts": counts,
+        }));
+    }
+    Ok(sweeps)
 }
 
 /// The query flags as a [`DesignQuery`] (limit and cursor left to the caller).
@@ -251,32 +271,82 @@ pub fn run_query(args: QueryArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let (mut q, limit) = design_query(&args)?;
     let path = db_path(args.db.as_deref());
     if !path.is_file() {
-        return Err(flag_error("--db", format!("no database at {}", path.display())));
+        return Err(missing_database(args.db.is_some(), &path));
     }
     runtime()?.block_on(async {
         let store = Store::open_read_only(&path).await.map_err(|e| store_error(&path, e))?;
         let result = async {
-            let mut left = limit.unwrap_or(u64::MAX);
-            // Page through with the library's cursor so memory stays bounded for any result size.
-            while left > 0 {
-                q.limit = left.min(1000) as u32;
-                let page = store.query(&q).await.map_err(|e| match e {
-                    StoreError::NotFound(rule) if q.sweep_id.is_some() => flag_error("--sweep", rule),
-                    e => store_error(&path, e),
-                })?;
-                for row in &page.rows {
-                    write_json(out, row)?;
-                }
-                left -= page.rows.len() as u64;
-                match page.next_cursor {
-                    Some(c) => q.cursor = Some(c),
-                    None => break,
-                }
+            let note = choose_sweep(&store, &path, &mut q).await?;
+            if !args.quiet {
+                // Which sweep was read, where the JSON lines on stdout cannot say it; stderr
+                // may be closed too, and that stops nothing.
+                let _ = writeln!(std::io::stderr(), "{note}");
             }
-            Ok::<_, CliError>(())
+            write_rows(&store, &path, q, limit, out).await
         }
         .await;
         store.close().await;
         result
     })
+}
+
+/// Fixes the query's sweep (the latest unless --sweep), so that every page reads the same one
+/// even if a sweep starts meanwhile; returns the line that tells the user which it is.
+async fn choose_sweep(store: &Store, path: &Path, q: &mut DesignQuery) -> Result<String, CliError> {
+    let sweeps = store.sweeps().await.map_err(|e| store_error(path, e))?;
+    let latest = sweeps.iter().map(|s| s.id).max().ok_or_else(|| CliError::input(shown(path), FieldError::new("", "holds no sweep yet (run sweep first)")))?;
+    let id = q.sweep_id.unwrap_or(latest);
+    let Some(info) = sweeps.iter().find(|s| s.id == id) else {
+        return Err(flag_error("--sweep", format!("no sweep {id} in {}; the latest is {latest}", shown(path))));
+    };
+    q.sweep_id = Some(id);
+    let which = match sweeps.len() {
+        1 => "its only sweep".to_string(),
+        n if id == latest => format!("the latest of {n} sweeps"),
+        n => format!("one of {n} sweeps; the latest is {latest}"),
+    };
+    let state = match &info.counts {
+        Some(c) if info.status == "done" => format!("done, {} designs", c.designs),
+        _ => "not finished: rerun its sweep command to complete it".to_string(),
+    };
+    Ok(format!("query: sweep {id} of {} ({which}; {state})", shown(path)))
+}
+
+/// Pages through with the library's cursor, so memory stays bounded for any result size.
+async fn write_rows(store: &Store, path: &Path, mut q: DesignQuery, limit: Option<u64>, out: &mut dyn Write) -> Result<(), CliError> {
+    let mut left = limit.unwrap_or(u64::MAX);
+    while left > 0 {
+        q.limit = left.min(1000) as u32;
+        let page = store.query(&q).await.map_err(|e| store_error(path, e))?;
+        for row in &page.rows {
+            write_json(out, row)?;
+        }
+        left -= page.rows.len() as u64;
+        match page.next_cursor {
+            Some(c) => q.cursor = Some(c),
+            None => break,
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn store_errors_are_one_line_with_the_place_once() {
+        let db = Path::new("/data/sweeps.db");
+        let e = store_error(db, StoreError::Compute("designs 0..16384: internal error: boom (a bug; please report it)".into()));
+        assert_eq!((e.exit_code(), e.to_string().as_str()), (1, "sweep: designs 0..16384: internal error: boom (a bug; please report it)"));
+        let e = store_error(db, StoreError::CannotOpen("cannot open or create the file".into()));
+        assert_eq!((e.exit_code(), e.to_string().as_str()), (2, "/data/sweeps.db: cannot open or create the file"));
+        let e = store_error(db, StoreError::Bad(FieldError::new("input", "not an SQLite database")));
+        assert_eq!(e.to_string(), "/data/sweeps.db: not an SQLite database");
+        let e = store_error(db, StoreError::Bad(FieldError::new("max_n_change", "must be ≥ 0")));
+        assert_eq!(e.to_string(), "--max-n-change: must be ≥ 0");
+        let long = PathBuf::from(format!("/{}/x.db", "d".repeat(500)));
+        let e = store_error(&long, StoreError::NotAStore("not an SQLite database".into()));
+        assert!(e.to_string().len() < 120 && e.to_string().ends_with("d/x.db: not an SQLite database"), "{e}");
+    }
 }
