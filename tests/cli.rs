@@ -394,7 +394,7 @@ fn long_inputs_are_never_repeated_in_messages() {
 
 #[test]
 fn help_describes_every_flag_and_names_files_example_and_exit_codes() {
-    let commands = ["simulate", "analyze", "bench", "calibrate", "sweep", "merge", "query"];
+    let commands = ["simulate", "analyze", "bench", "calibrate", "sweep", "merge", "query", "optimise"];
     let top = bin().arg("--help").output().unwrap();
     assert!(top.status.success());
     let top = String::from_utf8(top.stdout).unwrap();

@@ -1,6 +1,7 @@
 //! The command line: thin adapters from files and flags to the library, and back to JSON.
 //! One submodule per group of commands; this file holds the shared parsing and dispatch.
 
+pub mod bench;
 pub mod calibrate;
 pub mod optimise;
 pub mod sweep;
@@ -95,20 +96,15 @@ pub enum Command {
         #[arg(long)]
         options: Option<PathBuf>,
     },
-    /// Time the forward model (per step, per analysed design) over many designs.
+    /// Time the forward model (per step, per analysed design) over many designs; `bench
+    /// inverse` runs inverse design over example jobs.
     #[command(after_help = concat!(
-        "Reads no file. Prints the medians and ratios as one JSON document.\n\n",
+        "Reads no file (bench inverse: job files, default examples/jobs/*.json, and --db a\n",
+        "database with a sweep). Prints the medians and ratios, or each job's runs, as JSON.\n\n",
         "Example:\n  origami-crawl bench --designs 500 --seed 2\n\n",
         exit_status_help!()
     ))]
-    Bench {
-        /// Designs drawn from the paper's grid, 1 to 1000000.
-        #[arg(long, default_value_t = 2000, allow_hyphen_values = true)]
-        designs: usize,
-        /// Seed of the random draw of designs.
-        #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
-        seed: u64,
-    },
+    Bench(bench::BenchArgs),
     /// Fit the model's open options to measured trajectories.
     #[command(after_help = concat!(
         "Reads:\n",
@@ -152,6 +148,19 @@ pub enum Command {
     ))]
     Query(sweep::QueryArgs),
     /// Inverse design: find a sheet and a schedule whose predicted path follows a target.
+    #[command(after_help = concat!(
+        "Reads:\n",
+        "  job      {\"target\":{\"points\":[[0,0],[400,0]]},\"tolerance_mm\":8}  (and optional start, budget,\n",
+        "           seed, bounds, beta_range, max_segments, max_cycles, options; see examples/jobs/)\n",
+        stdin_help!(),
+        "\nThe database (--db, else $ORIGAMI_CRAWL_DB, else ./origami-crawl.db, created if missing)\n",
+        "caches answers, and a stored sweep's designs start the search. Progress goes to stderr, one\n",
+        "result document per job to stdout; --out writes result.json, path.svg, pattern.svg and\n",
+        "design.fold per job, --junit one test case per job.\n\n",
+        "Example:\n  origami-crawl optimise --job examples/jobs/arc.json --out results --junit results/junit.xml\n\n",
+        "Exit status: 0 every job met; 1 the work failed or a job was not met; 2 bad input, with one\n",
+        "line on stderr:\n  error: <file, --flag or database>: <field>: <rule>"
+    ))]
     Optimise(optimise::OptimiseArgs),
 }
 
@@ -305,10 +314,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     match cli.command {
         Command::Simulate { design, schedule, options, steps, points } => simulate(&design, &schedule, options.as_deref(), steps, points, out)?,
         Command::Analyze { design, options } => analyze(&design, options.as_deref(), out)?,
-        Command::Bench { designs, seed } => {
-            let report = crate::bench::run(designs, seed).map_err(|e| flag_error("--designs", e.rule))?;
-            serde_json::to_writer_pretty(&mut *out, &report)?;
-        }
+        Command::Bench(args) => return bench::run(args, out),
         Command::Calibrate(args) => return calibrate::run(args, out),
         Command::Sweep(args) => return sweep::run_sweep(args, out),
         Command::Merge(args) => return sweep::run_merge(args, out),

@@ -106,9 +106,9 @@ impl<'a> Meter<'a> {
         self.used.load(Ordering::SeqCst)
     }
 
-    /// Whether the search's share is spent.
-    pub fn search_spent(&self) -> bool {
-        self.used() >= self.search_limit
+    /// Evaluations left to the search.
+    pub fn search_left(&self) -> u64 {
+        self.search_limit.saturating_sub(self.used())
     }
 
     pub fn seconds(&self) -> f64 {
@@ -353,9 +353,11 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
         objective.evaluate(&[&Vec::new()]).map_err(fail)?;
         return Ok(checkpoint());
     }
-    // The screen: the starts, then random designs.
-    let mut screen: Vec<Vec<f64>> = starts.to_vec();
-    while screen.len() < effort.screen.max(starts.len()) {
+    // The screen: the starts, then random designs; fewer when the budget is small (each may
+    // take two analyses).
+    let size = effort.screen.max(starts.len()).min((meter.search_left() / 2).max(1) as usize);
+    let mut screen: Vec<Vec<f64>> = starts.iter().take(size).cloned().collect();
+    while screen.len() < size {
         screen.push((0..dims).map(|_| rng.random::<f64>()).collect());
     }
     let refs: Vec<&Vec<f64>> = screen.iter().collect();

@@ -1,0 +1,84 @@
+//! `bench`: the forward model's benchmark, and `bench inverse` over example jobs.
+
+use super::{CliError, flag_error, load};
+use crate::inverse::Job;
+use crate::jobs::inverse::seeds;
+use crate::store::Store;
+use clap::{Args, Subcommand};
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub what: Option<BenchWhat>,
+    /// Designs drawn from the paper's grid, 1 to 1000000.
+    #[arg(long, default_value_t = 2000, allow_hyphen_values = true)]
+    pub designs: usize,
+    /// Seed of the random draw of designs.
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+    pub seed: u64,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BenchWhat {
+    /// Inverse design over jobs: each run from nothing, then from a stored sweep's designs.
+    Inverse {
+        /// A job file (repeat for several; default: examples/jobs/*.json).
+        #[arg(long = "job")]
+        jobs: Vec<PathBuf>,
+        /// A database holding a sweep, whose designs start the second run of each job.
+        #[arg(long)]
+        db: Option<PathBuf>,
+    },
+}
+
+pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    match args.what {
+        None => {
+            let report = crate::bench::run(args.designs, args.seed).map_err(|e| flag_error("--designs", e.rule))?;
+            serde_json::to_writer_pretty(&mut *out, &report)?;
+        }
+        Some(BenchWhat::Inverse { jobs, db }) => {
+            let paths = if jobs.is_empty() { example_jobs()? } else { jobs };
+            let jobs: Vec<(String, Job)> = paths
+                .iter()
+                .map(|p| Ok((p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(), load(p, Job::validate)?)))
+                .collect::<Result<_, CliError>>()?;
+            let stored = match &db {
+                None => None,
+                Some(path) => {
+                    let runtime = super::sweep::runtime()?;
+                    let designs = runtime.block_on(async {
+                        let store = Store::open(path).await.map_err(|e| super::sweep::store_error(path, e))?;
+                        // Every job's bounds are the defaults here or the job's own: query with each.
+                        let mut all = Vec::new();
+                        for (_, job) in &jobs {
+                            all.extend(seeds(&store, job).await.map_err(|e| super::sweep::store_error(path, e))?);
+                        }
+                        store.close().await;
+                        all.sort_by(|a, b| format!("{a:?}").cmp(&format!("{b:?}")));
+                        all.dedup();
+                        Ok::<_, CliError>(all)
+                    })?;
+                    Some(designs)
+                }
+            };
+            let report = crate::bench::inverse::run(&jobs, stored.as_deref());
+            serde_json::to_writer_pretty(&mut *out, &report)?;
+        }
+    }
+    writeln!(out)?;
+    Ok(())
+}
+
+fn example_jobs() -> Result<Vec<PathBuf>, CliError> {
+    let dir = PathBuf::from("examples/jobs");
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| flag_error("--job", format!("none given, and examples/jobs cannot be read ({e})")))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    paths.sort();
+    Ok(paths)
+}

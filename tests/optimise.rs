@@ -1,0 +1,120 @@
+//! `optimise` end to end: bad jobs refused with one line naming the field, a job's result
+//! document and files, the JUnit report and exit status, and the cache answering a repeat.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
+}
+
+/// A scratch directory under the temp dir, removed on drop.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(tag: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("origami-crawl-optimise-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+    fn file(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn optimise(dir: &Scratch, job: &Path, extra: &[&str]) -> Output {
+    bin().arg("optimise").arg("--job").arg(job).arg("--db").arg(dir.path("cache.db")).args(extra).output().unwrap()
+}
+
+#[test]
+fn bad_jobs_exit_2_with_one_line_naming_the_field() {
+    let dir = Scratch::new("bad");
+    let cases = [
+        (r#"{"target":{"points":[]},"tolerance_mm":5}"#, "target.points"),
+        (r#"{"target":{"points":[[0,0]]},"tolerance_mm":5}"#, "target.points"),
+        (r#"{"target":{"points":[[3,4],[3,4]]},"tolerance_mm":5}"#, "target.points"),
+        (r#"{"target":{"points":[[0,0],[NaN,1]]},"tolerance_mm":5}"#, "NaN"),
+        (r#"{"target":{"points":[[0,0],[1e999,1]]},"tolerance_mm":5}"#, "target.points[1][0]"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":0}"#, "tolerance_mm"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":-2}"#, "tolerance_mm"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"seconds":0}}"#, "budget.seconds"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":0}}"#, "budget.evaluations"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"seconds":1e9}}"#, "budget.seconds"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"bounds":{"theta1":[120,60]}}"#, "bounds.theta1"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"bounds":{"theta2":[0,60]}}"#, "bounds.theta2[0]"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"beta_range":[100,190]}"#, "beta_range[1]"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"beta_range":[-5,170]}"#, "beta_range[0]"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"speed":3}"#, "speed"),
+        (r#"{"target":{"points":[[0,0],[100,0]],"closed":true},"tolerance_mm":5}"#, "target.closed"),
+        (r#"{"target":{"points":[[0,0],[100,0]]}}"#, "tolerance_mm"),
+        ("", "empty document"),
+    ];
+    for (i, (text, field)) in cases.iter().enumerate() {
+        let job = dir.file(&format!("job{i}.json"), text);
+        let out = optimise(&dir, &job, &[]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{text}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{text}: {stderr}");
+        assert!(stderr.starts_with("error: ") && stderr.contains(field), "{text}: {field} in {stderr}");
+        assert!(out.stdout.is_empty());
+    }
+    // A bad second job stops everything before any work.
+    let good = dir.file("good.json", r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5}"#);
+    let out = bin().arg("optimise").arg("--job").arg(&good).arg("--job").arg(dir.path("job0.json")).arg("--db").arg(dir.path("cache.db")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn a_job_writes_its_document_files_and_report_and_a_repeat_is_cached() {
+    let dir = Scratch::new("run");
+    let job = dir.file("bend.json", r#"{"target":{"points":[[0,0],[120,0],[200,40]]},"tolerance_mm":4,"budget":{"evaluations":20000,"seconds":120}}"#);
+    let out = optimise(&dir, &job, &["--out", dir.path("out").to_str().unwrap(), "--junit", dir.path("junit.xml").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["met"], true);
+    assert_eq!(doc["cached"], false);
+    assert!(doc["error"]["hausdorff_mm"].as_f64().unwrap() <= 4.0);
+    let files = dir.path("out").join("bend");
+    for f in ["result.json", "path.svg", "pattern.svg", "design.fold"] {
+        assert!(files.join(f).is_file(), "{f}");
+    }
+    let fold: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(files.join("design.fold")).unwrap()).unwrap();
+    assert_eq!(fold["file_spec"], 1.2);
+    assert_eq!(fold["faces_vertices"].as_array().unwrap().len(), 4);
+    let junit = std::fs::read_to_string(dir.path("junit.xml")).unwrap();
+    assert!(junit.contains(r#"tests="1" failures="0""#) && junit.contains(r#"name="bend""#), "{junit}");
+    // The same job again: from the cache, at once, the same answer.
+    let again = optimise(&dir, &job, &[]);
+    assert_eq!(again.status.code(), Some(0));
+    let cached: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert_eq!(cached["cached"], true);
+    assert_eq!(cached["schedule"], doc["schedule"]);
+    assert_eq!(cached["design"], doc["design"]);
+}
+
+#[test]
+fn a_job_not_met_exits_1_and_fails_its_test_case() {
+    let dir = Scratch::new("missed");
+    // A hundredth of a millimetre over 100 mm, in 300 evaluations: not met.
+    let job = dir.file("tight.json", r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":0.01,"budget":{"evaluations":300}}"#);
+    let out = optimise(&dir, &job, &["--junit", dir.path("junit.xml").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["met"], false);
+    assert_eq!(doc["ending"], "evaluations");
+    let junit = std::fs::read_to_string(dir.path("junit.xml")).unwrap();
+    assert!(junit.contains(r#"failures="1""#) && junit.contains("<failure"), "{junit}");
+}
