@@ -200,7 +200,7 @@ fn check(cx: &Context, fine: &Polyline, design: &Design, quick: Option<&planner:
     let (library, runs) = cx.library(design);
     meter.refund(2 - runs.min(2));
     let Some(library) = library else { return Ok(None) };
-    let wide = planner::plan(&library, &cx.coarse, &cx.spec(&library, 16, 24, true));
+    let wide = planner::plan(&library, &cx.coarse, &cx.spec(&library, 16, 24, true), &|| meter.interrupted().is_some());
     let plan = match (wide, quick) {
         (Some(w), Some(q)) => if w.error_mm <= q.error_mm { w } else { q.clone() },
         (Some(w), None) => w,

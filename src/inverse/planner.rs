@@ -94,6 +94,7 @@ struct Context<'a> {
     prune: f64,
     /// Cycles simulated so far: a plan stops growing past [`PlanSpec::work`].
     work: std::cell::Cell<u64>,
+    stop: &'a dyn Fn() -> bool,
 }
 
 impl Context<'_> {
@@ -158,7 +159,7 @@ impl Context<'_> {
         let mut used = 0;
         let near_end = self.target.length() - 3.0 * self.spec.tolerance_mm.max(step);
         while node.s < until {
-            if node.cycles >= self.spec.max_cycles || used >= stall {
+            if node.cycles >= self.spec.max_cycles || used >= stall || (used % 64 == 63 && (self.stop)()) {
                 return None;
             }
             self.cycle(&mut node, w);
@@ -188,18 +189,19 @@ fn distance_to_segment(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64
 /// resampled at a few mm is plenty). Nodes that stray far from the target are dropped; when
 /// that leaves no node reaching the end, the plan is made again dropping fewer, so that a poor
 /// design still gets its (poor) plan and the search can tell it from a worse one. None only
-/// when no window makes progress along the target.
-pub fn plan(library: &Library, target: &Polyline, spec: &PlanSpec) -> Option<Plan> {
+/// when no window makes progress along the target. `stop` is asked between stations: when it
+/// says so, the plan ends where it is (a cancelled job stops within a station's work).
+pub fn plan(library: &Library, target: &Polyline, spec: &PlanSpec, stop: &dyn Fn() -> bool) -> Option<Plan> {
     let prune = (4.0 * spec.tolerance_mm).max(0.02 * target.length());
     let mut best: Option<Plan> = None;
     let prunes: &[f64] = if spec.relax { &[prune, 4.0 * prune, f64::INFINITY] } else { &[prune] };
     for &p in prunes {
-        let Some(plan) = plan_within(library, target, spec, p) else { continue };
+        let Some(plan) = plan_within(library, target, spec, p, stop) else { continue };
         let complete = plan.reached >= target.length() - 1e-6;
         if best.as_ref().is_none_or(|b| plan.error_mm < b.error_mm) {
             best = Some(plan);
         }
-        if complete {
+        if complete || stop() {
             break;
         }
     }
@@ -209,10 +211,10 @@ pub fn plan(library: &Library, target: &Polyline, spec: &PlanSpec) -> Option<Pla
     })
 }
 
-fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64) -> Option<Plan> {
+fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64, stop: &dyn Fn() -> bool) -> Option<Plan> {
     let length = target.length();
     let tol = spec.tolerance_mm;
-    let cx = Context { library, target, spec, prune, work: std::cell::Cell::new(0) };
+    let cx = Context { library, target, spec, prune, work: std::cell::Cell::new(0), stop };
     let stations = spec.stations.max(1);
     let station = |j: usize| length * j as f64 / stations as f64;
     let start = target.start();
@@ -250,12 +252,15 @@ fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64
     select(&mut beam, spec.beam, tol);
 
     for j in 2..=stations {
-        if cx.work.get() > spec.work {
+        if cx.work.get() > spec.work || stop() {
             break;
         }
         let until = station(j);
         let mut next = Vec::new();
         for node in &beam {
+            if stop() {
+                break;
+            }
             let current = node.segments.last().map(|s| s.window);
             // Switch after further cycles of the current window, not only at a station: a few
             // states spread over the way to the next station are places to switch from.
@@ -403,7 +408,7 @@ mod tests {
     fn a_straight_target_is_one_straight_segment() {
         let lib = library();
         let target = Polyline::new(vec![Vector2::new(0.0, 0.0), Vector2::new(0.0, 100.0)]).resampled(0.5);
-        let plan = plan(&lib, &target, &spec(vec![0, 1, 2])).unwrap();
+        let plan = plan(&lib, &target, &spec(vec![0, 1, 2]), &|| false).unwrap();
         assert_eq!(plan.segments, vec![PlannedSegment { window: 0, cycles: 20 }]);
         assert!(plan.error_mm < 1e-6, "{}", plan.error_mm);
         assert!((plan.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
@@ -422,7 +427,7 @@ mod tests {
             }
         }
         let target = Polyline::new(pts).resampled(0.5);
-        let plan = plan(&lib, &target, &spec(vec![0, 1, 2])).unwrap();
+        let plan = plan(&lib, &target, &spec(vec![0, 1, 2]), &|| false).unwrap();
         let want = vec![PlannedSegment { window: 0, cycles: 10 }, PlannedSegment { window: 1, cycles: 10 }, PlannedSegment { window: 0, cycles: 10 }];
         assert_eq!(plan.segments, want, "error {}", plan.error_mm);
         assert!(plan.error_mm < 1e-6 && plan.heading.abs() < 1e-9);
@@ -433,9 +438,9 @@ mod tests {
         let lib = library();
         let target = Polyline::new(vec![Vector2::new(0.0, 0.0), Vector2::new(50.0, 0.0)]).resampled(0.5);
         let fixed = PlanSpec { heading: Some(0.3), ..spec(vec![0]) };
-        assert_eq!(plan(&lib, &target, &fixed).map(|p| p.heading), Some(0.3));
+        assert_eq!(plan(&lib, &target, &fixed, &|| false).map(|p| p.heading), Some(0.3));
         // Heading straight away from the target's direction cannot follow it.
         let away = PlanSpec { heading: Some(std::f64::consts::PI), ..spec(vec![0]) };
-        assert!(plan(&lib, &target, &away).is_none_or(|p| p.error_mm > 10.0));
+        assert!(plan(&lib, &target, &away, &|| false).is_none_or(|p| p.error_mm > 10.0));
     }
 }

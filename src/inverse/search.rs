@@ -208,14 +208,14 @@ const CANNOT_FOLLOW: f64 = 1e6;
 
 /// Scores a design by a quick plan: the planner's estimate of its Hausdorff error, mm. Returns
 /// the score and the analyses it ran.
-pub fn score(cx: &Context, x: &[f64], beam: usize, stations: usize) -> (Scored, u64) {
+pub fn score(cx: &Context, x: &[f64], beam: usize, stations: usize, stop: &dyn Fn() -> bool) -> (Scored, u64) {
     let design = cx.job.bounds.design(x);
     let bad = invalidity(&design);
     if bad > 0.0 || design.validate().is_err() {
         return (Scored { x: x.to_vec(), design, cost: INVALID + bad, plan: None }, 0);
     }
     let (library, runs) = cx.library(&design);
-    let plan = library.as_ref().and_then(|lib| plan(lib, &cx.coarse, &cx.spec(lib, beam, stations, false)));
+    let plan = library.as_ref().and_then(|lib| plan(lib, &cx.coarse, &cx.spec(lib, beam, stations, false), stop));
     let cost = match (&library, &plan) {
         (None, _) => CANNOT_CRAWL,
         (Some(_), None) => CANNOT_FOLLOW,
@@ -275,7 +275,7 @@ impl Objective<'_> {
         self.meter.reserve(reserved).map_err(refuse)?;
         // A cancel or the deadline stops the batch within one design's work.
         let scored: Vec<Option<(Scored, u64)>> =
-            xs.par_iter().map(|x| self.meter.interrupted().is_none().then(|| score(self.cx, x, self.beam, self.stations))).collect();
+            xs.par_iter().map(|x| self.meter.interrupted().is_none().then(|| score(self.cx, x, self.beam, self.stations, &|| self.meter.interrupted().is_some()))).collect();
         self.meter.refund(reserved - scored.iter().flatten().map(|s| s.1).sum::<u64>());
         if let Some(stop) = self.meter.interrupted() {
             return Err(refuse(stop));
