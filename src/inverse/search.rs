@@ -1,6 +1,6 @@
 //! The geometry search: which sheet to cut. Every candidate design is analysed once, its
-//! primitives planned against the target, and scored by the planner's error over the
-//! tolerance. A seeded screen of random designs (and any stored ones) starts a particle swarm
+//! primitives planned against the target, and scored by the planner's estimate of the
+//! Hausdorff error (mm). A seeded screen of random designs (and any stored ones) starts a particle swarm
 //! (argmin), Nelder–Mead polishes the best. The work is metered in evaluations, reserved a batch
 //! at a time so that the same seed and budget give the same answer on any number of threads.
 
