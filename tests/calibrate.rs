@@ -123,3 +123,49 @@ fn bad_measurement_files_name_the_field() {
     let e = Observations { observations: vec![o.clone(), o] }.validate().unwrap_err();
     assert_eq!(e.path, "observations[1].name");
 }
+
+#[test]
+fn cross_validation_recovers_known_parameters_and_prefers_the_true_model() {
+    use origami_crawl::calibrate::cross::{Candidate, assess};
+    use origami_crawl::{AnchorRule, InflationRule};
+    // The truth: the max-friction anchor rule with a friction ratio of 1.5, observed on three
+    // designs (Design III in two windows).
+    let mut truth = ModelOptions { anchor_rule: AnchorRule::MaxFriction, ..ModelOptions::specification() };
+    Parameter::FrictionRatio.set(&mut truth, 1.5);
+    let obs = Observations {
+        observations: vec![
+            synthetic("III high", common::design_iii(), 157.0, 163.0, &truth),
+            synthetic("III low", common::design_iii(), 130.0, 135.0, &truth),
+            synthetic("I", common::design_i(), 140.0, 170.0, &truth),
+            synthetic("II", common::design_ii(), 150.0, 180.0, &truth),
+        ],
+    };
+    assert_eq!(calibrate::cross::folds(&obs).len(), 3, "Design III's two windows are one fold");
+    let spec = ModelOptions::specification();
+    let candidate = |name: &str, anchor_rule, inflation, fitted: Vec<Parameter>| Candidate {
+        name: name.into(),
+        options: ModelOptions { anchor_rule, inflation, ..spec.clone() },
+        reading: Reading::LowerLeft,
+        fitted,
+    };
+    let friction = vec![Parameter::FrictionRatio];
+    let candidates = [
+        candidate("true rule, fitted", AnchorRule::MaxFriction, InflationRule::Inertial, friction.clone()),
+        candidate("MODEL.md defaults", AnchorRule::MinDissipation, InflationRule::Inertial, vec![]),
+        candidate("other rule, fitted", AnchorRule::MinDissipation, InflationRule::Inertial, friction.clone()),
+        candidate("other inflation, fitted", AnchorRule::MaxFriction, InflationRule::QuasiStatic, friction),
+    ];
+    let assessed: Vec<_> = candidates.iter().map(|c| assess(&obs, c, 2, 5, &|| {})).collect();
+    let truth_fit = &assessed[0];
+    // Fitted on all, and fitted on each fold, it finds the ratio; what it predicts for the
+    // design it did not see is right.
+    assert!((truth_fit.fit.parameters[0].value - 1.5).abs() < 0.02, "{:?}", truth_fit.fit.parameters);
+    for fold in &truth_fit.folds {
+        assert!((fold.parameters[0].value - 1.5).abs() < 0.05, "{:?}", fold);
+    }
+    assert!(truth_fit.cross_validated_cost < 1.0, "{}", truth_fit.cross_validated_cost);
+    for other in &assessed[1..] {
+        assert!(other.cross_validated_cost > 10.0 * truth_fit.cross_validated_cost.max(0.1), "{}: {}", other.candidate.name, other.cross_validated_cost);
+    }
+    assert_eq!(calibrate::cross::adopt(&assessed), 0);
+}

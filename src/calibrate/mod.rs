@@ -12,11 +12,12 @@ use crate::model::friction::{AnchorRule, FrictionLaw};
 use crate::model::options::{InflationRule, ModelOptions};
 use crate::model::schedule::{Run, Schedule, run_schedule};
 use crate::model::sheet::FlatSheet;
+pub mod cross;
+
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::{DMatrix, Vector2};
 use rand::{Rng, SeedableRng, rngs::StdRng};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// A measured figure and its standard uncertainty.
@@ -546,16 +547,16 @@ fn uncertainties(problem: &Problem, x: &[f64], m: usize) -> Vec<Option<f64>> {
         .collect()
 }
 
-/// The whole calibration: the continuous fit under every (anchor rule, inflation rule) pair
-/// with the default reading, and under every reading with the base rules. A discrete choice
-/// other than the base's is recommended only if it fits every observation better.
+/// The whole calibration: every candidate set of options judged in sample and by
+/// leave-one-design-out cross-validation ([`cross`]), and the one adopted by its rule.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Calibration {
-    /// The recommended options: the base's discrete choices unless an alternative fits every
-    /// observation better, with the continuous parameters fitted.
-    pub recommended: Fit,
-    pub discrete: Vec<Fit>,
-    pub readings: Vec<Fit>,
+    /// The adopted candidate's name (MODEL.md's defaults unless another predicts the left-out
+    /// designs better with no parameter at a bound).
+    pub adopted: String,
+    /// Its options, fitted on every observation.
+    pub recommended: ModelOptions,
+    pub candidates: Vec<cross::Assessment>,
     pub seed: u64,
 }
 
@@ -564,48 +565,10 @@ pub fn cost_per_observation(obs: &Observations, fit: &Fit) -> Vec<f64> {
     obs.observations.iter().map(|o| fit.residuals.iter().filter(|r| r.observation == o.name).map(|r| r.residual * r.residual).sum()).collect()
 }
 
-/// The number of alternatives [`calibrate`] fits (for progress reporting).
-pub const ALTERNATIVES: usize = 6 + Reading::ALL.len();
-
-/// `progress` is called once per alternative fitted (from rayon's threads).
+/// `progress` is called once per fit (from rayon's threads); [`cross::fits`] says how many.
 pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Result<Calibration, FieldError> {
     check(obs, base, params, restarts)?;
-    let rules: Vec<(AnchorRule, InflationRule)> = [AnchorRule::MinDissipation, AnchorRule::MaxFriction]
-        .into_iter()
-        .flat_map(|a| [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic].map(|i| (a, i)))
-        .collect();
-    let discrete: Vec<Fit> = rules
-        .par_iter()
-        .map(|&(anchor_rule, inflation)| {
-            let o = ModelOptions { anchor_rule, inflation, ..base.clone() };
-            let f = fit_checked(obs, &o, params, Reading::LowerLeft, restarts, seed);
-            progress();
-            f
-        })
-        .collect();
-    let readings: Vec<Fit> = Reading::ALL
-        .par_iter()
-        .map(|&r| {
-            let f = fit_checked(obs, base, params, r, restarts, seed);
-            progress();
-            f
-        })
-        .collect();
-    let reference = &readings[0];
-    let baseline = cost_per_observation(obs, reference);
-    let better = |f: &&Fit| cost_per_observation(obs, f).iter().zip(&baseline).all(|(a, b)| a < b);
-    let rule = discrete.iter().filter(better).min_by(|a, b| a.cost.total_cmp(&b.cost));
-    let reading = readings[1..].iter().filter(better).min_by(|a, b| a.cost.total_cmp(&b.cost));
-    let recommended = match (rule, reading) {
-        // Both a rule and a reading win on their own: fit them together.
-        (Some(r), Some(g)) => {
-            let o = ModelOptions { anchor_rule: r.anchor_rule, inflation: r.inflation, ..base.clone() };
-            let both = fit_checked(obs, &o, params, g.reading, restarts, seed);
-            if both.cost < r.cost.min(g.cost) { both } else if r.cost <= g.cost { r.clone() } else { g.clone() }
-        }
-        (Some(r), None) => r.clone(),
-        (None, Some(g)) => g.clone(),
-        (None, None) => reference.clone(),
-    };
-    Ok(Calibration { recommended, discrete, readings, seed })
+    let candidates = cross::cross_validate(obs, base, params, restarts, seed, progress);
+    let adopted = cross::adopt(&candidates);
+    Ok(Calibration { adopted: candidates[adopted].candidate.name.clone(), recommended: candidates[adopted].fit.options.clone(), candidates, seed })
 }

@@ -31,7 +31,7 @@ pub fn run(args: CalibrateArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
     let obs: Observations = load(&args.data, Observations::validate)?;
     let params = parameters(&args.fit)?;
     let base = load_options(args.options.as_deref())?;
-    let bar = super::progress_bar(calibrate::ALTERNATIVES as u64, "fitting alternatives");
+    let bar = super::progress_bar(calibrate::cross::fits(&obs, &base, &params) as u64, "fits");
     let result = calibrate::calibrate(&obs, &base, &params, args.restarts, args.seed, &|| bar.inc(1));
     bar.finish_and_clear();
     // The library names its arguments as fields; here they are flags.

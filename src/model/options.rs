@@ -5,7 +5,7 @@ use crate::error::{FieldError, in_range, num};
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever a default or a rule changes what the model predicts; stored beside results.
-pub const MODEL_VERSION: &str = "1.1.0";
+pub const MODEL_VERSION: &str = "1.2.0";
 
 /// Standard gravity, mN per gram.
 pub const G_MN_PER_G: f64 = 9.806_65;
@@ -74,24 +74,19 @@ pub struct ModelOptions {
     pub analysis: AnalysisOptions,
 }
 
-/// The defaults are calibrated (model version 1.1.0) against the paper's public figures:
-/// `origami-crawl calibrate --data examples/calibration/paper.json --fit
-/// friction,pouch_mass,pouch_position --seed 1 --options examples/calibration/specification.json`
-/// (README, "Calibration"). The pouch mass
-/// sits at its 5 g bound, relative to the assumed areal density.
+/// The defaults are MODEL.md's (model version 1.2.0). Model 1.1.0 adopted options fitted to
+/// the paper's public figures, which put the pouch mass at its bound and predicted designs kept
+/// out of the fit worse than MODEL.md's options. Now a candidate is adopted only if it predicts
+/// each public design, fitted to the others, better than MODEL.md's options do, with no fitted
+/// parameter at a bound (`calibrate`'s cross-validation; README, "Calibration"): none does.
 impl Default for ModelOptions {
     fn default() -> Self {
-        ModelOptions {
-            friction: FrictionLaw::Sine { mu0: 0.4, mu90: 0.2564 },
-            pouch_mass_g: 5.0,
-            pouch_position: 0.65,
-            ..ModelOptions::specification()
-        }
+        ModelOptions::specification()
     }
 }
 
 impl ModelOptions {
-    /// MODEL.md's own defaults (model version 1.0.0): constant μ = 0.4, no pouch mass.
+    /// MODEL.md's own defaults: constant μ = 0.4, no pouch mass.
     pub fn specification() -> Self {
         ModelOptions {
             friction: FrictionLaw::default(),
@@ -143,11 +138,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn defaults_are_valid_and_differ_from_the_specification_only_where_calibrated() {
+    fn the_defaults_are_model_mds() {
         ModelOptions::default().validate().unwrap();
-        ModelOptions::specification().validate().unwrap();
-        let (d, s) = (ModelOptions::default(), ModelOptions::specification());
-        assert_eq!((d.anchor_rule, d.inflation, d.step_deg, &d.analysis), (s.anchor_rule, s.inflation, s.step_deg, &s.analysis));
+        let d = ModelOptions::default();
+        assert_eq!(d, ModelOptions::specification());
+        assert_eq!((d.friction, d.pouch_mass_g, d.step_deg), (FrictionLaw::Constant { mu: 0.4 }, 0.0, 0.5));
     }
 
     #[test]

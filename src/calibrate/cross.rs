@@ -1,0 +1,171 @@
+//! Leave-one-design-out cross-validation: which candidate set of options predicts a design it
+//! was not fitted to. Each candidate (MODEL.md's defaults, each subset of the parameters to
+//! fit, each discrete rule and coordinate reading) is fitted on every design's observations but
+//! one, judged on the one left out, and so on round all designs; the sum of those costs is its
+//! cross-validated cost. A candidate becomes the default only if that beats MODEL.md's own
+//! defaults and none of its fitted parameters sits at a bound (a parameter pinned at a bound is
+//! standing in for a missing effect, not measuring one).
+
+use super::{Fit, Fitted, Observations, Parameter, Reading, cost, fit_checked, residuals};
+use crate::model::friction::AnchorRule;
+use crate::model::options::{InflationRule, ModelOptions};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// One set of options to judge: discrete choices, and the continuous parameters fitted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    pub name: String,
+    pub options: ModelOptions,
+    pub reading: Reading,
+    pub fitted: Vec<Parameter>,
+}
+
+/// A candidate's fit to one fold: the design left out and what the others predicted for it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fold {
+    /// The left-out design's observations, by name.
+    pub left_out: Vec<String>,
+    pub cost: f64,
+    pub parameters: Vec<Fitted>,
+}
+
+/// How a candidate does in sample and out of sample.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Assessment {
+    pub candidate: Candidate,
+    /// The cost of the fit on every observation.
+    pub in_sample_cost: f64,
+    /// Σ over folds of the left-out design's cost.
+    pub cross_validated_cost: f64,
+    /// A parameter of the full fit within a hundredth of its range of a bound.
+    pub at_bound: bool,
+    pub folds: Vec<Fold>,
+    /// The fit on every observation: options, parameters, residuals.
+    pub fit: Fit,
+}
+
+/// The name of MODEL.md's defaults among the candidates.
+pub const SPECIFICATION: &str = "MODEL.md defaults";
+
+/// The candidates: MODEL.md's defaults as they are; `base` with each non-empty subset of
+/// `params` fitted; each other anchor × inflation rule as it is and with all of `params`
+/// fitted; each other reading with all of `params` fitted.
+pub fn candidates(base: &ModelOptions, params: &[Parameter]) -> Vec<Candidate> {
+    let names = |ps: &[Parameter]| ps.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ");
+    let mut out = vec![Candidate { name: SPECIFICATION.into(), options: ModelOptions::specification(), reading: Reading::LowerLeft, fitted: vec![] }];
+    for mask in 1..(1u32 << params.len()) {
+        let subset: Vec<Parameter> = params.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0).map(|(_, p)| *p).collect();
+        out.push(Candidate { name: format!("fit {}", names(&subset)), options: base.clone(), reading: Reading::LowerLeft, fitted: subset });
+    }
+    for anchor_rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
+        for inflation in [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic] {
+            if (anchor_rule, inflation) == (base.anchor_rule, base.inflation) {
+                continue;
+            }
+            let rules = format!("{} anchor, {} inflation", rule_name(&anchor_rule), rule_name(&inflation));
+            let options = ModelOptions { anchor_rule, inflation, ..base.clone() };
+            out.push(Candidate { name: rules.clone(), options: options.clone(), reading: Reading::LowerLeft, fitted: vec![] });
+            if !params.is_empty() {
+                out.push(Candidate { name: format!("{rules}; fit {}", names(params)), options, reading: Reading::LowerLeft, fitted: params.to_vec() });
+            }
+        }
+    }
+    if params.is_empty() {
+        return out;
+    }
+    for reading in &Reading::ALL[1..] {
+        out.push(Candidate { name: format!("{} reading; fit {}", rule_name(reading), names(params)), options: base.clone(), reading: *reading, fitted: params.to_vec() });
+    }
+    out
+}
+
+/// A rule's JSON name (`max_friction`, `fixed_heading`, `lower_right`).
+fn rule_name(rule: &impl Serialize) -> String {
+    serde_json::to_value(rule).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+}
+
+/// The folds: the observations grouped by design (the same design in one group).
+pub fn folds(obs: &Observations) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, o) in obs.observations.iter().enumerate() {
+        match groups.iter_mut().find(|g| obs.observations[g[0]].design == o.design) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    groups
+}
+
+fn subset(obs: &Observations, keep: impl Fn(usize) -> bool) -> Observations {
+    Observations { observations: obs.observations.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, o)| o.clone()).collect() }
+}
+
+/// Within a hundredth of its range of a bound: the fit pressed against it (Nelder–Mead against
+/// the bounds' wall stops just short of them).
+fn at_bound(parameters: &[Fitted], fitted: &[Parameter]) -> bool {
+    parameters.iter().zip(fitted).any(|(f, p)| {
+        let (lo, hi) = p.bounds();
+        let margin = 1e-2 * (hi - lo);
+        f.value <= lo + margin || f.value >= hi - margin
+    })
+}
+
+/// Judges one candidate: its fit on everything, and on every fold. `progress` is called once
+/// per fit.
+pub fn assess(obs: &Observations, candidate: &Candidate, restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Assessment {
+    let full = fit_checked(obs, &candidate.options, &candidate.fitted, candidate.reading, restarts, seed);
+    progress();
+    let groups = folds(obs);
+    let folds: Vec<Fold> = if groups.len() < 2 {
+        Vec::new()
+    } else {
+        groups
+            .iter()
+            .map(|left| {
+                let train = subset(obs, |i| !left.contains(&i));
+                let fit = fit_checked(&train, &candidate.options, &candidate.fitted, candidate.reading, restarts, seed);
+                progress();
+                let cost = cost(&left.iter().flat_map(|&i| residuals(&obs.observations[i], &fit.options, candidate.reading)).collect::<Vec<_>>());
+                Fold { left_out: left.iter().map(|&i| obs.observations[i].name.clone()).collect(), cost, parameters: fit.parameters }
+            })
+            .collect()
+    };
+    Assessment {
+        at_bound: at_bound(&full.parameters, &candidate.fitted),
+        in_sample_cost: full.cost,
+        cross_validated_cost: if folds.is_empty() { full.cost } else { folds.iter().map(|f| f.cost).sum() },
+        candidate: candidate.clone(),
+        folds,
+        fit: full,
+    }
+}
+
+/// Every candidate judged (in parallel, in the candidates' order).
+pub fn cross_validate(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Vec<Assessment> {
+    candidates(base, params).par_iter().map(|c| assess(obs, c, restarts, seed, progress)).collect()
+}
+
+/// The fits [`cross_validate`] makes, for progress reporting.
+pub fn fits(obs: &Observations, base: &ModelOptions, params: &[Parameter]) -> usize {
+    let per = 1 + if folds(obs).len() < 2 { 0 } else { folds(obs).len() };
+    candidates(base, params).len() * per
+}
+
+/// The candidate to adopt: the best cross-validated one with no parameter at a bound, if it
+/// beats MODEL.md's defaults; else MODEL.md's defaults. An index into `assessed`. Readings
+/// other than MODEL.md's are judged but never adopted: they reinterpret the paper's printed
+/// coordinates, and every design the program is given is written in MODEL.md's reading.
+pub fn adopt(assessed: &[Assessment]) -> usize {
+    let spec = assessed.iter().position(|a| a.candidate.name == SPECIFICATION).unwrap_or(0);
+    let best = assessed
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| !a.at_bound && a.candidate.reading == Reading::LowerLeft)
+        .min_by(|a, b| a.1.cross_validated_cost.total_cmp(&b.1.cross_validated_cost).then(a.0.cmp(&b.0)))
+        .map(|(i, _)| i);
+    match best {
+        Some(i) if assessed[i].cross_validated_cost < assessed[spec].cross_validated_cost => i,
+        _ => spec,
+    }
+}
