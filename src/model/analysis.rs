@@ -287,57 +287,79 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
     if failure.is_none() && inflation_steps > 0 {
         // The last step lays the sheet flat on all its points: a degenerate contact whose
         // tiny re-seating motion has no direction worth labelling.
-        let mut path = vec![(steps[inflation_steps - 1].beta, steps[inflation_steps - 1].com)];
-        path.extend(deflation.iter().filter(|s| s.beta < PI).map(|s| (s.beta, s.com)));
-        describe_path(&path, options, &mut report);
+        let bottom = &steps[inflation_steps - 1];
+        let mut path = vec![PathPoint { beta: bottom.beta, com: bottom.com, transition: false }];
+        let mut facet = bottom.facet;
+        for s in deflation.iter().filter(|s| s.beta < PI) {
+            path.push(PathPoint { beta: s.beta, com: s.com, transition: s.facet != facet });
+            facet = s.facet;
+        }
+        let n_change = report.n_change;
+        describe_path(&path, n_change, options, &mut report);
     }
     Analysis { report, steps, inflation_steps }
 }
 
-/// Curvature labels, modes and path metrics of the COM path (β, position) of the slow unfold.
-pub(crate) fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions, report: &mut Report) {
+/// One point of the deflation COM path: its β (radians), place, and whether the step to it
+/// changed the contact set (a transition point: the path jumps there).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct PathPoint {
+    pub beta: f64,
+    pub com: Vector2<f64>,
+    pub transition: bool,
+}
+
+/// Curvature labels, modes and path metrics of the COM path of the slow unfold (MODEL.md §7).
+/// Segment i runs from point i to point i + 1; it is a transition when point i + 1 is. A
+/// transition has no label and belongs to no mode; the runs on either side are separate modes;
+/// turns across one are not tangent changes (the path is discontinuous there).
+pub(crate) fn describe_path(path: &[PathPoint], n_change: usize, options: &ModelOptions, report: &mut Report) {
     let a = &options.analysis;
-    let PathGeometry { len, tangent: _, turn } = PathGeometry::of(path.iter().map(|p| p.1));
+    let PathGeometry { len, tangent: _, turn } = PathGeometry::of(path.iter().map(|p| p.com));
     let n = len.len();
-    let eps = 1e-9;
-    // κ at segment i from the turn between i−1 and i over their mean length.
-    let mut label = vec![ModeKind::Straight; n];
-    for i in 1..n {
+    let transition: Vec<bool> = (0..n).map(|i| path[i + 1].transition).collect();
+    // The turn into segment i means something only when neither it nor segment i − 1 jumps.
+    let smooth = |i: usize| i >= 1 && !transition[i] && !transition[i - 1];
+    let kind = |i: usize| {
         let ds = 0.5 * (len[i] + len[i - 1]);
-        let kappa = if ds > eps { turn[i].abs() / ds } else { 0.0 };
-        label[i] = if kappa < a.straight_kappa_per_mm {
+        let kappa = if ds > 1e-9 { turn[i].abs() / ds } else { 0.0 };
+        if kappa < a.straight_kappa_per_mm {
             ModeKind::Straight
         } else if turn[i] > 0.0 {
             ModeKind::Left
         } else {
             ModeKind::Right
-        };
-    }
-    if n > 1 {
-        label[0] = label[1];
-    }
-    report.l_mm = len.iter().fold(0.0, |acc, l| acc + l);
-    report.kappa_t_deg = turn.iter().fold(0.0, |acc, t| acc + t.abs()).to_degrees();
-    report.net_tangent_change_deg = turn.iter().fold(0.0, |acc, t| acc + t).to_degrees();
-    report.crawls = report.l_mm >= a.crawl_min_length_mm;
-
-    let mut modes = Vec::new();
-    let mut start = 0;
-    for i in 1..=n {
-        if i == n || label[i] != label[start] {
-            let chord = path[i].1 - path[start].1;
-            let (b0, b1) = (beta_deg(path[start].0), beta_deg(path[i].0));
-            modes.push(Mode {
-                kind: label[start],
-                beta_min: b0.min(b1),
-                beta_max: b0.max(b1),
-                length_mm: len[start..i].iter().fold(0.0, |acc, l| acc + l),
-                direction_deg: chord.y.atan2(chord.x).to_degrees(),
-                tangent_change_deg: turn[start + 1..i].iter().fold(0.0, |acc, t| acc + t).to_degrees(),
-            });
-            start = i;
+        }
+    };
+    // κ at segment i from the turn between i − 1 and i over their mean length; the first
+    // segment after a jump takes the next one's label.
+    let mut label: Vec<Option<ModeKind>> = (0..n).map(|i| (!transition[i]).then(|| if smooth(i) { kind(i) } else { ModeKind::Straight })).collect();
+    for i in (0..n).rev() {
+        if label[i].is_some() && !smooth(i) && i + 1 < n && smooth(i + 1) {
+            label[i] = label[i + 1];
         }
     }
+    report.l_mm = len.iter().fold(0.0, |acc, l| acc + l);
+    report.kappa_t_deg = (0..n).filter(|&i| smooth(i)).fold(0.0, |acc, i| acc + turn[i].abs()).to_degrees();
+    report.net_tangent_change_deg = (0..n).filter(|&i| smooth(i)).fold(0.0, |acc, i| acc + turn[i]).to_degrees();
+    report.crawls = report.l_mm >= a.crawl_min_length_mm;
+
+    let runs = absorb_short_runs(runs_of(&label), &len, a.min_mode_mm);
+    let modes: Vec<Mode> = runs
+        .iter()
+        .map(|r| {
+            let chord = path[r.end].com - path[r.start].com;
+            let (b0, b1) = (beta_deg(path[r.start].beta), beta_deg(path[r.end].beta));
+            Mode {
+                kind: r.kind,
+                beta_min: b0.min(b1),
+                beta_max: b0.max(b1),
+                length_mm: len[r.start..r.end].iter().fold(0.0, |acc, l| acc + l),
+                direction_deg: chord.y.atan2(chord.x).to_degrees(),
+                tangent_change_deg: (r.start + 1..r.end).filter(|&i| smooth(i)).fold(0.0, |acc, i| acc + turn[i]).to_degrees(),
+            }
+        })
+        .collect();
     report.l_min_mm = modes.iter().map(|m| m.length_mm).fold(f64::INFINITY, f64::min);
     if !report.l_min_mm.is_finite() {
         report.l_min_mm = 0.0;
@@ -348,7 +370,9 @@ pub(crate) fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions
         .iter()
         .flat_map(|x| straight.iter().map(move |y| wrap((x - y).to_radians()).abs().to_degrees()))
         .fold(0.0, f64::max);
-    if report.crawls {
+    // Designs that change contact more than twice keep their modes but get no class: the
+    // paper leaves them out as inefficient crawlers.
+    if report.crawls && n_change <= MAX_CLASSIFIED_CHANGES && !modes.is_empty() {
         let has = |k: ModeKind| modes.iter().any(|m| m.kind == k);
         let (s, l, r) = (has(ModeKind::Straight), has(ModeKind::Left), has(ModeKind::Right));
         report.class = Some(if s && l && r {
@@ -366,4 +390,69 @@ pub(crate) fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions
         });
     }
     report.modes = modes;
+}
+
+/// The most contact changes a classified design may have (MODEL.md §7).
+pub const MAX_CLASSIFIED_CHANGES: usize = 2;
+
+/// A run of segments `start..end` of one label, inside one stretch between transitions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Run {
+    kind: ModeKind,
+    start: usize,
+    end: usize,
+    /// Which stretch between transitions it lies in.
+    block: usize,
+}
+
+/// Maximal runs of one label; a transition (no label) ends a run and a stretch.
+fn runs_of(label: &[Option<ModeKind>]) -> Vec<Run> {
+    let mut runs: Vec<Run> = Vec::new();
+    let mut block = 0;
+    for (i, l) in label.iter().enumerate() {
+        match l {
+            None => block += 1,
+            Some(k) => match runs.last_mut() {
+                Some(r) if r.end == i && r.kind == *k && r.block == block => r.end = i + 1,
+                _ => runs.push(Run { kind: *k, start: i, end: i + 1, block }),
+            },
+        }
+    }
+    runs
+}
+
+/// Runs shorter than `min_mm` are absorbed into their neighbours in the same stretch (the
+/// shortest first, into its longer neighbour); a stretch shorter than that has no mode.
+fn absorb_short_runs(mut runs: Vec<Run>, len: &[f64], min_mm: f64) -> Vec<Run> {
+    let length = |r: &Run| len[r.start..r.end].iter().sum::<f64>();
+    loop {
+        let short = runs.iter().enumerate().filter(|(_, r)| length(r) < min_mm).min_by(|a, b| length(a.1).total_cmp(&length(b.1)).then(a.0.cmp(&b.0))).map(|(i, _)| i);
+        let Some(i) = short else { break };
+        let block = runs[i].block;
+        let prev = (i > 0 && runs[i - 1].block == block).then(|| i - 1);
+        let next = (i + 1 < runs.len() && runs[i + 1].block == block).then_some(i + 1);
+        let into = match (prev, next) {
+            (Some(p), Some(q)) => if length(&runs[q]) > length(&runs[p]) { q } else { p },
+            (Some(p), None) => p,
+            (None, Some(q)) => q,
+            (None, None) => {
+                runs.remove(i);
+                continue;
+            }
+        };
+        let (lo, hi) = (i.min(into), i.max(into));
+        let kind = runs[into].kind;
+        runs[lo] = Run { kind, start: runs[lo].start, end: runs[hi].end, block };
+        runs.remove(hi);
+        // Its neighbours may now share the label: one run.
+        let mut merged: Vec<Run> = Vec::with_capacity(runs.len());
+        for r in runs {
+            match merged.last_mut() {
+                Some(m) if m.block == r.block && m.kind == r.kind && m.end == r.start => m.end = r.end,
+                _ => merged.push(r),
+            }
+        }
+        runs = merged;
+    }
+    runs
 }

@@ -22,15 +22,32 @@ pub struct Facet {
     pub triple: [PointId; 3],
 }
 
-/// Why the sheet cannot rest.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Why the sheet cannot rest (MODEL.md §3's three causes of "cannot stand").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum StandError {
-    /// No stable facet, or tipping did not settle.
+    /// No stable facet: tipping did not settle, or no forces balance the weight.
     NoStableFacet,
     /// The resting facet contains the vertex.
     VertexDown,
     /// The resting facet puts the pouch side down.
     PouchSideDown,
+}
+
+impl StandError {
+    pub const ALL: [StandError; 3] = [StandError::NoStableFacet, StandError::VertexDown, StandError::PouchSideDown];
+
+    /// The API name: no_stable_facet, vertex_down, pouch_side_down.
+    pub fn name(&self) -> &'static str {
+        match self {
+            StandError::NoStableFacet => "no_stable_facet",
+            StandError::VertexDown => "vertex_down",
+            StandError::PouchSideDown => "pouch_side_down",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<StandError> {
+        StandError::ALL.into_iter().find(|c| c.name() == name)
+    }
 }
 
 /// Absolute tolerance for coplanarity, as a fraction of the sheet's size.

@@ -88,37 +88,60 @@ impl Anchor {
     }
 }
 
-/// Why the sheet cannot go on. The first three are physics (MODEL.md §7); `Numerical` is a
-/// solver that did not converge, reported apart so that it is never counted as physics.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// Why the sheet cannot go on. The first three are physics (MODEL.md §7), "cannot stand" with
+/// its cause; `Numerical` is a solver that did not converge, reported apart so that it is never
+/// counted as physics. Serialized as its name (`cannot_stand`, …); the cause has its own field
+/// where a document carries one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Failure {
-    CannotStand,
+    CannotStand(StandError),
     FacetCollision,
     NoAnchor,
     Numerical,
 }
 
 impl Failure {
-    pub const ALL: [Failure; 4] = [Failure::CannotStand, Failure::FacetCollision, Failure::NoAnchor, Failure::Numerical];
-
     pub fn name(&self) -> &'static str {
         match self {
-            Failure::CannotStand => "cannot_stand",
+            Failure::CannotStand(_) => "cannot_stand",
             Failure::FacetCollision => "facet_collision",
             Failure::NoAnchor => "no_anchor",
             Failure::Numerical => "numerical",
         }
     }
 
-    pub fn from_name(name: &str) -> Option<Failure> {
-        Failure::ALL.into_iter().find(|f| f.name() == name)
+    /// Why the sheet could not stand, for that failure.
+    pub fn cause(&self) -> Option<StandError> {
+        match self {
+            Failure::CannotStand(cause) => Some(*cause),
+            _ => None,
+        }
     }
 }
 
 impl From<StandError> for Failure {
-    fn from(_: StandError) -> Failure {
-        Failure::CannotStand
+    fn from(cause: StandError) -> Failure {
+        Failure::CannotStand(cause)
+    }
+}
+
+impl Serialize for Failure {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Failure {
+    /// From its name; a cannot-stand failure read back has no cause (it is kept apart).
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Failure, D::Error> {
+        let name = String::deserialize(d)?;
+        Ok(match name.as_str() {
+            "cannot_stand" => Failure::CannotStand(StandError::NoStableFacet),
+            "facet_collision" => Failure::FacetCollision,
+            "no_anchor" => Failure::NoAnchor,
+            "numerical" => Failure::Numerical,
+            other => return Err(serde::de::Error::unknown_variant(other, &["cannot_stand", "facet_collision", "no_anchor", "numerical"])),
+        })
     }
 }
 
@@ -318,7 +341,7 @@ impl<'a> Crawler<'a> {
         }
         let mut normal = [0.0; 9];
         contact::normal_forces(&q[..n], support.com, self.weight, &mut normal[..n]).map_err(|e| match e {
-            ForceError::Outside => Failure::CannotStand,
+            ForceError::Outside => Failure::CannotStand(StandError::NoStableFacet),
             ForceError::NotConverged(_) => Failure::Numerical,
         })?;
         let down = support.facet.normal;

@@ -25,6 +25,10 @@ pub enum InflationRule {
     QuasiStatic,
 }
 
+/// The default shortest mode, mm (see the README's "Sweep" for the class split with and
+/// without it; chosen from the public designs, below).
+pub const MIN_MODE_MM: f64 = 1.0;
+
 /// The §7 analysis's choices.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -42,6 +46,8 @@ pub struct AnalysisOptions {
     pub no_anchor_max_fraction: f64,
     /// A design crawls if its deflation path is at least this long (mm).
     pub crawl_min_length_mm: f64,
+    /// Runs of one label shorter than this (mm) are absorbed into their neighbours.
+    pub min_mode_mm: f64,
 }
 
 impl Default for AnalysisOptions {
@@ -52,6 +58,7 @@ impl Default for AnalysisOptions {
             straight_direction_tol_deg: 5.0,
             no_anchor_max_fraction: 0.5,
             crawl_min_length_mm: 1.0,
+            min_mode_mm: MIN_MODE_MM,
         }
     }
 }
@@ -128,6 +135,7 @@ impl ModelOptions {
         in_range("analysis.straight_kappa_per_mm", a.straight_kappa_per_mm, 0.0, 1e3, " 1/mm")?;
         in_range("analysis.straight_direction_tol_deg", a.straight_direction_tol_deg, 0.0, 180.0, "°")?;
         in_range("analysis.crawl_min_length_mm", a.crawl_min_length_mm, 0.0, 1e6, " mm")?;
+        in_range("analysis.min_mode_mm", a.min_mode_mm, 0.0, 1e6, " mm")?;
         in_range("analysis.no_anchor_max_fraction", a.no_anchor_max_fraction, 0.0, 1.0, "")?;
         Ok(())
     }

@@ -144,7 +144,7 @@ impl FailureCode {
 
     pub fn name(self) -> &'static str {
         match self {
-            FailureCode::CannotStand => Failure::CannotStand.name(),
+            FailureCode::CannotStand => "cannot_stand",
             FailureCode::FacetCollision => Failure::FacetCollision.name(),
             FailureCode::NoAnchor => Failure::NoAnchor.name(),
             FailureCode::Numerical => Failure::Numerical.name(),
@@ -160,7 +160,7 @@ impl FailureCode {
 impl From<Failure> for FailureCode {
     fn from(f: Failure) -> FailureCode {
         match f {
-            Failure::CannotStand => FailureCode::CannotStand,
+            Failure::CannotStand(_) => FailureCode::CannotStand,
             Failure::FacetCollision => FailureCode::FacetCollision,
             Failure::NoAnchor => FailureCode::NoAnchor,
             Failure::Numerical => FailureCode::Numerical,
