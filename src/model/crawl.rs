@@ -390,8 +390,10 @@ impl<'a> Crawler<'a> {
                     (Pose { x: t.x, y: t.y, phi }, Anchor::Slipping)
                 }
             };
-            // Each pass applies its correction exactly, leaving an error of the order of the
-            // correction squared, so stopping below 1e-9 rad costs under 1e-7° a cycle.
+            // Each pass applies its correction exactly; what it misses is the curvature of the
+            // contacts' circular paths, which the linear problem leaves out, so the corrections
+            // shrink geometrically (by up to 0.3 a pass on the paper grid) and what is left after
+            // one below 1e-9 rad is smaller still: under 1e-7° a cycle.
             if slip.dphi.abs() < 1e-9 {
                 return Ok((pose, anchor));
             }
@@ -489,8 +491,10 @@ pub fn collides(sheet: &FlatSheet, shape: &FoldedShape) -> bool {
         || shape.panels_intersect(sheet)
 }
 
-/// Re-posings of one slow step before it counts as not converging (it takes two or three).
-const SLIP_PASSES: usize = 8;
+/// Re-posings of one slow step before it counts as not converging. It usually takes two or
+/// three, and up to 12 on the paper grid, where one step turns the sheet by most of a degree
+/// and the corrections shrink slowly; 8 made 44 of its designs fail as numerical.
+const SLIP_PASSES: usize = 32;
 
 /// β in degrees for output: radians back to degrees, rounded to 1e-9° so that grid values
 /// print as written.
@@ -526,6 +530,17 @@ mod tests {
         let q = Vector2::new(0.3, 0.8);
         assert!((a.compose(&b).apply(q) - a.apply(b.apply(q))).norm() < 1e-12);
         assert!((a.inverse().apply(a.apply(q)) - q).norm() < 1e-12);
+    }
+
+    /// A design of the paper grid whose slow step at β = 121.5° turns the sheet by 0.7°: the
+    /// re-posing's corrections shrink by 0.12 a pass and need 10 passes, and with 8 allowed
+    /// the step counted as numerical (as did 43 other designs).
+    #[test]
+    fn a_large_turn_in_one_step_converges() {
+        let design = crate::model::design::Design { b: 90.0, h: 90.0, theta1: 80.0, theta2: 80.0, theta3: 30.0, theta_v: 50.0, x_v: 63.0, y_v: 54.0 };
+        let report = crate::model::analysis::analyze(&design, &ModelOptions::default()).unwrap().report;
+        assert_eq!(report.failure, None, "{report:?}");
+        assert!(report.crawls);
     }
 
     #[test]

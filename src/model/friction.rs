@@ -347,7 +347,13 @@ fn pair_holds(rk: Vector2<f64>, rj: Vector2<f64>, wk: f64, wj: f64, force: Vecto
 /// the λᵢ and leaves 3×3.) Otherwise (more contacts, or no such root)
 /// the smoothed problem Σ wᵢ √(|uᵢ|² + ε²) is solved by Newton's method as ε shrinks.
 fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], best_anchor: Slip) -> Slip {
-    let slip = if r.len() == 3 { force_triangle(r, d, w) } else { None }.unwrap_or_else(|| smoothed(r, d, w));
+    let mut slip = if r.len() == 3 { force_triangle(r, d, w) } else { None }.unwrap_or_else(|| smoothed(r, d, w));
+    if !slip.status.converged && slip.dissipation.is_finite() {
+        let gap = duality_gap(r, d, w, slip.dt, slip.dphi);
+        if gap <= 1e-9 {
+            slip.status = SolveStatus { converged: true, residual: gap, ..slip.status };
+        }
+    }
     if slip.dissipation <= best_anchor.dissipation {
         return slip;
     }
@@ -356,6 +362,41 @@ fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], best_anchor: Slip
     let gap = (slip.dissipation - best_anchor.dissipation) / best_anchor.dissipation.max(1e-300);
     let converged = slip.status.converged && gap <= 1e-9;
     Slip { status: SolveStatus { converged, iterations: slip.status.iterations, residual: gap.max(slip.status.residual) }, ..best_anchor }
+}
+
+/// The relative duality gap of the motion (`dt`, `dphi`), an upper bound on how far its
+/// dissipation P lies above the minimum. Every friction force fᵢ = −wᵢ ûᵢ is within its cone;
+/// what they leave unbalanced (g = Σ Aᵢᵀ fᵢ, Aᵢ x = Δt + Δφ J rᵢ) is removed by the
+/// correction cᵢ = wᵢ Aᵢ (Σ wⱼ AⱼᵀAⱼ)⁻¹ g (least Σ |cᵢ|²/wᵢ, so a contact without
+/// friction gets none), and the forces are shrunk until every one
+/// fits its cone again. Those forces are dual feasible, so D = −Σ fᵢ·δᵢ ≤ min P (weak
+/// duality). Where the minimiser is not unique (a tie between motions) a solver's step can
+/// wander without end while this gap is at rounding level.
+fn duality_gap(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector2<f64>, dphi: f64) -> f64 {
+    let n = r.len();
+    let a = |i: usize, x: &Vector3<f64>| Vector2::new(x.x, x.y) + perp(r[i]) * x.z;
+    let at = |i: usize, f: Vector2<f64>| Vector3::new(f.x, f.y, perp(r[i]).dot(&f));
+    let mut f = vec![Vector2::zeros(); n];
+    let (mut g, mut m) = (Vector3::zeros(), Matrix3::zeros());
+    for i in 0..n {
+        let u = motion(r[i], d[i], dt, dphi);
+        let un = u.norm();
+        f[i] = if un > 0.0 { u * (-w[i] / un) } else { Vector2::zeros() };
+        g += at(i, f[i]);
+        let c = [at(i, Vector2::new(1.0, 0.0)), at(i, Vector2::new(0.0, 1.0))];
+        m += (c[0] * c[0].transpose() + c[1] * c[1].transpose()) * w[i];
+    }
+    let Some(mu) = m.try_inverse().map(|inv| inv * g) else { return f64::INFINITY };
+    let mut shrink: f64 = 1.0;
+    for i in 0..n {
+        if w[i] > 0.0 {
+            f[i] -= a(i, &mu) * w[i];
+            shrink = shrink.max(f[i].norm() / w[i]);
+        }
+    }
+    let primal = dissipation(r, d, w, dt, dphi);
+    let dual = -(0..n).map(|i| f[i].dot(&d[i])).sum::<f64>() / shrink;
+    ((primal - dual) / primal.max(1e-300)).max(0.0)
 }
 
 fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<Slip> {
@@ -428,11 +469,26 @@ fn smoothed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
             let Some(step) = hess.try_inverse().map(|h| -(h * grad)) else { break };
             let f0 = smooth(&x, eps);
             let mut t = 1.0;
-            while smooth(&(x + step * t), eps) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-12 {
+            let descends = loop {
+                if smooth(&(x + step * t), eps) <= f0 + 1e-4 * t * grad.dot(&step) {
+                    break true;
+                }
+                if t <= 1e-12 {
+                    break false;
+                }
                 t *= 0.5;
+            };
+            let size = |s: Vector3<f64>| (s.xy().norm() + s.z.abs() * lever) / scale;
+            // Backtracking that found no descent leaves x where it is: x is the minimum to
+            // rounding if the full step is negligible; if not, the objective is flat along it (a
+            // tie between motions), where a step can be astronomically long.
+            if !descends {
+                status.residual = size(step);
+                status.converged = status.residual <= 1e-12;
+                break;
             }
             x += step * t;
-            status.residual = ((step * t).xy().norm() + (step.z * t).abs() * lever) / scale;
+            status.residual = size(step * t);
             if status.residual <= 1e-12 {
                 status.converged = true;
                 break;
@@ -466,5 +522,71 @@ mod regression {
         // The smoothed fallback (used for four or more contacts) reaches the same minimum.
         let smooth = smoothed(&r, &d, &w);
         assert!((smooth.dissipation - reference.dissipation).abs() < 1e-10 * reference.dissipation);
+    }
+
+    /// A square sheet of the paper grid (θ = 120°, 60°, 60°, θv = 270°, vertex centred) on
+    /// its four corners, mirror-symmetric: every contact slips outwards, and the motions from
+    /// all slipping to the left or right pair sticking dissipate exactly alike. The smoothed
+    /// solve used to take a 1e114 mm step along that tie; 19 designs failed as numerical.
+    #[test]
+    fn a_tie_between_motions_is_certified_not_numerical() {
+        let v = Vector2::new;
+        let r = [v(-39.068946652012116, -64.23736568887924), v(39.06894665201056, -64.23736568888015), v(39.06894665201168, 25.76263431111984), v(-39.0689466520111, 25.762634311120763)];
+        let d = [v(-0.09780348171163666, -0.0595305069116705), v(0.09780348171162245, -0.05953050691169892), v(0.09780348171163666, -0.05953050691171313), v(-0.09780348171166509, -0.05953050691169892)];
+        let w = [3.4283422975218487, 3.428342297521849, 8.548336913564158, 8.54833691356416];
+        let reference = min_dissipation_clarabel(&r, &d, &w, 1e-7).unwrap();
+        let fast = min_dissipation(&r, &d, &w);
+        assert!(fast.status.converged, "{fast:?}");
+        assert!((fast.dissipation - reference.dissipation).abs() < 1e-12 * reference.dissipation, "{fast:?} vs {reference:?}");
+        // The motion stays within the tie (the sideways slip is at most the corners' spread).
+        assert!(fast.dt.norm() < 0.2 && fast.dphi.abs() < 1e-9, "{fast:?}");
+        // The smoothed solve alone does not converge by its step (the minimiser is a segment),
+        // but its duality gap is at rounding level; a motion off the tie has a real gap.
+        let smooth = smoothed(&r, &d, &w);
+        assert!(smooth.dt.norm() < 0.2, "{smooth:?}");
+        assert!(duality_gap(&r, &d, &w, smooth.dt, smooth.dphi) < 1e-12);
+        assert!(duality_gap(&r, &d, &w, reference.dt + v(0.0, 0.01), reference.dphi) > 1e-3);
+    }
+
+    /// A contact with no normal force (so no friction) beside three that slip: its friction
+    /// cone is a point, so the certificate puts no correction on it. Once a backtracking that
+    /// found no descent stopped taking its tiny step, this design's step counted as numerical.
+    #[test]
+    fn a_frictionless_contact_does_not_spoil_the_certificate() {
+        let v = Vector2::new;
+        let r = [v(-19.861438774351907, 3.4691352695954123), v(66.05688141349164, -53.03648232179356), v(68.65682896350702, 36.92595579955332), v(-18.821459754345756, 39.45411051813416)];
+        let d = [v(-7.788781107365139e-5, 8.798021106315446e-6), v(0.15482014121566579, -0.031678534861832475), v(0.1828328921176876, -0.032483748718874494), v(0.011127212549730814, -0.0003132875217062292)];
+        let w = [12.936026691937807, 6.305456435457186, 0.0, 6.67946051999587];
+        let fast = min_dissipation_hinted(&r, &d, &w, Some(None));
+        let reference = min_dissipation_clarabel(&r, &d, &w, 1e-7).unwrap();
+        assert!(fast.status.converged && fast.status.residual <= 1e-9, "{fast:?}");
+        assert!(fast.dissipation <= reference.dissipation * (1.0 + 1e-12), "{fast:?} vs {reference:?}");
+    }
+
+    #[test]
+    fn the_duality_gap_bounds_the_distance_from_the_minimum() {
+        // Random problems: at any motion the gap is at least its true relative excess over
+        // the minimum (weak duality), and at an answer where every contact slips it vanishes.
+        use rand::{Rng, SeedableRng, rngs::StdRng};
+        let mut rng = StdRng::seed_from_u64(17);
+        let mut next = || rng.random_range(-1.0f64..1.0);
+        let mut slipping = 0;
+        for _ in 0..2000 {
+            let n = 3 + (next().abs() * 3.0) as usize;
+            let r: Vec<_> = (0..n).map(|_| Vector2::new(100.0 * next(), 100.0 * next())).collect();
+            let d: Vec<_> = (0..n).map(|_| Vector2::new(next(), next())).collect();
+            let w: Vec<_> = (0..n).map(|_| 0.1 + 10.0 * next().abs()).collect();
+            let best = min_dissipation(&r, &d, &w);
+            let other = (best.dt + Vector2::new(0.1 * next(), 0.1 * next()), best.dphi + 1e-3 * next());
+            let p = dissipation(&r, &d, &w, other.0, other.1);
+            let excess = (p - best.dissipation) / p;
+            let gap = duality_gap(&r, &d, &w, other.0, other.1);
+            assert!(gap >= excess - 1e-12, "gap {gap} below the excess {excess}");
+            if best.anchor.is_none() {
+                slipping += 1;
+                assert!(duality_gap(&r, &d, &w, best.dt, best.dphi) < 1e-9, "{best:?}");
+            }
+        }
+        assert!(slipping > 5, "only {slipping} answers without an anchor");
     }
 }
