@@ -91,20 +91,86 @@ proptest! {
         let moment = (0..n).map(|i| (q[i] - com) * fast[i]).sum::<Vector2<f64>>();
         prop_assert!(moment.norm() < 1e-8, "moment {moment}");
         prop_assert!(fast.iter().all(|&f| f >= 0.0));
-        if n > 3 {
-            let reference = reference::normal_forces_clarabel(&q[..n], com, 10.0).expect("solved");
-            let err = fast.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            prop_assert!(err < 1e-6, "fast {fast:?} clarabel {reference:?}");
+        // Three contacts are barycentric (random triangles are rarely slivers), more the QP.
+        let reference = reference::normal_forces_clarabel(&q[..n], com, 10.0).expect("solved");
+        let err = fast.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        prop_assert!(err < 1e-6, "fast {fast:?} clarabel {reference:?}");
+    }
+}
+
+/// Three contacts nearly on one line: a sliver, |area| ≤ 1e-9·edge², so they go through the
+/// minimum-norm solve (whose dual has a ridge there). The edge a–b runs along x from
+/// (x0, 0); the apex c lies 1e-10 to 1e-9 of the edge's length off it. With the COM
+/// inside, three contacts balance it only one way: the convex weights it was made with.
+/// With the COM on the edge, the apex carries nothing.
+fn sliver(len: f64, along: f64, rel_height: f64) -> [Vector2<f64>; 3] {
+    [Vector2::new(0.0, 0.0), Vector2::new(len, 0.0), Vector2::new(along * len, rel_height * len)]
+}
+
+fn is_sliver(q: &[Vector2<f64>; 3]) -> bool {
+    let area = (q[1] - q[0]).perp(&(q[2] - q[0])).abs();
+    let size = (q[1] - q[0]).norm_squared().max((q[2] - q[0]).norm_squared()).max((q[2] - q[1]).norm_squared());
+    area <= 1e-9 * size
+}
+
+proptest! {
+    #![proptest_config(common::seeded(2000, 105))]
+
+    #[test]
+    fn sliver_forces_match_clarabel_and_the_weights_that_made_the_com(
+        x0 in -60.0f64..60.0,
+        len in 20.0f64..150.0,
+        along in 0.05f64..0.95,
+        exponent in -10.0f64..-9.0,
+        below in any::<bool>(),
+        t in prop::collection::vec(0.05f64..1.0, 3),
+        on_edge in any::<bool>(),
+        edge_at in 0.0f64..1.0,
+        turn in 0.0f64..std::f64::consts::TAU,
+    ) {
+        let rel = 10f64.powf(exponent) * if below { -1.0 } else { 1.0 };
+        let local = sliver(len, along, rel);
+        // The rule `normal_forces` routes by: these never see the barycentric formula.
+        prop_assert!(is_sliver(&local));
+        let sum: f64 = t.iter().sum();
+        let weights: Vec<f64> = if on_edge { vec![1.0 - edge_at, edge_at, 0.0] } else { t.iter().map(|x| x / sum).collect() };
+        let com_local = (0..3).map(|i| local[i] * weights[i]).sum::<Vector2<f64>>();
+        // Along x, shifted only in x, so that the thin coordinates stay exact.
+        let q: Vec<_> = local.iter().map(|p| p + Vector2::new(x0, 0.0)).collect();
+        let com = com_local + Vector2::new(x0, 0.0);
+        let mut fast = [0.0; 3];
+        let status = contact::normal_forces(&q, com, 1.0, &mut fast).expect("COM inside");
+        prop_assert!(status.converged, "{status:?}");
+        // The balance equations hold under any linear map of the plane about the COM, so the
+        // forces are those of the sliver stretched across its edge into a proper triangle,
+        // which Clarabel solves well (on the sliver itself its tolerances, relative to the
+        // contacts' extent, barely see the moment across the edge).
+        let stretch = |p: Vector2<f64>| Vector2::new(p.x, p.y / rel.abs());
+        let stretched: Vec<_> = q.iter().map(|p| stretch(*p)).collect();
+        let reference = reference::normal_forces_clarabel(&stretched, stretch(com), 1.0).expect("solved");
+        for i in 0..3 {
+            prop_assert!(fast[i].is_finite() && fast[i] >= 0.0);
+            prop_assert!((fast[i] - reference[i]).abs() < 1e-6, "fast {fast:?} clarabel {reference:?}");
+            prop_assert!((fast[i] - weights[i]).abs() < 1e-5, "fast {fast:?} weights {weights:?}");
+        }
+        // Any orientation: turning the points loses about 1e-14 mm across an edge whose apex is
+        // at least 2e-9 mm off it, so the weights hold to about 1e-5.
+        let (s, c) = turn.sin_cos();
+        let rot = |p: Vector2<f64>| Vector2::new(c * p.x - s * p.y + x0, s * p.x + c * p.y - x0);
+        let q: Vec<_> = local.iter().map(|p| rot(*p)).collect();
+        let mut turned = [0.0; 3];
+        contact::normal_forces(&q, rot(com_local), 1.0, &mut turned).expect("COM inside");
+        for i in 0..3 {
+            prop_assert!((turned[i] - weights[i]).abs() < 1e-4, "turned {turned:?} weights {weights:?}");
         }
     }
 }
 
 #[test]
 fn min_norm_forces_reduce_to_barycentric() {
-    // Four contacts of which one is the third's duplicate position split evenly, and a
-    // fourth far point carrying nothing in the min-norm sense is not forced; compare with the
-    // barycentric solution on three points: the QP path must give it when n = 3 data is padded
-    // by a point coincident with the COM's own triangle vertex.
+    // Three contacts of a proper triangle: barycentric, as Clarabel's QP has it. Doubling a
+    // contact (four contacts, the QP) must give the same forces, the doubled one's split
+    // evenly: the minimum-norm split of one force between two coincident points.
     let q = [Vector2::new(0.0, 0.0), Vector2::new(10.0, 0.0), Vector2::new(0.0, 10.0)];
     let com = Vector2::new(2.0, 3.0);
     let mut bary = [0.0; 3];

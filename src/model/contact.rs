@@ -333,6 +333,8 @@ pub enum ForceError {
     Outside,
     /// The minimum-norm solve did not converge (numerics, not physics).
     NotConverged(SolveStatus),
+    /// A position or the weight is not a finite number.
+    NotFinite,
 }
 
 /// Normal forces on the contacts for weight `weight` acting at `com` (ground coordinates).
@@ -350,6 +352,9 @@ pub enum ForceError {
 pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Result<SolveStatus, ForceError> {
     let n = contacts.len().min(out.len());
     let (contacts, out) = (&contacts[..n], &mut out[..n]);
+    if !(weight.is_finite() && com.iter().chain(contacts.iter().flat_map(|q| q.iter())).all(|x| x.is_finite())) {
+        return Err(ForceError::NotFinite);
+    }
     if n == 3 {
         let (a, b, c) = (contacts[0], contacts[1], contacts[2]);
         let area = (b - a).perp(&(c - a));
@@ -357,17 +362,56 @@ pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, 
         // A sliver triangle makes the barycentric weights cancel: it is nearly a line contact,
         // which the minimum-norm solve handles.
         if area.abs() > 1e-9 * size {
-            out[0] = weight * (b - com).perp(&(c - com)) / area;
-            out[1] = weight * (c - com).perp(&(a - com)) / area;
-            out[2] = weight * (a - com).perp(&(b - com)) / area;
-            if out.iter().any(|&x| x < -1e-9 * weight) {
+            let bary = [(b - com).perp(&(c - com)) / area, (c - com).perp(&(a - com)) / area, (a - com).perp(&(b - com)) / area];
+            if bary.iter().all(|&x| x >= 0.0) {
+                out.iter_mut().zip(bary).for_each(|(o, x)| *o = weight * x);
+                return Ok(SolveStatus::EXACT);
+            }
+            // A negative weight is the COM's distance beyond the opposite edge over the
+            // opposite contact's height. Within 1e-9 of the triangle's size the COM counts as
+            // on that edge (as `balance` counts it inside), and the edge carries it: weighted
+            // as such, a thin triangle would fail on a COM rounding put 1e-14 mm outside.
+            let edge = [(c - b).norm(), (a - c).norm(), (b - a).norm()];
+            let slack = |i: usize| 1e-9 * size.sqrt() * edge[i] / area.abs();
+            if (0..3).any(|i| bary[i] < -slack(i)) {
                 return Err(ForceError::Outside);
             }
-            out.iter_mut().for_each(|x| *x = x.max(0.0));
-            return Ok(SolveStatus::EXACT);
+            return Ok(on_a_triangle_edge(contacts, com, weight, bary, out));
         }
     }
     min_norm_forces(contacts, com, weight, out)
+}
+
+/// Forces for a COM that lies on the boundary of the contact triangle to within rounding
+/// (some barycentric weight slightly negative): the contacts with negative weight carry
+/// nothing, the rest hold the COM's nearest point on their edge (or their one corner). The
+/// forces sum to the weight; the residual is the moment the shift leaves, relative to the
+/// weight and the triangle's size.
+fn on_a_triangle_edge(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, bary: [f64; 3], out: &mut [f64]) -> SolveStatus {
+    let keep: Vec<usize> = (0..3).filter(|&i| bary[i] >= 0.0).collect();
+    out.iter_mut().for_each(|o| *o = 0.0);
+    let held = match keep[..] {
+        [i, j] => {
+            let (p, q) = (contacts[i], contacts[j]);
+            let e = q - p;
+            let t = if e.norm_squared() > 0.0 { (e.dot(&(com - p)) / e.norm_squared()).clamp(0.0, 1.0) } else { 0.5 };
+            out[i] = weight * (1.0 - t);
+            out[j] = weight * t;
+            p + e * t
+        }
+        [i] => {
+            out[i] = weight;
+            contacts[i]
+        }
+        // Three non-negative weights never get here, and they sum to one, so at least one is.
+        _ => {
+            let i = (0..3).max_by(|&x, &y| bary[x].total_cmp(&bary[y])).unwrap_or(0);
+            out[i] = weight;
+            contacts[i]
+        }
+    };
+    let size = (0..3).map(|i| (contacts[i] - contacts[(i + 1) % 3]).norm()).fold(0.0, f64::max).max(1e-300);
+    SolveStatus { converged: true, iterations: 1, residual: (held - com).norm() / size }
 }
 
 /// min ½|N|² s.t. ΣN = W, Σ N (q − c) = 0, N ≥ 0, through its dual: N = max(0, Gᵀλ), solved
@@ -379,58 +423,221 @@ fn min_norm_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, ou
         return Err(ForceError::Outside);
     }
     let scale = contacts.iter().map(|q| (q - com).norm()).fold(0.0, f64::max).max(1e-300);
-    let col = |i: usize| {
-        let d = (contacts[i] - com) / scale;
-        Vector3::new(1.0, d.x, d.y)
+    // The moment rows are written in the contacts' principal axes, each scaled by the
+    // contacts' spread along it: the same constraints, so the same forces, but a dual of
+    // moderate size. In one fixed scale, contacts nearly on a line with the COM on it (a
+    // sliver, an edge contact with a point beside it) need a dual that grows as the inverse
+    // of their width, and its rounding then swamps the residual. Exactly collinear contacts
+    // drop the row across them (their moments across it vanish).
+    let axes = principal_axes(contacts.iter().map(|q| q - com));
+    let spread = |axis: &Vector2<f64>| contacts.iter().map(|q| axis.dot(&(q - com)).abs()).fold(0.0, f64::max);
+    let (su, sv) = (spread(&axes.0), spread(&axes.1));
+    let (iu, iv) = (if su > 0.0 { 1.0 / su } else { 0.0 }, if sv > 0.0 { 1.0 / sv } else { 0.0 });
+    let problem = MinNorm {
+        n,
+        col: |i: usize| {
+            let d = contacts[i] - com;
+            Vector3::new(1.0, axes.0.dot(&d) * iu, axes.1.dot(&d) * iv)
+        },
     };
-    let g = Vector3::new(1.0, 0.0, 0.0);
-    let forces = |lambda: &Vector3<f64>, out: &mut [f64]| {
-        for i in 0..n {
-            out[i] = col(i).dot(lambda).max(0.0);
-        }
-    };
-    let dual = |lambda: &Vector3<f64>| {
-        (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda)
-    };
-    // Start from the unconstrained minimum-norm solution, λ = (GGᵀ)⁻¹ g; collinear contacts
-    // make GGᵀ singular along a direction the dual is flat in, hence the ridge.
-    let mut ggt = Matrix3::identity() * 1e-12;
-    for i in 0..n {
-        ggt += col(i) * col(i).transpose();
-    }
-    let not_converged = |iterations: u32, residual: f64| ForceError::NotConverged(SolveStatus { converged: false, iterations, residual });
-    let mut lambda = ggt.try_inverse().ok_or(not_converged(0, f64::INFINITY))? * g;
-    let mut residual = f64::INFINITY;
-    for it in 1..=100 {
-        forces(&lambda, out);
-        let mut grad = -g;
-        let mut hess = Matrix3::identity() * 1e-14;
-        for i in 0..n {
-            grad += col(i) * out[i];
-            if col(i).dot(&lambda) > 0.0 {
-                hess += col(i) * col(i).transpose();
-            }
-        }
-        residual = grad.norm();
-        // The residual is relative to the weight; rounding leaves about 1e-13 of it.
-        if residual < 1e-11 {
-            out.iter_mut().for_each(|x| *x *= weight);
-            return Ok(SolveStatus { converged: true, iterations: it, residual });
-        }
-        let step = hess.try_inverse().ok_or(not_converged(it, residual))? * -grad;
-        let f0 = dual(&lambda);
-        let mut t = 1.0;
-        while dual(&(lambda + step * t)) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-12 {
-            t *= 0.5;
-        }
-        if t <= 1e-12 {
-            break;
-        }
-        lambda += step * t;
-    }
+    let mut status = problem.solve(out);
     // Outside the contacts' hull the primal is infeasible and the dual unbounded: that is
-    // physics. Inside it, the solve fell short: that is numerics.
-    if in_hull(contacts, com, 1e-9 * scale) { Err(not_converged(100, residual)) } else { Err(ForceError::Outside) }
+    // physics. Outside it by rounding (a COM on the edge of a sliver, 1e-14 mm beyond it),
+    // the dual runs off just the same: there the contacts on that edge carry the COM.
+    if !status.converged
+        && let Some(edge) = on_the_hull_boundary(contacts, com, 1e-9 * scale, out)
+    {
+        status = edge;
+    }
+    if status.converged {
+        out.iter_mut().for_each(|x| *x *= weight);
+        return Ok(status);
+    }
+    if in_hull(contacts, com, 1e-9 * scale) { Err(ForceError::NotConverged(status)) } else { Err(ForceError::Outside) }
+}
+
+/// Forces (per unit weight) for a COM within `tol` mm of the boundary of the contacts'
+/// convex hull: the contacts on the nearest hull edge hold the COM's nearest point on it,
+/// shared as the minimum-norm split along the edge. None if the COM is farther inside or
+/// outside. The residual is the imbalance, relative to the weight and the contacts' extent.
+fn on_the_hull_boundary(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64, out: &mut [f64]) -> Option<SolveStatus> {
+    let hull = hull_indices(contacts);
+    let scale = contacts.iter().map(|q| (q - com).norm()).fold(0.0, f64::max).max(1e-300);
+    // The edge the COM lies farthest beyond (inside: the nearest), outward normal to the
+    // right of the CCW hull; a hull of two points is its segment.
+    let mut best: Option<(f64, usize, usize)> = None;
+    for k in 0..hull.len() {
+        let (i, j) = (hull[k], hull[(k + 1) % hull.len()]);
+        let e = contacts[j] - contacts[i];
+        let len = e.norm();
+        if !(len > 0.0) {
+            continue;
+        }
+        let beyond = Vector2::new(e.y, -e.x).dot(&(com - contacts[i])) / len;
+        let beyond = if hull.len() == 2 { beyond.abs() } else { beyond };
+        if best.is_none_or(|b| beyond > b.0) {
+            best = Some((beyond, i, j));
+        }
+    }
+    let (a, e, along) = match best {
+        Some((beyond, i, j)) if beyond.abs() <= tol => {
+            let len = (contacts[j] - contacts[i]).norm();
+            let e = (contacts[j] - contacts[i]) / len;
+            (contacts[i], e, e.dot(&(com - contacts[i])).clamp(0.0, len))
+        }
+        // One point (or several at one place): it holds the COM if the COM is there.
+        None if !hull.is_empty() && (contacts[hull[0]] - com).norm() <= tol => (contacts[hull[0]], Vector2::new(1.0, 0.0), 0.0),
+        _ => return None,
+    };
+    let held = a + e * along;
+    if !((held - com).norm() <= tol) {
+        return None;
+    }
+    // On the edge means on its line to rounding: a contact a resolvable distance off it (the
+    // apex of a sliver) would make a moment across it.
+    let rounding = 1e3 * f64::EPSILON * scale;
+    let on: Vec<usize> = (0..contacts.len()).filter(|&i| e.perp(&(contacts[i] - a)).abs() <= rounding).collect();
+    let spread = on.iter().map(|&i| e.dot(&(contacts[i] - held)).abs()).fold(0.0, f64::max);
+    let inv = if spread > 0.0 { 1.0 / spread } else { 0.0 };
+    let problem = MinNorm {
+        n: on.len(),
+        col: |k: usize| Vector3::new(1.0, e.dot(&(contacts[on[k]] - held)) * inv, 0.0),
+    };
+    let mut share = vec![0.0; on.len()];
+    let mut status = problem.solve(&mut share);
+    if !status.converged {
+        return None;
+    }
+    out.iter_mut().for_each(|x| *x = 0.0);
+    for (k, &i) in on.iter().enumerate() {
+        out[i] = share[k];
+    }
+    status.residual = status.residual.max((held - com).norm() / scale);
+    Some(status)
+}
+
+/// The convex hull of the points, CCW, collinear points dropped (monotone chain), as indices.
+fn hull_indices(points: &[Vector2<f64>]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..points.len()).filter(|&i| points[i].iter().all(|x| x.is_finite())).collect();
+    order.sort_by(|&a, &b| points[a].x.total_cmp(&points[b].x).then(points[a].y.total_cmp(&points[b].y)));
+    order.dedup_by(|a, b| points[*a] == points[*b]);
+    if order.len() < 3 {
+        return order;
+    }
+    let cross = |o: usize, a: usize, b: usize| (points[a] - points[o]).perp(&(points[b] - points[o]));
+    let mut hull: Vec<usize> = Vec::with_capacity(2 * order.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        for k in 0..order.len() {
+            let p = if pass == 0 { order[k] } else { order[order.len() - 1 - k] };
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The minimum-norm force problem in scaled coordinates: column i of G.
+struct MinNorm<F: Fn(usize) -> Vector3<f64>> {
+    n: usize,
+    col: F,
+}
+
+impl<F: Fn(usize) -> Vector3<f64>> MinNorm<F> {
+    /// Semismooth Newton on the dual. Forces (per unit weight) in `out`; converged when the
+    /// imbalance ‖G N − g‖ is below 1e-11, the residual being that imbalance.
+    fn solve(&self, out: &mut [f64]) -> SolveStatus {
+        let (n, col) = (self.n, &self.col);
+        let g = Vector3::new(1.0, 0.0, 0.0);
+        let forces = |lambda: &Vector3<f64>, out: &mut [f64]| {
+            for i in 0..n {
+                out[i] = col(i).dot(lambda).max(0.0);
+            }
+        };
+        let dual = |lambda: &Vector3<f64>| {
+            (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda)
+        };
+        // The residual: the force and moment imbalance, each moment relative to the contacts'
+        // spread along its axis, so that a sliver balances across its width too.
+        let imbalance = |lambda: &Vector3<f64>| (0..n).fold(-g, |acc, i| acc + col(i) * col(i).dot(lambda).max(0.0)).norm();
+        // What rounding leaves in the dual's value: each ½Nᵢ² carries Nᵢ times the error of
+        // Nᵢ = colᵢ·λ (about ε|colᵢ||λ|), and the sum adds ε per term.
+        let rounding = |lambda: &Vector3<f64>| {
+            let size: f64 = (0..n).map(|i| col(i).dot(lambda).max(0.0) * (col(i).norm() * lambda.norm() + 1.0)).sum();
+            16.0 * f64::EPSILON * (n as f64 * size + lambda.x.abs())
+        };
+        let mut status = SolveStatus { converged: false, iterations: 0, residual: f64::INFINITY };
+        // Start from the unconstrained minimum-norm solution, λ = (GGᵀ)⁻¹ g; collinear
+        // contacts make GGᵀ singular along a direction the dual is flat in, hence the ridge.
+        let mut ggt = Matrix3::identity() * 1e-12;
+        for i in 0..n {
+            ggt += col(i) * col(i).transpose();
+        }
+        let Some(inverse) = ggt.try_inverse() else { return status };
+        let mut lambda = inverse * g;
+        for it in 1..=100 {
+            status.iterations = it;
+            forces(&lambda, out);
+            let mut grad = -g;
+            let mut hess = Matrix3::identity() * 1e-14;
+            for i in 0..n {
+                grad += col(i) * out[i];
+                if col(i).dot(&lambda) > 0.0 {
+                    hess += col(i) * col(i).transpose();
+                }
+            }
+            status.residual = imbalance(&lambda);
+            // Rounding leaves about 1e-13 of the residual.
+            if status.residual < 1e-11 {
+                status.converged = true;
+                return status;
+            }
+            let Some(step) = hess.try_inverse().map(|h| h * -grad) else { return status };
+            // Near the solution the decrease a step promises (−grad·step, about residual²)
+            // falls below the rounding of the dual's value long before the residual reaches
+            // its own floor: backtracking on the dual then sees only noise. There the full
+            // step is exact on the current active set; it is taken if it shrinks the residual.
+            if -grad.dot(&step) <= rounding(&lambda) {
+                let trial = lambda + step;
+                if imbalance(&trial) >= status.residual {
+                    break;
+                }
+                lambda = trial;
+                continue;
+            }
+            let f0 = dual(&lambda);
+            let mut t = 1.0;
+            while dual(&(lambda + step * t)) > f0 + 1e-4 * t * grad.dot(&step) && t > 1e-12 {
+                t *= 0.5;
+            }
+            if t <= 1e-12 {
+                break;
+            }
+            lambda += step * t;
+        }
+        status
+    }
+}
+
+/// Orthonormal principal axes of a planar point cloud (about the origin): the eigenvectors of
+/// Σ d dᵀ, the major first. No trigonometry: the eigenvector of a symmetric 2×2 matrix from
+/// the row that is better conditioned.
+fn principal_axes(ds: impl Iterator<Item = Vector2<f64>>) -> (Vector2<f64>, Vector2<f64>) {
+    let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+    for d in ds {
+        a += d.x * d.x;
+        b += d.x * d.y;
+        c += d.y * d.y;
+    }
+    let major = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let (p, q) = (Vector2::new(b, major - a), Vector2::new(major - c, b));
+    let e = if p.norm_squared() >= q.norm_squared() { p } else { q };
+    let len = e.norm();
+    let u = if len > 0.0 && len.is_finite() { e / len } else { Vector2::new(1.0, 0.0) };
+    (u, Vector2::new(-u.y, u.x))
 }
 
 /// Whether `com` lies in the convex hull of `contacts` (to `tol` mm): it does unless the
@@ -448,4 +655,235 @@ fn in_hull(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64) -> bool {
     let (Some(first), Some(last)) = (angles.first(), angles.last()) else { return false };
     let gap = angles.windows(2).map(|w| w[1] - w[0]).fold(first + std::f64::consts::TAU - last, f64::max);
     gap <= std::f64::consts::PI + 1e-9
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::normal_forces_clarabel;
+
+    fn v(x: f64, y: f64) -> Vector2<f64> {
+        Vector2::new(x, y)
+    }
+
+    /// Solves and checks what every answer must satisfy: finite, non-negative, and balancing
+    /// the weight and its moment about the COM.
+    fn balanced(q: &[Vector2<f64>], com: Vector2<f64>, weight: f64) -> Vec<f64> {
+        let mut n = vec![0.0; q.len()];
+        let status = normal_forces(q, com, weight, &mut n).unwrap_or_else(|e| panic!("{e:?} for {q:?}, COM {com}"));
+        assert!(status.converged);
+        assert!(n.iter().all(|f| f.is_finite() && *f >= 0.0), "{n:?}");
+        let total: f64 = n.iter().sum();
+        assert!((total - weight).abs() <= 1e-9 * weight, "ΣN = {total}, W = {weight}");
+        let spread = q.iter().map(|p| (p - com).norm()).fold(0.0, f64::max);
+        let moment: Vector2<f64> = q.iter().zip(&n).map(|(p, f)| (p - com) * *f).sum();
+        assert!(moment.norm() <= 1e-9 * weight * spread.max(1.0), "moment {moment}");
+        n
+    }
+
+    fn close_to_clarabel(q: &[Vector2<f64>], com: Vector2<f64>, n: &[f64], tol: f64) {
+        let reference = normal_forces_clarabel(q, com, 1.0).expect("Clarabel solves");
+        for (a, b) in n.iter().zip(&reference) {
+            assert!((a - b).abs() < tol, "{n:?} vs Clarabel {reference:?}");
+        }
+    }
+
+    #[test]
+    fn a_proper_triangle_carries_the_barycentric_weights() {
+        let q = [v(0.0, 0.0), v(30.0, 0.0), v(0.0, 60.0)];
+        let com = v(6.0, 12.0);
+        let n = balanced(&q, com, 2.0);
+        // Barycentric coordinates of (6, 12): 1 − 0.2 − 0.2, 0.2, 0.2.
+        for (got, want) in n.iter().zip([1.2, 0.4, 0.4]) {
+            assert!((got - want).abs() < 1e-12, "{n:?}");
+        }
+        let mut out = [0.0; 3];
+        assert_eq!(normal_forces(&q, com, 2.0, &mut out), Ok(SolveStatus::EXACT));
+        // The order of the contacts does not matter.
+        let n2 = balanced(&[q[2], q[0], q[1]], com, 2.0);
+        assert!((n2[0] - 0.4).abs() < 1e-12 && (n2[1] - 1.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_sliver_triangle_with_the_com_on_its_long_edge_balances() {
+        // The third contact lies 1e-5 mm to 1e-12 mm off the 100 mm edge: below 2e-7 mm,
+        // |area| ≤ 1e-9·edge², a sliver, where barycentric weights would be ratios of
+        // cancelling products. With the COM on the edge the apex carries nothing (it alone
+        // would make a moment across the edge); exactly on the line it shares the load.
+        for apex in [1e-5, -1e-6, 1e-8, 1e-12, 0.0] {
+            let q = [v(0.0, 0.0), v(100.0, 0.0), v(50.0, apex)];
+            for x in [0.0, 30.0, 50.0, 99.0] {
+                let com = v(x, 0.0);
+                let n = balanced(&q, com, 1.0);
+                if apex != 0.0 {
+                    assert!(n[2] < 1e-9 && (n[0] - (1.0 - x / 100.0)).abs() < 1e-9, "apex {apex}, COM {com}: {n:?}");
+                }
+                // Clarabel's own scaling cannot see an apex 1e-12 of the edge off the line.
+                if apex.abs() >= 1e-8 || apex == 0.0 {
+                    close_to_clarabel(&q, com, &n, 1e-6);
+                }
+            }
+        }
+        // The COM inside a sliver: its barycentric weights, however thin the triangle.
+        for apex in [1e-6, 1e-9] {
+            let q = [v(0.0, 0.0), v(100.0, 0.0), v(50.0, apex)];
+            let com = v(50.0, 0.5 * apex);
+            let n = balanced(&q, com, 1.0);
+            assert!((n[2] - 0.5).abs() < 1e-6 && (n[0] - 0.25).abs() < 1e-6, "apex {apex}: {n:?}");
+        }
+    }
+
+    #[test]
+    fn collinear_contacts_share_the_weight_along_their_line() {
+        // Three and four contacts on one line through the COM: the minimum-norm split.
+        let q = [v(-40.0, -20.0), v(0.0, 0.0), v(60.0, 30.0)];
+        let n = balanced(&q, v(10.0, 5.0), 1.0);
+        close_to_clarabel(&q, v(10.0, 5.0), &n, 1e-6);
+        let q4 = [v(-40.0, -20.0), v(0.0, 0.0), v(20.0, 10.0), v(60.0, 30.0)];
+        let n = balanced(&q4, v(10.0, 5.0), 1.0);
+        close_to_clarabel(&q4, v(10.0, 5.0), &n, 1e-6);
+        // Off the line they cannot hold the sheet.
+        let mut out = [0.0; 3];
+        assert_eq!(normal_forces(&q, v(10.0, 6.0), 1.0, &mut out), Err(ForceError::Outside));
+    }
+
+    #[test]
+    fn four_nearly_collinear_contacts_converge_below_the_dual_rounding() {
+        // From four designs of the paper grid near flat (β 178.5°–179.5°): the contacts lie
+        // within a few mm of a 170 mm line. Newton's residual stalled at 1e-11 (the
+        // backtracking could no longer see the dual decrease) and the designs failed as
+        // numerical. Scaled to the contacts' own spread across the line they converge at once.
+        let cases = [
+            ([v(-0.006304671098310455, 15.593644273837782), v(-0.3478469200413241, 74.18216521670949), v(-1.7731352012171202, -53.97237972376311), v(-0.4167842720303536, 80.9999263725496)], v(-0.41082033311833765, 33.57947478317921)),
+            ([v(0.8371553975487149, -8.018519060330775), v(1.3633300430664406, -77.94343538694916), v(1.7949331923124117, -89.9934220016163), v(4.749539656976969, 44.77141567755775)], v(1.2340636508043408, -38.79054093393952)),
+            ([v(0.23188331355488334, -4.7683063577553435), v(0.06692410443147989, -74.1827028422405), v(0.25862697227701015, -108.00026916482217), v(1.043069421304517, 26.98216139910169)], v(0.24715564226665637, -44.96373162531857)),
+            ([v(0.5439046221155397, -4.741418344876002), v(1.4223775181805822, 74.16900354446082), v(2.720766252128172, -53.93244685115523), v(1.5837762894253233, 80.9852026299648)], v(1.0101274347582436, 33.57389980368389)),
+        ];
+        for (q, com) in cases {
+            let mut out = [0.0; 4];
+            let status = normal_forces(&q, com, 1.0, &mut out).unwrap();
+            assert!(status.converged && status.iterations <= 3, "{status:?}");
+            let n = balanced(&q, com, 1.0);
+            close_to_clarabel(&q, com, &n, 1e-8);
+        }
+    }
+
+    #[test]
+    fn a_com_outside_the_contacts_cannot_stand() {
+        let mut out = [0.0; 4];
+        let tri = [v(0.0, 0.0), v(10.0, 0.0), v(0.0, 10.0)];
+        assert_eq!(normal_forces(&tri, v(8.0, 8.0), 1.0, &mut out), Err(ForceError::Outside));
+        assert_eq!(normal_forces(&tri, v(-0.1, 5.0), 1.0, &mut out), Err(ForceError::Outside));
+        let square = [v(0.0, 0.0), v(10.0, 0.0), v(10.0, 10.0), v(0.0, 10.0)];
+        assert_eq!(normal_forces(&square, v(10.5, 5.0), 1.0, &mut out), Err(ForceError::Outside));
+        // On the boundary is inside: the edge's two contacts carry it all.
+        let n = balanced(&square, v(10.0, 5.0), 1.0);
+        assert!(n[0] < 1e-9 && n[3] < 1e-9 && (n[1] - 0.5).abs() < 1e-9, "{n:?}");
+    }
+
+    #[test]
+    fn a_com_just_beyond_an_edge_by_rounding_rests_on_that_edge() {
+        // A thin triangle (apex 1e-6 of the edge off it: barycentric) with the COM 1e-14 mm
+        // beyond its long edge: the apex's weight is −1e-8, which read as a weight would say
+        // "cannot stand"; as a distance it is rounding. The edge carries the COM by the lever
+        // rule, and the forces still sum to the weight.
+        let q = [v(0.0, 0.0), v(100.0, 0.0), v(40.0, 1e-4)];
+        let n = balanced(&q, v(25.0, -1e-14), 1.0);
+        assert!(n[2] == 0.0 && (n[0] - 0.75).abs() < 1e-12 && (n[1] - 0.25).abs() < 1e-12, "{n:?}");
+        // A resolvable distance beyond it (1e-6 mm) cannot stand.
+        let mut out = [0.0; 3];
+        assert_eq!(normal_forces(&q, v(25.0, -1e-6), 1.0, &mut out), Err(ForceError::Outside));
+        // Beyond a corner by rounding: that corner carries it all.
+        let n = balanced(&q, v(-1e-14, -1e-14), 1.0);
+        assert!((n[0] - 1.0).abs() < 1e-12, "{n:?}");
+    }
+
+    #[test]
+    fn non_finite_input_is_an_error() {
+        let q = [v(0.0, 0.0), v(10.0, 0.0), v(0.0, 10.0)];
+        let mut out = [0.0; 3];
+        assert_eq!(normal_forces(&q, v(f64::NAN, 1.0), 1.0, &mut out), Err(ForceError::NotFinite));
+        assert_eq!(normal_forces(&q, v(1.0, 1.0), f64::INFINITY, &mut out), Err(ForceError::NotFinite));
+        assert_eq!(normal_forces(&[q[0], v(f64::NAN, 0.0), q[2]], v(1.0, 1.0), 1.0, &mut out), Err(ForceError::NotFinite));
+    }
+
+    #[test]
+    fn no_one_or_two_contacts() {
+        let mut out = [0.0; 2];
+        assert_eq!(normal_forces(&[], v(0.0, 0.0), 1.0, &mut out), Err(ForceError::Outside));
+        // One contact holds the sheet only under its COM.
+        let n = balanced(&[v(3.0, 4.0)], v(3.0, 4.0), 2.0);
+        assert!((n[0] - 2.0).abs() < 1e-9);
+        assert_eq!(normal_forces(&[v(3.0, 4.0)], v(3.0, 5.0), 1.0, &mut out), Err(ForceError::Outside));
+        // Two: the lever rule on their segment, nothing off it.
+        let n = balanced(&[v(0.0, 0.0), v(40.0, 0.0)], v(10.0, 0.0), 1.0);
+        assert!((n[0] - 0.75).abs() < 1e-9 && (n[1] - 0.25).abs() < 1e-9, "{n:?}");
+        assert_eq!(normal_forces(&[v(0.0, 0.0), v(40.0, 0.0)], v(10.0, 1.0), 1.0, &mut out), Err(ForceError::Outside));
+        assert_eq!(normal_forces(&[v(0.0, 0.0), v(40.0, 0.0)], v(50.0, 0.0), 1.0, &mut out), Err(ForceError::Outside));
+        // The output's length limits the contacts used.
+        let mut one = [0.0; 1];
+        assert_eq!(normal_forces(&[v(0.0, 0.0), v(40.0, 0.0)], v(0.0, 0.0), 1.0, &mut one).map(|s| s.converged), Ok(true));
+        assert!((one[0] - 1.0).abs() < 1e-9);
+    }
+
+    fn ids(hull: &[(PointId, Vector2<f64>)]) -> Vec<PointId> {
+        hull.iter().map(|p| p.0).collect()
+    }
+
+    #[test]
+    fn the_hull_is_counter_clockwise_without_interior_or_collinear_points() {
+        use PointId::*;
+        let mut pts = [(KTR, v(10.0, 10.0)), (V, v(5.0, 5.0)), (KBL, v(0.0, 0.0)), (EA, v(5.0, 0.0)), (KBR, v(10.0, 0.0)), (KTL, v(0.0, 10.0)), (EB, v(10.0, 10.0))];
+        let (hull, len) = convex_hull_2d(&mut pts);
+        let hull = &hull[..len];
+        assert_eq!(len, 4, "{hull:?}");
+        // Twice the signed area is positive going CCW.
+        let area: f64 = (0..len).map(|k| hull[k].1.perp(&hull[(k + 1) % len].1)).sum();
+        assert!((area - 200.0).abs() < 1e-12);
+        assert!(!ids(hull).contains(&V) && !ids(hull).contains(&EA));
+        // Fewer than three points come back as they are (sorted); at most nine are read.
+        let mut two = [(EC, v(1.0, 0.0)), (ED, v(0.0, 0.0))];
+        let (hull, len) = convex_hull_2d(&mut two);
+        assert_eq!(ids(&hull[..len]), vec![ED, EC]);
+        let mut many: Vec<_> = (0..20).map(|k| (V, v((k as f64).cos() * (k as f64), (k as f64).sin() * (k as f64)))).collect();
+        let (_, len) = convex_hull_2d(&mut many);
+        assert!(len <= 9);
+        // All on one line: the two ends.
+        let mut line = [(KBL, v(0.0, 0.0)), (EA, v(1.0, 1.0)), (KTR, v(2.0, 2.0))];
+        let (hull, len) = convex_hull_2d(&mut line);
+        assert_eq!(ids(&hull[..len]), vec![KBL, KTR]);
+    }
+
+    fn support_on(points: &[(PointId, Vector2<f64>)], com: Vector2<f64>) -> Support {
+        let mut q = [Vector2::zeros(); 9];
+        let mut set = PointSet::EMPTY;
+        for &(p, x) in points {
+            q[p.index()] = x;
+            set = set.with(p);
+        }
+        let facet = Facet { points: set, normal: -Vector3::z(), triple: [points[0].0, points[1].0, points[2].0] };
+        Support { facet, rotation: Matrix3::identity(), q, com }
+    }
+
+    #[test]
+    fn balance_tips_over_the_edge_the_com_crosses() {
+        use PointId::*;
+        let square = [(KBL, v(0.0, 0.0)), (KBR, v(10.0, 0.0)), (KTR, v(10.0, 10.0)), (KTL, v(0.0, 10.0))];
+        assert!(matches!(balance(&support_on(&square, v(5.0, 5.0)), 1e-9), Balance::Stable));
+        // On the edge, within the margin, it stands.
+        assert!(matches!(balance(&support_on(&square, v(10.0, 5.0)), 1e-9), Balance::Stable));
+        let edge = |com| match balance(&support_on(&square, com), 1e-9) {
+            Balance::TipsOver(a, b) => {
+                let mut e = [a, b];
+                e.sort();
+                e
+            }
+            Balance::Stable => panic!("{com} stands"),
+        };
+        assert_eq!(edge(v(10.5, 5.0)), [KBR, KTR]);
+        assert_eq!(edge(v(5.0, -1.0)), [KBL, KBR]);
+        assert_eq!(edge(v(-3.0, 6.0)), [KBL, KTL]);
+        // Beyond a corner, over the edge the ray from the centre leaves by.
+        assert_eq!(edge(v(12.0, 20.0)), [KTR, KTL]);
+    }
 }

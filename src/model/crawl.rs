@@ -315,7 +315,7 @@ impl<'a> Crawler<'a> {
         let mut normal = [0.0; 9];
         contact::normal_forces(&q[..n], support.com, self.weight, &mut normal[..n]).map_err(|e| match e {
             ForceError::Outside => Failure::CannotStand,
-            ForceError::NotConverged(_) => Failure::Numerical,
+            ForceError::NotConverged(_) | ForceError::NotFinite => Failure::Numerical,
         })?;
         let down = support.facet.normal;
         for k in 0..n {
