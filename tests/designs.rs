@@ -2,7 +2,7 @@
 
 mod common;
 
-use origami_crawl::{Class, ModeKind, analyze};
+use origami_crawl::{Class, ModeKind, Phase, PointId, PointSet, analyze};
 use origami_crawl::{Run, Schedule, run_schedule};
 use origami_crawl::{Design, FlatSheet};
 use origami_crawl::ModelOptions;
@@ -52,14 +52,60 @@ fn design_i_turns_and_keeps_its_sense_across_windows() {
     assert!(a.modes.iter().any(|m| m.kind != ModeKind::Straight));
 }
 
+/// One cycle of a window, from its third run: the COM path of the slow unfold (with the point
+/// it starts from; the fast fold keeps the COM still), and the cycle's summary.
+fn window(design: &Design, lo: f64, hi: f64) -> (Vec<nalgebra::Vector2<f64>>, origami_crawl::CycleResult) {
+    let sheet = FlatSheet::new(design).unwrap();
+    let r = run_schedule(&sheet, &ModelOptions::default(), &Schedule::single(lo, hi, 3), true).unwrap();
+    assert!(r.failure.is_none());
+    let unfold = r.steps.iter().rev().take_while(|s| s.phase == Phase::Deflate).count();
+    let start = r.steps.len() - unfold - 1;
+    (r.steps[start..].iter().map(|s| s.com).collect(), r.cycles.last().unwrap().clone())
+}
+
 #[test]
-fn design_iii_has_a_straight_and_a_turning_window() {
-    let straight = run(&common::design_iii(), 157.0, 163.0, 3);
-    let turning = run(&common::design_iii(), 130.0, 135.0, 3);
-    let (s, t) = (straight.cycles.last().unwrap(), turning.cycles.last().unwrap());
-    assert!(s.step_mm > t.step_mm, "the high window must step further");
-    let a = analyze(&common::design_iii(), &ModelOptions::default()).unwrap().report;
-    assert!(a.valid && a.crawls);
+fn design_iii_goes_nearly_straight_high_and_turns_left_low() {
+    // The paper: 157°–163° steps 11.95 mm with the tangent changing 0.56° (straight);
+    // 130°–135° steps 2.14 mm, tangent 1.5°, turning left. The model (1.1.0): 7.10 mm and
+    // 0.29°; 1.82 mm and 1.43°, heading +1.03° and +2.57° a cycle. Judged by the paper's
+    // own rule, the mean curvature against 5e-3 per mm, the high window is straight and the
+    // low one turns (2.7 times the threshold), to the left (CCW positive), and it turns the
+    // sheet more than twice as much as the high one does. (The high window's steps are
+    // shorter than the paper's.)
+    let arc = |path: &[nalgebra::Vector2<f64>]| path.windows(2).map(|w| (w[1] - w[0]).norm()).sum::<f64>();
+    let straight_kappa = ModelOptions::default().analysis.straight_kappa_per_mm;
+    let (high_path, high) = window(&common::design_iii(), 157.0, 163.0);
+    let (low_path, low) = window(&common::design_iii(), 130.0, 135.0);
+    let (high_kappa, low_kappa) = (high.tangent_change.abs() / arc(&high_path), low.tangent_change / arc(&low_path));
+    assert!(high_kappa < 0.5 * straight_kappa, "157–163° bends {high_kappa} per mm");
+    assert!(low_kappa > straight_kappa, "130–135° bends {low_kappa} per mm (left positive)");
+    assert!(low.turn > 0.0 && low.turn.to_degrees() > 1.0, "130–135° turns {}° a cycle", low.turn.to_degrees());
+    assert!(high.turn.abs() < 0.5 * low.turn.abs(), "turns {}° vs {}° a cycle", high.turn.to_degrees(), low.turn.to_degrees());
+    assert!(high.step_mm > 3.0 * low.step_mm, "steps {} vs {} mm", high.step_mm, low.step_mm);
+}
+
+#[test]
+fn design_iii_changes_from_edge_and_corner_to_three_corners_near_155() {
+    // The paper: an edge and a corner touch for β ≥ 155°, three points below. Folding from
+    // flat the model rests on E_C, K_BR (both on the sheet's bottom edge: an edge contact)
+    // and the corner K_TL, and changes once, at 154.5°, to the three corners K_BL, K_BR, K_TL.
+    let design = common::design_iii();
+    let sheet = FlatSheet::new(&design).unwrap();
+    let a = analyze(&design, &ModelOptions::default()).unwrap();
+    let fold = &a.steps[..a.inflation_steps];
+    let at = |beta: f64| fold.iter().find(|s| (s.beta.to_degrees() - beta).abs() < 1e-6).expect("a step at β").facet;
+    let edge_and_corner: PointSet = [PointId::EC, PointId::KBR, PointId::KTL].into_iter().collect();
+    let three_corners: PointSet = [PointId::KBL, PointId::KBR, PointId::KTL].into_iter().collect();
+    assert_eq!(at(160.0), edge_and_corner);
+    assert_eq!(at(150.0), three_corners);
+    assert!((sheet.point(PointId::EC).y - sheet.point(PointId::KBR).y).abs() < 1e-9, "E_C and K_BR on one edge");
+    let changes: Vec<f64> = fold.windows(2).filter(|w| w[0].beta < std::f64::consts::PI && w[0].facet != w[1].facet).map(|w| w[1].beta.to_degrees()).collect();
+    assert_eq!(changes.len(), 1, "changes while folding at {changes:?}");
+    assert!((changes[0] - 155.0).abs() <= 1.0, "changes at {}°", changes[0]);
+    // The report's contact changes: that one, and its reverse on the way back up.
+    assert_eq!(a.report.contact_changes.len(), 2, "{:?}", a.report.contact_changes);
+    assert!(a.report.contact_changes.iter().all(|b| (b - 155.0).abs() <= 1.0), "{:?}", a.report.contact_changes);
+    assert!(a.report.valid && a.report.crawls);
 }
 
 /// A mirrored design crawls as the mirror image: x ↦ b − x, turns change sign.
