@@ -24,6 +24,17 @@ pub struct PathGeometry {
 }
 
 impl PathGeometry {
+    /// ```
+    /// use nalgebra::Vector2;
+    /// use origami_crawl::model::analysis::PathGeometry;
+    /// // East, a pause, then north-east: one turn of 45°, none at the pause.
+    /// let p = [Vector2::new(0.0, 0.0), Vector2::new(1.0, 0.0), Vector2::new(1.0, 0.0), Vector2::new(2.0, 1.0)];
+    /// let g = PathGeometry::of(p.into_iter());
+    /// assert_eq!(g.len.len(), 3);
+    /// assert_eq!(g.turn[1], 0.0);
+    /// assert!((g.net_turn() - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+    /// assert!((g.length() - (1.0 + 2f64.sqrt())).abs() < 1e-15);
+    /// ```
     pub fn of(points: impl Iterator<Item = Vector2<f64>>) -> PathGeometry {
         let points: Vec<Vector2<f64>> = points.collect();
         let n = points.len().saturating_sub(1);
@@ -366,4 +377,147 @@ pub(crate) fn describe_path(path: &[(f64, Vector2<f64>)], options: &ModelOptions
         });
     }
     report.modes = modes;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// A COM path of `points`, β rising from 120° by 0.5° a point, as the slow unfold has it.
+    fn report_of(points: &[Vector2<f64>]) -> Report {
+        let path: Vec<(f64, Vector2<f64>)> = points.iter().enumerate().map(|(i, p)| ((120.0 + 0.5 * i as f64).to_radians(), *p)).collect();
+        let mut report = Report {
+            valid: true,
+            failure: None,
+            failure_beta: None,
+            n_change: 0,
+            modes: Vec::new(),
+            class: None,
+            l_mm: 0.0,
+            kappa_t_deg: 0.0,
+            net_tangent_change_deg: 0.0,
+            l_min_mm: 0.0,
+            l_t_mm: 0.0,
+            alpha_deg: 0.0,
+            crawls: false,
+            contact_changes: Vec::new(),
+        };
+        describe_path(&path, &ModelOptions::default(), &mut report);
+        report
+    }
+
+    fn line(from: Vector2<f64>, heading_deg: f64, step: f64, n: usize) -> Vec<Vector2<f64>> {
+        let (s, c) = heading_deg.to_radians().sin_cos();
+        (0..n).map(|k| from + Vector2::new(c, s) * (step * k as f64)).collect()
+    }
+
+    /// `n` points on a circle of `radius` through `from` heading `heading_deg`, turning left
+    /// (CCW) for `sweep_deg` > 0 and right for < 0.
+    fn arc(from: Vector2<f64>, heading_deg: f64, radius: f64, sweep_deg: f64, n: usize) -> Vec<Vector2<f64>> {
+        let h = heading_deg.to_radians();
+        let side = sweep_deg.signum();
+        let centre = from + Vector2::new(-h.sin(), h.cos()) * (side * radius);
+        (0..n)
+            .map(|k| {
+                let a = h - side * PI / 2.0 + sweep_deg.to_radians() * k as f64 / (n - 1) as f64;
+                centre + Vector2::new(a.cos(), a.sin()) * radius
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_straight_line_is_one_straight_mode() {
+        let r = report_of(&line(Vector2::new(5.0, -3.0), 30.0, 0.4, 61));
+        assert_eq!(r.modes.len(), 1, "{:?}", r.modes);
+        let m = &r.modes[0];
+        assert_eq!(m.kind, ModeKind::Straight);
+        assert!((m.length_mm - 24.0).abs() < 1e-9 && (r.l_mm - 24.0).abs() < 1e-9);
+        assert!((m.direction_deg - 30.0).abs() < 1e-9, "{}", m.direction_deg);
+        assert!((m.beta_min - 120.0).abs() < 1e-9 && (m.beta_max - 150.0).abs() < 1e-9);
+        assert!(r.kappa_t_deg.abs() < 1e-9 && r.alpha_deg.abs() < 1e-9);
+        assert_eq!(r.class, Some(Class::StraightOnly));
+        assert!(r.crawls);
+    }
+
+    #[test]
+    fn a_circular_arc_is_one_left_mode() {
+        // Radius 20 mm: κ = 0.05 per mm, ten times the straight threshold. 90° in 41 points.
+        let points = arc(Vector2::zeros(), 0.0, 20.0, 90.0, 41);
+        let r = report_of(&points);
+        assert_eq!(r.modes.len(), 1, "{:?}", r.modes);
+        let m = &r.modes[0];
+        assert_eq!(m.kind, ModeKind::Left);
+        // The chords' length, a hair under the arc's 10π; their tangent turns 90° less one
+        // chord's 2.25°, and the chord of the whole arc points at 45°.
+        let chords = 40.0 * 2.0 * 20.0 * (90f64.to_radians() / 80.0).sin();
+        assert!((m.length_mm - chords).abs() < 1e-9, "{} vs {chords}", m.length_mm);
+        assert!((m.tangent_change_deg - 87.75).abs() < 1e-9, "{}", m.tangent_change_deg);
+        assert!((m.direction_deg - 45.0).abs() < 1e-9, "{}", m.direction_deg);
+        assert!((r.net_tangent_change_deg - 87.75).abs() < 1e-9 && (r.kappa_t_deg - 87.75).abs() < 1e-9);
+        assert!((r.l_t_mm - chords).abs() < 1e-9);
+        assert_eq!(r.class, Some(Class::TurnOnly));
+    }
+
+    #[test]
+    fn a_line_then_a_right_arc_is_a_straight_then_a_right_mode() {
+        // 20 mm north-east, then 60° to the right on a 15 mm radius (κ = 0.067 per mm).
+        let mut points = line(Vector2::new(1.0, 2.0), 45.0, 0.5, 41);
+        let end = *points.last().unwrap();
+        points.extend(arc(end, 45.0, 15.0, -60.0, 31).into_iter().skip(1));
+        let r = report_of(&points);
+        let kinds: Vec<ModeKind> = r.modes.iter().map(|m| m.kind).collect();
+        assert_eq!(kinds, vec![ModeKind::Straight, ModeKind::Right], "{:?}", r.modes);
+        let (s, t) = (&r.modes[0], &r.modes[1]);
+        // The boundary falls within one step of the junction (β 140°, 20 mm along).
+        let arc_chords = 30.0 * 2.0 * 15.0 * (60f64.to_radians() / 60.0).sin();
+        assert!((s.length_mm - 20.0).abs() <= 0.5 + 1e-9, "{}", s.length_mm);
+        assert!((t.length_mm - arc_chords).abs() <= 0.6, "{} vs {arc_chords}", t.length_mm);
+        assert!((s.length_mm + t.length_mm - 20.0 - arc_chords).abs() < 1e-9);
+        assert!((s.beta_max - 140.0).abs() <= 0.5 + 1e-9 && s.beta_max == t.beta_min);
+        assert!((s.direction_deg - 45.0).abs() < 1e-9, "{}", s.direction_deg);
+        // The arc's chord heads 30° right of the line: 15°.
+        assert!((t.direction_deg - 15.0).abs() < 2.0, "{}", t.direction_deg);
+        assert!(t.tangent_change_deg < -55.0 && t.tangent_change_deg > -60.0, "{}", t.tangent_change_deg);
+        assert!((r.l_t_mm - t.length_mm).abs() < 1e-12 && (r.l_min_mm - t.length_mm.min(s.length_mm)).abs() < 1e-12);
+        assert_eq!(r.class, Some(Class::StraightAndTurn));
+    }
+
+    #[test]
+    fn straight_runs_either_side_of_a_bend_are_alpha_apart() {
+        // East, then a single sharp bend, then north-east: the bend is one right-or-left
+        // step, so the path has a turning mode; with its two straight runs 45° apart, α = 45°.
+        let mut points = line(Vector2::zeros(), 0.0, 0.5, 21);
+        let end = *points.last().unwrap();
+        points.extend(line(end, 45.0, 0.5, 21).into_iter().skip(1));
+        let r = report_of(&points);
+        assert!((r.alpha_deg - 45.0).abs() < 1e-9, "{:?}", r.modes);
+        assert!(r.modes.iter().filter(|m| m.kind == ModeKind::Straight).count() == 2);
+        assert_eq!(r.class, Some(Class::StraightAndTurn));
+    }
+
+    #[test]
+    fn path_geometry_gives_repeated_points_the_direction_around_them() {
+        let (a, b, c) = (Vector2::new(0.0, 0.0), Vector2::new(3.0, 4.0), Vector2::new(3.0, 10.0));
+        let g = PathGeometry::of([a, a, a, b, b, c, c].into_iter());
+        assert_eq!(g.len, vec![0.0, 0.0, 5.0, 0.0, 6.0, 0.0]);
+        // The pauses before the first move take its direction; later ones the last move's.
+        let first = 4f64.atan2(3.0);
+        assert_eq!(&g.tangent[..4], &[first; 4]);
+        assert_eq!(g.tangent[4], PI / 2.0);
+        assert_eq!(g.tangent[5], PI / 2.0);
+        // One turn, where the direction changes, and none at a pause.
+        let turns: Vec<usize> = (0..g.turn.len()).filter(|&i| g.turn[i] != 0.0).collect();
+        assert_eq!(turns, vec![4]);
+        assert!((g.net_turn() - (PI / 2.0 - first)).abs() < 1e-15);
+        assert_eq!(g.length(), 11.0);
+        // A path that never moves, one point, none: no direction to invent, nothing NaN.
+        let still = PathGeometry::of([b; 5].into_iter());
+        assert!(still.tangent.iter().chain(&still.turn).all(|x| *x == 0.0) && still.length() == 0.0);
+        assert_eq!(PathGeometry::of(std::iter::once(a)), PathGeometry::default());
+        assert_eq!(PathGeometry::of(std::iter::empty()).net_turn(), 0.0);
+        // And a path that does not move has no modes to speak of: not crawling, no class.
+        let r = report_of(&[b; 10]);
+        assert!(!r.crawls && r.class.is_none() && r.l_mm == 0.0, "{r:?}");
+    }
 }
