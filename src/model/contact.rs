@@ -201,7 +201,8 @@ pub fn convex_hull_2d(pts: &mut [(PointId, Vector2<f64>)]) -> ([(PointId, Vector
         let start = len;
         for k in 0..n {
             let p = if pass == 0 { pts[k] } else { pts[n - 1 - k] };
-            while len >= start + 2 && cross(hull[len - 2].1, hull[len - 1].1, p.1) <= 0.0 {
+            // Not a left turn (a NaN is none either): drop the middle point.
+            while len >= start + 2 && !(cross(hull[len - 2].1, hull[len - 1].1, p.1) > 0.0) {
                 len -= 1;
             }
             hull[len] = p;
@@ -333,7 +334,8 @@ pub enum ForceError {
     Outside,
     /// The minimum-norm solve did not converge (numerics, not physics).
     NotConverged(SolveStatus),
-    /// A position or the weight is not a finite number.
+    /// A position or the weight is not a finite number, or a position too large (beyond
+    /// 1e150 mm) to compute with.
     NotFinite,
 }
 
@@ -352,7 +354,8 @@ pub enum ForceError {
 pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Result<SolveStatus, ForceError> {
     let n = contacts.len().min(out.len());
     let (contacts, out) = (&contacts[..n], &mut out[..n]);
-    if !(weight.is_finite() && com.iter().chain(contacts.iter().flat_map(|q| q.iter())).all(|x| x.is_finite())) {
+    // Products of two coordinate differences must stay finite.
+    if !(weight.is_finite() && com.iter().chain(contacts.iter().flat_map(|q| q.iter())).all(|x| x.abs() <= 1e150)) {
         return Err(ForceError::NotFinite);
     }
     if n == 3 {
@@ -530,7 +533,7 @@ fn hull_indices(points: &[Vector2<f64>]) -> Vec<usize> {
         let start = hull.len();
         for k in 0..order.len() {
             let p = if pass == 0 { order[k] } else { order[order.len() - 1 - k] };
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+            while hull.len() >= start + 2 && !(cross(hull[hull.len() - 2], hull[hull.len() - 1], p) > 0.0) {
                 hull.pop();
             }
             hull.push(p);
@@ -805,6 +808,22 @@ mod tests {
         assert_eq!(normal_forces(&q, v(f64::NAN, 1.0), 1.0, &mut out), Err(ForceError::NotFinite));
         assert_eq!(normal_forces(&q, v(1.0, 1.0), f64::INFINITY, &mut out), Err(ForceError::NotFinite));
         assert_eq!(normal_forces(&[q[0], v(f64::NAN, 0.0), q[2]], v(1.0, 1.0), 1.0, &mut out), Err(ForceError::NotFinite));
+        // Found by tests/fuzz.rs: a COM at 1e308 mm overflowed the barycentric weights into a
+        // "converged" answer with an infinite residual.
+        assert_eq!(normal_forces(&q, v(-3.9e230, 1e308), 1.0, &mut out), Err(ForceError::NotFinite));
+    }
+
+    #[test]
+    fn a_hull_of_nan_points_is_no_longer_than_its_input() {
+        // Found by tests/fuzz.rs: NaN never turned right, so nothing was popped and three
+        // points made a hull of four.
+        use PointId::*;
+        let nan = v(f64::NAN, f64::NAN);
+        let mut pts = [(V, nan), (EA, nan), (EB, v(1.0, 2.0))];
+        let (_, len) = convex_hull_2d(&mut pts);
+        assert!(len <= 3, "{len}");
+        let mut all_nan = [(V, nan); 9];
+        assert!(convex_hull_2d(&mut all_nan).1 <= 9);
     }
 
     #[test]

@@ -139,6 +139,8 @@ pub struct Slip {
 impl Slip {
     /// No contacts: nothing moves.
     pub const NONE: Slip = Slip { dt: Vector2::new(0.0, 0.0), dphi: 0.0, anchor: None, dissipation: 0.0, status: SolveStatus::EXACT };
+    /// No answer: the problem was not finite (or its answer overflowed). Not converged.
+    pub const UNSOLVED: Slip = Slip { status: SolveStatus { converged: false, iterations: 0, residual: f64::INFINITY }, ..Slip::NONE };
 }
 
 fn perp(v: Vector2<f64>) -> Vector2<f64> {
@@ -165,11 +167,22 @@ pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &
     let (r, d, w) = (&r[..n], &d[..n], &w[..n]);
     match rule {
         AnchorRule::MinDissipation => min_dissipation_hinted(r, d, w, hint),
+        AnchorRule::MaxFriction if !well_posed(r, d, w) => Slip::UNSOLVED,
         AnchorRule::MaxFriction => match (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])) {
-            Some(k) => stick_at(k, r, d, w).0,
+            Some(k) => finite_or_unsolved(stick_at(k, r, d, w).0),
             None => Slip::NONE,
         },
     }
+}
+
+/// Finite positions and displacements, and friction weights that are finite and not negative.
+fn well_posed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> bool {
+    r.iter().chain(d).all(|v| v.x.is_finite() && v.y.is_finite()) && w.iter().all(|x| x.is_finite() && *x >= 0.0)
+}
+
+/// The answer, unless it overflowed: then no answer.
+fn finite_or_unsolved(slip: Slip) -> Slip {
+    if slip.dt.x.is_finite() && slip.dt.y.is_finite() && slip.dphi.is_finite() && slip.dissipation.is_finite() { slip } else { Slip::UNSOLVED }
 }
 
 /// The exact minimum-dissipation motion: for each candidate anchor k (uₖ = 0) a 1-D convex
@@ -187,6 +200,14 @@ pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64],
     if n == 0 {
         return Slip::NONE;
     }
+    if !well_posed(r, d, w) {
+        return Slip::UNSOLVED;
+    }
+    finite_or_unsolved(solve_well_posed(r, d, w, hint))
+}
+
+fn solve_well_posed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
+    let n = r.len();
     match hint {
         Some(Some(k)) if k < n => {
             let (slip, holds) = stick_at(k, r, d, w);
@@ -588,5 +609,23 @@ mod regression {
             }
         }
         assert!(slipping > 5, "only {slipping} answers without an anchor");
+    }
+
+    /// Found by tests/fuzz.rs: a displacement of 1e207 mm and ∞ came back "converged"
+    /// (EXACT) with an infinite motion and NaN dissipation.
+    #[test]
+    fn non_finite_or_overflowing_problems_are_unsolved() {
+        let v = Vector2::new;
+        let r = [v(0.0, 0.0), v(10.0, 0.0), v(0.0, 10.0)];
+        let d = [v(-2.6917749298503755e207, f64::INFINITY), v(0.0, 0.0), v(0.0, 0.0)];
+        let w = [1.0, 1.0, 1.0];
+        for rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
+            assert_eq!(solve_step(rule, &r, &d, &w, None), Slip::UNSOLVED);
+            assert_eq!(solve_step(rule, &r, &[v(1e300, 0.0), v(-1e300, 0.0), v(0.0, 1e300)], &w, None).status.converged, false);
+            assert_eq!(solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, f64::NAN, 1.0], None), Slip::UNSOLVED);
+            assert_eq!(solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, -1.0, 1.0], None), Slip::UNSOLVED);
+        }
+        // Finite and ordinary: solved as before.
+        assert!(min_dissipation(&r, &[v(0.1, 0.0), v(0.0, 0.2), v(-0.1, 0.1)], &w).status.converged);
     }
 }
