@@ -5,7 +5,9 @@ use crate::error::{FieldError, in_range, num};
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever a default or a rule changes what the model predicts; stored beside results.
-pub const MODEL_VERSION: &str = "1.1.0";
+/// 1.1.1: solver fixes (ties, slow re-posings, sliver forces) turn 67 numerical failures of
+/// the paper grid into answers and change two others.
+pub const MODEL_VERSION: &str = "1.1.1";
 
 /// Standard gravity, mN per gram.
 pub const G_MN_PER_G: f64 = 9.806_65;
