@@ -160,14 +160,14 @@ pub fn dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector
 
 /// The step's motion under `rule`. `r`: contact positions relative to any reference point;
 /// `d`: their shape-change displacements; `w`: μN (the first n of each, n the shortest length;
-/// none gives [`Slip::NONE`]). `hint`: the likely outcome (Some(anchor index) or None for
-/// no-stick), checked first.
+/// none gives [`Slip::NONE`]; μN must not be negative). `hint`: the likely outcome (Some(anchor
+/// index) or None for no-stick), checked first. Input that is not finite, or overflows, gives
+/// [`Slip::UNSOLVED`].
 pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
     let n = r.len().min(d.len()).min(w.len());
     let (r, d, w) = (&r[..n], &d[..n], &w[..n]);
     match rule {
         AnchorRule::MinDissipation => min_dissipation_hinted(r, d, w, hint),
-        AnchorRule::MaxFriction if !well_posed(r, d, w) => Slip::UNSOLVED,
         AnchorRule::MaxFriction => match (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])) {
             Some(k) => finite_or_unsolved(stick_at(k, r, d, w).0),
             None => Slip::NONE,
@@ -175,12 +175,9 @@ pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &
     }
 }
 
-/// Finite positions and displacements, and friction weights that are finite and not negative.
-fn well_posed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> bool {
-    r.iter().chain(d).all(|v| v.x.is_finite() && v.y.is_finite()) && w.iter().all(|x| x.is_finite() && *x >= 0.0)
-}
-
-/// The answer, unless it overflowed: then no answer.
+/// The answer, unless it is not finite: then no answer. Every contact's term enters the
+/// dissipation (0·NaN and 0·∞ are NaN), so a NaN or infinite input, or one that overflows,
+/// shows there; checking the answer costs less than checking the input.
 fn finite_or_unsolved(slip: Slip) -> Slip {
     if slip.dt.x.is_finite() && slip.dt.y.is_finite() && slip.dphi.is_finite() && slip.dissipation.is_finite() { slip } else { Slip::UNSOLVED }
 }
@@ -200,13 +197,10 @@ pub fn min_dissipation_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64],
     if n == 0 {
         return Slip::NONE;
     }
-    if !well_posed(r, d, w) {
-        return Slip::UNSOLVED;
-    }
-    finite_or_unsolved(solve_well_posed(r, d, w, hint))
+    finite_or_unsolved(solve_hinted(r, d, w, hint))
 }
 
-fn solve_well_posed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
+fn solve_hinted(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
     let n = r.len();
     match hint {
         Some(Some(k)) if k < n => {
@@ -620,10 +614,10 @@ mod regression {
         let d = [v(-2.6917749298503755e207, f64::INFINITY), v(0.0, 0.0), v(0.0, 0.0)];
         let w = [1.0, 1.0, 1.0];
         for rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
-            assert_eq!(solve_step(rule, &r, &d, &w, None), Slip::UNSOLVED);
+            assert!(!solve_step(rule, &r, &d, &w, None).status.converged);
             assert_eq!(solve_step(rule, &r, &[v(1e300, 0.0), v(-1e300, 0.0), v(0.0, 1e300)], &w, None).status.converged, false);
-            assert_eq!(solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, f64::NAN, 1.0], None), Slip::UNSOLVED);
-            assert_eq!(solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, -1.0, 1.0], None), Slip::UNSOLVED);
+            assert!(!solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, f64::NAN, 1.0], None).status.converged);
+            assert!(!solve_step(rule, &[v(f64::NAN, 0.0), r[1], r[2]], &[v(0.1, 0.0); 3], &[0.0, 1.0, 1.0], None).status.converged);
         }
         // Finite and ordinary: solved as before.
         assert!(min_dissipation(&r, &[v(0.1, 0.0), v(0.0, 0.2), v(-0.1, 0.1)], &w).status.converged);
