@@ -171,11 +171,17 @@ fn small_grid_counts_equal_a_direct_loop_over_analyze() {
         match analyze(&grid.design(i).unwrap(), &options) {
             Err(_) => direct.failures.invalid += 1,
             Ok(a) => match a.report.failure {
-                Some(f) => *direct.failure_mut(f.into()) += 1,
+                Some(f) => {
+                    *direct.failure_mut(f.into()) += 1;
+                    if let Some(cause) = f.cause() {
+                        *direct.cause_mut(cause) += 1;
+                    }
+                }
                 None => {
                     direct.valid += 1;
                     direct.crawl += a.report.crawls as u64;
                     if let Some(c) = a.report.class {
+                        direct.classified += 1;
                         *direct.class_mut(c) += 1;
                     }
                 }
@@ -184,6 +190,9 @@ fn small_grid_counts_equal_a_direct_loop_over_analyze() {
     }
     assert!(direct.failures.invalid > 0 && direct.valid > 0 && direct.crawl > 0, "{direct:?}");
     assert!(direct.failures.cannot_stand + direct.failures.facet_collision + direct.failures.no_anchor > 0, "{direct:?}");
+    let c = direct.cannot_stand_causes;
+    assert_eq!(c.no_stable_facet + c.vertex_down + c.pouch_side_down, direct.failures.cannot_stand, "every cannot-stand has a cause");
+    assert!(direct.classified < direct.crawl, "some crawlers change contact more than twice: {direct:?}");
 
     let db = TempDb::new("direct");
     let plan = Plan::new(grid.clone(), Shard::WHOLE).with_chunk_size(50);
@@ -496,10 +505,11 @@ fn cli_sweep_query_and_merge() {
         assert!(summary.get(key).is_some(), "{key} in {summary}");
     }
     assert_eq!(summary["designs"], grid.len());
-    let failures: u64 = ["cannot_stand", "facet_collision", "no_anchor", "numerical", "invalid"].iter().map(|k| summary["failures"][k].as_u64().unwrap()).sum();
+    let failures: u64 = ["cannot_stand", "facet_collision", "no_anchor", "numerical", "model_error", "invalid"].iter().map(|k| summary["failures"][k].as_u64().unwrap()).sum();
     assert_eq!(failures + summary["valid"].as_u64().unwrap(), grid.len());
     let classes: u64 = Class::ALL.iter().map(|c| summary["classes"][c.name()].as_u64().unwrap()).sum();
-    assert_eq!(classes, summary["crawl"].as_u64().unwrap());
+    assert_eq!(classes, summary["classified"].as_u64().unwrap());
+    assert!(summary["classified"].as_u64().unwrap() <= summary["crawl"].as_u64().unwrap());
 
     // The same command again resumes (here: finds it done) with the same counts.
     let again = stdout_json(&bin().args(["sweep", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap());
@@ -790,4 +800,48 @@ fn cli_sweep_reads_its_grid_from_standard_input() {
     child.stdin.take().unwrap().write_all(serde_json::to_string(&tiny_grid(60.0)).unwrap().as_bytes()).unwrap();
     let summary = stdout_json(&child.wait_with_output().unwrap());
     assert_eq!(summary["designs"], 4);
+}
+
+#[test]
+fn a_panic_in_one_designs_model_is_recorded_and_the_sweep_goes_on() {
+    use origami_crawl::model::analysis::analyze_sheet;
+    use origami_crawl::sweep::{analyze_chunk, analyze_chunk_with};
+    let grid = small_grid();
+    let options = ModelOptions::default();
+    // The injected fault: the model panics on every design with θv = 170°.
+    let faulty = |sheet: &origami_crawl::FlatSheet, o: &ModelOptions| {
+        if sheet.design().theta_v == 170.0 {
+            panic!("injected fault at θv = 170");
+        }
+        analyze_sheet(sheet, o).unwrap()
+    };
+    let records = analyze_chunk_with(&grid, 0..grid.len(), &options, &faulty).unwrap();
+    let clean = analyze_chunk(&grid, 0..grid.len(), &options).unwrap();
+    assert_eq!(records.len() as u64, grid.len(), "every design has a record");
+    let mut hit = 0;
+    for (r, c) in records.iter().zip(&clean) {
+        if r.design.theta_v == 170.0 && r.design.validate().is_ok() {
+            hit += 1;
+            assert_eq!(r.failure, Some(FailureCode::ModelError));
+            assert_eq!(r.error.as_deref(), Some("injected fault at θv = 170"));
+            assert!(!r.valid && r.modes.is_empty());
+        } else {
+            assert_eq!(r, c, "the others as without the fault");
+        }
+    }
+    assert!(hit > 10, "{hit} designs hit the fault");
+    // Stored, they count as model errors and the sweep's counts stay whole.
+    let db = TempDb::new("fault");
+    block_on(async {
+        let store = Store::open(db.path()).await.unwrap();
+        let plan = Plan::new(grid.clone(), Shard::WHOLE).with_chunk_size(grid.len());
+        let info = store.begin_sweep(&plan, &options).await.unwrap();
+        store.insert_chunk(info.id, 0, &records).await.unwrap();
+        let counts = store.finish_sweep(info.id).await.unwrap().expect("one chunk: done");
+        assert_eq!(counts.failures.model_error, hit);
+        assert_eq!(counts, Counts::of(&records));
+        let stored = store.designs(info.id).await.unwrap();
+        assert!(stored.iter().any(|d| d.record.failure == Some(FailureCode::ModelError) && d.record.error.as_deref() == Some("injected fault at θv = 170")));
+        store.close().await;
+    });
 }

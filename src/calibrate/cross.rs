@@ -43,31 +43,36 @@ pub struct Assessment {
     pub folds: Vec<Fold>,
     /// The fit on every observation: options, parameters, residuals.
     pub fit: Fit,
+    /// MODEL.md allows it as the defaults ([`adoptable`]).
+    pub adoptable: bool,
 }
 
 /// The name of MODEL.md's defaults among the candidates.
 pub const SPECIFICATION: &str = "MODEL.md defaults";
 
-/// The candidates: MODEL.md's defaults as they are; `base` with each non-empty subset of
-/// `params` fitted; each other anchor × inflation rule as it is and with all of `params`
-/// fitted; each other reading with all of `params` fitted.
+/// The candidates: MODEL.md's defaults as they are; every anchor × inflation rule with every
+/// subset of `params` fitted (none included); each other reading with all of `params` fitted.
 pub fn candidates(base: &ModelOptions, params: &[Parameter]) -> Vec<Candidate> {
     let names = |ps: &[Parameter]| ps.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ");
     let mut out = vec![Candidate { name: SPECIFICATION.into(), options: ModelOptions::specification(), reading: Reading::LowerLeft, fitted: vec![] }];
-    for mask in 1..(1u32 << params.len()) {
-        let subset: Vec<Parameter> = params.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0).map(|(_, p)| *p).collect();
-        out.push(Candidate { name: format!("fit {}", names(&subset)), options: base.clone(), reading: Reading::LowerLeft, fitted: subset });
-    }
     for anchor_rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
         for inflation in [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic] {
-            if (anchor_rule, inflation) == (base.anchor_rule, base.inflation) {
-                continue;
-            }
-            let rules = format!("{} anchor, {} inflation", rule_name(&anchor_rule), rule_name(&inflation));
+            let base_rules = (anchor_rule, inflation) == (base.anchor_rule, base.inflation);
+            let rules = if base_rules { String::new() } else { format!("{} anchor, {} inflation", rule_name(&anchor_rule), rule_name(&inflation)) };
             let options = ModelOptions { anchor_rule, inflation, ..base.clone() };
-            out.push(Candidate { name: rules.clone(), options: options.clone(), reading: Reading::LowerLeft, fitted: vec![] });
-            if !params.is_empty() {
-                out.push(Candidate { name: format!("{rules}; fit {}", names(params)), options, reading: Reading::LowerLeft, fitted: params.to_vec() });
+            for mask in 0..(1u32 << params.len()) {
+                let subset: Vec<Parameter> = params.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0).map(|(_, p)| *p).collect();
+                if base_rules && subset.is_empty() && options == ModelOptions::specification() {
+                    continue; // MODEL.md's defaults, already first
+                }
+                let fit = if subset.is_empty() { String::new() } else { format!("fit {}", names(&subset)) };
+                let name = match (rules.is_empty(), fit.is_empty()) {
+                    (true, true) => "base options".to_string(),
+                    (true, false) => fit,
+                    (false, true) => rules.clone(),
+                    (false, false) => format!("{rules}; {fit}"),
+                };
+                out.push(Candidate { name, options: options.clone(), reading: Reading::LowerLeft, fitted: subset });
             }
         }
     }
@@ -135,10 +140,16 @@ pub fn assess(obs: &Observations, candidate: &Candidate, restarts: usize, seed: 
         at_bound: at_bound(&full.parameters, &candidate.fitted),
         in_sample_cost: full.cost,
         cross_validated_cost: if folds.is_empty() { full.cost } else { folds.iter().map(|f| f.cost).sum() },
+        adoptable: adoptable(candidate),
         candidate: candidate.clone(),
         folds,
         fit: full,
     }
+}
+
+/// Whether MODEL.md allows a candidate as the model's defaults (see [`adopt`]).
+pub fn adoptable(c: &Candidate) -> bool {
+    c.reading == Reading::LowerLeft && c.options.inflation != InflationRule::QuasiStatic
 }
 
 /// Every candidate judged (in parallel, in the candidates' order).
@@ -153,15 +164,17 @@ pub fn fits(obs: &Observations, base: &ModelOptions, params: &[Parameter]) -> us
 }
 
 /// The candidate to adopt: the best cross-validated one with no parameter at a bound, if it
-/// beats MODEL.md's defaults; else MODEL.md's defaults. An index into `assessed`. Readings
-/// other than MODEL.md's are judged but never adopted: they reinterpret the paper's printed
-/// coordinates, and every design the program is given is written in MODEL.md's reading.
+/// beats MODEL.md's defaults; else MODEL.md's defaults. An index into `assessed`. Two kinds of
+/// candidate are judged but never adopted, because MODEL.md fixes what they change: other
+/// readings reinterpret the paper's printed coordinates (every design the program is given is
+/// written in MODEL.md's reading), and the quasi-static inflation rule lets contacts stick
+/// during inflation, where MODEL.md §5 has every contact slip.
 pub fn adopt(assessed: &[Assessment]) -> usize {
     let spec = assessed.iter().position(|a| a.candidate.name == SPECIFICATION).unwrap_or(0);
     let best = assessed
         .iter()
         .enumerate()
-        .filter(|(_, a)| !a.at_bound && a.candidate.reading == Reading::LowerLeft)
+        .filter(|(_, a)| !a.at_bound && adoptable(&a.candidate))
         .min_by(|a, b| a.1.cross_validated_cost.total_cmp(&b.1.cross_validated_cost).then(a.0.cmp(&b.0)))
         .map(|(i, _)| i);
     match best {

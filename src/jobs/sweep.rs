@@ -44,7 +44,7 @@ pub async fn run_sweep(
     let options_arc = Arc::new(options.clone());
     let spawn = |c: u64| {
         let (grid, options, pool, range) = (grid.clone(), options_arc.clone(), pool.clone(), plan.chunk_range(c));
-        tokio::task::spawn_blocking(move || pool.install(|| sweep::analyze_checked(&grid, range, &options)))
+        tokio::task::spawn_blocking(move || pool.install(|| sweep::analyze_checked(&grid, range, &options, &crate::model::analysis::analyze_validated)))
     };
     let limit = max_chunks.map_or(usize::MAX, |k| k.min(usize::MAX as u64) as usize);
     let mut todo = plan.chunks().filter(|&c| !done.contains(c)).take(limit);

@@ -5,6 +5,9 @@ use crate::error::{FieldError, in_range, num};
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever a default or a rule changes what the model predicts; stored beside results.
+/// 1.2.0: MODEL.md's options are the defaults again (cross-validation), contact changes split
+/// modes (MODEL.md §7 as it now reads), solver fixes turn the paper grid's numerical failures
+/// into answers, and cannot-stand records its cause.
 pub const MODEL_VERSION: &str = "1.2.0";
 
 /// Standard gravity, mN per gram.

@@ -5,6 +5,7 @@
 
 use crate::error::FieldError;
 use crate::model::analysis::{Class, ModeKind};
+use crate::model::contact::StandError;
 use crate::model::options::{MODEL_VERSION, ModelOptions};
 use crate::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard};
 use serde::Serialize;
@@ -18,7 +19,7 @@ pub use results::result_key;
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
 
-/// Rows per INSERT statement: 25 bound values a row stays under SQLite's 32766 parameters.
+/// Rows per INSERT statement: at 27 bound values a row, under SQLite's 32766 parameters.
 const INSERT_ROWS: usize = 1000;
 
 /// Largest page a query returns.
@@ -577,7 +578,8 @@ impl Store {
                     .push_bind(r.has_mode(ModeKind::Straight))
                     .push_bind(r.has_mode(ModeKind::Left))
                     .push_bind(r.has_mode(ModeKind::Right))
-                    .push_bind(modes);
+                    .push_bind(modes)
+                    .push_bind(r.failure_cause.map(|c| c.name()));
             });
             if let Some(e) = bad_modes {
                 return Err(StoreError::Compute(format!("chunk {chunk}: modes not serialisable: {e}")));
@@ -598,16 +600,30 @@ impl Store {
         Ok(())
     }
 
-    /// The counts of what a sweep has stored so far.
+    /// The counts of what a sweep has stored so far: one pass over its designs, a sum for every
+    /// failure, cause and class by its API name.
     pub async fn counts(&self, sweep_id: i64) -> Result<Counts, StoreError> {
-        let row = sqlx::query(COUNTS_SELECT).bind(sweep_id).fetch_one(&self.pool).await?;
+        let sum = |column: &str, name: &str| format!("coalesce(sum({column} = '{name}'), 0)");
+        let mut terms = vec!["count(*)".to_string(), "coalesce(sum(valid), 0)".into(), "coalesce(sum(valid AND crawls), 0)".into(), "coalesce(sum(class IS NOT NULL), 0)".into()];
+        terms.extend(FailureCode::ALL.iter().map(|f| sum("failure", f.name())));
+        terms.extend(StandError::ALL.iter().map(|c| sum("failure_cause", c.name())));
+        terms.extend(Class::ALL.iter().map(|c| sum("class", c.name())));
+        let sql = format!("SELECT {} FROM designs WHERE sweep_id = ?", terms.join(", "));
+        let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(sweep_id).fetch_one(&self.pool).await?;
         let n = |i: usize| -> Result<u64, StoreError> { Ok(row.try_get::<i64, _>(i)?.max(0) as u64) };
-        let mut c = Counts { designs: n(0)?, valid: n(1)?, crawl: n(2)?, ..Counts::default() };
-        for (k, f) in FailureCode::ALL.into_iter().enumerate() {
-            *c.failure_mut(f) = n(3 + k)?;
+        let mut c = Counts { designs: n(0)?, valid: n(1)?, crawl: n(2)?, classified: n(3)?, ..Counts::default() };
+        let mut k = 4;
+        for f in FailureCode::ALL {
+            *c.failure_mut(f) = n(k)?;
+            k += 1;
         }
-        for (k, class) in Class::ALL.into_iter().enumerate() {
-            *c.class_mut(class) = n(3 + FailureCode::ALL.len() + k)?;
+        for cause in StandError::ALL {
+            *c.cause_mut(cause) = n(k)?;
+            k += 1;
+        }
+        for class in Class::ALL {
+            *c.class_mut(class) = n(k)?;
+            k += 1;
         }
         Ok(c)
     }
@@ -850,21 +866,15 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
 }
 
 const DESIGN_COLUMNS: &str = "sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, failure, \
-     failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes";
+     failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, \
+     failure_cause";
 
 const MERGE_DESIGNS: &str = "INSERT INTO designs (sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, \
-     failure, failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes)
+     failure, failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, \
+     failure_cause)
      SELECT ?, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, failure, failure_beta, error, class, n_change, \
-     l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes
+     l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, failure_cause
      FROM merge_src.designs WHERE sweep_id = ? ON CONFLICT (sweep_id, design_index) DO NOTHING";
-
-const COUNTS_SELECT: &str = "SELECT count(*), coalesce(sum(valid), 0), coalesce(sum(valid AND crawls), 0),
-     coalesce(sum(failure = 'cannot_stand'), 0), coalesce(sum(failure = 'facet_collision'), 0),
-     coalesce(sum(failure = 'no_anchor'), 0), coalesce(sum(failure = 'numerical'), 0), coalesce(sum(failure = 'invalid'), 0),
-     coalesce(sum(class = 'straight_only'), 0), coalesce(sum(class = 'turn_only'), 0),
-     coalesce(sum(class = 'straight_and_turn'), 0), coalesce(sum(class = 'left_and_right'), 0),
-     coalesce(sum(class = 'two_straight_directions'), 0), coalesce(sum(class = 'three_modes'), 0)
-     FROM designs WHERE sweep_id = ?";
 
 const SWEEP_SELECT_BY_ID: &str = "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, designs, status, counts, \
      started_at, finished_at FROM sweeps WHERE id = ?";
@@ -901,6 +911,8 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
     let class: Option<String> = r.try_get(16)?;
     let class = class.map(|c| Class::from_name(&c).ok_or_else(|| corrupt("unknown class"))).transpose()?;
     let modes: Option<String> = r.try_get(26)?;
+    let cause: Option<String> = r.try_get(27)?;
+    let failure_cause = cause.map(|c| StandError::from_name(&c).ok_or_else(|| corrupt("unknown cannot-stand cause"))).transpose()?;
     let modes = match modes {
         None => Vec::new(),
         Some(m) => serde_json::from_str(&m).map_err(|e| corrupt(&format!("modes: {e}")))?,
@@ -924,6 +936,7 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
             valid: r.try_get(11)?,
             crawls: r.try_get(12)?,
             failure,
+            failure_cause,
             failure_beta: r.try_get(14)?,
             error: r.try_get(15)?,
             class,

@@ -4,6 +4,7 @@
 
 use crate::error::{FieldError, num};
 use crate::model::analysis::{self, Class, Mode, ModeKind};
+use crate::model::contact::StandError;
 use crate::model::crawl::Failure;
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
@@ -135,12 +136,14 @@ pub enum FailureCode {
     NoAnchor,
     /// A solver did not converge: numerics, not physics.
     Numerical,
+    /// The model panicked on this design (a bug): the sweep recorded it and went on.
+    ModelError,
     Invalid,
 }
 
 impl FailureCode {
-    pub const ALL: [FailureCode; 5] =
-        [FailureCode::CannotStand, FailureCode::FacetCollision, FailureCode::NoAnchor, FailureCode::Numerical, FailureCode::Invalid];
+    pub const ALL: [FailureCode; 6] =
+        [FailureCode::CannotStand, FailureCode::FacetCollision, FailureCode::NoAnchor, FailureCode::Numerical, FailureCode::ModelError, FailureCode::Invalid];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -148,6 +151,7 @@ impl FailureCode {
             FailureCode::FacetCollision => Failure::FacetCollision.name(),
             FailureCode::NoAnchor => Failure::NoAnchor.name(),
             FailureCode::Numerical => Failure::Numerical.name(),
+            FailureCode::ModelError => "model_error",
             FailureCode::Invalid => "invalid",
         }
     }
@@ -179,9 +183,12 @@ pub struct DesignRecord {
     /// No failure of any kind.
     pub valid: bool,
     pub failure: Option<FailureCode>,
+    /// Why the sheet could not stand, for that failure.
+    pub failure_cause: Option<StandError>,
     /// β (degrees) where an analysis failure showed.
     pub failure_beta: Option<f64>,
-    /// The broken MODEL.md §1 condition of an invalid design ([`crate::model::design::DesignError::code`]).
+    /// The broken MODEL.md §1 condition of an invalid design ([`crate::model::design::DesignError::code`]),
+    /// or a model error's message.
     pub error: Option<String>,
     /// Valid, and the deflation path is long enough to count as crawling.
     pub crawls: bool,
@@ -208,16 +215,19 @@ impl DesignRecord {
     /// the options.
     pub fn of_design(index: u64, design: Design, options: &ModelOptions) -> Result<DesignRecord, FieldError> {
         options.validate().map_err(|e| e.within("options"))?;
-        Ok(DesignRecord::of_checked(index, design, options))
+        Ok(DesignRecord::of_checked(index, design, options, &analysis::analyze_validated))
     }
 
-    /// [`DesignRecord::of_design`] with options already checked.
-    fn of_checked(index: u64, design: Design, options: &ModelOptions) -> DesignRecord {
+    /// [`DesignRecord::of_design`] with options already checked, by `analyze`. A panic in it is
+    /// recorded as this design's `model_error`, with its message: one design's bug must not stop
+    /// a sweep of millions.
+    fn of_checked(index: u64, design: Design, options: &ModelOptions, analyze: &Analyzer) -> DesignRecord {
         let mut rec = DesignRecord {
             index,
             design,
             valid: false,
             failure: Some(FailureCode::Invalid),
+            failure_cause: None,
             failure_beta: None,
             error: None,
             crawls: false,
@@ -237,9 +247,17 @@ impl DesignRecord {
                 return rec;
             }
         };
-        let r = analysis::analyze_validated(&sheet, options).report;
+        let r = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| analyze(&sheet, options).report)) {
+            Ok(r) => r,
+            Err(payload) => {
+                rec.failure = Some(FailureCode::ModelError);
+                rec.error = Some(crate::error::panic_message(&*payload));
+                return rec;
+            }
+        };
         rec.n_change = Some(r.n_change.min(u32::MAX as usize) as u32);
         rec.failure = r.failure.map(FailureCode::from);
+        rec.failure_cause = r.failure_cause;
         rec.failure_beta = r.failure_beta.and_then(finite);
         rec.valid = r.failure.is_none();
         if rec.valid {
@@ -263,24 +281,33 @@ impl DesignRecord {
 /// Most designs one call of [`analyze_chunk`] takes (a chunk's records sit in memory).
 pub const MAX_CHUNK: u64 = 1 << 20;
 
+/// The one-design analysis a sweep runs: [`analysis::analyze_validated`], or a stand-in that
+/// tests use to inject a fault.
+pub type Analyzer = dyn Fn(&FlatSheet, &ModelOptions) -> analysis::Analysis + Sync;
+
 /// Analyses the designs `range` of the grid (clipped to it; at most [`MAX_CHUNK`]) in parallel
 /// on the current rayon pool, after checking the grid and the options. The records come back
 /// in index order.
 pub fn analyze_chunk(grid: &Grid, range: Range<u64>, options: &ModelOptions) -> Result<Vec<DesignRecord>, FieldError> {
+    analyze_chunk_with(grid, range, options, &analysis::analyze_validated)
+}
+
+/// [`analyze_chunk`] with another analysis (for fault injection).
+pub fn analyze_chunk_with(grid: &Grid, range: Range<u64>, options: &ModelOptions, analyze: &Analyzer) -> Result<Vec<DesignRecord>, FieldError> {
     grid.validate().map_err(|e| e.within("grid"))?;
     options.validate().map_err(|e| e.within("options"))?;
     let end = range.end.min(grid.len());
     if end.saturating_sub(range.start) > MAX_CHUNK {
         return Err(FieldError::new("range", format!("at most {MAX_CHUNK} designs at a time")));
     }
-    Ok(analyze_checked(grid, range.start..end, options))
+    Ok(analyze_checked(grid, range.start..end, options, analyze))
 }
 
-/// [`analyze_chunk`] for a grid and options already checked, a range inside the grid.
-pub(crate) fn analyze_checked(grid: &Grid, range: Range<u64>, options: &ModelOptions) -> Vec<DesignRecord> {
+/// [`analyze_chunk_with`] for a grid and options already checked, a range inside the grid.
+pub(crate) fn analyze_checked(grid: &Grid, range: Range<u64>, options: &ModelOptions, analyze: &Analyzer) -> Vec<DesignRecord> {
     (range.start..range.end.max(range.start))
         .into_par_iter()
-        .filter_map(|i| grid.design(i).map(|d| DesignRecord::of_checked(i, d, options)))
+        .filter_map(|i| grid.design(i).map(|d| DesignRecord::of_checked(i, d, options, analyze)))
         .collect()
 }
 
@@ -378,7 +405,16 @@ pub struct FailureCounts {
     pub facet_collision: u64,
     pub no_anchor: u64,
     pub numerical: u64,
+    pub model_error: u64,
     pub invalid: u64,
+}
+
+/// Cannot-stand failures by cause.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CauseCounts {
+    pub no_stable_facet: u64,
+    pub vertex_down: u64,
+    pub pouch_side_down: u64,
 }
 
 /// Crawling designs by class.
@@ -400,7 +436,10 @@ pub struct Counts {
     pub valid: u64,
     /// Valid designs that crawl.
     pub crawl: u64,
+    /// Crawling designs with a class: those that change contact at most twice (MODEL.md §7).
+    pub classified: u64,
     pub failures: FailureCounts,
+    pub cannot_stand_causes: CauseCounts,
     pub classes: ClassCounts,
 }
 
@@ -409,8 +448,12 @@ impl Counts {
         self.designs += 1;
         self.valid += r.valid as u64;
         self.crawl += (r.valid && r.crawls) as u64;
+        self.classified += r.class.is_some() as u64;
         if let Some(f) = r.failure {
             *self.failure_mut(f) += 1;
+        }
+        if let Some(cause) = r.failure_cause {
+            *self.cause_mut(cause) += 1;
         }
         if let Some(c) = r.class {
             *self.class_mut(c) += 1;
@@ -430,7 +473,17 @@ impl Counts {
             FailureCode::FacetCollision => &mut c.facet_collision,
             FailureCode::NoAnchor => &mut c.no_anchor,
             FailureCode::Numerical => &mut c.numerical,
+            FailureCode::ModelError => &mut c.model_error,
             FailureCode::Invalid => &mut c.invalid,
+        }
+    }
+
+    pub fn cause_mut(&mut self, cause: StandError) -> &mut u64 {
+        let c = &mut self.cannot_stand_causes;
+        match cause {
+            StandError::NoStableFacet => &mut c.no_stable_facet,
+            StandError::VertexDown => &mut c.vertex_down,
+            StandError::PouchSideDown => &mut c.pouch_side_down,
         }
     }
 
