@@ -28,8 +28,11 @@ pub enum InflationRule {
     QuasiStatic,
 }
 
-/// The default shortest mode, mm (see the README's "Sweep" for the class split with and
-/// without it; chosen from the public designs, below).
+/// The default shortest mode, mm. Why 1 mm: the public designs' classes are the same for any
+/// value from 0 to 5 mm (I left and right, II straight only, III three modes), and their
+/// shortest real mode is Design III's straight run, 7.9 mm; a run under 1 mm spans a few
+/// 0.5° steps (Design II moves 0.39 mm a step), the wobble a contact change leaves rather
+/// than a way of crawling. The paper grid's class split with it and with 0 is in the README ("Sweep").
 pub const MIN_MODE_MM: f64 = 1.0;
 
 /// The §7 analysis's choices.
