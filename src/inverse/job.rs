@@ -19,21 +19,21 @@ pub const MAX_EVALUATIONS: u64 = 10_000_000;
 pub const MAX_SEGMENTS: u32 = 64;
 
 /// The path the centre of mass should follow, mm.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Target {
     pub points: Vec<[f64; 2]>,
 }
 
 /// A fixed start heading of the flat sheet, degrees CCW from world x.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StartHeading {
     pub heading_deg: f64,
 }
 
 /// How long the search may go on: whichever runs out first ends it.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct Budget {
     pub seconds: f64,
@@ -49,7 +49,7 @@ impl Default for Budget {
 
 /// The design parameters' search ranges, each [lo, hi] (lo = hi fixes it). Missing ones take
 /// the defaults: b fixed at 90 mm, h in [90, 135] mm, the others their valid ranges.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct Bounds {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -153,7 +153,7 @@ fn default_max_cycles() -> u32 {
 }
 
 /// An inverse-design job. Only `target` and `tolerance_mm` are required.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Job {
     pub target: Target,

@@ -37,7 +37,7 @@ use std::sync::atomic::AtomicBool;
 use target::{HAUSDORFF_STEP_MM, Polyline, path_error};
 
 /// How the search is going, reported after every round and every checked answer.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct Progress {
     pub evaluations: u64,
     /// The best exactly checked Hausdorff error so far, mm.
@@ -46,7 +46,7 @@ pub struct Progress {
 }
 
 /// Why the search ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Ending {
     /// An answer within the tolerance.
@@ -71,7 +71,7 @@ impl From<Stop> for Ending {
 }
 
 /// The answer's error when the table is not the model's: the friction ratio μ90/μ0 moved.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Perturbed {
     pub friction_ratio: f64,
     /// None when the crawler cannot run the schedule on that table.
@@ -81,7 +81,7 @@ pub struct Perturbed {
 }
 
 /// How the answer holds up when μ90/μ0 moves by ±[`SENSITIVITY_RATIO`].
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Sensitivity {
     pub friction_ratio: f64,
     pub lower: Option<Perturbed>,

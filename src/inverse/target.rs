@@ -213,7 +213,7 @@ impl Grid {
 }
 
 /// How far a predicted path is from the target.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct PathError {
     /// Symmetric Hausdorff distance, both polylines resampled at 0.5 mm.
     pub hausdorff_mm: f64,

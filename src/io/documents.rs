@@ -12,7 +12,7 @@ pub fn deg(rad: f64) -> f64 {
     rad.to_degrees()
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct CycleOut {
     pub segment: usize,
     pub cycle: u32,
@@ -41,14 +41,14 @@ impl From<&CycleResult> for CycleOut {
     }
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PoseOut {
     pub x: f64,
     pub y: f64,
     pub heading_deg: f64,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ContactOut {
     pub point: &'static str,
     #[serde(rename = "N_mN")]
@@ -58,7 +58,7 @@ pub struct ContactOut {
 }
 
 /// The nine points of one step in world coordinates, mm ([x, y, z], z above the table).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 #[allow(non_snake_case)]
 pub struct PointsOut {
     pub V: [f64; 3],
@@ -92,7 +92,7 @@ impl From<&[Vector3<f64>; 9]> for PointsOut {
     }
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct StepOut {
     pub phase: Phase,
     pub beta: f64,
@@ -134,7 +134,7 @@ impl StepOut {
     }
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct FailureOut {
     pub failure: &'static str,
     pub beta: f64,
@@ -148,7 +148,7 @@ impl From<&FailureAt> for FailureOut {
     }
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct SummaryOut {
     pub cycles: usize,
     pub distance_mm: f64,
@@ -156,14 +156,14 @@ pub struct SummaryOut {
 }
 
 /// Where the flat sheet started: COM and heading.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct StartOut {
     pub com: [f64; 2],
     pub heading_deg: f64,
 }
 
 /// What `simulate` prints and `POST /v1/simulate` answers.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct SimulationOut<'a> {
     pub design: &'a Design,
     pub options: &'a ModelOptions,
@@ -199,7 +199,7 @@ impl<'a> SimulationOut<'a> {
 }
 
 /// What `analyze` prints and `POST /v1/analyze` answers: the report with what made it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct AnalysisOut<'a> {
     pub design: &'a Design,
     pub options: &'a ModelOptions,
@@ -215,7 +215,7 @@ impl<'a> AnalysisOut<'a> {
 }
 
 /// An inverse-design answer's predicted path.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct PredictedOut {
     /// The start COM, then the COM at the end of every cycle, exactly as `simulate` reports it.
     pub path: Vec<[f64; 2]>,
@@ -224,7 +224,7 @@ pub struct PredictedOut {
 
 /// What `optimise` prints and a finished job holds. The cache keeps it as JSON and answers
 /// with `cached` set.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct InverseOut<'a> {
     pub design: &'a Design,
     pub schedule: &'a crate::model::schedule::Schedule,

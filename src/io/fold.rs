@@ -8,7 +8,7 @@ use crate::model::sheet::FlatSheet;
 use serde::Serialize;
 
 /// A FOLD 1.2 document (the fields this program writes).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct Fold {
     pub file_spec: f64,
     pub file_creator: String,

@@ -3,8 +3,9 @@
 
 use crate::model::options::ModelOptions;
 use crate::store::{Store, StoreError};
-use crate::sweep::{self, Plan, Summary};
+use crate::sweep::{self, Counts, Plan, Summary};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// How a sweep run ended.
@@ -27,6 +28,30 @@ pub async fn run_sweep(
     max_chunks: Option<u64>,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<RunOutcome, StoreError> {
+    let never = AtomicBool::new(false);
+    run_sweep_observed(store, plan, options, pool, max_chunks, &never, |p| progress(p.stored, p.total)).await
+}
+
+/// How far a sweep run has got: designs of the slice stored, of how many, and their counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SweepProgress {
+    pub stored: u64,
+    pub total: u64,
+    pub counts: Counts,
+}
+
+/// [`run_sweep`] for a service: progress carries the counts so far (kept up chunk by chunk,
+/// so a large sweep is never counted again while it runs), and setting `stop` ends the run
+/// after the chunk in flight is stored (the sweep stays "running" and resumes later).
+pub async fn run_sweep_observed(
+    store: &Store,
+    plan: &Plan,
+    options: &ModelOptions,
+    pool: Arc<rayon::ThreadPool>,
+    max_chunks: Option<u64>,
+    stop: &AtomicBool,
+    mut progress: impl FnMut(&SweepProgress),
+) -> Result<RunOutcome, StoreError> {
     let t0 = Instant::now();
     plan.grid.validate().map_err(|e| e.within("grid"))?;
     options.validate().map_err(|e| e.within("options"))?;
@@ -37,8 +62,10 @@ pub async fn run_sweep(
         r.end - r.start
     };
     let total = plan.designs();
-    let mut stored: u64 = plan.chunks().filter(|&c| done.contains(c)).map(size).sum();
-    progress(stored, total);
+    let stored = plan.chunks().filter(|&c| done.contains(c)).map(size).sum();
+    let counts = if done.is_empty() { Counts::default() } else { store.counts(info.id).await? };
+    let mut seen = SweepProgress { stored, total, counts };
+    progress(&seen);
 
     let grid = Arc::new(plan.grid.clone());
     let options_arc = Arc::new(options.clone());
@@ -52,11 +79,14 @@ pub async fn run_sweep(
     let mut next = todo.next().map(|c| (c, spawn(c)));
     while let Some((c, handle)) = next.take() {
         let records = handle.await.map_err(|e| chunk_failed(plan.chunk_range(c), e))?;
-        next = todo.next().map(|c| (c, spawn(c)));
+        if !stop.load(Ordering::Relaxed) {
+            next = todo.next().map(|c| (c, spawn(c)));
+        }
         store.insert_chunk(info.id, c, &records).await?;
         computed += records.len() as u64;
-        stored += records.len() as u64;
-        progress(stored, total);
+        seen.stored += records.len() as u64;
+        records.iter().for_each(|r| seen.counts.add(r));
+        progress(&seen);
     }
     let finished = store.finish_sweep(info.id).await?;
     let complete = finished.is_some();
@@ -68,6 +98,140 @@ pub async fn run_sweep(
     Ok(RunOutcome { summary, complete })
 }
 
+/// Sweeps run in the background for a service, one at a time, on one rayon pool: progress and
+/// counts are kept in memory while a sweep runs, and stopping the service stops the sweep
+/// after the chunk in flight (it resumes when started again).
+#[derive(Clone)]
+pub struct SweepRunner {
+    inner: Arc<RunnerInner>,
+}
+
+struct RunnerInner {
+    store: Store,
+    pool: Arc<rayon::ThreadPool>,
+    state: std::sync::Mutex<RunnerState>,
+    stop: AtomicBool,
+}
+
+#[derive(Default)]
+struct RunnerState {
+    /// The sweep running now and how far it has got.
+    current: Option<(i64, SweepProgress)>,
+    /// Why a sweep of this run of the service ended early, by sweep id.
+    errors: std::collections::HashMap<i64, String>,
+    task: Option<tokio::task::JoinHandle<()>>,
+}
+
+/// Why a sweep could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    #[error("sweep {0} is running; one sweep runs at a time")]
+    Busy(i64),
+    #[error("the server is stopping")]
+    Stopping,
+    #[error("{0}")]
+    Store(#[from] StoreError),
+}
+
+impl SweepRunner {
+    pub fn new(store: Store, threads: usize) -> Result<SweepRunner, StoreError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .thread_name(|i| format!("sweep-{i}"))
+            .build()
+            .map_err(|e| StoreError::Compute(format!("cannot start the sweep's threads: {e}")))?;
+        let inner = RunnerInner { store, pool: Arc::new(pool), state: std::sync::Mutex::new(RunnerState::default()), stop: AtomicBool::new(false) };
+        Ok(SweepRunner { inner: Arc::new(inner) })
+    }
+
+    fn state(&self) -> std::sync::MutexGuard<'_, RunnerState> {
+        self.inner.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Starts sweeping `plan` in the background, unless a sweep runs already. Returns the sweep
+    /// (new, or the stored one of the same plan and options, which then resumes) and whether it
+    /// was started: a sweep already done is only returned. Check the grid and options first.
+    pub async fn start(&self, plan: Plan, options: ModelOptions) -> Result<(crate::store::SweepInfo, bool), StartError> {
+        if let Some((id, _)) = self.state().current {
+            return Err(StartError::Busy(id));
+        }
+        let info = self.inner.store.begin_sweep(&plan, &options).await?;
+        if info.status == "done" {
+            return Ok((info, false));
+        }
+        self.run_in_background(vec![(info.id, plan, options)])?;
+        Ok((info, true))
+    }
+
+    /// Resumes, one after another, the sweeps of this model version that a stopped run left
+    /// unfinished; returns their ids.
+    pub async fn resume_unfinished(&self) -> Result<Vec<i64>, StartError> {
+        let mut todo = Vec::new();
+        for info in self.inner.store.sweeps().await? {
+            if info.status == "done" || info.model_version != crate::model::options::MODEL_VERSION {
+                continue;
+            }
+            let options: ModelOptions = serde_json::from_str(&info.options).map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", info.id)))?;
+            todo.push((info.id, info.plan()?, options));
+        }
+        let ids = todo.iter().map(|t| t.0).collect();
+        if !todo.is_empty() {
+            self.run_in_background(todo)?;
+        }
+        Ok(ids)
+    }
+
+    fn run_in_background(&self, sweeps: Vec<(i64, Plan, ModelOptions)>) -> Result<(), StartError> {
+        if self.inner.stop.load(Ordering::Relaxed) {
+            return Err(StartError::Stopping);
+        }
+        let mut state = self.state();
+        if let Some((id, _)) = state.current {
+            return Err(StartError::Busy(id));
+        }
+        let first = sweeps.first().map(|s| (s.0, SweepProgress { total: s.1.designs(), ..SweepProgress::default() }));
+        state.current = first;
+        let runner = self.clone();
+        state.task = Some(tokio::spawn(async move {
+            for (id, plan, options) in sweeps {
+                if runner.inner.stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                runner.state().current = Some((id, SweepProgress { total: plan.designs(), ..SweepProgress::default() }));
+                let inner = &runner.inner;
+                let outcome = run_sweep_observed(&inner.store, &plan, &options, inner.pool.clone(), None, &inner.stop, |p| {
+                    runner.state().current = Some((id, *p));
+                })
+                .await;
+                if let Err(e) = outcome {
+                    tracing::error!(sweep = id, "sweep: {e}");
+                    runner.state().errors.insert(id, e.to_string());
+                }
+            }
+            runner.state().current = None;
+        }));
+        Ok(())
+    }
+
+    /// The sweep running now, with its progress.
+    pub fn current(&self) -> Option<(i64, SweepProgress)> {
+        self.state().current
+    }
+
+    /// Why sweep `id` stopped early in this run of the service, if it did.
+    pub fn error(&self, id: i64) -> Option<String> {
+        self.state().errors.get(&id).cloned()
+    }
+
+    /// Stops the running sweep after the chunk in flight is stored, and waits for it.
+    pub async fn shutdown(&self) {
+        self.inner.stop.store(true, Ordering::Relaxed);
+        let task = self.state().task.take();
+        if let Some(task) = task {
+            let _ = task.await;
+        }
+    }
+}
 
 /// A chunk's analysis that did not finish: a panic in the model (a bug), or a cancelled task.
 fn chunk_failed(designs: std::ops::Range<u64>, e: tokio::task::JoinError) -> StoreError {

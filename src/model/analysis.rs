@@ -53,7 +53,7 @@ impl PathGeometry {
 
 
 /// A piece of the deflation path: straight, or turning left (CCW) or right.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ModeKind {
     Straight,
@@ -77,7 +77,7 @@ impl ModeKind {
 }
 
 /// A maximal β-run of one label on the deflation path.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Mode {
     pub kind: ModeKind,
     pub beta_min: f64,
@@ -91,7 +91,7 @@ pub struct Mode {
 }
 
 /// The class of a crawling design, by the modes it has.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Class {
     StraightOnly,
@@ -128,7 +128,7 @@ impl Class {
 }
 
 /// The §7 figures of one design.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Report {
     pub valid: bool,
     pub failure: Option<Failure>,

@@ -55,7 +55,7 @@ impl Pose {
 }
 
 /// What drives a β step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// A slow move outside the cycles (the first fold, and between segments).
@@ -90,7 +90,7 @@ impl Anchor {
 
 /// Why the sheet cannot go on. The first three are physics (MODEL.md §7); `Numerical` is a
 /// solver that did not converge, reported apart so that it is never counted as physics.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Failure {
     CannotStand,

@@ -138,7 +138,7 @@ impl Panel {
 }
 
 /// A crawler design as users write it: mm and degrees (MODEL.md §1).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Design {
     pub b: f64,

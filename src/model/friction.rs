@@ -11,7 +11,7 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// μ as a function of the angle ψ between the substrate and the face in contact.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum FrictionLaw {
     /// μ independent of ψ (the default, μ = 0.4).
@@ -100,7 +100,7 @@ impl FrictionLaw {
 }
 
 /// Which contact sticks during a slow step.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AnchorRule {
     /// The motion minimises dissipation; the anchor (if any) follows from its optimality.

@@ -11,7 +11,7 @@ pub const MODEL_VERSION: &str = "1.1.0";
 pub const G_MN_PER_G: f64 = 9.806_65;
 
 /// How the heading and position change during the fast fold (inflation, MODEL.md §5).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InflationRule {
     /// COM ground position fixed; heading such that the angular momentum about the vertical
@@ -26,7 +26,7 @@ pub enum InflationRule {
 }
 
 /// The §7 analysis's choices.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct AnalysisOptions {
     /// The cycle analysed: 180° → beta_min_deg (inflation) → 180° (deflation).
@@ -57,7 +57,7 @@ impl Default for AnalysisOptions {
 }
 
 /// All model choices. Unknown fields are rejected; missing ones take the defaults.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ModelOptions {
     pub friction: FrictionLaw,

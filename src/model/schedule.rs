@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// One segment of a schedule: `cycles` cycles between `beta_min` and `beta_max` (degrees).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Segment {
     pub beta_min: f64,
@@ -22,7 +22,7 @@ pub struct Segment {
 
 /// Where the flat sheet starts: its COM on the table (mm) and its heading (degrees CCW from
 /// world x, the direction of the sheet's own x axis).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Start {
     pub com: [f64; 2],
@@ -31,7 +31,7 @@ pub struct Start {
 
 /// An actuation schedule: segments run in order, from `start` (default: the sheet's lower-left
 /// corner at the origin, heading 0).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Schedule {
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -1,7 +1,8 @@
 //! The SQLite store, and nothing else: sweeps and their designs stored chunk by chunk (each
 //! chunk with its completion mark in one transaction, so a killed run resumes cleanly), merging
 //! of shard databases, and the design queries (keyset pagination) shared by the CLI and the
-//! HTTP API. Readers open the file read-only and never migrate it.
+//! HTTP API, and the service's inverse-design jobs ([`JobRow`]). Readers open the file
+//! read-only and never migrate it.
 
 use crate::error::FieldError;
 use crate::model::analysis::{Class, ModeKind};
@@ -13,7 +14,9 @@ use sqlx::{Acquire, QueryBuilder, Row, Sqlite};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+mod jobs;
 mod results;
+pub use jobs::{JobPage, JobRow, JobStatus, NewJob};
 pub use results::result_key;
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
@@ -208,7 +211,7 @@ impl ChunkSet {
 }
 
 /// A stored design: its row id, its sweep, and the record.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct StoredDesign {
     pub id: i64,
     pub sweep_id: i64,
@@ -317,7 +320,7 @@ impl DesignQuery {
 }
 
 /// One page of a query; pass `next_cursor` back for the next one (None: no more rows).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Page {
     pub sweep_id: i64,
     pub rows: Vec<StoredDesign>,
@@ -642,6 +645,13 @@ impl Store {
         let sql = format!("SELECT id, {DESIGN_COLUMNS} FROM designs WHERE sweep_id = ? ORDER BY design_index");
         let rows = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(sweep_id).fetch_all(&self.pool).await?;
         rows.iter().map(design_from_row).collect()
+    }
+
+    /// One stored design by its row id.
+    pub async fn design(&self, id: i64) -> Result<Option<StoredDesign>, StoreError> {
+        let sql = format!("SELECT id, {DESIGN_COLUMNS} FROM designs WHERE id = ?");
+        let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
+        row.as_ref().map(design_from_row).transpose()
     }
 
     /// One page of designs matching the query.

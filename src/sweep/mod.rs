@@ -22,7 +22,7 @@ pub const MAX_GRID_DESIGNS: u64 = 1 << 40;
 
 /// A grid of designs: one list of values per parameter, every combination is a design.
 /// Values are in the units of [`Design`] (mm, degrees).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Grid {
     pub b: Vec<f64>,
@@ -127,7 +127,7 @@ impl Grid {
 }
 
 /// Why a design has no crawl: a failure of the analysis, or a design that breaks MODEL.md §1.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum FailureCode {
     CannotStand,
@@ -171,7 +171,7 @@ impl From<Failure> for FailureCode {
 /// What the sweep stores of one design. Path metrics are present only for valid designs (a
 /// failed analysis has no deflation path to measure); `n_change` is absent only for designs
 /// that were not analysed (invalid). Every number is finite.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct DesignRecord {
     /// Position in the grid ([`Grid::design`]).
     pub index: u64,
@@ -286,7 +286,7 @@ pub(crate) fn analyze_checked(grid: &Grid, range: Range<u64>, options: &ModelOpt
 
 /// One deterministic slice of a sweep: the chunks whose number c has c mod count = index − 1.
 /// `index` is 1-based (1 ≤ index ≤ count), as batch-scheduler array jobs number their tasks.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Shard {
     pub index: u32,
     pub count: u32,
@@ -372,7 +372,7 @@ impl Plan {
 }
 
 /// Failures by kind ("invalid" = breaks MODEL.md §1).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct FailureCounts {
     pub cannot_stand: u64,
     pub facet_collision: u64,
@@ -382,7 +382,7 @@ pub struct FailureCounts {
 }
 
 /// Crawling designs by class.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ClassCounts {
     pub straight_only: u64,
     pub turn_only: u64,
@@ -393,7 +393,7 @@ pub struct ClassCounts {
 }
 
 /// The counts of a sweep (or of any set of records).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Counts {
     pub designs: u64,
     /// Designs with no failure of any kind.

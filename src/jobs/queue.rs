@@ -1,0 +1,493 @@
+//! The service's inverse-design jobs: a queue kept in the store, so that no job is lost when the
+//! server stops, and a bounded pool of workers that run them off the async runtime.
+//!
+//! A job is submitted once: if its answer is in the result cache it is done at once; if the
+//! same job is already queued or running, that job is the answer; else it is queued, unless the
+//! queue is full. A worker takes the oldest queued job, runs [`inverse::solve`] on a blocking
+//! thread (progress kept in memory and written to the store at most every
+//! [`PROGRESS_WRITE_INTERVAL`]) and records the result, keeping it in the cache. Cancelling
+//! a queued job ends it at once; a running one ends within a fraction of a second with its
+//! best answer so far. When the server stops, running jobs are cancelled and put back in the
+//! queue, not recorded as cancelled: they run again when it starts again, and, under an
+//! evaluation budget, give the same answer (a time budget may end a rerun elsewhere).
+
+use crate::error::FieldError;
+use crate::inverse::{Ending, InverseError, Job, Progress};
+use crate::jobs::inverse;
+use crate::store::{JobRow, JobStatus, NewJob, Store, StoreError};
+use serde::Serialize;
+use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+use tokio::sync::{Notify, watch};
+
+/// Progress reaches the store at most this often per job; readers of a live job see it fresh.
+pub const PROGRESS_WRITE_INTERVAL: Duration = Duration::from_millis(500);
+/// How long a client told the queue is full should wait before trying again, seconds.
+pub const RETRY_AFTER_S: u64 = 5;
+/// How long a cancel waits for a running job to stop before answering.
+const CANCEL_WAIT: Duration = Duration::from_secs(5);
+/// Finished jobs kept in memory for fast lookups (they never change again).
+const FINISHED_CACHE: usize = 1024;
+
+/// The pool's size and the queue's bound.
+#[derive(Clone, Debug)]
+pub struct QueueConfig {
+    /// Jobs run at once, each on its own blocking thread.
+    pub workers: usize,
+    /// Most jobs waiting to run; a submission beyond it is refused ([`QueueError::Full`]).
+    pub capacity: usize,
+    /// Longest time budget a job may ask for, seconds (at most the library's 600 s).
+    pub max_job_seconds: f64,
+}
+
+/// A job as the service shows it.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct JobOut {
+    pub id: String,
+    pub status: JobStatus,
+    /// Answered from the result cache instead of searched (in a submission's answer: this
+    /// submission was answered from the cache at once).
+    pub cached: bool,
+    /// How the search is going (while it runs) or went: evaluations, the best exactly checked
+    /// error so far (mm), seconds. Null before it starts and for cached answers.
+    pub progress: Option<Progress>,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    /// Why a failed job failed.
+    pub error: Option<String>,
+    /// The job as submitted, every default written out (left out of listings).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Job>)]
+    pub job: Option<serde_json::Value>,
+    /// The result document, as `optimise` prints it: once done, or when cancelled after an
+    /// answer was found (its best so far). Left out of listings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<crate::io::documents::InverseOut>)]
+    pub result: Option<serde_json::Value>,
+}
+
+impl JobOut {
+    fn of(row: &JobRow, live: Option<&Live>) -> JobOut {
+        let parse = |text: &Option<String>| text.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
+        let (mut status, mut progress) = (row.status, row.progress.as_deref().and_then(|p| serde_json::from_str::<Progress>(p).ok()));
+        if let Some(live) = live
+            && !row.status.is_final()
+        {
+            status = *live.status.borrow();
+            progress = lock(&live.progress).or(progress);
+        }
+        JobOut {
+            id: row.id.clone(),
+            status,
+            cached: row.cached,
+            progress,
+            created_at: row.created_at.clone(),
+            started_at: row.started_at.clone(),
+            finished_at: row.finished_at.clone(),
+            error: row.error.clone(),
+            job: serde_json::from_str(&row.job).ok(),
+            result: parse(&row.result),
+        }
+    }
+
+    /// The listing's form: without the job and the result.
+    pub fn summary(mut self) -> JobOut {
+        self.job = None;
+        self.result = None;
+        self
+    }
+}
+
+/// How a submission was taken.
+#[derive(Clone, Debug)]
+pub enum Submitted {
+    /// A new job, queued.
+    Queued(JobOut),
+    /// The same job was already queued or running: that one.
+    Existing(JobOut),
+    /// Answered from the result cache: a done job.
+    Cached(JobOut),
+}
+
+impl Submitted {
+    pub fn job(&self) -> &JobOut {
+        match self {
+            Submitted::Queued(j) | Submitted::Existing(j) | Submitted::Cached(j) => j,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum QueueError {
+    #[error("{0}")]
+    Invalid(#[from] FieldError),
+    #[error("the queue is full ({queued} jobs waiting); try again in {retry_after_s} s")]
+    Full { queued: usize, retry_after_s: u64 },
+    #[error("the server is stopping")]
+    Stopping,
+    #[error("no job {0}")]
+    NotFound(String),
+    #[error("job {id} is already {}", status.name())]
+    Finished { id: String, status: JobStatus },
+    #[error("{0}")]
+    Store(#[from] StoreError),
+}
+
+/// What the queue knows of a job that is queued or running.
+struct Live {
+    /// Passed to the search: set, it ends within a fraction of a second.
+    cancel: AtomicBool,
+    /// Cancelled by a user (else by the server stopping: the job runs again later).
+    by_user: AtomicBool,
+    progress: Mutex<Option<Progress>>,
+    status: watch::Sender<JobStatus>,
+}
+
+impl Live {
+    fn new(status: JobStatus) -> Arc<Live> {
+        Arc::new(Live { cancel: AtomicBool::new(false), by_user: AtomicBool::new(false), progress: Mutex::new(None), status: watch::Sender::new(status) })
+    }
+}
+
+#[derive(Default)]
+struct State {
+    queue: VecDeque<String>,
+    live: HashMap<String, Arc<Live>>,
+    finished: HashMap<String, Arc<JobOut>>,
+    finished_order: VecDeque<String>,
+}
+
+struct Inner {
+    store: Store,
+    config: QueueConfig,
+    state: Mutex<State>,
+    /// Submissions one at a time, so that one job is never queued twice.
+    submitting: tokio::sync::Mutex<()>,
+    wake: Notify,
+    stopping: watch::Sender<bool>,
+    busy: AtomicUsize,
+    workers: Mutex<Vec<tokio::task::JoinHandle<()>>>,
+}
+
+/// A mutex's contents even if a thread panicked while holding it (the data is plain state).
+fn lock<T: Copy>(m: &Mutex<T>) -> T {
+    *m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn guard<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The queue and its workers. Cheap to clone; every clone is the same queue.
+#[derive(Clone)]
+pub struct JobQueue {
+    inner: Arc<Inner>,
+}
+
+impl JobQueue {
+    /// Puts back in the queue every job a stopped server left queued or running, and starts
+    /// the workers on the current tokio runtime.
+    pub async fn start(store: Store, config: QueueConfig) -> Result<JobQueue, StoreError> {
+        let config = QueueConfig { workers: config.workers.max(1), capacity: config.capacity.max(1), ..config };
+        let queued = store.requeue_jobs().await?;
+        let mut state = State::default();
+        for id in queued {
+            state.live.insert(id.clone(), Live::new(JobStatus::Queued));
+            state.queue.push_back(id);
+        }
+        let inner = Arc::new(Inner {
+            store,
+            config,
+            state: Mutex::new(state),
+            submitting: tokio::sync::Mutex::new(()),
+            wake: Notify::new(),
+            stopping: watch::Sender::new(false),
+            busy: AtomicUsize::new(0),
+            workers: Mutex::new(Vec::new()),
+        });
+        let handles = (0..inner.config.workers).map(|_| tokio::spawn(work(inner.clone()))).collect();
+        *guard(&inner.workers) = handles;
+        Ok(JobQueue { inner })
+    }
+
+    pub fn config(&self) -> &QueueConfig {
+        &self.inner.config
+    }
+
+    /// Jobs waiting to run.
+    pub fn depth(&self) -> usize {
+        guard(&self.inner.state).queue.len()
+    }
+
+    /// Workers running a job now.
+    pub fn busy(&self) -> usize {
+        self.inner.busy.load(Ordering::Relaxed)
+    }
+
+    /// Stored jobs by status.
+    pub async fn counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
+        self.inner.store.job_counts().await
+    }
+
+    /// Takes a job (see the module's documentation for the three outcomes).
+    pub async fn submit(&self, job: Job) -> Result<Submitted, QueueError> {
+        job.validate()?;
+        let max = self.inner.config.max_job_seconds;
+        if job.budget.seconds > max {
+            return Err(FieldError::new("budget.seconds", format!("this server runs jobs of at most {} s (got {})", crate::error::num(max), crate::error::num(job.budget.seconds))).into());
+        }
+        if *self.inner.stopping.borrow() {
+            return Err(QueueError::Stopping);
+        }
+        let store = &self.inner.store;
+        let key = inverse::key(&job);
+        let _one_at_a_time = self.inner.submitting.lock().await;
+        if let Some(doc) = inverse::cached(store, &job).await? {
+            let row = match store.job_by_key(&key, &[JobStatus::Done]).await? {
+                Some(row) => row,
+                None => store.insert_job(&NewJob { id: &new_id(), key: &key, job: &job.canonical(), cached_result: Some(&doc.to_string()) }).await?,
+            };
+            let mut out = JobOut::of(&row, None);
+            out.cached = true;
+            out.result = Some(doc);
+            return Ok(Submitted::Cached(out));
+        }
+        if let Some(row) = store.job_by_key(&key, &[JobStatus::Queued, JobStatus::Running]).await? {
+            let live = guard(&self.inner.state).live.get(&row.id).cloned();
+            return Ok(Submitted::Existing(JobOut::of(&row, live.as_deref())));
+        }
+        let queued = self.depth();
+        if queued >= self.inner.config.capacity {
+            return Err(QueueError::Full { queued, retry_after_s: RETRY_AFTER_S });
+        }
+        let row = store.insert_job(&NewJob { id: &new_id(), key: &key, job: &job.canonical(), cached_result: None }).await?;
+        {
+            let mut state = guard(&self.inner.state);
+            state.live.insert(row.id.clone(), Live::new(JobStatus::Queued));
+            state.queue.push_back(row.id.clone());
+        }
+        self.inner.wake.notify_one();
+        Ok(Submitted::Queued(JobOut::of(&row, None)))
+    }
+
+    /// A job as it is now; None if there is no such job.
+    pub async fn get(&self, id: &str) -> Result<Option<Arc<JobOut>>, StoreError> {
+        let live = {
+            let state = guard(&self.inner.state);
+            if let Some(done) = state.finished.get(id) {
+                return Ok(Some(done.clone()));
+            }
+            state.live.get(id).cloned()
+        };
+        let Some(row) = self.inner.store.job(id).await? else { return Ok(None) };
+        let out = Arc::new(JobOut::of(&row, live.as_deref()));
+        if row.status.is_final() {
+            self.remember(out.clone());
+        }
+        Ok(Some(out))
+    }
+
+    fn remember(&self, out: Arc<JobOut>) {
+        let mut state = guard(&self.inner.state);
+        if state.finished.insert(out.id.clone(), out.clone()).is_none() {
+            state.finished_order.push_back(out.id.clone());
+            while state.finished_order.len() > FINISHED_CACHE {
+                if let Some(old) = state.finished_order.pop_front() {
+                    state.finished.remove(&old);
+                }
+            }
+        }
+    }
+
+    /// Jobs newest first, as summaries.
+    pub async fn list(&self, status: Option<JobStatus>, limit: u32, cursor: Option<&str>) -> Result<(Vec<JobOut>, Option<String>), StoreError> {
+        let page = self.inner.store.jobs(status, limit, cursor).await?;
+        let state = guard(&self.inner.state);
+        let jobs = page.rows.iter().map(|r| JobOut::of(r, state.live.get(&r.id).map(|l| &**l)).summary()).collect();
+        Ok((jobs, page.next_cursor))
+    }
+
+    /// Waits until the job has finished, `timeout` has passed or the server stops, then
+    /// returns it as it is.
+    pub async fn wait(&self, id: &str, timeout: Duration) -> Result<Option<Arc<JobOut>>, StoreError> {
+        let live = guard(&self.inner.state).live.get(id).cloned();
+        if let Some(live) = live {
+            let mut status = live.status.subscribe();
+            let mut stopping = self.inner.stopping.subscribe();
+            tokio::select! {
+                _ = status.wait_for(|s| s.is_final()) => {}
+                _ = stopping.wait_for(|s| *s) => {}
+                _ = tokio::time::sleep(timeout) => {}
+            }
+        }
+        self.get(id).await
+    }
+
+    /// Cancels a job: a queued one at once, a running one as soon as its search stops (waited
+    /// for a few seconds). Cancelling a cancelled job again is no error; a done or failed one
+    /// cannot be cancelled.
+    pub async fn cancel(&self, id: &str) -> Result<Arc<JobOut>, QueueError> {
+        let (live, was_queued) = {
+            let mut state = guard(&self.inner.state);
+            let live = state.live.get(id).cloned();
+            let at = state.queue.iter().position(|q| q == id);
+            if let Some(at) = at {
+                state.queue.remove(at);
+                state.live.remove(id);
+            }
+            (live, at.is_some())
+        };
+        match live {
+            Some(live) if was_queued => {
+                self.inner.store.finish_job(id, JobStatus::Cancelled, None, None, None).await?;
+                live.status.send_replace(JobStatus::Cancelled);
+            }
+            Some(live) => {
+                live.by_user.store(true, Ordering::Relaxed);
+                live.cancel.store(true, Ordering::Relaxed);
+                let mut status = live.status.subscribe();
+                let _ = tokio::time::timeout(CANCEL_WAIT, status.wait_for(|s| s.is_final())).await;
+            }
+            None => {
+                let row = self.inner.store.job(id).await?.ok_or_else(|| QueueError::NotFound(id.to_string()))?;
+                if row.status != JobStatus::Cancelled {
+                    return Err(QueueError::Finished { id: id.to_string(), status: row.status });
+                }
+            }
+        }
+        self.get(id).await?.ok_or_else(|| QueueError::NotFound(id.to_string()))
+    }
+
+    /// Stops taking jobs, cancels the running ones (they go back to the queue, to run again
+    /// after a restart) and waits for the workers to stop.
+    pub async fn shutdown(&self) {
+        self.inner.stopping.send_replace(true);
+        for live in guard(&self.inner.state).live.values() {
+            live.cancel.store(true, Ordering::Relaxed);
+        }
+        self.inner.wake.notify_waiters();
+        let workers = std::mem::take(&mut *guard(&self.inner.workers));
+        for w in workers {
+            let _ = w.await;
+        }
+    }
+}
+
+/// A job id: 16 hex digits, random.
+fn new_id() -> String {
+    format!("{:016x}", rand::random::<u64>())
+}
+
+/// One worker: takes the oldest queued job and runs it, until the server stops.
+async fn work(inner: Arc<Inner>) {
+    loop {
+        let id = loop {
+            let woken = inner.wake.notified();
+            tokio::pin!(woken);
+            woken.as_mut().enable();
+            if *inner.stopping.borrow() {
+                return;
+            }
+            if let Some(id) = guard(&inner.state).queue.pop_front() {
+                break id;
+            }
+            woken.await;
+        };
+        let live = guard(&inner.state).live.get(&id).cloned();
+        if let Some(live) = live {
+            inner.busy.fetch_add(1, Ordering::Relaxed);
+            if let Err(e) = run(&inner, &id, &live).await {
+                tracing::error!(job = %id, "job: {e}");
+            }
+            inner.busy.fetch_sub(1, Ordering::Relaxed);
+            guard(&inner.state).live.remove(&id);
+        }
+    }
+}
+
+/// Runs one job to its end and records how it ended.
+async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError> {
+    let store = &inner.store;
+    let Some(row) = store.job(id).await? else { return Ok(()) };
+    let job: Job = match crate::io::parse(&row.job) {
+        Ok(job) => job,
+        Err(e) => {
+            store.finish_job(id, JobStatus::Failed, None, None, Some(&format!("the stored job cannot be read: {e}"))).await?;
+            live.status.send_replace(JobStatus::Failed);
+            return Ok(());
+        }
+    };
+    store.start_job(id).await?;
+    live.status.send_replace(JobStatus::Running);
+    let seeds = inverse::seeds(store, &job).await.unwrap_or_else(|e| {
+        tracing::warn!(job = %id, "no stored designs to start from: {e}");
+        Vec::new()
+    });
+    let solving = {
+        let (job, live) = (job.clone(), live.clone());
+        tokio::task::spawn_blocking(move || {
+            let progress = |p: &Progress| *guard(&live.progress) = Some(*p);
+            inverse::solve(&job, &seeds, &progress, &live.cancel)
+        })
+    };
+    tokio::pin!(solving);
+    let mut written: Option<Progress> = None;
+    let outcome = loop {
+        tokio::select! {
+            outcome = &mut solving => break outcome,
+            _ = tokio::time::sleep(PROGRESS_WRITE_INTERVAL) => {
+                let now = lock(&live.progress);
+                if now.is_some() && now != written {
+                    store.job_progress(id, &serde_json::to_string(&now).unwrap_or_default()).await?;
+                    written = now;
+                }
+            }
+        }
+    };
+    let progress = lock(&live.progress).map(|p| serde_json::to_string(&p).unwrap_or_default());
+    let by_user = live.by_user.load(Ordering::Relaxed);
+    let stopped = live.cancel.load(Ordering::Relaxed) && !by_user;
+    let end = |status: JobStatus| {
+        live.status.send_replace(status);
+    };
+    match outcome {
+        Ok(Ok(doc)) if doc["ending"] == serde_json::json!(Ending::Cancelled) => {
+            if stopped {
+                store.unstart_job(id).await?;
+                end(JobStatus::Queued);
+            } else {
+                store.finish_job(id, JobStatus::Cancelled, progress.as_deref(), Some(&doc.to_string()), None).await?;
+                end(JobStatus::Cancelled);
+            }
+        }
+        Ok(Ok(doc)) => {
+            inverse::keep(store, &job, &doc).await?;
+            store.finish_job(id, JobStatus::Done, progress.as_deref(), Some(&doc.to_string()), None).await?;
+            end(JobStatus::Done);
+        }
+        Ok(Err(InverseError::NoAnswer(Ending::Cancelled))) if stopped => {
+            store.unstart_job(id).await?;
+            end(JobStatus::Queued);
+        }
+        Ok(Err(InverseError::NoAnswer(Ending::Cancelled))) => {
+            store.finish_job(id, JobStatus::Cancelled, progress.as_deref(), None, None).await?;
+            end(JobStatus::Cancelled);
+        }
+        Ok(Err(e)) => {
+            store.finish_job(id, JobStatus::Failed, progress.as_deref(), None, Some(&e.to_string())).await?;
+            end(JobStatus::Failed);
+        }
+        Err(e) => {
+            let why = match e.try_into_panic() {
+                Ok(payload) => format!("internal error: {} (a bug; please report it)", crate::error::panic_message(&*payload)),
+                Err(_) => "the search was stopped".to_string(),
+            };
+            store.finish_job(id, JobStatus::Failed, progress.as_deref(), None, Some(&why)).await?;
+            end(JobStatus::Failed);
+        }
+    }
+    Ok(())
+}

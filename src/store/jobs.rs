@@ -1,0 +1,201 @@
+//! Inverse-design jobs as the service keeps them: one row per submitted job, its status, its
+//! progress while it runs and its result once done. The queue ([`crate::jobs::queue`]) is the
+//! only writer; readers page through them by submission order.
+
+use super::{Store, StoreError, bad};
+use sqlx::Row;
+use sqlx::sqlite::SqliteRow;
+
+/// Where a job is in its life.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobStatus {
+    Queued,
+    Running,
+    Done,
+    Failed,
+    Cancelled,
+}
+
+impl JobStatus {
+    pub const ALL: [JobStatus; 5] = [JobStatus::Queued, JobStatus::Running, JobStatus::Done, JobStatus::Failed, JobStatus::Cancelled];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            JobStatus::Queued => "queued",
+            JobStatus::Running => "running",
+            JobStatus::Done => "done",
+            JobStatus::Failed => "failed",
+            JobStatus::Cancelled => "cancelled",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<JobStatus> {
+        JobStatus::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// Done, failed or cancelled: nothing will change it again.
+    pub fn is_final(self) -> bool {
+        matches!(self, JobStatus::Done | JobStatus::Failed | JobStatus::Cancelled)
+    }
+}
+
+/// A stored job. The JSON columns are kept as text: the job as submitted (canonical), the
+/// progress and the result document as the queue wrote them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JobRow {
+    pub seq: i64,
+    pub id: String,
+    pub key: String,
+    pub job: String,
+    pub status: JobStatus,
+    pub cached: bool,
+    pub progress: Option<String>,
+    pub result: Option<String>,
+    pub error: Option<String>,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+}
+
+const JOB_COLUMNS: &str = "seq, id, key, job, status, cached, progress, result, error, created_at, started_at, finished_at";
+const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+fn job_from_row(r: &SqliteRow) -> Result<JobRow, StoreError> {
+    let seq: i64 = r.try_get(0)?;
+    let status: String = r.try_get(4)?;
+    let status = JobStatus::from_name(&status).ok_or_else(|| StoreError::Corrupt(format!("job {seq}: unknown status")))?;
+    Ok(JobRow {
+        seq,
+        id: r.try_get(1)?,
+        key: r.try_get(2)?,
+        job: r.try_get(3)?,
+        status,
+        cached: r.try_get(5)?,
+        progress: r.try_get(6)?,
+        result: r.try_get(7)?,
+        error: r.try_get(8)?,
+        created_at: r.try_get(9)?,
+        started_at: r.try_get(10)?,
+        finished_at: r.try_get(11)?,
+    })
+}
+
+/// A new job: queued, or (answered from the cache) done with its result.
+#[derive(Clone, Debug)]
+pub struct NewJob<'a> {
+    pub id: &'a str,
+    pub key: &'a str,
+    pub job: &'a str,
+    /// Some: recorded done with this result, answered from the cache.
+    pub cached_result: Option<&'a str>,
+}
+
+/// One page of jobs, newest first; pass `next_cursor` back for the next.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JobPage {
+    pub rows: Vec<JobRow>,
+    pub next_cursor: Option<String>,
+}
+
+impl Store {
+    pub async fn insert_job(&self, new: &NewJob<'_>) -> Result<JobRow, StoreError> {
+        let (status, cached) = if new.cached_result.is_some() { ("done", true) } else { ("queued", false) };
+        let sql = format!(
+            "INSERT INTO jobs (id, key, job, status, cached, result, created_at, finished_at)
+             VALUES (?, ?, ?, ?, ?, ?, {NOW}, CASE WHEN ? THEN {NOW} END)"
+        );
+        sqlx::query(sqlx::AssertSqlSafe(sql))
+            .bind(new.id)
+            .bind(new.key)
+            .bind(new.job)
+            .bind(status)
+            .bind(cached)
+            .bind(new.cached_result)
+            .bind(cached)
+            .execute(&self.pool)
+            .await?;
+        self.job(new.id).await?.ok_or_else(|| StoreError::NotFound(format!("job {}", new.id)))
+    }
+
+    pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
+        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = ?");
+        let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
+        row.as_ref().map(job_from_row).transpose()
+    }
+
+    /// The most recent job of this key with one of these statuses.
+    pub async fn job_by_key(&self, key: &str, statuses: &[JobStatus]) -> Result<Option<JobRow>, StoreError> {
+        let list = statuses.iter().map(|s| format!("'{}'", s.name())).collect::<Vec<_>>().join(", ");
+        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE key = ? AND status IN ({list}) ORDER BY seq DESC LIMIT 1");
+        let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(key).fetch_optional(&self.pool).await?;
+        row.as_ref().map(job_from_row).transpose()
+    }
+
+    /// Jobs newest first, optionally of one status; `limit` 1..=[`super::MAX_PAGE`].
+    pub async fn jobs(&self, status: Option<JobStatus>, limit: u32, cursor: Option<&str>) -> Result<JobPage, StoreError> {
+        if limit == 0 || limit > super::MAX_PAGE {
+            return Err(bad("limit", format!("must lie in 1..={} (got {limit})", super::MAX_PAGE)));
+        }
+        let before = match cursor {
+            None => i64::MAX,
+            Some(c) => c.strip_prefix('j').and_then(|n| n.parse::<i64>().ok()).filter(|n| *n > 0).ok_or_else(|| bad("cursor", "not a cursor this API made"))?,
+        };
+        let filter = status.map_or(String::new(), |s| format!(" AND status = '{}'", s.name()));
+        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE seq < ?{filter} ORDER BY seq DESC LIMIT ?");
+        let rows = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(before).bind(i64::from(limit) + 1).fetch_all(&self.pool).await?;
+        let mut rows = rows.iter().map(job_from_row).collect::<Result<Vec<_>, _>>()?;
+        let more = rows.len() > limit as usize;
+        rows.truncate(limit as usize);
+        let next_cursor = if more { rows.last().map(|r| format!("j{}", r.seq)) } else { None };
+        Ok(JobPage { rows, next_cursor })
+    }
+
+    /// Jobs left queued or running (by a server that stopped) go back to the queue; returns
+    /// the queued jobs' ids in submission order.
+    pub async fn requeue_jobs(&self) -> Result<Vec<String>, StoreError> {
+        sqlx::query("UPDATE jobs SET status = 'queued', progress = NULL, started_at = NULL WHERE status = 'running'").execute(&self.pool).await?;
+        Ok(sqlx::query_scalar("SELECT id FROM jobs WHERE status = 'queued' ORDER BY seq").fetch_all(&self.pool).await?)
+    }
+
+    pub async fn start_job(&self, id: &str) -> Result<(), StoreError> {
+        let sql = format!("UPDATE jobs SET status = 'running', started_at = {NOW}, progress = NULL WHERE id = ? AND status = 'queued'");
+        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(id).execute(&self.pool).await?;
+        Ok(())
+    }
+
+    pub async fn job_progress(&self, id: &str, progress_json: &str) -> Result<(), StoreError> {
+        sqlx::query("UPDATE jobs SET progress = ? WHERE id = ? AND status = 'running'").bind(progress_json).bind(id).execute(&self.pool).await?;
+        Ok(())
+    }
+
+    /// Ends a job: done, failed or cancelled, with its last progress and its result or error.
+    pub async fn finish_job(&self, id: &str, status: JobStatus, progress: Option<&str>, result: Option<&str>, error: Option<&str>) -> Result<(), StoreError> {
+        if !status.is_final() {
+            return Err(bad("status", "a job ends done, failed or cancelled"));
+        }
+        let sql = format!("UPDATE jobs SET status = ?, progress = coalesce(?, progress), result = ?, error = ?, finished_at = {NOW} WHERE id = ?");
+        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(status.name()).bind(progress).bind(result).bind(error).bind(id).execute(&self.pool).await?;
+        Ok(())
+    }
+
+    /// A running job goes back to the queue (the server is stopping: it runs again later).
+    pub async fn unstart_job(&self, id: &str) -> Result<(), StoreError> {
+        sqlx::query("UPDATE jobs SET status = 'queued', progress = NULL, started_at = NULL WHERE id = ? AND status = 'running'").bind(id).execute(&self.pool).await?;
+        Ok(())
+    }
+
+    /// Jobs by status.
+    pub async fn job_counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
+        let rows = sqlx::query("SELECT status, count(*) FROM jobs GROUP BY status").fetch_all(&self.pool).await?;
+        let mut counts: Vec<(JobStatus, u64)> = JobStatus::ALL.iter().map(|s| (*s, 0)).collect();
+        for r in rows {
+            let status: String = r.try_get(0)?;
+            let n: i64 = r.try_get(1)?;
+            if let Some(slot) = counts.iter_mut().find(|(s, _)| s.name() == status) {
+                slot.1 = n.max(0) as u64;
+            }
+        }
+        Ok(counts)
+    }
+}
