@@ -13,6 +13,8 @@
 //! store, jobs, io  SQLite (sqlx), the workers that run long work, JSON documents
 //!   ↑
 //! http, cli        thin adapters: requests and flags in, documents out
+//!   ↑
+//! bench            timings of all of the above (`bench http` drives the service)
 //! ```
 //!
 //! [`math`] (small geometry) and [`error`] ([`FieldError`], the one error for bad input) sit
@@ -31,6 +33,7 @@ pub mod bench;
 pub mod calibrate;
 pub mod cli;
 pub mod error;
+pub mod http;
 pub mod inverse;
 pub mod io;
 pub mod jobs;

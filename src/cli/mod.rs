@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod calibrate;
 pub mod optimise;
+pub mod serve;
 pub mod sweep;
 
 use crate::error::{FieldError, quote};
@@ -56,6 +57,18 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The HTTP service: simulate, analyze, inverse-design jobs and sweeps over the database.
+    #[command(after_help = concat!(
+        "Serves the API described by GET /openapi.json (also api/openapi.json) until SIGTERM or ctrl-c.\n",
+        "The database is --db, else $ORIGAMI_CRAWL_DB, else ./origami-crawl.db (created if missing); jobs\n",
+        "left queued or running by a stopped server run again, an unfinished sweep resumes. It listens on\n",
+        "loopback unless --addr says otherwise, which then needs a token (--token or $ORIGAMI_CRAWL_TOKEN)\n",
+        "that every POST and DELETE must carry as `Authorization: Bearer <token>`. Prints one line,\n",
+        "`origami-crawl: listening on http://ADDR`, then logs one line per request on stderr.\n\n",
+        "Example:\n  origami-crawl serve --db my.db --addr 127.0.0.1:8080 --workers 2 --queue 64\n\n",
+        exit_status_help!()
+    ))]
+    Serve(serve::ServeArgs),
     /// Run an actuation schedule on a design; prints the cycles (and steps) as JSON.
     #[command(after_help = concat!(
         "Reads:\n", design_help!(),
@@ -314,6 +327,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     match cli.command {
         Command::Simulate { design, schedule, options, steps, points } => simulate(&design, &schedule, options.as_deref(), steps, points, out)?,
         Command::Analyze { design, options } => analyze(&design, options.as_deref(), out)?,
+        Command::Serve(args) => return serve::run(args, out),
         Command::Bench(args) => return bench::run(args, out),
         Command::Calibrate(args) => return calibrate::run(args, out),
         Command::Sweep(args) => return sweep::run_sweep(args, out),
@@ -373,7 +387,7 @@ fn usage_line(e: &clap::Error) -> String {
     let arg = args.first().cloned();
     match (e.kind(), arg) {
         (ErrorKind::MissingSubcommand | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand, _) => {
-            "command: is required (simulate, analyze, bench, calibrate, sweep, merge or query); see --help".into()
+            "command: is required (serve, simulate, analyze, bench, calibrate, sweep, merge, query or optimise); see --help".into()
         }
         (ErrorKind::MissingRequiredArgument, Some(arg)) => {
             let others = if args.len() > 1 { format!(" (and {})", args[1..].join(", ")) } else { String::new() };

@@ -1,0 +1,142 @@
+//! The one error answer: `{"error":{"code","message","field"}}` with its status. Bad input
+//! ([`FieldError`]) becomes 422 here and nowhere else.
+
+use crate::error::FieldError;
+use crate::jobs::queue::QueueError;
+use crate::jobs::sweep::StartError;
+use crate::store::StoreError;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+
+/// What every error answer holds.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct ErrorBody {
+    pub error: ErrorDetail,
+}
+
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct ErrorDetail {
+    /// bad_request, unauthorized, not_found, method_not_allowed, conflict, too_large, invalid,
+    /// busy or internal.
+    pub code: &'static str,
+    /// One line: `<field>: <rule>` for invalid input.
+    pub message: String,
+    /// The JSON path (or query parameter) at fault, for invalid input; else null.
+    pub field: Option<String>,
+}
+
+/// An error answer.
+#[derive(Clone, Debug)]
+pub struct ApiError {
+    status: StatusCode,
+    detail: ErrorDetail,
+    retry_after_s: Option<u64>,
+}
+
+impl ApiError {
+    fn new(status: StatusCode, code: &'static str, message: impl Into<String>) -> ApiError {
+        ApiError { status, detail: ErrorDetail { code, message: message.into(), field: None }, retry_after_s: None }
+    }
+
+    /// 422: the input is readable but breaks a rule; the field names where.
+    pub fn invalid(e: FieldError) -> ApiError {
+        let mut error = ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid", e.to_string());
+        error.detail.field = (!e.path.is_empty()).then_some(e.path);
+        error
+    }
+
+    /// 400: the body is not JSON, or the query string cannot be read.
+    pub fn bad_request(message: impl Into<String>) -> ApiError {
+        ApiError::new(StatusCode::BAD_REQUEST, "bad_request", message)
+    }
+
+    pub fn unauthorized() -> ApiError {
+        ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", "this request starts work: it needs the header Authorization: Bearer <the server's token>")
+    }
+
+    pub fn not_found(message: impl Into<String>) -> ApiError {
+        ApiError::new(StatusCode::NOT_FOUND, "not_found", message)
+    }
+
+    pub fn method_not_allowed() -> ApiError {
+        ApiError::new(StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed", "this path does not take that method (the Allow header lists those it takes)")
+    }
+
+    pub fn conflict(message: impl Into<String>) -> ApiError {
+        ApiError::new(StatusCode::CONFLICT, "conflict", message)
+    }
+
+    pub fn too_large(message: impl Into<String>) -> ApiError {
+        ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", message)
+    }
+
+    /// 429: try again after `retry_after_s` seconds.
+    pub fn busy(message: impl Into<String>, retry_after_s: u64) -> ApiError {
+        ApiError { retry_after_s: Some(retry_after_s), ..ApiError::new(StatusCode::TOO_MANY_REQUESTS, "busy", message) }
+    }
+
+    /// 500: the server's own failure (its database), never the input's.
+    pub fn internal(message: impl Into<String>) -> ApiError {
+        let message = message.into();
+        tracing::error!("internal error: {message}");
+        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", message)
+    }
+
+    pub fn status(&self) -> StatusCode {
+        self.status
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let body = serde_json::to_vec(&ErrorBody { error: self.detail }).unwrap_or_default();
+        let mut response = (self.status, [(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], body).into_response();
+        if let Some(s) = self.retry_after_s {
+            response.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(s));
+        }
+        if self.status == StatusCode::UNAUTHORIZED {
+            response.headers_mut().insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+        }
+        response
+    }
+}
+
+impl From<FieldError> for ApiError {
+    fn from(e: FieldError) -> ApiError {
+        ApiError::invalid(e)
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> ApiError {
+        match e {
+            StoreError::Bad(e) => ApiError::invalid(e),
+            StoreError::NotFound(m) => ApiError::not_found(m),
+            e => ApiError::internal(e.to_string()),
+        }
+    }
+}
+
+impl From<QueueError> for ApiError {
+    fn from(e: QueueError) -> ApiError {
+        match e {
+            QueueError::Invalid(e) => ApiError::invalid(e),
+            QueueError::Full { retry_after_s, .. } => ApiError::busy(e.to_string(), retry_after_s),
+            QueueError::Stopping => ApiError::busy(e.to_string(), 5),
+            QueueError::NotFound(_) => ApiError::not_found(e.to_string()),
+            QueueError::Finished { .. } => ApiError::conflict(e.to_string()),
+            QueueError::Store(e) => e.into(),
+        }
+    }
+}
+
+impl From<StartError> for ApiError {
+    fn from(e: StartError) -> ApiError {
+        match e {
+            StartError::Busy(_) => ApiError::conflict(e.to_string()),
+            StartError::Stopping => ApiError::busy(e.to_string(), 5),
+            StartError::Store(e) => e.into(),
+        }
+    }
+}

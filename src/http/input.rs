@@ -1,0 +1,124 @@
+//! Reading requests strictly: a JSON body of bounded size ([`Body`]), and query strings whose
+//! every parameter is known ([`Query`]). Unreadable input is 400; readable input that breaks a
+//! rule is 422, the field named.
+
+use super::error::ApiError;
+use crate::error::{FieldError, quote};
+use axum::extract::{FromRequest, FromRequestParts, Request};
+use axum::http::{header, request::Parts};
+use http_body_util::BodyExt;
+use serde::de::DeserializeOwned;
+
+/// Largest request body, bytes.
+pub const MAX_BODY_BYTES: usize = 2 << 20;
+
+/// A JSON body parsed strictly ([`crate::io::parse_bytes`]: unknown fields rejected). Any
+/// Content-Type naming JSON, or none, is read; other types are refused.
+pub struct Body<T>(pub T);
+
+impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for Body<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, _: &S) -> Result<Self, ApiError> {
+        if let Some(kind) = req.headers().get(header::CONTENT_TYPE) {
+            let kind = kind.to_str().unwrap_or_default().to_ascii_lowercase();
+            let essence = kind.split(';').next().unwrap_or_default().trim();
+            if !(essence == "application/json" || essence.ends_with("+json")) {
+                return Err(ApiError::bad_request(format!("the body must be JSON (Content-Type: application/json), not {}", quote(essence))));
+            }
+        }
+        let too_large = || ApiError::too_large(format!("the body may be at most {} bytes ({} MiB)", MAX_BODY_BYTES, MAX_BODY_BYTES >> 20));
+        let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<u64>().ok());
+        if declared.is_some_and(|n| n > MAX_BODY_BYTES as u64) {
+            return Err(too_large());
+        }
+        let mut body = req.into_body();
+        let mut bytes = Vec::new();
+        while let Some(frame) = body.frame().await {
+            let frame = frame.map_err(|_| ApiError::bad_request("the body could not be read"))?;
+            if let Ok(data) = frame.into_data() {
+                if bytes.len() + data.len() > MAX_BODY_BYTES {
+                    return Err(too_large());
+                }
+                bytes.extend_from_slice(&data);
+            }
+        }
+        parse_json(&bytes).map(Body)
+    }
+}
+
+/// Not JSON at all is 400; JSON of the wrong shape or breaking a rule is 422.
+pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    let readable = !bytes.iter().all(u8::is_ascii_whitespace) && serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok();
+    crate::io::parse_bytes(bytes).map_err(|e| if readable { ApiError::invalid(e) } else { ApiError::bad_request(e.to_string()) })
+}
+
+/// A query string's parameters, each of which the handler must know: take the ones it reads,
+/// then [`Query::finish`] refuses any left.
+pub struct Query {
+    pairs: Vec<(String, String)>,
+}
+
+impl<S: Send + Sync> FromRequestParts<S> for Query {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, ApiError> {
+        let text = parts.uri.query().unwrap_or_default();
+        let pairs: Vec<(String, String)> = serde_urlencoded::from_str(text).map_err(|_| ApiError::bad_request("the query string cannot be read"))?;
+        Ok(Query { pairs })
+    }
+}
+
+impl Query {
+    /// Every value given for `name`, in order.
+    pub fn all(&mut self, name: &str) -> Vec<String> {
+        let (taken, rest): (Vec<_>, Vec<_>) = std::mem::take(&mut self.pairs).into_iter().partition(|(k, _)| k == name);
+        self.pairs = rest;
+        taken.into_iter().map(|(_, v)| v).collect()
+    }
+
+    /// The value of `name`, if given (once at most).
+    pub fn text(&mut self, name: &str) -> Result<Option<String>, ApiError> {
+        let mut values = self.all(name);
+        if values.len() > 1 {
+            return Err(FieldError::new(name, "is given more than once").into());
+        }
+        Ok(values.pop())
+    }
+
+    /// A whole number in `lo..=hi`, if given.
+    pub fn whole(&mut self, name: &str, lo: u64, hi: u64) -> Result<Option<u64>, ApiError> {
+        let Some(v) = self.text(name)? else { return Ok(None) };
+        match v.trim().parse::<u64>() {
+            Ok(n) if (lo..=hi).contains(&n) => Ok(Some(n)),
+            _ => Err(FieldError::new(name, format!("must be a whole number in {lo}..={hi} (got {})", quote(&v))).into()),
+        }
+    }
+
+    /// A finite number, if given.
+    pub fn number(&mut self, name: &str) -> Result<Option<f64>, ApiError> {
+        let Some(v) = self.text(name)? else { return Ok(None) };
+        match v.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(Some(x)),
+            _ => Err(FieldError::new(name, format!("must be a finite number (got {})", quote(&v))).into()),
+        }
+    }
+
+    /// true or false, if given.
+    pub fn flag(&mut self, name: &str) -> Result<Option<bool>, ApiError> {
+        let Some(v) = self.text(name)? else { return Ok(None) };
+        match v.as_str() {
+            "true" => Ok(Some(true)),
+            "false" => Ok(Some(false)),
+            _ => Err(FieldError::new(name, format!("must be true or false (got {})", quote(&v))).into()),
+        }
+    }
+
+    /// Refuses a parameter this path does not take.
+    pub fn finish(self) -> Result<(), ApiError> {
+        match self.pairs.first() {
+            Some((k, _)) => Err(FieldError::new(crate::error::quote(k).trim_matches('"'), "is not a query parameter of this path").into()),
+            None => Ok(()),
+        }
+    }
+}

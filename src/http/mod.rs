@@ -1,0 +1,351 @@
+//! The HTTP service (axum on tokio): thin handlers over the library, the same JSON documents as
+//! the CLI, the same SQLite database. One file per endpoint group; [`error`] holds the one
+//! error answer, [`input`] the strict readers of bodies and query strings.
+//!
+//! CPU work never runs on the async runtime: inverse jobs on the job queue's workers
+//! ([`crate::jobs::queue`]), simulate, analyze and trajectories on a bounded pool of blocking
+//! threads ([`compute`]), sweeps on their own rayon pool ([`crate::jobs::sweep::SweepRunner`]).
+//! The runtime itself only parses, looks up and answers, so health checks and lookups stay
+//! fast while every worker is busy.
+
+pub mod compute;
+pub mod designs;
+pub mod error;
+pub mod input;
+pub mod jobs;
+pub mod meta;
+pub mod metrics;
+pub mod page;
+pub mod simulate;
+pub mod sweeps;
+
+use crate::jobs::queue::{JobQueue, QueueConfig};
+use crate::jobs::sweep::SweepRunner;
+use crate::store::{Store, StoreError};
+use axum::Router;
+use axum::extract::{Request, State};
+use axum::http::{HeaderValue, Method, StatusCode, header};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use error::ApiError;
+use serde::Serialize;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use tokio::sync::watch;
+use tower_http::request_id::{MakeRequestId, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+/// Longest page a listing returns.
+pub const MAX_LIST: u64 = 1000;
+/// The environment variable that holds the token, when `--token` is not given.
+pub const TOKEN_ENV: &str = "ORIGAMI_CRAWL_TOKEN";
+
+/// How the server runs.
+#[derive(Clone, Debug)]
+pub struct Config {
+    pub db: PathBuf,
+    pub addr: SocketAddr,
+    /// Job workers, and the slots of the compute pool and the sweep's threads.
+    pub workers: usize,
+    /// Most jobs waiting to run.
+    pub queue: usize,
+    /// Every request that starts work must carry it as a Bearer token.
+    pub token: Option<String>,
+    /// Largest grid a sweep request may ask for.
+    pub max_sweep_designs: u64,
+    /// Longest time budget a job may ask for, seconds.
+    pub max_job_seconds: f64,
+}
+
+impl Config {
+    /// Loopback, the database given, the machine's cores as workers, a queue of 64.
+    pub fn new(db: PathBuf) -> Config {
+        Config {
+            db,
+            addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            queue: 64,
+            token: None,
+            max_sweep_designs: crate::sweep::MAX_GRID_DESIGNS,
+            max_job_seconds: crate::inverse::job::MAX_SECONDS,
+        }
+    }
+}
+
+/// The limits handlers check beyond the library's.
+#[derive(Clone, Debug)]
+pub struct Limits {
+    pub max_sweep_designs: u64,
+}
+
+/// What every handler shares.
+#[derive(Clone)]
+pub struct AppState {
+    pub store: Store,
+    pub jobs: JobQueue,
+    pub sweeps: SweepRunner,
+    pub compute: compute::Compute,
+    pub metrics: metrics::Metrics,
+    pub limits: Arc<Limits>,
+    openapi: axum::body::Bytes,
+}
+
+/// A JSON answer.
+pub(crate) fn json<T: Serialize + ?Sized>(status: StatusCode, value: &T) -> Response {
+    match serde_json::to_vec(value) {
+        Ok(bytes) => (status, [(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], bytes).into_response(),
+        Err(e) => ApiError::internal(format!("the answer cannot be written: {e}")).into_response(),
+    }
+}
+
+/// An answer already serialised as JSON.
+pub(crate) fn json_bytes(bytes: Result<Vec<u8>, serde_json::Error>) -> Result<Response, ApiError> {
+    let bytes = bytes.map_err(|e| ApiError::internal(format!("the answer cannot be written: {e}")))?;
+    Ok(([(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], bytes).into_response())
+}
+
+/// A file: a picture or a FOLD document.
+pub(crate) fn file(content_type: &'static str, body: String) -> Response {
+    ([(header::CONTENT_TYPE, HeaderValue::from_static(content_type))], body).into_response()
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "origami-crawl",
+        description = "Forward model, sweep and inverse design of single-vertex origami crawlers, over HTTP. JSON in mm and \
+degrees, the same documents as the command line. Errors are `{\"error\":{\"code\",\"message\",\"field\"}}`: 400 a body that is \
+not JSON or a query string that cannot be read, 401 a missing token, 404 nothing there, 405 a method the path does not take, \
+409 a conflict with the state (a sweep running, a job without a result), 413 a body over 2 MiB, 422 input that breaks a rule \
+(`field` names it: a JSON path or a query parameter), 429 busy (Retry-After says when to come back). On a loopback address \
+the server needs no token; on any other it has one, and every request that starts work (POST, DELETE) must carry it as \
+`Authorization: Bearer <token>`; GETs stay open.",
+        license(name = "MIT")
+    ),
+    components(schemas(error::ErrorBody)),
+    modifiers(&BearerScheme),
+    tags(
+        (name = "model", description = "The forward model"),
+        (name = "jobs", description = "Inverse design: target path → sheet and schedule"),
+        (name = "sweeps", description = "Sweeps of the design space and their designs"),
+        (name = "service", description = "Health, metrics, this document"),
+    )
+)]
+struct ApiDoc;
+
+struct BearerScheme;
+
+impl utoipa::Modify for BearerScheme {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+        let components = openapi.components.get_or_insert_with(Default::default);
+        let scheme = HttpBuilder::new().scheme(HttpAuthScheme::Bearer).description(Some("The server's token (--token or $ORIGAMI_CRAWL_TOKEN); needed only when the server has one")).build();
+        components.add_security_scheme("bearer", SecurityScheme::Http(scheme));
+    }
+}
+
+fn api() -> OpenApiRouter<AppState> {
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .routes(routes!(simulate::simulate))
+        .routes(routes!(simulate::analyze))
+        .routes(routes!(jobs::submit, jobs::list))
+        .routes(routes!(jobs::get, jobs::cancel))
+        .routes(routes!(jobs::path_svg))
+        .routes(routes!(jobs::pattern_svg))
+        .routes(routes!(jobs::design_fold))
+        .routes(routes!(sweeps::start, sweeps::list))
+        .routes(routes!(sweeps::get))
+        .routes(routes!(sweeps::designs))
+        .routes(routes!(designs::get))
+        .routes(routes!(designs::pattern))
+        .routes(routes!(designs::fold))
+        .routes(routes!(designs::trajectory))
+        .routes(routes!(meta::healthz))
+        .routes(routes!(meta::metrics))
+        .routes(routes!(meta::openapi))
+}
+
+/// The OpenAPI document of the service (also committed as `api/openapi.json`).
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    api().split_for_parts().1
+}
+
+/// [`openapi`] as the server serves it: pretty JSON, one newline at the end.
+pub fn openapi_json() -> String {
+    let mut text = openapi().to_pretty_json().unwrap_or_default();
+    text.push('\n');
+    text
+}
+
+/// Request ids: a random prefix per process, then a counter.
+#[derive(Clone)]
+struct RequestIds {
+    prefix: u32,
+    next: Arc<AtomicU64>,
+}
+
+impl MakeRequestId for RequestIds {
+    fn make_request_id<B>(&mut self, _: &axum::http::Request<B>) -> Option<RequestId> {
+        let n = self.next.fetch_add(1, Ordering::Relaxed);
+        HeaderValue::from_str(&format!("{:08x}-{n}", self.prefix)).ok().map(RequestId::new)
+    }
+}
+
+/// Every request that starts work carries the token, when the server has one.
+async fn require_token(State(token): State<Option<Arc<str>>>, req: Request, next: Next) -> Response {
+    if let Some(token) = token
+        && !matches!(*req.method(), Method::GET | Method::HEAD | Method::OPTIONS)
+    {
+        let given = req.headers().get(header::AUTHORIZATION).and_then(|v| v.to_str().ok()).and_then(|v| v.strip_prefix("Bearer "));
+        if !given.is_some_and(|g| same(g.trim().as_bytes(), token.as_bytes())) {
+            return ApiError::unauthorized().into_response();
+        }
+    }
+    next.run(req).await
+}
+
+/// Compares without stopping at the first difference, so timing does not reveal the token.
+fn same(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+/// Every error is the one JSON form, whoever made it (axum's own 404, 405 and rejections, a
+/// caught panic): a plain-text error answer is rewritten, its status and headers kept.
+async fn json_errors(req: Request, next: Next) -> Response {
+    let response = next.run(req).await;
+    let status = response.status();
+    let is_json = response.headers().get(header::CONTENT_TYPE).is_some_and(|v| v.as_bytes().starts_with(b"application/json"));
+    if !(status.is_client_error() || status.is_server_error()) || is_json {
+        return response;
+    }
+    let (parts, body) = response.into_parts();
+    let text = axum::body::to_bytes(body, 4096).await.map(|b| String::from_utf8_lossy(&b).trim().to_string()).unwrap_or_default();
+    let error = match status {
+        StatusCode::NOT_FOUND => ApiError::not_found("nothing here: see /openapi.json for the paths"),
+        StatusCode::METHOD_NOT_ALLOWED => ApiError::method_not_allowed(),
+        StatusCode::PAYLOAD_TOO_LARGE => ApiError::too_large(text),
+        s if s.is_server_error() => ApiError::internal(if text.is_empty() { "internal error (a bug; please report it)".to_string() } else { text }),
+        _ => ApiError::bad_request(if text.is_empty() { status.canonical_reason().unwrap_or("bad request").to_string() } else { text }),
+    };
+    let mut fixed = error.into_response();
+    *fixed.status_mut() = status;
+    for (name, value) in parts.headers.iter() {
+        if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
+            fixed.headers_mut().insert(name.clone(), value.clone());
+        }
+    }
+    fixed
+}
+
+/// The service's routes with their layers: request ids, one log line per request, panics
+/// caught, errors in the one form, metrics by route, the token check.
+pub fn router(state: AppState, token: Option<String>) -> Router {
+    let token: Option<Arc<str>> = token.map(Arc::from);
+    let metrics = state.metrics.clone();
+    let (api, _) = api().split_for_parts();
+    let ids = RequestIds { prefix: rand::random(), next: Arc::default() };
+    api.route("/", axum::routing::get(page::page))
+        .fallback(|| async { ApiError::not_found("nothing here: see /openapi.json for the paths") })
+        .with_state(state)
+        .layer(middleware::from_fn_with_state(token, require_token))
+        .layer(middleware::from_fn_with_state(metrics, metrics::track))
+        .layer(middleware::from_fn(json_errors))
+        .layer(tower_http::catch_panic::CatchPanicLayer::new())
+        .layer(PropagateRequestIdLayer::x_request_id())
+        .layer(
+            TraceLayer::new_for_http()
+                .make_span_with(|req: &axum::http::Request<_>| {
+                    let id = req.headers().get("x-request-id").and_then(|v| v.to_str().ok()).unwrap_or("-");
+                    tracing::info_span!("request", id = %id, method = %req.method(), uri = %req.uri())
+                })
+                .on_request(())
+                .on_response(DefaultOnResponse::new().level(tracing::Level::INFO).latency_unit(tower_http::LatencyUnit::Micros))
+                .on_failure(()),
+        )
+        .layer(SetRequestIdLayer::x_request_id(ids))
+}
+
+/// Why the server could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    #[error("--addr: {0} is not a loopback address: give a token (--token or ${TOKEN_ENV}), which requests that start work must then carry")]
+    NeedsToken(SocketAddr),
+    #[error("--addr: cannot listen on {0}: {1}")]
+    Bind(SocketAddr, String),
+    #[error("{0}")]
+    Store(#[from] StoreError),
+}
+
+/// A running server.
+pub struct Server {
+    addr: SocketAddr,
+    stop: watch::Sender<bool>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl Server {
+    /// Opens (or creates) the database, puts interrupted jobs back in the queue, resumes an
+    /// unfinished sweep, binds and starts answering.
+    pub async fn start(config: Config) -> Result<Server, ServeError> {
+        let token = config.token.clone().filter(|t| !t.is_empty());
+        if !config.addr.ip().is_loopback() && token.is_none() {
+            return Err(ServeError::NeedsToken(config.addr));
+        }
+        let workers = config.workers.max(1);
+        let listener = tokio::net::TcpListener::bind(config.addr).await.map_err(|e| ServeError::Bind(config.addr, e.to_string()))?;
+        let addr = listener.local_addr().map_err(|e| ServeError::Bind(config.addr, e.to_string()))?;
+        let store = Store::open(&config.db).await?;
+        let queue_config = QueueConfig { workers, capacity: config.queue.max(1), max_job_seconds: config.max_job_seconds.min(crate::inverse::job::MAX_SECONDS) };
+        let jobs = JobQueue::start(store.clone(), queue_config).await?;
+        let sweeps = SweepRunner::new(store.clone(), workers)?;
+        match sweeps.resume_unfinished().await {
+            Ok(ids) if !ids.is_empty() => tracing::info!("resuming sweeps {ids:?}"),
+            Ok(_) => {}
+            Err(e) => tracing::warn!("unfinished sweeps not resumed: {e}"),
+        }
+        let state = AppState {
+            store: store.clone(),
+            jobs: jobs.clone(),
+            sweeps: sweeps.clone(),
+            compute: compute::Compute::new(workers),
+            metrics: metrics::Metrics::default(),
+            limits: Arc::new(Limits { max_sweep_designs: config.max_sweep_designs }),
+            openapi: axum::body::Bytes::from(openapi_json()),
+        };
+        let app = router(state, token);
+        let (stop, stopped) = watch::channel(false);
+        let task = tokio::spawn(async move {
+            let until_stopped = |mut rx: watch::Receiver<bool>| async move {
+                let _ = rx.wait_for(|s| *s).await;
+            };
+            let serving = axum::serve(listener, app).with_graceful_shutdown(until_stopped(stopped.clone()));
+            let background = async {
+                until_stopped(stopped.clone()).await;
+                tokio::join!(jobs.shutdown(), sweeps.shutdown());
+            };
+            let (served, ()) = tokio::join!(serving, background);
+            if let Err(e) = served {
+                tracing::error!("server: {e}");
+            }
+            store.close().await;
+        });
+        Ok(Server { addr, stop, task })
+    }
+
+    /// Where it listens (the port chosen, when 0 was asked for).
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Stops taking work, cancels running jobs (they run again after a restart), stops a
+    /// running sweep after its chunk in flight, waits for open requests, closes the database.
+    pub async fn stop(self) {
+        self.stop.send_replace(true);
+        let _ = self.task.await;
+    }
+}

@@ -1,0 +1,214 @@
+//! `/v1/sweeps`: sweeps of the design space, over [`crate::jobs::sweep::SweepRunner`] and the
+//! store's keyset-paginated queries.
+
+use super::error::{ApiError, ErrorBody};
+use super::input::{Body, Query};
+use super::{AppState, MAX_LIST, json};
+use crate::error::{FieldError, quote};
+use crate::model::analysis::{Class, ModeKind};
+use crate::model::options::ModelOptions;
+use crate::store::{DesignQuery, Order, Page, SweepInfo};
+use crate::sweep::{Counts, Grid, Plan, Shard};
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::Response;
+use serde::{Deserialize, Serialize};
+
+/// A sweep to start.
+#[derive(Clone, Debug, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRequest {
+    /// The values of each design field, every combination a design (default: the paper's
+    /// grid, 2,211,840 designs).
+    #[serde(default)]
+    pub grid: Option<Grid>,
+    #[serde(default)]
+    pub options: ModelOptions,
+}
+
+/// A sweep as the service shows it.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct SweepOut {
+    pub id: i64,
+    /// running (in this server now), done, or stopped (unfinished, not running: it resumes
+    /// when the server starts again).
+    pub status: String,
+    /// Designs in the sweep (its shard of the grid).
+    pub designs: u64,
+    /// Designs analysed and stored so far.
+    pub stored: u64,
+    /// The counts of the designs stored so far (all of them once done).
+    pub counts: Counts,
+    #[schema(value_type = Grid)]
+    pub grid: serde_json::Value,
+    #[schema(value_type = ModelOptions)]
+    pub options: serde_json::Value,
+    pub model_version: String,
+    /// I/N: the slice of the grid's chunks.
+    pub shard: String,
+    pub started_at: String,
+    pub finished_at: Option<String>,
+    /// Why it stopped early in this run of the server, if it did.
+    pub error: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct SweepList {
+    pub sweeps: Vec<SweepOut>,
+}
+
+async fn sweep_out(app: &AppState, info: SweepInfo) -> Result<SweepOut, ApiError> {
+    let live = app.sweeps.current().filter(|(id, _)| *id == info.id).map(|(_, p)| p);
+    let (status, stored, counts) = match (&live, info.status.as_str(), info.counts) {
+        (Some(p), _, _) => ("running", p.stored, p.counts),
+        (None, "done", Some(c)) => ("done", info.designs, c),
+        _ => {
+            let c = app.store.counts(info.id).await?;
+            ("stopped", c.designs, c)
+        }
+    };
+    Ok(SweepOut {
+        id: info.id,
+        status: status.to_string(),
+        designs: info.designs,
+        stored,
+        counts,
+        grid: serde_json::from_str(&info.grid).unwrap_or_default(),
+        options: serde_json::from_str(&info.options).unwrap_or_default(),
+        model_version: info.model_version,
+        shard: info.shard.to_string(),
+        started_at: info.started_at,
+        finished_at: info.finished_at,
+        error: app.sweeps.error(info.id),
+    })
+}
+
+#[utoipa::path(
+    post,
+    path = "/v1/sweeps",
+    operation_id = "start_sweep",
+    tag = "sweeps",
+    description = "Starts a sweep of a grid in the background (202), on its own threads; one runs at a time (409 while one \
+runs). The same grid and options as a stored sweep resume that sweep, or answer it if done (200). Without a grid, the paper's \
+2,211,840 designs (about 2.5 minutes on 2 cores). Limits: a body of at most 2 MiB (413); a grid of at most the server's \
+--max-sweep-designs (default 2^40, the library's cap) and 100,000 values per field (422). Needs the server's token, when it \
+has one (401).",
+    request_body = SweepRequest,
+    security((), ("bearer" = [])),
+    responses(
+        (status = 200, description = "That sweep is already done", body = SweepOut),
+        (status = 202, description = "Started (or resumed)", body = SweepOut, headers(("Location" = String, description = "The sweep's URL"))),
+        (status = 400, description = "The body is not JSON", body = ErrorBody),
+        (status = 401, description = "The server has a token and the request did not carry it", body = ErrorBody),
+        (status = 409, description = "A sweep is running", body = ErrorBody),
+        (status = 413, description = "The body is larger than 2 MiB", body = ErrorBody),
+        (status = 422, description = "Invalid grid or options; `field` names it", body = ErrorBody),
+        (status = 429, description = "The server is stopping", body = ErrorBody, headers(("Retry-After" = u64, description = "Seconds to wait"))),
+    )
+)]
+pub async fn start(State(app): State<AppState>, Body(req): Body<SweepRequest>) -> Result<Response, ApiError> {
+    let grid = req.grid.unwrap_or_else(Grid::paper);
+    grid.validate().map_err(|e| e.within("grid"))?;
+    req.options.validate().map_err(|e| e.within("options"))?;
+    let max = app.limits.max_sweep_designs;
+    if grid.len() > max {
+        return Err(FieldError::new("grid", format!("this server sweeps at most {max} designs at a time (the grid holds {})", grid.len())).into());
+    }
+    let (info, started) = app.sweeps.start(Plan::new(grid, Shard::WHOLE), req.options).await?;
+    let out = sweep_out(&app, info).await?;
+    let mut response = json(if started { StatusCode::ACCEPTED } else { StatusCode::OK }, &out);
+    if let Ok(location) = format!("/v1/sweeps/{}", out.id).parse() {
+        response.headers_mut().insert(header::LOCATION, location);
+    }
+    Ok(response)
+}
+
+#[utoipa::path(
+    get,
+    path = "/v1/sweeps",
+    operation_id = "list_sweeps",
+    tag = "sweeps",
+    description = "Every stored sweep, oldest first, with its progress and counts.",
+    responses((status = 200, description = "The sweeps", body = SweepList))
+)]
+pub async fn list(State(app): State<AppState>) -> Result<Response, ApiError> {
+    let mut sweeps = Vec::new();
+    for info in app.store.sweeps().await? {
+        sweeps.push(sweep_out(&app, info).await?);
+    }
+    Ok(json(StatusCode::OK, &SweepList { sweeps }))
+}
+
+/// A sweep id from the path: anything but a stored sweep's id is 404.
+async fn find(app: &AppState, id: &str) -> Result<SweepInfo, ApiError> {
+    let missing = || ApiError::not_found(format!("no sweep {}", quote(id)));
+    let n: i64 = id.parse().map_err(|_| missing())?;
+    app.store.sweep(n).await?.ok_or_else(missing)
+}
+
+#[utoipa::path(
+    get,
+    path = "/v1/sweeps/{id}",
+    operation_id = "get_sweep",
+    tag = "sweeps",
+    description = "A sweep: status, designs stored of how many, and the counts so far.",
+    params(("id" = i64, Path, description = "The sweep's id")),
+    responses(
+        (status = 200, description = "The sweep", body = SweepOut),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+    )
+)]
+pub async fn get(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
+    let info = find(&app, &id).await?;
+    Ok(json(StatusCode::OK, &sweep_out(&app, info).await?))
+}
+
+#[utoipa::path(
+    get,
+    path = "/v1/sweeps/{id}/designs",
+    operation_id = "list_sweep_designs",
+    tag = "sweeps",
+    description = "A sweep's stored designs that pass every filter, a page at a time by keyset cursor. Ordering by a metric \
+keeps only designs that have it (the valid ones); ties go by grid index. Limits: `limit` 1 to 1,000.",
+    params(
+        ("id" = i64, Path, description = "The sweep's id"),
+        ("class" = Option<Class>, Query, description = "Only designs of this class"),
+        ("mode" = Option<Vec<ModeKind>>, Query, description = "Only designs with a mode of this kind; repeat to require several", style = Form, explode),
+        ("min_L" = Option<f64>, Query, description = "Only designs whose deflation path is at least this long, mm"),
+        ("max_n_change" = Option<u32>, Query, description = "Only designs with at most this many contact-set changes"),
+        ("order" = Option<String>, Query, description = "index (grid order, the default), L, L_min, L_T or alpha", pattern = "^(index|L|L_min|L_T|alpha)$"),
+        ("desc" = Option<bool>, Query, description = "Largest first"),
+        ("limit" = Option<u32>, Query, description = "Designs per page, 1 to 1,000 (default 100)", minimum = 1, maximum = 1000),
+        ("cursor" = Option<String>, Query, description = "The previous page's `next_cursor`"),
+    ),
+    responses(
+        (status = 200, description = "One page", body = Page),
+        (status = 400, description = "The query cannot be read", body = ErrorBody),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 422, description = "Invalid parameter; `field` names it", body = ErrorBody),
+    )
+)]
+pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut query: Query) -> Result<Response, ApiError> {
+    let info = find(&app, &id).await?;
+    let mut q = DesignQuery { sweep_id: Some(info.id), ..DesignQuery::default() };
+    if let Some(c) = query.text("class")? {
+        let names: Vec<&str> = Class::ALL.iter().map(|c| c.name()).collect();
+        q.class = Some(Class::from_name(&c).ok_or_else(|| FieldError::new("class", format!("must be one of {} (got {})", names.join(", "), quote(&c))))?);
+    }
+    for m in query.all("mode") {
+        let kind = ModeKind::from_name(&m).ok_or_else(|| FieldError::new("mode", format!("must be straight, left or right (got {})", quote(&m))))?;
+        if !q.modes.contains(&kind) {
+            q.modes.push(kind);
+        }
+    }
+    q.min_l_mm = query.number("min_L")?;
+    q.max_n_change = query.whole("max_n_change", 0, u64::from(u32::MAX))?.map(|n| n as u32);
+    if let Some(o) = query.text("order")? {
+        q.order = Order::from_name(&o).ok_or_else(|| FieldError::new("order", format!("must be index, L, L_min, L_T or alpha (got {})", quote(&o))))?;
+    }
+    q.descending = query.flag("desc")?.unwrap_or(false);
+    q.limit = query.whole("limit", 1, MAX_LIST)?.unwrap_or(100) as u32;
+    q.cursor = query.text("cursor")?;
+    query.finish()?;
+    Ok(json(StatusCode::OK, &app.store.query(&q).await?))
+}
