@@ -447,7 +447,17 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
             }
         }
     };
-    let progress = lock(&live.progress).map(|p| serde_json::to_string(&p).unwrap_or_default());
+    // The last word on progress is the answer's own: its evaluations include the final checks.
+    let last = match &outcome {
+        Ok(Ok(doc)) => Some(Progress {
+            evaluations: doc["evaluations"].as_u64().unwrap_or_default(),
+            best_error_mm: doc["error"]["hausdorff_mm"].as_f64(),
+            elapsed_s: doc["seconds"].as_f64().unwrap_or_default(),
+        }),
+        _ => lock(&live.progress),
+    };
+    *guard(&live.progress) = last;
+    let progress = last.map(|p| serde_json::to_string(&p).unwrap_or_default());
     let by_user = live.by_user.load(Ordering::Relaxed);
     let stopped = live.cancel.load(Ordering::Relaxed) && !by_user;
     let end = |status: JobStatus| {

@@ -1,0 +1,626 @@
+//! The HTTP service against a real server on 127.0.0.1 (a free port, a fresh database):
+//! every endpoint and every error class, a job's lifecycle with cancel, the cached repost,
+//! pagination, the 429 path, the token, sweeps, the committed OpenAPI document, and restart
+//! recovery after the process is killed mid-job. Nothing here talks to any other address.
+
+use origami_crawl::http::{Config, Server};
+use origami_crawl::inverse::Job;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// A database path under the temp dir, removed (with its WAL files) on drop.
+struct TempDb(PathBuf);
+
+impl TempDb {
+    fn new(tag: &str) -> TempDb {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let k = N.fetch_add(1, Ordering::SeqCst);
+        let db = TempDb(std::env::temp_dir().join(format!("origami-crawl-http-{}-{tag}-{k}.db", std::process::id())));
+        db.remove();
+        db
+    }
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn remove(&self) {
+        for suffix in ["", "-wal", "-shm"] {
+            let _ = std::fs::remove_file(format!("{}{suffix}", self.0.display()));
+        }
+    }
+}
+
+impl Drop for TempDb {
+    fn drop(&mut self) {
+        self.remove();
+    }
+}
+
+/// A server in this process, on 127.0.0.1 port 0, over its own database.
+struct Running {
+    server: Server,
+    url: String,
+    http: reqwest::Client,
+    _db: TempDb,
+}
+
+async fn start(tag: &str, configure: impl FnOnce(&mut Config)) -> Running {
+    let db = TempDb::new(tag);
+    let mut config = Config::new(db.path().to_path_buf());
+    config.addr = "127.0.0.1:0".parse().unwrap();
+    config.workers = 2;
+    configure(&mut config);
+    let server = Server::start(config).await.expect("the server starts");
+    let url = format!("http://{}", server.addr());
+    Running { server, url, http: reqwest::Client::new(), _db: db }
+}
+
+impl Running {
+    async fn get(&self, path: &str) -> (StatusCode, Value) {
+        let r = self.http.get(format!("{}{path}", self.url)).send().await.unwrap();
+        status_json(r).await
+    }
+    async fn post(&self, path: &str, body: &Value) -> (StatusCode, Value) {
+        let r = self.http.post(format!("{}{path}", self.url)).json(body).send().await.unwrap();
+        status_json(r).await
+    }
+    async fn delete(&self, path: &str) -> (StatusCode, Value) {
+        let r = self.http.delete(format!("{}{path}", self.url)).send().await.unwrap();
+        status_json(r).await
+    }
+    /// Polls a job until `done` says so (or panics after `within`).
+    async fn until(&self, id: &str, within: Duration, done: impl Fn(&Value) -> bool) -> Value {
+        let t0 = Instant::now();
+        loop {
+            let (status, job) = self.get(&format!("/v1/jobs/{id}")).await;
+            assert_eq!(status, StatusCode::OK, "{job}");
+            if done(&job) {
+                return job;
+            }
+            assert!(t0.elapsed() < within, "job {id} never got there: {job}");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+    async fn stop(self) {
+        self.server.stop().await;
+    }
+}
+
+async fn status_json(r: reqwest::Response) -> (StatusCode, Value) {
+    let status = r.status();
+    let text = r.text().await.unwrap();
+    (status, serde_json::from_str(&text).unwrap_or_else(|_| panic!("not JSON ({status}): {text}")))
+}
+
+/// The one error form: its code and field.
+fn error_of(body: &Value) -> (&str, Option<&str>) {
+    let e = &body["error"];
+    assert!(e["message"].as_str().is_some_and(|m| !m.is_empty()), "{body}");
+    (e["code"].as_str().unwrap_or_else(|| panic!("not an error: {body}")), e["field"].as_str())
+}
+
+fn design_iii() -> Value {
+    serde_json::from_str(&std::fs::read_to_string("examples/design-iii.json").unwrap()).unwrap()
+}
+
+/// A job whose tolerance no design meets: it runs its whole evaluation budget, about a
+/// millisecond an evaluation.
+fn endless_job(evaluations: u64, seed: u64) -> Value {
+    json!({"target":{"points":[[0,0],[100,0],[100,8]]},"tolerance_mm":0.01,"seed":seed,"max_segments":2,"max_cycles":30,"budget":{"evaluations":evaluations,"seconds":600}})
+}
+
+/// A request written by hand (a body that is too large, declared or streamed): the status of
+/// the answer. Write errors are ignored: the server may stop reading once it has answered.
+fn raw_status(addr: &str, head: &str, body: &[u8]) -> u16 {
+    use std::io::{Read, Write};
+    let mut tcp = std::net::TcpStream::connect(addr).unwrap();
+    tcp.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    let _ = tcp.write_all(head.as_bytes()).and_then(|()| tcp.write_all(body));
+    let mut answer = Vec::new();
+    let _ = tcp.read_to_end(&mut answer);
+    let text = String::from_utf8_lossy(&answer);
+    text.split(' ').nth(1).and_then(|s| s.parse().ok()).unwrap_or_else(|| panic!("no answer: {text:.200}"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
+    let s = start("model", |_| {}).await;
+    let schedule = json!({"segments":[{"beta_min":157,"beta_max":163,"cycles":10}]});
+    let (status, doc) = s.post("/v1/simulate", &json!({"design": design_iii(), "schedule": schedule})).await;
+    assert_eq!(status, StatusCode::OK, "{doc}");
+    assert_eq!(doc["summary"]["cycles"], 10);
+    assert!(doc.get("steps").is_none());
+    // The same document the CLI prints.
+    let cli = Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
+        .args(["simulate", "--design", "examples/design-iii.json", "--schedule", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .and_then(|mut c| {
+            use std::io::Write;
+            c.stdin.take().unwrap().write_all(schedule.to_string().as_bytes())?;
+            c.wait_with_output()
+        })
+        .unwrap();
+    assert_eq!(serde_json::from_slice::<Value>(&cli.stdout).unwrap(), doc);
+
+    let (status, doc) = s.post("/v1/simulate", &json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":157,"beta_max":163,"cycles":1}]}, "steps": true, "points": true})).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(doc["steps"][0]["points"]["K_TL"].as_array().is_some_and(|p| p.len() == 3), "{}", doc["steps"][0]);
+
+    let (status, doc) = s.post("/v1/analyze", &json!({"design": design_iii(), "options": {"anchor_rule": "max_friction"}})).await;
+    assert_eq!(status, StatusCode::OK, "{doc}");
+    assert_eq!(doc["options"]["anchor_rule"], "max_friction");
+    assert!(doc["modes"].is_array() && doc["valid"].is_boolean());
+
+    // 422, the field named.
+    let mut bad_design = design_iii();
+    bad_design["theta2"] = json!(200);
+    let cases = [
+        (json!({"design": bad_design, "schedule": schedule}), "design.theta2"),
+        (json!({"design": design_iii(), "schedule": schedule, "speed": 3}), "speed"),
+        (json!({"design": design_iii()}), "schedule"),
+        (json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":163,"beta_max":157,"cycles":1}]}}), "schedule.segments[0].beta_min"),
+        (json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":157,"beta_max":163,"cycles":10001}]}}), "schedule.segments"),
+        (json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":0,"beta_max":180,"cycles":5000}]}}), "schedule.segments"),
+        (json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":120,"beta_max":180,"cycles":1000}]}, "steps": true}), "schedule.segments"),
+        (json!({"design": design_iii(), "schedule": schedule, "points": true}), "points"),
+        (json!({"design": design_iii(), "schedule": schedule, "options": {"step_deg": 0}}), "options.step_deg"),
+    ];
+    for (body, field) in cases {
+        let (status, doc) = s.post("/v1/simulate", &body).await;
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}: {doc}");
+        assert_eq!(error_of(&doc), ("invalid", Some(field)), "{body}");
+    }
+    let (status, doc) = s.post("/v1/analyze", &json!({"design": {"b": 90}})).await;
+    assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("design.h"))));
+
+    // 400: not JSON, or not sent as JSON.
+    for (body, kind) in [("{\"design\":", "application/json"), ("", "application/json"), ("{}", "text/plain"), ("[1,2", "application/json")] {
+        let r = s.http.post(format!("{}/v1/analyze", s.url)).header("content-type", kind).body(body).send().await.unwrap();
+        let (status, doc) = status_json(r).await;
+        assert_eq!((status, error_of(&doc).0), (StatusCode::BAD_REQUEST, "bad_request"), "{body:?} as {kind}");
+    }
+    // 413: over 2 MiB, whether declared or streamed.
+    let addr = s.url.trim_start_matches("http://").to_string();
+    let declared = format!("POST /v1/analyze HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n", 3 << 20);
+    let streamed = "POST /v1/analyze HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\nconnection: close\r\n\r\n";
+    let chunk = [format!("{:x}\r\n", 3 << 20).into_bytes(), vec![b' '; 3 << 20], b"\r\n0\r\n\r\n".to_vec()].concat();
+    let (a, b) = tokio::task::spawn_blocking(move || (raw_status(&addr, &declared, b"{}"), raw_status(&addr, streamed, &chunk))).await.unwrap();
+    assert_eq!((a, b), (413, 413));
+    let padded = format!("{{\"design\":{},\"pad\":\"{}\"}}", design_iii(), "x".repeat((2 << 20) - 200));
+    let (status, doc) = s.post("/v1/analyze", &serde_json::from_str(&padded).unwrap()).await;
+    assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("pad"))), "just under 2 MiB is read");
+    // 404 and 405, in the same form; 405 with Allow.
+    let (status, doc) = s.get("/v1/nothing").await;
+    assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"));
+    let r = s.http.get(format!("{}/v1/simulate", s.url)).send().await.unwrap();
+    assert_eq!(r.headers()["allow"], "POST");
+    let (status, doc) = status_json(r).await;
+    assert_eq!((status, error_of(&doc).0), (StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed"));
+
+    // Health, metrics by route, the page.
+    let (status, doc) = s.get("/healthz").await;
+    assert_eq!((status, doc["status"].as_str()), (StatusCode::OK, Some("ok")));
+    let metrics = s.http.get(format!("{}/metrics", s.url)).send().await.unwrap().text().await.unwrap();
+    for line in [
+        "origami_crawl_http_requests_total{method=\"POST\",route=\"/v1/simulate\",status=\"200\"} 2",
+        "origami_crawl_http_request_duration_seconds_count{method=\"POST\",route=\"/v1/analyze\"}",
+        "origami_crawl_queue_depth 0",
+        "origami_crawl_jobs{status=\"done\"} 0",
+        "origami_crawl_workers_busy 0",
+    ] {
+        assert!(metrics.contains(line), "{line} not in\n{metrics}");
+    }
+    let page = s.http.get(format!("{}/", s.url)).send().await.unwrap();
+    assert!(page.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
+    assert!(page.text().await.unwrap().contains("/openapi.json"));
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_runs_shows_progress_keeps_its_files_and_is_answered_from_the_cache() {
+    let s = start("lifecycle", |c| c.workers = 1).await;
+    let job = endless_job(2000, 1);
+    let (status, queued) = s.post("/v1/jobs", &job).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{queued}");
+    let id = queued["id"].as_str().unwrap().to_string();
+    assert!(["queued", "running"].contains(&queued["status"].as_str().unwrap()));
+    let running = s.until(&id, Duration::from_secs(30), |j| j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0)).await;
+    assert!(running["result"].is_null() && running["started_at"].is_string());
+    // No files before there is a result.
+    let (status, doc) = s.get(&format!("/v1/jobs/{id}/path.svg")).await;
+    assert_eq!((status, error_of(&doc).0), (StatusCode::CONFLICT, "conflict"));
+    // The same job again, while it runs, is that job.
+    let (status, again) = s.post("/v1/jobs", &job).await;
+    assert_eq!((status, again["id"].as_str()), (StatusCode::ACCEPTED, Some(id.as_str())));
+
+    let done = s.until(&id, Duration::from_secs(60), |j| j["status"] == "done").await;
+    let result = &done["result"];
+    assert_eq!(result["ending"], "evaluations");
+    assert_eq!(done["progress"]["evaluations"], result["evaluations"]);
+    assert!(result["design"]["theta1"].is_number() && result["schedule"]["segments"].is_array());
+    assert_eq!(done["job"]["seed"], 1);
+    for (file, kind) in [("path.svg", "image/svg+xml"), ("pattern.svg", "image/svg+xml"), ("design.fold", "application/json")] {
+        let r = s.http.get(format!("{}/v1/jobs/{id}/{file}", s.url)).send().await.unwrap();
+        assert_eq!((r.status(), r.headers()["content-type"].to_str().unwrap()), (StatusCode::OK, kind), "{file}");
+        let text = r.text().await.unwrap();
+        if kind == "image/svg+xml" {
+            assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"), "{file}");
+        } else {
+            let fold: Value = serde_json::from_str(&text).unwrap();
+            assert_eq!(fold["file_spec"], 1.2);
+        }
+    }
+
+    // Posted again when done: the cached result at once, the same job.
+    let t0 = Instant::now();
+    let (status, cached) = s.post("/v1/jobs?wait=5", &job).await;
+    assert!(t0.elapsed() < Duration::from_secs(2));
+    assert_eq!((status, cached["id"].as_str(), &cached["cached"]), (StatusCode::OK, Some(id.as_str()), &json!(true)));
+    assert_eq!(cached["result"]["cached"], true);
+    assert_eq!(cached["result"]["design"], result["design"]);
+
+    // ?wait returns the result when the job finishes in time.
+    let (status, waited) = s.post("/v1/jobs?wait=60", &endless_job(300, 2)).await;
+    assert_eq!((status, waited["status"].as_str()), (StatusCode::OK, Some("done")), "{waited}");
+    assert!(waited["result"]["design"].is_object());
+    let (status, doc) = s.post("/v1/jobs?wait=61", &endless_job(300, 3)).await;
+    assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("wait"))));
+
+    // Listing, newest first, by cursor.
+    let (_, third) = s.post("/v1/jobs?wait=60", &endless_job(300, 4)).await;
+    let mut seen = Vec::new();
+    let mut path = "/v1/jobs?limit=1".to_string();
+    loop {
+        let (status, page) = s.get(&path).await;
+        assert_eq!(status, StatusCode::OK, "{page}");
+        let jobs = page["jobs"].as_array().unwrap();
+        assert_eq!(jobs.len(), 1);
+        assert!(jobs[0].get("result").is_none() && jobs[0].get("job").is_none(), "listings carry summaries");
+        seen.push(jobs[0]["id"].as_str().unwrap().to_string());
+        match page["next_cursor"].as_str() {
+            Some(c) => path = format!("/v1/jobs?limit=1&cursor={c}"),
+            None => break,
+        }
+    }
+    assert_eq!(seen, [third["id"].as_str().unwrap(), waited["id"].as_str().unwrap(), id.as_str()]);
+    let (_, page) = s.get("/v1/jobs?status=done&limit=2").await;
+    assert_eq!(page["jobs"].as_array().unwrap().len(), 2);
+    for (query, field) in [("limit=0", "limit"), ("limit=1001", "limit"), ("status=finished", "status"), ("cursor=nope", "cursor"), ("colour=red", "colour")] {
+        let (status, doc) = s.get(&format!("/v1/jobs?{query}")).await;
+        assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{query}");
+    }
+    let (status, doc) = s.get("/v1/jobs?limit=%ZZ").await;
+    assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("limit"))));
+
+    // Bad jobs are 422 with the field; unknown ones 404; a done one cannot be cancelled.
+    for (body, field) in [
+        (json!({"target":{"points":[[0,0]]},"tolerance_mm":5}), "target.points"),
+        (json!({"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"seconds":601}}), "budget.seconds"),
+        (json!({"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":10000001}}), "budget.evaluations"),
+        (json!({"target":{"points":[[0,0],[100,0]]}}), "tolerance_mm"),
+    ] {
+        let (status, doc) = s.post("/v1/jobs", &body).await;
+        assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{body}");
+    }
+    let points: Vec<[f64; 2]> = (0..1001).map(|i| [i as f64 * 0.1, 0.0]).collect();
+    let (status, doc) = s.post("/v1/jobs", &json!({"target":{"points":points},"tolerance_mm":5})).await;
+    assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("target.points"))));
+    for path in ["/v1/jobs/0123456789abcdef", "/v1/jobs/0123456789abcdef/pattern.svg", "/v1/jobs/x/design.fold"] {
+        let (status, doc) = s.get(path).await;
+        assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"), "{path}");
+    }
+    let (status, doc) = s.delete(&format!("/v1/jobs/{id}")).await;
+    assert_eq!((status, error_of(&doc).0), (StatusCode::CONFLICT, "conflict"));
+    let (status, _) = s.delete("/v1/jobs/0123456789abcdef").await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cancelling_ends_a_running_job_at_once_and_a_queued_one_without_running_it() {
+    let s = start("cancel", |c| c.workers = 1).await;
+    let (_, first) = s.post("/v1/jobs", &endless_job(10_000_000, 1)).await;
+    let first = first["id"].as_str().unwrap().to_string();
+    let (_, second) = s.post("/v1/jobs", &endless_job(10_000_000, 2)).await;
+    let second = second["id"].as_str().unwrap().to_string();
+    s.until(&first, Duration::from_secs(30), |j| j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0)).await;
+    let (_, queued) = s.get(&format!("/v1/jobs/{second}")).await;
+    assert_eq!(queued["status"], "queued");
+
+    let (status, cancelled) = s.delete(&format!("/v1/jobs/{second}")).await;
+    assert_eq!((status, cancelled["status"].as_str(), cancelled["started_at"].is_null()), (StatusCode::OK, Some("cancelled"), true));
+    let t0 = Instant::now();
+    let (status, cancelled) = s.delete(&format!("/v1/jobs/{first}")).await;
+    assert!(t0.elapsed() < Duration::from_secs(2), "cancel took {:?}", t0.elapsed());
+    assert_eq!((status, cancelled["status"].as_str()), (StatusCode::OK, Some("cancelled")), "{cancelled}");
+    if !cancelled["result"].is_null() {
+        assert_eq!(cancelled["result"]["ending"], "cancelled");
+    }
+    // Again: no error. A cancelled job's answer is not cached: posting it again queues it anew.
+    let (status, _) = s.delete(&format!("/v1/jobs/{first}")).await;
+    assert_eq!(status, StatusCode::OK);
+    let (status, again) = s.post("/v1/jobs", &endless_job(10_000_000, 1)).await;
+    assert_eq!(status, StatusCode::ACCEPTED);
+    assert_ne!(again["id"].as_str(), Some(first.as_str()));
+    let (status, _) = s.delete(&format!("/v1/jobs/{}", again["id"].as_str().unwrap())).await;
+    assert_eq!(status, StatusCode::OK);
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_queue_answers_429_while_health_and_lookups_stay_fast() {
+    let s = start("full", |c| {
+        c.workers = 1;
+        c.queue = 1;
+    })
+    .await;
+    let (_, running) = s.post("/v1/jobs", &endless_job(10_000_000, 1)).await;
+    let running = running["id"].as_str().unwrap().to_string();
+    s.until(&running, Duration::from_secs(30), |j| j["status"] == "running").await;
+    let (status, queued) = s.post("/v1/jobs", &endless_job(10_000_000, 2)).await;
+    assert_eq!((status, queued["status"].as_str()), (StatusCode::ACCEPTED, Some("queued")));
+    let r = s.http.post(format!("{}/v1/jobs", s.url)).json(&endless_job(10_000_000, 3)).send().await.unwrap();
+    let retry = r.headers().get("retry-after").map(|v| v.to_str().unwrap().to_string());
+    let (status, doc) = status_json(r).await;
+    assert_eq!((status, error_of(&doc).0), (StatusCode::TOO_MANY_REQUESTS, "busy"));
+    assert!(retry.is_some_and(|s| s.parse::<u64>().is_ok_and(|n| n > 0)));
+
+    // The worker is busy; the runtime is not.
+    let metrics = s.http.get(format!("{}/metrics", s.url)).send().await.unwrap().text().await.unwrap();
+    assert!(metrics.contains("origami_crawl_queue_depth 1") && metrics.contains("origami_crawl_workers_busy 1"), "{metrics}");
+    let mut slowest = Duration::ZERO;
+    for _ in 0..20 {
+        let t0 = Instant::now();
+        assert_eq!(s.get("/healthz").await.0, StatusCode::OK);
+        assert_eq!(s.get(&format!("/v1/jobs/{running}")).await.0, StatusCode::OK);
+        slowest = slowest.max(t0.elapsed());
+    }
+    assert!(slowest < Duration::from_millis(250), "health and a lookup took {slowest:?}");
+    for id in [queued["id"].as_str().unwrap(), &running] {
+        assert_eq!(s.delete(&format!("/v1/jobs/{id}")).await.0, StatusCode::OK);
+    }
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_a_token_work_needs_it_and_lookups_do_not() {
+    let s = start("token", |c| c.token = Some("s3cret".into())).await;
+    let body = json!({"design": design_iii()});
+    for auth in [None, Some("Bearer wrong"), Some("s3cret"), Some("Basic s3cret")] {
+        let mut req = s.http.post(format!("{}/v1/analyze", s.url)).json(&body);
+        if let Some(a) = auth {
+            req = req.header("authorization", a);
+        }
+        let r = req.send().await.unwrap();
+        assert_eq!(r.headers()["www-authenticate"], "Bearer");
+        let (status, doc) = status_json(r).await;
+        assert_eq!((status, error_of(&doc).0), (StatusCode::UNAUTHORIZED, "unauthorized"), "{auth:?}");
+    }
+    let r = s.http.post(format!("{}/v1/analyze", s.url)).bearer_auth("s3cret").json(&body).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+    let r = s.http.delete(format!("{}/v1/jobs/0123456789abcdef", s.url)).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
+    assert_eq!(s.get("/v1/jobs").await.0, StatusCode::OK);
+    assert_eq!(s.get("/healthz").await.0, StatusCode::OK);
+    s.stop().await;
+
+    // Any address but loopback needs a token to start at all.
+    let db = TempDb::new("exposed");
+    let mut config = Config::new(db.path().to_path_buf());
+    config.addr = "0.0.0.0:0".parse().unwrap();
+    let e = Server::start(config).await.err().expect("refused");
+    assert!(e.to_string().contains("token"), "{e}");
+    assert!(!db.path().exists(), "nothing was created");
+}
+
+/// 960 designs: two lengths, a few sector angles and vertex places.
+fn tiny_grid() -> Value {
+    json!({"b":[90],"h":[90,135],"theta1":[60,100,140],"theta2":[40,80,100,120],"theta3":[40,60,100],"theta_v":[10,90,170,250],"x_v":[27,63],"y_v":[36,54,72,90,108]})
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
+    let s = start("sweeps", |c| c.max_sweep_designs = 100_000).await;
+    let (status, list) = s.get("/v1/sweeps").await;
+    assert_eq!((status, list["sweeps"].as_array().map(Vec::len)), (StatusCode::OK, Some(0)));
+    // Without a grid: the paper's, over this server's cap.
+    let (status, doc) = s.post("/v1/sweeps", &json!({})).await;
+    assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("grid"))));
+    let (status, doc) = s.post("/v1/sweeps", &json!({"grid": {"b": [90]}})).await;
+    assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("grid.h"))));
+
+    // A grid large enough to be running when the second request comes.
+    let mut big = tiny_grid();
+    big["theta_v"] = json!((0..18).map(|k| 10 + 20 * k).collect::<Vec<_>>());
+    big["theta1"] = json!([20, 40, 60, 80, 100, 120, 140, 160]);
+    let (status, first) = s.post("/v1/sweeps", &json!({"grid": big})).await;
+    assert_eq!((status, first["status"].as_str()), (StatusCode::ACCEPTED, Some("running")), "{first}");
+    let (status, doc) = s.post("/v1/sweeps", &json!({"grid": tiny_grid()})).await;
+    assert_eq!((status, error_of(&doc).0), (StatusCode::CONFLICT, "conflict"));
+    let id = first["id"].as_i64().unwrap();
+    let t0 = Instant::now();
+    let done = loop {
+        let (status, sweep) = s.get(&format!("/v1/sweeps/{id}")).await;
+        assert_eq!(status, StatusCode::OK);
+        assert!(sweep["stored"].as_u64().unwrap() <= sweep["designs"].as_u64().unwrap());
+        if sweep["status"] == "done" {
+            break sweep;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "{sweep}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert_eq!(done["stored"], done["designs"]);
+    assert_eq!(done["counts"]["designs"], done["designs"]);
+    // The same sweep again is the stored one, done.
+    let (status, again) = s.post("/v1/sweeps", &json!({"grid": big})).await;
+    assert_eq!((status, again["id"].as_i64()), (StatusCode::OK, Some(id)));
+
+    // Pages by cursor return every matching design once, in order.
+    let crawl = done["counts"]["crawl"].as_u64().unwrap();
+    assert!(crawl > 20, "{done}");
+    let mut seen = Vec::new();
+    let mut path = format!("/v1/sweeps/{id}/designs?order=L&desc=true&limit=7");
+    loop {
+        let (status, page) = s.get(&path).await;
+        assert_eq!(status, StatusCode::OK, "{page}");
+        for row in page["rows"].as_array().unwrap() {
+            seen.push((row["L_mm"].as_f64().unwrap(), row["id"].as_i64().unwrap()));
+        }
+        match page["next_cursor"].as_str() {
+            Some(c) => path = format!("/v1/sweeps/{id}/designs?order=L&desc=true&limit=7&cursor={c}"),
+            None => break,
+        }
+    }
+    assert_eq!(seen.len() as u64, done["counts"]["valid"].as_u64().unwrap());
+    assert!(seen.windows(2).all(|w| w[0].0 >= w[1].0));
+    let (_, page) = s.get(&format!("/v1/sweeps/{id}/designs?mode=left&mode=right&min_L=1&max_n_change=4&limit=1000")).await;
+    for row in page["rows"].as_array().unwrap() {
+        let kinds: Vec<&str> = row["modes"].as_array().unwrap().iter().map(|m| m["kind"].as_str().unwrap()).collect();
+        assert!(kinds.contains(&"left") && kinds.contains(&"right"));
+        assert!(row["L_mm"].as_f64().unwrap() >= 1.0 && row["n_change"].as_u64().unwrap() <= 4);
+    }
+    let (_, page) = s.get(&format!("/v1/sweeps/{id}/designs?class=turn_only&limit=3")).await;
+    assert!(page["rows"].as_array().unwrap().iter().all(|r| r["class"] == "turn_only"));
+    for (query, field) in [("class=round", "class"), ("mode=up", "mode"), ("order=size", "order"), ("desc=yes", "desc"), ("limit=1001", "limit"), ("min_L=abc", "min_L"), ("cursor=2.index.asc.-.5", "cursor"), ("limit=1&limit=2", "limit")] {
+        let (status, doc) = s.get(&format!("/v1/sweeps/{id}/designs?{query}")).await;
+        assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{query}");
+    }
+    for path in ["/v1/sweeps/999", "/v1/sweeps/abc", "/v1/sweeps/999/designs", "/v1/designs/99999999", "/v1/designs/x/pattern.svg"] {
+        let (status, doc) = s.get(path).await;
+        assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"), "{path}");
+    }
+
+    // One design, its pictures and FOLD file; an invalid design has none.
+    let best = seen[0].1;
+    let (status, design) = s.get(&format!("/v1/designs/{best}")).await;
+    assert_eq!((status, design["sweep_id"].as_i64()), (StatusCode::OK, Some(id)));
+    for (file, kind) in [("pattern.svg", "image/svg+xml"), ("trajectory.svg", "image/svg+xml"), ("design.fold", "application/json")] {
+        let r = s.http.get(format!("{}/v1/designs/{best}/{file}", s.url)).send().await.unwrap();
+        assert_eq!((r.status(), r.headers()["content-type"].to_str().unwrap()), (StatusCode::OK, kind), "{file}");
+        let text = r.text().await.unwrap();
+        assert!(text.starts_with(if kind == "application/json" { "{" } else { "<svg" }), "{file}");
+    }
+    let trajectory = s.http.get(format!("{}/v1/designs/{best}/trajectory.svg", s.url)).send().await.unwrap().text().await.unwrap();
+    assert!(trajectory.contains("<line") && trajectory.contains(&format!("design {best}")));
+    let (_, all) = s.get(&format!("/v1/sweeps/{id}/designs?limit=1000")).await;
+    let invalid = all["rows"].as_array().unwrap().iter().find(|r| r["failure"] == "invalid").expect("the grid holds invalid designs");
+    let (status, doc) = s.get(&format!("/v1/designs/{}/pattern.svg", invalid["id"])).await;
+    assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"));
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_served_openapi_document_is_the_committed_one() {
+    let s = start("openapi", |_| {}).await;
+    let served = s.http.get(format!("{}/openapi.json", s.url)).send().await.unwrap().text().await.unwrap();
+    s.stop().await;
+    let path = Path::new("api/openapi.json");
+    if std::env::var_os("UPDATE_OPENAPI").is_some() {
+        std::fs::write(path, &served).unwrap();
+    }
+    let committed = std::fs::read_to_string(path).unwrap_or_default();
+    assert!(
+        committed == served,
+        "api/openapi.json differs from the served document; regenerate it with\n  cargo run --release -- serve --print-openapi > api/openapi.json\n(or UPDATE_OPENAPI=1 cargo test --release --test http openapi)"
+    );
+    let doc: Value = serde_json::from_str(&served).unwrap();
+    for (path, method) in [("/v1/simulate", "post"), ("/v1/jobs", "post"), ("/v1/jobs/{id}", "delete"), ("/v1/sweeps", "post"), ("/v1/sweeps/{id}/designs", "get")] {
+        let op = &doc["paths"][path][method];
+        assert!(op["responses"].as_object().is_some_and(|r| r.keys().any(|k| k.starts_with('4'))), "{method} {path} documents its errors");
+    }
+    assert!(doc["paths"]["/v1/simulate"]["post"]["description"].as_str().unwrap().contains("10,000 cycles"));
+}
+
+/// The real binary, serving `db` on a free loopback port.
+struct Process {
+    child: Child,
+    url: String,
+}
+
+fn spawn_server(db: &Path) -> Process {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
+        .args(["serve", "--addr", "127.0.0.1:0", "--workers", "1", "--db"])
+        .arg(db)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    let url = line.trim().rsplit(' ').next().unwrap().to_string();
+    assert!(url.starts_with("http://127.0.0.1:"), "{line}");
+    Process { child, url }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_killed_mid_run_runs_again_after_a_restart_with_the_same_result() {
+    let db = TempDb::new("restart");
+    let job_doc = endless_job(3000, 7);
+    let http = reqwest::Client::new();
+    let job_of = |url: &str, id: &str| {
+        let (http, url) = (http.clone(), format!("{url}/v1/jobs/{id}"));
+        async move { http.get(url).send().await.unwrap().json::<Value>().await.unwrap() }
+    };
+    let until_running = |url: String, id: String| {
+        let job_of = &job_of;
+        async move {
+            let t0 = Instant::now();
+            loop {
+                let j = job_of(&url, &id).await;
+                if j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0) {
+                    return j;
+                }
+                assert_ne!(j["status"], "done", "the job finished before it could be stopped");
+                assert!(t0.elapsed() < Duration::from_secs(30), "{j}");
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+        }
+    };
+
+    // Killed (SIGKILL) while it runs.
+    let mut first = spawn_server(db.path());
+    let posted: Value = http.post(format!("{}/v1/jobs", first.url)).json(&job_doc).send().await.unwrap().json().await.unwrap();
+    let id = posted["id"].as_str().unwrap().to_string();
+    until_running(first.url.clone(), id.clone()).await;
+    first.child.kill().unwrap();
+    first.child.wait().unwrap();
+
+    // Started again: the job runs again. Stopped politely (SIGTERM) while it runs, the server
+    // exits 0 and the job goes back to the queue, not cancelled.
+    let mut second = spawn_server(db.path());
+    until_running(second.url.clone(), id.clone()).await;
+    let term = Command::new("kill").args(["-TERM", &second.child.id().to_string()]).status().unwrap();
+    assert!(term.success());
+    let t0 = Instant::now();
+    let exit = second.child.wait().unwrap();
+    assert!(exit.success() && t0.elapsed() < Duration::from_secs(10), "{exit:?} after {:?}", t0.elapsed());
+
+    let mut third = spawn_server(db.path());
+    let t0 = Instant::now();
+    let done = loop {
+        let j = job_of(&third.url, &id).await;
+        assert!(["queued", "running", "done"].contains(&j["status"].as_str().unwrap()), "{j}");
+        if j["status"] == "done" {
+            break j;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "{j}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    third.child.kill().unwrap();
+    third.child.wait().unwrap();
+
+    // The same answer as a run that was never interrupted.
+    let job: Job = serde_json::from_value(job_doc).unwrap();
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let uninterrupted = tokio::task::spawn_blocking(move || origami_crawl::jobs::inverse::solve(&job, &[], &|_| {}, &never).unwrap()).await.unwrap();
+    assert_eq!(done["result"]["design"], uninterrupted["design"]);
+    assert_eq!(done["result"]["schedule"], uninterrupted["schedule"]);
+    assert_eq!(done["result"]["evaluations"], uninterrupted["evaluations"]);
+}
