@@ -46,12 +46,24 @@ Location is `/v1/jobs/{id}`. With `?wait=S` (at most 60 s) the answer waits for 
 does in time, else 202 as it is then. Limits: a body of at most 2 MiB (413); a target of 2 to 1,000 points within 10 m of the \
 origin, 1 mm to 10 m long; a budget of at most 600 s (or the server's --max-job-seconds) and 10,000,000 evaluations (422). \
 When the queue is full (the server's --queue), 429 with Retry-After. Needs the server's token, when it has one (401).",
-    request_body = Job,
+    request_body(content = Job, example = json!({"target": {"points": [[0, 0], [100, 0]]}, "tolerance_mm": 5, "budget": {"evaluations": 300}})),
     params(("wait" = Option<u64>, Query, description = "Seconds to wait for the job to finish, 0 to 60", minimum = 0, maximum = 60)),
     security((), ("bearer" = [])),
     responses(
-        (status = 200, description = "Done: answered from the cache, or finished within `wait`", body = JobOut),
-        (status = 202, description = "Queued or running", body = JobOut, headers(("Location" = String, description = "The job's URL"))),
+        (status = 200, description = "Done: answered from the cache, or finished within `wait`", body = JobOut, links(
+            ("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))),
+            ("CancelJob" = (operation_id = "cancel_job", parameters(("id" = "$response.body#/id")))),
+            ("JobPathSvg" = (operation_id = "job_path_svg", parameters(("id" = "$response.body#/id")))),
+            ("JobPatternSvg" = (operation_id = "job_pattern_svg", parameters(("id" = "$response.body#/id")))),
+            ("JobDesignFold" = (operation_id = "job_design_fold", parameters(("id" = "$response.body#/id")))),
+        )),
+        (status = 202, description = "Queued or running", body = JobOut, headers(("Location" = String, description = "The job's URL")), links(
+            ("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))),
+            ("CancelJob" = (operation_id = "cancel_job", parameters(("id" = "$response.body#/id")))),
+            ("JobPathSvg" = (operation_id = "job_path_svg", parameters(("id" = "$response.body#/id")))),
+            ("JobPatternSvg" = (operation_id = "job_pattern_svg", parameters(("id" = "$response.body#/id")))),
+            ("JobDesignFold" = (operation_id = "job_design_fold", parameters(("id" = "$response.body#/id")))),
+        )),
         (status = 400, description = "The body is not JSON, or the query cannot be read", body = ErrorBody),
         (status = 401, description = "The server has a token and the request did not carry it", body = ErrorBody),
         (status = 413, description = "The body is larger than 2 MiB", body = ErrorBody),
@@ -87,7 +99,12 @@ pub async fn submit(State(app): State<AppState>, mut query: Query, Body(job): Bo
         ("cursor" = Option<String>, Query, description = "The previous page's `next_cursor`"),
     ),
     responses(
-        (status = 200, description = "One page", body = JobList),
+        (status = 200, description = "One page", body = JobList, links(
+            ("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/jobs/0/id")))),
+            ("JobPathSvg" = (operation_id = "job_path_svg", parameters(("id" = "$response.body#/jobs/0/id")))),
+            ("JobPatternSvg" = (operation_id = "job_pattern_svg", parameters(("id" = "$response.body#/jobs/0/id")))),
+            ("JobDesignFold" = (operation_id = "job_design_fold", parameters(("id" = "$response.body#/jobs/0/id")))),
+        )),
         (status = 400, description = "The query cannot be read", body = ErrorBody),
         (status = 422, description = "Invalid parameter; `field` names it", body = ErrorBody),
     )

@@ -77,7 +77,10 @@ fn check(req: &SimulateRequest) -> Result<FlatSheet, FieldError> {
 step, turn, tangent change, anchors and contacts; with `steps` every β step, with `points` also each step's nine world points. \
 Limits: a body of at most 2 MiB (413); at most 10,000 cycles and 1,000,000 β steps per request, at most 100,000 steps with \
 `steps` (422). Computed on the server's bounded pool: 429 with Retry-After when every slot stays busy.",
-    request_body = SimulateRequest,
+    request_body(content = SimulateRequest, example = json!({
+        "design": {"b": 90, "h": 135, "theta1": 140, "theta2": 100, "theta3": 60, "theta_v": 60, "x_v": 27, "y_v": 36},
+        "schedule": {"segments": [{"beta_min": 157, "beta_max": 163, "cycles": 10}]}
+    })),
     responses(
         (status = 200, description = "The simulate document", body = SimulationOut),
         (status = 400, description = "The body is not JSON", body = ErrorBody),
@@ -106,7 +109,9 @@ pub async fn simulate(State(app): State<AppState>, Body(req): Body<SimulateReque
     description = "The paper's one-design analysis (180° → β_min fast, → 180° slow) and answers the `analyze` document: \
 failures, modes, N_change, L, κ_T, class. Limits: a body of at most 2 MiB (413). Computed on the server's bounded pool: \
 429 with Retry-After when every slot stays busy.",
-    request_body = AnalyzeRequest,
+    request_body(content = AnalyzeRequest, example = json!({
+        "design": {"b": 90, "h": 130, "theta1": 110, "theta2": 70, "theta3": 70, "theta_v": 90, "x_v": 45, "y_v": 50}
+    })),
     responses(
         (status = 200, description = "The analyze document", body = AnalysisOut),
         (status = 400, description = "The body is not JSON", body = ErrorBody),

@@ -93,11 +93,19 @@ runs). The same grid and options as a stored sweep resume that sweep, or answer 
 2,211,840 designs (about 2.5 minutes on 2 cores). Limits: a body of at most 2 MiB (413); a grid of at most the server's \
 --max-sweep-designs (default 2^40, the library's cap) and 100,000 values per field (422). Needs the server's token, when it \
 has one (401).",
-    request_body = SweepRequest,
+    request_body(content = SweepRequest, example = json!({
+        "grid": {"b": [90], "h": [90, 135], "theta1": [60, 140], "theta2": [40, 80], "theta3": [60], "theta_v": [10, 90, 170], "x_v": [27], "y_v": [36, 54]}
+    })),
     security((), ("bearer" = [])),
     responses(
-        (status = 200, description = "That sweep is already done", body = SweepOut),
-        (status = 202, description = "Started (or resumed)", body = SweepOut, headers(("Location" = String, description = "The sweep's URL"))),
+        (status = 200, description = "That sweep is already done", body = SweepOut, links(
+            ("GetSweep" = (operation_id = "get_sweep", parameters(("id" = "$response.body#/id")))),
+            ("ListSweepDesigns" = (operation_id = "list_sweep_designs", parameters(("id" = "$response.body#/id")))),
+        )),
+        (status = 202, description = "Started (or resumed)", body = SweepOut, headers(("Location" = String, description = "The sweep's URL")), links(
+            ("GetSweep" = (operation_id = "get_sweep", parameters(("id" = "$response.body#/id")))),
+            ("ListSweepDesigns" = (operation_id = "list_sweep_designs", parameters(("id" = "$response.body#/id")))),
+        )),
         (status = 400, description = "The body is not JSON", body = ErrorBody),
         (status = 401, description = "The server has a token and the request did not carry it", body = ErrorBody),
         (status = 409, description = "A sweep is running", body = ErrorBody),
@@ -175,14 +183,19 @@ keeps only designs that have it (the valid ones); ties go by grid index. Limits:
         ("class" = Option<Class>, Query, description = "Only designs of this class"),
         ("mode" = Option<Vec<ModeKind>>, Query, description = "Only designs with a mode of this kind; repeat to require several", style = Form, explode),
         ("min_L" = Option<f64>, Query, description = "Only designs whose deflation path is at least this long, mm"),
-        ("max_n_change" = Option<u32>, Query, description = "Only designs with at most this many contact-set changes"),
+        ("max_n_change" = Option<i32>, Query, description = "Only designs with at most this many contact-set changes", minimum = 0),
         ("order" = Option<String>, Query, description = "index (grid order, the default), L, L_min, L_T or alpha", pattern = "^(index|L|L_min|L_T|alpha)$"),
         ("desc" = Option<bool>, Query, description = "Largest first"),
         ("limit" = Option<u32>, Query, description = "Designs per page, 1 to 1,000 (default 100)", minimum = 1, maximum = 1000),
         ("cursor" = Option<String>, Query, description = "The previous page's `next_cursor`"),
     ),
     responses(
-        (status = 200, description = "One page", body = Page),
+        (status = 200, description = "One page", body = Page, links(
+            ("GetDesign" = (operation_id = "get_design", parameters(("id" = "$response.body#/rows/0/id")))),
+            ("DesignPatternSvg" = (operation_id = "design_pattern_svg", parameters(("id" = "$response.body#/rows/0/id")))),
+            ("DesignFold" = (operation_id = "design_fold", parameters(("id" = "$response.body#/rows/0/id")))),
+            ("DesignTrajectorySvg" = (operation_id = "design_trajectory_svg", parameters(("id" = "$response.body#/rows/0/id")))),
+        )),
         (status = 400, description = "The query cannot be read", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
         (status = 422, description = "Invalid parameter; `field` names it", body = ErrorBody),
@@ -202,7 +215,7 @@ pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut qu
         }
     }
     q.min_l_mm = query.number("min_L")?;
-    q.max_n_change = query.whole("max_n_change", 0, u64::from(u32::MAX))?.map(|n| n as u32);
+    q.max_n_change = query.whole("max_n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
     if let Some(o) = query.text("order")? {
         q.order = Order::from_name(&o).ok_or_else(|| FieldError::new("order", format!("must be index, L, L_min, L_T or alpha (got {})", quote(&o))))?;
     }
