@@ -624,3 +624,60 @@ async fn a_job_killed_mid_run_runs_again_after_a_restart_with_the_same_result() 
     assert_eq!(done["result"]["schedule"], uninterrupted["schedule"]);
     assert_eq!(done["result"]["evaluations"], uninterrupted["evaluations"]);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sweep_stopped_with_the_server_resumes_when_it_starts_again() {
+    let db = TempDb::new("sweep-resume");
+    let config = |db: &TempDb| {
+        let mut c = Config::new(db.path().to_path_buf());
+        c.addr = "127.0.0.1:0".parse().unwrap();
+        c.workers = 2;
+        c
+    };
+    let http = reqwest::Client::new();
+    // Three chunks of 16,384 designs: stopped during the first, it resumes with the rest.
+    let mut grid = tiny_grid();
+    grid["theta_v"] = json!((0..18).map(|k| 10 + 20 * k).collect::<Vec<_>>());
+    grid["theta1"] = json!([20, 40, 60, 80, 100, 120, 140, 160]);
+    let server = Server::start(config(&db)).await.unwrap();
+    let url = format!("http://{}", server.addr());
+    let started: Value = http.post(format!("{url}/v1/sweeps")).json(&json!({"grid": grid})).send().await.unwrap().json().await.unwrap();
+    let id = started["id"].as_i64().unwrap();
+    server.stop().await;
+
+    let server = Server::start(config(&db)).await.unwrap();
+    let url = format!("http://{}", server.addr());
+    let first: Value = http.get(format!("{url}/v1/sweeps/{id}")).send().await.unwrap().json().await.unwrap();
+    assert!(first["stored"].as_u64().unwrap() < first["designs"].as_u64().unwrap(), "stopped part way: {}", first["stored"]);
+    let t0 = Instant::now();
+    let done = loop {
+        let sweep: Value = http.get(format!("{url}/v1/sweeps/{id}")).send().await.unwrap().json().await.unwrap();
+        if sweep["status"] == "done" {
+            break sweep;
+        }
+        assert_eq!(sweep["status"], "running", "resumed at start: {sweep}");
+        assert!(t0.elapsed() < Duration::from_secs(120));
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    server.stop().await;
+    // Every design once: the counts are those of the grid analysed in one go.
+    let grid: origami_crawl::sweep::Grid = serde_json::from_value(grid).unwrap();
+    let options = origami_crawl::ModelOptions::default();
+    let records = tokio::task::spawn_blocking(move || origami_crawl::sweep::analyze_chunk(&grid, 0..grid.len(), &options).unwrap()).await.unwrap();
+    let direct = origami_crawl::sweep::Counts::of(&records);
+    assert_eq!(done["counts"], serde_json::to_value(direct).unwrap());
+}
+
+#[test]
+fn bench_http_drives_the_service_and_reports_rates_and_latencies() {
+    let out = Command::new(env!("CARGO_BIN_EXE_origami-crawl")).args(["bench", "http", "--seconds", "0.3", "--connections", "2"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for phase in ["simulate", "simulate_one_connection", "cached_job_lookup"] {
+        assert_eq!(report[phase]["errors"], 0, "{phase}");
+        assert!(report[phase]["requests"].as_u64().unwrap() > 0 && report[phase]["p99_ms"].as_f64().unwrap() >= report[phase]["p50_ms"].as_f64().unwrap());
+    }
+    assert!(report["in_process_simulate_ms"].as_f64().unwrap() > 0.0 && report["core_time_over_in_process"].as_f64().unwrap() > 0.0);
+    let bad = Command::new(env!("CARGO_BIN_EXE_origami-crawl")).args(["bench", "http", "--connections", "0"]).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -22,6 +22,16 @@ pub struct BenchArgs {
 
 #[derive(Subcommand, Debug)]
 pub enum BenchWhat {
+    /// The HTTP service on loopback: POST /v1/simulate (Design III, 157°–163° × 10 cycles) and
+    /// lookups of a finished job, beside the same simulate request in process.
+    Http {
+        /// Seconds of load per phase (after a second of warm-up).
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Keep-alive client connections.
+        #[arg(long, default_value_t = 16)]
+        connections: usize,
+    },
     /// Inverse design over jobs: each run from nothing, then from a stored sweep's designs.
     Inverse {
         /// A job file (repeat for several; default: examples/jobs/*.json).
@@ -37,6 +47,16 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
     match args.what {
         None => {
             let report = crate::bench::run(args.designs, args.seed).map_err(|e| flag_error("--designs", e.rule))?;
+            serde_json::to_writer_pretty(&mut *out, &report)?;
+        }
+        Some(BenchWhat::Http { seconds, connections }) => {
+            if !(seconds.is_finite() && (0.1..=3600.0).contains(&seconds)) {
+                return Err(flag_error("--seconds", format!("must lie in [0.1, 3600] (got {seconds})")));
+            }
+            if !(1..=1024).contains(&connections) {
+                return Err(flag_error("--connections", format!("must lie in 1..=1024 (got {connections})")));
+            }
+            let report = crate::bench::http::run(seconds, connections).map_err(CliError::Failed)?;
             serde_json::to_writer_pretty(&mut *out, &report)?;
         }
         Some(BenchWhat::Inverse { jobs, db }) => {
