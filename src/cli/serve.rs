@@ -49,7 +49,12 @@ fn whole(flag: &str, text: &str, lo: u64, hi: u64) -> Result<u64, CliError> {
 
 fn config(args: &ServeArgs) -> Result<Config, CliError> {
     let mut config = Config::new(super::sweep::db_path(args.db.as_deref()));
-    config.addr = args.addr.parse::<SocketAddr>().map_err(|_| flag_error("--addr", format!("must be IP:PORT, e.g. 127.0.0.1:8080 (got {})", crate::error::quote(&args.addr))))?;
+    let bad_addr = || flag_error("--addr", format!("must be HOST:PORT, e.g. 127.0.0.1:8080 (got {})", crate::error::quote(&args.addr)));
+    // A name (localhost) is looked up where it is given; the first address it has is used.
+    config.addr = match args.addr.parse::<SocketAddr>() {
+        Ok(addr) => addr,
+        Err(_) => std::net::ToSocketAddrs::to_socket_addrs(&args.addr).ok().and_then(|mut a| a.next()).ok_or_else(bad_addr)?,
+    };
     if let Some(w) = &args.workers {
         config.workers = whole("--workers", w, 1, MAX_WORKERS as u64)? as usize;
     }

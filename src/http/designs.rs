@@ -115,8 +115,11 @@ pub async fn trajectory(State(app): State<AppState>, Path(id): Path<String>) -> 
             let r = &a.report;
             let class = r.class.map_or("no class", |c| c.name());
             let caption = match r.failure {
-                Some(f) => format!("design {}: {} at β = {:.1}°", d.id, f.name(), r.failure_beta.unwrap_or(f64::NAN)),
-                None => format!("design {}: {class}, L = {:.1} mm, {} modes, N_change = {}", d.id, r.l_mm, r.modes.len(), r.n_change),
+                Some(f) => match r.failure_beta {
+                    Some(beta) => format!("design {}: {} at β = {beta:.1}°", d.id, f.name()),
+                    None => format!("design {}: {}", d.id, f.name()),
+                },
+                None => format!("design {}: {class}, L = {:.1} mm", d.id, r.l_mm),
             };
             Ok::<_, crate::error::FieldError>(trajectory_svg(&path, &r.modes, &caption))
         })
