@@ -108,10 +108,15 @@ pub async fn trajectory(State(app): State<AppState>, Path(id): Path<String>) -> 
         .compute
         .run(move || {
             let a = analysis::analyze_sheet(&sheet, &options)?;
-            // As the analysis measures it: from the last fast step, along the slow ones short of flat.
-            let start = a.inflation_steps.checked_sub(1).and_then(|k| a.steps.get(k));
-            let slow = a.steps.iter().skip(a.inflation_steps).filter(|s| s.beta < std::f64::consts::PI);
-            let path: Vec<_> = start.into_iter().chain(slow).map(|s| (beta_deg(s.beta), s.com)).collect();
+            // As the analysis measures it: from the last fast step, along the slow ones short of
+            // flat. A design that failed while folding has no deflation path to draw.
+            let path: Vec<_> = match a.inflation_steps.checked_sub(1).and_then(|k| a.steps.get(k)) {
+                Some(start) => std::iter::once(start)
+                    .chain(a.steps.iter().skip(a.inflation_steps).filter(|s| s.beta < std::f64::consts::PI))
+                    .map(|s| (beta_deg(s.beta), s.com))
+                    .collect(),
+                None => Vec::new(),
+            };
             let r = &a.report;
             let class = r.class.map_or("no class", |c| c.name());
             let caption = match r.failure {
