@@ -23,7 +23,7 @@ pub struct Facet {
 }
 
 /// Why the sheet cannot rest (MODEL.md §3's three causes of "cannot stand").
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StandError {
     /// No stable facet: tipping did not settle, or no forces balance the weight.

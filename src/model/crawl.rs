@@ -55,7 +55,7 @@ impl Pose {
 }
 
 /// What drives a β step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// A slow move outside the cycles (the first fold, and between segments).
@@ -130,6 +130,26 @@ impl Serialize for Failure {
         s.serialize_str(self.name())
     }
 }
+
+/// The schema of what `Failure` serializes to: its name.
+#[derive(Serialize, utoipa::ToSchema)]
+#[schema(as = Failure)]
+#[serde(rename_all = "snake_case")]
+#[allow(dead_code)]
+enum FailureName {
+    CannotStand,
+    FacetCollision,
+    NoAnchor,
+    Numerical,
+}
+
+impl utoipa::PartialSchema for Failure {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        <FailureName as utoipa::PartialSchema>::schema()
+    }
+}
+
+impl utoipa::ToSchema for Failure {}
 
 impl<'de> Deserialize<'de> for Failure {
     /// From its name; a cannot-stand failure read back has no cause (it is kept apart).
