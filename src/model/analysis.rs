@@ -172,6 +172,29 @@ pub struct Report {
     pub contact_changes: Vec<f64>,
 }
 
+impl Report {
+    /// The failure (with the β where it struck, radians) and the contact changes; no modes yet.
+    fn before_modes(failure: Option<(Failure, f64)>, contact_changes: Vec<f64>) -> Report {
+        Report {
+            valid: failure.is_none(),
+            failure: failure.map(|f| f.0),
+            failure_cause: failure.and_then(|f| f.0.cause()),
+            failure_beta: failure.map(|f| beta_deg(f.1)),
+            n_change: contact_changes.len(),
+            modes: Vec::new(),
+            class: None,
+            l_mm: 0.0,
+            kappa_t_deg: 0.0,
+            net_tangent_change_deg: 0.0,
+            l_min_mm: 0.0,
+            l_t_mm: 0.0,
+            alpha_deg: 0.0,
+            crawls: false,
+            contact_changes,
+        }
+    }
+}
+
 /// A report with the steps it was made from: the per-step rigid motions and resting facets,
 /// from which any β window's cycle can be composed without simulating again.
 #[derive(Clone, Debug)]
@@ -282,23 +305,7 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
         .filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet)
         .map(|w| beta_deg(w[1].beta))
         .collect();
-    let mut report = Report {
-        valid: failure.is_none(),
-        failure: failure.map(|f| f.0),
-        failure_cause: failure.and_then(|f| f.0.cause()),
-        failure_beta: failure.map(|f| beta_deg(f.1)),
-        n_change: contact_changes.len(),
-        modes: Vec::new(),
-        class: None,
-        l_mm: 0.0,
-        kappa_t_deg: 0.0,
-        net_tangent_change_deg: 0.0,
-        l_min_mm: 0.0,
-        l_t_mm: 0.0,
-        alpha_deg: 0.0,
-        crawls: false,
-        contact_changes,
-    };
+    let mut report = Report::before_modes(failure, contact_changes);
     if failure.is_none() && inflation_steps > 0 {
         // The last step lays the sheet flat on all its points: a degenerate contact whose
         // tiny re-seating motion has no direction worth labelling.
@@ -492,23 +499,7 @@ mod tests {
     fn report_with(points: &[Vector2<f64>], changes: &[usize], n_change: usize, options: &ModelOptions) -> Report {
         let path: Vec<PathPoint> =
             points.iter().enumerate().map(|(i, p)| PathPoint { beta: (120.0 + 0.5 * i as f64).to_radians(), com: *p, transition: changes.contains(&i) }).collect();
-        let mut report = Report {
-            valid: true,
-            failure: None,
-            failure_cause: None,
-            failure_beta: None,
-            n_change: 0,
-            modes: Vec::new(),
-            class: None,
-            l_mm: 0.0,
-            kappa_t_deg: 0.0,
-            net_tangent_change_deg: 0.0,
-            l_min_mm: 0.0,
-            l_t_mm: 0.0,
-            alpha_deg: 0.0,
-            crawls: false,
-            contact_changes: Vec::new(),
-        };
+        let mut report = Report::before_modes(None, Vec::new());
         describe_path(&path, n_change, options, &mut report);
         report
     }
