@@ -15,7 +15,7 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct OptimiseArgs {
-    /// An inverse-design job file (repeat for several): {"target":{"points":[[x,y],…]},
+    /// An inverse-design job file (repeat for several): {"target":{"points":[[x, y], …]},
     /// "tolerance_mm":t} and optional start, budget, seed, bounds, beta_range, max_segments,
     /// max_cycles, options.
     #[arg(long = "job", required = true)]
@@ -24,7 +24,7 @@ pub struct OptimiseArgs {
     /// $ORIGAMI_CRAWL_DB, else origami-crawl.db; created if missing).
     #[arg(long)]
     pub db: Option<PathBuf>,
-    /// Write each job's result.json, path.svg, pattern.svg and design.fold to DIR/<job name>/.
+    /// Write each job's result.json, path.svg, pattern.svg and design.fold to DIR/NAME/, NAME the job file's stem.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Write a JUnit XML report, one test case per job (a failure when not met).

@@ -281,7 +281,7 @@ impl DesignRecord {
 /// Most designs one call of [`analyze_chunk`] takes (a chunk's records sit in memory).
 pub const MAX_CHUNK: u64 = 1 << 20;
 
-/// The one-design analysis a sweep runs: [`analysis::analyze_validated`], or a stand-in that
+/// The one-design analysis a sweep runs: the model's (`analysis::analyze_validated`), or a stand-in that
 /// tests use to inject a fault.
 pub type Analyzer = dyn Fn(&FlatSheet, &ModelOptions) -> analysis::Analysis + Sync;
 
