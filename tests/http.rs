@@ -420,6 +420,24 @@ async fn with_a_token_work_needs_it_and_lookups_do_not() {
 }
 
 /// 960 designs: two lengths, a few sector angles and vertex places.
+/// Every row of a designs listing, page by page.
+async fn every_row(s: &Running, path: &str) -> Vec<Value> {
+    let (mut rows, mut cursor) = (Vec::new(), None::<String>);
+    loop {
+        let page_path = match &cursor {
+            Some(c) => format!("{path}&limit=1000&cursor={c}"),
+            None => format!("{path}&limit=1000"),
+        };
+        let (status, page) = s.get(&page_path).await;
+        assert_eq!(status, StatusCode::OK, "{page}");
+        rows.extend(page["rows"].as_array().unwrap().iter().cloned());
+        match page["next_cursor"].as_str() {
+            Some(c) => cursor = Some(c.to_string()),
+            None => return rows,
+        }
+    }
+}
+
 fn tiny_grid() -> Value {
     json!({"b":[90],"h":[90,135],"theta1":[60,100,140],"theta2":[40,80,100,120],"theta3":[40,60,100],"theta_v":[10,90,170,250],"x_v":[27,63],"y_v":[36,54,72,90,108]})
 }
@@ -485,9 +503,15 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
         assert!(kinds.contains(&"left") && kinds.contains(&"right"));
         assert!(row["L_mm"].as_f64().unwrap() >= 1.0 && row["n_change"].as_u64().unwrap() <= 4);
     }
+    // Exactly one N_change, L in a range: every such design, none other.
+    let valid = every_row(&s, &format!("/v1/sweeps/{id}/designs?order=L")).await;
+    let expected = valid.iter().filter(|r| r["n_change"] == 2 && (20.0..=40.0).contains(&r["L_mm"].as_f64().unwrap())).count();
+    let exact = every_row(&s, &format!("/v1/sweeps/{id}/designs?n_change=2&min_L=20&max_L=40")).await;
+    assert!(expected > 0 && exact.iter().all(|r| r["n_change"] == 2));
+    assert_eq!(exact.len(), expected);
     let (_, page) = s.get(&format!("/v1/sweeps/{id}/designs?class=turn_only&limit=3")).await;
     assert!(page["rows"].as_array().unwrap().iter().all(|r| r["class"] == "turn_only"));
-    for (query, field) in [("class=round", "class"), ("mode=up", "mode"), ("order=size", "order"), ("desc=yes", "desc"), ("limit=1001", "limit"), ("min_L=abc", "min_L"), ("cursor=2.index.asc.-.5", "cursor"), ("limit=1&limit=2", "limit")] {
+    for (query, field) in [("class=round", "class"), ("mode=up", "mode"), ("order=size", "order"), ("desc=yes", "desc"), ("limit=1001", "limit"), ("min_L=abc", "min_L"), ("cursor=2.index.asc.-.5", "cursor"), ("limit=1&limit=2", "limit"), ("n_change=-1", "n_change"), ("max_L=x", "max_L")] {
         let (status, doc) = s.get(&format!("/v1/sweeps/{id}/designs?{query}")).await;
         assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{query}");
     }

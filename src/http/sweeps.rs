@@ -183,7 +183,9 @@ keeps only designs that have it (the valid ones); ties go by grid index. Limits:
         ("class" = Option<Class>, Query, description = "Only designs of this class"),
         ("mode" = Option<Vec<ModeKind>>, Query, description = "Only designs with a mode of this kind; repeat to require several", style = Form, explode),
         ("min_L" = Option<f64>, Query, description = "Only designs whose deflation path is at least this long, mm"),
+        ("max_L" = Option<f64>, Query, description = "Only designs whose deflation path is at most this long, mm"),
         ("max_n_change" = Option<i32>, Query, description = "Only designs with at most this many contact-set changes", minimum = 0),
+        ("n_change" = Option<i32>, Query, description = "Only designs with exactly this many contact-set changes (N_change)", minimum = 0),
         ("order" = Option<String>, Query, description = "index (grid order, the default), L, L_min, L_T or alpha", pattern = "^(index|L|L_min|L_T|alpha)$"),
         ("desc" = Option<bool>, Query, description = "Largest first"),
         ("limit" = Option<u32>, Query, description = "Designs per page, 1 to 1,000 (default 100)", minimum = 1, maximum = 1000),
@@ -215,7 +217,9 @@ pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut qu
         }
     }
     q.min_l_mm = query.number("min_L")?;
+    q.max_l_mm = query.number("max_L")?;
     q.max_n_change = query.whole("max_n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
+    q.n_change = query.whole("n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
     if let Some(o) = query.text("order")? {
         q.order = Order::from_name(&o).ok_or_else(|| FieldError::new("order", format!("must be index, L, L_min, L_T or alpha (got {})", quote(&o))))?;
     }

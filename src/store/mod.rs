@@ -282,7 +282,11 @@ pub struct DesignQuery {
     pub class: Option<Class>,
     /// L ≥ this, mm.
     pub min_l_mm: Option<f64>,
+    /// L ≤ this, mm.
+    pub max_l_mm: Option<f64>,
     pub max_n_change: Option<u32>,
+    /// N_change exactly this.
+    pub n_change: Option<u32>,
     /// The design has every one of these mode kinds.
     pub modes: Vec<ModeKind>,
     pub order: Order,
@@ -299,7 +303,9 @@ impl Default for DesignQuery {
             sweep_id: None,
             class: None,
             min_l_mm: None,
+            max_l_mm: None,
             max_n_change: None,
+            n_change: None,
             modes: Vec::new(),
             order: Order::Index,
             descending: false,
@@ -314,7 +320,9 @@ impl DesignQuery {
     pub fn matches(&self, r: &DesignRecord) -> bool {
         self.class.is_none_or(|c| r.class == Some(c))
             && self.min_l_mm.is_none_or(|m| r.l_mm.is_some_and(|l| l >= m))
+            && self.max_l_mm.is_none_or(|m| r.l_mm.is_some_and(|l| l <= m))
             && self.max_n_change.is_none_or(|k| r.n_change.is_some_and(|n| n <= k))
+            && self.n_change.is_none_or(|k| r.n_change == Some(k))
             && self.modes.iter().all(|k| r.has_mode(*k))
             && (self.order == Order::Index || self.order.value(r).is_some())
     }
@@ -706,8 +714,14 @@ impl Store {
         if let Some(m) = q.min_l_mm {
             qb.push(" AND l_mm >= ").push_bind(m);
         }
+        if let Some(m) = q.max_l_mm {
+            qb.push(" AND l_mm <= ").push_bind(m);
+        }
         if let Some(k) = q.max_n_change {
             qb.push(" AND n_change <= ").push_bind(i64::from(k));
+        }
+        if let Some(k) = q.n_change {
+            qb.push(" AND n_change = ").push_bind(i64::from(k));
         }
         for kind in &q.modes {
             qb.push(match kind {
