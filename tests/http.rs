@@ -218,8 +218,29 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
     }
     let page = s.http.get(format!("{}/", s.url)).send().await.unwrap();
     assert!(page.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
-    assert!(page.text().await.unwrap().contains("/openapi.json"));
+    page_calls_only_the_api(&page.text().await.unwrap());
     s.stop().await;
+}
+
+/// The page works offline: nothing from another origin, and every path it names is the
+/// public API's (or the API's document, linked).
+fn page_calls_only_the_api(page: &str) {
+    assert!(page.starts_with("<!doctype html>"), "{}", &page[..100.min(page.len())]);
+    for absolute in ["http://", "https://", "\"//", "'//", "`//", "url("] {
+        assert!(!page.contains(absolute), "the page names {absolute}");
+    }
+    let mut paths = 0;
+    for quote in ['"', '\'', '`'] {
+        for (at, _) in page.match_indices(&format!("{quote}/")) {
+            let rest = &page[at + 1..];
+            assert!(rest.starts_with("/v1/") || rest.starts_with("/openapi.json"), "the page names {}", &rest[..40.min(rest.len())]);
+            paths += 1;
+        }
+    }
+    assert!(paths >= 5, "the page names only {paths} paths");
+    for used in ["/v1/jobs", "/v1/simulate", "/v1/sweeps", "/v1/designs/"] {
+        assert!(page.contains(used), "the page never calls {used}");
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
