@@ -59,7 +59,8 @@ pub struct Cli {
 pub enum Command {
     /// The HTTP service: simulate, analyze, inverse-design jobs and sweeps over the database.
     #[command(after_help = concat!(
-        "Serves the API described by GET /openapi.json (also api/openapi.json) until SIGTERM or ctrl-c.\n",
+        "Serves the API described by GET /openapi.json (also api/openapi.json), and the web page at GET /,\n",
+        "until SIGTERM or ctrl-c (--open opens the page in the desktop's browser).\n",
         "The database is --db, else $ORIGAMI_CRAWL_DB, else ./origami-crawl.db (created if missing); jobs\n",
         "left queued or running by a stopped server run again, an unfinished sweep resumes. It listens on\n",
         "loopback unless --addr says otherwise, which then needs a token (--token or $ORIGAMI_CRAWL_TOKEN)\n",

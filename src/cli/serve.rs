@@ -34,6 +34,9 @@ pub struct ServeArgs {
     /// Print the OpenAPI document and exit (`> api/openapi.json` regenerates the committed one).
     #[arg(long)]
     pub print_openapi: bool,
+    /// Open the web page in the desktop's browser once listening (xdg-open, open or start).
+    #[arg(long)]
+    pub open: bool,
 }
 
 /// Most workers and queue places a server may be given.
@@ -88,12 +91,30 @@ pub fn run(args: ServeArgs, out: &mut dyn Write) -> Result<(), CliError> {
         writeln!(out, "origami-crawl: listening on http://{}", server.addr())?;
         out.flush()?;
         tracing::info!(addr = %server.addr(), "listening");
+        if args.open {
+            open_page(&format!("http://{}/", server.addr()));
+        }
         stop_signal().await;
         tracing::info!("stopping: running jobs go back to the queue");
         server.stop().await;
         tracing::info!("stopped");
         Ok(())
     })
+}
+
+/// The page in the desktop's browser; a machine without one only logs why not.
+fn open_page(url: &str) {
+    let (program, lead): (&str, &[&str]) = if cfg!(target_os = "macos") {
+        ("open", &[])
+    } else if cfg!(windows) {
+        ("cmd", &["/C", "start", ""])
+    } else {
+        ("xdg-open", &[])
+    };
+    let opened = std::process::Command::new(program).args(lead).arg(url).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn();
+    if let Err(e) = opened {
+        tracing::warn!("--open: cannot run {program} ({e}); open {url} by hand");
+    }
 }
 
 /// One line per request on stderr; RUST_LOG overrides the level (default info).
