@@ -915,7 +915,7 @@
         for (const s of doc.sweeps.slice().reverse()) {
           const o = document.createElement('option');
           o.value = s.id;
-          o.textContent = `#${s.id} · ${s.status} · ${whole(s.designs)} designs`;
+          o.textContent = `#${s.id} · ${s.status} · ${whole(s.designs)}`;
           o.title = `${whole(s.stored)} of ${whole(s.designs)} designs stored, ${whole(s.counts.crawl)} crawl`;
           select.appendChild(o);
         }
@@ -1033,7 +1033,7 @@
     plot(pl, fx, fy, xlabel, ylabel) {
       const { ctx, w, h } = setup(pl.canvas);
       ctx.clearRect(0, 0, w, h);
-      const m = { l: 52, r: 12, t: 12, b: 40 };
+      const m = { l: 52, r: 12, t: 24, b: 40 };
       const rows = pl.rows.filter((r) => Number.isFinite(fx(r)) && Number.isFinite(fy(r)));
       let [x0, x1, y0, y1] = [0, 1, 0, 1];
       // The axes hold 99.5 % of the points; the few beyond are drawn at the edge.
@@ -1099,10 +1099,10 @@
         ctx.font = '11px system-ui, sans-serif';
         ctx.textAlign = 'right';
         ctx.textBaseline = 'top';
-        ctx.fillText(`${beyond} beyond the axes, drawn at the edge`, w - m.r - 4, m.t + 2);
+        ctx.fillText(`${beyond} beyond the axes, drawn at the edge`, w - m.r, 5);
       }
       pl.hits = [];
-      // Rarer N_change on top, so that they are not buried.
+      // Higher N_change on top: the less efficient crawlers stand out.
       const order = rows.slice().sort((a, b) => (a.n_change ?? 9) - (b.n_change ?? 9));
       ctx.globalAlpha = 0.75;
       for (const r of order) {
