@@ -274,7 +274,8 @@
       target.points.forEach((p, i) => {
         const [x, y] = toPx(v, p);
         if (i === 0) dot(ctx, x, y, 6, '#137333');
-        else dot(ctx, x, y, many ? 3 : 4.5, i === target.points.length - 1 ? '#1d2330' : '#fff', '#1d2330');
+        else if (i === target.points.length - 1) dot(ctx, x, y, 4.5, '#1d2330');
+        else dot(ctx, x, y, many ? 2 : 4.5, many ? '#1d2330' : '#fff', many ? null : '#1d2330');
       });
     }
     scaleBar(ctx, v);
@@ -480,6 +481,11 @@
     }
     const token = {};
     current = { id: null, token };
+    // The last result goes while the next job runs, so what shows is never a mix of two.
+    pause();
+    crawl.ready = false;
+    crawl.out = null;
+    $('result').hidden = true;
     setRunning(true);
     try {
       let { doc: out } = await api('POST', '/v1/jobs', job);
