@@ -169,6 +169,22 @@ def run(driver, url, shots):
     tol.clear()
     tol.send_keys("8")
 
+    # A job that cannot be met runs with live progress until cancelled.
+    tol.clear()
+    tol.send_keys("0.01")
+    by_id("seconds").clear()
+    by_id("seconds").send_keys("60")
+    by_id("submit").click()
+    wait.until(lambda d: text(d, "progress-text").startswith("Running") and "evaluations" in text(d, "progress-text"))
+    time.sleep(1.0)
+    check(0 < float(by_id("progress").get_attribute("value")) < 1, f"the progress bar moves ({text(driver, 'progress-text')})")
+    shot(driver, shots, "1-running.png")
+    by_id("cancel").click()
+    wait.until(lambda d: d.find_element(By.ID, "submit").is_enabled())
+    check(text(driver, "progress-text").startswith("cancelled"), f"cancel stops the job ({text(driver, 'progress-text')})")
+    tol.clear()
+    tol.send_keys("8")
+
     # The job, with a small budget.
     by_id("seconds").clear()
     by_id("seconds").send_keys("20")
@@ -217,6 +233,11 @@ def run(driver, url, shots):
     width = driver.execute_script("return document.documentElement.scrollWidth")
     check(width <= PHONE[0] + 1, f"nothing overflows at {PHONE[0]} px (page {width} px wide)")
     shot(driver, shots, "6-phone.png", by_id("result"))
+    by_id("tab-sweep").click()
+    wait.until(lambda d: "plotted" in text(d, "sweep-info"))
+    width = driver.execute_script("return document.documentElement.scrollWidth")
+    check(width <= PHONE[0] + 1, f"nor in the sweep explorer (page {width} px wide)")
+    by_id("tab-design").click()
     viewport(driver, WIDE)
     driver.execute_script("window.scrollTo(0, 0)")
 
