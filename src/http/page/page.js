@@ -552,8 +552,8 @@
     fig('end point error', `${fmt(e.final_mm, 2)} mm`);
     const s = r.sensitivity;
     if (s && s.lower && s.upper) {
-      fig(`μ90/μ0 = ${fmt(s.lower.friction_ratio, 2)}`, s.lower.error ? `${fmt(s.lower.error.hausdorff_mm, 2)} mm${s.lower.met ? ' (met)' : ''}` : s.lower.failure || '–');
-      fig(`μ90/μ0 = ${fmt(s.upper.friction_ratio, 2)}`, s.upper.error ? `${fmt(s.upper.error.hausdorff_mm, 2)} mm${s.upper.met ? ' (met)' : ''}` : s.upper.failure || '–');
+      fig(`Hausdorff at μ90/μ0 = ${fmt(s.lower.friction_ratio, 2)}`, s.lower.error ? `${fmt(s.lower.error.hausdorff_mm, 2)} mm${s.lower.met ? ' (met)' : ''}` : s.lower.failure || '–');
+      fig(`Hausdorff at μ90/μ0 = ${fmt(s.upper.friction_ratio, 2)}`, s.upper.error ? `${fmt(s.upper.error.hausdorff_mm, 2)} mm${s.upper.met ? ' (met)' : ''}` : s.upper.failure || '–');
     }
 
     const tbody = $('schedule').querySelector('tbody');
