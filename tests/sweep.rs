@@ -532,6 +532,12 @@ fn cli_sweep_query_and_merge() {
         assert!(l["modes"].as_array().unwrap().iter().any(|m| m["kind"] == "left"));
         last = l_min;
     }
+    // --n-change and --max-L keep exactly what they say, and together with the rest no fewer.
+    let out = bin().args(["query", "--n-change", "2", "--max-L", "30", "--quiet"]).arg("--db").arg(db.path()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let kept: Vec<serde_json::Value> = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(!kept.is_empty());
+    assert!(kept.iter().all(|l| l["n_change"] == 2 && l["L_mm"].as_f64().unwrap() <= 30.0));
     let out = bin().args(["query", "--class", "turn_only"]).arg("--db").arg(db.path()).output().unwrap();
     let n = String::from_utf8(out.stdout).unwrap().lines().filter(|l| l.contains("\"class\":\"turn_only\"")).count();
     assert_eq!(n as u64, summary["classes"]["turn_only"].as_u64().unwrap());
@@ -547,6 +553,8 @@ fn cli_sweep_query_and_merge() {
     assert_input_error(&run(&["query", "--limit", "-1"]), "--limit");
     assert_input_error(&run(&["query", "--max-n-change", "-2"]), "--max-n-change");
     assert_input_error(&run(&["query", "--min-L", "abc"]), "--min-L");
+    assert_input_error(&run(&["query", "--max-L", "inf"]), "--max-L");
+    assert_input_error(&run(&["query", "--n-change", "1.5"]), "--n-change");
     assert_input_error(&run(&["query", "--sweep", "999"]), "--sweep");
     let bad_grid = PathBuf::from(format!("{}.bad.json", db.path().display()));
     std::fs::write(&bad_grid, r#"{"b":[90],"h":[],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#).unwrap();

@@ -63,9 +63,15 @@ pub struct QueryArgs {
     /// Keep designs whose deflation path is at least this long, mm.
     #[arg(long = "min-L", allow_hyphen_values = true)]
     pub min_l: Option<String>,
+    /// Keep designs whose deflation path is at most this long, mm.
+    #[arg(long = "max-L", allow_hyphen_values = true)]
+    pub max_l: Option<String>,
     /// Keep designs with at most this many contact-set changes (N_change).
     #[arg(long, allow_hyphen_values = true)]
     pub max_n_change: Option<String>,
+    /// Keep designs with exactly this many contact-set changes (N_change).
+    #[arg(long, allow_hyphen_values = true)]
+    pub n_change: Option<String>,
     /// Keep designs with a mode of this kind: straight, left or right; repeat to require several.
     #[arg(long)]
     pub mode: Vec<String>,
@@ -116,6 +122,7 @@ pub(super) fn store_error(db: &Path, e: StoreError) -> CliError {
     match e {
         StoreError::Bad(e) => match e.path.as_str() {
             "min_L" => flag_error("--min-L", e.rule),
+            "max_L" => flag_error("--max-L", e.rule),
             "" | "input" => CliError::input(db, FieldError::new("", e.rule)),
             flag => flag_error(&format!("--{}", flag.replace('_', "-")), e.rule),
         },
@@ -240,16 +247,19 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
         let names: Vec<&str> = Class::ALL.iter().map(|c| c.name()).collect();
         q.class = Some(Class::from_name(c).ok_or_else(|| flag_error("--class", format!("must be one of {} (got {})", names.join(", "), quote(c))))?);
     }
-    if let Some(m) = &args.min_l {
-        let v: f64 = parse_number("--min-L", m, "a number of mm")?;
+    let length = |flag: &str, m: &Option<String>| -> Result<Option<f64>, CliError> {
+        let Some(m) = m else { return Ok(None) };
+        let v: f64 = parse_number(flag, m, "a number of mm")?;
         if !v.is_finite() {
-            return Err(flag_error("--min-L", format!("must be a finite number of mm (got {})", quote(m))));
+            return Err(flag_error(flag, format!("must be a finite number of mm (got {})", quote(m))));
         }
-        q.min_l_mm = Some(v);
-    }
-    if let Some(k) = &args.max_n_change {
-        q.max_n_change = Some(parse_number::<u32>("--max-n-change", k, "a whole number ≥ 0")?);
-    }
+        Ok(Some(v))
+    };
+    q.min_l_mm = length("--min-L", &args.min_l)?;
+    q.max_l_mm = length("--max-L", &args.max_l)?;
+    let count = |flag: &str, k: &Option<String>| k.as_ref().map(|k| parse_number::<u32>(flag, k, "a whole number ≥ 0")).transpose();
+    q.max_n_change = count("--max-n-change", &args.max_n_change)?;
+    q.n_change = count("--n-change", &args.n_change)?;
     for m in &args.mode {
         let kind: ModeKind = ModeKind::from_name(m).ok_or_else(|| flag_error("--mode", format!("must be straight, left or right (got {})", quote(m))))?;
         if !q.modes.contains(&kind) {

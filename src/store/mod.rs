@@ -683,8 +683,10 @@ impl Store {
         if q.limit == 0 || q.limit > MAX_PAGE {
             return Err(bad("limit", format!("must lie in 1..={MAX_PAGE} (got {})", q.limit)));
         }
-        if q.min_l_mm.is_some_and(|m| !m.is_finite()) {
-            return Err(bad("min_L", "must be a finite number"));
+        for (name, value) in [("min_L", q.min_l_mm), ("max_L", q.max_l_mm)] {
+            if value.is_some_and(|m| !m.is_finite()) {
+                return Err(bad(name, "must be a finite number"));
+            }
         }
         let sweep_id = match q.sweep_id {
             Some(id) => {
