@@ -25,6 +25,9 @@
       let r;
       try {
         const init = { method, headers: {} };
+        // Work-starting requests off loopback need the server's token (see Service in the README).
+        const token = $('api-token').value.trim();
+        if (token) init.headers.Authorization = `Bearer ${token}`;
         if (body !== undefined) {
           init.headers['Content-Type'] = 'application/json';
           init.body = JSON.stringify(body);
@@ -72,7 +75,8 @@
     }
     const el = $(id);
     const prefix = err.status ? `${err.status} ${err.code}: ` : '';
-    el.textContent = prefix + err.message;
+    const hint = err.status === 401 ? ' (enter it as the API token at the foot of the page)' : '';
+    el.textContent = prefix + err.message + hint;
   }
 
   // ---- Canvases ----------------------------------------------------------------------------
