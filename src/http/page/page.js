@@ -25,7 +25,7 @@
       let r;
       try {
         const init = { method, headers: {} };
-        // Work-starting requests off loopback need the server's token (see Service in the README).
+        // A server with a token wants it on every request that starts work (POST, DELETE).
         const token = $('api-token').value.trim();
         if (token) init.headers.Authorization = `Bearer ${token}`;
         if (body !== undefined) {
