@@ -3,42 +3,17 @@
 //! pagination, the 429 path, the token, sweeps, the committed OpenAPI document, and restart
 //! recovery after the process is killed mid-job. Nothing here talks to any other address.
 
+mod common;
+use common::TempDb;
 use origami_crawl::http::{Config, Server};
 use origami_crawl::inverse::Job;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use std::io::BufRead;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-/// A database path under the temp dir, removed (with its WAL files) on drop.
-struct TempDb(PathBuf);
-
-impl TempDb {
-    fn new(tag: &str) -> TempDb {
-        static N: AtomicUsize = AtomicUsize::new(0);
-        let k = N.fetch_add(1, Ordering::SeqCst);
-        let db = TempDb(std::env::temp_dir().join(format!("origami-crawl-http-{}-{tag}-{k}.db", std::process::id())));
-        db.remove();
-        db
-    }
-    fn path(&self) -> &Path {
-        &self.0
-    }
-    fn remove(&self) {
-        for suffix in ["", "-wal", "-shm"] {
-            let _ = std::fs::remove_file(format!("{}{suffix}", self.0.display()));
-        }
-    }
-}
-
-impl Drop for TempDb {
-    fn drop(&mut self) {
-        self.remove();
-    }
-}
 
 /// A server in this process, on 127.0.0.1 port 0, over its own database.
 struct Running {

@@ -1,6 +1,8 @@
 //! The design-space sweep: grid numbering and shards, counts against a direct loop over
 //! `analyze`, resumption after a crash, merged shards, queries, and the CLI end to end.
 
+mod common;
+use common::TempDb;
 use origami_crawl::{Class, ModeKind, analyze};
 use origami_crawl::ModelOptions;
 use origami_crawl::jobs::sweep::{RunOutcome, run_sweep};
@@ -9,35 +11,7 @@ use origami_crawl::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard}
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// A database path under the temp dir, removed (with its WAL files) on drop.
-struct TempDb(PathBuf);
-
-impl TempDb {
-    fn new(tag: &str) -> TempDb {
-        static N: AtomicUsize = AtomicUsize::new(0);
-        let k = N.fetch_add(1, Ordering::SeqCst);
-        let path = std::env::temp_dir().join(format!("origami-crawl-sweep-{}-{tag}-{k}.db", std::process::id()));
-        let db = TempDb(path);
-        db.remove();
-        db
-    }
-    fn path(&self) -> &Path {
-        &self.0
-    }
-    fn remove(&self) {
-        for suffix in ["", "-wal", "-shm"] {
-            let _ = std::fs::remove_file(format!("{}{suffix}", self.0.display()));
-        }
-    }
-}
-
-impl Drop for TempDb {
-    fn drop(&mut self) {
-        self.remove();
-    }
-}
 
 fn block_on<F: std::future::Future>(f: F) -> F::Output {
     tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap().block_on(f)

@@ -45,3 +45,30 @@ pub fn sample<S: Strategy>(strategy: S, n: usize, seed: u64) -> Vec<S::Value> {
     let mut runner = proptest::test_runner::TestRunner::new(seeded(n as u32, seed));
     (0..n).map(|_| strategy.new_tree(&mut runner).expect("a value").current()).collect()
 }
+
+/// A database path under the temp dir, removed (with its WAL files) on drop.
+pub struct TempDb(std::path::PathBuf);
+
+impl TempDb {
+    pub fn new(tag: &str) -> TempDb {
+        static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let k = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        let db = TempDb(std::env::temp_dir().join(format!("origami-crawl-test-{}-{tag}-{k}.db", std::process::id())));
+        db.remove();
+        db
+    }
+    pub fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+    pub fn remove(&self) {
+        for suffix in ["", "-wal", "-shm"] {
+            let _ = std::fs::remove_file(format!("{}{suffix}", self.0.display()));
+        }
+    }
+}
+
+impl Drop for TempDb {
+    fn drop(&mut self) {
+        self.remove();
+    }
+}
