@@ -209,18 +209,27 @@ pub fn convex_hull_2d(pts: &mut [(PointId, Vector2<f64>)]) -> ([(PointId, Vector
     let pts = &mut pts[..n];
     pts.sort_unstable_by(|a, b| a.1.x.total_cmp(&b.1.x).then(a.1.y.total_cmp(&b.1.y)));
     let mut hull = [(PointId::V, Vector2::zeros()); 18];
+    let len = monotone_chain(pts, |p| p.1, &mut hull);
+    (hull, len)
+}
+
+/// The monotone chain over `sorted` (by x, then y), `at` giving each item's place: the hull's
+/// items CCW, collinear ones dropped, written to `hull` (room for twice the items); returns
+/// their count. Fewer than three items are the hull as they are.
+fn monotone_chain<T: Copy>(sorted: &[T], at: impl Fn(&T) -> Vector2<f64>, hull: &mut [T]) -> usize {
+    let n = sorted.len();
     if n < 3 {
-        hull[..n].copy_from_slice(pts);
-        return (hull, n);
+        hull[..n].copy_from_slice(sorted);
+        return n;
     }
-    let cross = |o: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>| (a - o).perp(&(b - o));
+    let cross = |o: &T, a: &T, b: &T| (at(a) - at(o)).perp(&(at(b) - at(o)));
     let mut len = 0;
     for pass in 0..2 {
         let start = len;
         for k in 0..n {
-            let p = if pass == 0 { pts[k] } else { pts[n - 1 - k] };
+            let p = if pass == 0 { sorted[k] } else { sorted[n - 1 - k] };
             // Not a left turn (a NaN is none either): drop the middle point.
-            while len >= start + 2 && !(cross(hull[len - 2].1, hull[len - 1].1, p.1) > 0.0) {
+            while len >= start + 2 && !(cross(&hull[len - 2], &hull[len - 1], &p) > 0.0) {
                 len -= 1;
             }
             hull[len] = p;
@@ -228,7 +237,7 @@ pub fn convex_hull_2d(pts: &mut [(PointId, Vector2<f64>)]) -> ([(PointId, Vector
         }
         len -= 1;
     }
-    (hull, len)
+    len
 }
 
 /// Where the COM stands relative to the contact polygon.
@@ -542,22 +551,9 @@ fn hull_indices(points: &[Vector2<f64>]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..points.len()).filter(|&i| points[i].iter().all(|x| x.is_finite())).collect();
     order.sort_by(|&a, &b| points[a].x.total_cmp(&points[b].x).then(points[a].y.total_cmp(&points[b].y)));
     order.dedup_by(|a, b| points[*a] == points[*b]);
-    if order.len() < 3 {
-        return order;
-    }
-    let cross = |o: usize, a: usize, b: usize| (points[a] - points[o]).perp(&(points[b] - points[o]));
-    let mut hull: Vec<usize> = Vec::with_capacity(2 * order.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        for k in 0..order.len() {
-            let p = if pass == 0 { order[k] } else { order[order.len() - 1 - k] };
-            while hull.len() >= start + 2 && !(cross(hull[hull.len() - 2], hull[hull.len() - 1], p) > 0.0) {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
-    }
+    let mut hull = vec![0; 2 * order.len()];
+    let len = monotone_chain(&order, |&i| points[i], &mut hull);
+    hull.truncate(len);
     hull
 }
 
