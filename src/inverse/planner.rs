@@ -5,7 +5,7 @@
 //! beam keeps the nodes whose points stay closest to the target. Pure and deterministic.
 
 use super::primitives::{Library, Turtle};
-use super::target::Polyline;
+use super::target::{Polyline, segment_nearest};
 use nalgebra::Vector2;
 
 /// What the planner may do and how hard it looks.
@@ -119,7 +119,7 @@ impl Context<'_> {
             let n = ((near.s - node.s) / CHORD_STEP_MM).ceil() as usize;
             for k in 1..=n {
                 let q = self.target.at(node.s + (near.s - node.s) * k as f64 / n as f64);
-                node.uncovered = node.uncovered.max(distance_to_segment(q, prev, p));
+                node.uncovered = node.uncovered.max(segment_nearest(q, prev, p).0);
             }
             node.s = near.s;
         }
@@ -176,13 +176,6 @@ impl Context<'_> {
         }
         Some(node)
     }
-}
-
-fn distance_to_segment(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    (a + ab * t - p).norm()
 }
 
 /// Plans a schedule on `library` that takes the COM from the target's start along it (`target`

@@ -37,7 +37,8 @@ pub struct Nearest {
     pub point: Vector2<f64>,
 }
 
-fn segment_nearest(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> (f64, f64) {
+/// The distance from `p` to the segment a–b and where its nearest point lies (0 at a, 1 at b).
+pub(super) fn segment_nearest(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> (f64, f64) {
     let ab = b - a;
     let len2 = ab.norm_squared();
     let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
@@ -109,6 +110,15 @@ impl Polyline {
         (self.points[i], self.points[(i + 1).min(self.points.len() - 1)])
     }
 
+    /// Makes `best` segment i's nearest point to `p` if that is nearer.
+    fn offer(&self, i: usize, p: Vector2<f64>, best: &mut Nearest) {
+        let (a, b) = self.segment(i);
+        let (d, t) = segment_nearest(p, a, b);
+        if d < best.distance {
+            *best = Nearest { distance: d, s: self.s[i] + t * (self.s[i + 1] - self.s[i]), point: a + (b - a) * t };
+        }
+    }
+
     /// The nearest point of the whole polyline to `p`.
     pub fn nearest(&self, p: Vector2<f64>) -> Nearest {
         let n = self.points.len();
@@ -116,13 +126,7 @@ impl Polyline {
             return Nearest { distance: (p - self.points[0]).norm(), s: 0.0, point: self.points[0] };
         }
         let mut best = Nearest { distance: f64::INFINITY, s: 0.0, point: self.points[0] };
-        let consider = |i: usize, best: &mut Nearest| {
-            let (a, b) = self.segment(i);
-            let (d, t) = segment_nearest(p, a, b);
-            if d < best.distance {
-                *best = Nearest { distance: d, s: self.s[i] + t * (self.s[i + 1] - self.s[i]), point: a + (b - a) * t };
-            }
-        };
+        let consider = |i: usize, best: &mut Nearest| self.offer(i, p, best);
         // Rings of cells around p until no unsearched cell can hold anything nearer; a point
         // off the grid is rare (the planner asks near the path) and searched in full.
         let g = &self.grid;
@@ -160,11 +164,7 @@ impl Polyline {
         let hi = self.s.partition_point(|&x| x < s_hi).clamp(lo + 1, n - 1);
         let mut best = Nearest { distance: f64::INFINITY, s: 0.0, point: self.points[0] };
         for i in lo..hi {
-            let (a, b) = self.segment(i);
-            let (d, t) = segment_nearest(p, a, b);
-            if d < best.distance {
-                best = Nearest { distance: d, s: self.s[i] + t * (self.s[i + 1] - self.s[i]), point: a + (b - a) * t };
-            }
+            self.offer(i, p, &mut best);
         }
         best
     }
