@@ -316,8 +316,7 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
             path.push(PathPoint { beta: s.beta, com: s.com, transition: s.facet != facet });
             facet = s.facet;
         }
-        let n_change = report.n_change;
-        describe_path(&path, n_change, options, &mut report);
+        describe_path(&path, options, &mut report);
     }
     Analysis { report, steps, inflation_steps }
 }
@@ -334,8 +333,9 @@ pub(crate) struct PathPoint {
 /// Curvature labels, modes and path metrics of the COM path of the slow unfold (MODEL.md §7).
 /// Segment i runs from point i to point i + 1; it is a transition when point i + 1 is. A
 /// transition has no label and belongs to no mode; the runs on either side are separate modes;
-/// turns across one are not tangent changes (the path is discontinuous there).
-pub(crate) fn describe_path(path: &[PathPoint], n_change: usize, options: &ModelOptions, report: &mut Report) {
+/// turns across one are not tangent changes (the path is discontinuous there). The report's
+/// `n_change` decides whether the design gets a class.
+pub(crate) fn describe_path(path: &[PathPoint], options: &ModelOptions, report: &mut Report) {
     let a = &options.analysis;
     let PathGeometry { len, tangent: _, turn } = PathGeometry::of(path.iter().map(|p| p.com));
     let n = len.len();
@@ -394,7 +394,7 @@ pub(crate) fn describe_path(path: &[PathPoint], n_change: usize, options: &Model
         .fold(0.0, f64::max);
     // Designs that change contact more than twice keep their modes but get no class: the
     // paper leaves them out as inefficient crawlers.
-    if report.crawls && n_change <= MAX_CLASSIFIED_CHANGES && !modes.is_empty() {
+    if report.crawls && report.n_change <= MAX_CLASSIFIED_CHANGES && !modes.is_empty() {
         let has = |k: ModeKind| modes.iter().any(|m| m.kind == k);
         let (s, l, r) = (has(ModeKind::Straight), has(ModeKind::Left), has(ModeKind::Right));
         report.class = Some(if s && l && r {
@@ -499,8 +499,8 @@ mod tests {
     fn report_with(points: &[Vector2<f64>], changes: &[usize], n_change: usize, options: &ModelOptions) -> Report {
         let path: Vec<PathPoint> =
             points.iter().enumerate().map(|(i, p)| PathPoint { beta: (120.0 + 0.5 * i as f64).to_radians(), com: *p, transition: changes.contains(&i) }).collect();
-        let mut report = Report::before_modes(None, Vec::new());
-        describe_path(&path, n_change, options, &mut report);
+        let mut report = Report { n_change, ..Report::before_modes(None, Vec::new()) };
+        describe_path(&path, options, &mut report);
         report
     }
 
