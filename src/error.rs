@@ -66,6 +66,20 @@ pub fn quote(text: &str) -> String {
     out
 }
 
+/// A whole number in `lo..=hi`, written as `text`; else the rule it breaks, at `path`.
+///
+/// ```
+/// use origami_crawl::error::whole_in;
+/// assert_eq!(whole_in("limit", " 7", 1, 10), Ok(7));
+/// assert_eq!(whole_in("limit", "0", 1, 10).unwrap_err().rule, "must be a whole number in 1..=10 (got \"0\")");
+/// ```
+pub fn whole_in(path: &str, text: &str, lo: u64, hi: u64) -> Result<u64, FieldError> {
+    match text.trim().parse::<u64>() {
+        Ok(n) if (lo..=hi).contains(&n) => Ok(n),
+        _ => Err(FieldError::new(path, format!("must be a whole number in {lo}..={hi} (got {})", quote(text)))),
+    }
+}
+
 /// A number the user gave, for a message: as written when short, else in scientific notation
 /// (a 309-digit number is not repeated in full).
 ///

@@ -443,9 +443,5 @@ fn unquoted(text: &str) -> String {
 }
 
 fn shorten(text: &str) -> String {
-    const MAX: usize = 160;
-    match text.char_indices().nth(MAX) {
-        Some((i, _)) => format!("{}…", &text[..i]),
-        None => text.to_string(),
-    }
+    crate::io::shorten_to(text, 160)
 }

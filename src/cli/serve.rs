@@ -44,10 +44,7 @@ const MAX_WORKERS: usize = 256;
 const MAX_QUEUE: usize = 1_000_000;
 
 fn whole(flag: &str, text: &str, lo: u64, hi: u64) -> Result<u64, CliError> {
-    match text.trim().parse::<u64>() {
-        Ok(n) if (lo..=hi).contains(&n) => Ok(n),
-        _ => Err(flag_error(flag, format!("must be a whole number in {lo}..={hi} (got {})", crate::error::quote(text)))),
-    }
+    crate::error::whole_in("", text, lo, hi).map_err(|e| flag_error(flag, e.rule))
 }
 
 fn config(args: &ServeArgs) -> Result<Config, CliError> {

@@ -3,7 +3,7 @@
 //! rule is 422, the field named.
 
 use super::error::ApiError;
-use crate::error::{FieldError, quote};
+use crate::error::{FieldError, quote, whole_in};
 use axum::extract::{FromRequest, FromRequestParts, Request};
 use axum::http::{header, request::Parts};
 use http_body_util::BodyExt;
@@ -89,10 +89,7 @@ impl Query {
     /// A whole number in `lo..=hi`, if given.
     pub fn whole(&mut self, name: &str, lo: u64, hi: u64) -> Result<Option<u64>, ApiError> {
         let Some(v) = self.text(name)? else { return Ok(None) };
-        match v.trim().parse::<u64>() {
-            Ok(n) if (lo..=hi).contains(&n) => Ok(Some(n)),
-            _ => Err(FieldError::new(name, format!("must be a whole number in {lo}..={hi} (got {})", quote(&v))).into()),
-        }
+        Ok(Some(whole_in(name, &v, lo, hi)?))
     }
 
     /// A finite number, if given.

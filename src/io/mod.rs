@@ -10,3 +10,4 @@ mod parse;
 pub mod svg;
 
 pub use parse::{parse, parse_bytes};
+pub(crate) use parse::shorten_to;

@@ -113,7 +113,8 @@ fn shorten_text(s: &str) -> String {
     shorten_to(s, 32)
 }
 
-fn shorten_to(s: &str, n: usize) -> String {
+/// `s` cut to its first `n` characters, an ellipsis marking the cut.
+pub(crate) fn shorten_to(s: &str, n: usize) -> String {
     match s.char_indices().nth(n) {
         Some((i, _)) => format!("{}…", &s[..i]),
         None => s.to_string(),
