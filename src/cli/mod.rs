@@ -125,7 +125,8 @@ pub enum Command {
         "  measurements {\"observations\":[{\"name\":\"II\",\"design\":{…},\"schedule\":{…},\"step_mm\":{\"value\":15,\"sigma\":3}}]}\n",
         "               (see examples/calibration/paper.json)\n",
         options_help!(), stdin_help!(),
-        "\nPrints the recommended options, every alternative's fit and the residuals as JSON.\n\n",
+        "\nPrints the adopted candidate and its options, and every candidate's fit in sample and\n",
+        "cross-validated (leave one design out), with residuals, as JSON.\n\n",
         "Example:\n  origami-crawl calibrate --data examples/calibration/paper.json --fit friction,pouch_mass\n\n",
         exit_status_help!()
     ))]
