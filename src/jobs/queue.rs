@@ -71,6 +71,15 @@ pub struct JobOut {
 
 impl JobOut {
     fn of(row: &JobRow, live: Option<&Live>) -> JobOut {
+        JobOut::build(row, live, true)
+    }
+
+    /// The listing's form: without the job and the result (neither is parsed).
+    fn summary_of(row: &JobRow, live: Option<&Live>) -> JobOut {
+        JobOut::build(row, live, false)
+    }
+
+    fn build(row: &JobRow, live: Option<&Live>, documents: bool) -> JobOut {
         let parse = |text: &Option<String>| text.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
         let (mut status, mut progress) = (row.status, row.progress.as_deref().and_then(|p| serde_json::from_str::<Progress>(p).ok()));
         if let Some(live) = live
@@ -88,16 +97,9 @@ impl JobOut {
             started_at: row.started_at.clone(),
             finished_at: row.finished_at.clone(),
             error: row.error.clone(),
-            job: serde_json::from_str(&row.job).ok(),
-            result: parse(&row.result),
+            job: if documents { serde_json::from_str(&row.job).ok() } else { None },
+            result: if documents { parse(&row.result) } else { None },
         }
-    }
-
-    /// The listing's form: without the job and the result.
-    pub fn summary(mut self) -> JobOut {
-        self.job = None;
-        self.result = None;
-        self
     }
 }
 
@@ -306,7 +308,7 @@ impl JobQueue {
     pub async fn list(&self, status: Option<JobStatus>, limit: u32, cursor: Option<&str>) -> Result<(Vec<JobOut>, Option<String>), StoreError> {
         let page = self.inner.store.jobs(status, limit, cursor).await?;
         let state = guard(&self.inner.state);
-        let jobs = page.rows.iter().map(|r| JobOut::of(r, state.live.get(&r.id).map(|l| &**l)).summary()).collect();
+        let jobs = page.rows.iter().map(|r| JobOut::summary_of(r, state.live.get(&r.id).map(|l| &**l))).collect();
         Ok((jobs, page.next_cursor))
     }
 
