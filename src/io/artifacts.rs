@@ -4,7 +4,7 @@
 
 use super::fold::fold_file;
 use super::svg::{path_svg, pattern_svg};
-use crate::inverse::Job;
+use crate::inverse::{Job, PathError};
 use crate::model::design::Design;
 use crate::model::schedule::Schedule;
 use crate::model::sheet::FlatSheet;
@@ -17,20 +17,13 @@ pub struct Answer {
     pub design: Design,
     pub schedule: Schedule,
     pub predicted: Predicted,
-    pub error: Error,
+    pub error: PathError,
     pub met: bool,
 }
 
 #[derive(Clone, Debug, Deserialize)]
 pub struct Predicted {
     pub path: Vec<[f64; 2]>,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-pub struct Error {
-    pub hausdorff_mm: f64,
-    pub mean_mm: f64,
-    pub final_mm: f64,
 }
 
 impl Answer {
