@@ -177,7 +177,11 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
 
 /// [`openapi`] as the server serves it: pretty JSON, one newline at the end.
 pub fn openapi_json() -> String {
-    let mut text = openapi().to_pretty_json().unwrap_or_default();
+    pretty_json(&openapi())
+}
+
+fn pretty_json(doc: &utoipa::openapi::OpenApi) -> String {
+    let mut text = doc.to_pretty_json().unwrap_or_default();
     text.push('\n');
     text
 }
@@ -242,12 +246,12 @@ async fn json_errors(req: Request, next: Next) -> Response {
     fixed
 }
 
-/// The service's routes with their layers: request ids, one log line per request, panics
-/// caught, errors in the one form, metrics by route, the token check.
-pub fn router(state: AppState, token: Option<String>) -> Router {
+/// The service's routes (`api`, the page and the fallback) with their layers: request ids,
+/// one log line per request, panics caught, errors in the one form, metrics by route, the
+/// token check.
+fn router(api: axum::Router<AppState>, state: AppState, token: Option<String>) -> Router {
     let token: Option<Arc<str>> = token.map(Arc::from);
     let metrics = state.metrics.clone();
-    let (api, _) = api().split_for_parts();
     let ids = RequestIds { prefix: rand::random(), next: Arc::default() };
     api.route("/", axum::routing::get(page::page))
         .fallback(|| async { ApiError::not_found("nothing here: see /openapi.json for the paths") })
@@ -308,6 +312,8 @@ impl Server {
             Ok(_) => {}
             Err(e) => tracing::warn!("unfinished sweeps not resumed: {e}"),
         }
+        // The document is the routes' own: one build serves both.
+        let (api, doc) = api().split_for_parts();
         let state = AppState {
             store: store.clone(),
             jobs: jobs.clone(),
@@ -315,9 +321,9 @@ impl Server {
             compute: compute::Compute::new(workers),
             metrics: metrics::Metrics::default(),
             limits: Arc::new(Limits { max_sweep_designs: config.max_sweep_designs }),
-            openapi: axum::body::Bytes::from(openapi_json()),
+            openapi: axum::body::Bytes::from(pretty_json(&doc)),
         };
-        let app = router(state, token);
+        let app = router(api, state, token);
         let (stop, stopped) = watch::channel(false);
         let task = tokio::spawn(async move {
             let until_stopped = |mut rx: watch::Receiver<bool>| async move {
