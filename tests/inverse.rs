@@ -32,7 +32,8 @@ fn known_job(design: &Design, schedule: &Schedule) -> Job {
     let points: Vec<[f64; 2]> = path_of(&run).iter().map(|p| [p.x, p.y]).collect();
     let length: f64 = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
     assert!(length > 100.0, "the known path is {length} mm");
-    Job { budget: Budget { seconds: 120.0, evaluations: 4000 }, ..Job::new(points, 0.02 * length) }
+    // The nominal search: this recovers the path the model predicts, not a robust one.
+    Job { budget: Budget { seconds: 120.0, evaluations: 4000 }, uncertainty: None, ..Job::new(points, 0.02 * length) }
 }
 
 fn fixed(d: &Design) -> Bounds {
@@ -70,20 +71,99 @@ fn the_reported_prediction_is_a_fresh_simulation_of_the_reported_schedule() {
     assert_eq!(path_of(&fresh), path_of(&v.run));
     // It starts at the target's first point, and the document says the same.
     assert!((fresh.start_com - Vector2::new(0.0, 0.0)).norm() < 1e-9);
-    let doc = serde_json::to_value(InverseOut::new(&out)).unwrap();
+    let doc = serde_json::to_value(InverseOut::new(&job, &out)).unwrap();
     assert_eq!(doc["predicted"]["path"].as_array().unwrap().len(), fresh.cycles.len() + 1);
     assert_eq!(doc["schedule"]["start"]["com"], serde_json::json!([0.0, 0.0]));
-    for key in ["design", "schedule", "predicted", "error", "met", "evaluations", "seconds", "seed", "model_version", "cached", "sensitivity"] {
+    for key in ["design", "schedule", "predicted", "error", "swept_hausdorff_mm", "met", "verdict", "robust", "convergence", "fabrication", "evaluations", "seconds", "seed", "model_version", "cached"] {
         assert!(doc.get(key).is_some(), "{key}");
     }
-    let s = &out.sensitivity;
-    assert!(s.lower.is_some() && s.upper.is_some());
+    // Nominal and the eight corners of the default box, nominal first; the worst named.
+    let scenarios = doc["robust"]["scenarios"].as_array().unwrap();
+    assert_eq!(scenarios.len(), 9);
+    assert_eq!(scenarios[0]["label"], "nominal");
+    let worst = doc["robust"]["worst_mm"].as_f64().unwrap();
+    let most = scenarios.iter().map(|s| s["error"]["hausdorff_mm"].as_f64().unwrap_or(f64::INFINITY)).fold(0.0, f64::max);
+    assert!((worst - most).abs() < 1e-9, "{worst} vs {most}");
+    // The swept error sees at least what the cycle ends see.
+    assert!(doc["swept_hausdorff_mm"].as_f64().unwrap() >= doc["error"]["hausdorff_mm"].as_f64().unwrap() - 1e-9);
+    assert_eq!(doc["met"], doc["verdict"].as_str().unwrap().starts_with("Robust"));
+}
+
+/// An independent Hausdorff distance: both polylines at 0.25 mm, brute force.
+fn hausdorff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let dense = |p: &[[f64; 2]]| -> Vec<[f64; 2]> {
+        let mut out = vec![p[0]];
+        for w in p.windows(2) {
+            let n = ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) / 0.25).ceil().max(1.0) as usize;
+            out.extend((1..=n).map(|k| {
+                let t = k as f64 / n as f64;
+                [w[0][0] + (w[1][0] - w[0][0]) * t, w[0][1] + (w[1][1] - w[0][1]) * t]
+            }));
+        }
+        out
+    };
+    let (a, b) = (dense(a), dense(b));
+    let one = |x: &[[f64; 2]], y: &[[f64; 2]]| x.iter().map(|p| y.iter().map(|q| (p[0] - q[0]).hypot(p[1] - q[1])).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max);
+    one(&a, &b).max(one(&b, &a))
+}
+
+#[test]
+fn a_met_answer_holds_in_every_scenario_and_at_the_fine_step_when_simulated_again() {
+    let mut met = 0;
+    for (points, tol) in [(vec![[0.0, 0.0], [200.0, 0.0]], 8.0), (vec![[0.0, 0.0], [150.0, 0.0], [220.0, 50.0]], 10.0)] {
+        let job = Job { budget: Budget { seconds: 300.0, evaluations: 6000 }, ..Job::new(points.clone(), tol) };
+        let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
+        if !out.met {
+            continue;
+        }
+        met += 1;
+        let v = &out.verified;
+        let sheet = FlatSheet::new(&v.design).unwrap();
+        let scenarios = origami_crawl::inverse::robust::scenarios(job.uncertainty.as_ref());
+        assert_eq!(v.scenarios.len(), scenarios.len());
+        let fine = ModelOptions { step_deg: 0.05, ..job.options.clone() };
+        let runs = scenarios.iter().map(|s| (s.options(&job.options), s.schedule(&v.schedule))).chain([(fine, v.schedule.clone())]);
+        for (options, schedule) in runs {
+            let run = run_schedule(&sheet, &options, &schedule, false).unwrap();
+            assert!(run.failure.is_none(), "{:?}", run.failure);
+            let path: Vec<[f64; 2]> = path_of(&run).iter().map(|p| [p.x, p.y]).collect();
+            let e = hausdorff(&path, &points);
+            // The crate measures at 0.5 mm, this test at 0.25 mm: they agree to a few hundredths.
+            assert!(e <= tol + 0.05, "{e} mm > {tol} mm under {:?} {:?}", options.friction, schedule.segments);
+        }
+    }
+    assert!(met > 0, "no job was met robustly: nothing was checked");
+}
+
+#[test]
+fn every_returned_design_can_be_made() {
+    use proptest::prelude::*;
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig { cases: 6, ..ProptestConfig::default() });
+    let job = (20.0..300.0f64, -60.0..60.0f64, 1.0..20.0f64, 0u64..1000).prop_map(|(x, y, tol, seed)| Job {
+        budget: Budget { seconds: 300.0, evaluations: 200 },
+        seed,
+        ..Job::new(vec![[0.0, 0.0], [x, 0.0], [x, y]], tol)
+    });
+    runner
+        .run(&job, |job| {
+            let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
+            let d = out.verified.design;
+            let sheet = FlatSheet::new(&d).unwrap();
+            let v = sheet.point(origami_crawl::PointId::V);
+            for e in [origami_crawl::PointId::EA, origami_crawl::PointId::EB, origami_crawl::PointId::EC, origami_crawl::PointId::ED] {
+                prop_assert!((sheet.point(e) - v).norm() >= 10.0 - 1e-9, "crease to {e:?} in {d:?}");
+            }
+            prop_assert!(d.x_v.min(d.b - d.x_v).min(d.y_v).min(d.h - d.y_v) >= 10.0 - 1e-9, "vertex margin of {d:?}");
+            prop_assert!([d.theta1, d.theta2, d.theta3, d.theta4()].iter().all(|t| *t >= 20.0 - 1e-9), "sectors of {d:?}");
+            Ok(())
+        })
+        .unwrap();
 }
 
 /// The answer without its time.
 fn answer(job: &Job) -> serde_json::Value {
     let out = optimise(job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
-    let mut doc = serde_json::to_value(InverseOut::new(&out)).unwrap();
+    let mut doc = serde_json::to_value(InverseOut::new(job, &out)).unwrap();
     doc.as_object_mut().unwrap().remove("seconds");
     doc
 }
@@ -99,6 +179,9 @@ fn the_same_job_and_seed_give_the_same_answer_on_any_number_of_threads() {
     assert_eq!(one, two);
     let other_seed = pool(2).install(|| answer(&Job { seed: 6, ..job.clone() }));
     assert_ne!(one["design"], other_seed["design"], "the seed must matter");
+    // The nominal search too.
+    let nominal = Job { uncertainty: None, ..job.clone() };
+    assert_eq!(pool(1).install(|| answer(&nominal)), pool(2).install(|| answer(&nominal)));
 }
 
 #[test]

@@ -80,7 +80,8 @@ fn bad_jobs_exit_2_with_one_line_naming_the_field() {
 #[test]
 fn a_job_writes_its_document_files_and_report_and_a_repeat_is_cached() {
     let dir = Scratch::new("run");
-    let job = dir.file("bend.json", r#"{"target":{"points":[[0,0],[120,0],[200,40]]},"tolerance_mm":4,"budget":{"evaluations":20000,"seconds":120}}"#);
+    // The nominal search, so that this tests the files and the cache, not robustness.
+    let job = dir.file("bend.json", r#"{"target":{"points":[[0,0],[120,0],[200,40]]},"tolerance_mm":4,"uncertainty":null,"budget":{"evaluations":20000,"seconds":120}}"#);
     let out = optimise(&dir, &job, &["--out", dir.path("out").to_str().unwrap(), "--junit", dir.path("junit.xml").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -95,7 +96,8 @@ fn a_job_writes_its_document_files_and_report_and_a_repeat_is_cached() {
     assert_eq!(fold["file_spec"], 1.2);
     assert_eq!(fold["faces_vertices"].as_array().unwrap().len(), 4);
     let junit = std::fs::read_to_string(dir.path("junit.xml")).unwrap();
-    assert!(junit.contains(r#"tests="1" failures="0""#) && junit.contains(r#"name="bend""#), "{junit}");
+    // The job, its one scenario (nominal), the fine step and the sheet.
+    assert!(junit.contains(r#"tests="4" failures="0""#) && junit.contains(r#"name="bend""#) && junit.contains(r#"name="bend / nominal""#), "{junit}");
     // The same job again: from the cache, at once, the same answer.
     let again = optimise(&dir, &job, &[]);
     assert_eq!(again.status.code(), Some(0));
@@ -116,5 +118,17 @@ fn a_job_not_met_exits_1_and_fails_its_test_case() {
     assert_eq!(doc["met"], false);
     assert_eq!(doc["ending"], "evaluations");
     let junit = std::fs::read_to_string(dir.path("junit.xml")).unwrap();
-    assert!(junit.contains(r#"failures="1""#) && junit.contains("<failure"), "{junit}");
+    // The job and the nine scenarios as test cases; the job itself fails.
+    assert!(junit.contains(r#"tests="12""#) && junit.contains(r#"<testcase classname="optimise" name="tight" time"#) && junit.contains("<failure"), "{junit}");
+    assert!(doc["verdict"].as_str().unwrap().starts_with("Not met"), "{}", doc["verdict"]);
+}
+
+#[test]
+fn a_search_with_no_answer_at_all_exits_3() {
+    let dir = Scratch::new("noanswer");
+    // One evaluation: the search ends before any schedule is checked.
+    let job = dir.file("none.json", r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":1}}"#);
+    let out = optimise(&dir, &job, &[]);
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("before any schedule was checked"));
 }

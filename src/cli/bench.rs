@@ -40,6 +40,9 @@ pub enum BenchWhat {
         /// A database holding a sweep, whose designs start the second run of each job.
         #[arg(long)]
         db: Option<PathBuf>,
+        /// Instead: the frontier, each job searched under twelve widths of the uncertainty box.
+        #[arg(long)]
+        frontier: bool,
     },
 }
 
@@ -59,12 +62,17 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
             let report = crate::bench::http::run(seconds, connections).map_err(CliError::Failed)?;
             serde_json::to_writer_pretty(&mut *out, &report)?;
         }
-        Some(BenchWhat::Inverse { jobs, db }) => {
+        Some(BenchWhat::Inverse { jobs, db, frontier }) => {
             let paths = if jobs.is_empty() { example_jobs()? } else { jobs };
             let jobs: Vec<(String, Job)> = paths
                 .iter()
                 .map(|p| Ok((p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(), load(p, Job::validate)?)))
                 .collect::<Result<_, CliError>>()?;
+            if frontier {
+                serde_json::to_writer_pretty(&mut *out, &crate::bench::inverse::frontier(&jobs))?;
+                writeln!(out)?;
+                return Ok(());
+            }
             let stored = match &db {
                 None => None,
                 Some(path) => {

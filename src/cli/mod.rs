@@ -173,8 +173,11 @@ pub enum Command {
         "result document per job to stdout; --out writes result.json, path.svg, pattern.svg and\n",
         "design.fold per job, --junit one test case per job.\n\n",
         "Example:\n  origami-crawl optimise --job examples/jobs/arc.json --out results --junit results/junit.xml\n\n",
-        "Exit status: 0 every job met; 1 the work failed or a job was not met; 2 bad input, with one\n",
-        "line on stderr:\n  error: <file, --flag or database>: <field>: <rule>"
+        "Met means robust: every scenario of the job's uncertainty (nominal and the corners of the\n",
+        "friction and β box) and the fine-step check within the tolerance, on a sheet that can be made.\n\n",
+        "Exit status: 0 every job met; 1 every job answered but one or more not met; 2 bad input,\n",
+        "with one line on stderr:\n  error: <file, --flag or database>: <field>: <rule>\n",
+        "3 the work itself failed (the search found no answer at all, or the database failed)."
     ))]
     Optimise(optimise::OptimiseArgs),
 }
@@ -192,6 +195,9 @@ pub enum CliError {
     /// An inverse-design job ended without meeting its tolerance: exit status 1.
     #[error("{0}")]
     NotMet(String),
+    /// An inverse-design job's work failed (no answer, or the store): exit status 3.
+    #[error("{0}")]
+    WorkFailed(String),
     /// Writing the output failed (a closed pipe ends the program quietly).
     #[error("{0}")]
     Output(#[from] std::io::Error),
@@ -205,6 +211,7 @@ impl CliError {
         match self {
             CliError::Input { .. } => 2,
             CliError::Failed(_) | CliError::NotMet(_) | CliError::Output(_) => 1,
+            CliError::WorkFailed(_) => 3,
         }
     }
     /// Output stopped because its reader went away (`… | head`): not an error to report.

@@ -3,6 +3,7 @@
 //! case per job to `--junit`; the exit status says whether every job was met.
 
 use super::{CliError, load};
+use crate::inverse::refine::CONVERGENCE_SHARE;
 use crate::inverse::{Job, Progress};
 use crate::io::artifacts::Answer;
 use crate::jobs::inverse;
@@ -38,6 +39,16 @@ struct Done {
     met: bool,
     seconds: f64,
     summary: String,
+    tolerance_mm: f64,
+    doc: serde_json::Value,
+}
+
+/// The store failing mid-run is the work failing, not bad input.
+fn work(e: CliError) -> CliError {
+    match e {
+        CliError::Failed(m) => CliError::WorkFailed(m),
+        other => other,
+    }
 }
 
 fn job_name(path: &Path) -> String {
@@ -53,22 +64,22 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let jobs: Vec<(String, Job)> = args.jobs.iter().map(|p| Ok((job_name(p), load(p, Job::validate)?))).collect::<Result<_, CliError>>()?;
     let db = super::sweep::db_path(args.db.as_deref());
     let runtime = super::sweep::runtime()?;
-    let store = runtime.block_on(Store::open(&db)).map_err(|e| super::sweep::store_error(&db, e))?;
+    let store = runtime.block_on(Store::open(&db)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
     let mut done = Vec::new();
     for (name, job) in &jobs {
         let t0 = Instant::now();
-        let cached = runtime.block_on(inverse::cached(&store, job)).map_err(|e| super::sweep::store_error(&db, e))?;
+        let cached = runtime.block_on(inverse::cached(&store, job)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
         let doc = match cached {
             Some(doc) => doc,
             None => {
-                let seeds = runtime.block_on(inverse::seeds(&store, job)).map_err(|e| super::sweep::store_error(&db, e))?;
+                let seeds = runtime.block_on(inverse::seeds(&store, job)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
                 let progress = progress_reporter(name);
-                let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false)).map_err(|e| CliError::Failed(format!("{name}: {e}")))?;
-                runtime.block_on(inverse::keep(&store, job, &doc)).map_err(|e| super::sweep::store_error(&db, e))?;
+                let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false)).map_err(|e| CliError::WorkFailed(format!("{name}: {e}")))?;
+                runtime.block_on(inverse::keep(&store, job, &doc)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
                 doc
             }
         };
-        let answer = Answer::of(&doc).map_err(CliError::Failed)?;
+        let answer = Answer::of(&doc).map_err(CliError::WorkFailed)?;
         serde_json::to_writer(&mut *out, &doc)?;
         writeln!(out)?;
         if let Some(dir) = &args.out {
@@ -76,15 +87,19 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
             std::fs::create_dir_all(&dir).map_err(|e| CliError::Failed(format!("{}: cannot create: {e}", dir.display())))?;
             write_file(&dir.join("result.json"), &serde_json::to_string_pretty(&doc)?)?;
             write_file(&dir.join("path.svg"), &answer.path_svg(job))?;
-            write_file(&dir.join("pattern.svg"), &answer.pattern_svg())?;
+            write_file(&dir.join("pattern.svg"), &answer.pattern_svg(job))?;
             write_file(&dir.join("design.fold"), &answer.fold_json())?;
         }
         let e = &answer.error;
+        let verdict = doc["verdict"].as_str().unwrap_or_default();
+        let _ = writeln!(std::io::stderr(), "{name}: {verdict}");
         done.push(Done {
             name: name.clone(),
             met: answer.met,
             seconds: t0.elapsed().as_secs_f64(),
-            summary: format!("Hausdorff {:.3} mm (tolerance {} mm), mean {:.3} mm, end {:.3} mm", e.hausdorff_mm, job.tolerance_mm, e.mean_mm, e.final_mm),
+            summary: format!("{verdict}. Nominal: Hausdorff {:.3} mm (tolerance {} mm), mean {:.3} mm, end {:.3} mm", e.hausdorff_mm, job.tolerance_mm, e.mean_mm, e.final_mm),
+            tolerance_mm: job.tolerance_mm,
+            doc,
         });
     }
     runtime.block_on(store.close());
@@ -117,20 +132,58 @@ fn xml(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-/// A JUnit XML report: one suite, a test case per job, a failure where it was not met.
+/// One JUnit test case: a check of a job's answer, passed or failed with a message.
+struct Case {
+    name: String,
+    passed: bool,
+    text: String,
+}
+
+/// The checks of one answer: the whole job, then each scenario, the fine step and the sheet.
+fn cases(d: &Done) -> Vec<Case> {
+    let doc = &d.doc;
+    let mm = |v: &serde_json::Value| v.as_f64().map_or("—".to_string(), |e| format!("{e:.3} mm"));
+    let mut out = vec![Case { name: d.name.clone(), passed: d.met, text: d.summary.clone() }];
+    for s in doc["robust"]["scenarios"].as_array().into_iter().flatten() {
+        let label = s["label"].as_str().unwrap_or("scenario");
+        let text = match s["failure"]["failure"].as_str() {
+            Some(f) => format!("cannot run the schedule: {f}"),
+            None => format!("Hausdorff {} at cycle ends, {} swept", mm(&s["error"]["hausdorff_mm"]), mm(&s["swept_hausdorff_mm"])),
+        };
+        out.push(Case { name: format!("{} / {label}", d.name), passed: s["met"].as_bool() == Some(true), text });
+    }
+    let c = &doc["convergence"];
+    let within = |v: &serde_json::Value, share: f64| v.as_f64().is_some_and(|e| e <= share * d.tolerance_mm);
+    out.push(Case {
+        name: format!("{} / fine step {}°", d.name, c["step_deg"]),
+        passed: within(&c["error_mm"], CONVERGENCE_SHARE) && within(&c["target_mm"], 1.0),
+        text: format!("{} from the reported path, {} from the target", mm(&c["error_mm"]), mm(&c["target_mm"])),
+    });
+    let f = &doc["fabrication"];
+    out.push(Case {
+        name: format!("{} / fabrication", d.name),
+        passed: f["met"].as_bool() == Some(true),
+        text: format!("shortest crease {}, vertex {} from an edge, smallest sector {:.1}°", mm(&f["shortest_crease_mm"]), mm(&f["vertex_margin_mm"]), f["smallest_sector_deg"].as_f64().unwrap_or(f64::NAN)),
+    });
+    out
+}
+
+/// A JUnit XML report: one suite; for each job a test case for the whole job, one for each
+/// scenario, one for the fine step and one for the sheet, a failure where one does not hold.
 fn junit(done: &[Done]) -> String {
-    let failures = done.iter().filter(|d| !d.met).count();
+    let all: Vec<(f64, Case)> = done.iter().flat_map(|d| cases(d).into_iter().enumerate().map(|(i, c)| (if i == 0 { d.seconds } else { 0.0 }, c))).collect();
+    let failures = all.iter().filter(|(_, c)| !c.passed).count();
     let total: f64 = done.iter().map(|d| d.seconds).sum();
     let mut s = format!(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuite name=\"origami-crawl optimise\" tests=\"{}\" failures=\"{failures}\" errors=\"0\" time=\"{total:.3}\">\n",
-        done.len()
+        all.len()
     );
-    for d in done {
-        s += &format!("  <testcase classname=\"optimise\" name=\"{}\" time=\"{:.3}\">", xml(&d.name), d.seconds);
-        if d.met {
-            s += &format!("<system-out>{}</system-out>", xml(&d.summary));
+    for (seconds, c) in &all {
+        s += &format!("  <testcase classname=\"optimise\" name=\"{}\" time=\"{seconds:.3}\">", xml(&c.name));
+        if c.passed {
+            s += &format!("<system-out>{}</system-out>", xml(&c.text));
         } else {
-            s += &format!("<failure message=\"not met\">{}</failure>", xml(&d.summary));
+            s += &format!("<failure message=\"not met\">{}</failure>", xml(&c.text));
         }
         s += "</testcase>\n";
     }

@@ -62,7 +62,7 @@ pub async fn get(State(app): State<AppState>, Path(id): Path<String>) -> Result<
 )]
 pub async fn pattern(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
     let d = find(&app, &id).await?;
-    Ok(file("image/svg+xml", pattern_svg(&sheet_of(&d)?)).into_response())
+    Ok(file("image/svg+xml", pattern_svg(&sheet_of(&d)?, &crate::model::options::ModelOptions::default(), None)).into_response())
 }
 
 #[utoipa::path(

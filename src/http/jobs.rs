@@ -203,7 +203,7 @@ pub async fn path_svg(State(app): State<AppState>, Path(id): Path<String>) -> Re
     path = "/v1/jobs/{id}/pattern.svg",
     operation_id = "job_pattern_svg",
     tag = "jobs",
-    description = "The result's crease pattern to cut, as SVG (mm).",
+    description = "The result's crease pattern to cut, as SVG at true scale (mm), with the face that goes up, the pouch, the COM and the start heading marked.",
     params(("id" = String, Path, description = "The job's id")),
     responses(
         (status = 200, description = "The picture", body = String, content_type = "image/svg+xml"),
@@ -212,8 +212,8 @@ pub async fn path_svg(State(app): State<AppState>, Path(id): Path<String>) -> Re
     )
 )]
 pub async fn pattern_svg(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
-    let (_, answer) = answer_of(&app, &id).await?;
-    Ok(file("image/svg+xml", answer.pattern_svg()).into_response())
+    let (job, answer) = answer_of(&app, &id).await?;
+    Ok(file("image/svg+xml", answer.pattern_svg(&job)).into_response())
 }
 
 #[utoipa::path(

@@ -3,7 +3,9 @@
 use crate::error::{FieldError, in_range, num};
 use crate::model::design::{Design, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
 use crate::model::options::ModelOptions;
+use crate::model::design::PointId;
 use crate::model::schedule::MAX_CYCLES;
+use crate::model::sheet::FlatSheet;
 use serde::{Deserialize, Serialize};
 
 /// Most points a target may list.
@@ -148,8 +150,91 @@ fn default_beta_range() -> [f64; 2] {
 fn default_max_segments() -> u32 {
     8
 }
-fn default_max_cycles() -> u32 {
-    500
+fn default_uncertainty() -> Option<Uncertainty> {
+    Some(Uncertainty::default())
+}
+fn default_min_window_deg() -> f64 {
+    4.0
+}
+
+/// What the real table and pouch may differ by from the model: the search scores a candidate by
+/// its worst case over nominal and the corners of this box (see [`crate::inverse::robust`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct Uncertainty {
+    /// Factors on μ90/μ0 of the job's friction law, [lo, hi] with lo ≤ 1 ≤ hi.
+    pub friction_ratio: [f64; 2],
+    /// How far each window's β_min and β_max may each be off, degrees.
+    pub beta_error_deg: f64,
+}
+
+impl Default for Uncertainty {
+    fn default() -> Self {
+        Uncertainty { friction_ratio: [0.9, 1.1], beta_error_deg: 0.5 }
+    }
+}
+
+/// What a sheet must have to be cut and folded by hand. The defaults suit a 90 mm sheet.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct Fabrication {
+    /// Every crease, V to the sheet's edge, at least this long, mm.
+    pub min_crease_mm: f64,
+    /// The vertex at least this far from every edge, mm.
+    pub min_vertex_margin_mm: f64,
+    /// Every sector angle θ1…θ4 at least this, degrees.
+    pub min_sector_deg: f64,
+}
+
+impl Default for Fabrication {
+    fn default() -> Self {
+        Fabrication { min_crease_mm: 10.0, min_vertex_margin_mm: 10.0, min_sector_deg: 20.0 }
+    }
+}
+
+/// A sheet's measures that fabrication limits: shortest crease and the vertex's least distance
+/// from an edge (mm), smallest sector angle (degrees).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct SheetMeasures {
+    pub shortest_crease_mm: f64,
+    pub vertex_margin_mm: f64,
+    pub smallest_sector_deg: f64,
+}
+
+impl SheetMeasures {
+    /// The measures of a valid sheet.
+    pub fn of(sheet: &FlatSheet) -> SheetMeasures {
+        let d = sheet.design();
+        let creases = [PointId::EA, PointId::EB, PointId::EC, PointId::ED];
+        SheetMeasures {
+            shortest_crease_mm: creases.iter().map(|&e| sheet.point(e).norm()).fold(f64::INFINITY, f64::min),
+            vertex_margin_mm: d.x_v.min(d.b - d.x_v).min(d.y_v).min(d.h - d.y_v),
+            smallest_sector_deg: [d.theta1, d.theta2, d.theta3, d.theta4()].into_iter().fold(f64::INFINITY, f64::min),
+        }
+    }
+}
+
+impl Fabrication {
+    /// How far a sheet falls short of the limits, mm and degrees added (0 when it meets them).
+    pub fn shortfall(&self, m: &SheetMeasures) -> f64 {
+        (self.min_crease_mm - m.shortest_crease_mm).max(0.0) + (self.min_vertex_margin_mm - m.vertex_margin_mm).max(0.0) + (self.min_sector_deg - m.smallest_sector_deg).max(0.0)
+    }
+
+    /// Whether the design can be made; an invalid design cannot.
+    pub fn allows(&self, design: &Design) -> bool {
+        FlatSheet::new(design).is_ok_and(|sheet| self.shortfall(&SheetMeasures::of(&sheet)) <= 1e-9)
+    }
+}
+
+/// Which error decides `met`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Judge {
+    /// The COM at the start and at every cycle's end (the paper's trajectory).
+    #[default]
+    CycleEnds,
+    /// The COM at every β step: what the sheet sweeps within each cycle too.
+    Swept,
 }
 
 /// An inverse-design job. Only `target` and `tolerance_mm` are required.
@@ -172,9 +257,21 @@ pub struct Job {
     pub beta_range: [f64; 2],
     #[serde(default = "default_max_segments")]
     pub max_segments: u32,
-    /// Most cycles in the whole schedule.
-    #[serde(default = "default_max_cycles")]
-    pub max_cycles: u32,
+    /// Most cycles in the whole schedule; None (the default): what the target's length needs
+    /// ([`Job::cycle_cap`]).
+    #[serde(default)]
+    pub max_cycles: Option<u32>,
+    /// The narrowest β window the schedule may use, degrees: in a narrower one a few β steps
+    /// decide the motion, and a real pouch's error is a large share of it.
+    #[serde(default = "default_min_window_deg")]
+    pub min_window_deg: f64,
+    /// None (`"uncertainty": null`): the nominal search, judged at the model's options alone.
+    #[serde(default = "default_uncertainty")]
+    pub uncertainty: Option<Uncertainty>,
+    #[serde(default)]
+    pub fabrication: Fabrication,
+    #[serde(default)]
+    pub judge: Judge,
     #[serde(default)]
     pub options: ModelOptions,
 }
@@ -191,7 +288,11 @@ impl Job {
             bounds: Bounds::default(),
             beta_range: default_beta_range(),
             max_segments: default_max_segments(),
-            max_cycles: default_max_cycles(),
+            max_cycles: None,
+            min_window_deg: default_min_window_deg(),
+            uncertainty: default_uncertainty(),
+            fabrication: Fabrication::default(),
+            judge: Judge::default(),
             options: ModelOptions::default(),
         }
     }
@@ -241,14 +342,68 @@ impl Job {
         if self.max_segments == 0 || self.max_segments > MAX_SEGMENTS {
             return Err(FieldError::new("max_segments", format!("must lie in 1..={MAX_SEGMENTS} (got {})", self.max_segments)));
         }
-        if self.max_cycles == 0 || self.max_cycles > MAX_CYCLES {
-            return Err(FieldError::new("max_cycles", format!("must lie in 1..={MAX_CYCLES} (got {})", self.max_cycles)));
+        if let Some(m) = self.max_cycles
+            && (m == 0 || m > MAX_CYCLES)
+        {
+            return Err(FieldError::new("max_cycles", format!("must lie in 1..={MAX_CYCLES} (got {m})")));
+        }
+        in_range("min_window_deg", self.min_window_deg, 0.0, 180.0, "°")?;
+        if self.min_window_deg > hi - lo {
+            return Err(FieldError::new("min_window_deg", format!("must be no more than the width of beta_range ({}°)", num(hi - lo))));
         }
         self.options.validate().map_err(|e| e.within("options"))?;
         if self.options.step_deg > hi - lo {
             return Err(FieldError::new("options.step_deg", "must be no more than the width of beta_range"));
         }
-        Ok(())
+        if let Some(u) = &self.uncertainty {
+            let [flo, fhi] = u.friction_ratio;
+            in_range("uncertainty.friction_ratio[0]", flo, 0.5, 1.0, "")?;
+            in_range("uncertainty.friction_ratio[1]", fhi, 1.0, 2.0, "")?;
+            in_range("uncertainty.beta_error_deg", u.beta_error_deg, 0.0, 5.0, "°")?;
+            if 2.0 * u.beta_error_deg >= self.min_window_deg.max(self.options.step_deg) {
+                return Err(FieldError::new("uncertainty.beta_error_deg", format!("must be under half of min_window_deg ({}°): the window must stay open", num(self.min_window_deg))));
+            }
+        }
+        let f = &self.fabrication;
+        in_range("fabrication.min_crease_mm", f.min_crease_mm, 0.0, LENGTH_RANGE_MM.1, " mm")?;
+        in_range("fabrication.min_vertex_margin_mm", f.min_vertex_margin_mm, 0.0, LENGTH_RANGE_MM.1, " mm")?;
+        in_range("fabrication.min_sector_deg", f.min_sector_deg, 0.0, 89.0, "°")?;
+        self.search_bounds().map(|_| ())
+    }
+
+    /// The cycle cap: the job's, or what the target needs at a slow crawl (a millimetre a
+    /// cycle, over twice its length) and never under 200. A cap is a safety bound, not a
+    /// preference: the planner prefers fewer cycles by itself.
+    pub fn cycle_cap(&self) -> u32 {
+        self.max_cycles.unwrap_or_else(|| (2.0 * self.target_length()).ceil().clamp(200.0, MAX_CYCLES as f64) as u32)
+    }
+
+    /// The bounds the search works in: the job's, narrowed to what the fabrication limits
+    /// allow (vertex margin, sector angles). An error names a bound that cannot meet them.
+    pub fn search_bounds(&self) -> Result<Bounds, FieldError> {
+        let f = &self.fabrication;
+        let [b, h, t1, t2, t3, tv, x_v, y_v] = self.bounds.ranges();
+        let m = f.min_vertex_margin_mm;
+        let s = f.min_sector_deg;
+        let narrow = |name: &str, r: [f64; 2], lo: f64, hi: f64, why: &str| -> Result<Option<[f64; 2]>, FieldError> {
+            let out = [r[0].max(lo), r[1].min(hi)];
+            if out[0] > out[1] {
+                return Err(FieldError::new(format!("bounds.{name}"), format!("[{}, {}] leaves nothing that meets fabrication: {why}", num(r[0]), num(r[1]))));
+            }
+            Ok(Some(out))
+        };
+        let vertex = format!("the vertex at least {} mm from every edge", num(m));
+        let sector = format!("every sector at least {}°", num(s));
+        Ok(Bounds {
+            b: Some(b),
+            h: Some(h),
+            theta1: narrow("theta1", t1, s, 180.0, &sector)?,
+            theta2: narrow("theta2", t2, s, 180.0 - s, &sector)?,
+            theta3: narrow("theta3", t3, s, 180.0 - s, &sector)?,
+            theta_v: Some(tv),
+            x_v: narrow("x_v", x_v, m, b[1] - m, &vertex)?,
+            y_v: narrow("y_v", y_v, m, h[1] - m, &vertex)?,
+        })
     }
 
     /// The job's canonical JSON, defaults written out: equal jobs have equal canonical forms,
@@ -275,12 +430,16 @@ mod tests {
     fn defaults_fill_in_and_the_canonical_form_ignores_how_they_were_written() {
         let short: Job = crate::io::parse(r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6}"#).unwrap();
         let long: Job = crate::io::parse(
-            r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6,"budget":{"seconds":30},"seed":0,"beta_range":[120,180],"max_segments":8,"max_cycles":500}"#,
+            r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6,"budget":{"seconds":30},"seed":0,"beta_range":[120,180],"max_segments":8,"min_window_deg":4,"uncertainty":{"friction_ratio":[0.9,1.1],"beta_error_deg":0.5},"judge":"cycle_ends"}"#,
         )
         .unwrap();
         assert_eq!(short, job());
         assert_eq!(short.canonical(), long.canonical());
         assert_ne!(short.canonical(), Job { seed: 1, ..job() }.canonical());
+        // `null` asks for the nominal search; leaving it out, for the default box.
+        let nominal: Job = crate::io::parse(r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6,"uncertainty":null}"#).unwrap();
+        assert_eq!(nominal, Job { uncertainty: None, ..job() });
+        assert_eq!(job().cycle_cap(), 600);
     }
 
     #[test]
@@ -304,7 +463,12 @@ mod tests {
             (Job { beta_range: [120.0, 181.0], ..job() }, "beta_range[1]"),
             (Job { beta_range: [150.0, 150.0], ..job() }, "beta_range"),
             (Job { max_segments: 0, ..job() }, "max_segments"),
-            (Job { max_cycles: 0, ..job() }, "max_cycles"),
+            (Job { max_cycles: Some(0), ..job() }, "max_cycles"),
+            (Job { min_window_deg: 70.0, ..job() }, "min_window_deg"),
+            (Job { uncertainty: Some(Uncertainty { friction_ratio: [1.1, 1.2], beta_error_deg: 0.5 }), ..job() }, "uncertainty.friction_ratio[0]"),
+            (Job { uncertainty: Some(Uncertainty { friction_ratio: [0.9, 1.1], beta_error_deg: 2.0 }), ..job() }, "uncertainty.beta_error_deg"),
+            (Job { fabrication: Fabrication { min_sector_deg: f64::NAN, ..Fabrication::default() }, ..job() }, "fabrication.min_sector_deg"),
+            (Job { bounds: Bounds { x_v: Some([2.0, 5.0]), ..Bounds::default() }, ..job() }, "bounds.x_v"),
         ];
         for (j, path) in cases {
             let e = j.validate().unwrap_err();

@@ -17,24 +17,23 @@ pub mod job;
 pub mod planner;
 pub mod primitives;
 pub mod refine;
+pub mod robust;
 pub mod search;
 pub mod target;
 
-pub use job::{Bounds, Budget, Job, StartHeading, Target};
+pub use job::{Bounds, Budget, Fabrication, Job, Judge, SheetMeasures, StartHeading, Target, Uncertainty};
+pub use robust::Scenario;
 pub use refine::Verified;
 pub use target::PathError;
 
 use crate::error::FieldError;
 use crate::model::design::Design;
-use crate::model::friction::FrictionLaw;
-use crate::model::options::ModelOptions;
-use crate::model::sheet::FlatSheet;
-use refine::{path_of, simulate, verify};
+use refine::verify;
 use search::{Archive, Context, Effort, Meter, Pause, Stop};
 use serde::Serialize;
 use std::collections::HashSet;
 use std::sync::atomic::AtomicBool;
-use target::{HAUSDORFF_STEP_MM, Polyline, path_error};
+use target::{HAUSDORFF_STEP_MM, Polyline};
 
 /// How the search is going, reported after every round and every checked answer.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
@@ -70,27 +69,6 @@ impl From<Stop> for Ending {
     }
 }
 
-/// The answer's error when the table is not the model's: the friction ratio μ90/μ0 moved.
-#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
-pub struct Perturbed {
-    pub friction_ratio: f64,
-    /// None when the crawler cannot run the schedule on that table.
-    pub error: Option<PathError>,
-    pub met: bool,
-    pub failure: Option<&'static str>,
-}
-
-/// How the answer holds up when μ90/μ0 moves by ±[`SENSITIVITY_RATIO`].
-#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
-pub struct Sensitivity {
-    pub friction_ratio: f64,
-    pub lower: Option<Perturbed>,
-    pub upper: Option<Perturbed>,
-}
-
-/// The friction ratio's perturbation for [`Sensitivity`].
-pub const SENSITIVITY_RATIO: f64 = 0.1;
-
 /// What the search found: the best answer checked by the exact model.
 #[derive(Clone, Debug)]
 pub struct Outcome {
@@ -100,7 +78,45 @@ pub struct Outcome {
     pub evaluations: u64,
     pub seconds: f64,
     pub seed: u64,
-    pub sensitivity: Sensitivity,
+}
+
+impl Outcome {
+    /// The answer's verdict in one sentence, as the CLI, the page and the JUnit report say it.
+    pub fn verdict(&self, job: &Job) -> String {
+        verdict(job, &self.verified)
+    }
+}
+
+/// Says plainly whether an answer holds: robust, met at nominal only (and by how much the worst
+/// scenario misses), or not met, and why.
+pub fn verdict(job: &Job, v: &Verified) -> String {
+    let tol = job.tolerance_mm;
+    let nominal = v.scenarios.first().map_or(f64::INFINITY, |c| c.judged(job.judge));
+    let worst = &v.scenarios[v.worst];
+    let conv = v.convergence;
+    let over = |e: f64| if e.is_finite() { format!("misses by {:.2} mm ({:.2} mm against a tolerance of {} mm)", e - tol, e, crate::error::num(tol)) } else { "cannot run the schedule".into() };
+    if v.score <= tol {
+        if v.scenarios.len() > 1 {
+            format!("Robust within tolerance: worst {:.2} mm of {} mm over {} scenarios, fine step checked", v.worst_mm, crate::error::num(tol), v.scenarios.len())
+        } else {
+            format!("Within tolerance at nominal ({:.2} mm of {} mm; no uncertainty asked), fine step checked", v.worst_mm, crate::error::num(tol))
+        }
+    } else if nominal > tol {
+        format!("Not met: {} at nominal", over(nominal))
+    } else if v.worst_mm > tol {
+        format!("Met at nominal only: {} at {}", over(v.worst_mm), worst.scenario.label())
+    } else {
+        match (conv.error_mm, conv.target_mm) {
+            (Some(c), Some(_)) if c / refine::CONVERGENCE_SHARE > tol => format!(
+                "Not met: the path depends on the β step; at {}° it lies {:.2} mm from the reported path (more than {}% of the tolerance)",
+                crate::error::num(conv.step_deg),
+                c,
+                crate::error::num(100.0 * refine::CONVERGENCE_SHARE)
+            ),
+            (Some(_), Some(t)) => format!("Not met at the fine step: {} at {}°", over(t), crate::error::num(conv.step_deg)),
+            _ => format!("Not met: the schedule does not run at the fine step of {}°", crate::error::num(conv.step_deg)),
+        }
+    }
 }
 
 /// Why no answer came back.
@@ -125,16 +141,17 @@ const CHECKED_PER_ROUND: usize = 3;
 pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Sync), cancel: &AtomicBool) -> Result<Outcome, InverseError> {
     job.validate()?;
     let cx = Context::new(job);
+    let tol = job.tolerance_mm;
     let points: Vec<_> = job.target.points.iter().map(|p| nalgebra::Vector2::new(p[0], p[1])).collect();
     let fine = Polyline::new(points).resampled(HAUSDORFF_STEP_MM);
     let meter = Meter::new(job.budget.evaluations, job.budget.seconds, cancel);
     let archive = Archive::new(64);
     let effort = Effort::default();
-    let mut starts: Vec<Vec<f64>> = seeds.iter().filter_map(|d| job.bounds.position(d)).take(MAX_SEEDS).collect();
+    let mut starts: Vec<Vec<f64>> = seeds.iter().filter_map(|d| cx.bounds.position(d)).take(MAX_SEEDS).collect();
     let mut checked: HashSet<Vec<u64>> = HashSet::new();
     let mut best: Option<Verified> = None;
     let report = |best: &Option<Verified>| {
-        progress(&Progress { evaluations: meter.used(), best_error_mm: best.as_ref().map(|b| b.error.hausdorff_mm), elapsed_s: meter.seconds() })
+        progress(&Progress { evaluations: meter.used(), best_error_mm: best.as_ref().map(|b| b.score), elapsed_s: meter.seconds() })
     };
     let mut ending = Ending::Evaluations;
     // After each stage: the best few plans not yet checked, checked exactly.
@@ -145,11 +162,11 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
             checked.insert(key(&cand.x));
             match check(&cx, &fine, &cand.design, cand.plan.as_ref(), &meter) {
                 Ok(Some(v)) => {
-                    if best.as_ref().is_none_or(|b| v.error.hausdorff_mm < b.error.hausdorff_mm) {
+                    if best.as_ref().is_none_or(|b| better(&v, b)) {
                         best = Some(v);
                     }
                     report(&best);
-                    if best.as_ref().is_some_and(|b| b.error.hausdorff_mm <= job.tolerance_mm) {
+                    if best.as_ref().is_some_and(|b| b.score <= tol) {
                         ending = Ending::Met;
                         return Pause::Halt;
                     }
@@ -176,7 +193,7 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
                 break;
             }
         }
-        if job.bounds.dimensions() == 0 {
+        if cx.bounds.dimensions() == 0 {
             ending = Ending::Exhausted;
             break;
         }
@@ -184,9 +201,15 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
         starts = archive.top(8).into_iter().map(|s| s.x).collect();
     }
     let verified = best.ok_or(InverseError::NoAnswer(ending))?;
-    let met = verified.error.hausdorff_mm <= job.tolerance_mm;
-    let sensitivity = sensitivity(job, &fine, &verified);
-    Ok(Outcome { met, ending, evaluations: meter.used() + 2, seconds: meter.seconds(), seed: job.seed, sensitivity, verified })
+    let met = verified.score <= tol;
+    Ok(Outcome { met, ending, evaluations: meter.used(), seconds: meter.seconds(), seed: job.seed, verified })
+}
+
+/// Whether answer `a` beats `b`: the lower score (worst case, fine step), then at equal score
+/// (within a hundredth of a millimetre) fewer segments, then fewer cycles.
+fn better(a: &Verified, b: &Verified) -> bool {
+    let key = |v: &Verified| (v.schedule.segments.len(), v.schedule.cycles());
+    if (a.score - b.score).abs() > 0.01 { a.score < b.score } else { key(a) < key(b) }
 }
 
 /// A position's bits, to remember which designs were checked.
@@ -196,47 +219,15 @@ fn key(x: &[f64]) -> Vec<u64> {
 
 /// Plans a candidate again with a wider beam and checks the better plan exactly.
 fn check(cx: &Context, fine: &Polyline, design: &Design, quick: Option<&planner::Plan>, meter: &Meter) -> Result<Option<Verified>, Stop> {
-    meter.reserve_final(2)?;
-    let (library, runs) = cx.library(design);
-    meter.refund(2 - runs.min(2));
-    let Some(library) = library else { return Ok(None) };
-    let wide = planner::plan(&library, &cx.coarse, &cx.spec(&library, 16, 24, true), &|| meter.interrupted().is_some());
-    let plan = match (wide, quick) {
-        (Some(w), Some(q)) => if w.error_mm <= q.error_mm { w } else { q.clone() },
-        (Some(w), None) => w,
-        (None, Some(q)) => q.clone(),
-        (None, None) => return Ok(None),
-    };
-    verify(cx, fine, design, &library, &plan, meter)
-}
-
-/// The friction law with μ90/μ0 = `ratio` and the same μ0; None for a table (it has no ratio).
-fn with_ratio(law: &FrictionLaw, ratio: f64) -> Option<FrictionLaw> {
-    match law {
-        FrictionLaw::Constant { mu } => Some(FrictionLaw::Sine { mu0: *mu, mu90: mu * ratio }),
-        FrictionLaw::Sine { mu0, .. } => Some(FrictionLaw::Sine { mu0: *mu0, mu90: mu0 * ratio }),
-        FrictionLaw::Table { .. } => None,
-    }
-}
-
-/// The answer's schedule on tables whose friction ratio is ±0.1 from the model's (two exact
-/// runs, outside the budget: every answer carries them).
-fn sensitivity(job: &Job, fine: &Polyline, v: &Verified) -> Sensitivity {
-    let law = &job.options.friction;
-    let ratio = match law {
-        FrictionLaw::Sine { mu0, mu90 } => mu90 / mu0,
-        _ => 1.0,
-    };
-    let never = AtomicBool::new(false);
-    let unlimited = Meter::new(u64::MAX, 3600.0, &never);
-    let perturbed = |r: f64| -> Option<Perturbed> {
-        let friction = with_ratio(law, r)?;
-        let options = ModelOptions { friction, ..job.options.clone() };
-        options.validate().ok()?;
-        let sheet = FlatSheet::new(&v.design).ok()?;
-        let run = simulate(&sheet, &options, &v.schedule, &unlimited).ok()?;
-        let error = run.failure.is_none().then(|| path_error(fine, &path_of(&run)));
-        Some(Perturbed { friction_ratio: r, met: error.is_some_and(|e| e.hausdorff_mm <= job.tolerance_mm), error, failure: run.failure.map(|f| f.failure.name()) })
-    };
-    Sensitivity { friction_ratio: ratio, lower: perturbed(ratio - SENSITIVITY_RATIO), upper: perturbed(ratio + SENSITIVITY_RATIO) }
+    let most = cx.max_analyses();
+    meter.reserve_final(most)?;
+    let (libraries, runs) = cx.libraries(design);
+    meter.refund(most - runs.min(most));
+    let Some(libraries) = libraries else { return Ok(None) };
+    let library = &libraries.nominal;
+    let wide = planner::plan(library, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some());
+    // The plan that holds up best over the scenarios.
+    let plan = [wide, quick.cloned()].into_iter().flatten().map(|p| (cx.robust_error(&libraries, &p), p)).min_by(|a, b| a.0.total_cmp(&b.0)).map(|(_, p)| p);
+    let Some(plan) = plan else { return Ok(None) };
+    verify(cx, fine, design, library, &plan, meter)
 }

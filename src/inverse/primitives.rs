@@ -39,15 +39,44 @@ pub struct Library {
     tops: Vec<Top>,
     windows: Vec<Window>,
     flat: usize,
+    /// Every β of the analysis, not only the grid's: any window can be composed from it.
+    track: Track,
+}
+
+/// The analysis at each of its β (index 0 the bottom, the last flat): the composed fast fold
+/// from flat and slow unfold from the bottom, and the ground-frame COM.
+#[derive(Clone, Debug, Default)]
+struct Track {
+    beta: Vec<f64>,
+    fast: Vec<Pose>,
+    slow: Vec<Pose>,
+    q: Vec<Vector2<f64>>,
+}
+
+impl Track {
+    /// The index of the β nearest to `beta` (degrees), if within half a step of one.
+    fn index(&self, beta: f64) -> Option<usize> {
+        let k = self.beta.partition_point(|b| *b < beta);
+        let near = [k.checked_sub(1), (k < self.beta.len()).then_some(k)].into_iter().flatten().min_by(|&a, &b| (self.beta[a] - beta).abs().total_cmp(&(self.beta[b] - beta).abs()))?;
+        let half = if self.beta.len() > 1 { 0.5 * (self.beta[1] - self.beta[0]).abs() + 1e-9 } else { 1e-9 };
+        ((self.beta[near] - beta).abs() <= half).then_some(near)
+    }
+
+    /// One cycle from top `b` down to `a` and back: its rigid motion in the frame at `b`.
+    fn cycle(&self, a: usize, b: usize) -> Pose {
+        self.fast[b].inverse().compose(&self.fast[a]).compose(&self.slow[a].inverse().compose(&self.slow[b]))
+    }
 }
 
 /// How the library is made from an analysis.
 #[derive(Clone, Copy, Debug)]
 pub struct Grid {
-    /// Windows' ends lie on every `stride`-th β of the analysis, counted from its bottom.
+    /// Windows' ends lie on every `stride`-th β of the analysis, counted from flat.
     pub stride: usize,
     /// The β range the windows must lie in, degrees.
     pub beta_range: [f64; 2],
+    /// The narrowest window kept, degrees.
+    pub min_width: f64,
 }
 
 impl Library {
@@ -61,7 +90,7 @@ impl Library {
                 Window { beta_min, top, motion, step: motion.apply(q) - q, turn: motion.phi }
             })
             .collect();
-        Library { tops, windows, flat }
+        Library { tops, windows, flat, track: Track::default() }
     }
 
     /// The windows of an analysis that ran its whole cycle (the fast fold down to the bottom of
@@ -101,7 +130,9 @@ impl Library {
         // The flat end: the slow unfold re-seats on every point; the flat sheet is the start.
         q_slow[n] = flat_com;
         let [lo, hi] = grid.beta_range;
-        let on_grid = |i: usize| i % grid.stride.max(1) == 0 && (lo - 1e-9..=hi + 1e-9).contains(&beta(i));
+        // The grid counts from flat, so that windows end at 180° and at whole degrees below it
+        // wherever the analysis starts.
+        let on_grid = |i: usize| (n - i) % grid.stride.max(1) == 0 && (lo - 1e-9..=hi + 1e-9).contains(&beta(i));
         let mut tops = Vec::new();
         let mut top_of = vec![usize::MAX; n + 1];
         for i in (0..=n).filter(|&i| on_grid(i) || i == n) {
@@ -110,7 +141,7 @@ impl Library {
         }
         let mut windows = Vec::new();
         for b in (1..=n).filter(|&b| on_grid(b)) {
-            for a in (0..b).filter(|&a| on_grid(a)) {
+            for a in (0..b).filter(|&a| on_grid(a) && beta(b) - beta(a) >= grid.min_width - 1e-9) {
                 if facet_fast[b] != facet_slow[b] || facet_fast[a] != facet_slow[a] {
                     continue;
                 }
@@ -119,7 +150,45 @@ impl Library {
                 windows.push(Window { beta_min: beta(a), top: top_of[b], motion, step: motion.apply(q) - q, turn: motion.phi });
             }
         }
-        Some(Library { tops, windows, flat: top_of[n] })
+        let track = Track { beta: (0..=n).map(beta).collect(), fast: fast_prefix, slow: slow_prefix, q: q_slow };
+        Some(Library { tops, windows, flat: top_of[n], track })
+    }
+
+    /// The COM step (ground frame at the top, mm) and the turn (radians) of one steady cycle
+    /// between `lo` and `hi` (degrees), if both are β of the analysis.
+    pub fn cycle_between(&self, lo: f64, hi: f64) -> Option<(Vector2<f64>, f64)> {
+        let t = &self.track;
+        let (a, b) = (t.index(lo)?, t.index(hi)?);
+        if a >= b {
+            return None;
+        }
+        let motion = t.cycle(a, b);
+        Some((motion.apply(t.q[b]) - t.q[b], motion.phi))
+    }
+
+    /// The cycle-end COM path of `segments` (β_min, β_max in degrees, cycles) from the flat
+    /// sheet with its COM at `start` and heading `heading` (radians), composed from this
+    /// library's analysis as the planner composes its windows. None when a window's ends are
+    /// not β of the analysis (outside its range).
+    pub fn replay(&self, segments: &[(f64, f64, u32)], start: Vector2<f64>, heading: f64) -> Option<Vec<Vector2<f64>>> {
+        let t = &self.track;
+        let mut at = t.beta.len().checked_sub(1)?;
+        let mut pose = Pose::with_rotation_fixing(heading, t.q[at], start);
+        let mut path = vec![start];
+        for &(lo, hi, cycles) in segments {
+            let (a, b) = (t.index(lo)?, t.index(hi)?);
+            if a >= b {
+                return None;
+            }
+            pose = pose.compose(&t.slow[at].inverse().compose(&t.slow[b]));
+            at = b;
+            let motion = t.cycle(a, b);
+            for _ in 0..cycles {
+                pose = pose.compose(&motion);
+                path.push(pose.apply(t.q[b]));
+            }
+        }
+        Some(path)
     }
 
     pub fn windows(&self) -> &[Window] {
@@ -192,7 +261,11 @@ impl Turtle {
 /// that the planner can follow it, and mix two to correct a drift). With `depth` above 1, each
 /// of those comes in as many lengths of step (the longest, and shorter ones down to a third of
 /// it), for finer control of where the path goes.
-pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64, depth: usize) -> Vec<usize> {
+///
+/// `fragility` (one per window, or empty) is how far a window's cycles would stray over the
+/// target in the worst scenario, in tolerances: each window's progress is divided by one plus
+/// it, so that a window that holds up wins over a slightly faster one that does not.
+pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64, depth: usize, fragility: &[f64]) -> Vec<usize> {
     const BINS: usize = 12;
     // atan maps curvature × scale onto (−π/2, π/2): straight in the middle, spinning at the ends.
     let u = |kappa: f64| (kappa * scale_mm).atan();
@@ -204,7 +277,8 @@ pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64, depth: u
             let len = w.step.norm();
             let ok = len.is_finite() && w.turn.is_finite() && (len >= 0.05 || w.turn.abs() >= 1e-3);
             // Rank by progress per cycle, with turning on the spot ranked by its turn.
-            ok.then(|| (i, u(w.turn / len.max(1e-9)), len + w.turn.abs() * scale_mm * 0.1))
+            let fragile = fragility.get(i).copied().unwrap_or(0.0);
+            ok.then(|| (i, u(w.turn / len.max(1e-9)), (len + w.turn.abs() * scale_mm * 0.1) / (1.0 + fragile)))
         })
         .collect();
     // From a group of windows: the best-ranked, and (depth > 1) those nearest to lower ranks.

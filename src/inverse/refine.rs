@@ -1,25 +1,84 @@
-//! Every answer checked by the exact model: a plan becomes a schedule, the schedule is
-//! simulated, the start heading is turned to fit (the model is the same in every direction, so
-//! turning the start turns the whole path about it, exactly), and the cycle counts are mended one
-//! at a time against exact simulations.
+//! Every answer checked by the exact model, under every scenario of the job's uncertainty and
+//! at a fine β step: a plan becomes a schedule, the schedule is simulated in each scenario, the
+//! start heading is turned to fit the worst case (the model is the same in every direction, so
+//! turning the start turns every path about it, exactly), the cycle counts are mended one at a
+//! time, segments that add nothing are merged, and the result is judged by its worst case.
 
+use super::job::Judge;
 use super::planner::Plan;
 use super::primitives::Library;
-use super::search::{Context, Meter, Stop};
-use super::target::{PathError, Polyline, path_error};
+use super::robust::Scenario;
+use super::search::{Context, Meter, PLAN_STEP_MM, Stop};
+use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, hausdorff_of, path_error};
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
-use crate::model::schedule::{Run, Runner, Schedule, Segment, Start};
+use crate::model::schedule::{FailureAt, MAX_STEPS, Run, Runner, Schedule, Segment, Start};
 use crate::model::sheet::FlatSheet;
 use nalgebra::Vector2;
+use rayon::prelude::*;
 
-/// A schedule checked by the exact model.
+/// The step of the convergence check, degrees (or half the job's step, if that is finer).
+pub const FINE_STEP_DEG: f64 = 0.05;
+/// The fine-step path may differ from the reported one by this share of the tolerance.
+pub const CONVERGENCE_SHARE: f64 = 0.1;
+
+/// Schedules whose worst case is within this many tolerances are mended cycle by cycle.
+const MENDABLE: f64 = 3.0;
+
+/// One scenario's run of the answer.
+#[derive(Clone, Debug)]
+pub struct Checked {
+    pub scenario: Scenario,
+    /// None when the crawler cannot run the schedule in this scenario.
+    pub error: Option<PathError>,
+    /// Hausdorff error of the COM at every step, mm.
+    pub swept_mm: Option<f64>,
+    pub failure: Option<FailureAt>,
+    /// The start, then every cycle's end.
+    pub path: Vec<Vector2<f64>>,
+}
+
+impl Checked {
+    /// The error that decides `met` under `judge`, mm (infinite when the run failed).
+    pub fn judged(&self, judge: Judge) -> f64 {
+        match (judge, self.error, self.swept_mm) {
+            (_, None, _) => f64::INFINITY,
+            (Judge::CycleEnds, Some(e), _) => e.hausdorff_mm,
+            (Judge::Swept, Some(_), Some(s)) => s,
+            (Judge::Swept, Some(e), None) => e.hausdorff_mm,
+        }
+    }
+}
+
+/// The nominal schedule again at a fine β step.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, utoipa::ToSchema)]
+pub struct Convergence {
+    pub step_deg: f64,
+    /// Hausdorff distance between the fine-step path and the reported one (under the job's
+    /// judge), mm; None when the fine run failed or would take too many steps.
+    pub error_mm: Option<f64>,
+    /// The fine-step path's error against the target (judge's measure), mm.
+    pub target_mm: Option<f64>,
+}
+
+/// A schedule checked by the exact model in every scenario.
 #[derive(Clone, Debug)]
 pub struct Verified {
     pub design: Design,
     pub schedule: Schedule,
+    /// The nominal run, and its errors.
     pub run: Run,
     pub error: PathError,
+    pub swept_mm: f64,
+    /// Nominal first, as [`super::robust::scenarios`] lists them.
+    pub scenarios: Vec<Checked>,
+    /// Index of the worst scenario, and its error under the judge.
+    pub worst: usize,
+    pub worst_mm: f64,
+    pub convergence: Convergence,
+    /// One figure that is within the tolerance exactly when the answer is met: the worst
+    /// scenario, the fine-step path's error, and the convergence error over its share.
+    pub score: f64,
 }
 
 /// The predicted path of a run: the start COM, then every cycle's end.
@@ -39,11 +98,12 @@ pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>) -> Sched
     }
 }
 
-/// Simulates a schedule exactly, one evaluation, checking the cancel flag every cycle. Err when
-/// the budget is out or the job was cancelled.
-pub fn simulate(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter) -> Result<Run, Stop> {
-    meter.reserve_final(1)?;
-    let mut runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), false);
+/// Runs a schedule exactly, checking the cancel flag and the clock every cycle (the budget's
+/// evaluations are reserved by the caller). `trace` keeps every step's COM. Err when the time
+/// is up or the job was cancelled.
+fn execute(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Run, Stop> {
+    let runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), false);
+    let mut runner = if trace { runner.tracing_com() } else { runner };
     for segment in &schedule.segments {
         if !runner.begin(segment.beta_max) {
             break;
@@ -63,24 +123,45 @@ pub fn simulate(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, 
     Ok(runner.into_run())
 }
 
-/// The rotation about `centre` (radians) that brings `path` closest to the target, within
-/// ±`span`: a grid of one degree, then golden sections about its best. The search measures
-/// against the coarse target without resampling the path (each try is cheap); the error
-/// returned is measured in full at the rotation found.
-fn best_turn(coarse: &Polyline, fine: &Polyline, path: &[Vector2<f64>], centre: Vector2<f64>, span: f64) -> (f64, PathError) {
-    let turned = |t: f64| -> Vec<Vector2<f64>> {
-        let (s, c) = t.sin_cos();
-        path.iter().map(|p| {
+/// Simulates a schedule exactly: one evaluation.
+pub fn simulate(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter) -> Result<Run, Stop> {
+    meter.reserve_final(1)?;
+    execute(sheet, options, schedule, meter, false)
+}
+
+/// The schedule in every scenario of the context, in parallel: one evaluation each.
+fn in_scenarios(cx: &Context, sheet: &FlatSheet, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Vec<Run>, Stop> {
+    meter.reserve_final(cx.scenarios.len() as u64)?;
+    cx.scenarios.par_iter().map(|(s, options)| execute(sheet, options, &s.schedule(schedule), meter, trace)).collect()
+}
+
+/// `path` turned by `t` radians about `centre`.
+fn turned(path: &[Vector2<f64>], centre: Vector2<f64>, t: f64) -> Vec<Vector2<f64>> {
+    let (s, c) = t.sin_cos();
+    path.iter()
+        .map(|p| {
             let d = p - centre;
             centre + Vector2::new(c * d.x - s * d.y, s * d.x + c * d.y)
-        }).collect()
-    };
+        })
+        .collect()
+}
+
+/// The rotation about `centre` (radians) that brings the worst of `paths` closest to the
+/// target, within ±`span`: a grid of one degree, then golden sections about its best. The
+/// search measures against the coarse target without resampling the paths (each try is
+/// cheap).
+fn best_turn(coarse: &Polyline, paths: &[&[Vector2<f64>]], centre: Vector2<f64>, span: f64) -> f64 {
     let rough = |t: f64| {
-        let pts = turned(t);
-        let line = Polyline::new(pts.clone());
-        let there = pts.iter().map(|p| coarse.nearest(*p).distance).fold(0.0, f64::max);
-        let back = coarse.points().iter().map(|q| line.nearest(*q).distance).fold(0.0, f64::max);
-        there.max(back)
+        paths
+            .iter()
+            .map(|path| {
+                let pts = turned(path, centre, t);
+                let line = Polyline::new(pts.clone());
+                let there = pts.iter().map(|p| coarse.nearest(*p).distance).fold(0.0, f64::max);
+                let back = coarse.points().iter().map(|q| line.nearest(*q).distance).fold(0.0, f64::max);
+                there.max(back)
+            })
+            .fold(0.0, f64::max)
     };
     let step = 1f64.to_radians();
     let n = (span / step).round() as i64;
@@ -99,69 +180,140 @@ fn best_turn(coarse: &Polyline, fine: &Polyline, path: &[Vector2<f64>], centre: 
         if rough(c) < rough(d) { b = d } else { a = c }
     }
     let mid = 0.5 * (a + b);
-    let t = if rough(mid) < best { mid } else { best_t };
-    (t, path_error(fine, &turned(t)))
+    if rough(mid) < best { mid } else { best_t }
+}
+
+/// A schedule tried in every scenario: the schedule (its heading fitted when free) and each
+/// scenario's cycle-end error (infinite when it cannot run), the worst last.
+struct Trial {
+    schedule: Schedule,
+    errors: Vec<f64>,
+    worst: f64,
+}
+
+fn worst_of(errors: &[f64]) -> f64 {
+    errors.iter().copied().fold(0.0, f64::max)
+}
+
+/// Tries a schedule, turning its start heading to fit when `fit` (and the job leaves it free);
+/// None when it cannot run at nominal.
+fn trial(cx: &Context, sheet: &FlatSheet, schedule: &Schedule, meter: &Meter, fit: bool) -> Result<Option<Trial>, Stop> {
+    let runs = in_scenarios(cx, sheet, schedule, meter, false)?;
+    if runs[0].failure.is_some() {
+        return Ok(None);
+    }
+    let paths: Vec<Option<Vec<Vector2<f64>>>> = runs.iter().map(|r| r.failure.is_none().then(|| path_of(r))).collect();
+    let mut schedule = schedule.clone();
+    let mut turn = 0.0;
+    if fit && cx.job.start.is_none() {
+        let ok: Vec<&[Vector2<f64>]> = paths.iter().flatten().map(|p| p.as_slice()).collect();
+        turn = best_turn(&cx.coarse, &ok, runs[0].start_com, 15f64.to_radians());
+        if let Some(start) = schedule.start.as_mut() {
+            start.heading_deg += turn.to_degrees();
+        }
+    }
+    // Against the coarse target: trials only rank schedules; the final judgement is fine.
+    let errors: Vec<f64> = paths.iter().map(|p| p.as_ref().map_or(f64::INFINITY, |p| hausdorff_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM))).collect();
+    Ok(Some(Trial { worst: worst_of(&errors), schedule, errors }))
 }
 
 /// Checks a plan exactly and mends it. `fine` is the target at 0.5 mm.
 pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library, plan: &Plan, meter: &Meter) -> Result<Option<Verified>, Stop> {
     let Ok(sheet) = FlatSheet::new(design) else { return Ok(None) };
-    let options = &cx.job.options;
-    let free_heading = cx.job.start.is_none();
     let tol = cx.job.tolerance_mm;
-    // One exact run, then (heading free) the best start heading by turning its path.
-    let evaluate = |schedule: &Schedule| -> Result<Option<(Schedule, PathError)>, Stop> {
-        let run = simulate(&sheet, options, schedule, meter)?;
-        if run.failure.is_some() {
-            return Ok(None);
-        }
-        let path = path_of(&run);
-        let mut schedule = schedule.clone();
-        let error = if free_heading {
-            let (turn, e) = best_turn(&cx.coarse, fine, &path, run.start_com, 15f64.to_radians());
-            if let Some(start) = schedule.start.as_mut() {
-                start.heading_deg += turn.to_degrees();
-            }
-            e
-        } else {
-            path_error(fine, &path)
-        };
-        Ok(Some((schedule, error)))
-    };
-    let Some((mut schedule, mut error)) = evaluate(&schedule_of(library, plan, fine.start()))? else { return Ok(None) };
-    // Mend the cycle counts: each segment one more or one fewer, kept when the exact path is
-    // closer, until nothing helps or the tolerance is met.
-    for _ in 0..2 {
+    let cap = cx.job.cycle_cap() as i64;
+    let Some(mut best) = trial(cx, &sheet, &schedule_of(library, plan, fine.start()), meter, true)? else { return Ok(None) };
+    // Mend the cycle counts: each segment one more or one fewer, kept when the worst case is
+    // closer, until nothing helps or the tolerance is met. Not when it is far off: a cycle
+    // more or less does not make up for a design that cannot follow the target.
+    for _ in 0..if best.worst <= MENDABLE * tol { 2 } else { 0 } {
         let mut improved = false;
-        for i in 0..schedule.segments.len() {
+        for i in 0..best.schedule.segments.len() {
             for delta in [1i64, -1] {
-                if error.hausdorff_mm <= tol {
+                if best.worst <= tol {
                     break;
                 }
-                let cycles = schedule.segments[i].cycles as i64 + delta;
-                let total = schedule.cycles() as i64 + delta;
-                if cycles < 1 || total > cx.job.max_cycles as i64 {
+                let cycles = best.schedule.segments[i].cycles as i64 + delta;
+                let total = best.schedule.cycles() as i64 + delta;
+                if cycles < 1 || total > cap {
                     continue;
                 }
-                let mut trial = schedule.clone();
-                trial.segments[i].cycles = cycles as u32;
-                if let Some((t, e)) = evaluate(&trial)?
-                    && e.hausdorff_mm < error.hausdorff_mm - 1e-9
+                let mut schedule = best.schedule.clone();
+                schedule.segments[i].cycles = cycles as u32;
+                if let Some(t) = trial(cx, &sheet, &schedule, meter, false)?
+                    && t.worst < best.worst - 1e-9
                 {
-                    (schedule, error) = (t, e);
+                    best = t;
                     improved = true;
                 }
             }
         }
-        if !improved || error.hausdorff_mm <= tol {
+        if !improved || best.worst <= tol {
             break;
         }
     }
-    // The answer is what a fresh simulation of the final schedule predicts.
-    let run = simulate(&sheet, options, &schedule, meter)?;
-    if run.failure.is_some() {
-        return Ok(None);
+    // Fewer segments at equal robustness: a segment whose cycles, given to its neighbour, leave
+    // the worst case within a twentieth of the tolerance of what it was (and met if it was).
+    let mut i = 1;
+    while i < best.schedule.segments.len() {
+        let mut merged = best.schedule.clone();
+        let gone = merged.segments.remove(i);
+        merged.segments[i - 1].cycles += gone.cycles;
+        let equal = |t: &Trial| t.worst <= best.worst + 0.05 * tol && (best.worst > tol || t.worst <= tol);
+        match trial(cx, &sheet, &merged, meter, false)? {
+            Some(t) if equal(&t) => best = t,
+            _ => i += 1,
+        }
     }
-    let error = path_error(fine, &path_of(&run));
-    Ok(Some(Verified { design: *design, schedule, run, error }))
+    debug_assert_eq!(best.errors.len(), cx.scenarios.len());
+    // The heading fitted again to the mended schedule, if that helps.
+    if cx.job.start.is_none()
+        && let Some(t) = trial(cx, &sheet, &best.schedule, meter, true)?
+        && t.worst < best.worst
+    {
+        best = t;
+    }
+    judge(cx, fine, &sheet, best.schedule, meter).map(Some)
+}
+
+/// The final check of a schedule: every scenario with the COM traced at every step, and the
+/// nominal schedule again at the fine step.
+pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedule, meter: &Meter) -> Result<Verified, Stop> {
+    let judge = cx.job.judge;
+    let runs = in_scenarios(cx, sheet, &schedule, meter, true)?;
+    let swept_error = |run: &Run| (run.swept.len() > 1).then(|| path_error(fine, &run.swept).hausdorff_mm);
+    let scenarios: Vec<Checked> = cx
+        .scenarios
+        .iter()
+        .zip(&runs)
+        .map(|((scenario, _), run)| {
+            let path = path_of(run);
+            let ok = run.failure.is_none();
+            Checked { scenario: *scenario, error: ok.then(|| path_error(fine, &path)), swept_mm: if ok { swept_error(run) } else { None }, failure: run.failure, path }
+        })
+        .collect();
+    let (worst, worst_mm) = scenarios.iter().map(|c| c.judged(judge)).enumerate().fold((0, 0.0), |(bi, be), (i, e)| if e > be { (i, e) } else { (bi, be) });
+    // The fine step: the nominal schedule again, compared with the path reported.
+    let step = cx.job.options.step_deg;
+    let fine_step = if step > FINE_STEP_DEG { FINE_STEP_DEG } else { (step / 2.0).max(crate::model::options::STEP_DEG_RANGE.0) };
+    let options = ModelOptions { step_deg: fine_step, ..cx.job.options.clone() };
+    let nominal = &runs[0];
+    let pick = |run: &Run| if judge == Judge::Swept { run.swept.clone() } else { path_of(run) };
+    let convergence = if schedule.steps(fine_step) <= MAX_STEPS {
+        meter.reserve_final((step / fine_step).ceil() as u64)?;
+        let run = execute(sheet, &options, &schedule, meter, true)?;
+        if run.failure.is_none() && nominal.failure.is_none() {
+            let reported = Polyline::new(pick(nominal)).resampled(HAUSDORFF_STEP_MM);
+            let there = pick(&run);
+            Convergence { step_deg: fine_step, error_mm: Some(path_error(&reported, &there).hausdorff_mm), target_mm: Some(path_error(fine, &there).hausdorff_mm) }
+        } else {
+            Convergence { step_deg: fine_step, error_mm: None, target_mm: None }
+        }
+    } else {
+        Convergence { step_deg: fine_step, error_mm: None, target_mm: None }
+    };
+    let score = worst_mm.max(convergence.target_mm.unwrap_or(f64::INFINITY)).max(convergence.error_mm.map_or(f64::INFINITY, |e| e / CONVERGENCE_SHARE));
+    let error = scenarios[0].error.unwrap_or(PathError { hausdorff_mm: f64::INFINITY, mean_mm: f64::INFINITY, final_mm: f64::INFINITY });
+    let swept_mm = scenarios[0].swept_mm.unwrap_or(f64::INFINITY);
+    Ok(Verified { design: *sheet.design(), schedule, run: runs.into_iter().next().unwrap_or_default(), error, swept_mm, scenarios, worst, worst_mm, convergence, score })
 }

@@ -4,10 +4,11 @@
 //! (argmin), Nelder–Mead polishes the best. The work is metered in evaluations, reserved a batch
 //! at a time so that the same seed and budget give the same answer on any number of threads.
 
-use super::job::Job;
+use super::job::{Bounds, Fabrication, Job, SheetMeasures};
+use super::robust::{Scenario, scenarios};
 use super::planner::{Plan, PlanSpec, plan};
 use super::primitives::{Grid, Library, curvatures_needed, representatives};
-use super::target::Polyline;
+use super::target::{Polyline, hausdorff_of};
 use crate::model::analysis::analyze_validated;
 use crate::model::crawl::{Crawler, Failure};
 use crate::model::design::Design;
@@ -119,6 +120,10 @@ impl<'a> Meter<'a> {
 /// What every evaluation shares: the target, the planner's settings, the options.
 pub struct Context {
     pub job: Job,
+    /// The job's bounds narrowed to what can be made.
+    pub bounds: Bounds,
+    /// Every scenario an answer is judged in, nominal first, with its options.
+    pub scenarios: Vec<(Scenario, ModelOptions)>,
     /// The target resampled for planning, and the curvatures it asks for.
     pub coarse: Polyline,
     pub needs: Vec<f64>,
@@ -127,28 +132,33 @@ pub struct Context {
 }
 
 /// Spacing of the target's points when planning, mm.
-const PLAN_STEP_MM: f64 = 2.0;
+pub const PLAN_STEP_MM: f64 = 2.0;
 
 impl Context {
+    /// The context of a valid job.
     pub fn new(job: &Job) -> Context {
         let points: Vec<_> = job.target.points.iter().map(|p| nalgebra::Vector2::new(p[0], p[1])).collect();
         let coarse = Polyline::new(points.clone()).resampled(PLAN_STEP_MM);
         let needs = curvatures_needed(&points, (coarse.length() / 20.0).clamp(5.0, 40.0));
         let mut options = job.options.clone();
         options.analysis.beta_min_deg = job.beta_range[0].max(options.step_deg).min(179.0);
-        Context { job: job.clone(), coarse, needs, options }
+        let scenarios = scenarios(job.uncertainty.as_ref()).into_iter().map(|s| (s, s.options(&job.options))).collect();
+        let bounds = job.search_bounds().unwrap_or(job.bounds);
+        Context { job: job.clone(), bounds, scenarios, coarse, needs, options }
     }
 
     /// The planner's settings: `beam` nodes kept at each of `stations`, `relax` to keep
     /// straying nodes when nothing else reaches the end.
-    pub fn spec(&self, library: &Library, beam: usize, stations: usize, relax: bool) -> PlanSpec {
+    pub fn spec(&self, libraries: &Libraries, beam: usize, stations: usize, relax: bool) -> PlanSpec {
+        let library = &libraries.nominal;
+        let fragility = self.fragility(libraries);
         PlanSpec {
             max_segments: self.job.max_segments as usize,
-            max_cycles: self.job.max_cycles,
+            max_cycles: self.job.cycle_cap(),
             heading: self.job.start.map(|s| s.heading_deg.to_radians()),
             beam,
             stations,
-            windows: representatives(library, &self.needs, 50.0, if relax { 3 } else { 1 }),
+            windows: representatives(library, &self.needs, 50.0, if relax { 3 } else { 1 }, &fragility),
             tolerance_mm: self.job.tolerance_mm,
             relax,
             // About 20 ms of planning for a quick score, ten times that for a careful plan.
@@ -159,16 +169,20 @@ impl Context {
     /// The primitives of a design: one analysis, or two when the first meets a facet collision
     /// inside the β range (the second stops above it). Returns the library and the analyses run.
     pub fn library(&self, design: &Design) -> (Option<Library>, u64) {
+        let (found, runs) = self.nominal_library(design);
+        (found.map(|(library, _)| library), runs)
+    }
+
+    /// The nominal library and the bottom of its analysis.
+    fn nominal_library(&self, design: &Design) -> (Option<(Library, f64)>, u64) {
         let Ok(sheet) = FlatSheet::new(design) else { return (None, 0) };
-        let flat = Crawler::new(&sheet, &self.options).support().com();
         let step = self.options.step_deg;
         let mut options = self.options.clone();
-        let [_, hi] = self.job.beta_range;
+        let hi = self.job.beta_range[1];
         for run in 1..=2 {
             let analysis = analyze_validated(&sheet, &options);
-            let grid = Grid { stride: (1.0 / step).round().max(1.0) as usize, beta_range: [options.analysis.beta_min_deg, hi] };
             match analysis.report.failure {
-                None | Some(Failure::NoAnchor) => return (Library::from_analysis(&analysis, flat, grid), run),
+                None | Some(Failure::NoAnchor) => return (self.library_of(&sheet, &analysis, &options).map(|l| (l, options.analysis.beta_min_deg)), run),
                 Some(_) => {
                     let Some(at) = analysis.report.failure_beta else { return (None, run) };
                     let bottom = ((at + 2.0 * step) / step).ceil() * step;
@@ -180,6 +194,103 @@ impl Context {
             }
         }
         (None, 2)
+    }
+
+    fn library_of(&self, sheet: &FlatSheet, analysis: &crate::model::analysis::Analysis, options: &ModelOptions) -> Option<Library> {
+        let flat = Crawler::new(sheet, options).support().com();
+        let step = options.step_deg;
+        // Windows lie in the job's β range; the analysis reaches a little below it, where a
+        // pouch that overshoots takes them.
+        let lo = self.job.beta_range[0].max(options.analysis.beta_min_deg);
+        let grid = Grid { stride: (1.0 / step).round().max(1.0) as usize, beta_range: [lo, self.job.beta_range[1]], min_width: self.job.min_window_deg };
+        Library::from_analysis(analysis, flat, grid)
+    }
+
+    /// The primitives of a design under every scenario's friction: the nominal library, and one
+    /// for each other friction ratio the scenarios name (None where that analysis fails).
+    pub fn libraries(&self, design: &Design) -> (Option<Libraries>, u64) {
+        let (found, mut runs) = self.nominal_library(design);
+        let Some((nominal, bottom)) = found else { return (None, runs) };
+        let Ok(sheet) = FlatSheet::new(design) else { return (None, runs) };
+        let mut tables: Vec<(f64, Option<Library>)> = Vec::new();
+        for (s, options) in &self.scenarios {
+            if s.friction_ratio == 1.0 || tables.iter().any(|(f, _)| *f == s.friction_ratio) {
+                continue;
+            }
+            let mut options = options.clone();
+            options.analysis.beta_min_deg = bottom;
+            let analysis = analyze_validated(&sheet, &options);
+            runs += 1;
+            let ok = matches!(analysis.report.failure, None | Some(Failure::NoAnchor));
+            tables.push((s.friction_ratio, if ok { self.library_of(&sheet, &analysis, &options) } else { None }));
+        }
+        (Some(Libraries { nominal, tables }), runs)
+    }
+
+    /// Each nominal window's worst drift over the scenarios, in tolerances: the cycles the
+    /// target's length takes at its step, times how far one cycle's step and turn (its turn
+    /// over half the target) move in the worst scenario. Empty with no scenarios.
+    fn fragility(&self, libraries: &Libraries) -> Vec<f64> {
+        if self.scenarios.len() < 2 {
+            return Vec::new();
+        }
+        let length = self.coarse.length();
+        let tol = self.job.tolerance_mm;
+        let nominal = &libraries.nominal;
+        nominal
+            .windows()
+            .iter()
+            .enumerate()
+            .map(|(w, window)| {
+                let (lo, hi) = (window.beta_min, nominal.beta_max(w));
+                let cycles = length / window.step.norm().max(1e-3);
+                let worst = self.scenarios[1..]
+                    .iter()
+                    .map(|(s, _)| {
+                        let moved = libraries.get(s.friction_ratio).and_then(|l| l.cycle_between(lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0)));
+                        moved.map_or(f64::INFINITY, |(step, turn)| (step - window.step).norm() + (turn - window.turn).abs() * 0.5 * length)
+                    })
+                    .fold(0.0, f64::max);
+                (cycles * worst / tol).min(1e6)
+            })
+            .collect()
+    }
+
+    /// The most analyses [`Context::libraries`] runs for one design.
+    pub fn max_analyses(&self) -> u64 {
+        let mut ratios: Vec<f64> = self.scenarios.iter().map(|(s, _)| s.friction_ratio).filter(|f| *f != 1.0).collect();
+        ratios.dedup();
+        2 + ratios.len() as u64
+    }
+
+    /// A plan's worst error over the scenarios, each replayed on its friction's library with
+    /// its β shifts (mm, against the coarse target; infinite where a scenario cannot run).
+    pub fn robust_error(&self, libraries: &Libraries, plan: &Plan) -> f64 {
+        let segments: Vec<(f64, f64, u32)> =
+            plan.segments.iter().map(|s| (libraries.nominal.windows()[s.window].beta_min, libraries.nominal.beta_max(s.window), s.cycles)).collect();
+        let start = self.coarse.start();
+        let mut worst = plan.error_mm;
+        for (s, _) in self.scenarios.iter().filter(|(s, _)| !s.is_nominal()) {
+            let library = libraries.get(s.friction_ratio);
+            let moved: Vec<(f64, f64, u32)> = segments.iter().map(|&(lo, hi, n)| (lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0), n)).collect();
+            let e = library.and_then(|l| l.replay(&moved, start, plan.heading)).map_or(f64::INFINITY, |path| hausdorff_of(&self.coarse, &Polyline::new(path), PLAN_STEP_MM));
+            worst = worst.max(e);
+        }
+        worst
+    }
+}
+
+/// A design's primitives: the nominal library the planner plans on, and the libraries of the
+/// other friction ratios that plans are replayed on.
+pub struct Libraries {
+    pub nominal: Library,
+    tables: Vec<(f64, Option<Library>)>,
+}
+
+impl Libraries {
+    /// The library of a friction ratio's factor (1: nominal); None where its analysis failed.
+    pub fn get(&self, friction_ratio: f64) -> Option<&Library> {
+        if friction_ratio == 1.0 { Some(&self.nominal) } else { self.tables.iter().find(|(f, _)| *f == friction_ratio).and_then(|(_, l)| l.as_ref()) }
     }
 }
 
@@ -193,11 +304,16 @@ pub struct Scored {
     pub plan: Option<Plan>,
 }
 
-/// How far a design is from valid (0 when valid): degrees and mm beyond the limits.
-fn invalidity(d: &Design) -> f64 {
+/// How far a design is from valid and buildable (0 when it is both): degrees and mm beyond the
+/// limits.
+fn invalidity(d: &Design, fabrication: &Fabrication) -> f64 {
     let t4 = d.theta4();
     let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
-    over(t4, 1.0, 179.0) + (d.theta2 + d.theta3 - 179.0).max(0.0) + over(d.y_v, 0.5, d.h - 0.5) + over(d.x_v, 0.5, d.b - 0.5)
+    let invalid = over(t4, 1.0, 179.0) + (d.theta2 + d.theta3 - 179.0).max(0.0) + over(d.y_v, 0.5, d.h - 0.5) + over(d.x_v, 0.5, d.b - 0.5);
+    if invalid > 0.0 {
+        return invalid + 100.0;
+    }
+    FlatSheet::new(d).map_or(100.0, |sheet| fabrication.shortfall(&SheetMeasures::of(&sheet)))
 }
 
 /// Costs of designs with no plan, above any planned error (mm; a target is at most 10 m long):
@@ -209,17 +325,17 @@ const CANNOT_FOLLOW: f64 = 1e6;
 /// Scores a design by a quick plan: the planner's estimate of its Hausdorff error, mm. Returns
 /// the score and the analyses it ran.
 pub fn score(cx: &Context, x: &[f64], beam: usize, stations: usize, stop: &dyn Fn() -> bool) -> (Scored, u64) {
-    let design = cx.job.bounds.design(x);
-    let bad = invalidity(&design);
+    let design = cx.bounds.design(x);
+    let bad = invalidity(&design, &cx.job.fabrication);
     if bad > 0.0 || design.validate().is_err() {
         return (Scored { x: x.to_vec(), design, cost: INVALID + bad, plan: None }, 0);
     }
-    let (library, runs) = cx.library(&design);
-    let plan = library.as_ref().and_then(|lib| plan(lib, &cx.coarse, &cx.spec(lib, beam, stations, false), stop));
-    let cost = match (&library, &plan) {
+    let (libraries, runs) = cx.libraries(&design);
+    let plan = libraries.as_ref().and_then(|libs| plan(&libs.nominal, &cx.coarse, &cx.spec(libs, beam, stations, false), stop));
+    let cost = match (&libraries, &plan) {
         (None, _) => CANNOT_CRAWL,
         (Some(_), None) => CANNOT_FOLLOW,
-        (Some(_), Some(p)) => p.error_mm,
+        (Some(libs), Some(p)) => cx.robust_error(libs, p).min(CANNOT_FOLLOW / 2.0),
     };
     (Scored { x: x.to_vec(), design, cost, plan }, runs)
 }
@@ -266,8 +382,8 @@ struct Objective<'a> {
 
 impl Objective<'_> {
     fn evaluate(&self, xs: &[&Vec<f64>]) -> Result<Vec<f64>, Error> {
-        // Two analyses at most per design; what is not used is given back.
-        let reserved = 2 * xs.len() as u64;
+        // The most analyses a design may take; what is not used is given back.
+        let reserved = self.cx.max_analyses() * xs.len() as u64;
         let refuse = |stop: Stop| {
             *self.stop.lock().unwrap_or_else(|p| p.into_inner()) = Some(stop);
             Error::msg(format!("{stop:?}"))
@@ -343,7 +459,7 @@ pub enum Pause {
 /// the swarm (to check the best answers exactly) and may halt the round. `round` varies the
 /// random stream.
 pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>], effort: Effort, seed: u64, round: u64, checkpoint: &mut dyn FnMut() -> Pause) -> Result<Pause, Stop> {
-    let dims = cx.job.bounds.dimensions();
+    let dims = cx.bounds.dimensions();
     let stop = Mutex::new(None);
     let objective = Objective { cx, meter, archive, beam: effort.beam, stations: effort.stations, stop: &stop };
     let mut rng = StdRng::seed_from_u64(seed ^ round.wrapping_mul(0x9e37_79b9_7f4a_7c15));
@@ -355,7 +471,7 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
     }
     // The screen: the starts, then random designs; fewer when the budget is small (each may
     // take two analyses).
-    let size = effort.screen.max(starts.len()).min((meter.search_left() / 2).max(1) as usize);
+    let size = effort.screen.max(starts.len()).min((meter.search_left() / cx.max_analyses()).max(1) as usize);
     let mut screen: Vec<Vec<f64>> = starts.iter().take(size).cloned().collect();
     while screen.len() < size {
         screen.push((0..dims).map(|_| rng.random::<f64>()).collect());

@@ -127,17 +127,23 @@ impl Polyline {
         }
         let mut best = Nearest { distance: f64::INFINITY, s: 0.0, point: self.points[0] };
         let consider = |i: usize, best: &mut Nearest| self.offer(i, p, best);
-        // Rings of cells around p until no unsearched cell can hold anything nearer; a point
-        // off the grid is rare (the planner asks near the path) and searched in full.
+        // Rings of cells around p until no unsearched cell can hold anything nearer. A point off
+        // the grid starts from its projection onto the grid's box: projecting onto a convex set
+        // brings it no farther from any point inside, so the rings' bounds still hold.
         let g = &self.grid;
-        let Some((cx, cy)) = g.cell_of(p) else {
-            (0..n - 1).for_each(|i| consider(i, &mut best));
-            return best;
-        };
+        let (cx, cy) = g.cell_clamped(p);
+        // Far from the polyline the rings hold more cells than it has segments: then every
+        // segment is looked at instead, which bounds a query by the polyline's size.
+        let mut visited = 0usize;
         for ring in 0..=(g.nx.max(g.ny) as i64 + 1) {
             let reach = (ring as f64 - 1.0).max(0.0) * g.cell;
             if best.distance <= reach {
                 break;
+            }
+            visited += if ring == 0 { 1 } else { 8 * ring as usize };
+            if visited > n {
+                (0..n - 1).for_each(|i| consider(i, &mut best));
+                return best;
             }
             for (x, y) in ring_cells(cx, cy, ring) {
                 if let Some(list) = g.list(x, y) {
@@ -170,8 +176,12 @@ impl Polyline {
     }
 }
 
+/// The cells at Chebyshev distance `ring` from (cx, cy): the ring's top and bottom rows, then
+/// its sides between them.
 fn ring_cells(cx: i64, cy: i64, ring: i64) -> impl Iterator<Item = (i64, i64)> {
-    (-ring..=ring).flat_map(move |dx| (-ring..=ring).map(move |dy| (dx, dy))).filter(move |(dx, dy)| dx.abs().max(dy.abs()) == ring).map(move |(dx, dy)| (cx + dx, cy + dy))
+    let rows = (-ring..=ring).flat_map(move |dx| [(dx, -ring), (dx, ring)].into_iter().take(if ring == 0 { 1 } else { 2 }));
+    let sides = (1 - ring..ring).flat_map(move |dy| [(-ring, dy), (ring, dy)]);
+    rows.chain(sides).map(move |(dx, dy)| (cx + dx, cy + dy))
 }
 
 impl Grid {
@@ -198,6 +208,13 @@ impl Grid {
             }
         }
         g
+    }
+
+    /// The cell holding `p`'s projection onto the grid.
+    fn cell_clamped(&self, p: Vector2<f64>) -> (i64, i64) {
+        let x = ((p.x - self.origin.x) / self.cell).floor().clamp(0.0, self.nx as f64 - 1.0);
+        let y = ((p.y - self.origin.y) / self.cell).floor().clamp(0.0, self.ny as f64 - 1.0);
+        (x as i64, y as i64)
     }
 
     /// The cell holding `p`, or None off the grid.
@@ -227,11 +244,17 @@ pub struct PathError {
 /// [`HAUSDORFF_STEP_MM`]).
 pub fn path_error(target: &Polyline, predicted: &[Vector2<f64>]) -> PathError {
     let pred = Polyline::new(predicted.to_vec());
-    let fine = pred.resampled(HAUSDORFF_STEP_MM);
-    let there = fine.points().iter().map(|p| target.nearest(*p).distance).fold(0.0, f64::max);
-    let back = target.points().iter().map(|q| pred.nearest(*q).distance).fold(0.0, f64::max);
+    let hausdorff_mm = hausdorff_of(target, &pred, HAUSDORFF_STEP_MM);
     let mean = predicted.iter().map(|p| target.nearest(*p).distance).sum::<f64>() / predicted.len().max(1) as f64;
-    PathError { hausdorff_mm: there.max(back), mean_mm: mean, final_mm: (pred.end() - target.end()).norm() }
+    PathError { hausdorff_mm, mean_mm: mean, final_mm: (pred.end() - target.end()).norm() }
+}
+
+/// The symmetric Hausdorff distance between `target` (already resampled at `step`) and the
+/// polyline `predicted` resampled at `step`, mm: coarser steps for quick estimates.
+pub fn hausdorff_of(target: &Polyline, predicted: &Polyline, step: f64) -> f64 {
+    let there = predicted.resampled(step).points().iter().map(|p| target.nearest(*p).distance).fold(0.0, f64::max);
+    let back = target.points().iter().map(|q| predicted.nearest(*q).distance).fold(0.0, f64::max);
+    there.max(back)
 }
 
 #[cfg(test)]
@@ -272,6 +295,19 @@ mod tests {
         // Overshooting is off too.
         let e = path_error(&target, &[v(0.0, 0.0), v(130.0, 0.0)]);
         assert!((e.hausdorff_mm - 30.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rings_hold_each_cell_once() {
+        for ring in 0..5 {
+            let mut cells: Vec<_> = ring_cells(3, -2, ring).collect();
+            let n = cells.len();
+            cells.sort_unstable();
+            cells.dedup();
+            assert_eq!(cells.len(), n);
+            assert_eq!(n as i64, if ring == 0 { 1 } else { 8 * ring });
+            assert!(cells.iter().all(|(x, y)| (x - 3).abs().max((y + 2).abs()) == ring));
+        }
     }
 
     #[test]

@@ -3,7 +3,9 @@
 //! `path.svg`, `pattern.svg` and `design.fold`.
 
 use super::fold::fold_file;
-use super::svg::{path_svg, pattern_svg};
+use super::svg::{StartPose, path_svg, pattern_svg};
+use crate::model::crawl::Crawler;
+use crate::model::design::PointId;
 use crate::inverse::{Job, PathError};
 use crate::model::design::Design;
 use crate::model::schedule::Schedule;
@@ -19,6 +21,18 @@ pub struct Answer {
     pub predicted: Predicted,
     pub error: PathError,
     pub met: bool,
+    #[serde(default)]
+    pub verdict: String,
+    #[serde(default)]
+    pub robust: Option<Robust>,
+}
+
+/// The worst scenario of a result document.
+#[derive(Clone, Debug, Deserialize)]
+pub struct Robust {
+    pub worst_mm: f64,
+    pub worst_label: String,
+    pub worst_path: Vec<[f64; 2]>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -34,10 +48,13 @@ impl Answer {
         Ok(answer)
     }
 
-    /// The target and the predicted path, segment switches marked.
+    /// The target, the predicted path (segment switches marked), the worst scenario's path and
+    /// the sheet at its start.
     pub fn path_svg(&self, job: &Job) -> String {
-        let target: Vec<Vector2<f64>> = job.target.points.iter().map(|p| Vector2::new(p[0], p[1])).collect();
-        let predicted: Vec<Vector2<f64>> = self.predicted.path.iter().map(|p| Vector2::new(p[0], p[1])).collect();
+        let xy = |p: &[[f64; 2]]| -> Vec<Vector2<f64>> { p.iter().map(|p| Vector2::new(p[0], p[1])).collect() };
+        let target = xy(&job.target.points);
+        let predicted = xy(&self.predicted.path);
+        let worst = self.robust.as_ref().filter(|r| r.worst_label != "nominal").map(|r| xy(&r.worst_path));
         // Index k of the path is the end of cycle k; a switch is the first cycle of a segment.
         let mut switches = Vec::new();
         let mut at = 0usize;
@@ -46,22 +63,36 @@ impl Answer {
             switches.push(at);
         }
         let e = &self.error;
-        let caption = format!(
-            "Hausdorff {:.2} mm (tolerance {} mm, {}), mean {:.2} mm, end {:.2} mm; {} segments, {} cycles",
+        let mut caption = vec![self.verdict.clone()];
+        caption.push(format!(
+            "Nominal: Hausdorff {:.2} mm (tolerance {} mm), mean {:.2} mm, end {:.2} mm; {} segments, {} cycles",
             e.hausdorff_mm,
-            job.tolerance_mm,
-            if self.met { "met" } else { "not met" },
+            crate::error::num(job.tolerance_mm),
             e.mean_mm,
             e.final_mm,
             self.schedule.segments.len(),
             self.schedule.cycles()
-        );
-        path_svg(&target, &predicted, &switches, &caption)
+        ));
+        if let Some(r) = &self.robust {
+            caption.push(format!("Worst scenario: {} ({:.2} mm)", r.worst_label, r.worst_mm));
+        }
+        let start = self.start_pose(job);
+        path_svg(&target, &predicted, worst.as_deref(), &switches, start.as_ref(), &caption)
     }
 
-    /// The crease pattern to cut.
-    pub fn pattern_svg(&self) -> String {
-        pattern_svg(&FlatSheet::new(&self.design).expect("checked in Answer::of"))
+    /// The flat sheet at the schedule's start, in world mm.
+    fn start_pose(&self, job: &Job) -> Option<StartPose> {
+        let sheet = FlatSheet::new(&self.design).ok()?;
+        let pose = self.schedule.start_pose(&sheet, &job.options);
+        let crawler = Crawler::at(&sheet, &job.options, pose);
+        let corner = |p: PointId| crawler.world(p);
+        Some(StartPose { outline: PointId::CORNERS.map(corner), com: crawler.com(), heading: pose.phi })
+    }
+
+    /// The crease pattern to cut, with its build marks.
+    pub fn pattern_svg(&self, job: &Job) -> String {
+        let sheet = FlatSheet::new(&self.design).expect("checked in Answer::of");
+        pattern_svg(&sheet, &job.options, self.schedule.start.map(|s| s.heading_deg))
     }
 
     /// The FOLD file, its creases folded as at the schedule's lowest β.

@@ -222,6 +222,45 @@ pub struct PredictedOut {
     pub cycles: Vec<CycleOut>,
 }
 
+/// One scenario's run of an answer.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct ScenarioOut {
+    pub perturbation: crate::inverse::Scenario,
+    pub label: String,
+    /// Cycle-end errors; None when the crawler cannot run the schedule there.
+    pub error: Option<crate::inverse::PathError>,
+    /// Hausdorff error of the COM at every step, mm.
+    pub swept_hausdorff_mm: Option<f64>,
+    pub met: bool,
+    pub failure: Option<FailureOut>,
+}
+
+/// How the answer holds up under the job's uncertainty.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct RobustOut {
+    /// The worst scenario's error under the job's judge, mm.
+    pub worst_mm: f64,
+    /// The index of the worst scenario in `scenarios`, and its label.
+    pub worst_scenario: usize,
+    pub worst_label: String,
+    /// The worst scenario's path: the start, then every cycle's end.
+    pub worst_path: Vec<[f64; 2]>,
+    /// Nominal first, then the corners of the uncertainty box.
+    pub scenarios: Vec<ScenarioOut>,
+}
+
+/// The sheet's measures against the job's fabrication limits.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct FabricationOut {
+    #[serde(flatten)]
+    pub measures: crate::inverse::SheetMeasures,
+    pub met: bool,
+}
+
+fn xy(p: &[nalgebra::Vector2<f64>]) -> Vec<[f64; 2]> {
+    p.iter().map(|p| [p.x, p.y]).collect()
+}
+
 /// What `optimise` prints and a finished job holds. The cache keeps it as JSON and answers
 /// with `cached` set.
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
@@ -229,8 +268,19 @@ pub struct InverseOut<'a> {
     pub design: &'a Design,
     pub schedule: &'a crate::model::schedule::Schedule,
     pub predicted: PredictedOut,
+    /// The nominal path's cycle-end errors.
     pub error: crate::inverse::PathError,
+    /// The nominal path's error over the COM at every step, mm.
+    pub swept_hausdorff_mm: f64,
+    /// Every scenario and the fine-step check within the tolerance, under the job's judge.
     pub met: bool,
+    /// The same in one sentence: robust, met at nominal only (by how much the worst scenario
+    /// misses), or not met and why.
+    pub verdict: String,
+    pub judge: crate::inverse::Judge,
+    pub robust: RobustOut,
+    pub convergence: crate::inverse::refine::Convergence,
+    pub fabrication: FabricationOut,
     /// Why the search ended: met, evaluations, time or cancelled.
     pub ending: crate::inverse::Ending,
     pub evaluations: u64,
@@ -239,28 +289,45 @@ pub struct InverseOut<'a> {
     pub model_version: &'static str,
     /// Answered from the result cache.
     pub cached: bool,
-    pub sensitivity: &'a crate::inverse::Sensitivity,
 }
 
 impl<'a> InverseOut<'a> {
-    pub fn new(o: &'a crate::inverse::Outcome) -> InverseOut<'a> {
-        let run = &o.verified.run;
+    pub fn new(job: &crate::inverse::Job, o: &'a crate::inverse::Outcome) -> InverseOut<'a> {
+        let v = &o.verified;
+        let run = &v.run;
+        let tol = job.tolerance_mm;
+        let scenarios = v
+            .scenarios
+            .iter()
+            .map(|c| ScenarioOut {
+                perturbation: c.scenario,
+                label: c.scenario.label(),
+                error: c.error,
+                swept_hausdorff_mm: c.swept_mm,
+                met: c.judged(job.judge) <= tol,
+                failure: c.failure.as_ref().map(FailureOut::from),
+            })
+            .collect();
+        let worst = &v.scenarios[v.worst];
+        let measures = crate::model::sheet::FlatSheet::new(&v.design).map(|s| crate::inverse::SheetMeasures::of(&s)).expect("answers are valid designs");
         InverseOut {
-            design: &o.verified.design,
-            schedule: &o.verified.schedule,
-            predicted: PredictedOut {
-                path: crate::inverse::refine::path_of(run).iter().map(|p| [p.x, p.y]).collect(),
-                cycles: run.cycles.iter().map(CycleOut::from).collect(),
-            },
-            error: o.verified.error,
+            design: &v.design,
+            schedule: &v.schedule,
+            predicted: PredictedOut { path: xy(&crate::inverse::refine::path_of(run)), cycles: run.cycles.iter().map(CycleOut::from).collect() },
+            error: v.error,
+            swept_hausdorff_mm: v.swept_mm,
             met: o.met,
+            verdict: o.verdict(job),
+            judge: job.judge,
+            robust: RobustOut { worst_mm: v.worst_mm, worst_scenario: v.worst, worst_label: worst.scenario.label(), worst_path: xy(&worst.path), scenarios },
+            convergence: v.convergence,
+            fabrication: FabricationOut { met: job.fabrication.shortfall(&measures) <= 1e-9, measures },
             ending: o.ending,
             evaluations: o.evaluations,
             seconds: o.seconds,
             seed: o.seed,
             model_version: MODEL_VERSION,
             cached: false,
-            sensitivity: &o.sensitivity,
         }
     }
 }

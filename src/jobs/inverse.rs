@@ -40,7 +40,7 @@ pub async fn seeds(store: &Store, job: &Job) -> Result<Vec<Design>, StoreError> 
 /// Runs the search (CPU-bound: call from a blocking thread) and returns the answer's document.
 pub fn solve(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Sync), cancel: &AtomicBool) -> Result<serde_json::Value, InverseError> {
     let outcome = optimise(job, seeds, progress, cancel)?;
-    Ok(serde_json::to_value(InverseOut::new(&outcome)).expect("the result document serialises"))
+    Ok(serde_json::to_value(InverseOut::new(job, &outcome)).expect("the result document serialises"))
 }
 
 /// Keeps an answer in the cache. A cancelled search's answer is not kept: the job did not end

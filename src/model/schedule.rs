@@ -163,6 +163,9 @@ pub struct Run {
     pub steps: Vec<Step>,
     /// With every recorded step, the nine points in world coordinates (mm; z above the table).
     pub points: Vec<[Vector3<f64>; 9]>,
+    /// When traced ([`Runner::tracing_com`]): the COM before the first step and after every
+    /// step, the path the sheet sweeps within its cycles too.
+    pub swept: Vec<Vector2<f64>>,
     pub failure: Option<FailureAt>,
 }
 
@@ -207,6 +210,7 @@ pub struct Runner<'a> {
     crawler: Crawler<'a>,
     run: Run,
     record_steps: bool,
+    trace_com: bool,
     /// Segments begun so far; the index of the current one is this minus one.
     segments: usize,
     /// Cycles run in the current segment.
@@ -218,7 +222,14 @@ impl<'a> Runner<'a> {
     pub fn new(sheet: &'a FlatSheet, options: &'a ModelOptions, start: Pose, record_steps: bool) -> Runner<'a> {
         let crawler = Crawler::at(sheet, options, start);
         let run = Run { start_com: crawler.com(), start_heading: crawler.pose().phi, ..Run::default() };
-        Runner { crawler, run, record_steps, segments: 0, cycle: 0 }
+        Runner { crawler, run, record_steps, trace_com: false, segments: 0, cycle: 0 }
+    }
+
+    /// Keeps the COM of every step in [`Run::swept`] (16 bytes a step; no other record).
+    pub fn tracing_com(mut self) -> Self {
+        self.trace_com = true;
+        self.run.swept = vec![self.run.start_com];
+        self
     }
 
     /// Runs a whole segment: the slow move to its β_max, then its cycles. False once the run
@@ -296,6 +307,9 @@ impl<'a> Runner<'a> {
                             anchors.push(p);
                         }
                         path.push(s.com);
+                    }
+                    if self.trace_com {
+                        self.run.swept.push(s.com);
                     }
                     if self.record_steps {
                         self.run.steps.push(s);

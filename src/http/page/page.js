@@ -537,9 +537,11 @@
     const e = r.error;
     $('result-summary').innerHTML = '';
     const verdict = document.createElement('span');
+    // The verdict says whether the answer holds on a real table: robust, met at nominal only
+    // (a miss, coloured as one), or not met.
     verdict.className = r.met ? 'met' : 'unmet';
-    verdict.textContent = r.met ? 'Within tolerance.' : 'Not within tolerance.';
-    $('result-summary').append(verdict, ` Hausdorff error ${fmt(e.hausdorff_mm, 2)} mm against a tolerance of ${fmt(job.tolerance_mm, 2)} mm; ` +
+    verdict.textContent = `${r.verdict || (r.met ? 'Within tolerance' : 'Not within tolerance')}.`;
+    $('result-summary').append(verdict, ` Nominal Hausdorff error ${fmt(e.hausdorff_mm, 2)} mm against a tolerance of ${fmt(job.tolerance_mm, 2)} mm; ` +
       `search ended: ${r.ending}, ${whole(r.evaluations)} evaluations in ${fmt(r.seconds)} s${r.cached || out.cached ? ' (answered from the cache)' : ''}. Job ${out.id}.`);
 
     const dl = $('errors');
@@ -554,10 +556,14 @@
     fig('Hausdorff error', `${fmt(e.hausdorff_mm, 2)} mm`);
     fig('mean error', `${fmt(e.mean_mm, 2)} mm`);
     fig('end point error', `${fmt(e.final_mm, 2)} mm`);
-    const s = r.sensitivity;
-    if (s && s.lower && s.upper) {
-      fig(`Hausdorff at μ90/μ0 = ${fmt(s.lower.friction_ratio, 2)}`, s.lower.error ? `${fmt(s.lower.error.hausdorff_mm, 2)} mm${s.lower.met ? ' (met)' : ''}` : s.lower.failure || '–');
-      fig(`Hausdorff at μ90/μ0 = ${fmt(s.upper.friction_ratio, 2)}`, s.upper.error ? `${fmt(s.upper.error.hausdorff_mm, 2)} mm${s.upper.met ? ' (met)' : ''}` : s.upper.failure || '–');
+    if (r.swept_hausdorff_mm != null) fig('Hausdorff over every step (swept)', `${fmt(r.swept_hausdorff_mm, 2)} mm`);
+    if (r.convergence) {
+      const c = r.convergence;
+      fig(`fine step ${fmt(c.step_deg, 2)}°: off the reported path`, c.error_mm == null ? 'does not run' : `${fmt(c.error_mm, 2)} mm`);
+    }
+    for (const sc of (r.robust && r.robust.scenarios) || []) {
+      if (sc.label === 'nominal') continue;
+      fig(`Hausdorff at ${sc.label}`, sc.error ? `${fmt(sc.error.hausdorff_mm, 2)} mm${sc.met ? ' (met)' : ' (miss)'}` : (sc.failure && sc.failure.failure) || '–');
     }
 
     const tbody = $('schedule').querySelector('tbody');
