@@ -2,7 +2,7 @@
 
 mod common;
 
-use origami_crawl::{Class, ModeKind, Phase, PointId, PointSet, analyze};
+use origami_crawl::{AnchorRule, Class, ModeKind, Phase, PointId, PointSet, analyze};
 use origami_crawl::{Run, Schedule, run_schedule};
 use origami_crawl::{Design, FlatSheet};
 use origami_crawl::ModelOptions;
@@ -66,12 +66,11 @@ fn window(design: &Design, lo: f64, hi: f64) -> (Vec<nalgebra::Vector2<f64>>, or
 #[test]
 fn design_iii_steps_far_in_its_high_window_and_turns_left_in_its_low_one() {
     // The paper: 157°–163° steps 11.95 mm with the tangent changing 0.56° (straight);
-    // 130°–135° steps 2.14 mm, tangent 1.5°, turning left. Under MODEL.md's options (model
-    // 1.2.0's defaults) the high window steps 10.0 mm, nearly the paper's, but its path bends
-    // 6.9° within a cycle (above the paper's straight threshold: the model does not reproduce
-    // that straightness); the low window steps 3.7 mm and turns the sheet left. Model 1.1.0's
-    // calibrated options made the high window straight (0.29°) but generalised worse and are
-    // no longer the defaults (README, "Calibration").
+    // 130°–135° steps 2.14 mm, tangent 1.5°, turning left. Model 1.3.0 (its resting edge the
+    // anchor above 155°) steps 10.9 mm in the high window with the tangent changing 1.1°
+    // within a cycle (model 1.2.0: 10.0 mm and 6.9°); the low window steps 3.7 mm and turns
+    // the sheet left. Model 1.1.0's calibrated options made the high window straight (0.29°)
+    // but generalised worse and are no longer the defaults (README, "Calibration").
     let (_, high) = window(&common::design_iii(), 157.0, 163.0);
     let (_, low) = window(&common::design_iii(), 130.0, 135.0);
     assert!(low.turn > 0.0 && low.turn.to_degrees() > 1.0, "130–135° turns {}° a cycle", low.turn.to_degrees());
@@ -83,28 +82,129 @@ fn design_iii_steps_far_in_its_high_window_and_turns_left_in_its_low_one() {
 fn design_iii_changes_from_edge_and_corner_to_three_corners_near_155() {
     // The paper: an edge and a corner touch for β ≥ 155°, three points below. Folding from
     // flat the model rests on E_C, K_BR (both on the sheet's bottom edge: an edge contact)
-    // and the corner K_TL, and changes once, at 154.5°, to the three corners K_BL, K_BR, K_TL.
+    // and the corner K_TL, and changes once, at 154.5°, to the three corners K_BL, K_BR, K_TL;
+    // under either anchor rule, and back at 155° on the unfold.
     let design = common::design_iii();
     let sheet = FlatSheet::new(&design).unwrap();
-    let a = analyze(&design, &ModelOptions::default()).unwrap();
-    let fold = &a.steps[..a.inflation_steps];
-    let at = |beta: f64| fold.iter().find(|s| (s.beta.to_degrees() - beta).abs() < 1e-6).expect("a step at β").facet;
-    let edge_and_corner: PointSet = [PointId::EC, PointId::KBR, PointId::KTL].into_iter().collect();
-    let three_corners: PointSet = [PointId::KBL, PointId::KBR, PointId::KTL].into_iter().collect();
-    assert_eq!(at(160.0), edge_and_corner);
-    assert_eq!(at(150.0), three_corners);
-    assert!((sheet.point(PointId::EC).y - sheet.point(PointId::KBR).y).abs() < 1e-9, "E_C and K_BR on one edge");
-    let changes: Vec<f64> = fold.windows(2).filter(|w| w[0].beta < std::f64::consts::PI && w[0].facet != w[1].facet).map(|w| w[1].beta.to_degrees()).collect();
-    assert_eq!(changes.len(), 1, "changes while folding at {changes:?}");
-    assert!((changes[0] - 155.0).abs() <= 1.0, "changes at {}°", changes[0]);
-    // The report's contact changes: that one, and its reverse on the way back up.
-    assert_eq!(a.report.contact_changes.len(), 2, "{:?}", a.report.contact_changes);
-    assert!(a.report.contact_changes.iter().all(|b| (b - 155.0).abs() <= 1.0), "{:?}", a.report.contact_changes);
-    assert!(a.report.valid && a.report.crawls);
+    for anchor_rule in [AnchorRule::MaxFriction, AnchorRule::MinDissipation] {
+        let options = ModelOptions { anchor_rule, ..ModelOptions::default() };
+        let a = analyze(&design, &options).unwrap();
+        let fold = &a.steps[..a.inflation_steps];
+        let at = |beta: f64| fold.iter().find(|s| (s.beta.to_degrees() - beta).abs() < 1e-6).expect("a step at β").facet;
+        let edge_and_corner: PointSet = [PointId::EC, PointId::KBR, PointId::KTL].into_iter().collect();
+        let three_corners: PointSet = [PointId::KBL, PointId::KBR, PointId::KTL].into_iter().collect();
+        assert_eq!(at(160.0), edge_and_corner);
+        assert_eq!(at(150.0), three_corners);
+        assert!((sheet.point(PointId::EC).y - sheet.point(PointId::KBR).y).abs() < 1e-9, "E_C and K_BR on one edge");
+        let changes: Vec<f64> = fold.windows(2).filter(|w| w[0].beta < std::f64::consts::PI && w[0].facet != w[1].facet).map(|w| w[1].beta.to_degrees()).collect();
+        assert_eq!(changes.len(), 1, "{anchor_rule:?}: changes while folding at {changes:?}");
+        assert!((154.5..=155.0).contains(&changes[0]), "{anchor_rule:?}: changes at {}°", changes[0]);
+        // N_change counts the unfold's change alone.
+        assert_eq!(a.report.contact_changes.len(), 1, "{anchor_rule:?}: {:?}", a.report.contact_changes);
+        assert!((154.5..=155.0).contains(&a.report.contact_changes[0]), "{anchor_rule:?}: {:?}", a.report.contact_changes);
+        assert!(a.report.valid && a.report.crawls, "{anchor_rule:?}: {:?}", a.report);
+    }
+}
+
+#[test]
+fn a_change_undone_on_the_unfold_counts_once() {
+    // Design III's only change, made on the fast fold at 154.5° and undone on the unfold at
+    // 155°: N_change 1 (the unfold's), where model 1.2 counted both.
+    let a = analyze(&common::design_iii(), &ModelOptions::default()).unwrap().report;
+    assert_eq!((a.n_change, a.contact_changes.clone()), (1, vec![155.0]));
+    let old = analyze(&common::design_iii(), &ModelOptions::model_1_2()).unwrap().report;
+    assert_eq!((old.n_change, old.contact_changes), (2, vec![154.5, 155.0]));
+}
+
+#[test]
+fn a_resting_edge_that_sticks_holds_place_and_heading() {
+    // Above 155° Design III rests on the edge E_C–K_BR and the corner K_TL; the edge carries
+    // the larger friction, sticks, and the sheet neither slides nor pivots about either end.
+    let design = common::design_iii();
+    let sheet = FlatSheet::new(&design).unwrap();
+    let options = ModelOptions::default();
+    let mut crawler = common::folded_fast(&sheet, &options, 155.5);
+    let edge: PointSet = [PointId::EC, PointId::KBR].into_iter().collect();
+    let mut held = 0;
+    for beta in origami_crawl::model::crawl::ramp(crawler.beta(), 170f64.to_radians(), options.step_deg.to_radians()) {
+        let before = crawler.clone();
+        let s = crawler.step(beta, Phase::Deflate).unwrap();
+        assert_eq!(s.anchor, origami_crawl::Anchor::Body(edge), "β {}", beta.to_degrees());
+        for p in [PointId::EC, PointId::KBR] {
+            let moved = (crawler.world(p) - before.world(p)).norm();
+            assert!(moved < 1e-9, "β {}: {p} moved {moved} mm", beta.to_degrees());
+        }
+        let w = |c: &origami_crawl::Crawler| c.world(PointId::KBR) - c.world(PointId::EC);
+        let turn = w(&before).angle(&w(&crawler));
+        assert!(turn < 1e-10, "β {}: the edge turned {turn} rad", beta.to_degrees());
+        assert!((crawler.com() - before.com()).norm() > 1e-3, "the COM moves");
+        held += 1;
+    }
+    assert!(held > 20);
+    // With its ends as separate contacts (model 1.2) one end anchors alone at some step.
+    let points = ModelOptions::model_1_2();
+    let mut crawler = common::folded_fast(&sheet, &points, 155.5);
+    let mut pivots = 0;
+    for beta in origami_crawl::model::crawl::ramp(crawler.beta(), 170f64.to_radians(), points.step_deg.to_radians()) {
+        if matches!(crawler.step(beta, Phase::Deflate).unwrap().anchor, origami_crawl::Anchor::Point(PointId::EC | PointId::KBR)) {
+            pivots += 1;
+        }
+    }
+    assert!(pivots > 0, "model 1.2 never anchored one end alone");
+}
+
+#[test]
+fn the_model_1_2_options_reproduce_model_1_2() {
+    // Reports of model 1.2.0 (its binary, its defaults) for the public designs and 40 designs
+    // of the paper grid; examples/options/model-1.2.json must give them again.
+    let options: ModelOptions = serde_json::from_str(include_str!("../examples/options/model-1.2.json")).unwrap();
+    let cases: Vec<serde_json::Value> = serde_json::from_str(include_str!("fixtures/model-1.2-reports.json")).unwrap();
+    assert_eq!(cases.len(), 43);
+    for case in cases {
+        let design: Design = serde_json::from_value(case["design"].clone()).unwrap();
+        let report = match analyze(&design, &options) {
+            Ok(a) => serde_json::to_value(&a.report).unwrap(),
+            Err(_) => serde_json::Value::Null,
+        };
+        let mut got = report.clone();
+        if let Some(o) = got.as_object_mut() {
+            o.remove("n_anchor_change");
+        }
+        let want = &case["report"];
+        if want.get("valid").is_none() {
+            continue; // an invalid design: 1.2 had no report either
+        }
+        assert!(close(&got, want), "{}: {got} vs model 1.2's {want}", case["name"]);
+    }
+}
+
+/// JSON values equal, numbers to 1e-9 relative.
+fn close(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+    use serde_json::Value::*;
+    match (a, b) {
+        (Number(x), Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            (x - y).abs() <= 1e-9 * (1.0 + x.abs().max(y.abs()))
+        }
+        (Array(x), Array(y)) => x.len() == y.len() && x.iter().zip(y).all(|(p, q)| close(p, q)),
+        (Object(x), Object(y)) => x.len() == y.len() && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| close(v, w))),
+        _ => a == b,
+    }
 }
 
 /// A mirrored design crawls as the mirror image: x ↦ b − x, turns change sign.
 fn assert_mirrored(design: &Design, lo: f64, hi: f64) -> Result<(), TestCaseError> {
+    // The §7 analysis: every count alike, left and right swapped.
+    let (p, q) = (analyze(design, &ModelOptions::default()).unwrap().report, analyze(&design.mirrored(), &ModelOptions::default()).unwrap().report);
+    prop_assert_eq!((p.failure, p.n_change, p.n_anchor_change, p.crawls), (q.failure, q.n_change, q.n_anchor_change, q.crawls));
+    let swap = |k: ModeKind| match k {
+        ModeKind::Left => ModeKind::Right,
+        ModeKind::Right => ModeKind::Left,
+        k => k,
+    };
+    prop_assert_eq!(p.modes.iter().map(|m| swap(m.kind)).collect::<Vec<_>>(), q.modes.iter().map(|m| m.kind).collect::<Vec<_>>());
+    prop_assert_eq!(p.class, q.class);
+    prop_assert!((p.kappa_t_deg - q.kappa_t_deg).abs() < 1e-6 * (1.0 + p.kappa_t_deg), "κ_T {} vs {}", p.kappa_t_deg, q.kappa_t_deg);
     let (a, b) = (run(design, lo, hi, 4), run(&design.mirrored(), lo, hi, 4));
     prop_assert_eq!(a.failure.map(|f| f.failure), b.failure.map(|f| f.failure));
     prop_assert_eq!(a.cycles.len(), b.cycles.len());

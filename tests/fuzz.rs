@@ -512,8 +512,9 @@ proptest! {
         w in prop::collection::vec(prop_oneof![4 => 0.0f64..20.0, 1 => wild()], 0..20),
         rule in prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
         hint in prop_oneof![Just(None), Just(Some(None)), (0usize..25).prop_map(|k| Some(Some(k)))],
+        body in prop::collection::vec(0u8..20, 0..20),
     ) {
-        for slip in [timed("solve_step", || friction::solve_step(rule, &r, &d, &w, hint)), timed("min_dissipation", || friction::min_dissipation(&r, &d, &w))] {
+        for slip in [timed("solve_step", || friction::solve_step(rule, &r, &d, &w, &body, hint)), timed("min_dissipation", || friction::min_dissipation(&r, &d, &w))] {
             let n = r.len().min(d.len()).min(w.len());
             prop_assert!(slip.anchor.is_none_or(|k| k < n), "{slip:?}");
             if slip.status.converged {

@@ -1,8 +1,8 @@
 //! Leave-one-design-out cross-validation: which candidate set of options predicts a design it
-//! was not fitted to. Each candidate (MODEL.md's defaults, each subset of the parameters to
+//! was not fitted to. Each candidate (the model's defaults, each subset of the parameters to
 //! fit, each discrete rule and coordinate reading) is fitted on every design's observations but
 //! one, judged on the one left out, and so on round all designs; the sum of those costs is its
-//! cross-validated cost. A candidate becomes the default only if that beats MODEL.md's own
+//! cross-validated cost. A candidate becomes the default only if that beats the model's own
 //! defaults and none of its fitted parameters sits at a bound (a parameter pinned at a bound is
 //! standing in for a missing effect, not measuring one).
 
@@ -47,23 +47,23 @@ pub struct Assessment {
     pub adoptable: bool,
 }
 
-/// The name of MODEL.md's defaults among the candidates.
-pub const SPECIFICATION: &str = "MODEL.md defaults";
+/// The name of the model's defaults among the candidates.
+pub const SPECIFICATION: &str = "model defaults";
 
-/// The candidates: MODEL.md's defaults as they are; every anchor × inflation rule with every
+/// The candidates: the model's defaults as they are; every anchor × inflation rule with every
 /// subset of `params` fitted (none included); each other reading with all of `params` fitted.
 pub fn candidates(base: &ModelOptions, params: &[Parameter]) -> Vec<Candidate> {
     let names = |ps: &[Parameter]| ps.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ");
     let mut out = vec![Candidate { name: SPECIFICATION.into(), options: ModelOptions::specification(), reading: Reading::LowerLeft, fitted: vec![] }];
     for anchor_rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
-        for inflation in [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic] {
+        for inflation in [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic] {
             let base_rules = (anchor_rule, inflation) == (base.anchor_rule, base.inflation);
             let rules = if base_rules { String::new() } else { format!("{} anchor, {} inflation", rule_name(&anchor_rule), rule_name(&inflation)) };
             let options = ModelOptions { anchor_rule, inflation, ..base.clone() };
             for mask in 0..(1u32 << params.len()) {
                 let subset: Vec<Parameter> = params.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0).map(|(_, p)| *p).collect();
                 if base_rules && subset.is_empty() && options == ModelOptions::specification() {
-                    continue; // MODEL.md's defaults, already first
+                    continue; // the model's defaults, already first
                 }
                 let fit = if subset.is_empty() { String::new() } else { format!("fit {}", names(&subset)) };
                 let name = match (rules.is_empty(), fit.is_empty()) {
@@ -164,7 +164,7 @@ pub fn fits(obs: &Observations, base: &ModelOptions, params: &[Parameter]) -> us
 }
 
 /// The candidate to adopt: the best cross-validated one with no parameter at a bound, if it
-/// beats MODEL.md's defaults; else MODEL.md's defaults. An index into `assessed`. Two kinds of
+/// beats the model's defaults; else the defaults. An index into `assessed`. Two kinds of
 /// candidate are judged but never adopted, because MODEL.md fixes what they change: other
 /// readings reinterpret the paper's printed coordinates (every design the program is given is
 /// written in MODEL.md's reading), and the quasi-static inflation rule lets contacts stick

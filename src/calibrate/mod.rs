@@ -551,7 +551,7 @@ fn uncertainties(problem: &Problem, x: &[f64], m: usize) -> Vec<Option<f64>> {
 /// leave-one-design-out cross-validation ([`cross`]), and the one adopted by its rule.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Calibration {
-    /// The adopted candidate's name (MODEL.md's defaults unless another predicts the left-out
+    /// The adopted candidate's name (the model's defaults unless another predicts the left-out
     /// designs better with no parameter at a bound).
     pub adopted: String,
     /// Its options, fitted on every observation.

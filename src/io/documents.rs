@@ -99,8 +99,8 @@ pub struct StepOut {
     pub pose: PoseOut,
     pub com: [f64; 2],
     pub contacts: Vec<ContactOut>,
-    /// The sticking contact, if one stuck.
-    pub anchor: Option<&'static str>,
+    /// The sticking contact, if one stuck: a point, or a resting edge's points joined by "-".
+    pub anchor: Option<String>,
     /// stick, slipping (no anchor), transition (facet change) or inertial (fast step).
     pub hold: &'static str,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -122,9 +122,9 @@ impl StepOut {
                     ContactOut { point: p.name(), n_mn: s.normal[i], mu: s.mu[i], psi_deg: deg(s.psi[i]) }
                 })
                 .collect(),
-            anchor: s.anchor.point().map(|p| p.name()),
+            anchor: s.anchor.anchored().then(|| s.anchor.points().names().join("-")),
             hold: match s.anchor {
-                Anchor::Point(_) => "stick",
+                Anchor::Point(_) | Anchor::Body(_) => "stick",
                 Anchor::Slipping => "slipping",
                 Anchor::Transition => "transition",
                 Anchor::Inertial => "inertial",

@@ -148,13 +148,20 @@ pub struct Report {
     pub failure_cause: Option<StandError>,
     /// β (degrees) where the failure showed.
     pub failure_beta: Option<f64>,
+    /// Contact-set changes: on the slow unfold (the path classified), or over the whole cycle
+    /// with `analysis.n_change_on_deflation` off.
     pub n_change: usize,
+    /// Changes of the anchor (the contact that sticks) on the slow unfold, steps without one
+    /// skipped: 0 is the paper's "without altering their anchor point".
+    pub n_anchor_change: usize,
     pub modes: Vec<Mode>,
     /// Present when the design crawls.
     pub class: Option<Class>,
     #[serde(rename = "L_mm")]
     pub l_mm: f64,
-    /// Total tangent change Σ|Δθ| along the deflation path, degrees.
+    /// Total tangent change Σ|Δθ| along the deflation path, degrees: the turns between
+    /// consecutive steps and, across a contact change, the change from the direction before
+    /// the jump to the one after (the jump's own chord is no tangent).
     #[serde(rename = "kappa_T_deg")]
     pub kappa_t_deg: f64,
     /// Net (signed) tangent change, degrees.
@@ -174,13 +181,14 @@ pub struct Report {
 
 impl Report {
     /// The failure (with the β where it struck, radians) and the contact changes; no modes yet.
-    fn before_modes(failure: Option<(Failure, f64)>, contact_changes: Vec<f64>) -> Report {
+    fn before_modes(failure: Option<(Failure, f64)>, contact_changes: Vec<f64>, n_anchor_change: usize) -> Report {
         Report {
             valid: failure.is_none(),
             failure: failure.map(|f| f.0),
             failure_cause: failure.and_then(|f| f.0.cause()),
             failure_beta: failure.map(|f| beta_deg(f.1)),
             n_change: contact_changes.len(),
+            n_anchor_change,
             modes: Vec::new(),
             class: None,
             l_mm: 0.0,
@@ -300,12 +308,14 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
         let first = deflation.iter().find(|s| s.anchor == Anchor::Slipping).map_or(PI, |s| s.beta);
         failure = Some((Failure::NoAnchor, first));
     }
-    let contact_changes: Vec<f64> = steps
+    // The unfold starts where the fast fold ended: a change on its first step counts.
+    let counted = if a.n_change_on_deflation { &steps[inflation_steps.saturating_sub(1).min(steps.len())..] } else { &steps[..] };
+    let contact_changes: Vec<f64> = counted
         .windows(2)
         .filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet)
         .map(|w| beta_deg(w[1].beta))
         .collect();
-    let mut report = Report::before_modes(failure, contact_changes);
+    let mut report = Report::before_modes(failure, contact_changes, anchor_changes(deflation));
     if failure.is_none() && inflation_steps > 0 {
         // The last step lays the sheet flat on all its points: a degenerate contact whose
         // tiny re-seating motion has no direction worth labelling.
@@ -319,6 +329,20 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
         describe_path(&path, options, &mut report);
     }
     Analysis { report, steps, inflation_steps }
+}
+
+/// How often the anchor changes along `steps`, steps without one skipped.
+fn anchor_changes(steps: &[Step]) -> usize {
+    let mut anchors = steps.iter().map(|s| s.anchor).filter(Anchor::anchored);
+    let Some(mut last) = anchors.next() else { return 0 };
+    let mut changes = 0;
+    for a in anchors {
+        if a != last {
+            changes += 1;
+            last = a;
+        }
+    }
+    changes
 }
 
 /// One point of the deflation COM path: its β (radians), place, and whether the step to it
@@ -337,7 +361,7 @@ pub(crate) struct PathPoint {
 /// `n_change` decides whether the design gets a class.
 pub(crate) fn describe_path(path: &[PathPoint], options: &ModelOptions, report: &mut Report) {
     let a = &options.analysis;
-    let PathGeometry { len, tangent: _, turn } = PathGeometry::of(path.iter().map(|p| p.com));
+    let PathGeometry { len, tangent, turn } = PathGeometry::of(path.iter().map(|p| p.com));
     let n = len.len();
     let transition: Vec<bool> = (0..n).map(|i| path[i + 1].transition).collect();
     // The turn into segment i means something only when neither it nor segment i − 1 jumps.
@@ -362,8 +386,23 @@ pub(crate) fn describe_path(path: &[PathPoint], options: &ModelOptions, report: 
         }
     }
     report.l_mm = len.iter().fold(0.0, |acc, l| acc + l);
-    report.kappa_t_deg = (0..n).filter(|&i| smooth(i)).fold(0.0, |acc, i| acc + turn[i].abs()).to_degrees();
-    report.net_tangent_change_deg = (0..n).filter(|&i| smooth(i)).fold(0.0, |acc, i| acc + turn[i]).to_degrees();
+    // The tangent's changes: between smooth neighbours, and (by the option) across each jump,
+    // from the last direction before it to the first after.
+    let mut changes: Vec<f64> = Vec::with_capacity(n);
+    let mut before: Option<f64> = None;
+    for i in 0..n {
+        if transition[i] {
+            continue;
+        }
+        if smooth(i) {
+            changes.push(turn[i]);
+        } else if let (true, Some(t)) = (a.kappa_t_across_changes, before) {
+            changes.push(wrap(tangent[i] - t));
+        }
+        before = Some(tangent[i]);
+    }
+    report.kappa_t_deg = changes.iter().fold(0.0, |acc, t| acc + t.abs()).to_degrees();
+    report.net_tangent_change_deg = changes.iter().fold(0.0, |acc, t| acc + t).to_degrees();
     report.crawls = report.l_mm >= a.crawl_min_length_mm;
 
     let runs = absorb_short_runs(runs_of(&label), &len, a.min_mode_mm);
@@ -499,7 +538,7 @@ mod tests {
     fn report_with(points: &[Vector2<f64>], changes: &[usize], n_change: usize, options: &ModelOptions) -> Report {
         let path: Vec<PathPoint> =
             points.iter().enumerate().map(|(i, p)| PathPoint { beta: (120.0 + 0.5 * i as f64).to_radians(), com: *p, transition: changes.contains(&i) }).collect();
-        let mut report = Report { n_change, ..Report::before_modes(None, Vec::new()) };
+        let mut report = Report { n_change, ..Report::before_modes(None, Vec::new(), 0) };
         describe_path(&path, options, &mut report);
         report
     }
@@ -629,8 +668,11 @@ mod tests {
         assert!(r.modes.iter().all(|m| m.kind == ModeKind::Straight));
         assert!((r.alpha_deg - 45.0).abs() < 1e-9);
         assert_eq!(r.class, Some(Class::TwoStraightDirections));
-        // The jump's turns are not tangent changes.
-        assert!(r.kappa_t_deg.abs() < 1e-9, "{}", r.kappa_t_deg);
+        // The jump's own chord is no tangent, but the change across it is: κ_T 45°. Model 1.2
+        // dropped that change too.
+        assert!((r.kappa_t_deg - 45.0).abs() < 1e-9 && (r.net_tangent_change_deg - 45.0).abs() < 1e-9, "{}", r.kappa_t_deg);
+        let old = ModelOptions { analysis: AnalysisOptions { kappa_t_across_changes: false, ..AnalysisOptions::default() }, ..ModelOptions::default() };
+        assert!(report_with(&points, &[21], 1, &old).kappa_t_deg.abs() < 1e-9);
         // Closer than the tolerance (5°): one straight direction.
         let mut points = line(Vector2::zeros(), 0.0, 0.5, 21);
         let jump = *points.last().unwrap() + Vector2::new(0.3, 1.0);

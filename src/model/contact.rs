@@ -293,7 +293,9 @@ pub fn balance(support: &Support, margin: f64) -> Balance {
 /// the one's points to the other's, so that the choice belongs to the sheet as a whole and not
 /// to the frame of P2 (a mirrored design, whose fixed panel is another, chooses the mirror).
 /// Returns the resting facet in its ground frame.
-pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previous: &Facet, tol: f64) -> Result<Support, StandError> {
+/// A facet containing the vertex fails only if `vertex_down_fails` (MODEL.md §3's rule, not the
+/// paper's).
+pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previous: &Facet, tol: f64, vertex_down_fails: bool) -> Result<Support, StandError> {
     let margin = tol;
     let mut facet = match track(&shape.points, previous, tol) {
         Some(f) => f,
@@ -324,7 +326,7 @@ pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previou
             }
         }
     };
-    if facet.points.contains(PointId::V) {
+    if vertex_down_fails && facet.points.contains(PointId::V) {
         return Err(StandError::VertexDown);
     }
     if shape.top_normal.dot(&facet.normal) > 0.0 {

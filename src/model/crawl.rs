@@ -11,7 +11,7 @@ use super::kinematics::{FoldedShape, MassModel};
 use super::options::{G_MN_PER_G, InflationRule, ModelOptions};
 use super::sheet::FlatSheet;
 use crate::math::{fit_rotation_2d, wrap};
-use nalgebra::{Matrix2, Rotation3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, Rotation3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -71,7 +71,10 @@ pub enum Phase {
 pub enum Anchor {
     /// This contact stuck.
     Point(PointId),
-    /// Every contact slipped (no anchor).
+    /// This resting edge (or run of edges) stuck as one contact, held in place and heading.
+    Body(PointSet),
+    /// No contact anchored: every contact slipped or, under `max_friction`, the contact with
+    /// the largest static friction could not hold the others' (the sheet moved about it).
     Slipping,
     /// The facet changed: the points it shares with the old one kept their places.
     Transition,
@@ -85,6 +88,20 @@ impl Anchor {
             Anchor::Point(p) => Some(*p),
             _ => None,
         }
+    }
+
+    /// The points that stuck: one, an edge's, or none.
+    pub fn points(&self) -> PointSet {
+        match self {
+            Anchor::Point(p) => PointSet::EMPTY.with(*p),
+            Anchor::Body(set) => *set,
+            _ => PointSet::EMPTY,
+        }
+    }
+
+    /// Whether a contact stuck.
+    pub fn anchored(&self) -> bool {
+        matches!(self, Anchor::Point(_) | Anchor::Body(_))
     }
 }
 
@@ -183,6 +200,9 @@ pub struct Step {
     pub normal: [f64; 9],
     pub mu: [f64; 9],
     pub psi: [f64; 9],
+    /// Per point on the facet, the index of the first point of the contact it belongs to: its
+    /// own for a point contact, shared by the points of a resting edge.
+    pub body: [u8; 9],
 }
 
 /// A slow step's contact problem (see [`friction`]); the first `n` entries are used.
@@ -196,6 +216,8 @@ pub struct SlipProblem {
     pub d: [Vector2<f64>; 9],
     /// μN per contact.
     pub w: [f64; 9],
+    /// Which contact each belongs to: the position (in this problem) of its first member.
+    pub body: [u8; 9],
     pub n: usize,
     pub reference: Vector2<f64>,
 }
@@ -297,7 +319,7 @@ impl<'a> Crawler<'a> {
             self.reseat(&support)
         } else if phase == Phase::Inflate && self.options.inflation != InflationRule::QuasiStatic {
             step.anchor = Anchor::Inertial;
-            self.inflate(&shape, &support)?
+            self.inflate(&shape, &support, &step)?
         } else {
             let (pose, anchor) = self.slip(&support, &step, self.options.anchor_rule)?;
             step.anchor = anchor;
@@ -330,7 +352,7 @@ impl<'a> Crawler<'a> {
         let support = if beta >= PI {
             Support::new(self.sheet, &shape, contact::flat_facet(&shape))
         } else {
-            contact::settle(self.sheet, &self.shape, &shape, &self.support.facet, self.tol)?
+            contact::settle(self.sheet, &self.shape, &shape, &self.support.facet, self.tol, self.options.vertex_down_fails)?
         };
         let facet = support.facet;
         let mut step = Step {
@@ -344,6 +366,7 @@ impl<'a> Crawler<'a> {
             normal: [0.0; 9],
             mu: [0.0; 9],
             psi: [0.0; 9],
+            body: std::array::from_fn(|i| i as u8),
         };
         self.forces(&shape, &support, &mut step)?;
         Ok((shape, support, step))
@@ -365,15 +388,40 @@ impl<'a> Crawler<'a> {
             ForceError::NotConverged(_) | ForceError::NotFinite => Failure::Numerical,
         })?;
         let down = support.facet.normal;
+        let flatness = |p: Panel| shape.panel_rot[p as usize].column(2).dot(&down).abs();
+        if self.options.edge_contacts {
+            // Points joined by a panel edge lying on the table are one contact; its face is
+            // the panel (of those holding the edge) at the smallest angle to the table.
+            for a in 0..n {
+                for b in 0..a {
+                    if self.sheet.is_edge(ids[a], ids[b]) {
+                        let (ra, rb) = (step.body[ids[a].index()], step.body[ids[b].index()]);
+                        let (lo, hi) = (ra.min(rb), ra.max(rb));
+                        for k in 0..n {
+                            if step.body[ids[k].index()] == hi {
+                                step.body[ids[k].index()] = lo;
+                            }
+                        }
+                    }
+                }
+            }
+        }
         for k in 0..n {
             let i = ids[k].index();
             step.normal[i] = normal[k];
-            // ψ: the panel at the smallest angle to the substrate among those holding the point.
-            let cos = self
-                .sheet
-                .panels_of(ids[k])
-                .map(|p: Panel| shape.panel_rot[p as usize].column(2).dot(&down).abs())
-                .fold(0.0f64, f64::max);
+            // ψ: the panel at the smallest angle to the substrate among those holding the point
+            // or, for a point of a resting edge, the edges it lies on.
+            let mut cos = 0.0f64;
+            let mut on_edge = false;
+            for j in 0..n {
+                if j != k && step.body[ids[j].index()] == step.body[i] && self.sheet.is_edge(ids[k], ids[j]) {
+                    on_edge = true;
+                    cos = self.sheet.edge_panels(ids[k], ids[j]).map(flatness).fold(cos, f64::max);
+                }
+            }
+            if !on_edge {
+                cos = self.sheet.panels_of(ids[k]).map(flatness).fold(0.0f64, f64::max);
+            }
             step.psi[i] = cos.min(1.0).acos();
             step.mu[i] = self.options.friction.mu(step.psi[i]);
         }
@@ -389,6 +437,7 @@ impl<'a> Crawler<'a> {
             r: [Vector2::zeros(); 9],
             d: [Vector2::zeros(); 9],
             w: [0.0; 9],
+            body: [0; 9],
             n: 0,
             reference: self.com(),
         };
@@ -401,6 +450,9 @@ impl<'a> Crawler<'a> {
             p.r[k] = x - p.reference;
             p.d[k] = x - p.old[k];
             p.w[k] = step.mu[i] * step.normal[i];
+            // Facet points come in index order, so a body's first member is met first.
+            let first = PointId::from_index(step.body[i] as usize);
+            p.body[k] = p.ids[..=k].iter().position(|q| *q == first).unwrap_or(k) as u8;
             p.n += 1;
         }
         p
@@ -414,7 +466,10 @@ impl<'a> Crawler<'a> {
         // The outcome usually carries over from the last step, and from pass to pass; so does
         // the turn, which makes the first pass's correction small.
         let (mut hint, turn) = match self.last_hold {
-            Anchor::Point(a) => (new.facet.points.iter().position(|p| p == a).map(Some), self.last_turn),
+            Anchor::Point(_) | Anchor::Body(_) => {
+                let a = self.last_hold.points().iter().next();
+                (new.facet.points.iter().position(|p| Some(p) == a).map(Some), self.last_turn)
+            }
             Anchor::Slipping => (Some(None), self.last_turn),
             _ => (None, 0.0),
         };
@@ -422,7 +477,7 @@ impl<'a> Crawler<'a> {
         for _ in 0..SLIP_PASSES {
             let p = self.slip_problem(new, step, &pose);
             let n = p.n;
-            let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], hint);
+            let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], hint);
             if !slip.status.converged {
                 return Err(Failure::Numerical);
             }
@@ -430,7 +485,11 @@ impl<'a> Crawler<'a> {
             let phi = pose.phi + slip.dphi;
             let anchor;
             (pose, anchor) = match slip.anchor {
-                Some(k) => (Pose::with_rotation_fixing(phi, new.q[p.ids[k].index()], p.old[k]), Anchor::Point(p.ids[k])),
+                Some(k) => {
+                    let members: PointSet = (0..n).filter(|&j| p.body[j] as usize == k).map(|j| p.ids[j]).collect();
+                    let anchor = if members.len() > 1 { Anchor::Body(members) } else { Anchor::Point(p.ids[k]) };
+                    (Pose::with_rotation_fixing(phi, new.q[p.ids[k].index()], p.old[k]), anchor)
+                }
                 None => {
                     let c = p.reference;
                     let t = c + rot2(slip.dphi) * (Vector2::new(pose.x, pose.y) - c) + slip.dt;
@@ -470,12 +529,32 @@ impl<'a> Crawler<'a> {
     }
 
     /// A fast step: the COM's ground position stays; the heading follows the inflation rule.
-    fn inflate(&self, shape: &FoldedShape, new: &Support) -> Result<Pose, Failure> {
+    fn inflate(&self, shape: &FoldedShape, new: &Support, step: &Step) -> Result<Pose, Failure> {
         let dphi = match self.options.inflation {
             InflationRule::Inertial => self.zero_spin_turn(shape, new)?,
+            InflationRule::LeastFriction => return self.least_friction_turn(new, step),
             _ => 0.0,
         };
         Ok(Pose::with_rotation_fixing(self.pose.phi + dphi, new.com, self.com()))
+    }
+
+    /// The `least_friction` rule: the COM's ground position stays and the heading turns by
+    /// what dissipates least, every contact slipping; re-posed about the turn found until its
+    /// correction vanishes, as a slow step is.
+    fn least_friction_turn(&self, new: &Support, step: &Step) -> Result<Pose, Failure> {
+        let mut pose = Pose::with_rotation_fixing(self.pose.phi + self.last_turn, new.com, self.com());
+        for _ in 0..SLIP_PASSES {
+            let p = self.slip_problem(new, step, &pose);
+            let slip = friction::least_dissipation_turn(&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
+            if !slip.status.converged {
+                return Err(Failure::Numerical);
+            }
+            pose = Pose::with_rotation_fixing(pose.phi + slip.dphi, new.com, self.com());
+            if slip.dphi.abs() < 1e-9 {
+                return Ok(pose);
+            }
+        }
+        Err(Failure::Numerical)
     }
 
     /// The turn Δφ about the vertical that keeps the step's angular momentum about the COM
@@ -498,7 +577,7 @@ impl<'a> Crawler<'a> {
             }
             for i in 0..4 {
                 let (w0, w1) = (r0 * self.shape.panel_rot[i], turn * r1 * shape.panel_rot[i]);
-                let spin = Rotation3::from_matrix_unchecked(w1 * w0.transpose()).scaled_axis();
+                let spin = rotation_vector(&(w1 * w0.transpose()));
                 let inertia_p = self.mass.panel_inertia[i];
                 let tensor = (w0 * inertia_p * w0.transpose() + w1 * inertia_p * w1.transpose()) * 0.5;
                 l += (tensor * spin).z;
@@ -514,6 +593,7 @@ impl<'a> Crawler<'a> {
             }
             let correction = l / inertia;
             dphi -= correction;
+
             // The momentum sum cancels large terms: its rounding floor is about 1e-12 rad.
             if correction.abs() < 1e-10 {
                 return Ok(dphi);
@@ -526,6 +606,16 @@ impl<'a> Crawler<'a> {
     fn mass_point(&self, shape: &FoldedShape, i: usize) -> Vector3<f64> {
         if i < 4 { shape.panel_centroid[i] } else { self.mass.pouch_point }
     }
+}
+
+/// The rotation vector (axis × angle) of a rotation matrix, from its skew part and trace:
+/// finite for any rotation. (The arccosine of the trace alone is NaN when rounding takes a near
+/// identity's trace above 3, as on a panel lying flat on the table.)
+fn rotation_vector(m: &Matrix3<f64>) -> Vector3<f64> {
+    let v = Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]) * 0.5;
+    let sin = v.norm();
+    let angle = sin.atan2(0.5 * (m.trace() - 1.0));
+    if sin > 0.0 { v * (angle / sin) } else { Vector3::zeros() }
 }
 
 /// Facet collision (MODEL.md §7): a fold angle reaching ±180° (on the mountain branch ρ_A,

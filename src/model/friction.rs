@@ -104,10 +104,13 @@ impl FrictionLaw {
 #[serde(rename_all = "snake_case")]
 pub enum AnchorRule {
     /// The motion minimises dissipation; the anchor (if any) follows from its optimality.
-    #[default]
     MinDissipation,
-    /// The paper's wording: the contact with the largest μN sticks; Δφ balances the moments of
-    /// the others.
+    /// The paper's wording ("contact points with higher static friction forces tend to stick
+    /// and act as anchor points"): the contact with the largest μN sticks, and the sheet moves
+    /// about it (a point: Δφ minimises the others' dissipation; an edge: held in place and
+    /// heading). It anchors the step only if it meets the sticking criterion |f| ≤ μN against
+    /// the others' friction; if not, the step counts as having no anchor.
+    #[default]
     MaxFriction,
 }
 
@@ -159,20 +162,173 @@ pub fn dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector
 }
 
 /// The step's motion under `rule`. `r`: contact positions relative to any reference point;
-/// `d`: their shape-change displacements; `w`: μN (the first n of each, n the shortest length;
-/// none gives [`Slip::NONE`]; μN must not be negative). `hint`: the likely outcome (Some(anchor
-/// index) or None for no-stick), checked first. Input that is not finite, or overflows, gives
-/// [`Slip::UNSOLVED`].
-pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], hint: Option<Option<usize>>) -> Slip {
-    let n = r.len().min(d.len()).min(w.len());
-    let (r, d, w) = (&r[..n], &d[..n], &w[..n]);
+/// `d`: their shape-change displacements; `w`: μN; `body`: which contact each one belongs to,
+/// the index of its first member (a resting edge's two ends share one; a point is its own).
+/// The first n of each are used, n the shortest length; none gives [`Slip::NONE`]; μN must not
+/// be negative. `hint`: the likely outcome (Some(anchor index) or None for no-stick), checked
+/// first. Input that is not finite, or overflows, gives [`Slip::UNSOLVED`]. An anchor is the
+/// index of its contact's first member.
+pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], body: &[u8], hint: Option<Option<usize>>) -> Slip {
+    let n = r.len().min(d.len()).min(w.len()).min(body.len());
+    let (r, d, w, body) = (&r[..n], &d[..n], &w[..n], &body[..n]);
+    // Bodies need at most nine contacts, each naming an earlier (or its own) first member;
+    // anything else is read as points, each its own contact.
+    let grouped = n <= 9 && body.iter().enumerate().any(|(i, &b)| b as usize != i) && body.iter().enumerate().all(|(i, &b)| b as usize <= i && body[b as usize] == b);
+    let contacts = Contacts { r, d, w, body };
     match rule {
+        AnchorRule::MinDissipation if grouped => finite_or_unsolved(contacts.min_dissipation(hint)),
         AnchorRule::MinDissipation => min_dissipation_hinted(r, d, w, hint),
-        AnchorRule::MaxFriction => match (0..w.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])) {
-            Some(k) => finite_or_unsolved(stick_at(k, r, d, w).0),
-            None => Slip::NONE,
-        },
+        AnchorRule::MaxFriction => {
+            let heaviest = if grouped { contacts.heaviest() } else { (0..n).max_by(|&a, &b| w[a].total_cmp(&w[b])) };
+            match heaviest {
+                Some(k) => {
+                    let (slip, holds) = if grouped { contacts.stick(k) } else { stick_at(k, r, d, w) };
+                    // The sheet still moves about it, as the paper fixes its anchor's place;
+                    // but a contact that cannot hold the others' friction is no anchor.
+                    finite_or_unsolved(if holds { slip } else { Slip { anchor: None, ..slip } })
+                }
+                None => Slip::NONE,
+            }
+        }
     }
+}
+
+/// A step's contacts grouped into bodies (see [`solve_step`]).
+#[derive(Clone, Copy)]
+struct Contacts<'a> {
+    r: &'a [Vector2<f64>],
+    d: &'a [Vector2<f64>],
+    w: &'a [f64],
+    body: &'a [u8],
+}
+
+impl Contacts<'_> {
+    /// The contacts whose first member is `k`, as a bit mask over the indices.
+    fn members(&self, k: usize) -> u16 {
+        (0..self.r.len()).filter(|&i| self.body[i] as usize == k).fold(0, |m, i| m | 1 << i)
+    }
+
+    /// A body's static friction: the sum of its members' μN.
+    fn friction(&self, k: usize) -> f64 {
+        (0..self.r.len()).filter(|&i| self.body[i] as usize == k).map(|i| self.w[i]).sum()
+    }
+
+    /// The first members, heaviest body first.
+    fn by_weight(&self) -> ([usize; 9], usize) {
+        let mut order = [0usize; 9];
+        let mut m = 0;
+        for i in 0..self.r.len().min(9) {
+            if self.body[i] as usize == i {
+                order[m] = i;
+                m += 1;
+            }
+        }
+        order[..m].sort_by(|&a, &b| self.friction(b).total_cmp(&self.friction(a)));
+        (order, m)
+    }
+
+    fn heaviest(&self) -> Option<usize> {
+        let (order, m) = self.by_weight();
+        (m > 0).then(|| order[0])
+    }
+
+    /// The body whose first member is `k` sticks: a point by [`stick_at`]; a body of several
+    /// points is held in place and heading (the rigid motion that best keeps its members still,
+    /// exact for a rigid edge), and holds if its friction exceeds the others' ([`bodies_hold`]).
+    fn stick(&self, k: usize) -> (Slip, bool) {
+        let members = self.members(k);
+        if members.count_ones() <= 1 {
+            return stick_at(k, self.r, self.d, self.w);
+        }
+        let (r, d, w) = (self.r, self.d, self.w);
+        let inside = |i: usize| members & (1 << i) != 0;
+        let count = members.count_ones() as f64;
+        let (mut rc, mut dc) = (Vector2::zeros(), Vector2::zeros());
+        for i in (0..r.len()).filter(|&i| inside(i)) {
+            rc += r[i] / count;
+            dc += d[i] / count;
+        }
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in (0..r.len()).filter(|&i| inside(i)) {
+            let a = perp(r[i] - rc);
+            num -= a.dot(&(d[i] - dc));
+            den += a.norm_squared();
+        }
+        let dphi = if den > 0.0 { num / den } else { 0.0 };
+        let dt = -dc - perp(rc) * dphi;
+        let slip = Slip { dt, dphi, anchor: Some(k), dissipation: dissipation(r, d, w, dt, dphi), status: SolveStatus::EXACT };
+        let still_tol = 1e-9 * d.iter().map(|v| v.norm()).fold(0.0, f64::max) + 1e-300;
+        let mut force = Vector2::zeros();
+        let mut held = members;
+        for i in (0..r.len()).filter(|&i| !inside(i)) {
+            let u = motion(r[i], d[i], dt, dphi);
+            let un = u.norm();
+            if un <= still_tol {
+                held |= 1 << i;
+            } else {
+                force += u * (w[i] / un);
+            }
+        }
+        (slip, bodies_hold(w, held, force))
+    }
+
+    /// The minimum-dissipation motion when each body either sticks whole or slips: every body
+    /// tried as the anchor (heaviest first, `hint` before them), then the no-stick problem.
+    fn min_dissipation(&self, hint: Option<Option<usize>>) -> Slip {
+        let n = self.r.len();
+        match hint {
+            Some(Some(k)) if k < n => {
+                let (slip, holds) = self.stick(self.body[k] as usize);
+                if holds {
+                    return slip;
+                }
+            }
+            Some(None) if n == 3 => {
+                if let Some(slip) = force_triangle(self.r, self.d, self.w) {
+                    return slip;
+                }
+            }
+            _ => {}
+        }
+        let (order, m) = self.by_weight();
+        let mut best: Option<Slip> = None;
+        for &k in &order[..m] {
+            let (slip, holds) = self.stick(k);
+            if holds {
+                return slip;
+            }
+            if best.as_ref().is_none_or(|b| slip.dissipation < b.dissipation) {
+                best = Some(slip);
+            }
+        }
+        match best {
+            Some(best) => no_stick(self.r, self.d, self.w, best),
+            None => Slip::NONE,
+        }
+    }
+}
+
+/// Whether a body of still contacts (`held`, a bit mask) holds the others' friction F: the
+/// paper's sticking criterion for one contact, |F| ≤ Σ μN over its points. The moment that
+/// keeps its heading is the edge's to carry: the criterion bounds the force alone.
+fn bodies_hold(w: &[f64], held: u16, force: Vector2<f64>) -> bool {
+    let capacity: f64 = (0..w.len()).filter(|&i| held & (1 << i) != 0).map(|i| w[i]).sum();
+    force.norm() <= capacity * (1.0 + 1e-12)
+}
+
+/// The turn about the reference point (the origin of `r`) that dissipates least, the reference
+/// held still: Σ wᵢ |Δφ J rᵢ + δᵢ| minimised over Δφ alone, every contact slipping. Not finite:
+/// [`Slip::UNSOLVED`].
+pub fn least_dissipation_turn(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
+    let n = r.len().min(d.len()).min(w.len()).min(9);
+    // A weightless contact at the reference, stuck: the others' dissipation is minimised in Δφ
+    // with Δt = 0.
+    let (mut rr, mut dd, mut ww) = ([Vector2::zeros(); 10], [Vector2::zeros(); 10], [0.0; 10]);
+    rr[..n].copy_from_slice(&r[..n]);
+    dd[..n].copy_from_slice(&d[..n]);
+    ww[..n].copy_from_slice(&w[..n]);
+    let slip = stick_at(n, &rr[..=n], &dd[..=n], &ww[..=n]).0;
+    finite_or_unsolved(Slip { anchor: None, ..slip })
 }
 
 /// The answer, unless it is not finite: then no answer. Every contact's term enters the
@@ -605,6 +761,29 @@ mod regression {
         assert!(slipping > 5, "only {slipping} answers without an anchor");
     }
 
+    /// A sheet on a 40 mm edge (two ends, 1 mN of friction each) and a lighter corner 60 mm off
+    /// it, whose shape change drags the corner sideways. As one contact the edge sticks whole:
+    /// neither end moves, so no pivot. As two points, one end sticks alone and the sheet
+    /// pivots about it.
+    #[test]
+    fn an_edge_sticks_as_one_contact_without_pivoting() {
+        let v = Vector2::new;
+        let r = [v(-20.0, 0.0), v(20.0, 0.0), v(5.0, 60.0)];
+        let d = [v(0.0, 0.0), v(0.0, 0.0), v(0.3, 0.1)];
+        let w = [1.0, 1.0, 0.9];
+        for rule in [AnchorRule::MaxFriction, AnchorRule::MinDissipation] {
+            let slip = solve_step(rule, &r, &d, &w, &[0, 0, 2], None);
+            assert_eq!(slip.anchor, Some(0), "{rule:?}: {slip:?}");
+            for i in 0..2 {
+                assert!(motion(r[i], d[i], slip.dt, slip.dphi).norm() < 1e-15, "{rule:?}: end {i} moves");
+            }
+            assert!(slip.dphi.abs() < 1e-15 && slip.dt.norm() < 1e-15, "{rule:?}: {slip:?}");
+        }
+        let points = solve_step(AnchorRule::MinDissipation, &r, &d, &w, &[0, 1, 2], None);
+        let still = (0..2).filter(|&i| motion(r[i], d[i], points.dt, points.dphi).norm() < 1e-12).count();
+        assert!(points.dphi.abs() > 1e-4 && still == 1, "as points: {points:?}");
+    }
+
     /// Found by tests/fuzz.rs: a displacement of 1e207 mm and ∞ came back "converged"
     /// (EXACT) with an infinite motion and NaN dissipation.
     #[test]
@@ -614,10 +793,10 @@ mod regression {
         let d = [v(-2.6917749298503755e207, f64::INFINITY), v(0.0, 0.0), v(0.0, 0.0)];
         let w = [1.0, 1.0, 1.0];
         for rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
-            assert!(!solve_step(rule, &r, &d, &w, None).status.converged);
-            assert_eq!(solve_step(rule, &r, &[v(1e300, 0.0), v(-1e300, 0.0), v(0.0, 1e300)], &w, None).status.converged, false);
-            assert!(!solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, f64::NAN, 1.0], None).status.converged);
-            assert!(!solve_step(rule, &[v(f64::NAN, 0.0), r[1], r[2]], &[v(0.1, 0.0); 3], &[0.0, 1.0, 1.0], None).status.converged);
+            assert!(!solve_step(rule, &r, &d, &w, &[0, 1, 2], None).status.converged);
+            assert_eq!(solve_step(rule, &r, &[v(1e300, 0.0), v(-1e300, 0.0), v(0.0, 1e300)], &w, &[0, 1, 2], None).status.converged, false);
+            assert!(!solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, f64::NAN, 1.0], &[0, 1, 2], None).status.converged);
+            assert!(!solve_step(rule, &[v(f64::NAN, 0.0), r[1], r[2]], &[v(0.1, 0.0); 3], &[0.0, 1.0, 1.0], &[0, 1, 2], None).status.converged);
         }
         // Finite and ordinary: solved as before.
         assert!(min_dissipation(&r, &[v(0.1, 0.0), v(0.0, 0.2), v(-0.1, 0.1)], &w).status.converged);

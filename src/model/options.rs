@@ -8,7 +8,11 @@ use serde::{Deserialize, Serialize};
 /// 1.2.0: MODEL.md's options are the defaults again (cross-validation), contact changes split
 /// modes (MODEL.md §7 as it now reads), solver fixes turn the paper grid's numerical failures
 /// into answers, and cannot-stand records its cause.
-pub const MODEL_VERSION: &str = "1.2.0";
+/// 1.3.0: anchors and contact changes as the paper counts them: a resting edge is one contact,
+/// the contact with the largest static friction sticks, N_change is counted on the unfold, a
+/// sheet may rest on its vertex, and κ_T keeps the tangent's change across a contact change.
+/// `examples/options/model-1.2.json` restores 1.2.0's defaults.
+pub const MODEL_VERSION: &str = "1.3.0";
 
 /// Standard gravity, mN per gram.
 pub const G_MN_PER_G: f64 = 9.806_65;
@@ -26,6 +30,11 @@ pub enum InflationRule {
     FixedHeading,
     /// Inflation treated like a slow step (minimum dissipation).
     QuasiStatic,
+    /// COM ground position fixed (the paper neglects its displacement), heading the one that
+    /// dissipates least while every contact slips: friction alone sets the turn, as when the
+    /// fold is fast against the sheet's inertia but inertia does not hold the heading.
+    /// Frame-independent.
+    LeastFriction,
 }
 
 /// The default shortest mode, mm. Why 1 mm: the public designs' classes are the same for any
@@ -54,6 +63,14 @@ pub struct AnalysisOptions {
     pub crawl_min_length_mm: f64,
     /// Runs of one label shorter than this (mm) are absorbed into their neighbours.
     pub min_mode_mm: f64,
+    /// N_change counts contact-set changes on the slow unfold only, the path the paper
+    /// classifies (model 1.3). False: over the whole cycle, the fast fold included (1.2), so
+    /// that a change made on the fold and undone on the unfold counts twice.
+    pub n_change_on_deflation: bool,
+    /// κ_T keeps the tangent's change across a contact change: the direction after the jump
+    /// against the direction before it, the jump's own chord left out (model 1.3). False: both
+    /// turns beside a jump are dropped, and the change across it with them (1.2).
+    pub kappa_t_across_changes: bool,
 }
 
 impl Default for AnalysisOptions {
@@ -65,6 +82,8 @@ impl Default for AnalysisOptions {
             no_anchor_max_fraction: 0.5,
             crawl_min_length_mm: 1.0,
             min_mode_mm: MIN_MODE_MM,
+            n_change_on_deflation: true,
+            kappa_t_across_changes: true,
         }
     }
 }
@@ -84,14 +103,24 @@ pub struct ModelOptions {
     pub pouch_mass_g: f64,
     /// Where on crease C the pouch sits: fraction of the way from V to E_C.
     pub pouch_position: f64,
+    /// A panel edge resting on the table is one contact: μ(ψ)(N_a + N_b) of static friction,
+    /// and when it sticks it holds position and heading (the paper's "one edge and one corner
+    /// in contact", the edge the anchor). False: its two end points are separate contacts, and
+    /// one of them can stick alone while the sheet pivots about it (model 1.2).
+    pub edge_contacts: bool,
+    /// "Cannot stand" when the resting facet contains the vertex V (MODEL.md §3 adds this; no
+    /// sentence of the paper does). Off by default (model 1.3): a sheet that rests on V rests
+    /// there.
+    pub vertex_down_fails: bool,
     pub analysis: AnalysisOptions,
 }
 
-/// The defaults are MODEL.md's (model version 1.2.0). Model 1.1.0 adopted options fitted to
+/// The defaults are MODEL.md's as model 1.3.0 reads the paper (see [`MODEL_VERSION`]; MODEL.md's
+/// own 1.2 readings are [`ModelOptions::model_1_2`]). Model 1.1.0 adopted options fitted to
 /// the paper's public figures, which put the pouch mass at its bound and predicted designs kept
 /// out of the fit worse than MODEL.md's options. Now a candidate is adopted only if it predicts
-/// each public design, fitted to the others, better than MODEL.md's options do, with no fitted
-/// parameter at a bound (`calibrate`'s cross-validation; README, "Calibration"): none does.
+/// each public design, fitted to the others, better than the defaults do, with no fitted
+/// parameter at a bound (`calibrate`'s cross-validation; README, "Calibration").
 impl Default for ModelOptions {
     fn default() -> Self {
         ModelOptions::specification()
@@ -99,7 +128,8 @@ impl Default for ModelOptions {
 }
 
 impl ModelOptions {
-    /// MODEL.md's own defaults: constant μ = 0.4, no pouch mass.
+    /// The model's defaults: constant μ = 0.4, no pouch mass, edges as contacts, the
+    /// largest static friction sticks.
     pub fn specification() -> Self {
         ModelOptions {
             friction: FrictionLaw::default(),
@@ -109,7 +139,22 @@ impl ModelOptions {
             areal_density_g_per_mm2: 3e-4,
             pouch_mass_g: 0.0,
             pouch_position: 0.5,
+            edge_contacts: true,
+            vertex_down_fails: false,
             analysis: AnalysisOptions::default(),
+        }
+    }
+
+    /// Model 1.2.0's defaults, MODEL.md read literally: end points as contacts, minimum
+    /// dissipation, N_change over the cycle, the vertex down cannot stand, κ_T without the
+    /// change across a jump. `examples/options/model-1.2.json` holds the same.
+    pub fn model_1_2() -> Self {
+        ModelOptions {
+            anchor_rule: AnchorRule::MinDissipation,
+            edge_contacts: false,
+            vertex_down_fails: true,
+            analysis: AnalysisOptions { n_change_on_deflation: false, kappa_t_across_changes: false, ..AnalysisOptions::default() },
+            ..ModelOptions::specification()
         }
     }
 }
@@ -157,6 +202,14 @@ mod tests {
         let d = ModelOptions::default();
         assert_eq!(d, ModelOptions::specification());
         assert_eq!((d.friction, d.pouch_mass_g, d.step_deg), (FrictionLaw::Constant { mu: 0.4 }, 0.0, 0.5));
+        assert_eq!((d.anchor_rule, d.edge_contacts, d.vertex_down_fails), (AnchorRule::MaxFriction, true, false));
+    }
+
+    #[test]
+    fn the_model_1_2_options_file_is_model_1_2() {
+        let file: ModelOptions = serde_json::from_str(include_str!("../../examples/options/model-1.2.json")).unwrap();
+        assert_eq!(file, ModelOptions::model_1_2());
+        file.validate().unwrap();
     }
 
     #[test]

@@ -38,6 +38,9 @@ pub struct FlatSheet {
     pub(crate) point_panels: [u8; 9],
     /// The panel whose rotation carries each point (any of its panels gives the same place).
     pub(crate) home_panel: [Panel; 9],
+    /// The panels whose boundary runs straight from one point to another (a crease on two, a
+    /// stretch of the sheet's edge on one), as bit masks over [`Panel`]; zero if none does.
+    pub(crate) edge_panels: [[u8; 9]; 9],
     pub(crate) area: f64,
 }
 
@@ -103,9 +106,18 @@ impl FlatSheet {
                 Panel::ALL[mask.trailing_zeros() as usize]
             }
         });
+        let mut edge_panels = [[0u8; 9]; 9];
+        for (i, panel) in panels.iter().enumerate() {
+            let m = panel.polygon.len();
+            for k in 0..m {
+                let (a, b) = (panel.polygon[k].index(), panel.polygon[(k + 1) % m].index());
+                edge_panels[a][b] |= 1 << i;
+                edge_panels[b][a] |= 1 << i;
+            }
+        }
         let area = panels.iter().map(|p| p.area).sum();
         let theta_sin_cos = theta.map(f64::sin_cos);
-        Ok(FlatSheet { design: *design, theta, theta_sin_cos, crease_dir, points, panels, point_panels, home_panel, area })
+        Ok(FlatSheet { design: *design, theta, theta_sin_cos, crease_dir, points, panels, point_panels, home_panel, edge_panels, area })
     }
 
     pub fn design(&self) -> &Design {
@@ -145,6 +157,18 @@ impl FlatSheet {
     /// Area of the sheet, mm².
     pub fn area(&self) -> f64 {
         self.area
+    }
+
+    /// The panels whose boundary runs straight from `a` to `b`: a crease's two, one for a
+    /// stretch of the sheet's edge, none if the two points are not neighbours on a panel.
+    pub fn edge_panels(&self, a: PointId, b: PointId) -> impl Iterator<Item = Panel> + '_ {
+        let mask = self.edge_panels[a.index()][b.index()];
+        Panel::ALL.into_iter().filter(move |q| mask & (1 << *q as u8) != 0)
+    }
+
+    /// Whether a panel's boundary runs straight from `a` to `b`.
+    pub fn is_edge(&self, a: PointId, b: PointId) -> bool {
+        a != b && self.edge_panels[a.index()][b.index()] != 0
     }
 
     pub fn panels_of(&self, p: PointId) -> impl Iterator<Item = Panel> + '_ {

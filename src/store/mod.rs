@@ -590,7 +590,8 @@ impl Store {
                     .push_bind(r.has_mode(ModeKind::Left))
                     .push_bind(r.has_mode(ModeKind::Right))
                     .push_bind(modes)
-                    .push_bind(r.failure_cause.map(|c| c.name()));
+                    .push_bind(r.failure_cause.map(|c| c.name()))
+                    .push_bind(r.n_anchor_change.map(i64::from));
             });
             if let Some(e) = bad_modes {
                 return Err(StoreError::Compute(format!("chunk {chunk}: modes not serialisable: {e}")));
@@ -893,13 +894,13 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
 
 const DESIGN_COLUMNS: &str = "sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, failure, \
      failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, \
-     failure_cause";
+     failure_cause, n_anchor_change";
 
 const MERGE_DESIGNS: &str = "INSERT INTO designs (sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, \
      failure, failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, \
-     failure_cause)
+     failure_cause, n_anchor_change)
      SELECT ?, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, failure, failure_beta, error, class, n_change, \
-     l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, failure_cause
+     l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, failure_cause, n_anchor_change
      FROM merge_src.designs WHERE sweep_id = ? ON CONFLICT (sweep_id, design_index) DO NOTHING";
 
 const SWEEP_SELECT_BY_ID: &str = "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, designs, status, counts, \
@@ -944,6 +945,7 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
         Some(m) => serde_json::from_str(&m).map_err(|e| corrupt(&format!("modes: {e}")))?,
     };
     let n_change: Option<i64> = r.try_get(17)?;
+    let n_anchor_change: Option<i64> = r.try_get(28)?;
     Ok(StoredDesign {
         id,
         sweep_id: r.try_get(1)?,
@@ -967,6 +969,7 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
             error: r.try_get(15)?,
             class,
             n_change: n_change.map(|n| n.clamp(0, u32::MAX as i64) as u32),
+            n_anchor_change: n_anchor_change.map(|n| n.clamp(0, u32::MAX as i64) as u32),
             l_mm: r.try_get(18)?,
             kappa_t_deg: r.try_get(19)?,
             l_min_mm: r.try_get(20)?,

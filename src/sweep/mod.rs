@@ -194,6 +194,9 @@ pub struct DesignRecord {
     pub crawls: bool,
     pub class: Option<Class>,
     pub n_change: Option<u32>,
+    /// How often the anchor (the contact that sticks) changes on the slow unfold; absent where
+    /// `n_change` is.
+    pub n_anchor_change: Option<u32>,
     #[serde(rename = "L_mm")]
     pub l_mm: Option<f64>,
     #[serde(rename = "kappa_T_deg")]
@@ -233,6 +236,7 @@ impl DesignRecord {
             crawls: false,
             class: None,
             n_change: None,
+            n_anchor_change: None,
             l_mm: None,
             kappa_t_deg: None,
             l_min_mm: None,
@@ -256,6 +260,7 @@ impl DesignRecord {
             }
         };
         rec.n_change = Some(r.n_change.min(u32::MAX as usize) as u32);
+        rec.n_anchor_change = Some(r.n_anchor_change.min(u32::MAX as usize) as u32);
         rec.failure = r.failure.map(FailureCode::from);
         rec.failure_cause = r.failure_cause;
         rec.failure_beta = r.failure_beta.and_then(finite);
