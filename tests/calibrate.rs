@@ -35,8 +35,8 @@ fn synthetic(name: &str, design: Design, lo: f64, hi: f64, truth: &ModelOptions)
 
 #[test]
 fn recovers_known_parameters_from_synthetic_observations() {
-    // From MODEL.md's defaults, so the test does not move when calibrated defaults do.
-    let mut truth = ModelOptions::specification();
+    // From MODEL.md read literally (model 1.2.0), so the test does not move when the defaults do.
+    let mut truth = ModelOptions::model_1_2();
     Parameter::FrictionRatio.set(&mut truth, 1.8);
     Parameter::PouchMass.set(&mut truth, 1.2);
     let obs = Observations {
@@ -47,7 +47,7 @@ fn recovers_known_parameters_from_synthetic_observations() {
         ],
     };
     obs.validate().unwrap();
-    let base = ModelOptions::specification();
+    let base = ModelOptions::model_1_2();
     let start = calibrate::cost(&obs.observations.iter().flat_map(|o| calibrate::residuals(o, &base, Reading::LowerLeft)).collect::<Vec<_>>());
     let fit = calibrate::fit(&obs, &base, &[Parameter::FrictionRatio, Parameter::PouchMass], Reading::LowerLeft, 3, 7).unwrap();
     let got: Vec<f64> = fit.parameters.iter().map(|p| p.value).collect();
@@ -65,10 +65,10 @@ fn recovers_known_parameters_from_synthetic_observations() {
 fn the_same_seed_gives_the_same_fit() {
     // 0.5 g lies where this figure varies smoothly with the pouch mass; from about 0.8 g to
     // 1.7 g the anchor hands over within the cycle and the tangent change jumps.
-    let truth = ModelOptions { pouch_mass_g: 0.5, ..ModelOptions::specification() };
+    let truth = ModelOptions { pouch_mass_g: 0.5, ..ModelOptions::model_1_2() };
     let obs = Observations { observations: vec![synthetic("III low", common::design_iii(), 130.0, 135.0, &truth)] };
-    let a = calibrate::fit(&obs, &ModelOptions::specification(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
-    let b = calibrate::fit(&obs, &ModelOptions::specification(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
+    let a = calibrate::fit(&obs, &ModelOptions::model_1_2(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
+    let b = calibrate::fit(&obs, &ModelOptions::model_1_2(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
     assert_eq!(a.parameters, b.parameters);
     assert!((a.parameters[0].value - 0.5).abs() < 0.01, "{:?} cost {}", a.parameters, a.cost);
 }
@@ -81,7 +81,7 @@ fn the_public_measurements_parse_and_their_residuals_are_the_models_figures() {
     assert_eq!(obs.observations.len(), 4);
     // Each step residual is (model − seen)/σ, the model's figure the mean step of cycles 1..
     // of a fresh run: recomputed here without the calibration code.
-    let options = ModelOptions::specification();
+    let options = ModelOptions::model_1_2();
     for o in &obs.observations {
         let Some(seen) = o.step_mm else { continue };
         let run = run_schedule(&FlatSheet::new(&o.design).unwrap(), &options, &o.schedule, false).unwrap();
@@ -130,7 +130,7 @@ fn cross_validation_recovers_known_parameters_and_prefers_the_true_model() {
     use origami_crawl::{AnchorRule, InflationRule};
     // The truth: the max-friction anchor rule with a friction ratio of 1.5, observed on three
     // designs (Design III in two windows).
-    let mut truth = ModelOptions { anchor_rule: AnchorRule::MaxFriction, ..ModelOptions::specification() };
+    let mut truth = ModelOptions { anchor_rule: AnchorRule::MaxFriction, ..ModelOptions::model_1_2() };
     Parameter::FrictionRatio.set(&mut truth, 1.5);
     let obs = Observations {
         observations: vec![
@@ -141,7 +141,7 @@ fn cross_validation_recovers_known_parameters_and_prefers_the_true_model() {
         ],
     };
     assert_eq!(calibrate::cross::folds(&obs).len(), 3, "Design III's two windows are one fold");
-    let spec = ModelOptions::specification();
+    let spec = ModelOptions::model_1_2();
     let candidate = |name: &str, anchor_rule, inflation, fitted: Vec<Parameter>| Candidate {
         name: name.into(),
         options: ModelOptions { anchor_rule, inflation, ..spec.clone() },

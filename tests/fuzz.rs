@@ -113,14 +113,15 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
     (
         friction,
         prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
-        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic]),
+        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic]),
         prop::sample::select(vec![0.01, 0.1, 0.5, 0.5, 0.7, 2.0, 10.0]),
         prop::sample::select(vec![3e-4, 1.0, 1e-300]),
         prop::sample::select(vec![0.0, 5.0, 10_000.0, 1e-300]),
         prop::sample::select(vec![0.0, 0.65, 1.0]),
         analysis,
+        (any::<bool>(), any::<bool>()),
     )
-        .prop_map(|(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis)| ModelOptions {
+        .prop_map(|(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis, (edge_contacts, vertex_down_fails))| ModelOptions {
             friction,
             anchor_rule,
             inflation,
@@ -128,6 +129,8 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
             areal_density_g_per_mm2,
             pouch_mass_g,
             pouch_position,
+            edge_contacts,
+            vertex_down_fails,
             analysis,
         })
 }
@@ -155,11 +158,12 @@ fn wild_options() -> impl Strategy<Value = ModelOptions> {
             no_anchor_max_fraction,
             crawl_min_length_mm,
             min_mode_mm,
+            ..AnalysisOptions::default()
         });
     (
         prop::option::weighted(0.5, friction()),
         prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
-        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic]),
+        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic]),
         prop::option::weighted(0.5, step),
         prop::option::weighted(0.2, prop_oneof![Just(1.0), Just(1e-300), Just(0.0), wild()]),
         prop::option::weighted(0.3, prop_oneof![Just(0.0), Just(5.0), Just(10_000.0), Just(10_000.5), Just(1e-300), wild()]),
@@ -177,6 +181,7 @@ fn wild_options() -> impl Strategy<Value = ModelOptions> {
                 pouch_mass_g: pouch.unwrap_or(d.pouch_mass_g),
                 pouch_position: position.unwrap_or(d.pouch_position),
                 analysis: analysis.unwrap_or(d.analysis),
+                ..ModelOptions::default()
             }
         })
 }

@@ -180,6 +180,15 @@ pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &
         AnchorRule::MinDissipation => min_dissipation_hinted(r, d, w, hint),
         AnchorRule::MaxFriction => {
             let heaviest = if grouped { contacts.heaviest() } else { (0..n).max_by(|&a, &b| w[a].total_cmp(&w[b])) };
+            let friction = |k: usize| if grouped { contacts.friction(k) } else { w[k] };
+            let first = |k: usize| !grouped || body[k] as usize == k;
+            // Two contacts of equal friction (to rounding, as on a mirror-symmetric sheet): the
+            // rule does not say which sticks, and picking one by rounding makes the sheet
+            // alternate between them from step to step. Minimum dissipation decides.
+            let tied = heaviest.is_some_and(|k| (0..n).any(|j| j != k && first(j) && friction(j) >= friction(k) * (1.0 - TIE)));
+            if tied {
+                return solve_step(AnchorRule::MinDissipation, r, d, w, body, hint);
+            }
             match heaviest {
                 Some(k) => {
                     let (slip, holds) = if grouped { contacts.stick(k) } else { stick_at(k, r, d, w) };
@@ -192,6 +201,10 @@ pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &
         }
     }
 }
+
+/// Two contacts' static friction equal to this fraction are a tie for `max_friction`:
+/// rounding, not physics.
+const TIE: f64 = 1e-9;
 
 /// A step's contacts grouped into bodies (see [`solve_step`]).
 #[derive(Clone, Copy)]
