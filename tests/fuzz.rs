@@ -16,9 +16,11 @@ use proptest::prelude::*;
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
-/// Longest any one case may take. The slowest accepted inputs here take a few tenths of a
-/// second; the caps the library enforces on larger ones are tested where they are defined.
-const BOUND: Duration = Duration::from_secs(2);
+/// Longest any one case may take. The slowest accepted inputs here take about a second (0.01°
+/// steps under the `least_friction` inflation rule), several on a loaded machine; the house
+/// bound for wall-clock limits in tests is 5 s. The caps the library enforces on larger inputs
+/// are tested where they are defined.
+const BOUND: Duration = Duration::from_secs(5);
 
 fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
     let start = Instant::now();
@@ -47,7 +49,7 @@ fn assert_no_stray_null(v: &Value, path: &str, may_be_null: &[&str]) {
 
 /// A sweep record's optional fields: absent for designs that failed or were not analysed
 /// (that a valid record has every figure is checked apart).
-const RECORD_MAY_BE_NULL: [&str; 11] = ["failure", "failure_cause", "failure_beta", "error", "class", "n_change", "L_mm", "kappa_T_deg", "L_min_mm", "L_T_mm", "alpha_deg"];
+const RECORD_MAY_BE_NULL: [&str; 12] = ["failure", "failure_cause", "failure_beta", "error", "class", "n_change", "n_anchor_change", "L_mm", "kappa_T_deg", "L_min_mm", "L_T_mm", "alpha_deg"];
 
 fn json_has_only_finite_numbers(doc: &impl serde::Serialize) {
     assert_no_stray_null(&serde_json::to_value(doc).expect("serialises"), "", &MAY_BE_NULL);

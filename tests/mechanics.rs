@@ -105,12 +105,18 @@ fn anchors_stay_put_and_max_friction_rule_anchors_the_heaviest() {
             for b in ramp(crawler.beta(), PI - step, step) {
                 let before = crawler.clone();
                 let s = crawler.step(b, Phase::Deflate).unwrap();
-                if let Anchor::Point(p) = s.anchor {
-                    let moved = (crawler.world(p) - before.world(p)).norm();
-                    assert!(moved < 1e-9, "{rule:?}: anchor {p} moved {moved} mm");
+                if s.anchor.anchored() {
+                    // A point, or a resting edge's points: none of them moves.
+                    for p in s.anchor.points().iter() {
+                        let moved = (crawler.world(p) - before.world(p)).norm();
+                        assert!(moved < 1e-9, "{rule:?}: anchor {p} moved {moved} mm");
+                    }
                     if rule == origami_crawl::AnchorRule::MaxFriction {
-                        let heaviest = s.facet.iter().max_by(|a, b| (s.mu[a.index()] * s.normal[a.index()]).total_cmp(&(s.mu[b.index()] * s.normal[b.index()]))).unwrap();
-                        assert_eq!(p, heaviest);
+                        // The contact (a point, or an edge's points together) with the largest μN.
+                        let friction = |first: usize| s.facet.iter().filter(|q| s.body[q.index()] as usize == first).map(|q| s.mu[q.index()] * s.normal[q.index()]).sum::<f64>();
+                        let heaviest = s.facet.iter().map(|q| s.body[q.index()] as usize).max_by(|a, b| friction(*a).total_cmp(&friction(*b))).unwrap();
+                        let first = s.anchor.points().iter().next().unwrap().index();
+                        assert!(friction(first) >= friction(heaviest) * (1.0 - 1e-9), "{rule:?}: anchor {:?} is not the heaviest", s.anchor);
                     }
                     anchored += 1;
                 }

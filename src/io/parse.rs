@@ -7,6 +7,11 @@ use serde::de::DeserializeOwned;
 /// Longest message kept from the JSON parser, in characters.
 const MAX_MESSAGE: usize = 240;
 
+/// Longest list of expected fields kept after an unknown one, in characters: with the path and
+/// the file it is named in, the error stays one short line (the analysis options alone list
+/// 240 characters of names).
+const MAX_EXPECTED: usize = 120;
+
 /// Parses `text` as a `T`, rejecting unknown fields and trailing characters.
 ///
 /// ```
@@ -64,7 +69,7 @@ fn field_error(path: String, msg: &str) -> FieldError {
         return FieldError::new(at(&field), "is required");
     }
     if let Some(field) = named("unknown field `") {
-        let expected = msg.split_once(", expected ").map(|(_, e)| format!(" (expected {})", shorten(e))).unwrap_or_default();
+        let expected = msg.split_once(", expected ").map(|(_, e)| format!(" (expected {})", shorten_to(&shorten(e), MAX_EXPECTED))).unwrap_or_default();
         return FieldError::new(at(&field), format!("is not a field here{expected}"));
     }
     FieldError::new(path, shorten(msg))
