@@ -397,9 +397,9 @@ impl<'a> Crawler<'a> {
                     if self.sheet.is_edge(ids[a], ids[b]) {
                         let (ra, rb) = (step.body[ids[a].index()], step.body[ids[b].index()]);
                         let (lo, hi) = (ra.min(rb), ra.max(rb));
-                        for k in 0..n {
-                            if step.body[ids[k].index()] == hi {
-                                step.body[ids[k].index()] = lo;
+                        for id in &ids[..n] {
+                            if step.body[id.index()] == hi {
+                                step.body[id.index()] = lo;
                             }
                         }
                     }
