@@ -4,7 +4,7 @@
 mod common;
 
 use nalgebra::Vector2;
-use origami_crawl::model::crawl::{Anchor, Crawler, Failure, Phase, ramp};
+use origami_crawl::model::crawl::{Crawler, Failure, Phase, ramp};
 use origami_crawl::PointId;
 use origami_crawl::model::friction::min_dissipation;
 use origami_crawl::FlatSheet;
