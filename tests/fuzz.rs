@@ -16,9 +16,11 @@ use proptest::prelude::*;
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
-/// Longest any one case may take. The slowest accepted inputs here take a few tenths of a
-/// second; the caps the library enforces on larger ones are tested where they are defined.
-const BOUND: Duration = Duration::from_secs(2);
+/// Longest any one case may take. The slowest accepted inputs here take about a second (0.01°
+/// steps under the `least_friction` inflation rule), several on a loaded machine; the house
+/// bound for wall-clock limits in tests is 5 s. The caps the library enforces on larger inputs
+/// are tested where they are defined.
+const BOUND: Duration = Duration::from_secs(5);
 
 fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
     let start = Instant::now();
@@ -47,7 +49,7 @@ fn assert_no_stray_null(v: &Value, path: &str, may_be_null: &[&str]) {
 
 /// A sweep record's optional fields: absent for designs that failed or were not analysed
 /// (that a valid record has every figure is checked apart).
-const RECORD_MAY_BE_NULL: [&str; 11] = ["failure", "failure_cause", "failure_beta", "error", "class", "n_change", "L_mm", "kappa_T_deg", "L_min_mm", "L_T_mm", "alpha_deg"];
+const RECORD_MAY_BE_NULL: [&str; 12] = ["failure", "failure_cause", "failure_beta", "error", "class", "n_change", "n_anchor_change", "L_mm", "kappa_T_deg", "L_min_mm", "L_T_mm", "alpha_deg"];
 
 fn json_has_only_finite_numbers(doc: &impl serde::Serialize) {
     assert_no_stray_null(&serde_json::to_value(doc).expect("serialises"), "", &MAY_BE_NULL);
@@ -113,14 +115,15 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
     (
         friction,
         prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
-        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic]),
+        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic]),
         prop::sample::select(vec![0.01, 0.1, 0.5, 0.5, 0.7, 2.0, 10.0]),
         prop::sample::select(vec![3e-4, 1.0, 1e-300]),
         prop::sample::select(vec![0.0, 5.0, 10_000.0, 1e-300]),
         prop::sample::select(vec![0.0, 0.65, 1.0]),
         analysis,
+        (any::<bool>(), any::<bool>()),
     )
-        .prop_map(|(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis)| ModelOptions {
+        .prop_map(|(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis, (edge_contacts, vertex_down_fails))| ModelOptions {
             friction,
             anchor_rule,
             inflation,
@@ -128,6 +131,8 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
             areal_density_g_per_mm2,
             pouch_mass_g,
             pouch_position,
+            edge_contacts,
+            vertex_down_fails,
             analysis,
         })
 }
@@ -155,11 +160,12 @@ fn wild_options() -> impl Strategy<Value = ModelOptions> {
             no_anchor_max_fraction,
             crawl_min_length_mm,
             min_mode_mm,
+            ..AnalysisOptions::default()
         });
     (
         prop::option::weighted(0.5, friction()),
         prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
-        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::QuasiStatic]),
+        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic]),
         prop::option::weighted(0.5, step),
         prop::option::weighted(0.2, prop_oneof![Just(1.0), Just(1e-300), Just(0.0), wild()]),
         prop::option::weighted(0.3, prop_oneof![Just(0.0), Just(5.0), Just(10_000.0), Just(10_000.5), Just(1e-300), wild()]),
@@ -177,6 +183,7 @@ fn wild_options() -> impl Strategy<Value = ModelOptions> {
                 pouch_mass_g: pouch.unwrap_or(d.pouch_mass_g),
                 pouch_position: position.unwrap_or(d.pouch_position),
                 analysis: analysis.unwrap_or(d.analysis),
+                ..ModelOptions::default()
             }
         })
 }
@@ -512,8 +519,9 @@ proptest! {
         w in prop::collection::vec(prop_oneof![4 => 0.0f64..20.0, 1 => wild()], 0..20),
         rule in prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
         hint in prop_oneof![Just(None), Just(Some(None)), (0usize..25).prop_map(|k| Some(Some(k)))],
+        body in prop::collection::vec(0u8..20, 0..20),
     ) {
-        for slip in [timed("solve_step", || friction::solve_step(rule, &r, &d, &w, hint)), timed("min_dissipation", || friction::min_dissipation(&r, &d, &w))] {
+        for slip in [timed("solve_step", || friction::solve_step(rule, &r, &d, &w, &body, hint)), timed("min_dissipation", || friction::min_dissipation(&r, &d, &w))] {
             let n = r.len().min(d.len()).min(w.len());
             prop_assert!(slip.anchor.is_none_or(|k| k < n), "{slip:?}");
             if slip.status.converged {
