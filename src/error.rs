@@ -116,3 +116,21 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         None => line.to_string(),
     }
 }
+
+/// An I/O error in a few words, without the OS's error number ("(os error 98)" helps no one).
+///
+/// ```
+/// let e = std::io::Error::from_raw_os_error(98);
+/// assert!(!origami_crawl::error::io_message(&e).contains("os error"));
+/// ```
+pub fn io_message(e: &std::io::Error) -> String {
+    use std::io::ErrorKind;
+    match e.kind() {
+        ErrorKind::NotFound => "no such file".into(),
+        ErrorKind::PermissionDenied => "permission denied".into(),
+        _ => {
+            let text = e.to_string();
+            text.split(" (os error").next().unwrap_or(&text).to_lowercase()
+        }
+    }
+}

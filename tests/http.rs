@@ -154,16 +154,16 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
     let (status, doc) = s.post("/v1/analyze", &json!({"design": {"b": 90}})).await;
     assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("design.h"))));
 
-    // 400: not JSON, or not sent as JSON.
-    for (body, kind) in [("{\"design\":", "application/json"), ("", "application/json"), ("{}", "text/plain"), ("[1,2", "application/json")] {
+    // 400: not JSON; 415: not sent as JSON.
+    for (body, kind, code) in [("{\"design\":", "application/json", 400), ("", "application/json", 400), ("{}", "text/plain", 415), ("[1,2", "application/json", 400)] {
         let r = s.http.post(format!("{}/v1/analyze", s.url)).header("content-type", kind).body(body).send().await.unwrap();
         let (status, doc) = status_json(r).await;
-        assert_eq!((status, error_of(&doc).0), (StatusCode::BAD_REQUEST, "bad_request"), "{body:?} as {kind}");
+        assert_eq!((status.as_u16(), error_of(&doc).0), (code, if code == 400 { "bad_request" } else { "unsupported_media_type" }), "{body:?} as {kind}");
     }
     // 413: over 2 MiB, whether declared or streamed.
     let addr = s.url.trim_start_matches("http://").to_string();
-    let declared = format!("POST /v1/analyze HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n", 3 << 20);
-    let streamed = "POST /v1/analyze HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\nconnection: close\r\n\r\n";
+    let declared = format!("POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n", 3 << 20);
+    let streamed = "POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\nconnection: close\r\n\r\n";
     let chunk = [format!("{:x}\r\n", 3 << 20).into_bytes(), vec![b' '; 3 << 20], b"\r\n0\r\n\r\n".to_vec()].concat();
     let (a, b) = tokio::task::spawn_blocking(move || (raw_status(&addr, &declared, b"{}"), raw_status(&addr, streamed, &chunk))).await.unwrap();
     assert_eq!((a, b), (413, 413));
@@ -402,8 +402,15 @@ async fn with_a_token_work_needs_it_and_lookups_do_not() {
     assert_eq!(r.status(), StatusCode::OK);
     let r = s.http.delete(format!("{}/v1/jobs/0123456789abcdef", s.url)).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
-    assert_eq!(s.get("/v1/jobs").await.0, StatusCode::OK);
-    assert_eq!(s.get("/healthz").await.0, StatusCode::OK);
+    // Every /v1 path and /metrics need it, GETs too; the scheme's name in any case.
+    for path in ["/v1/jobs", "/v1/sweeps", "/metrics"] {
+        assert_eq!(s.http.get(format!("{}{path}", s.url)).send().await.unwrap().status(), StatusCode::UNAUTHORIZED, "{path}");
+        let r = s.http.get(format!("{}{path}", s.url)).header("authorization", "bearer s3cret").send().await.unwrap();
+        assert_eq!(r.status(), StatusCode::OK, "{path}");
+    }
+    for path in ["/healthz", "/openapi.json", "/"] {
+        assert_eq!(s.http.get(format!("{}{path}", s.url)).send().await.unwrap().status(), StatusCode::OK, "{path}");
+    }
     s.stop().await;
 
     // Any address but loopback needs a token to start at all.

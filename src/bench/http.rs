@@ -93,11 +93,11 @@ impl Conn {
 }
 
 fn post(path: &str, body: &str) -> Vec<u8> {
-    format!("POST {path} HTTP/1.1\r\nhost: bench\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).into_bytes()
+    format!("POST {path} HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).into_bytes()
 }
 
 fn get(path: &str) -> Vec<u8> {
-    format!("GET {path} HTTP/1.1\r\nhost: bench\r\n\r\n").into_bytes()
+    format!("GET {path} HTTP/1.1\r\nhost: 127.0.0.1\r\n\r\n").into_bytes()
 }
 
 fn percentile(sorted: &[u64], p: f64) -> f64 {
@@ -217,7 +217,7 @@ pub fn run(seconds: f64, connections: usize) -> Result<HttpReport, String> {
 /// The id of the newest job, read with a one-off request.
 async fn job_id(addr: std::net::SocketAddr) -> Result<String, String> {
     let mut tcp = TcpStream::connect(addr).await.map_err(|e| e.to_string())?;
-    tcp.write_all(b"GET /v1/jobs?limit=1 HTTP/1.1\r\nhost: bench\r\nconnection: close\r\n\r\n").await.map_err(|e| e.to_string())?;
+    tcp.write_all(b"GET /v1/jobs?limit=1 HTTP/1.1\r\nhost: 127.0.0.1\r\nconnection: close\r\n\r\n").await.map_err(|e| e.to_string())?;
     let mut answer = String::new();
     tcp.read_to_string(&mut answer).await.map_err(|e| e.to_string())?;
     let body = answer.split("\r\n\r\n").nth(1).unwrap_or_default();

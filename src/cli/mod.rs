@@ -266,27 +266,14 @@ fn read(path: &Path) -> Result<String, CliError> {
         if path.is_dir() {
             return Err(fail("cannot read: is a directory".into()));
         }
-        Box::new(std::fs::File::open(path).map_err(|e| fail(format!("cannot read: {}", io_reason(&e))))?)
+        Box::new(std::fs::File::open(path).map_err(|e| fail(format!("cannot read: {}", crate::error::io_message(&e))))?)
     };
     let mut bytes = Vec::new();
-    source.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(|e| fail(format!("cannot read: {}", io_reason(&e))))?;
+    source.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(|e| fail(format!("cannot read: {}", crate::error::io_message(&e))))?;
     if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(fail(format!("is larger than {} MiB", MAX_INPUT_BYTES >> 20)));
     }
     String::from_utf8(bytes).map_err(|e| fail(format!("is not UTF-8 text (byte {})", e.utf8_error().valid_up_to())))
-}
-
-/// An I/O error in a few words, without the OS's error number.
-fn io_reason(e: &std::io::Error) -> String {
-    use std::io::ErrorKind;
-    match e.kind() {
-        ErrorKind::NotFound => "no such file".into(),
-        ErrorKind::PermissionDenied => "permission denied".into(),
-        _ => {
-            let text = e.to_string();
-            text.split(" (os error").next().unwrap_or(&text).to_lowercase()
-        }
-    }
 }
 
 /// Reads and parses a JSON file, then checks it; errors name the file and the field.

@@ -21,13 +21,32 @@ pub struct ServeArgs {
     /// Most jobs waiting to run; beyond it a submission gets 429.
     #[arg(long, default_value = "64", allow_hyphen_values = true)]
     pub queue: String,
-    /// Token that requests starting work (POST, DELETE) must carry as `Authorization: Bearer`
-    /// (default: $ORIGAMI_CRAWL_TOKEN).
+    /// Token that every request to /v1 and /metrics must carry as `Authorization: Bearer`
+    /// (default: $ORIGAMI_CRAWL_TOKEN); no spaces.
     #[arg(long)]
     pub token: Option<String>,
-    /// Largest grid a sweep request may ask for, designs.
+    /// Largest grid a sweep request may ask for, designs (default: the paper's 2,211,840).
     #[arg(long, allow_hyphen_values = true)]
     pub max_sweep_designs: Option<String>,
+    /// Largest answer, MiB: a larger one is refused (413) and the CLI suggested.
+    #[arg(long, default_value = "16", allow_hyphen_values = true)]
+    pub max_response_mb: String,
+    /// Most connections open at once; beyond it a new one gets 503 at once.
+    #[arg(long, default_value = "512", allow_hyphen_values = true)]
+    pub max_connections: String,
+    /// Seconds a request's headers may take to arrive.
+    #[arg(long, default_value = "10", allow_hyphen_values = true)]
+    pub header_timeout: String,
+    /// Seconds a request's body may take to arrive (408 after).
+    #[arg(long, default_value = "30", allow_hyphen_values = true)]
+    pub body_timeout: String,
+    /// Seconds a keep-alive connection may sit idle.
+    #[arg(long, default_value = "60", allow_hyphen_values = true)]
+    pub idle_timeout: String,
+    /// A host name requests may give in Host and Origin besides the loopback ones (repeat for
+    /// several): on a loopback address any other is refused (403), against DNS rebinding.
+    #[arg(long, value_name = "NAME")]
+    pub allow_host: Vec<String>,
     /// Longest time budget a job may ask for, seconds (at most 600).
     #[arg(long, allow_hyphen_values = true)]
     pub max_job_seconds: Option<String>,
@@ -42,6 +61,9 @@ pub struct ServeArgs {
 /// Most workers and queue places a server may be given.
 const MAX_WORKERS: usize = 256;
 const MAX_QUEUE: usize = 1_000_000;
+const MAX_RESPONSE_MB: u64 = 4096;
+const MAX_CONNECTIONS: u64 = 65_536;
+const MAX_TIMEOUT_S: u64 = 3600;
 
 fn whole(flag: &str, text: &str, lo: u64, hi: u64) -> Result<u64, CliError> {
     crate::error::whole_in("", text, lo, hi).map_err(|e| flag_error(flag, e.rule))
@@ -59,7 +81,23 @@ fn config(args: &ServeArgs) -> Result<Config, CliError> {
         config.workers = whole("--workers", w, 1, MAX_WORKERS as u64)? as usize;
     }
     config.queue = whole("--queue", &args.queue, 1, MAX_QUEUE as u64)? as usize;
-    config.token = args.token.clone().or_else(|| std::env::var(TOKEN_ENV).ok()).filter(|t| !t.is_empty());
+    config.token = args.token.clone().or_else(|| std::env::var(TOKEN_ENV).ok().filter(|t| !t.is_empty()));
+    if let Some(problem) = config.token.as_deref().and_then(crate::http::token_problem) {
+        return Err(flag_error("--token", problem));
+    }
+    config.max_response_bytes = (whole("--max-response-mb", &args.max_response_mb, 1, MAX_RESPONSE_MB)? as usize) << 20;
+    config.max_connections = whole("--max-connections", &args.max_connections, 1, MAX_CONNECTIONS)? as usize;
+    let seconds = |flag: &str, text: &str| whole(flag, text, 1, MAX_TIMEOUT_S).map(std::time::Duration::from_secs);
+    config.header_timeout = seconds("--header-timeout", &args.header_timeout)?;
+    config.body_timeout = seconds("--body-timeout", &args.body_timeout)?;
+    config.idle_timeout = seconds("--idle-timeout", &args.idle_timeout)?;
+    for host in &args.allow_host {
+        let name = host.trim();
+        if name.is_empty() || name.contains(|c: char| c.is_whitespace() || c == '/' || c == ',') {
+            return Err(flag_error("--allow-host", format!("must be a host name such as crawler.lan (got {})", crate::error::quote(host))));
+        }
+        config.allow_hosts.push(name.to_string());
+    }
     if let Some(m) = &args.max_sweep_designs {
         config.max_sweep_designs = whole("--max-sweep-designs", m, 1, crate::sweep::MAX_GRID_DESIGNS)?;
     }
@@ -82,6 +120,7 @@ pub fn run(args: ServeArgs, out: &mut dyn Write) -> Result<(), CliError> {
         let server = Server::start(config).await.map_err(|e| match e {
             ServeError::Store(e) => super::sweep::store_error(&db, e),
             e @ ServeError::NeedsToken(_) => flag_error("--addr", e.to_string().trim_start_matches("--addr: ").to_string()),
+            ServeError::BadToken(problem) => flag_error("--token", problem),
             e @ ServeError::Bind(..) => CliError::Failed(e.to_string()),
         })?;
         // The one line a script waits for: where to send requests.
@@ -99,7 +138,8 @@ pub fn run(args: ServeArgs, out: &mut dyn Write) -> Result<(), CliError> {
     })
 }
 
-/// The page in the desktop's browser; a machine without one only logs why not.
+/// The page in the desktop's browser. The opener is waited for on its own thread (no zombie
+/// is left), and a machine without a browser or display is told why, with the address.
 fn open_page(url: &str) {
     let (program, lead): (&str, &[&str]) = if cfg!(target_os = "macos") {
         ("open", &[])
@@ -109,9 +149,19 @@ fn open_page(url: &str) {
         ("xdg-open", &[])
     };
     let opened = std::process::Command::new(program).args(lead).arg(url).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn();
-    if let Err(e) = opened {
-        tracing::warn!("--open: cannot run {program} ({e}); open {url} by hand");
-    }
+    let mut child = match opened {
+        Ok(child) => child,
+        Err(e) => {
+            eprintln!("origami-crawl: --open: cannot run {program} ({}); open {url} by hand", crate::error::io_message(&e));
+            return;
+        }
+    };
+    let (program, url) = (program.to_string(), url.to_string());
+    std::thread::spawn(move || match child.wait() {
+        Ok(status) if status.success() => tracing::info!("--open: {program} opened {url}"),
+        Ok(status) => eprintln!("origami-crawl: --open: {program} failed ({status}: no browser or display?); open {url} by hand"),
+        Err(e) => eprintln!("origami-crawl: --open: {program}: {}; open {url} by hand", crate::error::io_message(&e)),
+    });
 }
 
 /// One line per request on stderr; RUST_LOG overrides the level (default info).

@@ -75,7 +75,7 @@ pub struct QueryArgs {
     /// Keep designs with a mode of this kind: straight, left or right; repeat to require several.
     #[arg(long)]
     pub mode: Vec<String>,
-    /// Order by L_min, L_T, L, alpha or index (grid order, the default); designs without the
+    /// Order by L_min, L_T, L, alpha, kappa_T (|κ_T|) or index (grid order, the default); designs without the
     /// metric are left out.
     #[arg(long)]
     pub order: Option<String>,
@@ -267,7 +267,7 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
         }
     }
     if let Some(o) = &args.order {
-        q.order = Order::from_name(o).ok_or_else(|| flag_error("--order", format!("must be L_min, L_T, L, alpha or index (got {})", quote(o))))?;
+        q.order = Order::from_name(o).ok_or_else(|| flag_error("--order", format!("must be L_min, L_T, L, alpha, kappa_T or index (got {})", quote(o))))?;
     }
     q.descending = args.desc;
     let limit = match &args.limit {

@@ -17,8 +17,8 @@ pub struct ErrorBody {
 
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ErrorDetail {
-    /// bad_request, unauthorized, not_found, method_not_allowed, conflict, too_large, invalid,
-    /// busy or internal.
+    /// bad_request, unauthorized, forbidden, not_found, method_not_allowed, timeout, conflict,
+    /// too_large, unsupported_media_type, invalid, busy or internal.
     pub code: &'static str,
     /// One line: `<field>: <rule>` for invalid input.
     pub message: String,
@@ -52,7 +52,23 @@ impl ApiError {
     }
 
     pub fn unauthorized() -> ApiError {
-        ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", "this request starts work: it needs the header Authorization: Bearer <the server's token>")
+        ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", "this server has a token: requests to /v1 and /metrics need the header Authorization: Bearer <the server's token>")
+    }
+
+    /// 403: the request names a host this server does not answer to, or comes from another
+    /// site's page.
+    pub fn forbidden(message: impl Into<String>) -> ApiError {
+        ApiError::new(StatusCode::FORBIDDEN, "forbidden", message)
+    }
+
+    /// 408: the body did not arrive in time.
+    pub fn timeout(message: impl Into<String>) -> ApiError {
+        ApiError::new(StatusCode::REQUEST_TIMEOUT, "timeout", message)
+    }
+
+    /// 415: a body that is not declared JSON.
+    pub fn unsupported_media_type(message: impl Into<String>) -> ApiError {
+        ApiError::new(StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type", message)
     }
 
     pub fn not_found(message: impl Into<String>) -> ApiError {
@@ -81,6 +97,12 @@ impl ApiError {
         let message = message.into();
         tracing::error!("internal error: {message}");
         ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", message)
+    }
+
+    /// The same error, naming the field at fault.
+    pub fn at(mut self, field: &str) -> ApiError {
+        self.detail.field = Some(field.to_string());
+        self
     }
 
     pub fn status(&self) -> StatusCode {

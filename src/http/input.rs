@@ -1,56 +1,101 @@
 //! Reading requests strictly: a JSON body of bounded size ([`Body`]), and query strings whose
 //! every parameter is known ([`Query`]). Unreadable input is 400; readable input that breaks a
-//! rule is 422, the field named.
+//! rule is 422, the field named; a body not declared JSON is 415.
 
 use super::error::ApiError;
 use crate::error::{FieldError, quote, whole_in};
 use axum::extract::{FromRequest, FromRequestParts, Request};
 use axum::http::{header, request::Parts};
 use http_body_util::BodyExt;
+use super::conn::BodyTimeout;
+use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 /// Largest request body, bytes.
 pub const MAX_BODY_BYTES: usize = 2 << 20;
 
-/// A JSON body parsed strictly ([`crate::io::parse_bytes`]: unknown fields rejected). Any
-/// Content-Type naming JSON, or none, is read; other types are refused.
+/// A JSON body parsed strictly ([`crate::io::parse_bytes`]: unknown fields rejected, and an
+/// object wherever the document says object). It must be declared JSON (`Content-Type:
+/// application/json` or a `+json` type), else 415: a page of another site can send a body
+/// without a Content-Type from a browser's `no-cors` fetch, never one declared JSON. It must
+/// arrive within the connection's [`BodyTimeout`], else 408.
 pub struct Body<T>(pub T);
 
-impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for Body<T> {
+impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for Body<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, _: &S) -> Result<Self, ApiError> {
-        if let Some(kind) = req.headers().get(header::CONTENT_TYPE) {
-            let kind = kind.to_str().unwrap_or_default().to_ascii_lowercase();
-            let essence = kind.split(';').next().unwrap_or_default().trim();
-            if !(essence == "application/json" || essence.ends_with("+json")) {
-                return Err(ApiError::bad_request(format!("the body must be JSON (Content-Type: application/json), not {}", quote(essence))));
-            }
+        let kind = req.headers().get(header::CONTENT_TYPE).map(|k| k.to_str().unwrap_or_default().to_ascii_lowercase());
+        let essence = kind.as_deref().map(|k| k.split(';').next().unwrap_or_default().trim().to_string());
+        match essence.as_deref() {
+            Some(e) if e == "application/json" || e.ends_with("+json") => {}
+            Some(e) => return Err(ApiError::unsupported_media_type(format!("the body must be JSON (Content-Type: application/json), not {}", quote(e)))),
+            None => return Err(ApiError::unsupported_media_type("the body must be JSON, declared with Content-Type: application/json")),
         }
         let too_large = || ApiError::too_large(format!("the body may be at most {} bytes ({} MiB)", MAX_BODY_BYTES, MAX_BODY_BYTES >> 20));
         let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<u64>().ok());
         if declared.is_some_and(|n| n > MAX_BODY_BYTES as u64) {
             return Err(too_large());
         }
+        let limit = req.extensions().get::<BodyTimeout>().map_or(DEFAULT_BODY_TIMEOUT, |t| t.0);
         let mut body = req.into_body();
         let mut bytes = Vec::new();
-        while let Some(frame) = body.frame().await {
-            let frame = frame.map_err(|_| ApiError::bad_request("the body could not be read"))?;
-            if let Ok(data) = frame.into_data() {
-                if bytes.len() + data.len() > MAX_BODY_BYTES {
-                    return Err(too_large());
+        let reading = async {
+            while let Some(frame) = body.frame().await {
+                let frame = frame.map_err(|_| ApiError::bad_request("the body could not be read"))?;
+                if let Ok(data) = frame.into_data() {
+                    if bytes.len() + data.len() > MAX_BODY_BYTES {
+                        return Err(too_large());
+                    }
+                    bytes.extend_from_slice(&data);
                 }
-                bytes.extend_from_slice(&data);
             }
-        }
+            Ok(())
+        };
+        tokio::time::timeout(limit, reading).await.map_err(|_| ApiError::timeout(format!("the body did not arrive within {} s", limit.as_secs())))??;
         parse_json(&bytes).map(Body)
     }
 }
 
-/// Not JSON at all is 400; JSON of the wrong shape or breaking a rule is 422.
-pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
-    let readable = !bytes.iter().all(u8::is_ascii_whitespace) && serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok();
-    crate::io::parse_bytes(bytes).map_err(|e| if readable { ApiError::invalid(e) } else { ApiError::bad_request(e.to_string()) })
+/// The body's bound where no connection set one (a router served some other way).
+const DEFAULT_BODY_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
+
+/// JSON whose syntax is broken is 400, with its line and column; JSON of the wrong shape or
+/// breaking a rule is 422, the field named.
+pub fn parse_json<T: DeserializeOwned + Serialize>(bytes: &[u8]) -> Result<T, ApiError> {
+    if bytes.iter().all(u8::is_ascii_whitespace) {
+        return Err(ApiError::bad_request("the body is empty (expected a JSON object)"));
+    }
+    // Syntax first, apart from any type: `{"a":1,}` is a stray comma, not a field.
+    if let Err(e) = serde_json::from_slice::<serde::de::IgnoredAny>(bytes) {
+        let rule = crate::io::parse_bytes::<serde::de::IgnoredAny>(bytes).err().map_or_else(|| e.to_string(), |f| f.rule);
+        return Err(ApiError::bad_request(rule));
+    }
+    let value: T = crate::io::parse_bytes(bytes).map_err(ApiError::invalid)?;
+    // serde reads a struct from an array of its fields in order; the document says object.
+    if let (Ok(given), Ok(read)) = (serde_json::from_slice::<serde_json::Value>(bytes), serde_json::to_value(&value)) {
+        objects_stay_objects(&given, &read, "")?;
+    }
+    Ok(value)
+}
+
+/// Refuses an array given where what was read is an object.
+fn objects_stay_objects(given: &serde_json::Value, read: &serde_json::Value, path: &str) -> Result<(), FieldError> {
+    use serde_json::Value;
+    match (given, read) {
+        (Value::Array(_), Value::Object(_)) => Err(FieldError::new(path, "must be a JSON object, not an array")),
+        (Value::Object(g), Value::Object(r)) => g.iter().filter_map(|(k, v)| r.get(k).map(|w| (k, v, w))).try_for_each(|(k, v, w)| {
+            let at = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            objects_stay_objects(v, w, &at)
+        }),
+        (Value::Array(g), Value::Array(r)) if g.len() == r.len() => g.iter().zip(r).enumerate().try_for_each(|(i, (v, w))| objects_stay_objects(v, w, &format!("{path}[{i}]"))),
+        _ => Ok(()),
+    }
+}
+
+/// 422 for a query parameter the path does not take.
+pub fn unknown_parameter(name: &str) -> ApiError {
+    FieldError::new(quote(name).trim_matches('"'), "is not a query parameter of this path").into()
 }
 
 /// A query string's parameters, each of which the handler must know: take the ones it reads,
@@ -114,7 +159,7 @@ impl Query {
     /// Refuses a parameter this path does not take.
     pub fn finish(self) -> Result<(), ApiError> {
         match self.pairs.first() {
-            Some((k, _)) => Err(FieldError::new(crate::error::quote(k).trim_matches('"'), "is not a query parameter of this path").into()),
+            Some((k, _)) => Err(unknown_parameter(k)),
             None => Ok(()),
         }
     }

@@ -173,10 +173,10 @@ pub async fn cancel(State(app): State<AppState>, Path(id): Path<String>) -> Resu
 async fn answer_of(app: &AppState, id: &str) -> Result<(Job, Answer), ApiError> {
     let out = find(app, id).await?;
     let Some(result) = &out.result else {
-        return Err(ApiError::conflict(format!("job {id} is {} and has no result", out.status.name())));
+        return Err(ApiError::conflict(format!("job {} is {} and has no result", crate::error::quote(id), out.status.name())));
     };
     let answer = Answer::of(result).map_err(ApiError::internal)?;
-    let job: Job = out.job.as_ref().and_then(|j| serde_json::from_value(j.clone()).ok()).ok_or_else(|| ApiError::internal(format!("job {id}: the stored job cannot be read")))?;
+    let job: Job = out.job.as_ref().and_then(|j| serde_json::from_value(j.clone()).ok()).ok_or_else(|| ApiError::internal(format!("job {}: the stored job cannot be read", crate::error::quote(id))))?;
     Ok((job, answer))
 }
 

@@ -9,6 +9,7 @@
 //! fast while every worker is busy.
 
 pub mod compute;
+pub mod conn;
 pub mod designs;
 pub mod error;
 pub mod input;
@@ -33,6 +34,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
 use tokio::sync::watch;
 use tower_http::request_id::{MakeRequestId, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
@@ -42,6 +44,8 @@ use utoipa_axum::routes;
 
 /// Longest page a listing returns.
 pub const MAX_LIST: u64 = 1000;
+/// The default of `--max-response-mb`.
+pub const DEFAULT_MAX_RESPONSE_MB: usize = 16;
 /// The environment variable that holds the token, when `--token` is not given.
 pub const TOKEN_ENV: &str = "ORIGAMI_CRAWL_TOKEN";
 
@@ -60,10 +64,24 @@ pub struct Config {
     pub max_sweep_designs: u64,
     /// Longest time budget a job may ask for, seconds.
     pub max_job_seconds: f64,
+    /// Largest answer, bytes: a larger one is refused (413) rather than held for a slow reader.
+    pub max_response_bytes: usize,
+    /// Most connections open at once; beyond it a new one is answered 503 at once.
+    pub max_connections: usize,
+    /// How long a request's headers may take to arrive.
+    pub header_timeout: Duration,
+    /// How long a request's body may take to arrive.
+    pub body_timeout: Duration,
+    /// How long a keep-alive connection may sit idle.
+    pub idle_timeout: Duration,
+    /// Host names (beside the loopback ones) that requests may name in Host and Origin.
+    pub allow_hosts: Vec<String>,
 }
 
 impl Config {
-    /// Loopback, the database given, the machine's cores as workers, a queue of 64.
+    /// Loopback, the database given, the machine's cores as workers, a queue of 64, sweeps of at
+/// most the paper's grid, answers of at most 16 MiB, 512 connections, timeouts of 10 s
+/// (headers), 30 s (bodies) and 60 s (idle).
     pub fn new(db: PathBuf) -> Config {
         Config {
             db,
@@ -71,8 +89,14 @@ impl Config {
             workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
             queue: 64,
             token: None,
-            max_sweep_designs: crate::sweep::MAX_GRID_DESIGNS,
+            max_sweep_designs: crate::sweep::Grid::paper().len(),
             max_job_seconds: crate::inverse::job::MAX_SECONDS,
+            max_response_bytes: DEFAULT_MAX_RESPONSE_MB << 20,
+            max_connections: 512,
+            header_timeout: Duration::from_secs(10),
+            body_timeout: Duration::from_secs(30),
+            idle_timeout: Duration::from_secs(60),
+            allow_hosts: Vec::new(),
         }
     }
 }
@@ -81,6 +105,7 @@ impl Config {
 #[derive(Clone, Debug)]
 pub struct Limits {
     pub max_sweep_designs: u64,
+    pub max_response_bytes: usize,
 }
 
 /// What every handler shares.
@@ -200,14 +225,135 @@ impl MakeRequestId for RequestIds {
     }
 }
 
-/// Every request that starts work carries the token, when the server has one.
-async fn require_token(State(token): State<Option<Arc<str>>>, req: Request, next: Next) -> Response {
-    if let Some(token) = token
-        && !matches!(*req.method(), Method::GET | Method::HEAD | Method::OPTIONS)
+/// Who may ask: the token every `/v1` path and `/metrics` needs when the server has one, and
+/// the Host and Origin a request may name (see [`Site`]).
+#[derive(Clone)]
+struct Gate {
+    token: Option<Arc<str>>,
+    site: Arc<Site>,
+}
+
+/// The names this server answers to. On a loopback address only loopback names (and
+/// `--allow-host`'s) may be the Host, so that a DNS-rebound name cannot read answers; anywhere,
+/// an Origin must be the Host itself (or an allowed name), so that a page of another site
+/// cannot start work.
+struct Site {
+    loopback: bool,
+    allowed: Vec<String>,
+}
+
+impl Site {
+    fn host_ok(&self, host: &str) -> bool {
+        let name = host_name(host);
+        !self.loopback || is_loopback_name(&name) || self.allowed.contains(&name)
+    }
+
+    fn origin_ok(&self, origin: &str, host: Option<&str>) -> bool {
+        let Some((_, authority)) = origin.split_once("://") else { return false };
+        host.is_some_and(|h| h.eq_ignore_ascii_case(authority)) || self.allowed.contains(&host_name(authority))
+    }
+}
+
+/// The host of `host[:port]` or `[v6]:port`, lower case.
+fn host_name(authority: &str) -> String {
+    let a = authority.trim().to_ascii_lowercase();
+    if let Some(rest) = a.strip_prefix('[') {
+        return rest.split(']').next().unwrap_or_default().to_string();
+    }
+    a.rsplit_once(':').filter(|(_, port)| port.bytes().all(|b| b.is_ascii_digit())).map_or(a.clone(), |(h, _)| h.to_string())
+}
+
+fn is_loopback_name(name: &str) -> bool {
+    name == "localhost" || name.ends_with(".localhost") || name.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// The paths the token guards: everything but the page, the health check and the document.
+fn guarded(path: &str) -> bool {
+    path == "/metrics" || path == "/v1" || path.starts_with("/v1/")
+}
+
+async fn gate(State(gate): State<Gate>, req: Request, next: Next) -> Response {
+    let headers = req.headers();
+    let host = headers.get(header::HOST).and_then(|v| v.to_str().ok());
+    if let Some(h) = host
+        && !gate.site.host_ok(h)
     {
-        let given = req.headers().get(header::AUTHORIZATION).and_then(|v| v.to_str().ok()).and_then(|v| v.strip_prefix("Bearer "));
-        if !given.is_some_and(|g| same(g.trim().as_bytes(), token.as_bytes())) {
+        return ApiError::forbidden(format!("this server does not answer to the name {} (give it with --allow-host to allow it)", crate::error::quote(&host_name(h)))).into_response();
+    }
+    if let Some(origin) = headers.get(header::ORIGIN)
+        && !gate.site.origin_ok(origin.to_str().unwrap_or_default(), host)
+    {
+        return ApiError::forbidden("a request from another site's page is refused (its Origin is not this server)").into_response();
+    }
+    if let Some(token) = &gate.token
+        && guarded(req.uri().path())
+    {
+        let given = headers.get(header::AUTHORIZATION).and_then(|v| v.to_str().ok()).and_then(bearer);
+        if !given.is_some_and(|g| same(g.as_bytes(), token.as_bytes())) {
             return ApiError::unauthorized().into_response();
+        }
+    }
+    next.run(req).await
+}
+
+/// The credentials of `Bearer <token>`; the scheme's name is case-insensitive (RFC 7235).
+fn bearer(value: &str) -> Option<&str> {
+    let (scheme, rest) = value.trim_start().split_once(' ')?;
+    scheme.eq_ignore_ascii_case("bearer").then(|| rest.trim())
+}
+
+/// Why a token cannot be the server's: a client could never send it as given.
+pub fn token_problem(token: &str) -> Option<&'static str> {
+    if token.trim().is_empty() {
+        Some("must not be empty or blank")
+    } else if token.chars().any(|c| c.is_whitespace() || c.is_control()) {
+        Some("must not hold spaces or control characters (a Bearer header could not carry it)")
+    } else {
+        None
+    }
+}
+
+/// The query parameters each operation of the document takes, by path and method.
+type Parameters = std::collections::HashMap<String, std::collections::HashMap<String, Vec<String>>>;
+
+fn parameters(doc: &utoipa::openapi::OpenApi) -> Parameters {
+    use utoipa::openapi::path::ParameterIn;
+    let mut out = Parameters::new();
+    for (path, item) in &doc.paths.paths {
+        let by_method = out.entry(path.clone()).or_default();
+        let ops = [("GET", &item.get), ("POST", &item.post), ("DELETE", &item.delete), ("PUT", &item.put), ("PATCH", &item.patch)];
+        for (method, op) in ops {
+            if let Some(op) = op {
+                let names = op.parameters.iter().flatten().filter_map(|p| match p {
+                        utoipa::openapi::RefOr::T(p) if matches!(p.parameter_in, ParameterIn::Query) => Some(p.name.clone()),
+                        _ => None,
+                    })
+                    .collect();
+                by_method.insert(method.to_string(), names);
+            }
+        }
+    }
+    out
+}
+
+/// Refuses a query parameter the operation does not take (422, the parameter named), on every
+/// path: the page's too, which takes none.
+async fn known_parameters(State(known): State<Arc<Parameters>>, req: Request, next: Next) -> Response {
+    if let Some(query) = req.uri().query().filter(|q| !q.is_empty()) {
+        let route = req.extensions().get::<axum::extract::MatchedPath>().map(|p| p.as_str().to_string());
+        let method = if req.method() == Method::HEAD { "GET".to_string() } else { req.method().as_str().to_string() };
+        let takes = match route.as_deref() {
+            Some(route) => match known.get(route) {
+                Some(ops) => ops.get(&method).map(Vec::as_slice),
+                None => Some(&[][..]),
+            },
+            None => None,
+        };
+        if let Some(takes) = takes {
+            let pairs: Vec<(String, String)> = serde_urlencoded::from_str(query).unwrap_or_default();
+            if let Some((name, _)) = pairs.iter().find(|(k, _)| !takes.contains(k)) {
+                return input::unknown_parameter(name).into_response();
+            }
         }
     }
     next.run(req).await
@@ -249,14 +395,14 @@ async fn json_errors(req: Request, next: Next) -> Response {
 /// The service's routes (`api`, the page and the fallback) with their layers: request ids,
 /// one log line per request, panics caught, errors in the one form, metrics by route, the
 /// token check.
-fn router(api: axum::Router<AppState>, state: AppState, token: Option<String>) -> Router {
-    let token: Option<Arc<str>> = token.map(Arc::from);
+fn router(api: axum::Router<AppState>, state: AppState, who: Gate, known: Parameters) -> Router {
     let metrics = state.metrics.clone();
     let ids = RequestIds { prefix: rand::random(), next: Arc::default() };
     api.route("/", axum::routing::get(page::page))
         .fallback(|| async { ApiError::not_found("nothing here: see /openapi.json for the paths") })
         .with_state(state)
-        .layer(middleware::from_fn_with_state(token, require_token))
+        .layer(middleware::from_fn_with_state(Arc::new(known), known_parameters))
+        .layer(middleware::from_fn_with_state(who, gate))
         .layer(middleware::from_fn_with_state(metrics, metrics::track))
         .layer(middleware::from_fn(json_errors))
         .layer(tower_http::catch_panic::CatchPanicLayer::new())
@@ -281,6 +427,8 @@ pub enum ServeError {
     NeedsToken(SocketAddr),
     #[error("--addr: cannot listen on {0}: {1}")]
     Bind(SocketAddr, String),
+    #[error("--token: {0}")]
+    BadToken(&'static str),
     #[error("{0}")]
     Store(#[from] StoreError),
 }
@@ -296,13 +444,17 @@ impl Server {
     /// Opens (or creates) the database, puts interrupted jobs back in the queue, resumes an
     /// unfinished sweep, binds and starts answering.
     pub async fn start(config: Config) -> Result<Server, ServeError> {
-        let token = config.token.clone().filter(|t| !t.is_empty());
+        if let Some(problem) = config.token.as_deref().and_then(token_problem) {
+            return Err(ServeError::BadToken(problem));
+        }
+        let token = config.token.clone();
         if !config.addr.ip().is_loopback() && token.is_none() {
             return Err(ServeError::NeedsToken(config.addr));
         }
         let workers = config.workers.max(1);
-        let listener = tokio::net::TcpListener::bind(config.addr).await.map_err(|e| ServeError::Bind(config.addr, e.to_string()))?;
-        let addr = listener.local_addr().map_err(|e| ServeError::Bind(config.addr, e.to_string()))?;
+        let bind_error = |e: std::io::Error| ServeError::Bind(config.addr, crate::error::io_message(&e));
+        let listener = tokio::net::TcpListener::bind(config.addr).await.map_err(bind_error)?;
+        let addr = listener.local_addr().map_err(bind_error)?;
         let store = Store::open(&config.db).await?;
         let queue_config = QueueConfig { workers, capacity: config.queue.max(1), max_job_seconds: config.max_job_seconds.min(crate::inverse::job::MAX_SECONDS) };
         let jobs = JobQueue::start(store.clone(), queue_config).await?;
@@ -320,24 +472,24 @@ impl Server {
             sweeps: sweeps.clone(),
             compute: compute::Compute::new(workers),
             metrics: metrics::Metrics::default(),
-            limits: Arc::new(Limits { max_sweep_designs: config.max_sweep_designs }),
+            limits: Arc::new(Limits { max_sweep_designs: config.max_sweep_designs, max_response_bytes: config.max_response_bytes }),
             openapi: axum::body::Bytes::from(pretty_json(&doc)),
         };
-        let app = router(api, state, token);
+        let site = Site { loopback: config.addr.ip().is_loopback(), allowed: config.allow_hosts.iter().map(|h| h.trim().to_ascii_lowercase()).collect() };
+        let gate = Gate { token: token.map(Arc::from), site: Arc::new(site) };
+        let app = router(api, state, gate, parameters(&doc));
+        let limits = conn::ConnLimits { header: config.header_timeout, body: config.body_timeout, idle: config.idle_timeout, max_connections: config.max_connections };
         let (stop, stopped) = watch::channel(false);
         let task = tokio::spawn(async move {
             let until_stopped = |mut rx: watch::Receiver<bool>| async move {
                 let _ = rx.wait_for(|s| *s).await;
             };
-            let serving = axum::serve(listener, app).with_graceful_shutdown(until_stopped(stopped.clone()));
+            let serving = conn::serve(listener, app, limits, stopped.clone());
             let background = async {
                 until_stopped(stopped.clone()).await;
                 tokio::join!(jobs.shutdown(), sweeps.shutdown());
             };
-            let (served, ()) = tokio::join!(serving, background);
-            if let Err(e) = served {
-                tracing::error!("server: {e}");
-            }
+            tokio::join!(serving, background);
             store.close().await;
         });
         Ok(Server { addr, stop, task })
@@ -349,7 +501,8 @@ impl Server {
     }
 
     /// Stops taking work, cancels running jobs (they run again after a restart), stops a
-    /// running sweep after its chunk in flight, waits for open requests, closes the database.
+    /// running sweep after its chunk in flight, closes idle connections and waits for open
+    /// requests (at most [`conn::DRAIN`]), closes the database.
     pub async fn stop(self) {
         self.stop.send_replace(true);
         let _ = self.task.await;

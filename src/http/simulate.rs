@@ -13,7 +13,7 @@ use crate::model::schedule::{MAX_RECORDED_STEPS, Schedule, run_schedule};
 use crate::model::sheet::FlatSheet;
 use axum::extract::State;
 use axum::response::Response;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// Most cycles one simulate request may run.
 pub const MAX_CYCLES: u32 = 10_000;
@@ -21,7 +21,7 @@ pub const MAX_CYCLES: u32 = 10_000;
 pub const MAX_STEPS: u64 = 1_000_000;
 
 /// A schedule to run on a design.
-#[derive(Clone, Debug, Deserialize, utoipa::ToSchema)]
+#[derive(Clone, Debug, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimulateRequest {
     pub design: Design,
@@ -39,7 +39,7 @@ pub struct SimulateRequest {
 }
 
 /// A design to analyse.
-#[derive(Clone, Debug, Deserialize, utoipa::ToSchema)]
+#[derive(Clone, Debug, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AnalyzeRequest {
     pub design: Design,
@@ -68,6 +68,19 @@ fn check(req: &SimulateRequest) -> Result<FlatSheet, FieldError> {
     Ok(sheet)
 }
 
+/// 413 for an answer over the server's cap: a slow reader must not hold it in memory. The
+/// fields that make it large are named, and the CLI, which writes it as it goes, suggested.
+fn too_large_answer(bytes: usize, max: usize, points: bool) -> ApiError {
+    let (field, fewer) = if points { ("points", "without `points`") } else { ("steps", "without `steps`") };
+    let mb = |b: usize| b.div_ceil(1 << 20);
+    let message = format!(
+        "{field}: the answer would be {} MiB, more than this server's {} MiB (--max-response-mb): ask {fewer} or for fewer cycles, or run `origami-crawl simulate --steps --points` on the command line, which has no such cap",
+        mb(bytes),
+        mb(max)
+    );
+    ApiError::too_large(message).at(field)
+}
+
 #[utoipa::path(
     post,
     path = "/v1/simulate",
@@ -76,7 +89,7 @@ fn check(req: &SimulateRequest) -> Result<FlatSheet, FieldError> {
     description = "Runs an actuation schedule on a design and answers the `simulate` document: per-cycle COM, heading, \
 step, turn, tangent change, anchors and contacts; with `steps` every β step, with `points` also each step's nine world points. \
 Limits: a body of at most 2 MiB (413); at most 10,000 cycles and 1,000,000 β steps per request, at most 100,000 steps with \
-`steps` (422). Computed on the server's bounded pool: 429 with Retry-After when every slot stays busy.",
+`steps` (422); an answer of at most the server's --max-response-mb (default 16 MiB; 413, `field` naming `steps` or `points`). Computed on the server's bounded pool: 429 with Retry-After when every slot stays busy.",
     request_body(content = SimulateRequest, example = json!({
         "design": {"b": 90, "h": 135, "theta1": 140, "theta2": 100, "theta3": 60, "theta_v": 60, "x_v": 27, "y_v": 36},
         "schedule": {"segments": [{"beta_min": 157, "beta_max": 163, "cycles": 10}]}
@@ -84,13 +97,14 @@ Limits: a body of at most 2 MiB (413); at most 10,000 cycles and 1,000,000 β st
     responses(
         (status = 200, description = "The simulate document", body = SimulationOut),
         (status = 400, description = "The body is not JSON", body = ErrorBody),
-        (status = 413, description = "The body is larger than 2 MiB", body = ErrorBody),
+        (status = 413, description = "The body is larger than 2 MiB, or the answer larger than --max-response-mb", body = ErrorBody),
         (status = 422, description = "Invalid input; `field` names it", body = ErrorBody),
         (status = 429, description = "Every compute slot is busy", body = ErrorBody, headers(("Retry-After" = u64, description = "Seconds to wait"))),
     )
 )]
 pub async fn simulate(State(app): State<AppState>, Body(req): Body<SimulateRequest>) -> Result<Response, ApiError> {
     let sheet = check(&req)?;
+    let points = req.points;
     let bytes = app
         .compute
         .run(move || {
@@ -98,6 +112,12 @@ pub async fn simulate(State(app): State<AppState>, Body(req): Body<SimulateReque
             Ok::<_, FieldError>(serde_json::to_vec(&SimulationOut::new(&req.design, &req.options, &run, req.steps, req.points)))
         })
         .await??;
+    let max = app.limits.max_response_bytes;
+    if let Ok(b) = &bytes
+        && b.len() > max
+    {
+        return Err(too_large_answer(b.len(), max, points));
+    }
     json_bytes(bytes)
 }
 

@@ -15,7 +15,7 @@ use axum::response::Response;
 use serde::{Deserialize, Serialize};
 
 /// A sweep to start.
-#[derive(Clone, Debug, Default, Deserialize, utoipa::ToSchema)]
+#[derive(Clone, Debug, Default, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
     /// The values of each design field, every combination a design (default: the paper's
@@ -30,8 +30,9 @@ pub struct SweepRequest {
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct SweepOut {
     pub id: i64,
-    /// running (in this server now), done, or stopped (unfinished, not running: it resumes
-    /// when the server starts again).
+    /// running (in this server, or in another process that stored a chunk of it in the last
+    /// 30 s), done, or stopped (unfinished, not running: it resumes when the server starts
+    /// again).
     pub status: String,
     /// Designs in the sweep (its shard of the grid).
     pub designs: u64,
@@ -63,8 +64,11 @@ async fn sweep_out(app: &AppState, info: SweepInfo) -> Result<SweepOut, ApiError
         (Some(p), _, _) => ("running", p.stored, p.counts),
         (None, "done", Some(c)) => ("done", info.designs, c),
         _ => {
-            let c = app.store.counts(info.id).await?;
-            ("stopped", c.designs, c)
+            let c = match info.counts {
+                Some(c) => c,
+                None => app.store.recount(info.id).await?,
+            };
+            (if info.beating { "running" } else { "stopped" }, c.designs, c)
         }
     };
     Ok(SweepOut {
@@ -91,7 +95,7 @@ async fn sweep_out(app: &AppState, info: SweepInfo) -> Result<SweepOut, ApiError
     description = "Starts a sweep of a grid in the background (202), on its own threads; one runs at a time (409 while one \
 runs). The same grid and options as a stored sweep resume that sweep, or answer it if done (200). Without a grid, the paper's \
 2,211,840 designs (about 2.5 minutes on 2 cores). Limits: a body of at most 2 MiB (413); a grid of at most the server's \
---max-sweep-designs (default 2^40, the library's cap) and 100,000 values per field (422). Needs the server's token, when it \
+--max-sweep-designs (default the paper's grid, 2,211,840 designs) and 100,000 values per field (422). Needs the server's token, when it \
 has one (401).",
     request_body(content = SweepRequest, example = json!({
         "grid": {"b": [90], "h": [90, 135], "theta1": [60, 140], "theta2": [40, 80], "theta3": [60], "theta_v": [10, 90, 170], "x_v": [27], "y_v": [36, 54]}
@@ -116,12 +120,15 @@ has one (401).",
 )]
 pub async fn start(State(app): State<AppState>, Body(req): Body<SweepRequest>) -> Result<Response, ApiError> {
     let grid = req.grid.unwrap_or_else(Grid::paper);
+    // The cap first: it is the whole grid's size that breaks it, not the last field's.
+    let max = app.limits.max_sweep_designs;
+    let designs = grid.axes().iter().fold(1u64, |n, (_, a)| n.saturating_mul(a.len() as u64));
+    if designs > max {
+        let held = if designs == u64::MAX { "more than 2^64".to_string() } else { designs.to_string() };
+        return Err(FieldError::new("grid", format!("this server sweeps at most {max} designs at a time (the grid holds {held})")).into());
+    }
     grid.validate().map_err(|e| e.within("grid"))?;
     req.options.validate().map_err(|e| e.within("options"))?;
-    let max = app.limits.max_sweep_designs;
-    if grid.len() > max {
-        return Err(FieldError::new("grid", format!("this server sweeps at most {max} designs at a time (the grid holds {})", grid.len())).into());
-    }
     let (info, started) = app.sweeps.start(Plan::new(grid, Shard::WHOLE), req.options).await?;
     let out = sweep_out(&app, info).await?;
     let mut response = json(if started { StatusCode::ACCEPTED } else { StatusCode::OK }, &out);
@@ -150,7 +157,10 @@ pub async fn list(State(app): State<AppState>) -> Result<Response, ApiError> {
 /// A sweep id from the path: anything but a stored sweep's id is 404.
 async fn find(app: &AppState, id: &str) -> Result<SweepInfo, ApiError> {
     let missing = || ApiError::not_found(format!("no sweep {}", quote(id)));
-    let n: i64 = id.parse().map_err(|_| missing())?;
+    let n: i64 = match id {
+        "latest" => app.store.latest_sweep().await?.ok_or_else(|| ApiError::not_found("no sweep is stored yet"))?,
+        _ => id.parse().map_err(|_| missing())?,
+    };
     app.store.sweep(n).await?.ok_or_else(missing)
 }
 
@@ -160,7 +170,7 @@ async fn find(app: &AppState, id: &str) -> Result<SweepInfo, ApiError> {
     operation_id = "get_sweep",
     tag = "sweeps",
     description = "A sweep: status, designs stored of how many, and the counts so far.",
-    params(("id" = i64, Path, description = "The sweep's id")),
+    params(("id" = String, Path, description = "The sweep's id, or `latest` for the most recent sweep", pattern = "^([0-9]{1,18}|latest)$")),
     responses(
         (status = 200, description = "The sweep", body = SweepOut),
         (status = 404, description = "No such sweep", body = ErrorBody),
@@ -179,14 +189,15 @@ pub async fn get(State(app): State<AppState>, Path(id): Path<String>) -> Result<
     description = "A sweep's stored designs that pass every filter, a page at a time by keyset cursor. Ordering by a metric \
 keeps only designs that have it (the valid ones); ties go by grid index. Limits: `limit` 1 to 1,000.",
     params(
-        ("id" = i64, Path, description = "The sweep's id"),
+        ("id" = String, Path, description = "The sweep's id, or `latest` for the most recent sweep", pattern = "^([0-9]{1,18}|latest)$"),
         ("class" = Option<Class>, Query, description = "Only designs of this class"),
+        ("classified" = Option<bool>, Query, description = "Only designs with a class (valid crawlers whose modes were classified)"),
         ("mode" = Option<Vec<ModeKind>>, Query, description = "Only designs with a mode of this kind; repeat to require several", style = Form, explode),
         ("min_L" = Option<f64>, Query, description = "Only designs whose deflation path is at least this long, mm"),
         ("max_L" = Option<f64>, Query, description = "Only designs whose deflation path is at most this long, mm"),
         ("max_n_change" = Option<i32>, Query, description = "Only designs with at most this many contact-set changes", minimum = 0),
         ("n_change" = Option<i32>, Query, description = "Only designs with exactly this many contact-set changes (N_change)", minimum = 0),
-        ("order" = Option<String>, Query, description = "index (grid order, the default), L, L_min, L_T or alpha", pattern = "^(index|L|L_min|L_T|alpha)$"),
+        ("order" = Option<String>, Query, description = "index (grid order, the default), L, L_min, L_T, alpha or kappa_T (by |κ_T|: with desc false, the straightest crawlers first)", pattern = "^(index|L|L_min|L_T|alpha|kappa_T)$"),
         ("desc" = Option<bool>, Query, description = "Largest first"),
         ("limit" = Option<u32>, Query, description = "Designs per page, 1 to 1,000 (default 100)", minimum = 1, maximum = 1000),
         ("cursor" = Option<String>, Query, description = "The previous page's `next_cursor`"),
@@ -210,6 +221,7 @@ pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut qu
         let names: Vec<&str> = Class::ALL.iter().map(|c| c.name()).collect();
         q.class = Some(Class::from_name(&c).ok_or_else(|| FieldError::new("class", format!("must be one of {} (got {})", names.join(", "), quote(&c))))?);
     }
+    q.classified = query.flag("classified")?.unwrap_or(false);
     for m in query.all("mode") {
         let kind = ModeKind::from_name(&m).ok_or_else(|| FieldError::new("mode", format!("must be straight, left or right (got {})", quote(&m))))?;
         if !q.modes.contains(&kind) {
@@ -221,7 +233,7 @@ pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut qu
     q.max_n_change = query.whole("max_n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
     q.n_change = query.whole("n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
     if let Some(o) = query.text("order")? {
-        q.order = Order::from_name(&o).ok_or_else(|| FieldError::new("order", format!("must be index, L, L_min, L_T or alpha (got {})", quote(&o))))?;
+        q.order = Order::from_name(&o).ok_or_else(|| FieldError::new("order", format!("must be index, L, L_min, L_T, alpha or kappa_T (got {})", quote(&o))))?;
     }
     q.descending = query.flag("desc")?.unwrap_or(false);
     q.limit = query.whole("limit", 1, MAX_LIST)?.unwrap_or(100) as u32;

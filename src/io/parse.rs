@@ -37,6 +37,10 @@ pub fn parse_bytes<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, FieldError> {
             msg.truncate(i);
         }
         let path = if path == "." { String::new() } else { shorten_path(&path) };
+        if syntax && msg.starts_with("number out of range") {
+            // Valid JSON syntax (JSON sets no bound on numbers); only too large for a number here.
+            return FieldError::new(path, "is out of range (a number must lie within ±1.7e308)");
+        }
         if syntax {
             let at = format!("line {line} column {column}");
             let rule = if looks_like_non_finite(bytes, line, column) {

@@ -82,11 +82,13 @@ impl JobOut {
     fn build(row: &JobRow, live: Option<&Live>, documents: bool) -> JobOut {
         let parse = |text: &Option<String>| text.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
         let (mut status, mut progress) = (row.status, row.progress.as_deref().and_then(|p| serde_json::from_str::<Progress>(p).ok()));
+        let mut error = row.error.clone();
         if let Some(live) = live
             && !row.status.is_final()
         {
             status = *live.status.borrow();
             progress = lock(&live.progress).or(progress);
+            error = guard(&live.error).clone().or(error);
         }
         JobOut {
             id: row.id.clone(),
@@ -96,7 +98,7 @@ impl JobOut {
             created_at: row.created_at.clone(),
             started_at: row.started_at.clone(),
             finished_at: row.finished_at.clone(),
-            error: row.error.clone(),
+            error,
             job: if documents { serde_json::from_str(&row.job).ok() } else { None },
             result: if documents { parse(&row.result) } else { None },
         }
@@ -130,9 +132,9 @@ pub enum QueueError {
     Full { queued: usize, retry_after_s: u64 },
     #[error("the server is stopping")]
     Stopping,
-    #[error("no job {0}")]
+    #[error("no job {}", crate::error::quote(.0))]
     NotFound(String),
-    #[error("job {id} is already {}", status.name())]
+    #[error("job {} is already {}", crate::error::quote(id), status.name())]
     Finished { id: String, status: JobStatus },
     #[error("{0}")]
     Store(#[from] StoreError),
@@ -146,11 +148,24 @@ struct Live {
     by_user: AtomicBool,
     progress: Mutex<Option<Progress>>,
     status: watch::Sender<JobStatus>,
+    /// Why it failed, while the store cannot be told yet.
+    error: Mutex<Option<String>>,
 }
 
 impl Live {
     fn new(status: JobStatus) -> Arc<Live> {
-        Arc::new(Live { cancel: AtomicBool::new(false), by_user: AtomicBool::new(false), progress: Mutex::new(None), status: watch::Sender::new(status) })
+        Arc::new(Live {
+            cancel: AtomicBool::new(false),
+            by_user: AtomicBool::new(false),
+            progress: Mutex::new(None),
+            status: watch::Sender::new(status),
+            error: Mutex::new(None),
+        })
+    }
+
+    /// Failed, though the store still says otherwise (its write is pending).
+    fn failed(&self) -> bool {
+        *self.status.borrow() == JobStatus::Failed
     }
 }
 
@@ -160,6 +175,8 @@ struct State {
     live: HashMap<String, Arc<Live>>,
     finished: HashMap<String, Arc<JobOut>>,
     finished_order: VecDeque<String>,
+    /// Jobs failed on a store error, whose failure the store has not taken yet.
+    unrecorded: usize,
 }
 
 struct Inner {
@@ -231,7 +248,17 @@ impl JobQueue {
 
     /// Stored jobs by status.
     pub async fn counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
-        self.inner.store.job_counts().await
+        let mut counts = self.inner.store.job_counts().await?;
+        // A job failed on a store error is failed, whatever its row still says.
+        let unrecorded = guard(&self.inner.state).unrecorded as u64;
+        for (status, n) in &mut counts {
+            match status {
+                JobStatus::Running => *n = n.saturating_sub(unrecorded),
+                JobStatus::Failed => *n += unrecorded,
+                _ => {}
+            }
+        }
+        Ok(counts)
     }
 
     /// Takes a job (see the module's documentation for the three outcomes).
@@ -259,7 +286,9 @@ impl JobQueue {
         }
         if let Some(row) = store.job_by_key(&key, &[JobStatus::Queued, JobStatus::Running]).await? {
             let live = guard(&self.inner.state).live.get(&row.id).cloned();
-            return Ok(Submitted::Existing(JobOut::of(&row, live.as_deref())));
+            if !live.as_ref().is_some_and(|l| l.failed()) {
+                return Ok(Submitted::Existing(JobOut::of(&row, live.as_deref())));
+            }
         }
         let queued = self.depth();
         if queued >= self.inner.config.capacity {
@@ -343,6 +372,7 @@ impl JobQueue {
             (live, at.is_some())
         };
         match live {
+            Some(live) if live.failed() => return Err(QueueError::Finished { id: id.to_string(), status: JobStatus::Failed }),
             Some(live) if was_queued => {
                 self.inner.store.finish_job(id, JobStatus::Cancelled, None, None, None).await?;
                 live.status.send_replace(JobStatus::Cancelled);
@@ -401,13 +431,63 @@ async fn work(inner: Arc<Inner>) {
         let live = guard(&inner.state).live.get(&id).cloned();
         if let Some(live) = live {
             inner.busy.fetch_add(1, Ordering::Relaxed);
-            if let Err(e) = run(&inner, &id, &live).await {
-                tracing::error!(job = %id, "job: {e}");
+            match run(&inner, &id, &live).await {
+                Ok(()) => {
+                    guard(&inner.state).live.remove(&id);
+                }
+                Err(e) => fail_when_stored(&inner, &id, &live, &e),
             }
             inner.busy.fetch_sub(1, Ordering::Relaxed);
-            guard(&inner.state).live.remove(&id);
         }
     }
+}
+
+/// Why a search failed, in words (not the ending's Rust name).
+fn failure(e: &InverseError) -> String {
+    let why = match e {
+        InverseError::NoAnswer(Ending::Time) => "its time budget (budget.seconds) was spent",
+        InverseError::NoAnswer(Ending::Evaluations) => "its evaluation budget (budget.evaluations) was spent",
+        InverseError::NoAnswer(Ending::Exhausted) => "every design the bounds allow was tried",
+        InverseError::NoAnswer(Ending::Cancelled) => "it was cancelled",
+        InverseError::NoAnswer(Ending::Met) | InverseError::Invalid(_) => return e.to_string(),
+    };
+    format!("the search ended before any schedule was checked: {why}")
+}
+
+/// How often a failure the store refused is offered to it again.
+const RECORD_RETRY: Duration = Duration::from_secs(1);
+
+/// A job whose store write failed (a full disk, a broken database): its search is stopped,
+/// it is failed at once as readers see it (GET, DELETE, a resubmission, the metrics), its
+/// worker is freed, and its failure is written as soon as the store takes it. If the server
+/// stops first, the job is queued again at the next start, like any job a stop interrupted.
+fn fail_when_stored(inner: &Arc<Inner>, id: &str, live: &Arc<Live>, e: &StoreError) {
+    let reason = format!("the database could not be written ({e}); the job was stopped");
+    tracing::error!(job = %id, "job: {reason}");
+    *guard(&live.error) = Some(reason.clone());
+    guard(&inner.state).unrecorded += 1;
+    live.status.send_replace(JobStatus::Failed);
+    let (inner, id, live) = (inner.clone(), id.to_string(), live.clone());
+    tokio::spawn(async move {
+        let progress = lock(&live.progress).map(|p| serde_json::to_string(&p).unwrap_or_default());
+        let mut stopping = inner.stopping.subscribe();
+        loop {
+            match inner.store.finish_job(&id, JobStatus::Failed, progress.as_deref(), None, Some(&reason)).await {
+                Ok(()) => break,
+                Err(e) => tracing::warn!(job = %id, "the job's failure is not recorded yet: {e}"),
+            }
+            if *stopping.borrow() {
+                break;
+            }
+            tokio::select! {
+                _ = tokio::time::sleep(RECORD_RETRY) => {}
+                _ = stopping.changed() => {}
+            }
+        }
+        let mut state = guard(&inner.state);
+        state.unrecorded = state.unrecorded.saturating_sub(1);
+        state.live.remove(&id);
+    });
 }
 
 /// Runs one job to its end and records how it ended.
@@ -443,7 +523,12 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
             _ = tokio::time::sleep(PROGRESS_WRITE_INTERVAL) => {
                 let now = lock(&live.progress);
                 if now.is_some() && now != written {
-                    store.job_progress(id, &serde_json::to_string(&now).unwrap_or_default()).await?;
+                    if let Err(e) = store.job_progress(id, &serde_json::to_string(&now).unwrap_or_default()).await {
+                        // The search must not run on, detached, with no one to record it.
+                        live.cancel.store(true, Ordering::Relaxed);
+                        let _ = (&mut solving).await;
+                        return Err(e);
+                    }
                     written = now;
                 }
             }
@@ -489,7 +574,7 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
             end(JobStatus::Cancelled);
         }
         Ok(Err(e)) => {
-            store.finish_job(id, JobStatus::Failed, progress.as_deref(), None, Some(&e.to_string())).await?;
+            store.finish_job(id, JobStatus::Failed, progress.as_deref(), None, Some(&failure(&e))).await?;
             end(JobStatus::Failed);
         }
         Err(e) => {
@@ -502,4 +587,16 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_search_without_an_answer_says_why_in_words() {
+        let text = failure(&InverseError::NoAnswer(Ending::Time));
+        assert_eq!(text, "the search ended before any schedule was checked: its time budget (budget.seconds) was spent");
+        assert!(!failure(&InverseError::NoAnswer(Ending::Evaluations)).contains("Evaluations"));
+    }
 }

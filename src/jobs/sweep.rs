@@ -63,7 +63,11 @@ pub async fn run_sweep_observed(
     };
     let total = plan.designs();
     let stored = plan.chunks().filter(|&c| done.contains(c)).map(size).sum();
-    let counts = if done.is_empty() { Counts::default() } else { store.counts(info.id).await? };
+    let counts = match info.counts {
+        _ if done.is_empty() => Counts::default(),
+        Some(c) => c,
+        None => store.recount(info.id).await?,
+    };
     let mut seen = SweepProgress { stored, total, counts };
     progress(&seen);
 
@@ -90,10 +94,7 @@ pub async fn run_sweep_observed(
     }
     let finished = store.finish_sweep(info.id).await?;
     let complete = finished.is_some();
-    let counts = match finished {
-        Some(c) => c,
-        None => store.counts(info.id).await?,
-    };
+    let counts = finished.unwrap_or(seen.counts);
     let summary = Summary { sweep_id: info.id, counts, computed, seconds: t0.elapsed().as_secs_f64() };
     Ok(RunOutcome { summary, complete })
 }
@@ -168,7 +169,8 @@ impl SweepRunner {
     pub async fn resume_unfinished(&self) -> Result<Vec<i64>, StartError> {
         let mut todo = Vec::new();
         for info in self.inner.store.sweeps().await? {
-            if info.status == "done" || info.model_version != crate::model::options::MODEL_VERSION {
+            // A sweep another process is running (its chunks still commit) is left to it.
+            if info.status == "done" || info.beating || info.model_version != crate::model::options::MODEL_VERSION {
                 continue;
             }
             let options: ModelOptions = serde_json::from_str(&info.options).map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", info.id)))?;

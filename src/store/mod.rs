@@ -141,6 +141,16 @@ fn in_wal_mode(path: &Path) -> bool {
     std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut header)).is_ok() && header[18] == 2 && header[19] == 2
 }
 
+/// Refuses a path that is there but is no file: a directory, a device (`/dev/zero`), a pipe.
+/// SQLite would only say "disk I/O error".
+fn not_a_file(path: &Path) -> Result<(), StoreError> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => Err(StoreError::NotAStore("is a directory, not a database file".into())),
+        Ok(m) if !m.is_file() => Err(StoreError::NotAStore("is not a regular file (a device or a pipe?), not a database file".into())),
+        _ => Ok(()),
+    }
+}
+
 fn bad(field: &str, rule: impl Into<String>) -> StoreError {
     StoreError::Bad(FieldError::new(field, rule))
 }
@@ -160,8 +170,11 @@ pub struct SweepInfo {
     pub designs: u64,
     /// "running" or "done".
     pub status: String,
-    /// The counts, once done.
+    /// The counts of the designs stored so far (all of them once done); None for a sweep
+    /// stored by an older version and not counted since.
     pub counts: Option<Counts>,
+    /// A process stored a chunk of it in the last [`HEARTBEAT_S`] seconds: it runs.
+    pub beating: bool,
     pub started_at: String,
     pub finished_at: Option<String>,
 }
@@ -230,12 +243,14 @@ pub enum Order {
     LMin,
     LT,
     Alpha,
+    /// |κ_T|: the straightest crawlers first (ascending).
+    KappaT,
 }
 
 impl Order {
-    pub const ALL: [Order; 5] = [Order::Index, Order::L, Order::LMin, Order::LT, Order::Alpha];
+    pub const ALL: [Order; 6] = [Order::Index, Order::L, Order::LMin, Order::LT, Order::Alpha, Order::KappaT];
 
-    /// The API name: index, L, L_min, L_T, alpha.
+    /// The API name: index, L, L_min, L_T, alpha, kappa_T.
     pub fn name(self) -> &'static str {
         match self {
             Order::Index => "index",
@@ -243,6 +258,7 @@ impl Order {
             Order::LMin => "L_min",
             Order::LT => "L_T",
             Order::Alpha => "alpha",
+            Order::KappaT => "kappa_T",
         }
     }
 
@@ -258,6 +274,7 @@ impl Order {
             Order::LMin => Some("l_min_mm"),
             Order::LT => Some("l_t_mm"),
             Order::Alpha => Some("alpha_deg"),
+            Order::KappaT => Some("abs(kappa_t_deg)"),
         }
     }
 
@@ -269,6 +286,7 @@ impl Order {
             Order::LMin => r.l_min_mm,
             Order::LT => r.l_t_mm,
             Order::Alpha => r.alpha_deg,
+            Order::KappaT => r.kappa_t_deg.map(f64::abs),
         }
     }
 }
@@ -280,6 +298,8 @@ pub struct DesignQuery {
     /// None: the latest sweep.
     pub sweep_id: Option<i64>,
     pub class: Option<Class>,
+    /// Only designs with a class (valid, crawling, classified).
+    pub classified: bool,
     /// L ≥ this, mm.
     pub min_l_mm: Option<f64>,
     /// L ≤ this, mm.
@@ -302,6 +322,7 @@ impl Default for DesignQuery {
         DesignQuery {
             sweep_id: None,
             class: None,
+            classified: false,
             min_l_mm: None,
             max_l_mm: None,
             max_n_change: None,
@@ -319,6 +340,7 @@ impl DesignQuery {
     /// Does a record pass the filters (the in-memory twin of the SQL, for checks)?
     pub fn matches(&self, r: &DesignRecord) -> bool {
         self.class.is_none_or(|c| r.class == Some(c))
+            && (!self.classified || r.class.is_some())
             && self.min_l_mm.is_none_or(|m| r.l_mm.is_some_and(|l| l >= m))
             && self.max_l_mm.is_none_or(|m| r.l_mm.is_some_and(|l| l <= m))
             && self.max_n_change.is_none_or(|k| r.n_change.is_some_and(|n| n <= k))
@@ -409,6 +431,7 @@ impl Store {
             .busy_timeout(Duration::from_secs(60))
             // 64 MiB page cache: the metric indexes take random inserts.
             .pragma("cache_size", "-65536");
+        not_a_file(path)?;
         if std::fs::metadata(path).is_ok_and(|m| m.len() > 0) {
             Store::refuse_foreign(path).await?;
         }
@@ -448,18 +471,23 @@ impl Store {
     /// typo leaves no file behind and an archive on read-only media can be queried. It must be
     /// a database this version wrote.
     pub async fn open_read_only(path: &Path) -> Result<Store, StoreError> {
+        not_a_file(path)?;
         if !path.is_file() {
             return Err(StoreError::NotFound(format!("no database at {}", path.display())));
         }
         let options = SqliteConnectOptions::new().filename(path).read_only(true).busy_timeout(Duration::from_secs(10));
-        let store = match Store::connect_read_only(path, options.clone()).await {
-            // A WAL-mode file needs a -shm beside it; on read-only media none can be made. With
-            // no -wal file no writer has it open, so it can be read as immutable.
-            Err(StoreError::CannotOpen(_)) if in_wal_mode(path) && !sibling(path, "-wal").exists() => {
-                Store::connect_read_only(path, options.immutable(true)).await?
-            }
-            other => other?,
-        };
+        match Store::connect_checked(path, options.clone()).await {
+            // A WAL-mode file needs a -shm beside it; on read-only media none can be made (the
+            // first read says so, not the connect). With no -wal file no writer has it open, so
+            // it can be read as immutable.
+            Err(StoreError::CannotOpen(_)) if in_wal_mode(path) && !sibling(path, "-wal").exists() => Store::connect_checked(path, options.immutable(true)).await,
+            other => other,
+        }
+    }
+
+    /// A read-only pool over a database whose schema is this version's.
+    async fn connect_checked(path: &Path, options: SqliteConnectOptions) -> Result<Store, StoreError> {
+        let store = Store::connect_read_only(path, options).await?;
         if let Err(e) = store.check_schema().await {
             store.pool.close().await;
             return Err(e);
@@ -598,7 +626,7 @@ impl Store {
             qb.push(" ON CONFLICT (sweep_id, design_index) DO NOTHING");
             qb.build().execute(&mut *tx).await?;
         }
-        sqlx::query(
+        let new_chunk = sqlx::query(
             "INSERT INTO sweep_chunks (sweep_id, chunk, designs, finished_at)
              VALUES (?, ?, ?, strftime('%Y-%m-%dT%H:%M:%fZ', 'now')) ON CONFLICT DO NOTHING",
         )
@@ -606,37 +634,37 @@ impl Store {
         .bind(chunk as i64)
         .bind(records.len() as i64)
         .execute(&mut *tx)
-        .await?;
+        .await?
+        .rows_affected();
+        // The counts so far, kept with the sweep: a chunk stored by another run is not
+        // counted twice, and a sweep not counted yet is counted once, this chunk with it.
+        if new_chunk == 1 {
+            let stored: Option<String> = sqlx::query_scalar("SELECT counts FROM sweeps WHERE id = ?").bind(sweep_id).fetch_one(&mut *tx).await?;
+            let counts = match stored.map(|c| serde_json::from_str::<Counts>(&c)) {
+                Some(Ok(mut c)) => {
+                    records.iter().for_each(|r| c.add(r));
+                    c
+                }
+                _ => count_designs(&mut *tx, sweep_id).await?,
+            };
+            sqlx::query("UPDATE sweeps SET counts = ? WHERE id = ? AND status = 'running'").bind(serde_json::to_string(&counts).expect("counts serialise")).bind(sweep_id).execute(&mut *tx).await?;
+        }
+        sqlx::query("UPDATE sweeps SET heartbeat_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?").bind(sweep_id).execute(&mut *tx).await?;
         tx.commit().await?;
         Ok(())
+    }
+
+    /// Counts a sweep stored before counts were kept as chunks commit, and keeps the count.
+    pub async fn recount(&self, sweep_id: i64) -> Result<Counts, StoreError> {
+        let counts = self.counts(sweep_id).await?;
+        sqlx::query("UPDATE sweeps SET counts = ? WHERE id = ? AND status = 'running'").bind(serde_json::to_string(&counts).expect("counts serialise")).bind(sweep_id).execute(&self.pool).await?;
+        Ok(counts)
     }
 
     /// The counts of what a sweep has stored so far: one pass over its designs, a sum for every
     /// failure, cause and class by its API name.
     pub async fn counts(&self, sweep_id: i64) -> Result<Counts, StoreError> {
-        let sum = |column: &str, name: &str| format!("coalesce(sum({column} = '{name}'), 0)");
-        let mut terms = vec!["count(*)".to_string(), "coalesce(sum(valid), 0)".into(), "coalesce(sum(valid AND crawls), 0)".into(), "coalesce(sum(class IS NOT NULL), 0)".into()];
-        terms.extend(FailureCode::ALL.iter().map(|f| sum("failure", f.name())));
-        terms.extend(StandError::ALL.iter().map(|c| sum("failure_cause", c.name())));
-        terms.extend(Class::ALL.iter().map(|c| sum("class", c.name())));
-        let sql = format!("SELECT {} FROM designs WHERE sweep_id = ?", terms.join(", "));
-        let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(sweep_id).fetch_one(&self.pool).await?;
-        let n = |i: usize| -> Result<u64, StoreError> { Ok(row.try_get::<i64, _>(i)?.max(0) as u64) };
-        let mut c = Counts { designs: n(0)?, valid: n(1)?, crawl: n(2)?, classified: n(3)?, ..Counts::default() };
-        let mut k = 4;
-        for f in FailureCode::ALL {
-            *c.failure_mut(f) = n(k)?;
-            k += 1;
-        }
-        for cause in StandError::ALL {
-            *c.cause_mut(cause) = n(k)?;
-            k += 1;
-        }
-        for class in Class::ALL {
-            *c.class_mut(class) = n(k)?;
-            k += 1;
-        }
-        Ok(c)
+        count_designs(&self.pool, sweep_id).await
     }
 
     /// Marks the sweep done with its counts if every chunk of its slice is stored; returns the
@@ -712,6 +740,9 @@ impl Store {
         qb.push_bind(sweep_id);
         if let Some(c) = q.class {
             qb.push(" AND class = ").push_bind(c.name());
+        }
+        if q.classified {
+            qb.push(" AND class IS NOT NULL");
         }
         if let Some(m) = q.min_l_mm {
             qb.push(" AND l_mm >= ").push_bind(m);
@@ -841,6 +872,33 @@ async fn find_or_create_sweep(
     Ok(id)
 }
 
+/// [`Store::counts`] on any connection (a transaction's too).
+async fn count_designs<'e>(db: impl sqlx::Executor<'e, Database = Sqlite>, sweep_id: i64) -> Result<Counts, StoreError> {
+    let sum = |column: &str, name: &str| format!("coalesce(sum({column} = '{name}'), 0)");
+    let mut terms = vec!["count(*)".to_string(), "coalesce(sum(valid), 0)".into(), "coalesce(sum(valid AND crawls), 0)".into(), "coalesce(sum(class IS NOT NULL), 0)".into()];
+    terms.extend(FailureCode::ALL.iter().map(|f| sum("failure", f.name())));
+    terms.extend(StandError::ALL.iter().map(|c| sum("failure_cause", c.name())));
+    terms.extend(Class::ALL.iter().map(|c| sum("class", c.name())));
+    let sql = format!("SELECT {} FROM designs WHERE sweep_id = ?", terms.join(", "));
+    let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(sweep_id).fetch_one(db).await?;
+    let n = |i: usize| -> Result<u64, StoreError> { Ok(row.try_get::<i64, _>(i)?.max(0) as u64) };
+    let mut c = Counts { designs: n(0)?, valid: n(1)?, crawl: n(2)?, classified: n(3)?, ..Counts::default() };
+    let mut k = 4;
+    for f in FailureCode::ALL {
+        *c.failure_mut(f) = n(k)?;
+        k += 1;
+    }
+    for cause in StandError::ALL {
+        *c.cause_mut(cause) = n(k)?;
+        k += 1;
+    }
+    for class in Class::ALL {
+        *c.class_mut(class) = n(k)?;
+        k += 1;
+    }
+    Ok(c)
+}
+
 async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedSweep>, StoreError> {
     let is_store: i64 = sqlx::query_scalar("SELECT count(*) FROM merge_src.sqlite_master WHERE type = 'table' AND name IN ('sweeps', 'designs', 'sweep_chunks', '_sqlx_migrations')")
         .persistent(false)
@@ -884,7 +942,12 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
         .persistent(false)
         .execute(&mut *tx)
         .await?;
-        sqlx::query("UPDATE sweeps SET started_at = min(started_at, ?) WHERE id = ?").bind(started_at).bind(target).execute(&mut *tx).await?;
+        // Designs came in beside the chunks' own path: an unfinished sweep is counted afresh.
+        sqlx::query("UPDATE sweeps SET started_at = min(started_at, ?), counts = CASE WHEN status = 'done' THEN counts END WHERE id = ?")
+            .bind(started_at)
+            .bind(target)
+            .execute(&mut *tx)
+            .await?;
         tx.commit().await?;
         merged.push(MergedSweep { from_sweep: src_id, from_shard, sweep_id: target, added, status: String::new() });
     }
@@ -902,10 +965,13 @@ const MERGE_DESIGNS: &str = "INSERT INTO designs (sweep_id, design_index, b, h, 
      l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, failure_cause
      FROM merge_src.designs WHERE sweep_id = ? ON CONFLICT (sweep_id, design_index) DO NOTHING";
 
+/// How recent a sweep's last stored chunk must be for it to count as running elsewhere, s.
+pub const HEARTBEAT_S: u64 = 30;
+
 const SWEEP_SELECT_BY_ID: &str = "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, designs, status, counts, \
-     started_at, finished_at FROM sweeps WHERE id = ?";
+     started_at, finished_at, coalesce(heartbeat_at > strftime('%Y-%m-%dT%H:%M:%fZ', 'now', '-30 seconds'), 0) FROM sweeps WHERE id = ?";
 const SWEEP_SELECT_ALL: &str = "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, designs, status, counts, \
-     started_at, finished_at FROM sweeps ORDER BY id";
+     started_at, finished_at, coalesce(heartbeat_at > strftime('%Y-%m-%dT%H:%M:%fZ', 'now', '-30 seconds'), 0) FROM sweeps ORDER BY id";
 
 fn sweep_from_row(r: &SqliteRow) -> Result<SweepInfo, StoreError> {
     let id: i64 = r.try_get(0)?;
@@ -925,6 +991,7 @@ fn sweep_from_row(r: &SqliteRow) -> Result<SweepInfo, StoreError> {
         counts,
         started_at: r.try_get(10)?,
         finished_at: r.try_get(11)?,
+        beating: r.try_get::<i64, _>(12)? != 0,
     })
 }
 

@@ -931,10 +931,15 @@
         }
         if (!doc.sweeps.length) {
           $('sweep-info').textContent = 'No sweep stored yet: run `origami-crawl sweep` (or POST /v1/sweeps) first.';
+          this.plots.single.note = 'no sweep stored yet';
+          this.plots.three.note = 'no sweep stored yet';
+          this.draw();
           return;
         }
         await this.show();
       } catch (err) {
+        this.plots.single.note = this.plots.three.note = 'the sweeps could not be listed';
+        this.draw();
         showError(err, {}, 'err-sweep');
       }
     },
@@ -943,6 +948,8 @@
       const q = new URLSearchParams();
       const cls = extra.class !== undefined ? extra.class : $('class').value;
       if (cls) q.set('class', cls);
+      // The table lists classified designs unless a class is chosen: the crawlers worth a look.
+      else if (extra.table) q.set('classified', 'true');
       for (const m of document.querySelectorAll('input[name="mode"]:checked')) q.append('mode', m.value);
       if ($('n-change').value !== '') q.set('n_change', $('n-change').value);
       if ($('min-l').value.trim() !== '') q.set('min_L', $('min-l').value.trim());
@@ -989,7 +996,7 @@
         this.plots.three.rows = await fetchAll(three);
         this.plots.single.note = single.length ? '' : 'the class chosen is not single-mode';
         this.plots.three.note = three.length ? '' : 'the class chosen is not three modes';
-        const { doc } = await api('GET', `/v1/sweeps/${id}/designs?${this.params({ limit: 25 })}`);
+        const { doc } = await api('GET', `/v1/sweeps/${id}/designs?${this.params({ limit: 25, table: true })}`);
         const tbody = $('sweep-table').querySelector('tbody');
         tbody.innerHTML = '';
         this.addRows(doc.rows);
@@ -1026,7 +1033,7 @@
     async more() {
       const id = $('sweep-id').value;
       try {
-        const { doc } = await api('GET', `/v1/sweeps/${id}/designs?${this.params({ limit: 25, cursor: this.cursor })}`);
+        const { doc } = await api('GET', `/v1/sweeps/${id}/designs?${this.params({ limit: 25, table: true, cursor: this.cursor })}`);
         this.addRows(doc.rows);
         this.cursor = doc.next_cursor;
         $('sweep-more').hidden = !this.cursor;

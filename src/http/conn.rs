@@ -1,0 +1,216 @@
+//! Connections served by hand over hyper's HTTP/1, for what `axum::serve` leaves unbounded: a
+//! client that sends its headers slowly, holds a keep-alive connection open doing nothing, or
+//! opens connections without end. Each connection is watched: headers must arrive within
+//! `header`, an idle keep-alive connection is closed after `idle` (the body's own bound is
+//! read by [`super::input::Body`] as [`BodyTimeout`]); beyond `max_connections` a new
+//! connection is answered 503 at once and closed. Stopping closes idle and half-sent
+//! connections at once and gives requests in flight [`DRAIN`] to finish.
+
+use axum::Router;
+use hyper::body::Incoming;
+use hyper_util::rt::{TokioIo, TokioTimer};
+use std::io;
+use std::pin::Pin;
+use std::sync::{Arc, Mutex};
+use std::task::{Context, Poll};
+use std::time::Duration;
+use tokio::io::{AsyncRead, AsyncWrite, AsyncWriteExt, ReadBuf};
+use tokio::net::{TcpListener, TcpStream};
+use tokio::sync::{Semaphore, watch};
+use tokio::time::Instant;
+use tower::ServiceExt;
+
+/// How long requests in flight may take to finish once the server stops.
+pub const DRAIN: Duration = Duration::from_secs(3);
+
+/// The bounds on every connection.
+#[derive(Clone, Copy, Debug)]
+pub struct ConnLimits {
+    pub header: Duration,
+    pub body: Duration,
+    pub idle: Duration,
+    pub max_connections: usize,
+}
+
+/// The body's time bound, as the request's extension.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyTimeout(pub Duration);
+
+/// Where a connection is: waiting for a request, reading one's headers, or answering
+/// (requests in flight).
+#[derive(Clone, Copy, Debug)]
+enum Phase {
+    Idle(Instant),
+    Head(Instant),
+    Busy(usize),
+}
+
+type Shared = Arc<Mutex<Phase>>;
+
+fn phase(p: &Shared) -> std::sync::MutexGuard<'_, Phase> {
+    p.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A TCP stream that notes when a request's first bytes arrive.
+struct Watched {
+    tcp: TcpStream,
+    phase: Shared,
+}
+
+impl AsyncRead for Watched {
+    fn poll_read(mut self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &mut ReadBuf<'_>) -> Poll<io::Result<()>> {
+        let before = buf.filled().len();
+        let read = Pin::new(&mut self.tcp).poll_read(cx, buf);
+        if matches!(read, Poll::Ready(Ok(()))) && buf.filled().len() > before {
+            let mut p = phase(&self.phase);
+            if let Phase::Idle(_) = *p {
+                *p = Phase::Head(Instant::now());
+            }
+        }
+        read
+    }
+}
+
+impl AsyncWrite for Watched {
+    fn poll_write(mut self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &[u8]) -> Poll<io::Result<usize>> {
+        Pin::new(&mut self.tcp).poll_write(cx, buf)
+    }
+    fn poll_flush(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
+        Pin::new(&mut self.tcp).poll_flush(cx)
+    }
+    fn poll_shutdown(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
+        Pin::new(&mut self.tcp).poll_shutdown(cx)
+    }
+}
+
+/// A request in flight; dropped (answered, or the client gone) it is no longer.
+struct InFlight(Shared);
+
+impl InFlight {
+    fn begin(p: &Shared) -> InFlight {
+        let mut g = phase(p);
+        *g = match *g {
+            Phase::Busy(n) => Phase::Busy(n + 1),
+            _ => Phase::Busy(1),
+        };
+        InFlight(p.clone())
+    }
+}
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        let mut g = phase(&self.0);
+        *g = match *g {
+            Phase::Busy(n) if n > 1 => Phase::Busy(n - 1),
+            _ => Phase::Idle(Instant::now()),
+        };
+    }
+}
+
+/// When the connection must next be looked at, and whether it is due to close then.
+fn deadline(p: &Shared, limits: &ConnLimits, stopping: bool) -> (Instant, bool) {
+    let now = Instant::now();
+    match *phase(p) {
+        Phase::Idle(_) | Phase::Head(_) if stopping => (now, true),
+        Phase::Idle(since) => (since + limits.idle, true),
+        Phase::Head(since) => (since + limits.header, true),
+        Phase::Busy(_) => (now + Duration::from_millis(if stopping { 50 } else { 1000 }), false),
+    }
+}
+
+/// Accepts and serves connections until `stopped` is set, then lets them finish (at most
+/// [`DRAIN`]) and returns.
+pub async fn serve(listener: TcpListener, app: Router, limits: ConnLimits, stopped: watch::Receiver<bool>) {
+    let permits = Arc::new(Semaphore::new(limits.max_connections.max(1)));
+    let mut tasks = tokio::task::JoinSet::new();
+    let mut stop = stopped.clone();
+    loop {
+        tokio::select! {
+            _ = until(&mut stop) => break,
+            accepted = listener.accept() => match accepted {
+                Ok((tcp, _)) => {
+                    let _ = tcp.set_nodelay(true);
+                    match permits.clone().try_acquire_owned() {
+                        Ok(permit) => {
+                            let (app, stopped) = (app.clone(), stopped.clone());
+                            tasks.spawn(async move {
+                                connection(tcp, app, limits, stopped).await;
+                                drop(permit);
+                            });
+                        }
+                        Err(_) => {
+                            tasks.spawn(refuse(tcp, limits.max_connections));
+                        }
+                    }
+                }
+                // Out of file descriptors, or a connection reset before it was taken: the
+                // listener itself is fine.
+                Err(e) => {
+                    tracing::warn!("accept: {}", crate::error::io_message(&e));
+                    tokio::time::sleep(Duration::from_millis(20)).await;
+                }
+            },
+            Some(_) = tasks.join_next(), if !tasks.is_empty() => {}
+        }
+    }
+    drop(listener);
+    let _ = tokio::time::timeout(DRAIN, async { while tasks.join_next().await.is_some() {} }).await;
+    tasks.shutdown().await;
+}
+
+/// Until the server stops (the watch's guard is not held across awaits: it is not Send).
+async fn until(stopped: &mut watch::Receiver<bool>) {
+    let _ = stopped.wait_for(|s| *s).await;
+}
+
+/// 503 at once to a connection over the cap.
+async fn refuse(mut tcp: TcpStream, cap: usize) {
+    let body = serde_json::to_vec(&super::error::ErrorBody {
+        error: super::error::ErrorDetail { code: "busy", message: format!("the server has {cap} connections open, its most; try again shortly"), field: None },
+    })
+    .unwrap_or_default();
+    let head = format!("HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/json\r\ncontent-length: {}\r\nretry-after: 1\r\nconnection: close\r\n\r\n", body.len());
+    let _ = tokio::time::timeout(Duration::from_secs(1), async {
+        tcp.write_all(head.as_bytes()).await?;
+        tcp.write_all(&body).await?;
+        tcp.shutdown().await
+    })
+    .await;
+}
+
+async fn connection(tcp: TcpStream, app: Router, limits: ConnLimits, mut stopped: watch::Receiver<bool>) {
+    let shared: Shared = Arc::new(Mutex::new(Phase::Idle(Instant::now())));
+    let io = TokioIo::new(Watched { tcp, phase: shared.clone() });
+    let in_service = shared.clone();
+    let service = hyper::service::service_fn(move |mut req: hyper::Request<Incoming>| {
+        let (app, flight) = (app.clone(), InFlight::begin(&in_service));
+        req.extensions_mut().insert(BodyTimeout(limits.body));
+        async move {
+            let response = app.oneshot(req.map(axum::body::Body::new)).await;
+            drop(flight);
+            response
+        }
+    });
+    let mut builder = hyper::server::conn::http1::Builder::new();
+    // The header bound is kept here, where it can differ from the idle one.
+    builder.timer(TokioTimer::new()).header_read_timeout(None);
+    let conn = builder.serve_connection(io, service);
+    tokio::pin!(conn);
+    let mut stopping = *stopped.borrow();
+    loop {
+        let (at, closes) = deadline(&shared, &limits, stopping);
+        tokio::select! {
+            _ = conn.as_mut() => return,
+            _ = until(&mut stopped), if !stopping => {
+                stopping = true;
+                conn.as_mut().graceful_shutdown();
+            }
+            _ = tokio::time::sleep_until(at) => {
+                let (again, _) = deadline(&shared, &limits, stopping);
+                if closes && again <= Instant::now() {
+                    return;
+                }
+            }
+        }
+    }
+}
