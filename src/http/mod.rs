@@ -17,6 +17,7 @@ pub mod jobs;
 pub mod meta;
 pub mod metrics;
 pub mod page;
+pub mod schema;
 pub mod simulate;
 pub mod sweeps;
 
@@ -147,9 +148,11 @@ pub(crate) fn file(content_type: &'static str, body: String) -> Response {
 degrees, the same documents as the command line. Errors are `{\"error\":{\"code\",\"message\",\"field\"}}`: 400 a body that is \
 not JSON or a query string that cannot be read, 401 a missing token, 404 nothing there, 405 a method the path does not take, \
 409 a conflict with the state (a sweep running, a job without a result), 413 a body over 2 MiB, 422 input that breaks a rule \
-(`field` names it: a JSON path or a query parameter), 429 busy (Retry-After says when to come back). On a loopback address \
-the server needs no token; on any other it has one, and every request that starts work (POST, DELETE) must carry it as \
-`Authorization: Bearer <token>`; GETs stay open.",
+(`field` names it: a JSON path or a query parameter), 429 busy (Retry-After says when to come back); 403 a Host that is not \
+this server's name (on loopback: a loopback name or one given with --allow-host) or an Origin of another site, 408 a body slower \
+than --body-timeout, 413 also an answer over --max-response-mb, 415 a body not declared JSON, 503 over --max-connections. On a \
+loopback address the server needs no token; on any other it has one, and every request to /v1 and /metrics must carry it as \
+`Authorization: Bearer <token>`; /, /healthz and /openapi.json stay open.",
         license(name = "MIT")
     ),
     components(schemas(error::ErrorBody)),
@@ -197,7 +200,13 @@ fn api() -> OpenApiRouter<AppState> {
 
 /// The OpenAPI document of the service (also committed as `api/openapi.json`).
 pub fn openapi() -> utoipa::openapi::OpenApi {
-    api().split_for_parts().1
+    routes().1
+}
+
+/// The routes and their document, every rule a schema can state written in.
+fn routes() -> (axum::Router<AppState>, utoipa::openapi::OpenApi) {
+    let (api, doc) = api().split_for_parts();
+    (api, schema::tighten(doc))
 }
 
 /// [`openapi`] as the server serves it: pretty JSON, one newline at the end.
@@ -465,7 +474,7 @@ impl Server {
             Err(e) => tracing::warn!("unfinished sweeps not resumed: {e}"),
         }
         // The document is the routes' own: one build serves both.
-        let (api, doc) = api().split_for_parts();
+        let (api, doc) = routes();
         let state = AppState {
             store: store.clone(),
             jobs: jobs.clone(),
