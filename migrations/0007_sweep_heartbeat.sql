@@ -5,3 +5,6 @@
 ALTER TABLE sweeps ADD COLUMN heartbeat_at TEXT;
 -- order=kappa_T: the straightest crawlers first, by |κ_T|.
 CREATE INDEX designs_kappa_t ON designs (sweep_id, abs(kappa_t_deg), design_index);
+-- Mirror pairs (distinct=true and each listed design's mirror_id): a design's mirror image has
+-- its θ2 and θ3 swapped and the same y_v.
+CREATE INDEX designs_mirror ON designs (sweep_id, theta2, theta3, y_v);

@@ -453,3 +453,42 @@ async fn smaller_ones() {
     assert!(said.contains("--open: xdg-open failed") && said.contains("by hand"), "{said}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Mirror pairs: a design and its mirror image (θ1' = θ4, θ2' = θ3, θ3' = θ2, θv' = 180° − θv,
+/// x_v' = b − x_v) move the same, mirrored; each row names its pair, and distinct=true keeps one
+/// of each.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mirror_pairs_are_marked_and_distinct_keeps_one_of_each() {
+    let s = start("mirror", |c| c.workers = 2).await;
+    let grid = json!({"b": [90], "h": [135], "theta1": [100, 130], "theta2": [60, 70], "theta3": [60, 70], "theta_v": [10, 170], "x_v": [27, 63], "y_v": [36]});
+    let (status, started) = s.post("/v1/sweeps", &json!({"grid": grid})).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{started}");
+    let t0 = Instant::now();
+    while s.get("/v1/sweeps/latest").await.1["status"] != "done" {
+        assert!(t0.elapsed() < Duration::from_secs(120));
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let (_, all) = s.get("/v1/sweeps/latest/designs?limit=1000").await;
+    let rows = all["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 32);
+    let by_id: std::collections::HashMap<i64, &Value> = rows.iter().map(|r| (r["id"].as_i64().unwrap(), r)).collect();
+    let mut paired = 0;
+    for r in rows {
+        let Some(m) = r["mirror_id"].as_i64() else { continue };
+        paired += 1;
+        let m = by_id[&m];
+        assert_eq!(m["mirror_id"], r["id"], "a pair both ways");
+        let (d, e) = (&r["design"], &m["design"]);
+        assert_eq!(e["theta2"], d["theta3"]);
+        assert_eq!(r["valid"], m["valid"]);
+        if let (Some(a), Some(b)) = (r["L_mm"].as_f64(), m["L_mm"].as_f64()) {
+            assert!((a - b).abs() <= 1e-6 * a.abs().max(1.0), "same path length: {a} vs {b}");
+            let (ka, kb) = (r["kappa_T_deg"].as_f64().unwrap(), m["kappa_T_deg"].as_f64().unwrap());
+            assert!((ka + kb).abs() <= 1e-6 * ka.abs().max(1.0), "mirrored turning: {ka} vs {kb}");
+        }
+    }
+    assert!(paired >= 2, "the grid holds mirror pairs");
+    let (_, distinct) = s.get("/v1/sweeps/latest/designs?limit=1000&distinct=true").await;
+    assert_eq!(distinct["rows"].as_array().unwrap().len(), 32 - paired / 2);
+    s.server.stop().await;
+}

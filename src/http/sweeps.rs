@@ -192,6 +192,7 @@ keeps only designs that have it (the valid ones); ties go by grid index. Limits:
         ("id" = String, Path, description = "The sweep's id, or `latest` for the most recent sweep", pattern = "^([0-9]{1,18}|latest)$"),
         ("class" = Option<Class>, Query, description = "Only designs of this class"),
         ("classified" = Option<bool>, Query, description = "Only designs with a class (valid crawlers whose modes were classified)"),
+        ("distinct" = Option<bool>, Query, description = "One design of each mirror pair (the same motion mirrored; each row's `mirror_id` names its pair): the first in grid order"),
         ("mode" = Option<Vec<ModeKind>>, Query, description = "Only designs with a mode of this kind; repeat to require several", style = Form, explode),
         ("min_L" = Option<f64>, Query, description = "Only designs whose deflation path is at least this long, mm"),
         ("max_L" = Option<f64>, Query, description = "Only designs whose deflation path is at most this long, mm"),
@@ -222,6 +223,7 @@ pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut qu
         q.class = Some(Class::from_name(&c).ok_or_else(|| FieldError::new("class", format!("must be one of {} (got {})", names.join(", "), quote(&c))))?);
     }
     q.classified = query.flag("classified")?.unwrap_or(false);
+    q.distinct = query.flag("distinct")?.unwrap_or(false);
     for m in query.all("mode") {
         let kind = ModeKind::from_name(&m).ok_or_else(|| FieldError::new("mode", format!("must be straight, left or right (got {})", quote(&m))))?;
         if !q.modes.contains(&kind) {

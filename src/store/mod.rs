@@ -231,6 +231,11 @@ pub struct StoredDesign {
     pub sweep_id: i64,
     #[serde(flatten)]
     pub record: DesignRecord,
+    /// In listings: the row id of this design's mirror image in the same sweep (its crease
+    /// pattern reflected about the sheet's vertical mid-line: the same motion mirrored, a left
+    /// turn for a right one, the same L and |κ_T|), when the sweep holds it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mirror_id: Option<i64>,
 }
 
 /// What a query is ordered by. Ties (and the default order) go by grid index.
@@ -309,6 +314,8 @@ pub struct DesignQuery {
     pub n_change: Option<u32>,
     /// The design has every one of these mode kinds.
     pub modes: Vec<ModeKind>,
+    /// One design of each mirror pair (the one first in grid order); not in [`Self::matches`].
+    pub distinct: bool,
     pub order: Order,
     pub descending: bool,
     /// 1 ..= [`MAX_PAGE`].
@@ -328,6 +335,7 @@ impl Default for DesignQuery {
             max_n_change: None,
             n_change: None,
             modes: Vec::new(),
+            distinct: false,
             order: Order::Index,
             descending: false,
             limit: 100,
@@ -736,13 +744,16 @@ impl Store {
             }
         };
 
-        let mut qb = QueryBuilder::<Sqlite>::new(format!("SELECT id, {DESIGN_COLUMNS} FROM designs WHERE sweep_id = "));
+        let mut qb = QueryBuilder::<Sqlite>::new(format!("SELECT id, {DESIGN_COLUMNS}, (SELECT m.id FROM designs m WHERE {MIRROR} LIMIT 1) FROM designs WHERE sweep_id = "));
         qb.push_bind(sweep_id);
         if let Some(c) = q.class {
             qb.push(" AND class = ").push_bind(c.name());
         }
         if q.classified {
             qb.push(" AND class IS NOT NULL");
+        }
+        if q.distinct {
+            qb.push(format!(" AND NOT EXISTS (SELECT 1 FROM designs m WHERE {MIRROR} AND m.design_index < designs.design_index)"));
         }
         if let Some(m) = q.min_l_mm {
             qb.push(" AND l_mm >= ").push_bind(m);
@@ -786,7 +797,10 @@ impl Store {
         // One row more than asked tells whether another page exists.
         qb.push(" LIMIT ").push_bind(i64::from(q.limit) + 1);
         let rows = qb.build().fetch_all(&self.pool).await?;
-        let mut rows = rows.iter().map(design_from_row).collect::<Result<Vec<_>, _>>()?;
+        let mut rows = rows
+            .iter()
+            .map(|r| Ok(StoredDesign { mirror_id: r.try_get(DESIGN_COLUMN_COUNT + 1)?, ..design_from_row(r)? }))
+            .collect::<Result<Vec<_>, StoreError>>()?;
         let more = rows.len() > q.limit as usize;
         rows.truncate(q.limit as usize);
         let next_cursor = match rows.last() {
@@ -958,6 +972,18 @@ const DESIGN_COLUMNS: &str = "sweep_id, design_index, b, h, theta1, theta2, thet
      failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, \
      failure_cause";
 
+/// Columns of `SELECT id, {DESIGN_COLUMNS}` after the id.
+const DESIGN_COLUMN_COUNT: usize = 27;
+
+/// Row `m` is the mirror image of row `designs`: the crease pattern reflected about the sheet's
+/// vertical mid-line (x → b − x). Reflection reverses the creases' order, so that C stays the
+/// valley: θ1' = θ4, θ2' = θ3, θ3' = θ2, θv' = 180° − θv (mod 360°), x_v' = b − x_v, y_v' = y_v.
+/// The exact terms let SQLite seek `designs_mirror`; the computed ones allow rounding.
+const MIRROR: &str = "m.sweep_id = designs.sweep_id AND m.theta2 = designs.theta3 AND m.theta3 = designs.theta2 AND m.y_v = designs.y_v \
+     AND m.b = designs.b AND m.h = designs.h AND abs(m.theta1 - (360.0 - designs.theta1 - designs.theta2 - designs.theta3)) < 1e-6 \
+     AND abs(m.x_v - (designs.b - designs.x_v)) < 1e-6 \
+     AND abs((m.theta_v + designs.theta_v - 180.0) - 360.0 * round((m.theta_v + designs.theta_v - 180.0) / 360.0)) < 1e-6";
+
 const MERGE_DESIGNS: &str = "INSERT INTO designs (sweep_id, design_index, b, h, theta1, theta2, theta3, theta_v, x_v, y_v, valid, crawls, \
      failure, failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, \
      failure_cause)
@@ -1041,6 +1067,7 @@ fn design_from_row(r: &SqliteRow) -> Result<StoredDesign, StoreError> {
             alpha_deg: r.try_get(22)?,
             modes,
         },
+        mirror_id: None,
     })
 }
 
@@ -1154,8 +1181,8 @@ mod tests {
             assert_eq!(o.column().is_none(), o == Order::Index);
         }
         let names: Vec<&str> = Order::ALL.iter().map(|o| o.name()).collect();
-        assert_eq!(names, ["index", "L", "L_min", "L_T", "alpha"]);
-        for name in ["", "l", "l_min", "L_MIN", "LMin", "Index", "alpha ", "kappa_T"] {
+        assert_eq!(names, ["index", "L", "L_min", "L_T", "alpha", "kappa_T"]);
+        for name in ["", "l", "l_min", "L_MIN", "LMin", "Index", "alpha ", "kappa_t", "KappaT"] {
             assert_eq!(Order::from_name(name), None, "{name:?}");
         }
     }
