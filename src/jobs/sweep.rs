@@ -92,6 +92,7 @@ pub async fn run_sweep_observed(
         records.iter().for_each(|r| seen.counts.add(r));
         progress(&seen);
     }
+    store.end_heartbeat(info.id).await?;
     let finished = store.finish_sweep(info.id).await?;
     let complete = finished.is_some();
     let counts = finished.unwrap_or(seen.counts);

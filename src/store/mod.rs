@@ -662,6 +662,13 @@ impl Store {
         Ok(())
     }
 
+    /// The run of a sweep has ended (stopped or finished): no longer beating, so that a server
+    /// started again at once resumes it rather than leaving it to a process that is gone.
+    pub async fn end_heartbeat(&self, sweep_id: i64) -> Result<(), StoreError> {
+        sqlx::query("UPDATE sweeps SET heartbeat_at = NULL WHERE id = ?").bind(sweep_id).execute(&self.pool).await?;
+        Ok(())
+    }
+
     /// Counts a sweep stored before counts were kept as chunks commit, and keeps the count.
     pub async fn recount(&self, sweep_id: i64) -> Result<Counts, StoreError> {
         let counts = self.counts(sweep_id).await?;
