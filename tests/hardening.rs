@@ -282,8 +282,8 @@ async fn the_token_guards_v1_and_metrics_and_sweeps_keep_their_counts() {
     let info = store.sweep(run.summary.sweep_id).await.unwrap().unwrap();
     assert_eq!(info.counts, Some(store.counts(info.id).await.unwrap()));
     assert_eq!(info.counts.unwrap().designs, 32);
-    // Item 13: a sweep another process runs is "running" (its heartbeat is fresh).
-    assert!(info.beating);
+    // Item 13: a run marks its sweep beating as chunks commit (another process sees it running) and stops when it ends.
+    assert!(!info.beating, "a run that ended beats no more");
     store.close().await;
 }
 
