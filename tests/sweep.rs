@@ -244,7 +244,8 @@ fn resume_after_a_crash_gives_identical_results() {
             assert_eq!(out.summary.counts.designs, stored_after);
             let info = store.sweep(out.summary.sweep_id).await.unwrap().unwrap();
             assert_eq!(info.status, "running");
-            assert!(info.counts.is_none());
+            // The counts so far are kept with the sweep as chunks commit (issue 18).
+            assert_eq!(info.counts, Some(out.summary.counts));
             drop(store); // no orderly close either
         }
     });
