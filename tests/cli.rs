@@ -405,7 +405,9 @@ fn help_describes_every_flag_and_names_files_example_and_exit_codes() {
         let out = bin().args([c, "--help"]).output().unwrap();
         assert_eq!(out.status.code(), Some(0), "{c} --help");
         let help = String::from_utf8(out.stdout).unwrap();
-        assert!(help.contains("Exit status: 0") && help.contains("1 the work failed") && help.contains("2 bad input"), "{c}:\n{help}");
+        // optimise tells an answer that misses (1) from work that failed (3).
+        let failed = if c == "optimise" { "3 the work itself failed" } else { "1 the work failed" };
+        assert!(help.contains("Exit status: 0") && help.contains(failed) && help.contains("2 bad input"), "{c}:\n{help}");
         assert!(help.contains(&format!("Example:\n  origami-crawl {c} ")), "{c}:\n{help}");
         flags_without_description(&help).iter().for_each(|f| panic!("{c} --help: {f} has no description:\n{help}"));
     }

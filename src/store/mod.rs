@@ -807,7 +807,7 @@ impl Store {
         let rows = qb.build().fetch_all(&self.pool).await?;
         let mut rows = rows
             .iter()
-            .map(|r| Ok(StoredDesign { mirror_id: r.try_get(DESIGN_COLUMN_COUNT + 1)?, ..design_from_row(r)? }))
+            .map(|r| Ok(StoredDesign { mirror_id: r.try_get(design_column_count() + 1)?, ..design_from_row(r)? }))
             .collect::<Result<Vec<_>, StoreError>>()?;
         let more = rows.len() > q.limit as usize;
         rows.truncate(q.limit as usize);
@@ -980,8 +980,11 @@ const DESIGN_COLUMNS: &str = "sweep_id, design_index, b, h, theta1, theta2, thet
      failure_beta, error, class, n_change, l_mm, kappa_t_deg, l_min_mm, l_t_mm, alpha_deg, has_straight, has_left, has_right, modes, \
      failure_cause, n_anchor_change";
 
-/// Columns of `SELECT id, {DESIGN_COLUMNS}` after the id.
-const DESIGN_COLUMN_COUNT: usize = 27;
+/// Columns of `SELECT id, {DESIGN_COLUMNS}` after the id, counted from the list itself so that
+/// a new column cannot shift what follows it.
+fn design_column_count() -> usize {
+    DESIGN_COLUMNS.split(',').count()
+}
 
 /// Row `m` is the mirror image of row `designs`: the crease pattern reflected about the sheet's
 /// vertical mid-line (x → b − x). Reflection reverses the creases' order, so that C stays the
