@@ -1,8 +1,10 @@
 //! Inverse design: from a target path to a sheet and an actuation schedule that follows it.
 //!
 //! [`optimise`] runs rounds of a geometry [`search`] (each design's motion [`primitives`] from
-//! one analysis, the [`planner`] stringing them along the target) and checks the best plans
-//! with the exact model ([`refine`]) until one is within the tolerance or the budget is spent.
+//! one analysis per friction ratio of the job's [`robust`] scenarios, the [`planner`] stringing
+//! them along the target, each plan scored by its worst scenario) and checks the best plans
+//! with the exact model in every scenario and at a fine step ([`refine`]) until one holds in
+//! all of them or the budget is spent.
 //! Pure computation: the caller brings any stored designs to start from, and keeps the result.
 //!
 //! ```no_run
@@ -39,7 +41,8 @@ use target::{HAUSDORFF_STEP_MM, Polyline};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct Progress {
     pub evaluations: u64,
-    /// The best exactly checked Hausdorff error so far, mm.
+    /// The best exactly checked answer's score so far, mm: its worst scenario, fine step
+    /// included (met when within the tolerance).
     pub best_error_mm: Option<f64>,
     pub elapsed_s: f64,
 }
