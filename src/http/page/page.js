@@ -828,11 +828,15 @@
     }
     ctx.setLineDash([]);
     for (const c of st.contacts) {
+      if (!pts[c.point]) continue;
       const [x, y] = toPx(v, pts[c.point]);
       dot(ctx, x, y, 4, '#111');
     }
-    if (st.anchor) {
-      const [x, y] = toPx(v, pts[st.anchor]);
+    // The anchor is a point ("K_BR") or, since model 1.3, a resting edge ("E_C-K_BR"): ring
+    // each of its ends.
+    for (const name of st.anchor ? st.anchor.split('-') : []) {
+      if (!pts[name]) continue;
+      const [x, y] = toPx(v, pts[name]);
       ctx.lineWidth = 2.5;
       dot(ctx, x, y, 8, null, css('--switch'));
     }
