@@ -166,14 +166,9 @@ impl Context {
         }
     }
 
-    /// The primitives of a design: one analysis, or two when the first meets a facet collision
-    /// inside the β range (the second stops above it). Returns the library and the analyses run.
-    pub fn library(&self, design: &Design) -> (Option<Library>, u64) {
-        let (found, runs) = self.nominal_library(design);
-        (found.map(|(library, _)| library), runs)
-    }
-
-    /// The nominal library and the bottom of its analysis.
+    /// The nominal primitives of a design and the bottom of their analysis: one analysis, or two
+    /// when the first meets a facet collision inside the β range (the second stops above it).
+    /// Returns them and the analyses run.
     fn nominal_library(&self, design: &Design) -> (Option<(Library, f64)>, u64) {
         let Ok(sheet) = FlatSheet::new(design) else { return (None, 0) };
         let step = self.options.step_deg;
