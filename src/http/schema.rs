@@ -102,6 +102,7 @@ fn rules() -> Vec<(String, Value)> {
 /// the rules between fields listed in its description.
 pub fn tighten(doc: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
     let Ok(mut v) = serde_json::to_value(&doc) else { return doc };
+    grid_point(&mut v);
     for (at, patch) in rules() {
         if let Some(node) = v.pointer_mut(&format!("/components/schemas{at}")) {
             merge(node, &patch);
@@ -129,6 +130,20 @@ pub fn tighten(doc: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
         *text = Value::String(format!("{s} {CROSS_FIELD_RULES}"));
     }
     serde_json::from_value(v).unwrap_or(doc)
+}
+
+/// A sweep row's design is a grid point as swept, which may break MODEL.md §1 (θ1 = 0 on the
+/// paper's grid; the row's `error` says which rule): it gets the design's shape without the
+/// ranges an input must keep.
+fn grid_point(v: &mut Value) {
+    let Some(mut point) = v.pointer("/components/schemas/Design").cloned() else { return };
+    point["description"] = json!("A grid point as swept, in mm and degrees. Unlike a Design sent in, it may break MODEL.md §1; the row's `valid` and `error` say so.");
+    if let Some(record) = v.pointer_mut("/components/schemas/DesignRecord/properties/design") {
+        *record = json!({"$ref": "#/components/schemas/GridPoint"});
+    }
+    if let Some(schemas) = v.pointer_mut("/components/schemas").and_then(Value::as_object_mut) {
+        schemas.insert("GridPoint".into(), point);
+    }
 }
 
 /// The answers every operation may give from the layers before its handler: 401 on a guarded
@@ -161,5 +176,19 @@ mod tests {
             assert!(v.pointer(&format!("/components/schemas{at}")).is_some(), "{at} is not in the document");
         }
         assert_eq!(v.pointer("/components/schemas/Job/properties/beta_range/maxItems"), Some(&json!(2)));
+    }
+
+    /// The paper's grid has θ1 = 0, and a sweep answers that row: its schema must allow it
+    /// while a design sent in keeps the range.
+    #[test]
+    fn a_sweep_row_may_hold_a_grid_point_no_input_may() {
+        let v = serde_json::to_value(crate::http::openapi()).unwrap();
+        let schemas = &v["components"]["schemas"];
+        assert_eq!(schemas["DesignRecord"]["properties"]["design"]["$ref"], json!("#/components/schemas/GridPoint"));
+        assert_eq!(schemas["Design"]["properties"]["theta1"]["minimum"], json!(SECTOR_RANGE_DEG.0));
+        for field in ["b", "theta1", "x_v"] {
+            let rule = schemas["GridPoint"]["properties"][field].as_object().unwrap();
+            assert!(!rule.contains_key("minimum") && !rule.contains_key("exclusiveMinimum"), "{field}: {rule:?}");
+        }
     }
 }
