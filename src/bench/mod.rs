@@ -5,5 +5,6 @@
 pub mod http;
 pub mod inverse;
 pub mod model;
+pub mod track;
 
 pub use model::{BenchReport, run};

@@ -44,6 +44,19 @@ pub enum BenchWhat {
         #[arg(long)]
         frontier: bool,
     },
+    /// Closed-loop tracking: each job's answer (optimised, or from the cache in --db) in truth
+    /// worlds μ90/μ0 ×0.8, ×0.9, ×1.1, ×1.2 with the pouch 0.75° off, noise 0 and 0.5 mm.
+    Track {
+        /// A job file (repeat for several; default: examples/jobs/*.json).
+        #[arg(long = "job")]
+        jobs: Vec<PathBuf>,
+        /// The result cache the open-loop answers come from (and are kept in).
+        #[arg(long)]
+        db: Option<PathBuf>,
+        /// Observe every K cycles.
+        #[arg(long, default_value_t = 5)]
+        every: u32,
+    },
 }
 
 pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -62,12 +75,22 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
             let report = crate::bench::http::run(seconds, connections).map_err(CliError::Failed)?;
             serde_json::to_writer_pretty(&mut *out, &report)?;
         }
+        Some(BenchWhat::Track { jobs, db, every }) => {
+            let jobs = named_jobs(jobs)?;
+            let mut answered = Vec::new();
+            for (name, job) in jobs {
+                let doc = super::optimise::answer_of(&job, db.as_deref(), &name)?;
+                let answer = crate::io::artifacts::Answer::of(&doc).map_err(CliError::WorkFailed)?;
+                answered.push((name, job, answer.design, answer.schedule));
+            }
+            let report = crate::bench::track::run(&answered, every, &|r| {
+                let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.2}"));
+                let _ = writeln!(std::io::stderr(), "{} ×{} noise {}: open {} closed {} mm, {} re-plans", r.job, r.truth_friction_ratio, r.noise_mm, mm(r.open_mm), mm(r.closed_mm), r.replans);
+            });
+            serde_json::to_writer_pretty(&mut *out, &report)?;
+        }
         Some(BenchWhat::Inverse { jobs, db, frontier }) => {
-            let paths = if jobs.is_empty() { example_jobs()? } else { jobs };
-            let jobs: Vec<(String, Job)> = paths
-                .iter()
-                .map(|p| Ok((p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(), load(p, Job::validate)?)))
-                .collect::<Result<_, CliError>>()?;
+            let jobs = named_jobs(jobs)?;
             if frontier {
                 serde_json::to_writer_pretty(&mut *out, &crate::bench::inverse::frontier(&jobs))?;
                 writeln!(out)?;
@@ -98,6 +121,12 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     writeln!(out)?;
     Ok(())
+}
+
+/// The jobs named, or every example job, each with its file's stem.
+fn named_jobs(paths: Vec<PathBuf>) -> Result<Vec<(String, Job)>, CliError> {
+    let paths = if paths.is_empty() { example_jobs()? } else { paths };
+    paths.iter().map(|p| Ok((super::optimise::job_name(p), load(p, Job::validate)?))).collect()
 }
 
 fn example_jobs() -> Result<Vec<PathBuf>, CliError> {

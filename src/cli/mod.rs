@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod calibrate;
 pub mod optimise;
+pub mod replan;
 pub mod serve;
 pub mod sweep;
 
@@ -180,6 +181,32 @@ pub enum Command {
         "3 the work itself failed (the search found no answer at all, or the database failed)."
     ))]
     Optimise(optimise::OptimiseArgs),
+    /// Closed loop: re-fit the model to a cut sheet's observed poses and plan the rest.
+    #[command(after_help = concat!(
+        "Reads:\n",
+        "  job     the original inverse-design job\n",
+        "  design  the cut sheet: a design, or a result document (its design is read)\n",
+        "  run     {\"executed\": SCHEDULE, \"observed\": [{\"cycles_done\":5,\"com\":[x,y],\"heading_deg\":h}, …]}\n",
+        "          and optionally \"following\": {\"schedule\": …, \"from_cycle\": c}, the plan in hand\n\n",
+        "Fits μ90/μ0 and the pouch's β offset to the poses seen (least squares against the model run\n",
+        "of `executed`), then plans the rest of the target from the last pose seen, robust about the\n",
+        "fit. Prints a result document like optimise's, with \"fitted\"; --out writes result.json,\n",
+        "path.svg, pattern.svg and design.fold.\n\n",
+        "Example:\n  origami-crawl replan --job examples/jobs/line.json --design result.json --run run.json --out next\n\n",
+        "Exit status: as optimise's (0 met, 1 not met, 2 bad input, 3 the work failed)."
+    ))]
+    Replan(replan::ReplanArgs),
+    /// A simulated closed-loop experiment: a world under --truth, observed every K cycles, re-planned.
+    #[command(after_help = concat!(
+        "The world is the model under the truth's options (its beta_offset_deg is the pouch's error);\n",
+        "the controller sees its cycle-end poses every --every cycles with Gaussian noise (--noise-mm on\n",
+        "each COM coordinate, the same at the sheet's half-diagonal on the heading), re-plans, and runs\n",
+        "the first K cycles of each plan. Prints open and closed loop side by side; writes track.json\n",
+        "and path.svg to --out.\n\n",
+        "Example:\n  origami-crawl track --job examples/jobs/line.json --truth examples/options/table-0.9.json --every 5\n\n",
+        exit_status_help!()
+    ))]
+    Track(replan::TrackArgs),
 }
 
 /// What went wrong, and the exit status it maps to. Displayed as one line:
@@ -330,6 +357,8 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Merge(args) => return sweep::run_merge(args, out),
         Command::Query(args) => return sweep::run_query(args, out),
         Command::Optimise(args) => return optimise::run(args, out),
+        Command::Replan(args) => return replan::run_replan(args, out),
+        Command::Track(args) => return replan::run_track(args, out),
     }
     writeln!(out)?;
     Ok(())

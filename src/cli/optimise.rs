@@ -51,7 +51,7 @@ fn work(e: CliError) -> CliError {
     }
 }
 
-fn job_name(path: &Path) -> String {
+pub(super) fn job_name(path: &Path) -> String {
     path.file_stem().map(|s| s.to_string_lossy().to_string()).filter(|s| !s.is_empty()).unwrap_or_else(|| "job".into())
 }
 
@@ -68,17 +68,7 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let mut done = Vec::new();
     for (name, job) in &jobs {
         let t0 = Instant::now();
-        let cached = runtime.block_on(inverse::cached(&store, job)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
-        let doc = match cached {
-            Some(doc) => doc,
-            None => {
-                let seeds = runtime.block_on(inverse::seeds(&store, job)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
-                let progress = progress_reporter(name);
-                let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false)).map_err(|e| CliError::WorkFailed(format!("{name}: {e}")))?;
-                runtime.block_on(inverse::keep(&store, job, &doc)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
-                doc
-            }
-        };
+        let doc = solved(&runtime, &store, &db, job, name)?;
         let answer = Answer::of(&doc).map_err(CliError::WorkFailed)?;
         serde_json::to_writer(&mut *out, &doc)?;
         writeln!(out)?;
@@ -112,6 +102,32 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
     } else {
         Err(CliError::NotMet(format!("not met: {}", missed.join(", "))))
     }
+}
+
+/// One job's answer: from the cache in `db`, else searched and kept there.
+pub(super) fn answer_of(job: &Job, db: Option<&Path>, name: &str) -> Result<serde_json::Value, CliError> {
+    let db = super::sweep::db_path(db);
+    let runtime = super::sweep::runtime()?;
+    let store = runtime.block_on(Store::open(&db)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
+    let doc = solved(&runtime, &store, &db, job, name);
+    runtime.block_on(store.close());
+    doc
+}
+
+fn solved(runtime: &tokio::runtime::Runtime, store: &Store, db: &Path, job: &Job, name: &str) -> Result<serde_json::Value, CliError> {
+    if let Some(doc) = runtime.block_on(inverse::cached(store, job)).map_err(|e| work(super::sweep::store_error(db, e)))? {
+        return Ok(doc);
+    }
+    let seeds = runtime.block_on(inverse::seeds(store, job)).map_err(|e| work(super::sweep::store_error(db, e)))?;
+    let progress = progress_reporter(name);
+    let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false)).map_err(|e| CliError::WorkFailed(format!("{name}: {e}")))?;
+    runtime.block_on(inverse::keep(store, job, &doc)).map_err(|e| work(super::sweep::store_error(db, e)))?;
+    Ok(doc)
+}
+
+/// The JUnit report of one answer document.
+pub(super) fn junit_of(name: &str, met: bool, verdict: &str, tolerance_mm: f64, doc: &serde_json::Value) -> String {
+    junit(&[Done { name: name.into(), met, seconds: doc["seconds"].as_f64().unwrap_or(0.0), summary: verdict.into(), tolerance_mm, doc: doc.clone() }])
 }
 
 /// Progress on stderr: a line at most every two seconds (a terminal or a CI log alike).

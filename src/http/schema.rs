@@ -8,7 +8,7 @@
 use crate::inverse::job::{MAX_EVALUATIONS, MAX_SECONDS, MAX_SEGMENTS as MAX_JOB_SEGMENTS, MAX_TARGET_MM, MAX_TARGET_POINTS};
 use crate::model::design::{LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
 use crate::model::friction::{MAX_MU, MAX_TABLE_POINTS};
-use crate::model::options::STEP_DEG_RANGE;
+use crate::model::options::{MAX_BETA_OFFSET_DEG, STEP_DEG_RANGE};
 use crate::model::schedule::{MAX_CYCLES, MAX_SEGMENTS, MAX_START_MM};
 use serde_json::{Value, json};
 
@@ -69,6 +69,7 @@ fn rules() -> Vec<(String, Value)> {
     add("/ModelOptions/properties/areal_density_g_per_mm2", json!({"exclusiveMinimum": 0.0, "maximum": 1.0}));
     add("/ModelOptions/properties/pouch_mass_g", range(0.0, 10_000.0));
     add("/ModelOptions/properties/pouch_position", range(0.0, 1.0));
+    add("/ModelOptions/properties/beta_offset_deg", range(-MAX_BETA_OFFSET_DEG, MAX_BETA_OFFSET_DEG));
     add("/AnalysisOptions/properties/beta_min_deg", json!({"exclusiveMinimum": 0.0, "exclusiveMaximum": 180.0}));
     add("/AnalysisOptions/properties/straight_kappa_per_mm", range(0.0, 1e3));
     add("/AnalysisOptions/properties/straight_direction_tol_deg", range(0.0, 180.0));

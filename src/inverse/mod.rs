@@ -19,9 +19,11 @@ pub mod job;
 pub mod planner;
 pub mod primitives;
 pub mod refine;
+pub mod replan;
 pub mod robust;
 pub mod search;
 pub mod target;
+pub mod track;
 
 pub use job::{Bounds, Budget, Fabrication, Job, Judge, SheetMeasures, StartHeading, Target, Uncertainty};
 pub use robust::Scenario;

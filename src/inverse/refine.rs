@@ -86,14 +86,17 @@ pub fn path_of(run: &Run) -> Vec<Vector2<f64>> {
     std::iter::once(run.start_com).chain(run.cycles.iter().map(|c| c.com)).collect()
 }
 
-/// The schedule a plan stands for, starting from the target's first point.
-pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>) -> Schedule {
+/// The schedule a plan stands for, starting from the target's first point. The library's
+/// windows are the β the sheet reaches; the schedule asks for them less the pouch's
+/// calibration error (`options.beta_offset_deg`).
+pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, beta_offset_deg: f64) -> Schedule {
+    let asked = |beta: f64| (beta - beta_offset_deg).clamp(0.0, 180.0);
     Schedule {
         start: Some(Start { com: [start.x, start.y], heading_deg: plan.heading.to_degrees() }),
         segments: plan
             .segments
             .iter()
-            .map(|s| Segment { beta_min: library.windows()[s.window].beta_min, beta_max: library.beta_max(s.window), cycles: s.cycles })
+            .map(|s| Segment { beta_min: asked(library.windows()[s.window].beta_min), beta_max: asked(library.beta_max(s.window)), cycles: s.cycles })
             .collect(),
     }
 }
@@ -222,7 +225,7 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     let Ok(sheet) = FlatSheet::new(design) else { return Ok(None) };
     let tol = cx.job.tolerance_mm;
     let cap = cx.job.cycle_cap() as i64;
-    let Some(mut best) = trial(cx, &sheet, &schedule_of(library, plan, fine.start()), meter, true)? else { return Ok(None) };
+    let Some(mut best) = trial(cx, &sheet, &schedule_of(library, plan, fine.start(), cx.job.options.beta_offset_deg), meter, true)? else { return Ok(None) };
     // Mend the cycle counts: each segment one more or one fewer, kept when the worst case is
     // closer, until nothing helps or the tolerance is met. Not when it is far off: a cycle
     // more or less does not make up for a design that cannot follow the target.

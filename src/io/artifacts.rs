@@ -81,7 +81,7 @@ impl Answer {
     }
 
     /// The flat sheet at the schedule's start, in world mm.
-    fn start_pose(&self, job: &Job) -> Option<StartPose> {
+    pub fn start_pose(&self, job: &Job) -> Option<StartPose> {
         let sheet = FlatSheet::new(&self.design).ok()?;
         let pose = self.schedule.start_pose(&sheet, &job.options);
         let crawler = Crawler::at(&sheet, &job.options, pose);

@@ -331,3 +331,48 @@ impl<'a> InverseOut<'a> {
         }
     }
 }
+
+/// The model fitted by a re-plan, and where its plan joins the target.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct FittedOut {
+    #[serde(flatten)]
+    pub fit: crate::inverse::replan::Fit,
+    /// The target's arc length at the last pose seen, where the new plan joins it, mm.
+    pub joins_at_mm: f64,
+    /// The cycles of `executed` done at the last pose seen.
+    pub cycles_done: u32,
+    /// The rest of the target the plan is judged against: the last pose seen, then the target
+    /// from `joins_at_mm` on.
+    pub target: Vec<[f64; 2]>,
+    /// The target's end is reached: the schedule has no segments.
+    pub reached_end: bool,
+    /// The plan in hand (`following`) still holds and was kept as it is.
+    pub kept: bool,
+}
+
+/// What `replan` prints and `POST /v1/jobs/{id}/replan` answers: a result of the same shape as
+/// `optimise`'s, from the last pose seen, with the fit.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct ReplanOut<'a> {
+    #[serde(flatten)]
+    pub answer: InverseOut<'a>,
+    pub fitted: FittedOut,
+}
+
+impl<'a> ReplanOut<'a> {
+    /// `outcome` wraps the re-plan's checked plan ([`crate::inverse::replan::Replan::outcome`]).
+    pub fn new(job: &crate::inverse::Job, r: &crate::inverse::replan::Replan, outcome: &'a crate::inverse::Outcome) -> ReplanOut<'a> {
+        let mut answer = InverseOut::new(job, outcome);
+        if r.reached_end {
+            let end = job.target.points.last().map_or([0.0, 0.0], |p| *p);
+            let at = outcome.verified.run.start_com;
+            answer.verdict = format!("The target's end is reached: no cycles to go, {:.2} mm from its end", (at - nalgebra::Vector2::new(end[0], end[1])).norm());
+        } else if r.kept {
+            answer.verdict = format!("The plan in hand still holds and is kept. {}", answer.verdict);
+        }
+        ReplanOut {
+            answer,
+            fitted: FittedOut { fit: r.fit.clone(), joins_at_mm: r.joins_at_mm, cycles_done: r.cycles_done, target: r.target.clone(), reached_end: r.reached_end, kept: r.kept },
+        }
+    }
+}

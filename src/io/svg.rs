@@ -205,6 +205,18 @@ fn wrap(text: &str, font: f64, width: f64) -> Vec<String> {
 /// its heading arrow; below the drawing, in a band of its own (text never lies over it), the
 /// caption lines, a legend and a scale bar.
 pub fn path_svg(target: &[Vector2<f64>], predicted: &[Vector2<f64>], worst: Option<&[Vector2<f64>]>, switches: &[usize], start: Option<&StartPose>, caption: &[String]) -> String {
+    let legend = "grey: target   blue: predicted (nominal), dots at cycle ends   red rings: segment switches   orange dashes: the worst scenario   black: the sheet at its start, arrow its heading";
+    drawing(target, predicted, worst, switches, start, caption, legend)
+}
+
+/// A tracking experiment: the target, the closed loop in the world (blue, rings where the
+/// controller re-planned) and the open loop (orange dashes).
+pub fn track_svg(target: &[Vector2<f64>], closed: &[Vector2<f64>], open: &[Vector2<f64>], replans: &[usize], start: Option<&StartPose>, caption: &[String]) -> String {
+    let legend = "grey: target   blue: closed loop in the world, dots at cycle ends   red rings: re-plans   orange dashes: open loop (the first answer) in the same world   black: the sheet at its start";
+    drawing(target, closed, Some(open), replans, start, caption, legend)
+}
+
+fn drawing(target: &[Vector2<f64>], predicted: &[Vector2<f64>], worst: Option<&[Vector2<f64>]>, switches: &[usize], start: Option<&StartPose>, caption: &[String], legend: &str) -> String {
     let sheet = start.map(|p| p.outline.to_vec()).unwrap_or_default();
     let data = Frame::around(target.iter().chain(predicted).chain(worst.unwrap_or(&[])).chain(&sheet).copied(), 0.0);
     let (w_mm, h_mm) = ((data.max.x - data.min.x).max(1e-9), (data.max.y - data.min.y).max(1e-9));
@@ -213,7 +225,6 @@ pub fn path_svg(target: &[Vector2<f64>], predicted: &[Vector2<f64>], worst: Opti
     let scale = (inner / w_mm).min(inner / h_mm.max(w_mm / 5.0).max(1e-9));
     let plot_h = h_mm * scale + 2.0 * PATH_PAD;
     let to = |p: Vector2<f64>| (PATH_PAD + (p.x - data.min.x) * scale, PATH_PAD + (data.max.y - p.y) * scale);
-    let legend = "grey: target   blue: predicted (nominal), dots at cycle ends   red rings: segment switches   orange dashes: the worst scenario   black: the sheet at its start, arrow its heading";
     let mut lines: Vec<(String, f64)> = Vec::new();
     for c in caption {
         lines.extend(wrap(c, PATH_FONT, inner).into_iter().map(|l| (l, PATH_FONT)));

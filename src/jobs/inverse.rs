@@ -43,6 +43,14 @@ pub fn solve(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Sync),
     Ok(serde_json::to_value(InverseOut::new(job, &outcome)).expect("the result document serialises"))
 }
 
+/// Re-fits and re-plans a run of a job's sheet (CPU-bound: call from a blocking thread) and
+/// returns the result document, fit included.
+pub fn replan(job: &Job, design: &Design, log: &crate::inverse::replan::RunLog, seconds: f64, cancel: &AtomicBool) -> Result<serde_json::Value, InverseError> {
+    let r = crate::inverse::replan::replan(job, design, log, seconds, cancel)?;
+    let outcome = r.outcome(job.seed);
+    Ok(serde_json::to_value(crate::io::documents::ReplanOut::new(job, &r, &outcome)).expect("the result document serialises"))
+}
+
 /// Keeps an answer in the cache. A cancelled search's answer is not kept: the job did not end
 /// on its own terms.
 pub async fn keep(store: &Store, job: &Job, doc: &serde_json::Value) -> Result<(), StoreError> {

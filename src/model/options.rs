@@ -103,6 +103,10 @@ pub struct ModelOptions {
     pub pouch_mass_g: f64,
     /// Where on crease C the pouch sits: fraction of the way from V to E_C.
     pub pouch_position: f64,
+    /// The pouch's calibration error, degrees: a schedule asking for β reaches β + this
+    /// (never past flat, 180°). It moves every window a schedule runs (simulate, inverse
+    /// design, re-planning), not the §7 analysis's cycle. `replan` fits it from observed poses.
+    pub beta_offset_deg: f64,
     /// A panel edge resting on the table is one contact: μ(ψ)(N_a + N_b) of static friction,
     /// and when it sticks it holds position and heading (the paper's "one edge and one corner
     /// in contact", the edge the anchor). False: its two end points are separate contacts, and
@@ -139,6 +143,7 @@ impl ModelOptions {
             areal_density_g_per_mm2: 3e-4,
             pouch_mass_g: 0.0,
             pouch_position: 0.5,
+            beta_offset_deg: 0.0,
             edge_contacts: true,
             vertex_down_fails: false,
             analysis: AnalysisOptions::default(),
@@ -158,6 +163,9 @@ impl ModelOptions {
         }
     }
 }
+
+/// The largest pouch calibration error [`ModelOptions::beta_offset_deg`] may state, degrees.
+pub const MAX_BETA_OFFSET_DEG: f64 = 10.0;
 
 /// The β step's range, degrees. Below a hundredth of a degree a single cycle takes tens of
 /// thousands of steps and changes nothing a user could see.
@@ -179,6 +187,7 @@ impl ModelOptions {
         }
         in_range("pouch_mass_g", self.pouch_mass_g, 0.0, 10_000.0, " g")?;
         in_range("pouch_position", self.pouch_position, 0.0, 1.0, "")?;
+        in_range("beta_offset_deg", self.beta_offset_deg, -MAX_BETA_OFFSET_DEG, MAX_BETA_OFFSET_DEG, "°")?;
         let a = &self.analysis;
         if !(a.beta_min_deg > 0.0 && a.beta_min_deg < 180.0) {
             return Err(FieldError::new("analysis.beta_min_deg", format!("must lie in (0, 180) degrees (got {})", num(a.beta_min_deg))));

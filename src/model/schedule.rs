@@ -243,7 +243,7 @@ impl<'a> Runner<'a> {
         self.segments += 1;
         self.cycle = 0;
         let seg = Some(self.segments - 1);
-        self.go(beta_max.to_radians(), Phase::Fold, seg, None, None)
+        self.go(self.reached(beta_max), Phase::Fold, seg, None, None)
     }
 
     /// One cycle of `segment` (begun with [`Runner::begin`] at its β_max): a fast fold to β_min,
@@ -254,11 +254,11 @@ impl<'a> Runner<'a> {
         }
         let (si, c) = (self.segments.saturating_sub(1), self.cycle);
         let (com0, phi0) = (self.crawler.com(), self.crawler.pose().phi);
-        if !self.go(segment.beta_min.to_radians(), Phase::Inflate, Some(si), Some(c), None) {
+        if !self.go(self.reached(segment.beta_min), Phase::Inflate, Some(si), Some(c), None) {
             return false;
         }
         let mut trace: Trace = (Vec::new(), vec![self.crawler.com()]);
-        if !self.go(segment.beta_max.to_radians(), Phase::Deflate, Some(si), Some(c), Some(&mut trace)) {
+        if !self.go(self.reached(segment.beta_max), Phase::Deflate, Some(si), Some(c), Some(&mut trace)) {
             return false;
         }
         let (anchors, path) = trace;
@@ -276,6 +276,12 @@ impl<'a> Runner<'a> {
         });
         self.cycle += 1;
         true
+    }
+
+    /// The β (radians) the pouch reaches when asked for `beta_deg`: off by its calibration
+    /// error, never past flat.
+    fn reached(&self, beta_deg: f64) -> f64 {
+        (beta_deg + self.crawler.options().beta_offset_deg).clamp(0.0, 180.0).to_radians()
     }
 
     pub fn crawler(&self) -> &Crawler<'a> {

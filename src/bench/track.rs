@@ -1,0 +1,118 @@
+//! Closed-loop tracking over example jobs: each job's answer run in truth worlds off the
+//! model (μ90/μ0 ×0.8, ×0.9, ×1.1, ×1.2, each with the pouch 0.75° off), observed every K
+//! cycles with and without noise, open loop beside closed loop.
+
+use crate::inverse::Job;
+use crate::inverse::robust::scaled_friction;
+use crate::inverse::track::{TrackSpec, track};
+use crate::model::design::Design;
+use crate::model::options::ModelOptions;
+use crate::model::schedule::Schedule;
+use serde::Serialize;
+use std::sync::atomic::AtomicBool;
+
+/// The truth worlds' friction factors and β offset.
+pub const TRUTH_RATIOS: [f64; 4] = [0.8, 0.9, 1.1, 1.2];
+pub const TRUTH_BETA_OFFSET_DEG: f64 = 0.75;
+pub const NOISES_MM: [f64; 2] = [0.0, 0.5];
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TrackRow {
+    pub job: String,
+    pub tolerance_mm: f64,
+    pub truth_friction_ratio: f64,
+    pub truth_beta_offset_deg: f64,
+    pub noise_mm: f64,
+    pub open_mm: Option<f64>,
+    pub closed_mm: Option<f64>,
+    pub open_met: bool,
+    pub closed_met: bool,
+    pub replans: usize,
+    /// The friction ratio fitted at the re-plan after 10 cycles.
+    pub fitted_ratio_at_10: Option<f64>,
+    pub replan_median_s: Option<f64>,
+    pub error: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TrackReport {
+    pub every: u32,
+    pub runs: usize,
+    pub closed_met: usize,
+    pub open_met: usize,
+    /// Runs without noise whose fit after 10 cycles is within 0.05 of the truth, of those
+    /// with a re-plan at 10 cycles.
+    pub fit_within_0_05: usize,
+    pub fit_at_10: usize,
+    /// Median and 90th percentile of every re-plan's time, seconds.
+    pub replan_median_s: f64,
+    pub replan_p90_s: f64,
+    pub replans: usize,
+    pub rows: Vec<TrackRow>,
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Tracks every job's answer (its design and schedule) in every truth world, with each noise.
+pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn Fn(&TrackRow)) -> TrackReport {
+    let mut rows = Vec::new();
+    let mut times = Vec::new();
+    for (name, job, design, schedule) in jobs {
+        for ratio in TRUTH_RATIOS {
+            for noise in NOISES_MM {
+                let truth = ModelOptions { friction: scaled_friction(&job.options.friction, ratio), beta_offset_deg: TRUTH_BETA_OFFSET_DEG, ..job.options.clone() };
+                let spec = TrackSpec { every, noise_mm: noise, seed: 1, replan_seconds: 2.0 };
+                let mut row = TrackRow {
+                    job: name.clone(),
+                    tolerance_mm: job.tolerance_mm,
+                    truth_friction_ratio: ratio,
+                    truth_beta_offset_deg: TRUTH_BETA_OFFSET_DEG,
+                    noise_mm: noise,
+                    open_mm: None,
+                    closed_mm: None,
+                    open_met: false,
+                    closed_met: false,
+                    replans: 0,
+                    fitted_ratio_at_10: None,
+                    replan_median_s: None,
+                    error: None,
+                };
+                match track(job, design, schedule, &truth, &spec, &AtomicBool::new(false)) {
+                    Ok(t) => {
+                        let mut own: Vec<f64> = t.replans.iter().map(|r| r.seconds).collect();
+                        times.extend(own.iter().copied());
+                        row.open_mm = t.open_loop_error.map(|e| e.hausdorff_mm);
+                        row.closed_mm = t.closed_loop_error.map(|e| e.hausdorff_mm);
+                        row.open_met = t.open_met;
+                        row.closed_met = t.closed_met;
+                        row.replans = t.replans.len();
+                        row.fitted_ratio_at_10 = t.replans.iter().find(|r| r.cycles_done == 10).map(|r| r.friction_ratio);
+                        row.replan_median_s = (!own.is_empty()).then(|| quantile(&mut own, 0.5));
+                    }
+                    Err(e) => row.error = Some(e.to_string()),
+                }
+                progress(&row);
+                rows.push(row);
+            }
+        }
+    }
+    let at10: Vec<&TrackRow> = rows.iter().filter(|r| r.noise_mm == 0.0 && r.fitted_ratio_at_10.is_some()).collect();
+    TrackReport {
+        every,
+        runs: rows.len(),
+        closed_met: rows.iter().filter(|r| r.closed_met).count(),
+        open_met: rows.iter().filter(|r| r.open_met).count(),
+        fit_within_0_05: at10.iter().filter(|r| r.fitted_ratio_at_10.is_some_and(|f| (f - r.truth_friction_ratio).abs() <= 0.05)).count(),
+        fit_at_10: at10.len(),
+        replan_median_s: quantile(&mut times.clone(), 0.5),
+        replan_p90_s: quantile(&mut times.clone(), 0.9),
+        replans: times.len(),
+        rows,
+    }
+}

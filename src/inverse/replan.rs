@@ -1,0 +1,517 @@
+//! Closed-loop re-planning: observe the crawler, re-fit the model, plan the rest.
+//!
+//! A cut sheet cannot change, but its schedule can. [`replan`] takes what was run
+//! (`executed`, exactly as run from its start) and the poses seen at some cycle ends; it fits
+//! the table's friction ratio and the pouch's β offset to them by least squares against the
+//! exact model ([`fit`]), then plans the rest of the target from the last pose seen, under
+//! the fitted options and the job's scenarios centred on them, and checks the plan as
+//! [`super::optimise`] checks its answers. Pure computation; stateless.
+//!
+//! ```no_run
+//! use origami_crawl::inverse::replan::{Observation, RunLog, replan};
+//! use origami_crawl::inverse::Job;
+//! use origami_crawl::{Design, Schedule};
+//! use std::sync::atomic::AtomicBool;
+//! let job = Job::new(vec![[0.0, 0.0], [300.0, 0.0]], 6.0);
+//! let design = Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 };
+//! let executed = Schedule::single(150.0, 180.0, 5);
+//! let log = RunLog { executed, observed: vec![Observation { cycles_done: 5, com: [80.0, 64.0], heading_deg: 0.4 }], following: None };
+//! let answer = replan(&job, &design, &log, 2.0, &AtomicBool::new(false)).unwrap();
+//! println!("μ90/μ0 ×{:.3}, {} segments to go", answer.fit.friction_ratio, answer.verified.schedule.segments.len());
+//! ```
+
+use super::job::{Job, StartHeading, Target};
+use super::planner;
+use super::refine::{self, Verified};
+use super::robust::scaled_friction;
+use super::search::{Context, Meter, Stop};
+use super::target::{HAUSDORFF_STEP_MM, Polyline};
+use super::{Ending, InverseError};
+use crate::error::{FieldError, in_range, num};
+use crate::model::design::Design;
+use crate::model::options::ModelOptions;
+use crate::model::schedule::{MAX_STEPS, Runner, Schedule, Segment, Start};
+use crate::model::sheet::FlatSheet;
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use nalgebra::Vector2;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
+
+/// One pose seen on the table: after `cycles_done` cycles of `executed`, the COM (mm) and the
+/// heading of the sheet's x axis (degrees CCW from world x, continuous from the start).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Observation {
+    pub cycles_done: u32,
+    pub com: [f64; 2],
+    pub heading_deg: f64,
+}
+
+/// The plan being followed, to keep when it still holds: its schedule (from the pose it was
+/// made at) and the cycle of `executed` at which it began.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Following {
+    pub schedule: Schedule,
+    pub from_cycle: u32,
+}
+
+/// What was run and what was seen.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RunLog {
+    /// The schedule as run so far, with its start.
+    pub executed: Schedule,
+    /// Poses seen, in order of `cycles_done`.
+    pub observed: Vec<Observation>,
+    /// The plan in hand; without it every re-plan starts afresh.
+    #[serde(default)]
+    pub following: Option<Following>,
+}
+
+/// The friction ratio's factor a fit may reach (on the job's μ90/μ0).
+pub const FRICTION_RATIO_RANGE: (f64, f64) = (0.5, 2.0);
+/// The β offset a fit may reach, degrees.
+pub const BETA_OFFSET_RANGE_DEG: (f64, f64) = (-3.0, 3.0);
+/// Most observations one call takes.
+pub const MAX_OBSERVATIONS: usize = 10_000;
+/// Most seconds one call may take.
+pub const MAX_REPLAN_SECONDS: f64 = 60.0;
+
+/// A parameter the fit can move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FitParameter {
+    /// The factor on the job's μ90/μ0 ([`scaled_friction`]).
+    FrictionRatio,
+    /// The pouch's calibration error ([`ModelOptions::beta_offset_deg`]).
+    BetaOffsetDeg,
+}
+
+/// The model fitted to the observations.
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct Fit {
+    /// The job's options with the fitted friction and β offset: the options the plan is made
+    /// under (and the centre of its scenarios).
+    pub options: ModelOptions,
+    /// The factor on the job's μ90/μ0.
+    pub friction_ratio: f64,
+    /// μ(90°)/μ(0°) of the fitted law.
+    pub mu90_over_mu0: f64,
+    pub beta_offset_deg: f64,
+    /// The parameters fitted: none without an observation after a cycle, the friction ratio
+    /// alone with one, both with two or more.
+    pub fitted: Vec<FitParameter>,
+    /// Root mean square of the pose residuals at the fit, mm: the COM's miss and the heading's
+    /// miss as an arc at the sheet's half-diagonal.
+    pub residual_mm: f64,
+    /// The observations after at least one cycle, the ones the fit uses.
+    pub observations: usize,
+}
+
+/// A re-plan: the fit, where on the target the new plan joins, and the plan checked.
+#[derive(Clone, Debug)]
+pub struct Replan {
+    pub fit: Fit,
+    /// The target's arc length at the last pose seen, mm.
+    pub joins_at_mm: f64,
+    /// The cycles of `executed` done at the last pose seen.
+    pub cycles_done: u32,
+    /// The rest of the target, from the last pose seen: what the plan is judged against.
+    pub target: Vec<[f64; 2]>,
+    /// The plan: no segments when the target's end is reached.
+    pub verified: Verified,
+    pub reached_end: bool,
+    /// The plan in hand was kept (it still holds), rather than a new one made.
+    pub kept: bool,
+    pub met: bool,
+    pub evaluations: u64,
+    pub seconds: f64,
+}
+
+impl Replan {
+    /// The plan as an [`super::Outcome`], for the result document.
+    pub fn outcome(&self, seed: u64) -> super::Outcome {
+        super::Outcome { verified: self.verified.clone(), met: self.met, ending: if self.met { Ending::Met } else { Ending::Exhausted }, evaluations: self.evaluations, seconds: self.seconds, seed }
+    }
+}
+
+/// The job re-planned from the rest of the target, with the fitted options and the heading
+/// fixed to the one seen: the derived job of a re-plan.
+fn rest_job(job: &Job, target: Vec<[f64; 2]>, heading_deg: f64, options: ModelOptions, cycles_done: u32, seconds: f64) -> Job {
+    let cap = job.cycle_cap().saturating_sub(cycles_done).max(1);
+    Job {
+        target: Target { points: target },
+        start: Some(StartHeading { heading_deg }),
+        max_cycles: Some(cap),
+        options,
+        budget: super::Budget { seconds, ..job.budget },
+        ..job.clone()
+    }
+}
+
+/// Checks a run log against the design: the schedule runs, observations are in order and within
+/// it. The path names the field.
+pub fn validate(log: &RunLog, design: &Design, options: &ModelOptions) -> Result<FlatSheet, FieldError> {
+    let sheet = FlatSheet::new(design).map_err(|e| FieldError::new("design", e.to_string()))?;
+    log.executed.validate().map_err(|e| e.within("executed"))?;
+    if log.executed.steps(options.step_deg) > MAX_STEPS {
+        return Err(FieldError::new("executed.segments", format!("a run may take at most {MAX_STEPS} steps of step_deg")));
+    }
+    if log.observed.is_empty() || log.observed.len() > MAX_OBSERVATIONS {
+        return Err(FieldError::new("observed", format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", log.observed.len())));
+    }
+    let total = log.executed.cycles();
+    let mut last: Option<u32> = None;
+    for (i, o) in log.observed.iter().enumerate() {
+        let at = |f: &str| format!("observed[{i}].{f}");
+        if u64::from(o.cycles_done) > total {
+            return Err(FieldError::new(at("cycles_done"), format!("is beyond executed, which runs {total} cycles (got {})", o.cycles_done)));
+        }
+        if last.is_some_and(|l| o.cycles_done <= l) {
+            return Err(FieldError::new(at("cycles_done"), format!("observations must be in increasing order of cycles_done (got {} after {})", o.cycles_done, last.unwrap_or(0))));
+        }
+        last = Some(o.cycles_done);
+        for (k, v) in o.com.iter().enumerate() {
+            in_range(&format!("observed[{i}].com[{k}]"), *v, -crate::model::schedule::MAX_START_MM, crate::model::schedule::MAX_START_MM, " mm")?;
+        }
+        in_range(&at("heading_deg"), o.heading_deg, -3600.0, 3600.0, "°")?;
+    }
+    if let Some(f) = &log.following {
+        f.schedule.validate().map_err(|e| e.within("following.schedule"))?;
+        if u64::from(f.from_cycle) > total {
+            return Err(FieldError::new("following.from_cycle", format!("is beyond executed, which runs {total} cycles (got {})", f.from_cycle)));
+        }
+    }
+    // The design must run what was executed, up to the last pose seen.
+    let upto = log.observed.last().map_or(0, |o| o.cycles_done);
+    let run = run_upto(&sheet, options, &log.executed, upto);
+    if let Some(f) = run.failure {
+        return Err(FieldError::new(
+            "executed",
+            format!("the design cannot run it: {} at β = {}° (segment {}, cycle {})", f.failure.name(), num(crate::model::crawl::beta_deg(f.beta)), f.segment.map_or(0, |s| s), f.cycle.map_or(0, |c| c)),
+        ));
+    }
+    Ok(sheet)
+}
+
+/// `schedule` from its start until `cycles` cycles are done (its first cycles).
+pub fn first_cycles(schedule: &Schedule, cycles: u64) -> Schedule {
+    let mut left = cycles;
+    let mut segments = Vec::new();
+    for s in &schedule.segments {
+        if left == 0 {
+            break;
+        }
+        let n = u64::from(s.cycles).min(left);
+        segments.push(Segment { cycles: n as u32, ..*s });
+        left -= n;
+    }
+    Schedule { start: schedule.start, segments }
+}
+
+/// `schedule` without its first `cycles` cycles, from `start`.
+pub fn after_cycles(schedule: &Schedule, cycles: u64, start: Start) -> Schedule {
+    let mut skip = cycles;
+    let mut segments = Vec::new();
+    for s in &schedule.segments {
+        let n = u64::from(s.cycles);
+        if skip >= n {
+            skip -= n;
+            continue;
+        }
+        segments.push(Segment { cycles: (n - skip) as u32, ..*s });
+        skip = 0;
+    }
+    Schedule { start: Some(start), segments }
+}
+
+fn run_upto(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, cycles: u32) -> crate::model::schedule::Run {
+    let cut = first_cycles(schedule, u64::from(cycles));
+    let mut runner = Runner::new(sheet, options, cut.start_pose(sheet, options), false);
+    for s in &cut.segments {
+        if !runner.segment(s) {
+            break;
+        }
+    }
+    runner.into_run()
+}
+
+/// The options of a fit's parameters.
+fn fitted_options(base: &ModelOptions, friction_ratio: f64, beta_offset_deg: f64) -> ModelOptions {
+    ModelOptions { friction: scaled_friction(&base.friction, friction_ratio), beta_offset_deg, ..base.clone() }
+}
+
+/// The least-squares problem of a fit: the observed poses against `executed` simulated.
+struct Problem<'a> {
+    sheet: &'a FlatSheet,
+    base: &'a ModelOptions,
+    executed: Schedule,
+    observed: Vec<Observation>,
+    params: Vec<FitParameter>,
+    /// The heading's miss is weighed as an arc of this radius, mm.
+    radius: f64,
+    meter: &'a Meter<'a>,
+}
+
+/// The cost of a simulation that fails or is cut off: worse than any pose.
+const FAILED: f64 = 1e12;
+
+impl Problem<'_> {
+    fn values(&self, x: &[f64]) -> (f64, f64) {
+        let mut v = (1.0, self.base.beta_offset_deg);
+        for (p, x) in self.params.iter().zip(x) {
+            match p {
+                FitParameter::FrictionRatio => v.0 = x.clamp(FRICTION_RATIO_RANGE.0, FRICTION_RATIO_RANGE.1),
+                FitParameter::BetaOffsetDeg => v.1 = x.clamp(BETA_OFFSET_RANGE_DEG.0, BETA_OFFSET_RANGE_DEG.1),
+            }
+        }
+        v
+    }
+
+    /// Sum of squared residuals (mm²), and the observations it covered.
+    fn sum_sq(&self, x: &[f64]) -> f64 {
+        let (f, b) = self.values(x);
+        let options = fitted_options(self.base, f, b);
+        let mut runner = Runner::new(self.sheet, &options, self.executed.start_pose(self.sheet, &options), false);
+        let mut sum = 0.0;
+        let mut done: u32 = 0;
+        let mut next = 0;
+        let at = |runner: &Runner, done: u32, next: &mut usize, sum: &mut f64| {
+            while *next < self.observed.len() && self.observed[*next].cycles_done == done {
+                let o = &self.observed[*next];
+                let (com, heading) = match runner.run().cycles.last() {
+                    Some(c) => (c.com, c.heading),
+                    None => (runner.run().start_com, runner.run().start_heading),
+                };
+                let d = com - Vector2::new(o.com[0], o.com[1]);
+                let h = (heading - o.heading_deg.to_radians()) * self.radius;
+                *sum += d.norm_squared() + h * h;
+                *next += 1;
+            }
+        };
+        at(&runner, 0, &mut next, &mut sum);
+        for s in &self.executed.segments {
+            if next >= self.observed.len() {
+                break;
+            }
+            if !runner.begin(s.beta_max) {
+                return FAILED;
+            }
+            for _ in 0..s.cycles {
+                if next >= self.observed.len() {
+                    break;
+                }
+                if self.meter.interrupted().is_some() || !runner.cycle(s) {
+                    return FAILED;
+                }
+                done += 1;
+                at(&runner, done, &mut next, &mut sum);
+            }
+        }
+        sum
+    }
+}
+
+// By reference: the grid and the polish share one problem.
+impl CostFunction for &Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        Ok(self.sum_sq(x))
+    }
+}
+
+/// Fits the friction ratio and the β offset (as many as the observations allow) to the poses
+/// seen: a grid over the bounds, in parallel, then Nelder–Mead (argmin) from its best point.
+/// Where the observations cannot tell values apart the grid keeps the one nearest the job's
+/// own options (it is searched outward from them).
+pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) -> Result<Fit, Stop> {
+    let informative: Vec<Observation> = log.observed.iter().copied().filter(|o| o.cycles_done > 0).collect();
+    let params: Vec<FitParameter> = match informative.len() {
+        0 => vec![],
+        1 => vec![FitParameter::FrictionRatio],
+        _ => vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg],
+    };
+    let d = sheet.design();
+    let upto = informative.last().map_or(0, |o| o.cycles_done);
+    let problem = Problem {
+        sheet,
+        base,
+        executed: first_cycles(&log.executed, u64::from(upto)),
+        observed: informative.clone(),
+        params: params.clone(),
+        radius: 0.5 * d.b.hypot(d.h),
+        meter,
+    };
+    let n = informative.len().max(1) as f64;
+    let x = if params.is_empty() {
+        vec![]
+    } else {
+        // The grid, nearest the job's options first, so that ties keep them.
+        let ratios = [1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8];
+        let offsets = [0.0, -0.75, 0.75, -1.5, 1.5, -2.5, 2.5];
+        let grid: Vec<Vec<f64>> = match params.len() {
+            1 => ratios.iter().map(|&r| vec![r]).collect(),
+            _ => offsets.iter().flat_map(|&b| ratios.iter().map(move |&r| vec![r, base.beta_offset_deg + b])).collect(),
+        };
+        meter.reserve_final(grid.len() as u64)?;
+        let costs: Vec<f64> = grid.par_iter().map(|x| problem.sum_sq(x)).collect();
+        if let Some(stop) = meter.interrupted() {
+            return Err(stop);
+        }
+        let best = (0..grid.len()).fold(0, |b, i| if costs[i] < costs[b] - 1e-9 * costs[b].max(1.0) { i } else { b });
+        let start = grid[best].clone();
+        let steps = [0.05, 0.25];
+        let mut simplex = vec![start.clone()];
+        for k in 0..start.len() {
+            let mut v = start.clone();
+            v[k] += steps[k];
+            simplex.push(v);
+        }
+        let polished: Option<Vec<f64>> = NelderMead::new(simplex)
+            .with_sd_tolerance(1e-6)
+            .ok()
+            .and_then(|solver| Executor::new(&problem, solver).configure(|s| s.max_iters(40)).run().ok())
+            .and_then(|r| r.state().get_best_param().cloned());
+        meter.reserve_final(40)?;
+        match polished {
+            Some(p) if problem.sum_sq(&p) < costs[best] => p,
+            _ => start,
+        }
+    };
+    let (friction_ratio, beta_offset_deg) = problem.values(&x);
+    let residual = if params.is_empty() && informative.is_empty() { 0.0 } else { problem.sum_sq(&x) };
+    let options = fitted_options(base, friction_ratio, beta_offset_deg);
+    let mu0 = options.friction.mu(0.0);
+    Ok(Fit {
+        mu90_over_mu0: options.friction.mu(std::f64::consts::FRAC_PI_2) / mu0,
+        options,
+        friction_ratio,
+        beta_offset_deg,
+        fitted: params,
+        residual_mm: (residual / n).sqrt(),
+        observations: informative.len(),
+    })
+}
+
+/// Where on the target the last pose seen joins it (arc length, mm): the nearest point within
+/// a window about the distance travelled, so that a path that crosses itself joins at the
+/// crossing it has reached.
+fn join(target: &Polyline, start: Vector2<f64>, observed: &[Observation], tolerance: f64) -> f64 {
+    let mut travelled = 0.0;
+    let mut at = start;
+    for o in observed {
+        let p = Vector2::new(o.com[0], o.com[1]);
+        travelled += (p - at).norm();
+        at = p;
+    }
+    let window = 2.0 * tolerance + 0.25 * travelled + 10.0;
+    target.nearest_between(at, (travelled - window).max(0.0), (travelled + window).min(target.length())).s
+}
+
+/// The rest of the target from arc length `s`, starting at the pose seen.
+fn rest_of(target: &Polyline, s: f64, from: Vector2<f64>) -> Vec<[f64; 2]> {
+    let mut out = vec![[from.x, from.y]];
+    let on = target.at(s);
+    if (on - from).norm() > 0.5 {
+        out.push([on.x, on.y]);
+    }
+    let mut acc = 0.0;
+    for w in target.points().windows(2) {
+        acc += (w[1] - w[0]).norm();
+        if acc > s + 0.5 {
+            out.push([w[1].x, w[1].y]);
+        }
+    }
+    if out.len() == 1 {
+        let end = target.end();
+        out.push([end.x, end.y]);
+    }
+    out
+}
+
+/// Re-fits, re-plans and checks: see the module. `seconds` caps the whole call (fit and plan);
+/// setting `cancel` ends it. Errors name the field of `log` that is wrong.
+pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &AtomicBool) -> Result<Replan, InverseError> {
+    job.validate()?;
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_REPLAN_SECONDS) {
+        return Err(FieldError::new("seconds", format!("must lie in (0, {}] s (got {})", num(MAX_REPLAN_SECONDS), num(seconds))).into());
+    }
+    let sheet = validate(log, design, &job.options)?;
+    let meter = Meter::new(job.budget.evaluations, seconds, cancel);
+    let no_answer = |s: Stop| InverseError::NoAnswer(Ending::from(s));
+    let fit = fit(&sheet, &job.options, log, &meter).map_err(no_answer)?;
+    let last = *log.observed.last().expect("validated: at least one observation");
+    let from = Vector2::new(last.com[0], last.com[1]);
+    let points: Vec<_> = job.target.points.iter().map(|p| Vector2::new(p[0], p[1])).collect();
+    let target = Polyline::new(points);
+    let start_com = sheet_start(&sheet, &job.options, &log.executed);
+    let joins_at_mm = join(&target, start_com, &log.observed, job.tolerance_mm);
+    let rest = rest_of(&target, joins_at_mm, from);
+    let start = Start { com: last.com, heading_deg: last.heading_deg };
+    let remaining = target.length() - joins_at_mm;
+    let derived = rest_job(job, rest.clone(), last.heading_deg, fit.options.clone(), last.cycles_done, seconds);
+    let cx = Context::new(&derived);
+    let fine = Polyline::new(rest.iter().map(|p| Vector2::new(p[0], p[1])).collect()).resampled(HAUSDORFF_STEP_MM);
+    let tol = job.tolerance_mm;
+    let stay = Schedule { start: Some(start), segments: vec![] };
+    let reached_end = remaining <= 0.5 * tol;
+    let (verified, kept) = if reached_end {
+        (refine::judge(&cx, &fine, &sheet, stay, &meter).map_err(no_answer)?, false)
+    } else {
+        // The plan in hand, from here, kept as it is if it still holds.
+        let kept = match &log.following {
+            Some(f) => {
+                let rest = after_cycles(&f.schedule, u64::from(last.cycles_done.saturating_sub(f.from_cycle)), start);
+                if rest.segments.is_empty() { None } else { refine::judge(&cx, &fine, &sheet, rest, &meter).ok() }
+            }
+            None => None,
+        };
+        if let Some(k) = kept.as_ref().filter(|k| k.score <= tol) {
+            (k.clone(), true)
+        } else {
+            // A new plan replaces the one in hand only if it is better by a hundredth of a mm.
+            let fresh = plan_fresh(&cx, &fine, design, &meter);
+            match [kept.map(|k| (k, true)), fresh.map(|v| (v, false))].into_iter().flatten().reduce(|a, b| if b.0.score < a.0.score - 0.01 { b } else { a }) {
+                Some(best) => best,
+                // Nothing runs: standing still is the answer, and it says how far off that is.
+                None => (refine::judge(&cx, &fine, &sheet, stay, &meter).map_err(no_answer)?, false),
+            }
+        }
+    };
+    let met = verified.score <= tol;
+    Ok(Replan { fit, joins_at_mm, cycles_done: last.cycles_done, target: rest, reached_end, kept, met, evaluations: meter.used(), seconds: meter.seconds(), verified })
+}
+
+/// The flat sheet's COM at the start of `schedule`.
+fn sheet_start(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule) -> Vector2<f64> {
+    Runner::new(sheet, options, schedule.start_pose(sheet, options), false).run().start_com
+}
+
+/// A new plan for the design against the rest of the target, checked.
+fn plan_fresh(cx: &Context, fine: &Polyline, design: &Design, meter: &Meter) -> Option<Verified> {
+    let (libraries, _) = cx.libraries(design);
+    let libraries = libraries?;
+    let plan = planner::plan(&libraries.nominal, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some())?;
+    refine::verify(cx, fine, design, &libraries.nominal, &plan, meter).ok().flatten()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cycles_are_cut_and_skipped_across_segments() {
+        let s = Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 170.0, cycles: 3 }, Segment { beta_min: 140.0, beta_max: 175.0, cycles: 4 }] };
+        let head = first_cycles(&s, 5);
+        assert_eq!(head.segments.iter().map(|s| s.cycles).collect::<Vec<_>>(), vec![3, 2]);
+        let start = Start { com: [1.0, 2.0], heading_deg: 3.0 };
+        let tail = after_cycles(&s, 5, start);
+        assert_eq!(tail.segments, vec![Segment { beta_min: 140.0, beta_max: 175.0, cycles: 2 }]);
+        assert_eq!(head.cycles() + tail.cycles(), s.cycles());
+        assert!(after_cycles(&s, 7, start).segments.is_empty());
+    }
+}
