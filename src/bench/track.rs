@@ -28,8 +28,10 @@ pub struct TrackRow {
     pub open_met: bool,
     pub closed_met: bool,
     pub replans: usize,
-    /// The friction ratio fitted at the re-plan after 10 cycles.
+    /// The friction ratio fitted at the re-plan after 10 cycles, and whether the observations
+    /// pinned it down.
     pub fitted_ratio_at_10: Option<f64>,
+    pub ratio_determined_at_10: Option<bool>,
     pub replan_median_s: Option<f64>,
     pub error: Option<String>,
 }
@@ -40,10 +42,13 @@ pub struct TrackReport {
     pub runs: usize,
     pub closed_met: usize,
     pub open_met: usize,
-    /// Runs without noise whose fit after 10 cycles is within 0.05 of the truth, of those
-    /// with a re-plan at 10 cycles.
-    pub fit_within_0_05: usize,
+    /// Runs without noise with a re-plan at 10 cycles; of them, those whose observations pin
+    /// the friction ratio down, and of those, the ones fitted within 0.05 of the truth; and
+    /// of all, the ones within 0.05.
     pub fit_at_10: usize,
+    pub fit_determined_at_10: usize,
+    pub fit_determined_within_0_05: usize,
+    pub fit_within_0_05: usize,
     /// Median and 90th percentile of every re-plan's time, seconds.
     pub replan_median_s: f64,
     pub replan_p90_s: f64,
@@ -80,6 +85,7 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
                     closed_met: false,
                     replans: 0,
                     fitted_ratio_at_10: None,
+                    ratio_determined_at_10: None,
                     replan_median_s: None,
                     error: None,
                 };
@@ -92,7 +98,9 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
                         row.open_met = t.open_met;
                         row.closed_met = t.closed_met;
                         row.replans = t.replans.len();
-                        row.fitted_ratio_at_10 = t.replans.iter().find(|r| r.cycles_done == 10).map(|r| r.friction_ratio);
+                        let at10 = t.replans.iter().find(|r| r.cycles_done == 10);
+                        row.fitted_ratio_at_10 = at10.map(|r| r.friction_ratio);
+                        row.ratio_determined_at_10 = at10.map(|r| !r.ratio_undetermined);
                         row.replan_median_s = (!own.is_empty()).then(|| quantile(&mut own, 0.5));
                     }
                     Err(e) => row.error = Some(e.to_string()),
@@ -102,13 +110,16 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
             }
         }
     }
+    let within = |r: &&TrackRow| r.fitted_ratio_at_10.is_some_and(|f| (f - r.truth_friction_ratio).abs() <= 0.05);
     let at10: Vec<&TrackRow> = rows.iter().filter(|r| r.noise_mm == 0.0 && r.fitted_ratio_at_10.is_some()).collect();
     TrackReport {
         every,
         runs: rows.len(),
         closed_met: rows.iter().filter(|r| r.closed_met).count(),
         open_met: rows.iter().filter(|r| r.open_met).count(),
-        fit_within_0_05: at10.iter().filter(|r| r.fitted_ratio_at_10.is_some_and(|f| (f - r.truth_friction_ratio).abs() <= 0.05)).count(),
+        fit_within_0_05: at10.iter().filter(|r| within(r)).count(),
+        fit_determined_at_10: at10.iter().filter(|r| r.ratio_determined_at_10 == Some(true)).count(),
+        fit_determined_within_0_05: at10.iter().filter(|r| r.ratio_determined_at_10 == Some(true) && within(r)).count(),
         fit_at_10: at10.len(),
         replan_median_s: quantile(&mut times.clone(), 0.5),
         replan_p90_s: quantile(&mut times.clone(), 0.9),

@@ -79,9 +79,13 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
             let jobs = named_jobs(jobs)?;
             let mut answered = Vec::new();
             for (name, job) in jobs {
-                let doc = super::optimise::answer_of(&job, db.as_deref(), &name)?;
-                let answer = crate::io::artifacts::Answer::of(&doc).map_err(CliError::WorkFailed)?;
-                answered.push((name, job, answer.design, answer.schedule));
+                // A job the search could not answer is left out, and said so.
+                match super::optimise::answer_of(&job, db.as_deref(), &name).and_then(|doc| crate::io::artifacts::Answer::of(&doc).map_err(CliError::WorkFailed)) {
+                    Ok(answer) => answered.push((name, job, answer.design, answer.schedule)),
+                    Err(e) => {
+                        let _ = writeln!(std::io::stderr(), "{name}: left out, no answer: {e}");
+                    }
+                }
             }
             let report = crate::bench::track::run(&answered, every, &|r| {
                 let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.2}"));

@@ -92,6 +92,11 @@ impl ApiError {
         ApiError { retry_after_s: Some(retry_after_s), ..ApiError::new(StatusCode::TOO_MANY_REQUESTS, "busy", message) }
     }
 
+    /// 503: the work did not finish within its time cap; trying again may.
+    pub fn unavailable(message: impl Into<String>, retry_after_s: u64) -> ApiError {
+        ApiError { retry_after_s: Some(retry_after_s), ..ApiError::new(StatusCode::SERVICE_UNAVAILABLE, "busy", message) }
+    }
+
     /// 500: the server's own failure (its database), never the input's.
     pub fn internal(message: impl Into<String>) -> ApiError {
         let message = message.into();
@@ -149,6 +154,8 @@ impl From<QueueError> for ApiError {
             QueueError::NotFound(_) => ApiError::not_found(e.to_string()),
             QueueError::Finished { .. } => ApiError::conflict(e.to_string()),
             QueueError::Store(e) => e.into(),
+            QueueError::Unanswered { .. } => ApiError::conflict(e.to_string()),
+            QueueError::OutOfTime(_) => ApiError::unavailable(e.to_string(), 1),
         }
     }
 }

@@ -233,3 +233,41 @@ pub async fn design_fold(State(app): State<AppState>, Path(id): Path<String>) ->
     let (_, answer) = answer_of(&app, &id).await?;
     Ok(file("application/json", answer.fold_json()).into_response())
 }
+
+#[utoipa::path(
+    post,
+    path = "/v1/jobs/{id}/replan",
+    operation_id = "replan_job",
+    tag = "jobs",
+    description = "Closed loop: re-fits the model to a run of the job's sheet and plans the rest of its target, within the request. \
+The body is what was run (`executed`, a schedule with its start, exactly as run) and seen (`observed`: poses `{cycles_done, com, heading_deg}` \
+in increasing order of `cycles_done`, none beyond `executed`). The fit moves the table's μ90/μ0 and the pouch's β offset (the friction ratio \
+alone with one observation after a cycle); the plan starts at the last pose seen, under the fitted options and the job's scenarios about them, \
+and keeps the plan in hand (`following`, by default the job's latest re-plan, else its answer) when it still holds. The answer, a result of the \
+same shape as the job's with `fitted`, is stored as a done child job (201, Location its URL; its path.svg, pattern.svg and design.fold are \
+served as any job's), and `GET /v1/jobs/{id}` lists the re-plans in order. The id may be a re-plan's: its parent is re-planned. Limits: \
+`seconds` at most 10 (default 2; 503 with Retry-After when nothing was found in time), at most 10,000 observations, an `executed` of at most \
+2,000,000 β steps; an `executed` the sheet cannot run, observations out of order or beyond `executed` are 422 naming the field. 409 while \
+the job has no answer. Needs the server's token, when it has one (401).",
+    params(("id" = String, Path, description = "The job's id, or one of its re-plans'")),
+    request_body(content = crate::jobs::queue::ReplanRequest, example = json!({"executed": {"start": {"com": [0, 0], "heading_deg": 0}, "segments": [{"beta_min": 150, "beta_max": 180, "cycles": 5}]}, "observed": [{"cycles_done": 5, "com": [80, 1], "heading_deg": 0.5}]})),
+    security((), ("bearer" = [])),
+    responses(
+        (status = 201, description = "The re-plan, a done child job", body = JobOut, headers(("Location" = String, description = "The re-plan's URL")), links(
+            ("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))),
+            ("JobPathSvg" = (operation_id = "job_path_svg", parameters(("id" = "$response.body#/id")))),
+        )),
+        (status = 400, description = "The body is not JSON", body = ErrorBody),
+        (status = 401, description = "The server has a token and the request did not carry it", body = ErrorBody),
+        (status = 404, description = "No such job", body = ErrorBody),
+        (status = 409, description = "The job has no answer to re-plan (yet)", body = ErrorBody),
+        (status = 413, description = "The body is larger than 2 MiB", body = ErrorBody),
+        (status = 422, description = "Invalid run; `field` names it", body = ErrorBody),
+        (status = 429, description = "As many re-plans are running as the server has workers", body = ErrorBody, headers(("Retry-After" = u64, description = "Seconds to wait"))),
+        (status = 503, description = "Nothing was found within `seconds`", body = ErrorBody, headers(("Retry-After" = u64, description = "Seconds to wait"))),
+    )
+)]
+pub async fn replan(State(app): State<AppState>, Path(id): Path<String>, Body(request): Body<crate::jobs::queue::ReplanRequest>) -> Result<Response, ApiError> {
+    let out = app.jobs.replan(&id, request).await?;
+    Ok(answer(StatusCode::CREATED, &out))
+}

@@ -105,7 +105,7 @@ pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, beta_off
 /// evaluations are reserved by the caller). `trace` keeps every step's COM. Err when the time
 /// is up or the job was cancelled.
 fn execute(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Run, Stop> {
-    let runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), false);
+    let runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), false).repeating_cycles();
     let mut runner = if trace { runner.tracing_com() } else { runner };
     for segment in &schedule.segments {
         if !runner.begin(segment.beta_max) {

@@ -30,7 +30,7 @@ use super::{Ending, InverseError};
 use crate::error::{FieldError, in_range, num};
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
-use crate::model::schedule::{MAX_STEPS, Runner, Schedule, Segment, Start};
+use crate::model::schedule::{Runner, Schedule, Segment, Start};
 use crate::model::sheet::FlatSheet;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
@@ -77,6 +77,8 @@ pub const FRICTION_RATIO_RANGE: (f64, f64) = (0.5, 2.0);
 pub const BETA_OFFSET_RANGE_DEG: (f64, f64) = (-3.0, 3.0);
 /// Most observations one call takes.
 pub const MAX_OBSERVATIONS: usize = 10_000;
+/// The longest `executed` a re-plan takes, in β steps: the fit simulates it many times.
+pub const MAX_EXECUTED_STEPS: u64 = 2_000_000;
 /// Most seconds one call may take.
 pub const MAX_REPLAN_SECONDS: f64 = 60.0;
 
@@ -104,6 +106,11 @@ pub struct Fit {
     /// The parameters fitted: none without an observation after a cycle, the friction ratio
     /// alone with one, both with two or more.
     pub fitted: Vec<FitParameter>,
+    /// The fitted parameters the observations do not pin down: moving one by its resolution
+    /// (0.05 on the friction ratio, 0.25° on the offset) either way moves the poses by less
+    /// than 0.1 mm RMS. Such a value is the one nearest the job's options that fits, and
+    /// another would predict this run as well.
+    pub undetermined: Vec<FitParameter>,
     /// Root mean square of the pose residuals at the fit, mm: the COM's miss and the heading's
     /// miss as an arc at the sheet's half-diagonal.
     pub residual_mm: f64,
@@ -157,8 +164,8 @@ fn rest_job(job: &Job, target: Vec<[f64; 2]>, heading_deg: f64, options: ModelOp
 pub fn validate(log: &RunLog, design: &Design, options: &ModelOptions) -> Result<FlatSheet, FieldError> {
     let sheet = FlatSheet::new(design).map_err(|e| FieldError::new("design", e.to_string()))?;
     log.executed.validate().map_err(|e| e.within("executed"))?;
-    if log.executed.steps(options.step_deg) > MAX_STEPS {
-        return Err(FieldError::new("executed.segments", format!("a run may take at most {MAX_STEPS} steps of step_deg")));
+    if log.executed.steps(options.step_deg) > MAX_EXECUTED_STEPS {
+        return Err(FieldError::new("executed.segments", format!("a re-plan takes runs of at most {MAX_EXECUTED_STEPS} steps of step_deg (this one takes {})", log.executed.steps(options.step_deg))));
     }
     if log.observed.is_empty() || log.observed.len() > MAX_OBSERVATIONS {
         return Err(FieldError::new("observed", format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", log.observed.len())));
@@ -230,7 +237,7 @@ pub fn after_cycles(schedule: &Schedule, cycles: u64, start: Start) -> Schedule 
 
 fn run_upto(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, cycles: u32) -> crate::model::schedule::Run {
     let cut = first_cycles(schedule, u64::from(cycles));
-    let mut runner = Runner::new(sheet, options, cut.start_pose(sheet, options), false);
+    let mut runner = Runner::new(sheet, options, cut.start_pose(sheet, options), false).repeating_cycles();
     for s in &cut.segments {
         if !runner.segment(s) {
             break;
@@ -256,6 +263,16 @@ struct Problem<'a> {
     meter: &'a Meter<'a>,
 }
 
+/// Grid points the fit polishes, and the Nelder–Mead iterations each gets.
+const POLISHED_STARTS: usize = 2;
+const POLISH_ITERS: u64 = 30;
+
+/// A parameter is pinned down when its resolution moves the poses by this much RMS, mm.
+const RESOLVED_MM: f64 = 0.1;
+
+/// Costs closer than this (mm²) are equal: the fit keeps the values nearer the job's options.
+const NEGLIGIBLE_MM2: f64 = 1e-6;
+
 /// The cost of a simulation that fails or is cut off: worse than any pose.
 const FAILED: f64 = 1e12;
 
@@ -275,7 +292,7 @@ impl Problem<'_> {
     fn sum_sq(&self, x: &[f64]) -> f64 {
         let (f, b) = self.values(x);
         let options = fitted_options(self.base, f, b);
-        let mut runner = Runner::new(self.sheet, &options, self.executed.start_pose(self.sheet, &options), false);
+        let mut runner = Runner::new(self.sheet, &options, self.executed.start_pose(self.sheet, &options), false).repeating_cycles();
         let mut sum = 0.0;
         let mut done: u32 = 0;
         let mut next = 0;
@@ -351,8 +368,8 @@ pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) 
         vec![]
     } else {
         // The grid, nearest the job's options first, so that ties keep them.
-        let ratios = [1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8];
-        let offsets = [0.0, -0.75, 0.75, -1.5, 1.5, -2.5, 2.5];
+        let ratios = [1.0, 0.95, 1.05, 0.9, 1.1, 0.85, 1.15, 0.8, 1.2, 0.75, 1.3, 0.67, 1.5, 0.58, 1.75, 0.5, 2.0];
+        let offsets: Vec<f64> = (0..=24).map(|k| if k % 2 == 0 { -0.125 * k as f64 } else { 0.125 * (k + 1) as f64 }).collect();
         let grid: Vec<Vec<f64>> = match params.len() {
             1 => ratios.iter().map(|&r| vec![r]).collect(),
             _ => offsets.iter().flat_map(|&b| ratios.iter().map(move |&r| vec![r, base.beta_offset_deg + b])).collect(),
@@ -362,28 +379,62 @@ pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) 
         if let Some(stop) = meter.interrupted() {
             return Err(stop);
         }
-        let best = (0..grid.len()).fold(0, |b, i| if costs[i] < costs[b] - 1e-9 * costs[b].max(1.0) { i } else { b });
-        let start = grid[best].clone();
-        let steps = [0.05, 0.25];
-        let mut simplex = vec![start.clone()];
-        for k in 0..start.len() {
-            let mut v = start.clone();
-            v[k] += steps[k];
-            simplex.push(v);
+        // Nelder–Mead from the best few grid points (the cost is rugged where contacts change),
+        // in parallel; the best polished point wins, the earlier start at a tie.
+        let mut order: Vec<usize> = (0..grid.len()).collect();
+        order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+        let starts: Vec<usize> = order.into_iter().take(POLISHED_STARTS).collect();
+        meter.reserve_final((starts.len() * POLISH_ITERS as usize) as u64)?;
+        let polished: Vec<(f64, Vec<f64>)> = starts
+            .par_iter()
+            .map(|&i| {
+                let start = grid[i].clone();
+                let steps = [0.05, 0.25];
+                let mut simplex = vec![start.clone()];
+                for k in 0..start.len() {
+                    let mut v = start.clone();
+                    v[k] += steps[k];
+                    simplex.push(v);
+                }
+                let best: Option<Vec<f64>> = NelderMead::new(simplex)
+                    .with_sd_tolerance(1e-9)
+                    .ok()
+                    .and_then(|solver| Executor::new(&problem, solver).configure(|s| s.max_iters(POLISH_ITERS)).run().ok())
+                    .and_then(|r| r.state().get_best_param().cloned());
+                match best {
+                    Some(p) => {
+                        let c = problem.sum_sq(&p);
+                        if c < costs[i] - NEGLIGIBLE_MM2 { (c, p) } else { (costs[i], start) }
+                    }
+                    None => (costs[i], start),
+                }
+            })
+            .collect();
+        if let Some(stop) = meter.interrupted() {
+            return Err(stop);
         }
-        let polished: Option<Vec<f64>> = NelderMead::new(simplex)
-            .with_sd_tolerance(1e-6)
-            .ok()
-            .and_then(|solver| Executor::new(&problem, solver).configure(|s| s.max_iters(40)).run().ok())
-            .and_then(|r| r.state().get_best_param().cloned());
-        meter.reserve_final(40)?;
-        match polished {
-            Some(p) if problem.sum_sq(&p) < costs[best] => p,
-            _ => start,
-        }
+        polished.into_iter().reduce(|a, b| if b.0 < a.0 - NEGLIGIBLE_MM2 { b } else { a }).map(|(_, p)| p).unwrap_or_else(|| grid[0].clone())
     };
     let (friction_ratio, beta_offset_deg) = problem.values(&x);
     let residual = if params.is_empty() && informative.is_empty() { 0.0 } else { problem.sum_sq(&x) };
+    meter.reserve_final(2 * params.len() as u64)?;
+    let undetermined: Vec<FitParameter> = params
+        .iter()
+        .enumerate()
+        .filter(|&(k, p)| {
+            let h = match p {
+                FitParameter::FrictionRatio => 0.05,
+                FitParameter::BetaOffsetDeg => 0.25,
+            };
+            let moved = |sign: f64| {
+                let mut y = x.clone();
+                y[k] += sign * h;
+                problem.sum_sq(&y)
+            };
+            moved(1.0).min(moved(-1.0)) - residual < n * RESOLVED_MM * RESOLVED_MM
+        })
+        .map(|(_, p)| *p)
+        .collect();
     let options = fitted_options(base, friction_ratio, beta_offset_deg);
     let mu0 = options.friction.mu(0.0);
     Ok(Fit {
@@ -392,6 +443,7 @@ pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) 
         friction_ratio,
         beta_offset_deg,
         fitted: params,
+        undetermined,
         residual_mm: (residual / n).sqrt(),
         observations: informative.len(),
     })

@@ -58,6 +58,8 @@ pub struct ReplanPoint {
     pub observed: Observation,
     pub friction_ratio: f64,
     pub beta_offset_deg: f64,
+    /// The observations do not pin the friction ratio down (see [`super::replan::Fit::undetermined`]).
+    pub ratio_undetermined: bool,
     pub residual_mm: f64,
     pub kept: bool,
     /// The plan's score, mm (met when within the tolerance).
@@ -172,6 +174,7 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
             observed: seen,
             friction_ratio: r.fit.friction_ratio,
             beta_offset_deg: r.fit.beta_offset_deg,
+            ratio_undetermined: r.fit.undetermined.contains(&super::replan::FitParameter::FrictionRatio),
             residual_mm: r.fit.residual_mm,
             kept: r.kept,
             score_mm: r.verified.score,

@@ -58,6 +58,12 @@ pub struct JobOut {
     pub finished_at: Option<String>,
     /// Why a failed job failed.
     pub error: Option<String>,
+    /// A re-plan's: the job whose sheet it re-plans.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parent: Option<String>,
+    /// The job's re-plans in the order they were made (left out of listings and of re-plans).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub replans: Vec<ReplanSummary>,
     /// The job as submitted, every default written out (left out of listings).
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Job>)]
@@ -101,9 +107,56 @@ impl JobOut {
             error,
             job: if documents { serde_json::from_str(&row.job).ok() } else { None },
             result: if documents { parse(&row.result) } else { None },
+            parent: row.parent.clone(),
+            replans: Vec::new(),
         }
     }
 }
+
+/// One re-plan as its parent job lists it.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct ReplanSummary {
+    pub id: String,
+    pub created_at: String,
+    /// The cycles run when it was made.
+    pub cycles_done: Option<u64>,
+    pub met: Option<bool>,
+    pub verdict: Option<String>,
+}
+
+impl ReplanSummary {
+    fn of(row: &JobRow) -> ReplanSummary {
+        let doc = row.result.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok()).unwrap_or_default();
+        ReplanSummary {
+            id: row.id.clone(),
+            created_at: row.created_at.clone(),
+            cycles_done: doc["fitted"]["cycles_done"].as_u64(),
+            met: doc["met"].as_bool(),
+            verdict: doc["verdict"].as_str().map(str::to_string),
+        }
+    }
+}
+
+/// A re-plan asked of a job: what its sheet ran and what was seen.
+#[derive(Clone, Debug, serde::Deserialize, Serialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReplanRequest {
+    /// The schedule as run so far, with its start.
+    pub executed: crate::model::schedule::Schedule,
+    /// Poses seen, in increasing order of `cycles_done`.
+    pub observed: Vec<crate::inverse::replan::Observation>,
+    /// The plan in hand. Default: the job's latest re-plan (from the cycle it was made at), else
+    /// the job's own answer (from cycle 0).
+    #[serde(default)]
+    pub following: Option<crate::inverse::replan::Following>,
+    /// The time cap, seconds (default 2, at most 10): a control loop waits on the answer.
+    #[serde(default)]
+    pub seconds: Option<f64>,
+}
+
+/// A re-plan's default time cap, and its largest, seconds.
+pub const REPLAN_SECONDS: f64 = 2.0;
+pub const MAX_REPLAN_SECONDS: f64 = 10.0;
 
 /// How a submission was taken.
 #[derive(Clone, Debug)]
@@ -138,6 +191,12 @@ pub enum QueueError {
     Finished { id: String, status: JobStatus },
     #[error("{0}")]
     Store(#[from] StoreError),
+    /// A re-plan of a job that has no answer (yet): its sheet is not known.
+    #[error("job {} has no answer to re-plan ({})", crate::error::quote(id), status.name())]
+    Unanswered { id: String, status: JobStatus },
+    /// A re-plan that found nothing within its time cap.
+    #[error("{0}")]
+    OutOfTime(String),
 }
 
 /// What the queue knows of a job that is queued or running.
@@ -189,6 +248,8 @@ struct Inner {
     stopping: watch::Sender<bool>,
     busy: AtomicUsize,
     workers: Mutex<Vec<tokio::task::JoinHandle<()>>>,
+    /// Re-plans run at once (each on a blocking thread): as many as there are workers.
+    replanning: Arc<tokio::sync::Semaphore>,
 }
 
 /// A mutex's contents even if a thread panicked while holding it (the data is plain state).
@@ -212,6 +273,7 @@ impl JobQueue {
     pub async fn start(store: Store, config: QueueConfig) -> Result<JobQueue, StoreError> {
         let config = QueueConfig { workers: config.workers.max(1), capacity: config.capacity.max(1), ..config };
         let queued = store.requeue_jobs().await?;
+        let workers = config.workers;
         let mut state = State::default();
         for id in queued {
             state.live.insert(id.clone(), Live::new(JobStatus::Queued));
@@ -226,6 +288,7 @@ impl JobQueue {
             stopping: watch::Sender::new(false),
             busy: AtomicUsize::new(0),
             workers: Mutex::new(Vec::new()),
+            replanning: Arc::new(tokio::sync::Semaphore::new(workers)),
         });
         let handles = (0..inner.config.workers).map(|_| tokio::spawn(work(inner.clone()))).collect();
         *guard(&inner.workers) = handles;
@@ -304,6 +367,64 @@ impl JobQueue {
         Ok(Submitted::Queued(JobOut::of(&row, None)))
     }
 
+    /// Re-plans the sheet of job `id` (or, for a re-plan's id, of its parent) from a run of it:
+    /// fits, plans the rest and stores the answer as a done child job, which it returns.
+    pub async fn replan(&self, id: &str, request: ReplanRequest) -> Result<Arc<JobOut>, QueueError> {
+        let seconds = request.seconds.unwrap_or(REPLAN_SECONDS);
+        if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_REPLAN_SECONDS) {
+            return Err(FieldError::new("seconds", format!("must lie in (0, {MAX_REPLAN_SECONDS}] s (got {})", crate::error::num(seconds))).into());
+        }
+        let store = &self.inner.store;
+        let mut row = store.job(id).await?.ok_or_else(|| QueueError::NotFound(id.to_string()))?;
+        if let Some(parent) = row.parent.clone() {
+            row = store.job(&parent).await?.ok_or(QueueError::NotFound(parent))?;
+        }
+        let answer = row.result.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
+        let (Some(answer), JobStatus::Done | JobStatus::Cancelled) = (answer, row.status) else {
+            return Err(QueueError::Unanswered { id: row.id.clone(), status: row.status });
+        };
+        let job: Job = serde_json::from_str(&row.job).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
+        let parsed = crate::io::artifacts::Answer::of(&answer).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
+        let following = match request.following.clone() {
+            Some(f) => Some(f),
+            None => {
+                let latest = store.replans(&row.id).await?.pop();
+                let from = latest.as_ref().and_then(|r| r.result.as_deref()).and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
+                match from {
+                    Some(doc) => serde_json::from_value(doc["schedule"].clone())
+                        .ok()
+                        .map(|schedule| crate::inverse::replan::Following { schedule, from_cycle: doc["fitted"]["cycles_done"].as_u64().unwrap_or(0) as u32 }),
+                    None => Some(crate::inverse::replan::Following { schedule: parsed.schedule.clone(), from_cycle: 0 }),
+                }
+            }
+        };
+        let log = crate::inverse::replan::RunLog { executed: request.executed.clone(), observed: request.observed.clone(), following };
+        let permit = self.inner.replanning.clone().try_acquire_owned().map_err(|_| QueueError::Full { queued: 0, retry_after_s: 1 })?;
+        let (design, for_job) = (parsed.design, job.clone());
+        let doc = tokio::task::spawn_blocking(move || {
+            let _permit = permit;
+            inverse::replan(&for_job, &design, &log, seconds, &AtomicBool::new(false))
+        })
+        .await
+        .map_err(|e| StoreError::Corrupt(format!("the re-plan stopped: {e}")))?
+        .map_err(|e| match e {
+            InverseError::Invalid(f) => QueueError::Invalid(f),
+            InverseError::NoAnswer(_) => QueueError::OutOfTime(format!("the re-plan found no answer within its {} s", crate::error::num(seconds))),
+        })?;
+        let run = serde_json::to_string(&request).expect("a request of finite numbers serialises");
+        let child = store.insert_replan(&new_id(), &row.id, &row.job, &run, &doc.to_string()).await?;
+        self.forget(&row.id);
+        Ok(Arc::new(JobOut::of(&child, None)))
+    }
+
+    /// Drops a finished job from the memory of finished jobs (a re-plan changed its listing).
+    fn forget(&self, id: &str) {
+        let mut state = guard(&self.inner.state);
+        if state.finished.remove(id).is_some() {
+            state.finished_order.retain(|x| x != id);
+        }
+    }
+
     /// A job as it is now; None if there is no such job.
     pub async fn get(&self, id: &str) -> Result<Option<Arc<JobOut>>, StoreError> {
         let live = {
@@ -314,7 +435,11 @@ impl JobQueue {
             state.live.get(id).cloned()
         };
         let Some(row) = self.inner.store.job(id).await? else { return Ok(None) };
-        let out = Arc::new(JobOut::of(&row, live.as_deref()));
+        let mut out = JobOut::of(&row, live.as_deref());
+        if row.parent.is_none() {
+            out.replans = self.inner.store.replans(&row.id).await?.iter().map(ReplanSummary::of).collect();
+        }
+        let out = Arc::new(out);
         if row.status.is_final() {
             self.remember(out.clone());
         }

@@ -258,6 +258,13 @@ impl<'a> Crawler<'a> {
         Crawler { sheet, options, mass, shape, support, pose, weight, tol, last_hold: Anchor::Transition, last_turn: 0.0 }
     }
 
+    /// Moves the sheet rigidly on the table: its pose becomes `by ∘ pose`, its shape, β and
+    /// contacts as they were. The table is the same everywhere and in every direction, so
+    /// the sheet moved behaves as it did, moved.
+    pub fn moved(&mut self, by: &Pose) {
+        self.pose = by.compose(&self.pose);
+    }
+
     pub fn beta(&self) -> f64 {
         self.shape.beta
     }

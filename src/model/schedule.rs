@@ -215,14 +215,36 @@ pub struct Runner<'a> {
     segments: usize,
     /// Cycles run in the current segment.
     cycle: u32,
+    /// Repeat a cycle's rigid motion once it repeats ([`Runner::repeating_cycles`]).
+    repeat: bool,
+    /// In the current segment: the pose at the end of the last cycle, the last cycle's motion
+    /// in the sheet's frame, and whether it equalled the one before (the cycle repeats).
+    last_pose: Option<Pose>,
+    last_motion: Option<Pose>,
+    periodic: bool,
+    /// Where the last cycle's steps begin in `run.swept`.
+    swept_from: usize,
 }
+
+/// Two cycles whose motions in the sheet's frame differ by less than this (mm, and radians
+/// times a metre) repeat: the state at β_max is the same, so every later cycle is the same.
+const REPEAT_TOL: f64 = 1e-9;
 
 impl<'a> Runner<'a> {
     /// The flat sheet with its lower-left corner at `start` (see [`Schedule::start_pose`]).
     pub fn new(sheet: &'a FlatSheet, options: &'a ModelOptions, start: Pose, record_steps: bool) -> Runner<'a> {
         let crawler = Crawler::at(sheet, options, start);
         let run = Run { start_com: crawler.com(), start_heading: crawler.pose().phi, ..Run::default() };
-        Runner { crawler, run, record_steps, trace_com: false, segments: 0, cycle: 0 }
+        Runner { crawler, run, record_steps, trace_com: false, segments: 0, cycle: 0, repeat: false, last_pose: None, last_motion: None, periodic: false, swept_from: 0 }
+    }
+
+    /// Once a segment's cycle repeats (two in a row move the sheet the same in its own frame,
+    /// to 1e-9 mm), its later cycles are that rigid motion again rather than stepped: the same
+    /// run to rounding, at the cost of two or three cycles a segment. Not with recorded steps.
+    /// Inverse design and re-planning run this way; `simulate` steps every cycle.
+    pub fn repeating_cycles(mut self) -> Self {
+        self.repeat = !self.record_steps;
+        self
     }
 
     /// Keeps the COM of every step in [`Run::swept`] (16 bytes a step; no other record).
@@ -242,6 +264,7 @@ impl<'a> Runner<'a> {
     pub fn begin(&mut self, beta_max: f64) -> bool {
         self.segments += 1;
         self.cycle = 0;
+        (self.last_pose, self.last_motion, self.periodic) = (None, None, false);
         let seg = Some(self.segments - 1);
         self.go(self.reached(beta_max), Phase::Fold, seg, None, None)
     }
@@ -253,6 +276,10 @@ impl<'a> Runner<'a> {
             return false;
         }
         let (si, c) = (self.segments.saturating_sub(1), self.cycle);
+        if self.periodic {
+            return self.repeat_cycle(c);
+        }
+        self.swept_from = self.run.swept.len();
         let (com0, phi0) = (self.crawler.com(), self.crawler.pose().phi);
         if !self.go(self.reached(segment.beta_min), Phase::Inflate, Some(si), Some(c), None) {
             return false;
@@ -274,6 +301,37 @@ impl<'a> Runner<'a> {
             anchors,
             contacts: self.crawler.support().facet().points,
         });
+        self.cycle += 1;
+        if self.repeat {
+            let pose = *self.crawler.pose();
+            let motion = self.last_pose.map(|p| p.inverse().compose(&pose));
+            self.periodic = match (self.last_motion, motion) {
+                (Some(a), Some(b)) => (a.x - b.x).abs().max((a.y - b.y).abs()).max((a.phi - b.phi).abs() * 1e3) < REPEAT_TOL,
+                _ => false,
+            };
+            (self.last_pose, self.last_motion) = (Some(pose), motion);
+        }
+        true
+    }
+
+    /// The last cycle again, as a rigid motion: the sheet moved as that cycle moved it.
+    fn repeat_cycle(&mut self, c: u32) -> bool {
+        let (Some(pose), Some(motion), Some(last)) = (self.last_pose, self.last_motion, self.run.cycles.last().cloned()) else { return false };
+        let next = pose.compose(&motion);
+        // The world motion from the last cycle's end to this one's.
+        let by = next.compose(&pose.inverse());
+        self.crawler.moved(&by);
+        if self.trace_com {
+            let from = self.swept_from;
+            let end = self.run.swept.len();
+            self.swept_from = end;
+            for i in from..end {
+                let p = by.apply(self.run.swept[i]);
+                self.run.swept.push(p);
+            }
+        }
+        self.run.cycles.push(CycleResult { cycle: c, com: by.apply(last.com), heading: last.heading + motion.phi, ..last });
+        self.last_pose = Some(next);
         self.cycle += 1;
         true
     }

@@ -56,9 +56,11 @@ pub struct JobRow {
     pub created_at: String,
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
+    /// A re-plan's: the job whose sheet it re-plans.
+    pub parent: Option<String>,
 }
 
-const JOB_COLUMNS: &str = "seq, id, key, job, status, cached, progress, result, error, created_at, started_at, finished_at";
+const JOB_COLUMNS: &str = "seq, id, key, job, status, cached, progress, result, error, created_at, started_at, finished_at, parent";
 const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
 fn job_from_row(r: &SqliteRow) -> Result<JobRow, StoreError> {
@@ -78,6 +80,7 @@ fn job_from_row(r: &SqliteRow) -> Result<JobRow, StoreError> {
         created_at: r.try_get(9)?,
         started_at: r.try_get(10)?,
         finished_at: r.try_get(11)?,
+        parent: r.try_get(12)?,
     })
 }
 
@@ -116,6 +119,24 @@ impl Store {
             .execute(&self.pool)
             .await?;
         self.job(new.id).await?.ok_or_else(|| StoreError::NotFound(format!("job {}", new.id)))
+    }
+
+    /// Records a re-plan of `parent`: a done job holding the original job, the run it was
+    /// asked about and its result.
+    pub async fn insert_replan(&self, id: &str, parent: &str, job: &str, run: &str, result: &str) -> Result<JobRow, StoreError> {
+        let sql = format!(
+            "INSERT INTO jobs (id, key, job, status, cached, result, created_at, started_at, finished_at, parent, run)
+             VALUES (?, ?, ?, 'done', 0, ?, {NOW}, {NOW}, {NOW}, ?, ?)"
+        );
+        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(id).bind(format!("replan:{parent}")).bind(job).bind(result).bind(parent).bind(run).execute(&self.pool).await?;
+        self.job(id).await?.ok_or_else(|| StoreError::NotFound(format!("job {id}")))
+    }
+
+    /// A job's re-plans in the order they were made, at most [`super::MAX_PAGE`] (the latest).
+    pub async fn replans(&self, parent: &str) -> Result<Vec<JobRow>, StoreError> {
+        let sql = format!("SELECT {JOB_COLUMNS} FROM (SELECT {JOB_COLUMNS} FROM jobs WHERE parent = ? ORDER BY seq DESC LIMIT ?) ORDER BY seq");
+        let rows = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(parent).bind(i64::from(super::MAX_PAGE)).fetch_all(&self.pool).await?;
+        rows.iter().map(job_from_row).collect()
     }
 
     pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
