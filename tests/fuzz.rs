@@ -122,8 +122,9 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
         prop::sample::select(vec![0.0, 0.65, 1.0]),
         analysis,
         (any::<bool>(), any::<bool>()),
+        prop::sample::select(vec![0.0, 0.75, -2.0, 10.0]),
     )
-        .prop_map(|(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis, (edge_contacts, vertex_down_fails))| ModelOptions {
+        .prop_map(|(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis, (edge_contacts, vertex_down_fails), beta_offset_deg)| ModelOptions {
             friction,
             anchor_rule,
             inflation,
@@ -131,6 +132,7 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
             areal_density_g_per_mm2,
             pouch_mass_g,
             pouch_position,
+            beta_offset_deg,
             edge_contacts,
             vertex_down_fails,
             analysis,
@@ -171,8 +173,9 @@ fn wild_options() -> impl Strategy<Value = ModelOptions> {
         prop::option::weighted(0.3, prop_oneof![Just(0.0), Just(5.0), Just(10_000.0), Just(10_000.5), Just(1e-300), wild()]),
         prop::option::weighted(0.3, prop_oneof![Just(0.0), Just(1.0), Just(1.1), wild()]),
         prop::option::weighted(0.2, analysis),
+        prop::option::weighted(0.2, prop_oneof![Just(10.0), Just(-10.000_1), Just(f64::NAN), wild()]),
     )
-        .prop_map(|(f, anchor_rule, inflation, step, density, pouch, position, analysis)| {
+        .prop_map(|(f, anchor_rule, inflation, step, density, pouch, position, analysis, offset)| {
             let d = ModelOptions::default();
             ModelOptions {
                 friction: f.unwrap_or(d.friction),
@@ -183,6 +186,7 @@ fn wild_options() -> impl Strategy<Value = ModelOptions> {
                 pouch_mass_g: pouch.unwrap_or(d.pouch_mass_g),
                 pouch_position: position.unwrap_or(d.pouch_position),
                 analysis: analysis.unwrap_or(d.analysis),
+                beta_offset_deg: offset.unwrap_or(d.beta_offset_deg),
                 ..ModelOptions::default()
             }
         })
@@ -245,7 +249,7 @@ fn check_run(sheet: &FlatSheet, o: &ModelOptions, schedule: &Schedule) {
     // A schedule the library accepts runs for as many steps as it asks; only ones that stay
     // cheap are run here (the work caps have their own tests).
     let accepted = o.validate().is_ok() && schedule.validate().is_ok();
-    let steps = schedule.steps(o.step_deg);
+    let steps = schedule.steps(o);
     if accepted && steps > 400_000 {
         return;
     }
@@ -448,7 +452,7 @@ fn parse_all(text: &[u8]) {
     });
     parse_one::<Schedule>(text, |s| {
         let _ = s.validate();
-        let _ = s.steps(0.5);
+        let _ = s.steps(&ModelOptions::default());
     });
     parse_one::<ModelOptions>(text, |o| {
         let _ = o.validate();

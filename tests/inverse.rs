@@ -75,7 +75,11 @@ fn the_reported_prediction_is_a_fresh_simulation_of_the_reported_schedule() {
     let out = optimise(&job, &[crawler()], &quiet(), &AtomicBool::new(false)).unwrap();
     let v = &out.verified;
     let fresh = run_schedule(&FlatSheet::new(&v.design).unwrap(), &job.options, &v.schedule, false).unwrap();
-    assert_eq!(path_of(&fresh), path_of(&v.run));
+    // Equal to rounding: the search composes a segment's repeating cycle, simulate steps it.
+    let (a, b) = (path_of(&fresh), path_of(&v.run));
+    assert_eq!(a.len(), b.len());
+    let apart = a.iter().zip(&b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+    assert!(apart < 1e-6, "the reported path lies {apart} mm from a fresh simulation");
     // It starts at the target's first point, and the document says the same.
     assert!((fresh.start_com - Vector2::new(0.0, 0.0)).norm() < 1e-9);
     let doc = serde_json::to_value(InverseOut::new(&job, &out)).unwrap();

@@ -1,27 +1,37 @@
-//! Closed-loop re-planning: the fit recovers a known table and pouch, a re-plan at nominal keeps
-//! the plan in hand, and the simulated experiment is deterministic and closes the loop.
+//! Closed-loop re-planning: a repeating cycle composed is the cycle stepped, the fit recovers a
+//! known table and pouch, a re-plan at nominal keeps the plan in hand, bad runs name their
+//! field, and the simulated experiment is deterministic and closes the loop.
 
 mod common;
 
 use common::{design_ii, sample, seeded, valid_design};
 use origami_crawl::inverse::Job;
-use origami_crawl::inverse::replan::{Following, Observation, RunLog, fit, replan};
+use origami_crawl::inverse::refine::{CONVERGENCE_SHARE, path_of};
+use origami_crawl::inverse::replan::{FitParameter, Following, Observation, RunLog, after_cycles, fit, replan};
 use origami_crawl::inverse::robust::scaled_friction;
 use origami_crawl::inverse::search::Meter;
-use origami_crawl::inverse::target::{Polyline, hausdorff_of};
-use origami_crawl::model::schedule::{Run, Runner};
+use origami_crawl::inverse::target::{HAUSDORFF_STEP_MM, Polyline, hausdorff_of};
+use origami_crawl::inverse::track::{TrackSpec, track};
+use origami_crawl::model::schedule::{Run, Runner, Segment, Start};
 use origami_crawl::{Design, FlatSheet, ModelOptions, Schedule};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 use std::sync::atomic::AtomicBool;
 
-fn run(design: &Design, options: &ModelOptions, schedule: &Schedule) -> Run {
+fn run_with(design: &Design, options: &ModelOptions, schedule: &Schedule, repeat: bool) -> Run {
     let sheet = FlatSheet::new(design).unwrap();
-    let mut runner = Runner::new(&sheet, options, schedule.start_pose(&sheet, options), false);
+    let runner = Runner::new(&sheet, options, schedule.start_pose(&sheet, options), false).tracing_com();
+    let mut runner = if repeat { runner.repeating_cycles() } else { runner };
     for s in &schedule.segments {
-        runner.segment(s);
+        if !runner.segment(s) {
+            break;
+        }
     }
     runner.into_run()
+}
+
+fn run(design: &Design, options: &ModelOptions, schedule: &Schedule) -> Run {
+    run_with(design, options, schedule, false)
 }
 
 /// The poses of a run at the ends of these cycles.
@@ -39,60 +49,186 @@ fn truth(f: f64, offset: f64) -> ModelOptions {
     ModelOptions { friction: scaled_friction(&base.friction, f), beta_offset_deg: offset, ..base }
 }
 
-#[test]
-#[ignore]
-fn explore_fit() {
-    let cancel = AtomicBool::new(false);
-    let designs: Vec<Design> = sample(valid_design(), 60, 7);
-    let schedule = Schedule::single(140.0, 175.0, 10);
-    for d in designs {
-        let nominal = run(&d, &ModelOptions::default(), &schedule);
-        if nominal.failure.is_some() || nominal.cycles.iter().map(|c| c.step_mm).sum::<f64>() < 10.0 {
-            continue;
+/// The open-loop answer of examples/jobs/arc.json, as optimise found it.
+fn arc() -> (Job, Design, Schedule) {
+    let job: Job = serde_json::from_str(include_str!("../examples/jobs/arc.json")).unwrap();
+    let answer: serde_json::Value = serde_json::from_str(include_str!("fixtures/arc-answer.json")).unwrap();
+    (job, serde_json::from_value(answer["design"].clone()).unwrap(), serde_json::from_value(answer["schedule"].clone()).unwrap())
+}
+
+proptest! {
+    #![proptest_config(seeded(24, 16))]
+
+    /// Once a segment's cycle repeats, composing it is stepping it: every cycle end, heading,
+    /// failure and swept COM the same to rounding.
+    #[test]
+    fn repeating_cycles_run_as_stepping_does(d in valid_design(), f in 0.8f64..1.25, b in -1.0f64..1.0) {
+        let schedule = Schedule { start: None, segments: vec![
+            Segment { beta_min: 140.0, beta_max: 175.0, cycles: 9 },
+            Segment { beta_min: 150.0, beta_max: 179.0, cycles: 7 },
+            Segment { beta_min: 140.0, beta_max: 175.0, cycles: 6 },
+        ] };
+        let options = truth(f, b);
+        let (exact, fast) = (run(&d, &options, &schedule), run_with(&d, &options, &schedule, true));
+        prop_assert_eq!(exact.cycles.len(), fast.cycles.len());
+        prop_assert_eq!(exact.failure.map(|f| (f.failure, f.segment, f.cycle)), fast.failure.map(|f| (f.failure, f.segment, f.cycle)));
+        for (a, z) in exact.cycles.iter().zip(&fast.cycles) {
+            prop_assert!((a.com - z.com).norm() < 1e-6 && (a.heading - z.heading).abs() < 1e-9, "cycle {}: {:?} against {:?}", a.cycle, a.com, z.com);
         }
-        for (f, b) in [(0.8, 0.75), (1.2, -0.5), (0.9, 0.0)] {
-            let world = run(&d, &truth(f, b), &schedule);
-            if world.failure.is_some() {
-                continue;
+        prop_assert_eq!(exact.swept.len(), fast.swept.len());
+        let worst = exact.swept.iter().zip(&fast.swept).map(|(a, z)| (a - z).norm()).fold(0.0, f64::max);
+        prop_assert!(worst < 1e-6, "swept COM off by {worst} mm");
+    }
+}
+
+/// Designs that crawl at least 10 mm in 10 cycles of 140°–175° at nominal.
+fn crawling_design() -> impl Strategy<Value = Design> {
+    valid_design().prop_filter("crawls", |d| {
+        let r = run(d, &ModelOptions::default(), &Schedule::single(140.0, 175.0, 10));
+        r.failure.is_none() && (r.cycles[9].com - r.start_com).norm() > 10.0
+    })
+}
+
+/// Fits a 10-cycle run of `d` under a known table and pouch, observed at cycles 5 and 10:
+/// the fit, and the residual of the job's own options.
+fn fit_known(d: &Design, f: f64, b: f64) -> Option<(origami_crawl::inverse::replan::Fit, f64)> {
+    let schedule = Schedule::single(140.0, 175.0, 10);
+    let world = run(d, &truth(f, b), &schedule);
+    if world.failure.is_some() {
+        return None;
+    }
+    let observed = observe(&world, &[5, 10]);
+    let nominal = run(d, &ModelOptions::default(), &schedule);
+    let unfitted = if nominal.failure.is_some() { f64::INFINITY } else { (observe(&nominal, &[5, 10]).iter().zip(&observed).map(|(a, o)| (Vector2::new(a.com[0], a.com[1]) - Vector2::new(o.com[0], o.com[1])).norm_squared() + ((a.heading_deg - o.heading_deg).to_radians() * 0.5 * d.b.hypot(d.h)).powi(2)).sum::<f64>() / 2.0).sqrt() };
+    let log = RunLog { executed: schedule, observed, following: None };
+    let cancel = AtomicBool::new(false);
+    let meter = Meter::new(10_000_000, 60.0, &cancel);
+    Some((fit(&FlatSheet::new(d).unwrap(), &ModelOptions::default(), &log, &meter).unwrap(), unfitted))
+}
+
+proptest! {
+    #![proptest_config(seeded(16, 17))]
+
+    /// A fit never explains the poses worse than the job's own options, and once it has found
+    /// the truth's basin (the poses to 0.05 mm) every parameter the observations pin down is
+    /// the truth's to its resolution.
+    #[test]
+    fn the_fit_recovers_a_known_table_and_pouch(d in crawling_design(), f in 0.8f64..1.25, b in -1.0f64..1.0) {
+        let Some((fitted, unfitted)) = fit_known(&d, f, b) else { return Ok(()) };
+        prop_assert_eq!(&fitted.fitted, &vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg]);
+        prop_assert!(fitted.residual_mm <= unfitted + 1e-9, "fitted {} mm, unfitted {unfitted} mm", fitted.residual_mm);
+        if fitted.residual_mm <= 0.05 {
+            if !fitted.undetermined.contains(&FitParameter::FrictionRatio) {
+                prop_assert!((fitted.friction_ratio - f).abs() <= 0.05, "ratio ×{} against ×{f}", fitted.friction_ratio);
             }
-            let log = RunLog { executed: schedule.clone(), observed: observe(&world, &[5, 10]), following: None };
-            let meter = Meter::new(1_000_000, 60.0, &cancel);
-            let sheet = FlatSheet::new(&d).unwrap();
-            let t0 = std::time::Instant::now();
-            let fitted = fit(&sheet, &ModelOptions::default(), &log, &meter).unwrap();
-            let moved = (world.cycles[9].com - nominal.cycles[9].com).norm();
-            println!("f {f} b {b}: fit {:.3} {:+.2} residual {:.3} mm, truth moved {:.2} mm, {:.2} s", fitted.friction_ratio, fitted.beta_offset_deg, fitted.residual_mm, moved, t0.elapsed().as_secs_f64());
+            if !fitted.undetermined.contains(&FitParameter::BetaOffsetDeg) {
+                prop_assert!((fitted.beta_offset_deg - b).abs() <= 0.25, "offset {}° against {b}°", fitted.beta_offset_deg);
+            }
         }
     }
 }
 
+/// Over a fixed sample of designs and truths, the fit finds the truth's basin (the poses to
+/// 0.05 mm) in most runs (32 of 40 when written; three in four asserted): where a contact starts or stops sticking the basin can be narrower
+/// than any grid, and the fit then settles on the best it found (the property above).
 #[test]
-#[ignore]
-fn explore_periodic() {
-    let designs: Vec<Design> = sample(valid_design(), 200, 7);
-    let schedule = Schedule::single(140.0, 175.0, 12);
-    let mut worst: f64 = 0.0;
-    let mut n = 0;
-    let mut bad = 0;
-    for d in designs {
-        let r = run(&d, &ModelOptions::default(), &schedule);
-        if r.failure.is_some() { continue; }
-        n += 1;
-        // body-frame motion of cycle k: rotate (com_k - com_{k-1}) by -heading_{k-1}
-        let rel = |k: usize| {
-            let (a, b) = (&r.cycles[k - 1], &r.cycles[k]);
-            let d = b.com - a.com;
-            let (s, c) = (-a.heading).sin_cos();
-            (c * d.x - s * d.y, s * d.x + c * d.y, b.heading - a.heading)
-        };
-        let m2 = rel(2);
-        let mut e: f64 = 0.0;
-        for k in 3..12 {
-            let m = rel(k);
-            e = e.max((m.0 - m2.0).abs()).max((m.1 - m2.1).abs()).max((m.2 - m2.2).abs() * 100.0);
+fn the_fit_finds_the_truth_in_most_runs() {
+    let cases = sample((crawling_design(), 0.8f64..1.25, -1.0f64..1.0), 40, 23);
+    let found: Vec<bool> = cases.iter().filter_map(|(d, f, b)| fit_known(d, *f, *b)).map(|(fit, _)| fit.residual_mm <= 0.05).collect();
+    let share = found.iter().filter(|&&x| x).count() as f64 / found.len() as f64;
+    assert!(found.len() >= 30 && share >= 0.75, "{} of {} runs fitted to 0.05 mm", found.iter().filter(|&&x| x).count(), found.len());
+}
+
+/// One observation fits the friction ratio alone; an observation at the start alone fits
+/// nothing.
+#[test]
+fn fewer_observations_fit_fewer_parameters() {
+    let schedule = Schedule::single(150.0, 180.0, 10);
+    let world = run(&design_ii(), &truth(0.9, 0.5), &schedule);
+    let cancel = AtomicBool::new(false);
+    let sheet = FlatSheet::new(&design_ii()).unwrap();
+    let meter = Meter::new(10_000_000, 60.0, &cancel);
+    let one = RunLog { executed: schedule.clone(), observed: observe(&world, &[5]), following: None };
+    assert_eq!(fit(&sheet, &ModelOptions::default(), &one, &meter).unwrap().fitted, vec![FitParameter::FrictionRatio]);
+    let start = Observation { cycles_done: 0, com: [world.start_com.x, world.start_com.y], heading_deg: 0.0 };
+    let none = RunLog { executed: schedule, observed: vec![start], following: None };
+    let f = fit(&sheet, &ModelOptions::default(), &none, &meter).unwrap();
+    assert!(f.fitted.is_empty() && f.friction_ratio == 1.0 && f.beta_offset_deg == 0.0, "{f:?}");
+}
+
+/// With the world at nominal, a re-plan after K cycles keeps the plan in hand: the rest of the
+/// same schedule, its path the original's to within the fine-step share of the tolerance.
+#[test]
+fn at_nominal_a_replan_keeps_the_plan_in_hand() {
+    let design = design_ii();
+    let plan = Schedule { start: Some(Start { com: [0.0, 0.0], heading_deg: 0.0 }), segments: vec![Segment { beta_min: 150.0, beta_max: 180.0, cycles: 20 }] };
+    let nominal = run(&design, &ModelOptions::default(), &plan);
+    let path = path_of(&nominal);
+    let (start, end) = (path[0], path[path.len() - 1]);
+    let mut job = Job::new(vec![[start.x, start.y], [end.x, end.y]], 10.0);
+    job.start = Some(origami_crawl::inverse::StartHeading { heading_deg: 0.0 });
+    let k = 5;
+    let log = RunLog { executed: origami_crawl::inverse::replan::first_cycles(&plan, k), observed: observe(&nominal, &[k as u32]), following: Some(Following { schedule: plan.clone(), from_cycle: 0 }) };
+    let r = replan(&job, &design, &log, 30.0, &AtomicBool::new(false)).unwrap();
+    assert!(r.kept, "a new plan replaced one that holds: {:?}", r.verified.schedule);
+    assert!(r.met && !r.reached_end, "{}", origami_crawl::inverse::verdict(&job, &r.verified));
+    let seen = log.observed[0];
+    assert_eq!(r.verified.schedule, after_cycles(&plan, k, Start { com: seen.com, heading_deg: seen.heading_deg }));
+    assert_eq!(r.fit.friction_ratio, 1.0);
+    assert_eq!(r.fit.beta_offset_deg, 0.0);
+    let original = Polyline::new(path[k as usize..].to_vec()).resampled(HAUSDORFF_STEP_MM);
+    let replanned = Polyline::new(path_of(&r.verified.run));
+    let apart = hausdorff_of(&original, &replanned, HAUSDORFF_STEP_MM);
+    assert!(apart <= CONVERGENCE_SHARE * job.tolerance_mm, "the re-planned path lies {apart:.3} mm from the original's rest");
+}
+
+/// A run the design cannot run, observations out of order and one beyond `executed` are each
+/// refused, naming the field.
+#[test]
+fn bad_runs_name_their_field() {
+    let (job, design, schedule) = arc();
+    let cancel = AtomicBool::new(false);
+    let world = run(&design, &ModelOptions::default(), &schedule);
+    let seen = observe(&world, &[3, 6]);
+    let refused = |log: RunLog, d: &Design| replan(&job, d, &log, 5.0, &cancel).err().map(|e| match e {
+        origami_crawl::inverse::InverseError::Invalid(f) => f.path,
+        other => format!("not a field error: {other}"),
+    });
+    let reversed = RunLog { executed: schedule.clone(), observed: vec![seen[1], seen[0]], following: None };
+    assert_eq!(refused(reversed, &design).as_deref(), Some("observed[1].cycles_done"));
+    let beyond = RunLog { executed: origami_crawl::inverse::replan::first_cycles(&schedule, 4), observed: seen.clone(), following: None };
+    assert_eq!(refused(beyond, &design).as_deref(), Some("observed[1].cycles_done"));
+    // A design and a deep window it cannot fold through (the first of a fixed sample).
+    let deep = Schedule::single(5.0, 180.0, 3);
+    let broken = sample(valid_design(), 400, 5).into_iter().find(|d| run(d, &ModelOptions::default(), &deep).failure.is_some()).expect("a design that fails");
+    let cannot = RunLog { executed: deep, observed: vec![Observation { cycles_done: 3, com: [0.0, 0.0], heading_deg: 0.0 }], following: None };
+    assert_eq!(refused(cannot, &broken).as_deref(), Some("executed"));
+    let none = RunLog { executed: schedule, observed: vec![], following: None };
+    assert_eq!(refused(none, &design).as_deref(), Some("observed"));
+}
+
+/// The experiment repeats exactly for a seed, noise and all; in a world off the model the
+/// closed loop meets the tolerance where the open loop misses it.
+#[test]
+fn tracking_is_deterministic_and_closes_the_loop() {
+    let (job, design, schedule) = arc();
+    let world = truth(0.8, 0.75);
+    let cancel = AtomicBool::new(false);
+    let spec = TrackSpec { every: 5, noise_mm: 0.5, seed: 3, replan_seconds: 60.0 };
+    let strip = |t: &origami_crawl::inverse::track::Tracked| {
+        let mut v = serde_json::to_value(t).unwrap();
+        for r in v["replans"].as_array_mut().unwrap() {
+            r["seconds"] = serde_json::Value::Null;
         }
-        if e > 1e-6 { bad += 1; println!("{d:?}: {e:.2e}"); }
-        worst = worst.max(e);
-    }
-    println!("{n} designs, {bad} not periodic after cycle 2, worst {worst:.2e}");
+        v
+    };
+    let (a, b) = (track(&job, &design, &schedule, &world, &spec, &cancel).unwrap(), track(&job, &design, &schedule, &world, &spec, &cancel).unwrap());
+    assert_eq!(strip(&a), strip(&b));
+    assert!(!a.replans.is_empty());
+    let exact = track(&job, &design, &schedule, &world, &TrackSpec { noise_mm: 0.0, ..spec }, &cancel).unwrap();
+    let (open, closed) = (exact.open_loop_error.unwrap().hausdorff_mm, exact.closed_loop_error.unwrap().hausdorff_mm);
+    assert!(!exact.open_met && open > job.tolerance_mm, "the open loop already meets it: {open:.2} mm");
+    assert!(exact.closed_met && closed <= job.tolerance_mm, "closed loop {closed:.2} mm, open {open:.2} mm");
+    let v = |p: &[f64; 2]| Vector2::new(p[0], p[1]);
+    assert_eq!(v(&exact.closed_loop[0]), v(&exact.open_loop[0]));
 }

@@ -186,7 +186,7 @@ mod tests {
         let v = serde_json::to_value(crate::http::openapi()).unwrap();
         let schemas = &v["components"]["schemas"];
         assert_eq!(schemas["DesignRecord"]["properties"]["design"]["$ref"], json!("#/components/schemas/GridPoint"));
-        assert_eq!(schemas["Design"]["properties"]["theta1"]["minimum"], json!(SECTOR_RANGE_DEG.0));
+        assert_eq!(schemas["Design"]["properties"]["theta1"]["minimum"].as_f64(), Some(SECTOR_RANGE_DEG.0));
         for field in ["b", "theta1", "x_v"] {
             let rule = schemas["GridPoint"]["properties"][field].as_object().unwrap();
             assert!(!rule.contains_key("minimum") && !rule.contains_key("exclusiveMinimum"), "{field}: {rule:?}");

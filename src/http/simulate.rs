@@ -56,7 +56,7 @@ fn check(req: &SimulateRequest) -> Result<FlatSheet, FieldError> {
     if cycles > u64::from(MAX_CYCLES) {
         return Err(FieldError::new("schedule.segments", format!("a request may run at most {MAX_CYCLES} cycles (this one runs {cycles})")));
     }
-    let steps = req.schedule.steps(req.options.step_deg);
+    let steps = req.schedule.steps(&req.options);
     let cap = if req.steps { MAX_RECORDED_STEPS.min(MAX_STEPS) } else { MAX_STEPS };
     if steps > cap {
         let what = if req.steps { "with steps, a request" } else { "a request" };

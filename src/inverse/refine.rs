@@ -302,7 +302,7 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
     let options = ModelOptions { step_deg: fine_step, ..cx.job.options.clone() };
     let nominal = &runs[0];
     let pick = |run: &Run| if judge == Judge::Swept { run.swept.clone() } else { path_of(run) };
-    let convergence = if schedule.steps(fine_step) <= MAX_STEPS {
+    let convergence = if schedule.steps(&options) <= MAX_STEPS {
         meter.reserve_final((step / fine_step).ceil() as u64)?;
         let run = execute(sheet, &options, &schedule, meter, true)?;
         if run.failure.is_none() && nominal.failure.is_none() {

@@ -116,6 +116,9 @@ pub struct Fit {
     pub residual_mm: f64,
     /// The observations after at least one cycle, the ones the fit uses.
     pub observations: usize,
+    /// Why nothing was fitted, when that is not for want of observations.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
 }
 
 /// A re-plan: the fit, where on the target the new plan joins, and the plan checked.
@@ -164,8 +167,8 @@ fn rest_job(job: &Job, target: Vec<[f64; 2]>, heading_deg: f64, options: ModelOp
 pub fn validate(log: &RunLog, design: &Design, options: &ModelOptions) -> Result<FlatSheet, FieldError> {
     let sheet = FlatSheet::new(design).map_err(|e| FieldError::new("design", e.to_string()))?;
     log.executed.validate().map_err(|e| e.within("executed"))?;
-    if log.executed.steps(options.step_deg) > MAX_EXECUTED_STEPS {
-        return Err(FieldError::new("executed.segments", format!("a re-plan takes runs of at most {MAX_EXECUTED_STEPS} steps of step_deg (this one takes {})", log.executed.steps(options.step_deg))));
+    if log.executed.steps(options) > MAX_EXECUTED_STEPS {
+        return Err(FieldError::new("executed.segments", format!("a re-plan takes runs of at most {MAX_EXECUTED_STEPS} steps of step_deg (this one takes {})", log.executed.steps(options))));
     }
     if log.observed.is_empty() || log.observed.len() > MAX_OBSERVATIONS {
         return Err(FieldError::new("observed", format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", log.observed.len())));
@@ -263,8 +266,10 @@ struct Problem<'a> {
     meter: &'a Meter<'a>,
 }
 
-/// Grid points the fit polishes, and the Nelder–Mead iterations each gets.
+/// Points the fit polishes, and the Nelder–Mead iterations each gets.
 const POLISHED_STARTS: usize = 2;
+/// Grid points the fine lines go through.
+const LINED_STARTS: usize = 3;
 const POLISH_ITERS: u64 = 30;
 
 /// A parameter is pinned down when its resolution moves the poses by this much RMS, mm.
@@ -341,13 +346,38 @@ impl CostFunction for &Problem<'_> {
     }
 }
 
+/// The cost at every point, in parallel (an evaluation each).
+fn evaluate(problem: &Problem, points: &[Vec<f64>], meter: &Meter) -> Result<Vec<f64>, Stop> {
+    meter.reserve_final(points.len() as u64)?;
+    let costs: Vec<f64> = points.par_iter().map(|x| problem.sum_sq(x)).collect();
+    match meter.interrupted() {
+        Some(stop) => Err(stop),
+        None => Ok(costs),
+    }
+}
+
+/// The indices of the `n` least costs: first the earliest of those within [`NEGLIGIBLE_MM2`]
+/// of the least (ties keep the job's options), then the others by cost.
+fn best_of(costs: &[f64], n: usize) -> Vec<usize> {
+    let least = costs.iter().copied().fold(f64::INFINITY, f64::min);
+    let first = (0..costs.len()).find(|&i| costs[i] <= least + NEGLIGIBLE_MM2).unwrap_or(0);
+    let mut order: Vec<usize> = (0..costs.len()).filter(|&i| i != first).collect();
+    order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+    std::iter::once(first).chain(order).take(n).collect()
+}
+
 /// Fits the friction ratio and the β offset (as many as the observations allow) to the poses
 /// seen: a grid over the bounds, in parallel, then Nelder–Mead (argmin) from its best point.
 /// Where the observations cannot tell values apart the grid keeps the one nearest the job's
 /// own options (it is searched outward from them).
 pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) -> Result<Fit, Stop> {
+    fit_at_most(sheet, base, log, meter, 2)
+}
+
+/// [`fit`] of at most `most` parameters (0: the residual of `base`).
+fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter, most: usize) -> Result<Fit, Stop> {
     let informative: Vec<Observation> = log.observed.iter().copied().filter(|o| o.cycles_done > 0).collect();
-    let params: Vec<FitParameter> = match informative.len() {
+    let params: Vec<FitParameter> = match informative.len().min(most) {
         0 => vec![],
         1 => vec![FitParameter::FrictionRatio],
         _ => vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg],
@@ -367,29 +397,40 @@ pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) 
     let x = if params.is_empty() {
         vec![]
     } else {
-        // The grid, nearest the job's options first, so that ties keep them.
-        let ratios = [1.0, 0.95, 1.05, 0.9, 1.1, 0.85, 1.15, 0.8, 1.2, 0.75, 1.3, 0.67, 1.5, 0.58, 1.75, 0.5, 2.0];
-        let offsets: Vec<f64> = (0..=24).map(|k| if k % 2 == 0 { -0.125 * k as f64 } else { 0.125 * (k + 1) as f64 }).collect();
-        let grid: Vec<Vec<f64>> = match params.len() {
+        // A coarse grid, nearest the job's options first so that ties keep them; then lines
+        // through its best points along each parameter at a finer step (the cost is rugged:
+        // a contact that starts or stops sticking moves every pose, and the basin about the
+        // truth can be a few hundredths of the ratio wide); then Nelder–Mead from the best.
+        let ratios = [1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8];
+        let offsets: Vec<f64> = (0..=12).map(|k| if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect();
+        let mut points: Vec<Vec<f64>> = match params.len() {
             1 => ratios.iter().map(|&r| vec![r]).collect(),
             _ => offsets.iter().flat_map(|&b| ratios.iter().map(move |&r| vec![r, base.beta_offset_deg + b])).collect(),
         };
-        meter.reserve_final(grid.len() as u64)?;
-        let costs: Vec<f64> = grid.par_iter().map(|x| problem.sum_sq(x)).collect();
-        if let Some(stop) = meter.interrupted() {
-            return Err(stop);
-        }
-        // Nelder–Mead from the best few grid points (the cost is rugged where contacts change),
-        // in parallel; the best polished point wins, the earlier start at a tie.
-        let mut order: Vec<usize> = (0..grid.len()).collect();
-        order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
-        let starts: Vec<usize> = order.into_iter().take(POLISHED_STARTS).collect();
+        let mut costs = evaluate(&problem, &points, meter)?;
+        let lines: Vec<Vec<f64>> = best_of(&costs, LINED_STARTS)
+            .into_iter()
+            .flat_map(|i| {
+                let at = points[i].clone();
+                let along_ratio = (-12..=12).filter(|&k| k != 0).map(move |k| (0, 0.01 * k as f64));
+                let along_offset = (-8..=8).filter(|&k| k != 0).map(|k| (1, 0.05 * k as f64));
+                let n = at.len();
+                along_ratio.chain(along_offset).filter(move |&(p, _)| p < n).map(move |(p, d)| {
+                    let mut y = at.clone();
+                    y[p] += d;
+                    y
+                })
+            })
+            .collect();
+        costs.extend(evaluate(&problem, &lines, meter)?);
+        points.extend(lines);
+        let starts = best_of(&costs, POLISHED_STARTS);
         meter.reserve_final((starts.len() * POLISH_ITERS as usize) as u64)?;
         let polished: Vec<(f64, Vec<f64>)> = starts
             .par_iter()
             .map(|&i| {
-                let start = grid[i].clone();
-                let steps = [0.05, 0.25];
+                let start = points[i].clone();
+                let steps = [0.01, 0.05];
                 let mut simplex = vec![start.clone()];
                 for k in 0..start.len() {
                     let mut v = start.clone();
@@ -413,10 +454,10 @@ pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) 
         if let Some(stop) = meter.interrupted() {
             return Err(stop);
         }
-        polished.into_iter().reduce(|a, b| if b.0 < a.0 - NEGLIGIBLE_MM2 { b } else { a }).map(|(_, p)| p).unwrap_or_else(|| grid[0].clone())
+        polished.into_iter().reduce(|a, b| if b.0 < a.0 - NEGLIGIBLE_MM2 { b } else { a }).map(|(_, p)| p).unwrap_or_else(|| points[0].clone())
     };
     let (friction_ratio, beta_offset_deg) = problem.values(&x);
-    let residual = if params.is_empty() && informative.is_empty() { 0.0 } else { problem.sum_sq(&x) };
+    let residual = if informative.is_empty() { 0.0 } else { problem.sum_sq(&x) };
     meter.reserve_final(2 * params.len() as u64)?;
     let undetermined: Vec<FitParameter> = params
         .iter()
@@ -446,6 +487,7 @@ pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) 
         undetermined,
         residual_mm: (residual / n).sqrt(),
         observations: informative.len(),
+        note: None,
     })
 }
 
@@ -493,9 +535,25 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         return Err(FieldError::new("seconds", format!("must lie in (0, {}] s (got {})", num(MAX_REPLAN_SECONDS), num(seconds))).into());
     }
     let sheet = validate(log, design, &job.options)?;
-    let meter = Meter::new(job.budget.evaluations, seconds, cancel);
+    let clock = std::time::Instant::now();
+    let left = |share: f64| (share * seconds - clock.elapsed().as_secs_f64()).max(0.01);
+    // The fit may take up to 40% of the time; planning runs to 85%; what is left answers with
+    // the plan in hand or with standing still, so that a control loop always gets an answer.
+    let evaluations = job.budget.evaluations;
+    let fit_meter = Meter::new(evaluations, left(FIT_SHARE), cancel);
+    let fit = match fit(&sheet, &job.options, log, &fit_meter) {
+        Ok(f) => f,
+        Err(Stop::Cancelled) => return Err(InverseError::NoAnswer(Ending::Cancelled)),
+        Err(_) => {
+            // Nothing fitted: the job's options, their residual measured (one run).
+            let once = Meter::new(evaluations, MAX_REPLAN_SECONDS, cancel);
+            let mut f = fit_at_most(&sheet, &job.options, log, &once, 0).map_err(|s| InverseError::NoAnswer(Ending::from(s)))?;
+            f.note = Some("the fit ran out of its share of the time: the job's options are used".into());
+            f
+        }
+    };
+    let meter = Meter::new(evaluations, left(PLAN_SHARE), cancel);
     let no_answer = |s: Stop| InverseError::NoAnswer(Ending::from(s));
-    let fit = fit(&sheet, &job.options, log, &meter).map_err(no_answer)?;
     let last = *log.observed.last().expect("validated: at least one observation");
     let from = Vector2::new(last.com[0], last.com[1]);
     let points: Vec<_> = job.target.points.iter().map(|p| Vector2::new(p[0], p[1])).collect();
@@ -529,14 +587,22 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             let fresh = plan_fresh(&cx, &fine, design, &meter);
             match [kept.map(|k| (k, true)), fresh.map(|v| (v, false))].into_iter().flatten().reduce(|a, b| if b.0.score < a.0.score - 0.01 { b } else { a }) {
                 Some(best) => best,
-                // Nothing runs: standing still is the answer, and it says how far off that is.
-                None => (refine::judge(&cx, &fine, &sheet, stay, &meter).map_err(no_answer)?, false),
+                // Nothing runs, or nothing was checked in time: standing still is the answer,
+                // and it says how far off that is.
+                None => {
+                    let last = Meter::new(evaluations, left(1.0), cancel);
+                    (refine::judge(&cx, &fine, &sheet, stay, &last).map_err(no_answer)?, false)
+                }
             }
         }
     };
     let met = verified.score <= tol;
-    Ok(Replan { fit, joins_at_mm, cycles_done: last.cycles_done, target: rest, reached_end, kept, met, evaluations: meter.used(), seconds: meter.seconds(), verified })
+    Ok(Replan { fit, joins_at_mm, cycles_done: last.cycles_done, target: rest, reached_end, kept, met, evaluations: fit_meter.used() + meter.used(), seconds: clock.elapsed().as_secs_f64(), verified })
 }
+
+/// The shares of a re-plan's time the fit, then the fit and the plan, may take.
+const FIT_SHARE: f64 = 0.4;
+const PLAN_SHARE: f64 = 0.85;
 
 /// The flat sheet's COM at the start of `schedule`.
 fn sheet_start(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule) -> Vector2<f64> {

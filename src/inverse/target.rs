@@ -15,7 +15,13 @@ pub struct Polyline {
     /// Arc length at each point.
     s: Vec<f64>,
     grid: Grid,
+    /// The bounding boxes of runs of [`CHUNK`] segments: far from the polyline, where the
+    /// grid's rings would hold more cells than it has segments, they prune the search.
+    chunks: Vec<(Vector2<f64>, Vector2<f64>)>,
 }
+
+/// Segments per chunk of [`Polyline::chunks`].
+const CHUNK: usize = 32;
 
 /// A uniform grid over the polyline's bounding box; each cell lists the segments whose
 /// bounding box meets it.
@@ -58,7 +64,14 @@ impl Polyline {
             s.push(acc);
         }
         let grid = Grid::new(&points, acc);
-        Polyline { points, s, grid }
+        let segments = points.len().saturating_sub(1);
+        let chunks = (0..segments.div_ceil(CHUNK))
+            .map(|c| {
+                let run = &points[c * CHUNK..((c + 1) * CHUNK + 1).min(points.len())];
+                run.iter().fold((run[0], run[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
+            })
+            .collect();
+        Polyline { points, s, grid, chunks }
     }
 
     pub fn points(&self) -> &[Vector2<f64>] {
@@ -128,21 +141,27 @@ impl Polyline {
         let mut best = Nearest { distance: f64::INFINITY, s: 0.0, point: self.points[0] };
         let consider = |i: usize, best: &mut Nearest| self.offer(i, p, best);
         // Rings of cells around p until no unsearched cell can hold anything nearer. A point off
-        // the grid starts from its projection onto the grid's box: projecting onto a convex set
-        // brings it no farther from any point inside, so the rings' bounds still hold.
+        // the grid starts from its projection q onto the grid's box; for any x in the box
+        // |p − x|² ≥ |p − q|² + |q − x|² (q is the nearest point of a convex set), so a ring
+        // whose cells lie at least r from q lies at least √(|p − q|² + r²) from p.
         let g = &self.grid;
         let (cx, cy) = g.cell_clamped(p);
-        // Far from the polyline the rings hold more cells than it has segments: then every
-        // segment is looked at instead, which bounds a query by the polyline's size.
+        let off = g.off_box(p);
+        // Far from the polyline the rings hold more cells than it has segments: then its chunks
+        // are searched instead, which bounds a query by the polyline's size over CHUNK.
+        if (off / g.cell).powi(2) > (n / 8) as f64 {
+            self.by_chunks(p, &mut best);
+            return best;
+        }
         let mut visited = 0usize;
         for ring in 0..=(g.nx.max(g.ny) as i64 + 1) {
             let reach = (ring as f64 - 1.0).max(0.0) * g.cell;
-            if best.distance <= reach {
+            if best.distance <= off.hypot(reach) {
                 break;
             }
             visited += if ring == 0 { 1 } else { 8 * ring as usize };
-            if visited > n {
-                (0..n - 1).for_each(|i| consider(i, &mut best));
+            if visited > n / 4 {
+                self.by_chunks(p, &mut best);
                 return best;
             }
             for (x, y) in ring_cells(cx, cy, ring) {
@@ -154,9 +173,25 @@ impl Polyline {
             }
         }
         if !best.distance.is_finite() {
-            (0..n - 1).for_each(|i| consider(i, &mut best));
+            self.by_chunks(p, &mut best);
         }
         best
+    }
+
+    /// Every segment that can be nearer than `best`: the chunks nearest first, until a chunk's
+    /// box lies farther than the best so far.
+    fn by_chunks(&self, p: Vector2<f64>, best: &mut Nearest) {
+        let mut order: Vec<(f64, usize)> = self.chunks.iter().enumerate().map(|(c, (lo, hi))| ((p - p.sup(lo).inf(hi)).norm(), c)).collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let segments = self.points.len() - 1;
+        for (d, c) in order {
+            if d >= best.distance {
+                break;
+            }
+            for i in c * CHUNK..((c + 1) * CHUNK).min(segments) {
+                self.offer(i, p, best);
+            }
+        }
     }
 
     /// The nearest point with arc length in [`s_lo`, `s_hi`]: for following the path forward
@@ -217,6 +252,12 @@ impl Grid {
         (x as i64, y as i64)
     }
 
+    /// How far `p` lies outside the grid's box (0 inside).
+    fn off_box(&self, p: Vector2<f64>) -> f64 {
+        let hi = self.origin + Vector2::new(self.nx as f64, self.ny as f64) * self.cell;
+        (p - p.sup(&self.origin).inf(&hi)).norm()
+    }
+
     /// The cell holding `p`, or None off the grid.
     fn cell_of(&self, p: Vector2<f64>) -> Option<(i64, i64)> {
         let x = ((p.x - self.origin.x) / self.cell).floor();
@@ -244,9 +285,22 @@ pub struct PathError {
 /// [`HAUSDORFF_STEP_MM`]).
 pub fn path_error(target: &Polyline, predicted: &[Vector2<f64>]) -> PathError {
     let pred = Polyline::new(predicted.to_vec());
-    let hausdorff_mm = hausdorff_of(target, &pred, HAUSDORFF_STEP_MM);
-    let mean = predicted.iter().map(|p| target.nearest(*p).distance).sum::<f64>() / predicted.len().max(1) as f64;
-    PathError { hausdorff_mm, mean_mm: mean, final_mm: (pred.end() - target.end()).norm() }
+    // One pass over the predicted points resampled (every original point kept, as
+    // `resampled` makes them): the originals give the mean, all of them the far side.
+    let (mut there, mut sum) = (0.0f64, 0.0);
+    for (i, p) in predicted.iter().enumerate() {
+        let d = target.nearest(*p).distance;
+        sum += d;
+        there = there.max(d);
+        if let Some(q) = predicted.get(i + 1) {
+            let n = ((q - p).norm() / HAUSDORFF_STEP_MM).ceil().max(1.0) as usize;
+            for k in 1..n {
+                there = there.max(target.nearest(p + (q - p) * (k as f64 / n as f64)).distance);
+            }
+        }
+    }
+    let back = target.points().iter().map(|q| pred.nearest(*q).distance).fold(0.0, f64::max);
+    PathError { hausdorff_mm: there.max(back), mean_mm: sum / predicted.len().max(1) as f64, final_mm: (pred.end() - target.end()).norm() }
 }
 
 /// The symmetric Hausdorff distance between `target` (already resampled at `step`) and the

@@ -78,6 +78,8 @@ pub struct Tracked {
     pub closed_loop_error: Option<PathError>,
     pub executed: Schedule,
     pub replans: Vec<ReplanPoint>,
+    /// Re-plans that found nothing within their time (the plan in hand ran on).
+    pub replans_out_of_time: usize,
     /// Where the world failed to run the schedule, if it did.
     pub failure: Option<String>,
     pub open_met: bool,
@@ -132,6 +134,7 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
     let cap = u64::from(job.cycle_cap());
     let any = Start { com: [0.0, 0.0], heading_deg: 0.0 };
     let mut failure = None;
+    let mut missed = 0;
     while executed.cycles() < cap {
         let done = executed.cycles();
         let rest = after_cycles(&following.schedule, done - u64::from(following.from_cycle), any);
@@ -168,7 +171,15 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
             break;
         }
         let log = RunLog { executed: executed.clone(), observed: observed.clone(), following: Some(following.clone()) };
-        let r = replan(job, design, &log, spec.replan_seconds, cancel)?;
+        // A re-plan that finds nothing in time leaves the controller with the plan in hand.
+        let r = match replan(job, design, &log, spec.replan_seconds, cancel) {
+            Ok(r) => r,
+            Err(InverseError::NoAnswer(super::Ending::Time)) => {
+                missed += 1;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         replans.push(ReplanPoint {
             cycles_done: seen.cycles_done,
             observed: seen,
@@ -196,6 +207,7 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
         closed_loop_error,
         executed,
         replans,
+        replans_out_of_time: missed,
         failure,
     })
 }

@@ -367,8 +367,10 @@ impl<'a> ReplanOut<'a> {
             let end = job.target.points.last().map_or([0.0, 0.0], |p| *p);
             let at = outcome.verified.run.start_com;
             answer.verdict = format!("The target's end is reached: no cycles to go, {:.2} mm from its end", (at - nalgebra::Vector2::new(end[0], end[1])).norm());
-        } else if r.kept {
+        } else if r.kept && r.met {
             answer.verdict = format!("The plan in hand still holds and is kept. {}", answer.verdict);
+        } else if r.kept {
+            answer.verdict = format!("No new plan does better than the plan in hand, which is kept. {}", answer.verdict);
         }
         ReplanOut {
             answer,

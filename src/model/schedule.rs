@@ -99,13 +99,15 @@ impl Schedule {
         self.segments.iter().map(|s| u64::from(s.cycles)).sum()
     }
 
-    /// The number of β steps a run of this schedule takes with steps of `step_deg`.
-    pub fn steps(&self, step_deg: f64) -> u64 {
-        let step = step_deg.to_radians();
+    /// The number of β steps a run of this schedule takes under `options` (its step, and the
+    /// pouch's offset on every window).
+    pub fn steps(&self, options: &ModelOptions) -> u64 {
+        let step = options.step_deg.to_radians();
+        let reached = |b: f64| (b + options.beta_offset_deg).clamp(0.0, 180.0).to_radians();
         let mut beta = PI;
         let mut total: u64 = 0;
         for s in &self.segments {
-            let (lo, hi) = (s.beta_min.to_radians(), s.beta_max.to_radians());
+            let (lo, hi) = (reached(s.beta_min), reached(s.beta_max));
             let cycle = ramp_len(hi, lo, step) as u64 + ramp_len(lo, hi, step) as u64;
             total = total.saturating_add(ramp_len(beta, hi, step) as u64).saturating_add(cycle.saturating_mul(u64::from(s.cycles)));
             beta = hi;
@@ -183,7 +185,7 @@ pub struct Run {
 pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, record_steps: bool) -> Result<Run, FieldError> {
     options.validate().map_err(|e| e.within("options"))?;
     schedule.validate()?;
-    let steps = schedule.steps(options.step_deg);
+    let steps = schedule.steps(options);
     let cap = if record_steps { MAX_RECORDED_STEPS } else { MAX_STEPS };
     if steps > cap {
         let what = if record_steps { "with every step recorded, a run" } else { "a run" };
@@ -412,7 +414,7 @@ mod tests {
         };
         let run = run_schedule(&sheet, &options, &schedule, true).unwrap();
         assert!(run.failure.is_none());
-        assert_eq!(run.steps.len() as u64, schedule.steps(options.step_deg));
+        assert_eq!(run.steps.len() as u64, schedule.steps(&options));
         assert_eq!(run.points.len(), run.steps.len());
     }
 
@@ -422,7 +424,7 @@ mod tests {
         let options = ModelOptions::default();
         // 100,000 cycles of 120 steps: under the cap unrecorded, far over it recorded.
         let long = Schedule::single(150.0, 180.0, MAX_CYCLES);
-        assert!(long.steps(0.5) <= MAX_STEPS);
+        assert!(long.steps(&ModelOptions::default()) <= MAX_STEPS);
         let e = run_schedule(&sheet, &options, &long, true).unwrap_err();
         assert_eq!(e.path, "segments");
         // Too many segments, too many cycles in all.
