@@ -708,3 +708,59 @@ fn bench_http_drives_the_service_and_reports_rates_and_latencies() {
     let bad = Command::new(env!("CARGO_BIN_EXE_origami-crawl")).args(["bench", "http", "--connections", "0"]).output().unwrap();
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_replan_answers_within_the_request_and_is_listed_under_its_job() {
+    let s = start("replan", |c| c.workers = 1).await;
+    // No answer yet: 409.
+    let (_, queued) = s.post("/v1/jobs", &endless_job(200_000, 9)).await;
+    let busy = queued["id"].as_str().unwrap().to_string();
+    let run = json!({"executed": {"segments": [{"beta_min": 150, "beta_max": 180, "cycles": 2}]}, "observed": [{"cycles_done": 2, "com": [1, 0], "heading_deg": 0}]});
+    let (status, body) = s.post(&format!("/v1/jobs/{busy}/replan"), &run).await;
+    assert_eq!((status, error_of(&body).0), (StatusCode::CONFLICT, "conflict"), "{body}");
+    let (status, body) = s.post("/v1/jobs/0123456789abcdef/replan", &run).await;
+    assert_eq!((status, error_of(&body).0), (StatusCode::NOT_FOUND, "not_found"));
+    s.delete(&format!("/v1/jobs/{busy}")).await;
+
+    let job: Value = serde_json::from_str(&std::fs::read_to_string("examples/jobs/short-line.json").unwrap()).unwrap();
+    let (status, done) = s.post("/v1/jobs?wait=60", &job).await;
+    assert_eq!((status, &done["status"]), (StatusCode::OK, &json!("done")), "{done}");
+    let id = done["id"].as_str().unwrap();
+    let answer = &done["result"];
+    // What the answer predicts after its first cycle, observed exactly.
+    let first = &answer["schedule"]["segments"][0];
+    let executed = json!({"start": answer["schedule"]["start"], "segments": [{"beta_min": first["beta_min"], "beta_max": first["beta_max"], "cycles": 1}]});
+    let cycle = &answer["predicted"]["cycles"][0];
+    let seen = json!({"cycles_done": 1, "com": cycle["com"], "heading_deg": cycle["heading_deg"]});
+
+    // Bad runs: 422 naming the field, never a 5xx.
+    let bad = [
+        (json!({"executed": executed, "observed": [seen, {"cycles_done": 0, "com": [0, 0], "heading_deg": 0}]}), "observed[1].cycles_done"),
+        (json!({"executed": executed, "observed": [{"cycles_done": 3, "com": [0, 0], "heading_deg": 0}]}), "observed[0].cycles_done"),
+        (json!({"executed": {"segments": [{"beta_min": 170, "beta_max": 160, "cycles": 1}]}, "observed": [seen]}), "executed.segments[0].beta_min"),
+        (json!({"executed": executed, "observed": []}), "observed"),
+        (json!({"executed": executed, "observed": [seen], "seconds": 11}), "seconds"),
+    ];
+    for (body, field) in bad {
+        let (status, answer) = s.post(&format!("/v1/jobs/{id}/replan"), &body).await;
+        assert_eq!((status, error_of(&answer)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{body}");
+    }
+
+    let (status, child) = s.post(&format!("/v1/jobs/{id}/replan"), &json!({"executed": executed, "observed": [seen]})).await;
+    assert_eq!(status, StatusCode::CREATED, "{child}");
+    assert_eq!(child["parent"], json!(id));
+    let result = &child["result"];
+    assert_eq!(result["fitted"]["cycles_done"], 1);
+    assert_eq!(result["schedule"]["start"]["com"], seen["com"]);
+    assert!(result["verdict"].is_string() && result["fitted"]["friction_ratio"].is_number());
+    let child_id = child["id"].as_str().unwrap().to_string();
+    // A re-plan's id re-plans its parent's sheet; both are listed under the parent, in order.
+    let (status, second) = s.post(&format!("/v1/jobs/{child_id}/replan"), &json!({"executed": executed, "observed": [seen]})).await;
+    assert_eq!((status, &second["parent"]), (StatusCode::CREATED, &json!(id)));
+    let (_, parent) = s.get(&format!("/v1/jobs/{id}")).await;
+    let listed: Vec<&str> = parent["replans"].as_array().unwrap().iter().map(|r| r["id"].as_str().unwrap()).collect();
+    assert_eq!(listed, vec![child_id.as_str(), second["id"].as_str().unwrap()]);
+    let r = s.http.get(format!("{}/v1/jobs/{child_id}/path.svg", s.url)).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+    s.stop().await;
+}

@@ -156,6 +156,7 @@ impl From<QueueError> for ApiError {
             QueueError::Store(e) => e.into(),
             QueueError::Unanswered { .. } => ApiError::conflict(e.to_string()),
             QueueError::OutOfTime(_) => ApiError::unavailable(e.to_string(), 1),
+            QueueError::Replanning(_) => ApiError::busy(e.to_string(), 1),
         }
     }
 }

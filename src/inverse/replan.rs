@@ -346,6 +346,17 @@ impl CostFunction for &Problem<'_> {
     }
 }
 
+/// The β steps the fit may spend in all, over every simulation of the run (about a second of
+/// one core).
+const FIT_STEPS: u64 = 600_000;
+
+/// The β steps one simulation of `schedule` takes with its repeating cycles composed: each
+/// segment's move to its β_max and its first three cycles.
+fn steps_per_run(schedule: &Schedule, options: &ModelOptions) -> u64 {
+    let short = Schedule { start: schedule.start, segments: schedule.segments.iter().map(|s| Segment { cycles: s.cycles.min(3), ..*s }).collect() };
+    short.steps(options)
+}
+
 /// The cost at every point, in parallel (an evaluation each).
 fn evaluate(problem: &Problem, points: &[Vec<f64>], meter: &Meter) -> Result<Vec<f64>, Stop> {
     meter.reserve_final(points.len() as u64)?;
@@ -401,14 +412,22 @@ fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Met
         // through its best points along each parameter at a finer step (the cost is rugged:
         // a contact that starts or stops sticking moves every pose, and the basin about the
         // truth can be a few hundredths of the ratio wide); then Nelder–Mead from the best.
-        let ratios = [1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8];
-        let offsets: Vec<f64> = (0..=12).map(|k| if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect();
+        // A long run with many windows costs more a simulation: the search is thinned so that
+        // the fit's work (in β steps, so the same run always gets the same fit) stays bounded.
+        let affordable = FIT_STEPS / steps_per_run(&problem.executed, base).max(1);
+        let (lined, polished_starts, iters, wide) = match affordable {
+            a if a >= 300 => (LINED_STARTS, POLISHED_STARTS, POLISH_ITERS, true),
+            a if a >= 150 => (1, 1, POLISH_ITERS, true),
+            _ => (0, 1, 10, false),
+        };
+        let ratios: &[f64] = if wide { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8] } else { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5] };
+        let offsets: Vec<f64> = if wide { (0..=12).map(|k| if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect() } else { vec![0.0, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0] };
         let mut points: Vec<Vec<f64>> = match params.len() {
             1 => ratios.iter().map(|&r| vec![r]).collect(),
             _ => offsets.iter().flat_map(|&b| ratios.iter().map(move |&r| vec![r, base.beta_offset_deg + b])).collect(),
         };
         let mut costs = evaluate(&problem, &points, meter)?;
-        let lines: Vec<Vec<f64>> = best_of(&costs, LINED_STARTS)
+        let lines: Vec<Vec<f64>> = best_of(&costs, lined)
             .into_iter()
             .flat_map(|i| {
                 let at = points[i].clone();
@@ -424,8 +443,8 @@ fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Met
             .collect();
         costs.extend(evaluate(&problem, &lines, meter)?);
         points.extend(lines);
-        let starts = best_of(&costs, POLISHED_STARTS);
-        meter.reserve_final((starts.len() * POLISH_ITERS as usize) as u64)?;
+        let starts = best_of(&costs, polished_starts);
+        meter.reserve_final((starts.len() * iters as usize) as u64)?;
         let polished: Vec<(f64, Vec<f64>)> = starts
             .par_iter()
             .map(|&i| {
@@ -440,7 +459,7 @@ fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Met
                 let best: Option<Vec<f64>> = NelderMead::new(simplex)
                     .with_sd_tolerance(1e-9)
                     .ok()
-                    .and_then(|solver| Executor::new(&problem, solver).configure(|s| s.max_iters(POLISH_ITERS)).run().ok())
+                    .and_then(|solver| Executor::new(&problem, solver).configure(|s| s.max_iters(iters)).run().ok())
                     .and_then(|r| r.state().get_best_param().cloned());
                 match best {
                     Some(p) => {
@@ -573,13 +592,8 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         (refine::judge(&cx, &fine, &sheet, stay, &meter).map_err(no_answer)?, false)
     } else {
         // The plan in hand, from here, kept as it is if it still holds.
-        let kept = match &log.following {
-            Some(f) => {
-                let rest = after_cycles(&f.schedule, u64::from(last.cycles_done.saturating_sub(f.from_cycle)), start);
-                if rest.segments.is_empty() { None } else { refine::judge(&cx, &fine, &sheet, rest, &meter).ok() }
-            }
-            None => None,
-        };
+        let in_hand = log.following.as_ref().map(|f| after_cycles(&f.schedule, u64::from(last.cycles_done.saturating_sub(f.from_cycle)), start)).filter(|s| !s.segments.is_empty());
+        let kept = in_hand.clone().and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &meter).ok());
         if let Some(k) = kept.as_ref().filter(|k| k.score <= tol) {
             (k.clone(), true)
         } else {
@@ -587,11 +601,14 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             let fresh = plan_fresh(&cx, &fine, design, &meter);
             match [kept.map(|k| (k, true)), fresh.map(|v| (v, false))].into_iter().flatten().reduce(|a, b| if b.0.score < a.0.score - 0.01 { b } else { a }) {
                 Some(best) => best,
-                // Nothing runs, or nothing was checked in time: standing still is the answer,
-                // and it says how far off that is.
+                // Nothing was checked in time: the plan in hand, judged in what time is left;
+                // else (or if nothing runs) standing still, which says how far off that is.
                 None => {
                     let last = Meter::new(evaluations, left(1.0), cancel);
-                    (refine::judge(&cx, &fine, &sheet, stay, &last).map_err(no_answer)?, false)
+                    match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &last).ok()) {
+                        Some(k) => (k, true),
+                        None => (refine::judge(&cx, &fine, &sheet, stay, &last).map_err(no_answer)?, false),
+                    }
                 }
             }
         }

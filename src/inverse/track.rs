@@ -78,7 +78,7 @@ pub struct Tracked {
     pub closed_loop_error: Option<PathError>,
     pub executed: Schedule,
     pub replans: Vec<ReplanPoint>,
-    /// Re-plans that found nothing within their time (the plan in hand ran on).
+    /// Re-plans that found nothing to run within their time (the plan in hand ran on).
     pub replans_out_of_time: usize,
     /// Where the world failed to run the schedule, if it did.
     pub failure: Option<String>,
@@ -191,8 +191,13 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
             score_mm: r.verified.score,
             seconds: r.seconds,
         });
-        if r.reached_end || r.verified.schedule.segments.is_empty() {
+        if r.reached_end {
             break;
+        }
+        // Standing still is no plan to run: the plan in hand runs on.
+        if r.verified.schedule.segments.is_empty() {
+            missed += 1;
+            continue;
         }
         following = Following { schedule: r.verified.schedule, from_cycle: seen.cycles_done };
     }

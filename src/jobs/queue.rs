@@ -194,6 +194,9 @@ pub enum QueueError {
     /// A re-plan of a job that has no answer (yet): its sheet is not known.
     #[error("job {} has no answer to re-plan ({})", crate::error::quote(id), status.name())]
     Unanswered { id: String, status: JobStatus },
+    /// As many re-plans are running as the server has workers.
+    #[error("{0} re-plans are running, as many as the server has workers; try again in 1 s")]
+    Replanning(usize),
     /// A re-plan that found nothing within its time cap.
     #[error("{0}")]
     OutOfTime(String),
@@ -385,21 +388,25 @@ impl JobQueue {
         };
         let job: Job = serde_json::from_str(&row.job).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
         let parsed = crate::io::artifacts::Answer::of(&answer).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
+        // The plan in hand by default: the latest re-plan that fits this run (made no later than
+        // it, with cycles to run), else the job's answer.
         let following = match request.following.clone() {
             Some(f) => Some(f),
             None => {
+                let done = request.executed.cycles();
+                let answer = crate::inverse::replan::Following { schedule: parsed.schedule.clone(), from_cycle: 0 };
                 let latest = store.replans(&row.id).await?.pop();
                 let from = latest.as_ref().and_then(|r| r.result.as_deref()).and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
-                match from {
-                    Some(doc) => serde_json::from_value(doc["schedule"].clone())
-                        .ok()
-                        .map(|schedule| crate::inverse::replan::Following { schedule, from_cycle: doc["fitted"]["cycles_done"].as_u64().unwrap_or(0) as u32 }),
-                    None => Some(crate::inverse::replan::Following { schedule: parsed.schedule.clone(), from_cycle: 0 }),
-                }
+                let replanned = from.and_then(|doc| {
+                    let schedule: crate::model::schedule::Schedule = serde_json::from_value(doc["schedule"].clone()).ok()?;
+                    let from_cycle = u32::try_from(doc["fitted"]["cycles_done"].as_u64()?).ok()?;
+                    (!schedule.segments.is_empty() && u64::from(from_cycle) <= done).then_some(crate::inverse::replan::Following { schedule, from_cycle })
+                });
+                replanned.or((!answer.schedule.segments.is_empty()).then_some(answer))
             }
         };
         let log = crate::inverse::replan::RunLog { executed: request.executed.clone(), observed: request.observed.clone(), following };
-        let permit = self.inner.replanning.clone().try_acquire_owned().map_err(|_| QueueError::Full { queued: 0, retry_after_s: 1 })?;
+        let permit = self.inner.replanning.clone().try_acquire_owned().map_err(|_| QueueError::Replanning(self.inner.config.workers))?;
         let (design, for_job) = (parsed.design, job.clone());
         let doc = tokio::task::spawn_blocking(move || {
             let _permit = permit;

@@ -227,6 +227,18 @@ def run(driver, url, shots):
     check(by_id("play").text == "Play", "pause stops it")
     console_clean(driver, "result")
 
+    # What if the table differs: a world off the model, open and closed loop over the API.
+    driver.execute_script("const r = document.getElementById('whatif-ratio'); r.value = '0.8'; r.dispatchEvent(new Event('input'));")
+    check(text(driver, "whatif-ratio-out") == "0.80", "the friction slider shows its value")
+    by_id("whatif-run").click()
+    wait.until(lambda d: text(d, "whatif-summary").startswith("Open loop") or text(d, "err-whatif"))
+    check(not text(driver, "err-whatif"), f"the closed loop runs ({text(driver, 'err-whatif')})")
+    summary = text(driver, "whatif-summary")
+    check("closed loop" in summary and "re-plans" in summary, f"it reports both loops ({summary})")
+    check(blue_pixels(driver, "whatif-canvas") > 50, "the closed-loop path is drawn")
+    shot(driver, shots, "7-whatif.png", by_id("whatif"))
+    console_clean(driver, "what if")
+
     # Phone width: the same page in one column.
     viewport(driver, PHONE)
     time.sleep(0.4)
