@@ -203,7 +203,7 @@ pub enum Command {
         "each COM coordinate, the same at the sheet's half-diagonal on the heading), re-plans, and runs\n",
         "the first K cycles of each plan. Prints open and closed loop side by side; writes track.json\n",
         "and path.svg to --out.\n\n",
-        "Example:\n  origami-crawl track --job examples/jobs/line.json --truth examples/options/table-0.9.json --every 5\n\n",
+        "Example:\n  origami-crawl track --job examples/jobs/arc.json --truth examples/options/world-0.8-offset-0.75.json --every 5\n\n",
         exit_status_help!()
     ))]
     Track(replan::TrackArgs),
