@@ -346,9 +346,9 @@ impl CostFunction for &Problem<'_> {
     }
 }
 
-/// The β steps the fit may spend in all, over every simulation of the run (about a second of
-/// one core).
-const FIT_STEPS: u64 = 600_000;
+/// The β steps the fit may spend in all, over every simulation of the run (about 0.4 s of one
+/// core, so that the fit keeps within its share of a 2 s re-plan on a loaded machine).
+const FIT_STEPS: u64 = 250_000;
 
 /// The β steps one simulation of `schedule` takes with its repeating cycles composed: each
 /// segment's move to its β_max and its first three cycles.
