@@ -604,7 +604,8 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                 // Nothing was checked in time: the plan in hand, judged in what time is left;
                 // else (or if nothing runs) standing still, which says how far off that is.
                 None => {
-                    let last = Meter::new(evaluations, left(1.0), cancel);
+                    // At least FALLBACK_S, past the cap if need be: an answer is owed.
+                    let last = Meter::new(evaluations, left(1.0).max(FALLBACK_S), cancel);
                     match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &last).ok()) {
                         Some(k) => (k, true),
                         None => (refine::judge(&cx, &fine, &sheet, stay, &last).map_err(no_answer)?, false),
@@ -619,6 +620,8 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
 
 /// The shares of a re-plan's time the fit, then the fit and the plan, may take.
 const FIT_SHARE: f64 = 0.4;
+/// The least time the last answer (the plan in hand, or standing still) is given, seconds.
+const FALLBACK_S: f64 = 0.5;
 const PLAN_SHARE: f64 = 0.85;
 
 /// The flat sheet's COM at the start of `schedule`.

@@ -36,8 +36,8 @@
       } catch (e) {
         throw new ApiError(0, 'network', `the server cannot be reached (${e.message})`, null);
       }
-      // Busy: the server says when to come back.
-      if (r.status === 429 && attempt < 5) {
+      // Busy, or out of time (a re-plan): the server says when to come back.
+      if ((r.status === 429 || r.status === 503) && attempt < 5) {
         await sleep(1000 * (Number(r.headers.get('Retry-After')) || 1));
         continue;
       }
