@@ -5,6 +5,7 @@
 //! answer run in the same world. Deterministic for a given seed (and replans that finish
 //! within their time).
 
+use super::refine::path_of;
 use super::replan::{Following, Observation, RunLog, after_cycles, first_cycles, replan};
 use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, path_error};
 use super::{InverseError, Job};
@@ -91,10 +92,6 @@ fn normal(rng: &mut StdRng) -> f64 {
     let u: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
     let v: f64 = rng.random();
     (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-}
-
-fn path_of(run: &crate::model::schedule::Run) -> Vec<Vector2<f64>> {
-    super::refine::path_of(run)
 }
 
 fn xy(p: &[Vector2<f64>]) -> Vec<[f64; 2]> {

@@ -613,13 +613,11 @@
     table.querySelector('tbody').innerHTML = rows.map(([k, v]) => `<tr><th scope="row">${k}</th><td>${v}</td></tr>`).join('');
   }
 
-  function drawPath() {
-    if (!shown) return;
-    const r = shown.out.result;
-    const tgt = shown.out.job.target.points;
-    const path = r.predicted.path;
-    const { ctx, w, h } = setup(pathCanvas);
-    const v = fitView(tgt.concat(path), w, h, 30, 60);
+  // A canvas cleared to a grid fitted to the target and `others`, with the target drawn over
+  // its tolerance band: the start of every path plot.
+  function targetPlot(canvas, tgt, others) {
+    const { ctx, w, h } = setup(canvas);
+    const v = fitView(tgt.concat(others), w, h, 30, 60);
     ctx.clearRect(0, 0, w, h);
     grid(ctx, v);
     ctx.lineJoin = ctx.lineCap = 'round';
@@ -630,6 +628,15 @@
     ctx.strokeStyle = css('--target');
     ctx.lineWidth = 4;
     polyline(ctx, v, tgt);
+    return { ctx, v };
+  }
+
+  function drawPath() {
+    if (!shown) return;
+    const r = shown.out.result;
+    const tgt = shown.out.job.target.points;
+    const path = r.predicted.path;
+    const { ctx, v } = targetPlot(pathCanvas, tgt, path);
     ctx.strokeStyle = css('--predicted');
     ctx.lineWidth = 2;
     polyline(ctx, v, path);
@@ -1351,17 +1358,7 @@
     const canvas = $('whatif-canvas');
     const tgt = shown.out.job.target.points;
     const paths = [whatif.open, whatif.closed].filter(Boolean);
-    const { ctx, w, h } = setup(canvas);
-    const v = fitView(tgt.concat(...paths), w, h, 30, 60);
-    ctx.clearRect(0, 0, w, h);
-    grid(ctx, v);
-    ctx.lineJoin = ctx.lineCap = 'round';
-    ctx.strokeStyle = 'rgba(138,143,153,0.18)';
-    ctx.lineWidth = Math.max(2, 2 * shown.out.job.tolerance_mm * v.s);
-    polyline(ctx, v, tgt);
-    ctx.strokeStyle = css('--target');
-    ctx.lineWidth = 4;
-    polyline(ctx, v, tgt);
+    const { ctx, v } = targetPlot(canvas, tgt, [].concat(...paths));
     if (whatif.open) {
       ctx.strokeStyle = css('--switch');
       ctx.lineWidth = 2;
