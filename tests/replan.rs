@@ -156,6 +156,28 @@ fn fewer_observations_fit_fewer_parameters() {
     assert!(f.fitted.is_empty() && f.friction_ratio == 1.0 && f.beta_offset_deg == 0.0, "{f:?}");
 }
 
+/// A run too long to simulate for every candidate is fitted on its latest stretch, restarted
+/// from the pose seen where it begins; the fit says so, and still finds the pouch's offset.
+#[test]
+fn a_long_run_is_fitted_on_its_latest_stretch() {
+    // The arc's sheet and windows (ones the friction ratio moves), in 120 segments of 3 cycles.
+    let (_, design, answer) = arc();
+    let segments: Vec<Segment> = answer.segments.iter().cycle().take(120).map(|s| Segment { cycles: 3, ..*s }).collect();
+    let executed = Schedule { start: answer.start, segments };
+    let world = run(&design, &truth(0.85, 0.5), &executed);
+    assert!(world.failure.is_none() && world.cycles.len() == 360);
+    let at: Vec<u32> = (1..=120).map(|k| 3 * k).collect();
+    let log = RunLog { executed, observed: observe(&world, &at), following: None };
+    let cancel = AtomicBool::new(false);
+    let meter = Meter::new(10_000_000, 60.0, &cancel);
+    let f = fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &meter).unwrap();
+    let note = f.note.clone().unwrap_or_default();
+    assert!(note.contains("looked at cycles") && f.observations < 120, "{f:?}");
+    // A short stretch may not pin the ratio down (then it says so); the offset it does.
+    assert!(!f.undetermined.contains(&FitParameter::BetaOffsetDeg) && (f.beta_offset_deg - 0.5).abs() <= 0.25, "{f:?}");
+    assert!(f.undetermined.contains(&FitParameter::FrictionRatio) || (f.friction_ratio - 0.85).abs() <= 0.05, "{f:?}");
+}
+
 /// With the world at nominal, a re-plan after K cycles keeps the plan in hand: the rest of the
 /// same schedule, its path the original's to within the fine-step share of the tolerance.
 #[test]

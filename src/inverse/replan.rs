@@ -385,99 +385,68 @@ pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) 
     fit_at_most(sheet, base, log, meter, 2)
 }
 
+/// The fewest simulations a fit makes: the thinnest search (a 7 × 7 grid, ten polishing
+/// steps) and the checks of its answer.
+const LEAST_RUNS: u64 = 64;
+
+/// The stretch of the run a fit looks at, the observations in it (cycles counted from its
+/// start) and the cycle it starts at. All of the run while the fit can afford [`LEAST_RUNS`]
+/// simulations of it; else the latest stretch it can afford (at least the last observation),
+/// restarted from the pose seen where it begins.
+fn window(executed: &Schedule, informative: &[Observation], base: &ModelOptions) -> (Schedule, Vec<Observation>, u32) {
+    let upto = informative.last().map_or(0, |o| o.cycles_done);
+    let whole = first_cycles(executed, u64::from(upto));
+    let budget = FIT_STEPS / LEAST_RUNS;
+    if informative.len() < 2 || steps_per_run(&whole, base) <= budget {
+        return (whole, informative.to_vec(), 0);
+    }
+    let from = |o: &Observation| after_cycles(&whole, u64::from(o.cycles_done), Start { com: o.com, heading_deg: o.heading_deg });
+    // Later starts make shorter stretches: the first affordable one, by bisection.
+    let starts = &informative[..informative.len() - 1];
+    let i = starts.partition_point(|o| steps_per_run(&from(o), base) > budget).min(starts.len() - 1);
+    let o = starts[i];
+    let seen = informative[i + 1..].iter().filter(|p| p.cycles_done > o.cycles_done).map(|p| Observation { cycles_done: p.cycles_done - o.cycles_done, ..*p }).collect();
+    (from(&o), seen, o.cycles_done)
+}
+
 /// [`fit`] of at most `most` parameters (0: the residual of `base`).
 fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter, most: usize) -> Result<Fit, Stop> {
     let informative: Vec<Observation> = log.observed.iter().copied().filter(|o| o.cycles_done > 0).collect();
-    let params: Vec<FitParameter> = match informative.len().min(most) {
+    let (executed, seen, from_cycle) = window(&log.executed, &informative, base);
+    let params: Vec<FitParameter> = match seen.len().min(most) {
         0 => vec![],
         1 => vec![FitParameter::FrictionRatio],
         _ => vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg],
     };
     let d = sheet.design();
-    let upto = informative.last().map_or(0, |o| o.cycles_done);
-    let problem = Problem {
-        sheet,
-        base,
-        executed: first_cycles(&log.executed, u64::from(upto)),
-        observed: informative.clone(),
-        params: params.clone(),
-        radius: 0.5 * d.b.hypot(d.h),
-        meter,
-    };
-    let n = informative.len().max(1) as f64;
+    let mut problem = Problem { sheet, base, executed, observed: seen.clone(), params: params.clone(), radius: 0.5 * d.b.hypot(d.h), meter };
+    let n = seen.len().max(1) as f64;
+    let mut notes = Vec::new();
+    if from_cycle > 0 {
+        notes.push(format!("the fit looked at cycles {from_cycle}–{} only, from the pose seen at cycle {from_cycle}: all of the run costs too much to simulate for each candidate", from_cycle + seen.last().map_or(0, |o| o.cycles_done)));
+    }
     let x = if params.is_empty() {
         vec![]
     } else {
-        // A coarse grid, nearest the job's options first so that ties keep them; then lines
-        // through its best points along each parameter at a finer step (the cost is rugged:
-        // a contact that starts or stops sticking moves every pose, and the basin about the
-        // truth can be a few hundredths of the ratio wide); then Nelder–Mead from the best.
-        // A long run with many windows costs more a simulation: the search is thinned so that
-        // the fit's work (in β steps, so the same run always gets the same fit) stays bounded.
-        let affordable = FIT_STEPS / steps_per_run(&problem.executed, base).max(1);
-        let (lined, polished_starts, iters, wide) = match affordable {
-            a if a >= 300 => (LINED_STARTS, POLISHED_STARTS, POLISH_ITERS, true),
-            a if a >= 150 => (1, 1, POLISH_ITERS, true),
-            _ => (0, 1, 10, false),
-        };
-        let ratios: &[f64] = if wide { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8] } else { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5] };
-        let offsets: Vec<f64> = if wide { (0..=12).map(|k| if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect() } else { vec![0.0, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0] };
-        let mut points: Vec<Vec<f64>> = match params.len() {
-            1 => ratios.iter().map(|&r| vec![r]).collect(),
-            _ => offsets.iter().flat_map(|&b| ratios.iter().map(move |&r| vec![r, base.beta_offset_deg + b])).collect(),
-        };
-        let mut costs = evaluate(&problem, &points, meter)?;
-        let lines: Vec<Vec<f64>> = best_of(&costs, lined)
-            .into_iter()
-            .flat_map(|i| {
-                let at = points[i].clone();
-                let along_ratio = (-12..=12).filter(|&k| k != 0).map(move |k| (0, 0.01 * k as f64));
-                let along_offset = (-8..=8).filter(|&k| k != 0).map(|k| (1, 0.05 * k as f64));
-                let n = at.len();
-                along_ratio.chain(along_offset).filter(move |&(p, _)| p < n).map(move |(p, d)| {
-                    let mut y = at.clone();
-                    y[p] += d;
-                    y
-                })
-            })
-            .collect();
-        costs.extend(evaluate(&problem, &lines, meter)?);
-        points.extend(lines);
-        let starts = best_of(&costs, polished_starts);
-        meter.reserve_final((starts.len() * iters as usize) as u64)?;
-        let polished: Vec<(f64, Vec<f64>)> = starts
-            .par_iter()
-            .map(|&i| {
-                let start = points[i].clone();
-                let steps = [0.01, 0.05];
-                let mut simplex = vec![start.clone()];
-                for k in 0..start.len() {
-                    let mut v = start.clone();
-                    v[k] += steps[k];
-                    simplex.push(v);
-                }
-                let best: Option<Vec<f64>> = NelderMead::new(simplex)
-                    .with_sd_tolerance(1e-9)
-                    .ok()
-                    .and_then(|solver| Executor::new(&problem, solver).configure(|s| s.max_iters(iters)).run().ok())
-                    .and_then(|r| r.state().get_best_param().cloned());
-                match best {
-                    Some(p) => {
-                        let c = problem.sum_sq(&p);
-                        if c < costs[i] - NEGLIGIBLE_MM2 { (c, p) } else { (costs[i], start) }
-                    }
-                    None => (costs[i], start),
-                }
-            })
-            .collect();
-        if let Some(stop) = meter.interrupted() {
-            return Err(stop);
+        let mut best = None;
+        match search(&problem, &mut best) {
+            Ok(()) => {}
+            Err(Stop::Cancelled) => return Err(Stop::Cancelled),
+            Err(stop) => match &best {
+                Some(_) => notes.push("the fit ran out of its share of the time: the best point it had tried is used".into()),
+                None => return Err(stop),
+            },
         }
-        polished.into_iter().reduce(|a, b| if b.0 < a.0 - NEGLIGIBLE_MM2 { b } else { a }).map(|(_, p)| p).unwrap_or_else(|| points[0].clone())
+        best.map(|(_, x)| x).unwrap_or_default()
     };
+    // Its checks run to the end (a few simulations, of a stretch the fit can afford).
+    let finish = meter.extended(MAX_REPLAN_SECONDS);
+    problem.meter = &finish;
     let (friction_ratio, beta_offset_deg) = problem.values(&x);
-    let residual = if informative.is_empty() { 0.0 } else { problem.sum_sq(&x) };
-    meter.reserve_final(2 * params.len() as u64)?;
+    let residual = if seen.is_empty() { 0.0 } else { problem.sum_sq(&x) };
+    if let Some(stop) = finish.interrupted() {
+        return Err(stop);
+    }
     let undetermined: Vec<FitParameter> = params
         .iter()
         .enumerate()
@@ -505,9 +474,91 @@ fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Met
         fitted: params,
         undetermined,
         residual_mm: (residual / n).sqrt(),
-        observations: informative.len(),
-        note: None,
+        observations: seen.len(),
+        note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
     })
+}
+
+/// The search of a fit, keeping in `best` the least cost it has found and where (so that a
+/// search cut short still has an answer once its grid is done).
+///
+/// A coarse grid, nearest the job's options first so that ties keep them; then lines through
+/// its best points along each parameter at a finer step (the cost is rugged: a contact that
+/// starts or stops sticking moves every pose, and the basin about the truth can be a few
+/// hundredths of the ratio wide); then Nelder–Mead from the best. A long run with many windows
+/// costs more a simulation: the search is thinned so that the fit's work (in β steps, so the
+/// same run always gets the same fit) stays bounded.
+fn search(problem: &Problem, best: &mut Option<(f64, Vec<f64>)>) -> Result<(), Stop> {
+    let (base, meter) = (problem.base, problem.meter);
+    let affordable = FIT_STEPS / steps_per_run(&problem.executed, base).max(1);
+    let (lined, polished_starts, iters, wide) = match affordable {
+        a if a >= 300 => (LINED_STARTS, POLISHED_STARTS, POLISH_ITERS, true),
+        a if a >= 150 => (1, 1, POLISH_ITERS, true),
+        _ => (0, 1, 10, false),
+    };
+    let ratios: &[f64] = if wide { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8] } else { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5] };
+    let offsets: Vec<f64> = if wide { (0..=12).map(|k| if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect() } else { vec![0.0, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0] };
+    let mut points: Vec<Vec<f64>> = match problem.params.len() {
+        1 => ratios.iter().map(|&r| vec![r]).collect(),
+        _ => offsets.iter().flat_map(|&b| ratios.iter().map(move |&r| vec![r, base.beta_offset_deg + b])).collect(),
+    };
+    let mut costs = evaluate(problem, &points, meter)?;
+    let least = |costs: &[f64], points: &[Vec<f64>]| {
+        let i = best_of(costs, 1)[0];
+        (costs[i], points[i].clone())
+    };
+    *best = Some(least(&costs, &points));
+    let lines: Vec<Vec<f64>> = best_of(&costs, lined)
+        .into_iter()
+        .flat_map(|i| {
+            let at = points[i].clone();
+            let along_ratio = (-12..=12).filter(|&k| k != 0).map(move |k| (0, 0.01 * k as f64));
+            let along_offset = (-8..=8).filter(|&k| k != 0).map(|k| (1, 0.05 * k as f64));
+            let n = at.len();
+            along_ratio.chain(along_offset).filter(move |&(p, _)| p < n).map(move |(p, d)| {
+                let mut y = at.clone();
+                y[p] += d;
+                y
+            })
+        })
+        .collect();
+    costs.extend(evaluate(problem, &lines, meter)?);
+    points.extend(lines);
+    *best = Some(least(&costs, &points));
+    let starts = best_of(&costs, polished_starts);
+    meter.reserve_final((starts.len() * iters as usize) as u64)?;
+    let polished: Vec<(f64, Vec<f64>)> = starts
+        .par_iter()
+        .map(|&i| {
+            let start = points[i].clone();
+            let steps = [0.01, 0.05];
+            let mut simplex = vec![start.clone()];
+            for k in 0..start.len() {
+                let mut v = start.clone();
+                v[k] += steps[k];
+                simplex.push(v);
+            }
+            let found: Option<Vec<f64>> = NelderMead::new(simplex)
+                .with_sd_tolerance(1e-9)
+                .ok()
+                .and_then(|solver| Executor::new(problem, solver).configure(|s| s.max_iters(iters)).run().ok())
+                .and_then(|r| r.state().get_best_param().cloned());
+            match found {
+                Some(p) => {
+                    let c = problem.sum_sq(&p);
+                    if c < costs[i] - NEGLIGIBLE_MM2 { (c, p) } else { (costs[i], start) }
+                }
+                None => (costs[i], start),
+            }
+        })
+        .collect();
+    if let Some(stop) = meter.interrupted() {
+        return Err(stop);
+    }
+    if let Some(p) = polished.into_iter().reduce(|a, b| if b.0 < a.0 - NEGLIGIBLE_MM2 { b } else { a }) {
+        *best = Some(p);
+    }
+    Ok(())
 }
 
 /// Where on the target the last pose seen joins it (arc length, mm): the nearest point within

@@ -61,6 +61,12 @@ impl<'a> Meter<'a> {
         }
     }
 
+    /// A meter for the work that must end what this one began: the same cancel, `seconds`
+    /// from now and its own count.
+    pub fn extended(&self, seconds: f64) -> Meter<'a> {
+        Meter::new(self.limit, seconds, self.cancel)
+    }
+
     /// Whether the time is up or the job was cancelled (checked often, so cheap).
     pub fn interrupted(&self) -> Option<Stop> {
         if self.cancel.load(Ordering::Relaxed) {

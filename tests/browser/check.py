@@ -17,6 +17,7 @@ Exit status 0 when every check passes. Nothing contacts an address other than 12
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -32,6 +33,7 @@ from selenium import webdriver  # noqa: E402
 from selenium.webdriver.chrome.options import Options  # noqa: E402
 from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
+from selenium.common.exceptions import TimeoutException  # noqa: E402
 from selenium.webdriver.support.ui import Select, WebDriverWait  # noqa: E402
 
 # A small grid (75,600 designs, a few seconds) with single-mode and three-mode designs in it.
@@ -230,11 +232,23 @@ def run(driver, url, shots):
     # What if the table differs: a world off the model, open and closed loop over the API.
     driver.execute_script("const r = document.getElementById('whatif-ratio'); r.value = '0.8'; r.dispatchEvent(new Event('input'));")
     check(text(driver, "whatif-ratio-out") == "0.80", "the friction slider shows its value")
+    Select(by_id("whatif-every")).select_by_value("10")
+    t0 = time.time()
+    by_id("whatif-run").click()
+    check(by_id("whatif-run").text == "Stop", "while it runs, the button stops it")
+    # A whole loop is tens of re-plans (tests/replan.rs runs whole loops): stop this one after two.
+    try:
+        wait.until(lambda d: text(d, "whatif-summary").startswith("2 re-plans") or text(d, "err-whatif"))
+    except TimeoutException:
+        print(f"the what-if run is at: {text(driver, 'whatif-summary')}", flush=True)
+        raise
     by_id("whatif-run").click()
     wait.until(lambda d: text(d, "whatif-summary").startswith("Open loop") or text(d, "err-whatif"))
+    print(f"the what-if run took {time.time() - t0:.1f} s", flush=True)
     check(not text(driver, "err-whatif"), f"the closed loop runs ({text(driver, 'err-whatif')})")
     summary = text(driver, "whatif-summary")
     check("closed loop" in summary and "re-plans" in summary, f"it reports both loops ({summary})")
+    check(re.search(r"stopped after [1-9]\d* cycles", summary) is not None and by_id("whatif-run").text == "Run", f"Stop ends it after the re-plan under way ({summary})")
     check(blue_pixels(driver, "whatif-canvas") > 50, "the closed-loop path is drawn")
     shot(driver, shots, "7-whatif.png", by_id("whatif"))
     console_clean(driver, "what if")
@@ -309,12 +323,14 @@ def main():
     log = open(os.path.join(work, "serve.log"), "w")
     server, url = start_server(a.binary, os.path.join(work, "page.db"), log)
     driver = None
+    failed = True
     try:
         store_sweep(url)
         driver = browser()
         run(driver, url, a.shots)
-    except Failed as e:
-        print(f"FAILED: {e}", file=sys.stderr)
+        failed = False
+    except (Failed, TimeoutException) as e:
+        print(f"FAILED: {type(e).__name__} {e}", file=sys.stderr)
         if driver is not None:
             shot(driver, a.shots, "failure.png")
         return 1
@@ -324,7 +340,13 @@ def main():
         server.terminate()
         server.wait(timeout=30)
         log.close()
-        shutil.rmtree(work, ignore_errors=True)
+        if failed:
+            # The server's own account of what it was doing, and its store, for the one who debugs.
+            with open(os.path.join(work, "serve.log")) as f:
+                print("the server's log ends:\n" + "".join(f.readlines()[-30:]), file=sys.stderr)
+            print(f"kept {work}", file=sys.stderr)
+        else:
+            shutil.rmtree(work, ignore_errors=True)
     print(f"browser check passed in {time.time() - t0:.1f} s", flush=True)
     return 0
 

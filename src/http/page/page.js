@@ -534,7 +534,8 @@
     const job = out.job;
     shown = { out };
     $('result').hidden = false;
-    Object.assign(whatif, { open: null, closed: null, replans: [] });
+    // A loop still running for the answer shown before stops at its next re-plan.
+    Object.assign(whatif, { open: null, closed: null, replans: [], stop: whatif.running });
     $('whatif-summary').textContent = '';
     $('err-whatif').textContent = '';
     const e = r.error;
@@ -1264,6 +1265,12 @@
     return out;
   }
 
+  // The Run button stops a loop that is running.
+  function whatIfButton() {
+    if (whatif.running) whatif.stop = true;
+    else runWhatIf();
+  }
+
   async function runWhatIf() {
     if (!shown || whatif.running) return;
     const out = shown.out;
@@ -1275,7 +1282,8 @@
     const truth = { ...job.options, friction: scaledFriction(job.options.friction, ratio), beta_offset_deg: (job.options.beta_offset_deg || 0) + offset };
     const path = (sim) => [sim.start.com].concat(sim.cycles.map((c) => c.com));
     whatif.running = true;
-    $('whatif-run').disabled = true;
+    whatif.stop = false;
+    $('whatif-run').textContent = 'Stop';
     $('err-whatif').textContent = '';
     whatif.replans = [];
     whatif.closed = null;
@@ -1290,7 +1298,7 @@
       const cap = 4 * cyclesOf(r.schedule.segments) + 50;
       let fit = null;
       let note = '';
-      while (cyclesOf(executed.segments) < cap) {
+      while (cyclesOf(executed.segments) < cap && !whatif.stop) {
         const chunk = firstCycles(afterCycles(plan.segments, cyclesOf(executed.segments) - from), every);
         if (!chunk.length) break;
         for (const s of chunk) {
@@ -1314,22 +1322,32 @@
       }
       const err = (pts) => hausdorff(job.target.points, pts);
       const tol = job.tolerance_mm;
-      const [eo, ec] = [err(whatif.open), err(whatif.closed || whatif.open)];
-      $('whatif-summary').textContent = `Open loop ${fmt(eo, 2)} mm, closed loop ${fmt(ec, 2)} mm from the target (tolerance ${fmt(tol, 2)} mm: ` +
-        `${eo <= tol ? 'open met' : 'open missed'}, ${ec <= tol ? 'closed met' : 'closed missed'}); ${whatif.replans.length} re-plans` +
+      const eo = err(whatif.open);
+      const met = (e) => (e <= tol ? 'met' : 'missed');
+      let closed;
+      if (whatif.stop && whatif.closed) {
+        // Cut short, the path cannot be held to the whole target: how far it strays from it.
+        closed = `closed loop stopped after ${cyclesOf(executed.segments)} cycles, its path so far within ${fmt(hausdorff(job.target.points, whatif.closed, true), 2)} mm of the target`;
+      } else {
+        const ec = err(whatif.closed || whatif.open);
+        closed = `closed loop ${fmt(ec, 2)} mm from the target (${met(ec)})`;
+        if (cyclesOf(executed.segments) >= cap) note += ` Stopped at ${cap} cycles (four times the answer's, and 50): the plans did not reach the end.`;
+      }
+      $('whatif-summary').textContent = `Open loop ${fmt(eo, 2)} mm from the target (${met(eo)}), ${closed}; tolerance ${fmt(tol, 2)} mm; ${whatif.replans.length} re-plans` +
         (fit ? `, last fit μ90/μ0 ×${fmt(fit.friction_ratio, 3)} (world ×${fmt(ratio, 2)}), β offset ${fmt(fit.beta_offset_deg, 2)}° (world ${fmt(offset, 2)}°).` : '.') + note;
     } catch (e) {
       showError(e, {}, 'err-whatif');
     } finally {
       whatif.running = false;
-      $('whatif-run').disabled = false;
+      $('whatif-run').textContent = 'Run';
       drawWhatIf();
     }
   }
 
   // The symmetric Hausdorff distance between two polylines, both resampled at 0.5 mm (as the
-  // service measures it, by brute force: the paths here are short).
-  function hausdorff(a, b) {
+  // service measures it, by brute force: the paths here are short); one-sided, how far `b`
+  // strays from `a`.
+  function hausdorff(a, b, oneSided = false) {
     const dense = (pts) => {
       const out = [pts[0]];
       for (let i = 1; i < pts.length; i++) {
@@ -1350,7 +1368,7 @@
       for (let i = 1; i < to.length; i++) d = Math.min(d, seg(p, to[i - 1], to[i]));
       return d;
     }));
-    return Math.max(far(a, b), far(b, a));
+    return oneSided ? far(b, a) : Math.max(far(a, b), far(b, a));
   }
 
   function drawWhatIf() {
@@ -1382,7 +1400,7 @@
   const signed = (x, d) => `${x >= 0 ? '+' : '−'}${fmt(Math.abs(x), d)}`;
   $('whatif-ratio').addEventListener('input', () => { $('whatif-ratio-out').textContent = fmt(Number($('whatif-ratio').value), 2); });
   $('whatif-offset').addEventListener('input', () => { $('whatif-offset-out').textContent = signed(Number($('whatif-offset').value), 2); });
-  $('whatif-run').addEventListener('click', () => runWhatIf());
+  $('whatif-run').addEventListener('click', whatIfButton);
 
   // ---- Start -------------------------------------------------------------------------------
 
