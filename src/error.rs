@@ -94,11 +94,7 @@ pub fn num(v: f64) -> String {
 
 /// Checks `lo ≤ v ≤ hi` (and that `v` is finite); the rule names the range and the value.
 pub fn in_range(path: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), FieldError> {
-    if v.is_finite() && (lo..=hi).contains(&v) {
-        Ok(())
-    } else {
-        Err(FieldError::new(path, format!("must lie in [{}, {}]{unit} (got {})", num(lo), num(hi), num(v))))
-    }
+    if v.is_finite() && (lo..=hi).contains(&v) { Ok(()) } else { Err(FieldError::new(path, format!("must lie in [{}, {}]{unit} (got {})", num(lo), num(hi), num(v)))) }
 }
 
 /// The message a panic carried, for the one line that reports it.

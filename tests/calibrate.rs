@@ -3,10 +3,10 @@
 
 mod common;
 
-use origami_crawl::calibrate::{self, Measured, Observation, Observations, Parameter, Reading};
-use origami_crawl::{Schedule, run_schedule};
-use origami_crawl::{Design, FlatSheet};
 use origami_crawl::ModelOptions;
+use origami_crawl::calibrate::{self, Measured, Observation, Observations, Parameter, Reading};
+use origami_crawl::{Design, FlatSheet};
+use origami_crawl::{Schedule, run_schedule};
 
 /// An observation of `design` under `truth`: the mean step, heading change and tangent change
 /// of cycles 1.. of one window, as the model itself predicts them.

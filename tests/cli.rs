@@ -54,13 +54,7 @@ fn assert_no_nulls_in_numbers(v: &serde_json::Value, path: &str) {
 
 #[test]
 fn simulate_prints_cycles_and_a_summary() {
-    let out = bin()
-        .args(["simulate", "--design"])
-        .arg(example("design-iii.json"))
-        .arg("--schedule")
-        .arg(example("schedule-iii.json"))
-        .output()
-        .unwrap();
+    let out = bin().args(["simulate", "--design"]).arg(example("design-iii.json")).arg("--schedule").arg(example("schedule-iii.json")).output().unwrap();
     let doc = json(&out);
     let cycles = doc["cycles"].as_array().unwrap();
     assert_eq!(cycles.len(), 14 + 55);
@@ -84,14 +78,7 @@ fn simulate_prints_cycles_and_a_summary() {
 #[test]
 fn simulate_with_steps_lists_every_half_degree() {
     let schedule = temp_json(r#"{"segments":[{"beta_min":170,"beta_max":175,"cycles":2}]}"#);
-    let out = bin()
-        .args(["simulate", "--design"])
-        .arg(example("design-ii.json"))
-        .arg("--schedule")
-        .arg(&schedule.0)
-        .arg("--steps")
-        .output()
-        .unwrap();
+    let out = bin().args(["simulate", "--design"]).arg(example("design-ii.json")).arg("--schedule").arg(&schedule.0).arg("--steps").output().unwrap();
     let doc = json(&out);
     let steps = doc["steps"].as_array().unwrap();
     // 10 steps to fold to 175°, then 2 × (10 fast + 10 slow).
@@ -198,15 +185,8 @@ fn bad_options_are_rejected_naming_the_field() {
 #[test]
 fn options_change_the_model_and_are_echoed() {
     let options = temp_json(r#"{"anchor_rule":"max_friction","pouch_mass_g":0.5}"#);
-    let out = bin()
-        .args(["simulate", "--design"])
-        .arg(example("design-i.json"))
-        .arg("--schedule")
-        .arg(example("schedule-i.json"))
-        .arg("--options")
-        .arg(&options.0)
-        .output()
-        .unwrap();
+    let out =
+        bin().args(["simulate", "--design"]).arg(example("design-i.json")).arg("--schedule").arg(example("schedule-i.json")).arg("--options").arg(&options.0).output().unwrap();
     let doc = json(&out);
     assert_eq!(doc["options"]["anchor_rule"], "max_friction");
     assert_eq!(doc["options"]["pouch_mass_g"], 0.5);
@@ -524,10 +504,8 @@ fn read_then_close(cmd: &mut Command, keep: usize) -> (std::process::ExitStatus,
 #[test]
 fn closed_pipes_end_quietly() {
     // Megabytes of steps: the writes after the reader left fail with EPIPE.
-    let (status, stderr) = read_then_close(
-        bin().args(["simulate", "--steps", "--points", "--design"]).arg(example("design-iii.json")).arg("--schedule").arg(example("schedule-iii.json")),
-        100,
-    );
+    let (status, stderr) =
+        read_then_close(bin().args(["simulate", "--steps", "--points", "--design"]).arg(example("design-iii.json")).arg("--schedule").arg(example("schedule-iii.json")), 100);
     assert!(status.success() && stderr.is_empty(), "{status:?}: {stderr}");
     let (status, stderr) = read_then_close(bin().args(["analyze", "--design"]).arg(example("design-ii.json")), 10);
     assert!(status.success() && stderr.is_empty(), "{status:?}: {stderr}");

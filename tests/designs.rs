@@ -2,10 +2,10 @@
 
 mod common;
 
-use origami_crawl::{AnchorRule, Class, ModeKind, Phase, PointId, PointSet, analyze};
-use origami_crawl::{Run, Schedule, run_schedule};
-use origami_crawl::{Design, FlatSheet};
 use origami_crawl::ModelOptions;
+use origami_crawl::{AnchorRule, Class, ModeKind, Phase, PointId, PointSet, analyze};
+use origami_crawl::{Design, FlatSheet};
+use origami_crawl::{Run, Schedule, run_schedule};
 use proptest::prelude::*;
 
 fn run(design: &Design, beta_min: f64, beta_max: f64, cycles: u32) -> Run {
@@ -241,12 +241,7 @@ proptest! {
 fn window_cycles_composed_from_the_analysis_match_simulation() {
     let options = ModelOptions::default();
     let mut compared = 0;
-    for (design, lo, hi) in [
-        (common::design_iii(), 157.0, 163.0),
-        (common::design_iii(), 130.0, 135.0),
-        (common::design_ii(), 150.0, 170.0),
-        (common::design_i(), 140.0, 170.0),
-    ] {
+    for (design, lo, hi) in [(common::design_iii(), 157.0, 163.0), (common::design_iii(), 130.0, 135.0), (common::design_ii(), 150.0, 170.0), (common::design_i(), 140.0, 170.0)] {
         let a = analyze(&design, &options).unwrap();
         let w = a.window_cycle(lo, hi).expect("window on the grid");
         let r = run(&design, lo, hi, 3);

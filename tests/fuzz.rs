@@ -49,7 +49,8 @@ fn assert_no_stray_null(v: &Value, path: &str, may_be_null: &[&str]) {
 
 /// A sweep record's optional fields: absent for designs that failed or were not analysed
 /// (that a valid record has every figure is checked apart).
-const RECORD_MAY_BE_NULL: [&str; 12] = ["failure", "failure_cause", "failure_beta", "error", "class", "n_change", "n_anchor_change", "L_mm", "kappa_T_deg", "L_min_mm", "L_T_mm", "alpha_deg"];
+const RECORD_MAY_BE_NULL: [&str; 12] =
+    ["failure", "failure_cause", "failure_beta", "error", "class", "n_change", "n_anchor_change", "L_mm", "kappa_T_deg", "L_min_mm", "L_T_mm", "alpha_deg"];
 
 fn json_has_only_finite_numbers(doc: &impl serde::Serialize) {
     assert_no_stray_null(&serde_json::to_value(doc).expect("serialises"), "", &MAY_BE_NULL);
@@ -110,8 +111,14 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
         Just(FrictionLaw::Table { points: vec![[0.0, 10.0], [1e-9, 1e-3], [90.0, 0.4]] }),
         Just(FrictionLaw::Table { points: vec![[45.0, 0.3]] }),
     ];
-    let analysis = (prop::sample::select(vec![120.0, 60.0, 179.5, 1e-300]), prop::sample::select(vec![5e-3, 0.0, 1e3]), prop::sample::select(vec![0.0, 1.0]))
-        .prop_map(|(beta_min_deg, straight_kappa_per_mm, no_anchor_max_fraction)| AnalysisOptions { beta_min_deg, straight_kappa_per_mm, no_anchor_max_fraction, ..AnalysisOptions::default() });
+    let analysis = (prop::sample::select(vec![120.0, 60.0, 179.5, 1e-300]), prop::sample::select(vec![5e-3, 0.0, 1e3]), prop::sample::select(vec![0.0, 1.0])).prop_map(
+        |(beta_min_deg, straight_kappa_per_mm, no_anchor_max_fraction)| AnalysisOptions {
+            beta_min_deg,
+            straight_kappa_per_mm,
+            no_anchor_max_fraction,
+            ..AnalysisOptions::default()
+        },
+    );
     (
         friction,
         prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
@@ -124,19 +131,23 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
         (any::<bool>(), any::<bool>()),
         prop::sample::select(vec![0.0, 0.75, -2.0, 10.0]),
     )
-        .prop_map(|(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis, (edge_contacts, vertex_down_fails), beta_offset_deg)| ModelOptions {
-            friction,
-            anchor_rule,
-            inflation,
-            step_deg,
-            areal_density_g_per_mm2,
-            pouch_mass_g,
-            pouch_position,
-            beta_offset_deg,
-            edge_contacts,
-            vertex_down_fails,
-            analysis,
-        })
+        .prop_map(
+            |(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis, (edge_contacts, vertex_down_fails), beta_offset_deg)| {
+                ModelOptions {
+                    friction,
+                    anchor_rule,
+                    inflation,
+                    step_deg,
+                    areal_density_g_per_mm2,
+                    pouch_mass_g,
+                    pouch_position,
+                    beta_offset_deg,
+                    edge_contacts,
+                    vertex_down_fails,
+                    analysis,
+                }
+            },
+        )
 }
 
 /// Options that mostly validate, and the defaults with fields replaced by wild values.
@@ -305,11 +316,21 @@ proptest! {
 fn observation() -> impl Strategy<Value = Observation> {
     (
         prop::sample::select(common::public_designs().to_vec()),
-        (prop_oneof![2 => Just(150.0), 2 => Just(157.0), 1 => beta()], prop_oneof![2 => Just(170.0), 2 => Just(163.0), 1 => beta()], prop_oneof![3 => Just(2u32), 2 => Just(1), 1 => cycles()]),
+        (
+            prop_oneof![2 => Just(150.0), 2 => Just(157.0), 1 => beta()],
+            prop_oneof![2 => Just(170.0), 2 => Just(163.0), 1 => beta()],
+            prop_oneof![3 => Just(2u32), 2 => Just(1), 1 => cycles()],
+        ),
         prop::option::weighted(0.8, (around(5.0), prop_oneof![6 => Just(0.5), 1 => Just(0.0), 1 => wild()]).prop_map(|(value, sigma)| Measured { value, sigma })),
         prop::option::of((around(1.0), prop_oneof![6 => Just(0.5), 1 => wild()]).prop_map(|(value, sigma)| Measured { value, sigma })),
-        prop::option::of((prop::sample::select(vec![Sense::Left, Sense::Right]), prop_oneof![6 => Just(0.5), 1 => wild()]).prop_map(|(value, sigma_deg)| TurnSense { value, sigma_deg })),
-        prop::option::weighted(0.3, (prop::collection::vec(prop_oneof![4 => 100.0f64..180.0, 1 => beta()], 0..3), prop_oneof![6 => Just(1.0), 1 => wild()]).prop_map(|(beta, sigma)| ContactChanges { beta, sigma })),
+        prop::option::of(
+            (prop::sample::select(vec![Sense::Left, Sense::Right]), prop_oneof![6 => Just(0.5), 1 => wild()]).prop_map(|(value, sigma_deg)| TurnSense { value, sigma_deg }),
+        ),
+        prop::option::weighted(
+            0.3,
+            (prop::collection::vec(prop_oneof![4 => 100.0f64..180.0, 1 => beta()], 0..3), prop_oneof![6 => Just(1.0), 1 => wild()])
+                .prop_map(|(beta, sigma)| ContactChanges { beta, sigma }),
+        ),
         prop::option::weighted(0.2, prop::collection::vec(0u32..3, 0..3)),
     )
         .prop_map(|(design, (lo, hi, n), step_mm, heading, turn_sense, contact_changes, cycles)| Observation {
@@ -414,8 +435,25 @@ proptest! {
 /// Text that is nearly a document: a valid one with a value, a key or a few bytes replaced.
 fn near_json(valid: &'static str) -> impl Strategy<Value = String> {
     let replacement = prop::sample::select(vec![
-        "NaN", "Infinity", "-Infinity", "1e309", "-1e309", "1e-400", "null", "\"x\"", "[]", "{}", "-0", "18446744073709551616", "4294967296", "-1",
-        "1e308", "true", "0.0000000000000000000000000001", "\"\\ud800\"", "",
+        "NaN",
+        "Infinity",
+        "-Infinity",
+        "1e309",
+        "-1e309",
+        "1e-400",
+        "null",
+        "\"x\"",
+        "[]",
+        "{}",
+        "-0",
+        "18446744073709551616",
+        "4294967296",
+        "-1",
+        "1e308",
+        "true",
+        "0.0000000000000000000000000001",
+        "\"\\ud800\"",
+        "",
     ]);
     prop_oneof![
         (0usize..valid.len(), 0usize..8, replacement).prop_map(move |(at, len, with)| {

@@ -215,7 +215,8 @@ async fn cross_site_requests_cannot_start_work() {
     assert_eq!(status, StatusCode::OK, "the page's own origin");
     let addr = s.addr.clone();
     let hosts = tokio::task::spawn_blocking(move || {
-        ["evil.example", "localhost:8080", "crawler.lan", "[::1]:1"].map(|h| status_line(&exchange(&addr, format!("GET /healthz HTTP/1.1\r\nhost: {h}\r\nconnection: close\r\n\r\n").as_bytes())))
+        ["evil.example", "localhost:8080", "crawler.lan", "[::1]:1"]
+            .map(|h| status_line(&exchange(&addr, format!("GET /healthz HTTP/1.1\r\nhost: {h}\r\nconnection: close\r\n\r\n").as_bytes())))
     })
     .await
     .unwrap();
@@ -273,7 +274,10 @@ async fn the_token_guards_v1_and_metrics_and_sweeps_keep_their_counts() {
 
     // Counts kept with an unfinished sweep, chunk by chunk: what a recount finds.
     let store = origami_crawl::store::Store::open(s.db.path()).await.unwrap();
-    let g: origami_crawl::sweep::Grid = serde_json::from_value(json!({"b": [90], "h": [90, 135], "theta1": [60, 100, 140], "theta2": [40, 80], "theta3": [60], "theta_v": [10, 90, 170], "x_v": [27], "y_v": [36, 54]})).unwrap();
+    let g: origami_crawl::sweep::Grid = serde_json::from_value(
+        json!({"b": [90], "h": [90, 135], "theta1": [60, 100, 140], "theta2": [40, 80], "theta3": [60], "theta_v": [10, 90, 170], "x_v": [27], "y_v": [36, 54]}),
+    )
+    .unwrap();
     let plan = origami_crawl::sweep::Plan { chunk_size: 16, ..origami_crawl::sweep::Plan::new(g, origami_crawl::sweep::Shard::WHOLE) };
     let pool = std::sync::Arc::new(rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap());
     let options = origami_crawl::ModelOptions::default();

@@ -14,7 +14,6 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-
 /// A server in this process, on 127.0.0.1 port 0, over its own database.
 struct Running {
     server: Server,
@@ -123,7 +122,8 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
         .unwrap();
     assert_eq!(serde_json::from_slice::<Value>(&cli.stdout).unwrap(), doc);
 
-    let (status, doc) = s.post("/v1/simulate", &json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":157,"beta_max":163,"cycles":1}]}, "steps": true, "points": true})).await;
+    let (status, doc) =
+        s.post("/v1/simulate", &json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":157,"beta_max":163,"cycles":1}]}, "steps": true, "points": true})).await;
     assert_eq!(status, StatusCode::OK);
     assert!(doc["steps"][0]["points"]["K_TL"].as_array().is_some_and(|p| p.len() == 3), "{}", doc["steps"][0]);
 
@@ -514,7 +514,18 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
     assert_eq!(exact.len(), expected);
     let (_, page) = s.get(&format!("/v1/sweeps/{id}/designs?class=turn_only&limit=3")).await;
     assert!(page["rows"].as_array().unwrap().iter().all(|r| r["class"] == "turn_only"));
-    for (query, field) in [("class=round", "class"), ("mode=up", "mode"), ("order=size", "order"), ("desc=yes", "desc"), ("limit=1001", "limit"), ("min_L=abc", "min_L"), ("cursor=2.index.asc.-.5", "cursor"), ("limit=1&limit=2", "limit"), ("n_change=-1", "n_change"), ("max_L=x", "max_L")] {
+    for (query, field) in [
+        ("class=round", "class"),
+        ("mode=up", "mode"),
+        ("order=size", "order"),
+        ("desc=yes", "desc"),
+        ("limit=1001", "limit"),
+        ("min_L=abc", "min_L"),
+        ("cursor=2.index.asc.-.5", "cursor"),
+        ("limit=1&limit=2", "limit"),
+        ("n_change=-1", "n_change"),
+        ("max_L=x", "max_L"),
+    ] {
         let (status, doc) = s.get(&format!("/v1/sweeps/{id}/designs?{query}")).await;
         assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{query}");
     }

@@ -85,7 +85,23 @@ fn the_reported_prediction_is_a_fresh_simulation_of_the_reported_schedule() {
     let doc = serde_json::to_value(InverseOut::new(&job, &out)).unwrap();
     assert_eq!(doc["predicted"]["path"].as_array().unwrap().len(), fresh.cycles.len() + 1);
     assert_eq!(doc["schedule"]["start"]["com"], serde_json::json!([0.0, 0.0]));
-    for key in ["design", "schedule", "predicted", "error", "swept_hausdorff_mm", "met", "verdict", "robust", "convergence", "fabrication", "evaluations", "seconds", "seed", "model_version", "cached"] {
+    for key in [
+        "design",
+        "schedule",
+        "predicted",
+        "error",
+        "swept_hausdorff_mm",
+        "met",
+        "verdict",
+        "robust",
+        "convergence",
+        "fabrication",
+        "evaluations",
+        "seconds",
+        "seed",
+        "model_version",
+        "cached",
+    ] {
         assert!(doc.get(key).is_some(), "{key}");
     }
     // Nominal and the eight corners of the default box, nominal first; the worst named.

@@ -4,8 +4,8 @@
 mod common;
 
 use origami_crawl::FlatSheet;
-use origami_crawl::model::design::Panel;
 use origami_crawl::math::{rotation, wrap};
+use origami_crawl::model::design::Panel;
 use origami_crawl::model::kinematics::{FoldedShape, MassModel, fold_angles, panel_rotations, reachable};
 use origami_crawl::reference::fold_angles_spherical;
 use proptest::prelude::*;

@@ -4,10 +4,10 @@
 mod common;
 
 use nalgebra::Vector2;
-use origami_crawl::model::crawl::{Crawler, Failure, Phase, ramp};
-use origami_crawl::PointId;
-use origami_crawl::model::friction::min_dissipation;
 use origami_crawl::FlatSheet;
+use origami_crawl::PointId;
+use origami_crawl::model::crawl::{Crawler, Failure, Phase, ramp};
+use origami_crawl::model::friction::min_dissipation;
 use origami_crawl::model::options::{G_MN_PER_G, ModelOptions};
 use proptest::prelude::*;
 use std::f64::consts::PI;

@@ -5,6 +5,7 @@
 mod common;
 
 use common::{design_ii, sample, seeded, valid_design};
+use nalgebra::Vector2;
 use origami_crawl::inverse::Job;
 use origami_crawl::inverse::refine::{CONVERGENCE_SHARE, path_of};
 use origami_crawl::inverse::replan::{FitParameter, Following, Observation, RunLog, after_cycles, fit, replan};
@@ -14,7 +15,6 @@ use origami_crawl::inverse::target::{HAUSDORFF_STEP_MM, Polyline, hausdorff_of};
 use origami_crawl::inverse::track::{TrackSpec, track};
 use origami_crawl::model::schedule::{Run, Runner, Segment, Start};
 use origami_crawl::{Design, FlatSheet, ModelOptions, Schedule};
-use nalgebra::Vector2;
 use proptest::prelude::*;
 use std::sync::atomic::AtomicBool;
 
@@ -99,7 +99,19 @@ fn fit_known(d: &Design, f: f64, b: f64) -> Option<(origami_crawl::inverse::repl
     }
     let observed = observe(&world, &[5, 10]);
     let nominal = run(d, &ModelOptions::default(), &schedule);
-    let unfitted = if nominal.failure.is_some() { f64::INFINITY } else { (observe(&nominal, &[5, 10]).iter().zip(&observed).map(|(a, o)| (Vector2::new(a.com[0], a.com[1]) - Vector2::new(o.com[0], o.com[1])).norm_squared() + ((a.heading_deg - o.heading_deg).to_radians() * 0.5 * d.b.hypot(d.h)).powi(2)).sum::<f64>() / 2.0).sqrt() };
+    let unfitted = if nominal.failure.is_some() {
+        f64::INFINITY
+    } else {
+        (observe(&nominal, &[5, 10])
+            .iter()
+            .zip(&observed)
+            .map(|(a, o)| {
+                (Vector2::new(a.com[0], a.com[1]) - Vector2::new(o.com[0], o.com[1])).norm_squared() + ((a.heading_deg - o.heading_deg).to_radians() * 0.5 * d.b.hypot(d.h)).powi(2)
+            })
+            .sum::<f64>()
+            / 2.0)
+            .sqrt()
+    };
     let log = RunLog { executed: schedule, observed, following: None };
     let cancel = AtomicBool::new(false);
     let meter = Meter::new(10_000_000, 60.0, &cancel);
@@ -190,7 +202,11 @@ fn at_nominal_a_replan_keeps_the_plan_in_hand() {
     let mut job = Job::new(vec![[start.x, start.y], [end.x, end.y]], 10.0);
     job.start = Some(origami_crawl::inverse::StartHeading { heading_deg: 0.0 });
     let k = 5;
-    let log = RunLog { executed: origami_crawl::inverse::replan::first_cycles(&plan, k), observed: observe(&nominal, &[k as u32]), following: Some(Following { schedule: plan.clone(), from_cycle: 0 }) };
+    let log = RunLog {
+        executed: origami_crawl::inverse::replan::first_cycles(&plan, k),
+        observed: observe(&nominal, &[k as u32]),
+        following: Some(Following { schedule: plan.clone(), from_cycle: 0 }),
+    };
     let r = replan(&job, &design, &log, 30.0, &AtomicBool::new(false)).unwrap();
     assert!(r.kept, "a new plan replaced one that holds: {:?}", r.verified.schedule);
     assert!(r.met && !r.reached_end, "{}", origami_crawl::inverse::verdict(&job, &r.verified));
@@ -212,10 +228,12 @@ fn bad_runs_name_their_field() {
     let cancel = AtomicBool::new(false);
     let world = run(&design, &ModelOptions::default(), &schedule);
     let seen = observe(&world, &[3, 6]);
-    let refused = |log: RunLog, d: &Design| replan(&job, d, &log, 5.0, &cancel).err().map(|e| match e {
-        origami_crawl::inverse::InverseError::Invalid(f) => f.path,
-        other => format!("not a field error: {other}"),
-    });
+    let refused = |log: RunLog, d: &Design| {
+        replan(&job, d, &log, 5.0, &cancel).err().map(|e| match e {
+            origami_crawl::inverse::InverseError::Invalid(f) => f.path,
+            other => format!("not a field error: {other}"),
+        })
+    };
     let reversed = RunLog { executed: schedule.clone(), observed: vec![seen[1], seen[0]], following: None };
     assert_eq!(refused(reversed, &design).as_deref(), Some("observed[1].cycles_done"));
     let beyond = RunLog { executed: origami_crawl::inverse::replan::first_cycles(&schedule, 4), observed: seen.clone(), following: None };

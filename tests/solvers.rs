@@ -4,13 +4,13 @@
 mod common;
 
 use nalgebra::Vector2;
-use origami_crawl::model::contact;
-use origami_crawl::reference;
-use origami_crawl::model::crawl::{Phase, ramp};
-use origami_crawl::model::friction::min_dissipation;
-use origami_crawl::reference::min_dissipation_clarabel;
 use origami_crawl::FlatSheet;
 use origami_crawl::ModelOptions;
+use origami_crawl::model::contact;
+use origami_crawl::model::crawl::{Phase, ramp};
+use origami_crawl::model::friction::min_dissipation;
+use origami_crawl::reference;
+use origami_crawl::reference::min_dissipation_clarabel;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 use std::f64::consts::PI;
@@ -24,9 +24,7 @@ fn compare(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (f64, bool, Str
     let reference = min_dissipation_clarabel(r, d, w, tol).expect("clarabel solves");
     let floor = 1e-12 * (0..r.len()).map(|i| w[i] * d[i].norm()).sum::<f64>();
     let rel = (fast.dissipation - reference.dissipation) / fast.dissipation.max(reference.dissipation).max(floor).max(1e-300);
-    let still: Vec<usize> = (0..r.len())
-        .filter(|&i| (reference.dt + Vector2::new(-r[i].y, r[i].x) * reference.dphi + d[i]).norm() <= tol)
-        .collect();
+    let still: Vec<usize> = (0..r.len()).filter(|&i| (reference.dt + Vector2::new(-r[i].y, r[i].x) * reference.dphi + d[i]).norm() <= tol).collect();
     let same = match fast.anchor {
         Some(k) => still.contains(&k),
         None => still.is_empty(),

@@ -3,15 +3,14 @@
 
 mod common;
 use common::TempDb;
-use origami_crawl::{Class, ModeKind, analyze};
 use origami_crawl::ModelOptions;
 use origami_crawl::jobs::sweep::{RunOutcome, run_sweep};
 use origami_crawl::store::{DesignQuery, Order, Store, StoredDesign};
 use origami_crawl::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard};
+use origami_crawl::{Class, ModeKind, analyze};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Arc;
-
 
 fn block_on<F: std::future::Future>(f: F) -> F::Output {
     tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap().block_on(f)
@@ -488,7 +487,10 @@ fn cli_sweep_query_and_merge() {
 
     // The same command again resumes (here: finds it done) with the same counts.
     let again = stdout_json(&bin().args(["sweep", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap());
-    assert_eq!((&again["sweep_id"], &again["classes"], &again["failures"], &again["computed"]), (&summary["sweep_id"], &summary["classes"], &summary["failures"], &serde_json::json!(0)));
+    assert_eq!(
+        (&again["sweep_id"], &again["classes"], &again["failures"], &again["computed"]),
+        (&summary["sweep_id"], &summary["classes"], &summary["failures"], &serde_json::json!(0))
+    );
 
     // Query: JSON lines with ids, filtered and ordered; the DB from the environment variable.
     let out = bin()
@@ -670,10 +672,7 @@ fn cli_an_older_schema_is_to_be_migrated_and_a_newer_refused() {
     block_on(async {
         let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db.path());
         let mut conn = sqlx::ConnectOptions::connect(&options).await.unwrap();
-        sqlx::query("INSERT INTO _sqlx_migrations (version, description, success, checksum, execution_time) VALUES (99, 'future', 1, x'00', 0)")
-            .execute(&mut conn)
-            .await
-            .unwrap();
+        sqlx::query("INSERT INTO _sqlx_migrations (version, description, success, checksum, execution_time) VALUES (99, 'future', 1, x'00', 0)").execute(&mut conn).await.unwrap();
         sqlx::Connection::close(conn).await.unwrap();
     });
     let grid_path = write_grid(&db, &tiny_grid(30.0));

@@ -14,7 +14,8 @@ use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::TcpStream;
 
 /// Design III, 157°–163°, ten cycles: the request every simulate client sends.
-const SIMULATE_BODY: &str = r#"{"design":{"b":90,"h":135,"theta1":140,"theta2":100,"theta3":60,"theta_v":60,"x_v":27,"y_v":36},"schedule":{"segments":[{"beta_min":157,"beta_max":163,"cycles":10}]}}"#;
+const SIMULATE_BODY: &str =
+    r#"{"design":{"b":90,"h":135,"theta1":140,"theta2":100,"theta3":60,"theta_v":60,"x_v":27,"y_v":36},"schedule":{"segments":[{"beta_min":157,"beta_max":163,"cycles":10}]}}"#;
 /// A small job, run once to have a finished job to look up.
 const JOB_BODY: &str = r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":300}}"#;
 

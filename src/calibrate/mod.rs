@@ -121,10 +121,7 @@ pub const MAX_OBSERVATION_CYCLES: u64 = 1000;
 impl Observation {
     /// The number of figures this observation gives (a fit needs at least one).
     pub fn figures(&self) -> usize {
-        [self.step_mm.is_some(), self.heading_change_deg.is_some(), self.tangent_change_deg.is_some(), self.turn_sense.is_some()]
-            .iter()
-            .filter(|&&b| b)
-            .count()
+        [self.step_mm.is_some(), self.heading_change_deg.is_some(), self.tangent_change_deg.is_some(), self.turn_sense.is_some()].iter().filter(|&&b| b).count()
             + self.com_path.as_ref().map_or(0, Vec::len)
             + self.contact_changes.as_ref().map_or(0, |c| c.beta.len())
             + usize::from(self.contacts.is_some())
@@ -148,7 +145,10 @@ impl Observations {
                 return err(at("schedule"), format!("may have at most {MAX_OBSERVATION_CYCLES} cycles"));
             }
             if o.figures() == 0 {
-                return err(format!("observations[{i}]"), "gives no figure to fit (step_mm, heading_change_deg, tangent_change_deg, turn_sense, com_path, contact_changes or contacts)".into());
+                return err(
+                    format!("observations[{i}]"),
+                    "gives no figure to fit (step_mm, heading_change_deg, tangent_change_deg, turn_sense, com_path, contact_changes or contacts)".into(),
+                );
             }
             if o.com_path.as_ref().is_some_and(|p| p.len() > MAX_PATH_POINTS) {
                 return err(at("com_path"), format!("may list at most {MAX_PATH_POINTS} points"));
@@ -477,11 +477,7 @@ fn fit_checked(obs: &Observations, base: &ModelOptions, params: &[Parameter], re
     if !params.is_empty() {
         let mut rng = StdRng::seed_from_u64(seed);
         for k in 0..restarts.max(1) {
-            let start: Vec<f64> = if k == 0 {
-                best_x.clone()
-            } else {
-                params.iter().map(|p| rng.random_range(p.bounds().0..p.bounds().1)).collect()
-            };
+            let start: Vec<f64> = if k == 0 { best_x.clone() } else { params.iter().map(|p| rng.random_range(p.bounds().0..p.bounds().1)).collect() };
             let mut simplex = vec![start.clone()];
             for (i, p) in params.iter().enumerate() {
                 let (lo, hi) = p.bounds();
@@ -506,15 +502,7 @@ fn fit_checked(obs: &Observations, base: &ModelOptions, params: &[Parameter], re
     let best_x: Vec<f64> = params.iter().map(|p| p.get(&options)).collect();
     let sigmas = uncertainties(&problem, &best_x, residuals.len());
     let parameters = params.iter().zip(&best_x).zip(sigmas).map(|((p, v), s)| Fitted { name: p.name().to_string(), value: *v, sigma: s }).collect();
-    Fit {
-        anchor_rule: options.anchor_rule,
-        inflation: options.inflation,
-        reading,
-        cost: cost(&residuals),
-        parameters,
-        options,
-        residuals,
-    }
+    Fit { anchor_rule: options.anchor_rule, inflation: options.inflation, reading, cost: cost(&residuals), parameters, options, residuals }
 }
 
 fn uncertainties(problem: &Problem, x: &[f64], m: usize) -> Vec<Option<f64>> {

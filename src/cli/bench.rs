@@ -89,7 +89,16 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
             }
             let report = crate::bench::track::run(&answered, every, &|r| {
                 let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.2}"));
-                let _ = writeln!(std::io::stderr(), "{} ×{} noise {}: open {} closed {} mm, {} re-plans", r.job, r.truth_friction_ratio, r.noise_mm, mm(r.open_mm), mm(r.closed_mm), r.replans);
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "{} ×{} noise {}: open {} closed {} mm, {} re-plans",
+                    r.job,
+                    r.truth_friction_ratio,
+                    r.noise_mm,
+                    mm(r.open_mm),
+                    mm(r.closed_mm),
+                    r.replans
+                );
             });
             serde_json::to_writer_pretty(&mut *out, &report)?;
         }

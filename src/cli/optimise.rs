@@ -97,11 +97,7 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
         write_file(path, &junit(&done))?;
     }
     let missed: Vec<&str> = done.iter().filter(|d| !d.met).map(|d| d.name.as_str()).collect();
-    if missed.is_empty() {
-        Ok(())
-    } else {
-        Err(CliError::NotMet(format!("not met: {}", missed.join(", "))))
-    }
+    if missed.is_empty() { Ok(()) } else { Err(CliError::NotMet(format!("not met: {}", missed.join(", ")))) }
 }
 
 /// One job's answer: from the cache in `db`, else searched and kept there.
@@ -179,7 +175,12 @@ fn cases(d: &Done) -> Vec<Case> {
     out.push(Case {
         name: format!("{} / fabrication", d.name),
         passed: f["met"].as_bool() == Some(true),
-        text: format!("shortest crease {}, vertex {} from an edge, smallest sector {:.1}°", mm(&f["shortest_crease_mm"]), mm(&f["vertex_margin_mm"]), f["smallest_sector_deg"].as_f64().unwrap_or(f64::NAN)),
+        text: format!(
+            "shortest crease {}, vertex {} from an edge, smallest sector {:.1}°",
+            mm(&f["shortest_crease_mm"]),
+            mm(&f["vertex_margin_mm"]),
+            f["smallest_sector_deg"].as_f64().unwrap_or(f64::NAN)
+        ),
     });
     out
 }

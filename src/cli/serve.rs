@@ -1,7 +1,7 @@
 //! `serve`: the HTTP service, until SIGTERM or ctrl-c.
 
 use super::{CliError, flag_error};
-use crate::http::{Config, Server, ServeError, TOKEN_ENV};
+use crate::http::{Config, ServeError, Server, TOKEN_ENV};
 use clap::Args;
 use std::io::Write;
 use std::net::SocketAddr;
@@ -148,7 +148,8 @@ fn open_page(url: &str) {
     } else {
         ("xdg-open", &[])
     };
-    let opened = std::process::Command::new(program).args(lead).arg(url).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn();
+    let opened =
+        std::process::Command::new(program).args(lead).arg(url).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn();
     let mut child = match opened {
         Ok(child) => child,
         Err(e) => {
@@ -167,7 +168,12 @@ fn open_page(url: &str) {
 /// One line per request on stderr; RUST_LOG overrides the level (default info).
 fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr())).with_target(false).try_init();
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_target(false)
+        .try_init();
 }
 
 /// SIGTERM or ctrl-c.

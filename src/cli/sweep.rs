@@ -96,9 +96,7 @@ fn parse_number<T: std::str::FromStr>(flag: &str, text: &str, what: &str) -> Res
 
 /// `--db` > $ORIGAMI_CRAWL_DB > origami-crawl.db.
 pub fn db_path(flag: Option<&Path>) -> PathBuf {
-    flag.map(Path::to_path_buf)
-        .or_else(|| std::env::var_os(DB_ENV).filter(|v| !v.is_empty()).map(PathBuf::from))
-        .unwrap_or_else(|| PathBuf::from("origami-crawl.db"))
+    flag.map(Path::to_path_buf).or_else(|| std::env::var_os(DB_ENV).filter(|v| !v.is_empty()).map(PathBuf::from)).unwrap_or_else(|| PathBuf::from("origami-crawl.db"))
 }
 
 /// No file where the query looks: named by where the path came from, so that a user who gave
@@ -164,11 +162,7 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
     };
     let options = load_options(args.options.as_deref())?;
     let plan = Plan::new(grid, shard);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|i| format!("sweep-{i}"))
-        .build()
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(|i| format!("sweep-{i}")).build().map_err(|e| CliError::Failed(e.to_string()))?;
     let path = db_path(args.db.as_deref());
 
     let bar = super::progress_bar(plan.designs(), "designs");

@@ -111,10 +111,9 @@ pub async fn trajectory(State(app): State<AppState>, Path(id): Path<String>) -> 
             // As the analysis measures it: from the last fast step, along the slow ones short of
             // flat. A design that failed while folding has no deflation path to draw.
             let path: Vec<_> = match a.inflation_steps.checked_sub(1).and_then(|k| a.steps.get(k)) {
-                Some(start) => std::iter::once(start)
-                    .chain(a.steps.iter().skip(a.inflation_steps).filter(|s| s.beta < std::f64::consts::PI))
-                    .map(|s| (beta_deg(s.beta), s.com))
-                    .collect(),
+                Some(start) => {
+                    std::iter::once(start).chain(a.steps.iter().skip(a.inflation_steps).filter(|s| s.beta < std::f64::consts::PI)).map(|s| (beta_deg(s.beta), s.com)).collect()
+                }
                 None => Vec::new(),
             };
             let r = &a.report;

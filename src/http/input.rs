@@ -2,12 +2,12 @@
 //! every parameter is known ([`Query`]). Unreadable input is 400; readable input that breaks a
 //! rule is 422, the field named; a body not declared JSON is 415.
 
+use super::conn::BodyTimeout;
 use super::error::ApiError;
 use crate::error::{FieldError, quote, whole_in};
 use axum::extract::{FromRequest, FromRequestParts, Request};
 use axum::http::{header, request::Parts};
 use http_body_util::BodyExt;
-use super::conn::BodyTimeout;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 

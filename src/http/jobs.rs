@@ -112,9 +112,10 @@ pub async fn submit(State(app): State<AppState>, mut query: Query, Body(job): Bo
 pub async fn list(State(app): State<AppState>, mut query: Query) -> Result<Response, ApiError> {
     let status = match query.text("status")? {
         None => None,
-        Some(s) => Some(JobStatus::from_name(&s).ok_or_else(|| {
-            crate::error::FieldError::new("status", format!("must be queued, running, done, failed or cancelled (got {})", crate::error::quote(&s)))
-        })?),
+        Some(s) => Some(
+            JobStatus::from_name(&s)
+                .ok_or_else(|| crate::error::FieldError::new("status", format!("must be queued, running, done, failed or cancelled (got {})", crate::error::quote(&s))))?,
+        ),
     };
     let limit = query.whole("limit", 1, MAX_LIST)?.unwrap_or(100) as u32;
     let cursor = query.text("cursor")?;
@@ -176,7 +177,11 @@ async fn answer_of(app: &AppState, id: &str) -> Result<(Job, Answer), ApiError> 
         return Err(ApiError::conflict(format!("job {} is {} and has no result", crate::error::quote(id), out.status.name())));
     };
     let answer = Answer::of(result).map_err(ApiError::internal)?;
-    let job: Job = out.job.as_ref().and_then(|j| serde_json::from_value(j.clone()).ok()).ok_or_else(|| ApiError::internal(format!("job {}: the stored job cannot be read", crate::error::quote(id))))?;
+    let job: Job = out
+        .job
+        .as_ref()
+        .and_then(|j| serde_json::from_value(j.clone()).ok())
+        .ok_or_else(|| ApiError::internal(format!("job {}: the stored job cannot be read", crate::error::quote(id))))?;
     Ok((job, answer))
 }
 

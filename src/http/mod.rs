@@ -81,8 +81,8 @@ pub struct Config {
 
 impl Config {
     /// Loopback, the database given, the machine's cores as workers, a queue of 64, sweeps of at
-/// most the paper's grid, answers of at most 16 MiB, 512 connections, timeouts of 10 s
-/// (headers), 30 s (bodies) and 60 s (idle).
+    /// most the paper's grid, answers of at most 16 MiB, 512 connections, timeouts of 10 s
+    /// (headers), 30 s (bodies) and 60 s (idle).
     pub fn new(db: PathBuf) -> Config {
         Config {
             db,
@@ -172,7 +172,10 @@ impl utoipa::Modify for BearerScheme {
     fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
         use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
         let components = openapi.components.get_or_insert_with(Default::default);
-        let scheme = HttpBuilder::new().scheme(HttpAuthScheme::Bearer).description(Some("The server's token (--token or $ORIGAMI_CRAWL_TOKEN); needed only when the server has one")).build();
+        let scheme = HttpBuilder::new()
+            .scheme(HttpAuthScheme::Bearer)
+            .description(Some("The server's token (--token or $ORIGAMI_CRAWL_TOKEN); needed only when the server has one"))
+            .build();
         components.add_security_scheme("bearer", SecurityScheme::Http(scheme));
     }
 }
@@ -288,7 +291,8 @@ async fn gate(State(gate): State<Gate>, req: Request, next: Next) -> Response {
     if let Some(h) = host
         && !gate.site.host_ok(h)
     {
-        return ApiError::forbidden(format!("this server does not answer to the name {} (give it with --allow-host to allow it)", crate::error::quote(&host_name(h)))).into_response();
+        return ApiError::forbidden(format!("this server does not answer to the name {} (give it with --allow-host to allow it)", crate::error::quote(&host_name(h))))
+            .into_response();
     }
     if let Some(origin) = headers.get(header::ORIGIN)
         && !gate.site.origin_ok(origin.to_str().unwrap_or_default(), host)
@@ -334,7 +338,11 @@ fn parameters(doc: &utoipa::openapi::OpenApi) -> Parameters {
         let ops = [("GET", &item.get), ("POST", &item.post), ("DELETE", &item.delete), ("PUT", &item.put), ("PATCH", &item.patch)];
         for (method, op) in ops {
             if let Some(op) = op {
-                let names = op.parameters.iter().flatten().filter_map(|p| match p {
+                let names = op
+                    .parameters
+                    .iter()
+                    .flatten()
+                    .filter_map(|p| match p {
                         utoipa::openapi::RefOr::T(p) if matches!(p.parameter_in, ParameterIn::Query) => Some(p.name.clone()),
                         _ => None,
                     })

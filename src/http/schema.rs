@@ -47,7 +47,8 @@ fn rules() -> Vec<(String, Value)> {
     let sector = range(SECTOR_RANGE_DEG.0, SECTOR_RANGE_DEG.1);
     let theta_v = range(THETA_V_RANGE_DEG.0, THETA_V_RANGE_DEG.1);
     let vertex = json!({"exclusiveMinimum": 0.0, "maximum": LENGTH_RANGE_MM.1});
-    let design: [(&str, &Value); 8] = [("b", &length), ("h", &length), ("theta1", &sector), ("theta2", &sector), ("theta3", &sector), ("theta_v", &theta_v), ("x_v", &vertex), ("y_v", &vertex)];
+    let design: [(&str, &Value); 8] =
+        [("b", &length), ("h", &length), ("theta1", &sector), ("theta2", &sector), ("theta3", &sector), ("theta_v", &theta_v), ("x_v", &vertex), ("y_v", &vertex)];
     for (field, rule) in design {
         add(&format!("/Design/properties/{field}"), rule.clone());
         // A job's bound on the field: [lo, hi] within the field's valid range.
@@ -82,7 +83,10 @@ fn rules() -> Vec<(String, Value)> {
     add("/FrictionLaw/oneOf/1/properties/mu90", mu);
     add("/FrictionLaw/oneOf/2/properties/points", json!({"minItems": 1, "maxItems": MAX_TABLE_POINTS}));
     // [ψ, μ]: ψ in [0, 90]°, μ in (0, 10].
-    add("/FrictionLaw/oneOf/2/properties/points/items", json!({"minItems": 2, "maxItems": 2, "prefixItems": [{"type": "number", "minimum": 0.0, "maximum": 90.0}, {"type": "number", "exclusiveMinimum": 0.0, "maximum": MAX_MU}]}));
+    add(
+        "/FrictionLaw/oneOf/2/properties/points/items",
+        json!({"minItems": 2, "maxItems": 2, "prefixItems": [{"type": "number", "minimum": 0.0, "maximum": 90.0}, {"type": "number", "exclusiveMinimum": 0.0, "maximum": MAX_MU}]}),
+    );
     for k in 0..3 {
         add(&format!("/FrictionLaw/oneOf/{k}"), json!({"additionalProperties": false}));
     }
@@ -161,7 +165,12 @@ fn answers_of_the_gate(op: &mut Value, guarded: bool) {
     if guarded {
         gate.push(("401", "The server has a token and the request did not carry it"));
     }
-    for (status, description) in gate.into_iter().chain(has_body.then_some([("408", "The body did not arrive within --body-timeout"), ("415", "The body is not declared JSON (Content-Type: application/json)")]).into_iter().flatten()) {
+    for (status, description) in gate.into_iter().chain(
+        has_body
+            .then_some([("408", "The body did not arrive within --body-timeout"), ("415", "The body is not declared JSON (Content-Type: application/json)")])
+            .into_iter()
+            .flatten(),
+    ) {
         responses.entry(status.to_string()).or_insert_with(|| error(description));
     }
 }

@@ -1,9 +1,9 @@
 //! An inverse-design job as users write it, its defaults, its checks and its canonical form.
 
 use crate::error::{FieldError, in_range, num};
+use crate::model::design::PointId;
 use crate::model::design::{Design, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
 use crate::model::options::ModelOptions;
-use crate::model::design::PointId;
 use crate::model::schedule::MAX_CYCLES;
 use crate::model::sheet::FlatSheet;
 use serde::{Deserialize, Serialize};
@@ -361,7 +361,10 @@ impl Job {
             in_range("uncertainty.friction_ratio[1]", fhi, 1.0, 2.0, "")?;
             in_range("uncertainty.beta_error_deg", u.beta_error_deg, 0.0, 5.0, "°")?;
             if 2.0 * u.beta_error_deg >= self.min_window_deg.max(self.options.step_deg) {
-                return Err(FieldError::new("uncertainty.beta_error_deg", format!("must be under half of min_window_deg ({}°): the window must stay open", num(self.min_window_deg))));
+                return Err(FieldError::new(
+                    "uncertainty.beta_error_deg",
+                    format!("must be under half of min_window_deg ({}°): the window must stay open", num(self.min_window_deg)),
+                ));
             }
         }
         let f = &self.fabrication;

@@ -26,8 +26,8 @@ pub mod target;
 pub mod track;
 
 pub use job::{Bounds, Budget, Fabrication, Job, Judge, SheetMeasures, StartHeading, Target, Uncertainty};
-pub use robust::Scenario;
 pub use refine::Verified;
+pub use robust::Scenario;
 pub use target::PathError;
 
 use crate::error::FieldError;
@@ -99,7 +99,9 @@ pub fn verdict(job: &Job, v: &Verified) -> String {
     let nominal = v.scenarios.first().map_or(f64::INFINITY, |c| c.judged(job.judge));
     let worst = &v.scenarios[v.worst];
     let conv = v.convergence;
-    let over = |e: f64| if e.is_finite() { format!("misses by {:.2} mm ({:.2} mm against a tolerance of {} mm)", e - tol, e, crate::error::num(tol)) } else { "cannot run the schedule".into() };
+    let over = |e: f64| {
+        if e.is_finite() { format!("misses by {:.2} mm ({:.2} mm against a tolerance of {} mm)", e - tol, e, crate::error::num(tol)) } else { "cannot run the schedule".into() }
+    };
     if v.score <= tol {
         if v.scenarios.len() > 1 {
             format!("Robust within tolerance: worst {:.2} mm of {} mm over {} scenarios, fine step checked", v.worst_mm, crate::error::num(tol), v.scenarios.len())
@@ -155,14 +157,11 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
     let mut starts: Vec<Vec<f64>> = seeds.iter().filter_map(|d| cx.bounds.position(d)).take(MAX_SEEDS).collect();
     let mut checked: HashSet<Vec<u64>> = HashSet::new();
     let mut best: Option<Verified> = None;
-    let report = |best: &Option<Verified>| {
-        progress(&Progress { evaluations: meter.used(), best_error_mm: best.as_ref().map(|b| b.score), elapsed_s: meter.seconds() })
-    };
+    let report = |best: &Option<Verified>| progress(&Progress { evaluations: meter.used(), best_error_mm: best.as_ref().map(|b| b.score), elapsed_s: meter.seconds() });
     let mut ending = Ending::Evaluations;
     // After each stage: the best few plans not yet checked, checked exactly.
     let mut checkpoint = || {
-        let candidates: Vec<_> =
-            archive.top(4 * CHECKED_PER_ROUND).into_iter().filter(|s| s.plan.is_some() && !checked.contains(&key(&s.x))).take(CHECKED_PER_ROUND).collect();
+        let candidates: Vec<_> = archive.top(4 * CHECKED_PER_ROUND).into_iter().filter(|s| s.plan.is_some() && !checked.contains(&key(&s.x))).take(CHECKED_PER_ROUND).collect();
         for cand in candidates {
             checked.insert(key(&cand.x));
             match check(&cx, &fine, &cand.design, cand.plan.as_ref(), &meter) {

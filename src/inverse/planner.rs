@@ -324,9 +324,7 @@ fn count_cycles(mut node: Node) -> Node {
 fn select(nodes: &mut Vec<Node>, width: usize, tol: f64) {
     nodes.sort_by(|a, b| a.score(tol).total_cmp(&b.score(tol)).then_with(|| a.cycles.cmp(&b.cycles)));
     let mut kept: Vec<Node> = Vec::with_capacity(width);
-    let duplicate = |kept: &[Node], n: &Node| {
-        kept.iter().any(|k| (k.last - n.last).norm() < 0.1 * tol && (k.turtle.pose.phi - n.turtle.pose.phi).abs() < 1f64.to_radians())
-    };
+    let duplicate = |kept: &[Node], n: &Node| kept.iter().any(|k| (k.last - n.last).norm() < 0.1 * tol && (k.turtle.pose.phi - n.turtle.pose.phi).abs() < 1f64.to_radians());
     let last = |n: &Node| n.segments.last().map(|s| s.window);
     let mut taken = vec![false; nodes.len()];
     // Only nodes not much worse than the best earn a place for their window.

@@ -57,7 +57,8 @@ impl Track {
     /// The index of the β nearest to `beta` (degrees), if within half a step of one.
     fn index(&self, beta: f64) -> Option<usize> {
         let k = self.beta.partition_point(|b| *b < beta);
-        let near = [k.checked_sub(1), (k < self.beta.len()).then_some(k)].into_iter().flatten().min_by(|&a, &b| (self.beta[a] - beta).abs().total_cmp(&(self.beta[b] - beta).abs()))?;
+        let near =
+            [k.checked_sub(1), (k < self.beta.len()).then_some(k)].into_iter().flatten().min_by(|&a, &b| (self.beta[a] - beta).abs().total_cmp(&(self.beta[b] - beta).abs()))?;
         let half = if self.beta.len() > 1 { 0.5 * (self.beta[1] - self.beta[0]).abs() + 1e-9 } else { 1e-9 };
         ((self.beta[near] - beta).abs() <= half).then_some(near)
     }

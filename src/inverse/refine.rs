@@ -216,7 +216,8 @@ fn trial(cx: &Context, sheet: &FlatSheet, schedule: &Schedule, meter: &Meter, fi
         }
     }
     // Against the coarse target: trials only rank schedules; the final judgement is fine.
-    let errors: Vec<f64> = paths.iter().map(|p| p.as_ref().map_or(f64::INFINITY, |p| hausdorff_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM))).collect();
+    let errors: Vec<f64> =
+        paths.iter().map(|p| p.as_ref().map_or(f64::INFINITY, |p| hausdorff_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM))).collect();
     Ok(Some(Trial { worst: worst_of(&errors), schedule, errors }))
 }
 

@@ -144,7 +144,14 @@ pub struct Replan {
 impl Replan {
     /// The plan as an [`super::Outcome`], for the result document.
     pub fn outcome(&self, seed: u64) -> super::Outcome {
-        super::Outcome { verified: self.verified.clone(), met: self.met, ending: if self.met { Ending::Met } else { Ending::Exhausted }, evaluations: self.evaluations, seconds: self.seconds, seed }
+        super::Outcome {
+            verified: self.verified.clone(),
+            met: self.met,
+            ending: if self.met { Ending::Met } else { Ending::Exhausted },
+            evaluations: self.evaluations,
+            seconds: self.seconds,
+            seed,
+        }
     }
 }
 
@@ -168,7 +175,10 @@ pub fn validate(log: &RunLog, design: &Design, options: &ModelOptions) -> Result
     let sheet = FlatSheet::new(design).map_err(|e| FieldError::new("design", e.to_string()))?;
     log.executed.validate().map_err(|e| e.within("executed"))?;
     if log.executed.steps(options) > MAX_EXECUTED_STEPS {
-        return Err(FieldError::new("executed.segments", format!("a re-plan takes runs of at most {MAX_EXECUTED_STEPS} steps of step_deg (this one takes {})", log.executed.steps(options))));
+        return Err(FieldError::new(
+            "executed.segments",
+            format!("a re-plan takes runs of at most {MAX_EXECUTED_STEPS} steps of step_deg (this one takes {})", log.executed.steps(options)),
+        ));
     }
     if log.observed.is_empty() || log.observed.len() > MAX_OBSERVATIONS {
         return Err(FieldError::new("observed", format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", log.observed.len())));
@@ -201,7 +211,13 @@ pub fn validate(log: &RunLog, design: &Design, options: &ModelOptions) -> Result
     if let Some(f) = run.failure {
         return Err(FieldError::new(
             "executed",
-            format!("the design cannot run it: {} at β = {}° (segment {}, cycle {})", f.failure.name(), num(crate::model::crawl::beta_deg(f.beta)), f.segment.map_or(0, |s| s), f.cycle.map_or(0, |c| c)),
+            format!(
+                "the design cannot run it: {} at β = {}° (segment {}, cycle {})",
+                f.failure.name(),
+                num(crate::model::crawl::beta_deg(f.beta)),
+                f.segment.map_or(0, |s| s),
+                f.cycle.map_or(0, |c| c)
+            ),
         ));
     }
     Ok(sheet)
@@ -423,7 +439,10 @@ fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Met
     let n = seen.len().max(1) as f64;
     let mut notes = Vec::new();
     if from_cycle > 0 {
-        notes.push(format!("the fit looked at cycles {from_cycle}–{} only, from the pose seen at cycle {from_cycle}: all of the run costs too much to simulate for each candidate", from_cycle + seen.last().map_or(0, |o| o.cycles_done)));
+        notes.push(format!(
+            "the fit looked at cycles {from_cycle}–{} only, from the pose seen at cycle {from_cycle}: all of the run costs too much to simulate for each candidate",
+            from_cycle + seen.last().map_or(0, |o| o.cycles_done)
+        ));
     }
     let x = if params.is_empty() {
         vec![]
@@ -497,7 +516,8 @@ fn search(problem: &Problem, best: &mut Option<(f64, Vec<f64>)>) -> Result<(), S
         _ => (0, 1, 10, false),
     };
     let ratios: &[f64] = if wide { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8] } else { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5] };
-    let offsets: Vec<f64> = if wide { (0..=12).map(|k| if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect() } else { vec![0.0, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0] };
+    let offsets: Vec<f64> =
+        if wide { (0..=12).map(|k| if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect() } else { vec![0.0, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0] };
     let mut points: Vec<Vec<f64>> = match problem.params.len() {
         1 => ratios.iter().map(|&r| vec![r]).collect(),
         _ => offsets.iter().flat_map(|&b| ratios.iter().map(move |&r| vec![r, base.beta_offset_deg + b])).collect(),
@@ -666,7 +686,18 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         }
     };
     let met = verified.score <= tol;
-    Ok(Replan { fit, joins_at_mm, cycles_done: last.cycles_done, target: rest, reached_end, kept, met, evaluations: fit_meter.used() + meter.used(), seconds: clock.elapsed().as_secs_f64(), verified })
+    Ok(Replan {
+        fit,
+        joins_at_mm,
+        cycles_done: last.cycles_done,
+        target: rest,
+        reached_end,
+        kept,
+        met,
+        evaluations: fit_meter.used() + meter.used(),
+        seconds: clock.elapsed().as_secs_f64(),
+        verified,
+    })
 }
 
 /// The shares of a re-plan's time the fit, then the fit and the plan, may take.

@@ -112,9 +112,7 @@ pub fn scaled_friction(law: &FrictionLaw, factor: f64) -> FrictionLaw {
     match law {
         FrictionLaw::Constant { mu } => FrictionLaw::Sine { mu0: *mu, mu90: mu * factor },
         FrictionLaw::Sine { mu0, mu90 } => FrictionLaw::Sine { mu0: *mu0, mu90: mu90 * factor },
-        FrictionLaw::Table { points } => {
-            FrictionLaw::Table { points: points.iter().map(|&[psi, mu]| [psi, mu * (1.0 + (factor - 1.0) * psi.to_radians().sin())]).collect() }
-        }
+        FrictionLaw::Table { points } => FrictionLaw::Table { points: points.iter().map(|&[psi, mu]| [psi, mu * (1.0 + (factor - 1.0) * psi.to_radians().sin())]).collect() },
     }
 }
 

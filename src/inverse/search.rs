@@ -5,19 +5,19 @@
 //! at a time so that the same seed and budget give the same answer on any number of threads.
 
 use super::job::{Bounds, Fabrication, Job, SheetMeasures};
-use super::robust::{Scenario, scenarios};
 use super::planner::{Plan, PlanSpec, plan};
 use super::primitives::{Grid, Library, curvatures_needed, representatives};
+use super::robust::{Scenario, scenarios};
 use super::target::{Polyline, hausdorff_of};
 use crate::model::analysis::analyze_validated;
 use crate::model::crawl::{Crawler, Failure};
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
 use crate::model::sheet::FlatSheet;
+use argmin::core::PopulationState;
 use argmin::core::{CostFunction, Error, Executor};
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::{Particle, ParticleSwarm};
-use argmin::core::PopulationState;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -459,7 +459,16 @@ pub enum Pause {
 /// best. Everything scored goes into `archive`; `checkpoint` runs after the screen and after
 /// the swarm (to check the best answers exactly) and may halt the round. `round` varies the
 /// random stream.
-pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>], effort: Effort, seed: u64, round: u64, checkpoint: &mut dyn FnMut() -> Pause) -> Result<Pause, Stop> {
+pub fn round(
+    cx: &Context,
+    meter: &Meter,
+    archive: &Archive,
+    starts: &[Vec<f64>],
+    effort: Effort,
+    seed: u64,
+    round: u64,
+    checkpoint: &mut dyn FnMut() -> Pause,
+) -> Result<Pause, Stop> {
     let dims = cx.bounds.dimensions();
     let stop = Mutex::new(None);
     let objective = Objective { cx, meter, archive, beam: effort.beam, stations: effort.stations, stop: &stop };
@@ -486,16 +495,11 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
     }
 
     // The swarm starts from the best of the screen, with random velocities.
-    let population: Vec<Particle<Vec<f64>, f64>> = ranked
-        .iter()
-        .take(effort.particles)
-        .map(|(c, x)| Particle::new(x.clone(), *c, (0..dims).map(|_| rng.random_range(-0.1..0.1)).collect()))
-        .collect();
+    let population: Vec<Particle<Vec<f64>, f64>> =
+        ranked.iter().take(effort.particles).map(|(c, x)| Particle::new(x.clone(), *c, (0..dims).map(|_| rng.random_range(-0.1..0.1)).collect())).collect();
     let particles = population.len();
     let swarm = ParticleSwarm::new((vec![0.0; dims], vec![1.0; dims]), particles).with_rng_generator(StdRng::seed_from_u64(rng.random()));
-    let result = Executor::new(objective, swarm)
-        .configure(|state: PopulationState<Particle<Vec<f64>, f64>, f64>| state.population(population).max_iters(effort.iterations))
-        .run();
+    let result = Executor::new(objective, swarm).configure(|state: PopulationState<Particle<Vec<f64>, f64>, f64>| state.population(population).max_iters(effort.iterations)).run();
     result.map_err(fail)?;
     if checkpoint() == Pause::Halt {
         return Ok(Pause::Halt);

@@ -321,10 +321,12 @@ mod tests {
 
     #[test]
     fn nearest_agrees_with_brute_force() {
-        let pts: Vec<_> = (0..200).map(|i| {
-            let t = i as f64 * 0.05;
-            v(30.0 * t.cos() + t * 4.0, 20.0 * (2.0 * t).sin())
-        }).collect();
+        let pts: Vec<_> = (0..200)
+            .map(|i| {
+                let t = i as f64 * 0.05;
+                v(30.0 * t.cos() + t * 4.0, 20.0 * (2.0 * t).sin())
+            })
+            .collect();
         let line = Polyline::new(pts.clone());
         let mut state = 12345u64;
         let mut rnd = || {

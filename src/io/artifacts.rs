@@ -4,10 +4,10 @@
 
 use super::fold::fold_file;
 use super::svg::{StartPose, path_svg, pattern_svg};
-use crate::model::crawl::Crawler;
-use crate::model::design::PointId;
 use crate::inverse::{Job, PathError};
+use crate::model::crawl::Crawler;
 use crate::model::design::Design;
+use crate::model::design::PointId;
 use crate::model::schedule::Schedule;
 use crate::model::sheet::FlatSheet;
 use nalgebra::Vector2;

@@ -191,9 +191,7 @@ impl<'a> SimulationOut<'a> {
                 net_turn_deg: deg(run.cycles.iter().fold(0.0, |acc, c| acc + c.turn)),
             },
             failure: run.failure.as_ref().map(FailureOut::from),
-            steps: with_steps.then(|| {
-                run.steps.iter().enumerate().map(|(i, s)| StepOut::new(s, if with_points { run.points.get(i) } else { None })).collect()
-            }),
+            steps: with_steps.then(|| run.steps.iter().enumerate().map(|(i, s)| StepOut::new(s, if with_points { run.points.get(i) } else { None })).collect()),
         }
     }
 }

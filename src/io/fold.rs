@@ -119,10 +119,13 @@ mod tests {
         assert_eq!(f.edges_assignment.iter().filter(|a| **a == "M").count(), 3);
         // Every face is counter-clockwise and the faces tile the sheet.
         let area = |face: &Vec<usize>| {
-            (0..face.len()).map(|k| {
-                let (a, b) = (f.vertices_coords[face[k]], f.vertices_coords[face[(k + 1) % face.len()]]);
-                a[0] * b[1] - a[1] * b[0]
-            }).sum::<f64>() / 2.0
+            (0..face.len())
+                .map(|k| {
+                    let (a, b) = (f.vertices_coords[face[k]], f.vertices_coords[face[(k + 1) % face.len()]]);
+                    a[0] * b[1] - a[1] * b[0]
+                })
+                .sum::<f64>()
+                / 2.0
         };
         assert!(f.faces_vertices.iter().all(|face| area(face) > 0.0));
         assert!((f.faces_vertices.iter().map(area).sum::<f64>() - 90.0 * 135.0).abs() < 1e-6);

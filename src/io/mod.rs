@@ -9,5 +9,5 @@ pub mod fold;
 mod parse;
 pub mod svg;
 
-pub use parse::{parse, parse_bytes};
 pub(crate) use parse::shorten_to;
+pub use parse::{parse, parse_bytes};

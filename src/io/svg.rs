@@ -2,8 +2,8 @@
 //! and a design's deflation path with its modes coloured. Plain strings, no dependencies.
 
 use crate::model::analysis::{Mode, ModeKind};
-use crate::model::design::{Crease, Design, PointId};
 use crate::model::crawl::{Crawler, Pose};
+use crate::model::design::{Crease, Design, PointId};
 use crate::model::options::ModelOptions;
 use crate::model::sheet::FlatSheet;
 use nalgebra::Vector2;
@@ -216,7 +216,15 @@ pub fn track_svg(target: &[Vector2<f64>], closed: &[Vector2<f64>], open: &[Vecto
     drawing(target, closed, Some(open), replans, start, caption, legend)
 }
 
-fn drawing(target: &[Vector2<f64>], predicted: &[Vector2<f64>], worst: Option<&[Vector2<f64>]>, switches: &[usize], start: Option<&StartPose>, caption: &[String], legend: &str) -> String {
+fn drawing(
+    target: &[Vector2<f64>],
+    predicted: &[Vector2<f64>],
+    worst: Option<&[Vector2<f64>]>,
+    switches: &[usize],
+    start: Option<&StartPose>,
+    caption: &[String],
+    legend: &str,
+) -> String {
     let sheet = start.map(|p| p.outline.to_vec()).unwrap_or_default();
     let data = Frame::around(target.iter().chain(predicted).chain(worst.unwrap_or(&[])).chain(&sheet).copied(), 0.0);
     let (w_mm, h_mm) = ((data.max.x - data.min.x).max(1e-9), (data.max.y - data.min.y).max(1e-9));
@@ -342,14 +350,17 @@ mod tests {
             let at = tag.find(&format!(" {name}=\""))? + name.len() + 3;
             tag[at..].split('"').next()?.parse().ok()
         };
-        svg.split("<text").skip(1).map(|t| {
-            let (tag, rest) = t.split_once('>').unwrap();
-            let body = rest.split("</text>").next().unwrap().replace("&lt;", "<").replace("&gt;", ">").replace("&amp;", "&");
-            let (x, y, f) = (attr(tag, "x").unwrap(), attr(tag, "y").unwrap(), attr(tag, "font-size").unwrap());
-            let w = 0.6 * f * body.chars().count() as f64;
-            let x0 = if tag.contains("text-anchor=\"middle\"") { x - w / 2.0 } else { x };
-            (x0, y - 0.8 * f, x0 + w, y + 0.25 * f, body)
-        }).collect()
+        svg.split("<text")
+            .skip(1)
+            .map(|t| {
+                let (tag, rest) = t.split_once('>').unwrap();
+                let body = rest.split("</text>").next().unwrap().replace("&lt;", "<").replace("&gt;", ">").replace("&amp;", "&");
+                let (x, y, f) = (attr(tag, "x").unwrap(), attr(tag, "y").unwrap(), attr(tag, "font-size").unwrap());
+                let w = 0.6 * f * body.chars().count() as f64;
+                let x0 = if tag.contains("text-anchor=\"middle\"") { x - w / 2.0 } else { x };
+                (x0, y - 0.8 * f, x0 + w, y + 0.25 * f, body)
+            })
+            .collect()
     }
 
     /// Every point a path picture draws: polyline vertices and circle centres.
@@ -376,7 +387,10 @@ mod tests {
             let worst: Vec<Vector2<f64>> = target.iter().map(|p| p - Vector2::new(0.0, length * 0.02)).collect();
             let outline = [Vector2::new(-45.0, -60.0), Vector2::new(45.0, -60.0), Vector2::new(45.0, 60.0), Vector2::new(-45.0, 60.0)];
             let start = StartPose { outline, com: Vector2::zeros(), heading: 0.5 };
-            let caption = vec!["Met at nominal only: misses by 12.34 mm (20.34 mm against a tolerance of 8 mm) at μ90/μ0 ×0.9, β_min −0.5°, β_max +0.5°".to_string(), "Nominal: Hausdorff 1.23 mm".into()];
+            let caption = vec![
+                "Met at nominal only: misses by 12.34 mm (20.34 mm against a tolerance of 8 mm) at μ90/μ0 ×0.9, β_min −0.5°, β_max +0.5°".to_string(),
+                "Nominal: Hausdorff 1.23 mm".into(),
+            ];
             let svg = path_svg(&target, &predicted, Some(&worst), &[5, 12], Some(&start), &caption);
             let boxes = text_boxes(&svg);
             assert!(boxes.len() >= 4, "{svg}");
@@ -397,7 +411,14 @@ mod tests {
     fn pictures_are_well_formed_and_finite() {
         let d = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
         let pattern = pattern_svg(&FlatSheet::new(&d).unwrap(), &ModelOptions::default(), Some(30.0));
-        let path = path_svg(&[Vector2::zeros(), Vector2::new(100.0, 0.0)], &[Vector2::zeros(), Vector2::new(50.0, 1.0), Vector2::new(99.0, 0.5)], None, &[1], None, &["error <1 mm".into()]);
+        let path = path_svg(
+            &[Vector2::zeros(), Vector2::new(100.0, 0.0)],
+            &[Vector2::zeros(), Vector2::new(50.0, 1.0), Vector2::new(99.0, 0.5)],
+            None,
+            &[1],
+            None,
+            &["error <1 mm".into()],
+        );
         let flat = trajectory_svg(&[(120.0, Vector2::zeros()), (120.5, Vector2::zeros())], &[], "");
         for svg in [&pattern, &path, &flat] {
             assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));

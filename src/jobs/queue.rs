@@ -216,13 +216,7 @@ struct Live {
 
 impl Live {
     fn new(status: JobStatus) -> Arc<Live> {
-        Arc::new(Live {
-            cancel: AtomicBool::new(false),
-            by_user: AtomicBool::new(false),
-            progress: Mutex::new(None),
-            status: watch::Sender::new(status),
-            error: Mutex::new(None),
-        })
+        Arc::new(Live { cancel: AtomicBool::new(false), by_user: AtomicBool::new(false), progress: Mutex::new(None), status: watch::Sender::new(status), error: Mutex::new(None) })
     }
 
     /// Failed, though the store still says otherwise (its write is pending).
@@ -332,7 +326,11 @@ impl JobQueue {
         job.validate()?;
         let max = self.inner.config.max_job_seconds;
         if job.budget.seconds > max {
-            return Err(FieldError::new("budget.seconds", format!("this server runs jobs of at most {} s (got {})", crate::error::num(max), crate::error::num(job.budget.seconds))).into());
+            return Err(FieldError::new(
+                "budget.seconds",
+                format!("this server runs jobs of at most {} s (got {})", crate::error::num(max), crate::error::num(job.budget.seconds)),
+            )
+            .into());
         }
         if *self.inner.stopping.borrow() {
             return Err(QueueError::Stopping);

@@ -43,7 +43,13 @@ impl PathGeometry {
         for i in 0..n {
             let d = points[i + 1] - points[i];
             len[i] = d.norm();
-            tangent[i] = if len[i] > 1e-9 { d.y.atan2(d.x) } else if i > 0 { tangent[i - 1] } else { f64::NAN };
+            tangent[i] = if len[i] > 1e-9 {
+                d.y.atan2(d.x)
+            } else if i > 0 {
+                tangent[i - 1]
+            } else {
+                f64::NAN
+            };
         }
         let first = tangent.iter().copied().find(|t| t.is_finite()).unwrap_or(0.0);
         for t in tangent.iter_mut().take_while(|t| t.is_nan()) {
@@ -62,7 +68,6 @@ impl PathGeometry {
         self.len.iter().fold(0.0, |acc, l| acc + l)
     }
 }
-
 
 /// A piece of the deflation path: straight, or turning left (CCW) or right.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
@@ -115,14 +120,7 @@ pub enum Class {
 }
 
 impl Class {
-    pub const ALL: [Class; 6] = [
-        Class::StraightOnly,
-        Class::TurnOnly,
-        Class::StraightAndTurn,
-        Class::LeftAndRight,
-        Class::TwoStraightDirections,
-        Class::ThreeModes,
-    ];
+    pub const ALL: [Class; 6] = [Class::StraightOnly, Class::TurnOnly, Class::StraightAndTurn, Class::LeftAndRight, Class::TwoStraightDirections, Class::ThreeModes];
     pub fn name(&self) -> &'static str {
         match self {
             Class::StraightOnly => "straight_only",
@@ -310,11 +308,7 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
     }
     // The unfold starts where the fast fold ended: a change on its first step counts.
     let counted = if a.n_change_on_deflation { &steps[inflation_steps.saturating_sub(1).min(steps.len())..] } else { &steps[..] };
-    let contact_changes: Vec<f64> = counted
-        .windows(2)
-        .filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet)
-        .map(|w| beta_deg(w[1].beta))
-        .collect();
+    let contact_changes: Vec<f64> = counted.windows(2).filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet).map(|w| beta_deg(w[1].beta)).collect();
     let mut report = Report::before_modes(failure, contact_changes, anchor_changes(deflation));
     if failure.is_none() && inflation_steps > 0 {
         // The last step lays the sheet flat on all its points: a degenerate contact whose
@@ -427,10 +421,7 @@ pub(crate) fn describe_path(path: &[PathPoint], options: &ModelOptions, report: 
     }
     report.l_t_mm = modes.iter().filter(|m| m.kind != ModeKind::Straight).fold(0.0, |acc, m| acc + m.length_mm);
     let straight: Vec<f64> = modes.iter().filter(|m| m.kind == ModeKind::Straight).map(|m| m.direction_deg).collect();
-    report.alpha_deg = straight
-        .iter()
-        .flat_map(|x| straight.iter().map(move |y| wrap((x - y).to_radians()).abs().to_degrees()))
-        .fold(0.0, f64::max);
+    report.alpha_deg = straight.iter().flat_map(|x| straight.iter().map(move |y| wrap((x - y).to_radians()).abs().to_degrees())).fold(0.0, f64::max);
     // Designs that change contact more than twice keep their modes but get no class: the
     // paper leaves them out as inefficient crawlers.
     if report.crawls && report.n_change <= MAX_CLASSIFIED_CHANGES && !modes.is_empty() {
@@ -493,7 +484,13 @@ fn absorb_short_runs(mut runs: Vec<Run>, len: &[f64], min_mm: f64) -> Vec<Run> {
         let prev = (i > 0 && runs[i - 1].block == block).then(|| i - 1);
         let next = (i + 1 < runs.len() && runs[i + 1].block == block).then_some(i + 1);
         let into = match (prev, next) {
-            (Some(p), Some(q)) => if length(&runs[q]) > length(&runs[p]) { q } else { p },
+            (Some(p), Some(q)) => {
+                if length(&runs[q]) > length(&runs[p]) {
+                    q
+                } else {
+                    p
+                }
+            }
             (Some(p), None) => p,
             (None, Some(q)) => q,
             (None, None) => {

@@ -531,10 +531,7 @@ fn on_the_hull_boundary(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64, 
     let on: Vec<usize> = (0..contacts.len()).filter(|&i| e.perp(&(contacts[i] - a)).abs() <= rounding).collect();
     let spread = on.iter().map(|&i| e.dot(&(contacts[i] - held)).abs()).fold(0.0, f64::max);
     let inv = if spread > 0.0 { 1.0 / spread } else { 0.0 };
-    let problem = MinNorm {
-        n: on.len(),
-        col: |k: usize| Vector3::new(1.0, e.dot(&(contacts[on[k]] - held)) * inv, 0.0),
-    };
+    let problem = MinNorm { n: on.len(), col: |k: usize| Vector3::new(1.0, e.dot(&(contacts[on[k]] - held)) * inv, 0.0) };
     let mut share = vec![0.0; on.len()];
     let mut status = problem.solve(&mut share);
     if !status.converged {
@@ -576,9 +573,7 @@ impl<F: Fn(usize) -> Vector3<f64>> MinNorm<F> {
                 out[i] = col(i).dot(lambda).max(0.0);
             }
         };
-        let dual = |lambda: &Vector3<f64>| {
-            (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda)
-        };
+        let dual = |lambda: &Vector3<f64>| (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda);
         // The residual: the force and moment imbalance, each moment relative to the contacts'
         // spread along its axis, so that a sliver balances across its width too.
         let imbalance = |lambda: &Vector3<f64>| (0..n).fold(-g, |acc, i| acc + col(i) * col(i).dot(lambda).max(0.0)).norm();
@@ -773,10 +768,42 @@ mod tests {
         // backtracking could no longer see the dual decrease) and the designs failed as
         // numerical. Scaled to the contacts' own spread across the line they converge at once.
         let cases = [
-            ([v(-0.006304671098310455, 15.593644273837782), v(-0.3478469200413241, 74.18216521670949), v(-1.7731352012171202, -53.97237972376311), v(-0.4167842720303536, 80.9999263725496)], v(-0.41082033311833765, 33.57947478317921)),
-            ([v(0.8371553975487149, -8.018519060330775), v(1.3633300430664406, -77.94343538694916), v(1.7949331923124117, -89.9934220016163), v(4.749539656976969, 44.77141567755775)], v(1.2340636508043408, -38.79054093393952)),
-            ([v(0.23188331355488334, -4.7683063577553435), v(0.06692410443147989, -74.1827028422405), v(0.25862697227701015, -108.00026916482217), v(1.043069421304517, 26.98216139910169)], v(0.24715564226665637, -44.96373162531857)),
-            ([v(0.5439046221155397, -4.741418344876002), v(1.4223775181805822, 74.16900354446082), v(2.720766252128172, -53.93244685115523), v(1.5837762894253233, 80.9852026299648)], v(1.0101274347582436, 33.57389980368389)),
+            (
+                [
+                    v(-0.006304671098310455, 15.593644273837782),
+                    v(-0.3478469200413241, 74.18216521670949),
+                    v(-1.7731352012171202, -53.97237972376311),
+                    v(-0.4167842720303536, 80.9999263725496),
+                ],
+                v(-0.41082033311833765, 33.57947478317921),
+            ),
+            (
+                [
+                    v(0.8371553975487149, -8.018519060330775),
+                    v(1.3633300430664406, -77.94343538694916),
+                    v(1.7949331923124117, -89.9934220016163),
+                    v(4.749539656976969, 44.77141567755775),
+                ],
+                v(1.2340636508043408, -38.79054093393952),
+            ),
+            (
+                [
+                    v(0.23188331355488334, -4.7683063577553435),
+                    v(0.06692410443147989, -74.1827028422405),
+                    v(0.25862697227701015, -108.00026916482217),
+                    v(1.043069421304517, 26.98216139910169),
+                ],
+                v(0.24715564226665637, -44.96373162531857),
+            ),
+            (
+                [
+                    v(0.5439046221155397, -4.741418344876002),
+                    v(1.4223775181805822, 74.16900354446082),
+                    v(2.720766252128172, -53.93244685115523),
+                    v(1.5837762894253233, 80.9852026299648),
+                ],
+                v(1.0101274347582436, 33.57389980368389),
+            ),
         ];
         for (q, com) in cases {
             let mut out = [0.0; 4];

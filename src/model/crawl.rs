@@ -630,9 +630,7 @@ fn rotation_vector(m: &Matrix3<f64>) -> Vector3<f64> {
 /// Written so that a NaN angle collides: it is not inside the open range.
 pub fn collides(sheet: &FlatSheet, shape: &FoldedShape) -> bool {
     let rho = shape.rho.rho;
-    !super::kinematics::reachable(sheet, shape.beta)
-        || [rho[0], rho[1], rho[3]].iter().any(|&r| !(r <= 0.0 && r > -PI + 1e-9))
-        || shape.panels_intersect(sheet)
+    !super::kinematics::reachable(sheet, shape.beta) || [rho[0], rho[1], rho[3]].iter().any(|&r| !(r <= 0.0 && r > -PI + 1e-9)) || shape.panels_intersect(sheet)
 }
 
 /// Re-posings of one slow step before it counts as not converging. It usually takes two or
@@ -683,12 +681,8 @@ mod tests {
     fn a_large_turn_in_one_step_converges() {
         let design = crate::model::design::Design { b: 90.0, h: 90.0, theta1: 80.0, theta2: 80.0, theta3: 30.0, theta_v: 50.0, x_v: 63.0, y_v: 54.0 };
         // Found under model 1.1.0's options (a sine friction law, a 5 g pouch).
-        let options = ModelOptions {
-            friction: crate::model::friction::FrictionLaw::Sine { mu0: 0.4, mu90: 0.2564 },
-            pouch_mass_g: 5.0,
-            pouch_position: 0.65,
-            ..ModelOptions::default()
-        };
+        let options =
+            ModelOptions { friction: crate::model::friction::FrictionLaw::Sine { mu0: 0.4, mu90: 0.2564 }, pouch_mass_g: 5.0, pouch_position: 0.65, ..ModelOptions::default() };
         let report = crate::model::analysis::analyze(&design, &options).unwrap().report;
         assert_eq!(report.failure, None, "{report:?}");
         assert!(report.crawls);

@@ -31,17 +31,7 @@ pub enum PointId {
 }
 
 impl PointId {
-    pub const ALL: [PointId; 9] = [
-        PointId::V,
-        PointId::EA,
-        PointId::EB,
-        PointId::EC,
-        PointId::ED,
-        PointId::KBL,
-        PointId::KBR,
-        PointId::KTR,
-        PointId::KTL,
-    ];
+    pub const ALL: [PointId; 9] = [PointId::V, PointId::EA, PointId::EB, PointId::EC, PointId::ED, PointId::KBL, PointId::KBR, PointId::KTR, PointId::KTL];
     pub const CORNERS: [PointId; 4] = [PointId::KBL, PointId::KBR, PointId::KTR, PointId::KTL];
 
     pub fn index(self) -> usize {
@@ -161,14 +151,7 @@ impl Design {
     /// C must stay the valley, so the images relabel as A' = A, B' = D, C' = C, D' = B, and
     /// the sectors become (θ4, θ3, θ2, θ1).
     pub fn mirrored(&self) -> Design {
-        Design {
-            theta_v: (180.0 - self.theta_v).rem_euclid(360.0),
-            theta1: self.theta4(),
-            theta2: self.theta3,
-            theta3: self.theta2,
-            x_v: self.b - self.x_v,
-            ..*self
-        }
+        Design { theta_v: (180.0 - self.theta_v).rem_euclid(360.0), theta1: self.theta4(), theta2: self.theta3, theta3: self.theta2, x_v: self.b - self.x_v, ..*self }
     }
 }
 
@@ -205,10 +188,7 @@ pub enum DesignError {
 impl DesignError {
     pub fn field(&self) -> &'static str {
         match self {
-            DesignError::NotFinite { field }
-            | DesignError::Length { field, .. }
-            | DesignError::VertexOutside { field, .. }
-            | DesignError::SectorRange { field, .. } => field,
+            DesignError::NotFinite { field } | DesignError::Length { field, .. } | DesignError::VertexOutside { field, .. } | DesignError::SectorRange { field, .. } => field,
             DesignError::ThetaV { .. } => "theta_v",
             DesignError::ValleyNotOdd { .. } => "theta2",
         }
@@ -270,12 +250,7 @@ impl Design {
             }
         }
         let theta4 = self.theta4();
-        for (field, value) in [
-            ("theta1", self.theta1),
-            ("theta2", self.theta2),
-            ("theta3", self.theta3),
-            ("theta4", theta4),
-        ] {
+        for (field, value) in [("theta1", self.theta1), ("theta2", self.theta2), ("theta3", self.theta3), ("theta4", theta4)] {
             if !(SECTOR_RANGE_DEG.0..=SECTOR_RANGE_DEG.1).contains(&value) {
                 return Err(DesignError::SectorRange { field, value });
             }

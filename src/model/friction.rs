@@ -70,11 +70,7 @@ impl FrictionLaw {
     /// strictly in [0°, 90°]. Paths are relative to the law (`mu`, `points[2]`).
     pub fn validate(&self) -> Result<(), FieldError> {
         let positive = |path: &str, v: f64| {
-            if v.is_finite() && v > 0.0 && v <= MAX_MU {
-                Ok(())
-            } else {
-                Err(FieldError::new(path, format!("must be a finite number in (0, {MAX_MU}] (got {})", num(v))))
-            }
+            if v.is_finite() && v > 0.0 && v <= MAX_MU { Ok(()) } else { Err(FieldError::new(path, format!("must be a finite number in (0, {MAX_MU}] (got {})", num(v)))) }
         };
         match self {
             FrictionLaw::Constant { mu } => positive("mu", *mu),
@@ -464,7 +460,11 @@ fn stick_at(k: usize, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (Sli
                 status.converged = true;
                 break;
             }
-            if g1 > 0.0 { hi = s } else { lo = s }
+            if g1 > 0.0 {
+                hi = s
+            } else {
+                lo = s
+            }
             let newton = s - g1 / g2;
             let use_newton = g2 > 0.0 && newton > lo && newton < hi && g1.abs() < 0.5 * last;
             s = if use_newton { newton } else { 0.5 * (lo + hi) };
@@ -628,9 +628,7 @@ fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<S
 fn smoothed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
     let n = r.len();
     let scale = d.iter().map(|v| v.norm()).fold(0.0, f64::max).max(1e-300);
-    let smooth = |x: &Vector3<f64>, eps: f64| {
-        (0..n).map(|i| w[i] * (motion(r[i], d[i], x.xy(), x.z).norm_squared() + eps * eps).sqrt()).sum::<f64>()
-    };
+    let smooth = |x: &Vector3<f64>, eps: f64| (0..n).map(|i| w[i] * (motion(r[i], d[i], x.xy(), x.z).norm_squared() + eps * eps).sqrt()).sum::<f64>();
     let lever = r.iter().map(|v| v.norm()).fold(1.0, f64::max);
     let mut x = Vector3::zeros();
     let mut eps = scale;
@@ -693,7 +691,11 @@ mod regression {
     #[test]
     fn no_stick_beside_a_heavy_kink() {
         let r = [Vector2::new(-28.9166520872813, -85.79808338212733), Vector2::new(40.19649422878024, 80.73558199683089), Vector2::new(-43.50085514142364, 80.82402748179882)];
-        let d = [Vector2::new(-0.015714772048546877, -0.04072422583200819), Vector2::new(0.05435696306503246, 0.22835501886493148), Vector2::new(0.053876977727952635, 0.019867221226036236)];
+        let d = [
+            Vector2::new(-0.015714772048546877, -0.04072422583200819),
+            Vector2::new(0.05435696306503246, 0.22835501886493148),
+            Vector2::new(0.053876977727952635, 0.019867221226036236),
+        ];
         let w = [8.065029509308204, 7.271578223517664, 1.299662823206458];
         for k in 0..3 {
             assert!(!stick_at(k, &r, &d, &w).1);
@@ -715,8 +717,18 @@ mod regression {
     #[test]
     fn a_tie_between_motions_is_certified_not_numerical() {
         let v = Vector2::new;
-        let r = [v(-39.068946652012116, -64.23736568887924), v(39.06894665201056, -64.23736568888015), v(39.06894665201168, 25.76263431111984), v(-39.0689466520111, 25.762634311120763)];
-        let d = [v(-0.09780348171163666, -0.0595305069116705), v(0.09780348171162245, -0.05953050691169892), v(0.09780348171163666, -0.05953050691171313), v(-0.09780348171166509, -0.05953050691169892)];
+        let r = [
+            v(-39.068946652012116, -64.23736568887924),
+            v(39.06894665201056, -64.23736568888015),
+            v(39.06894665201168, 25.76263431111984),
+            v(-39.0689466520111, 25.762634311120763),
+        ];
+        let d = [
+            v(-0.09780348171163666, -0.0595305069116705),
+            v(0.09780348171162245, -0.05953050691169892),
+            v(0.09780348171163666, -0.05953050691171313),
+            v(-0.09780348171166509, -0.05953050691169892),
+        ];
         let w = [3.4283422975218487, 3.428342297521849, 8.548336913564158, 8.54833691356416];
         let reference = min_dissipation_clarabel(&r, &d, &w, 1e-7).unwrap();
         let fast = min_dissipation(&r, &d, &w);
@@ -738,8 +750,18 @@ mod regression {
     #[test]
     fn a_frictionless_contact_does_not_spoil_the_certificate() {
         let v = Vector2::new;
-        let r = [v(-19.861438774351907, 3.4691352695954123), v(66.05688141349164, -53.03648232179356), v(68.65682896350702, 36.92595579955332), v(-18.821459754345756, 39.45411051813416)];
-        let d = [v(-7.788781107365139e-5, 8.798021106315446e-6), v(0.15482014121566579, -0.031678534861832475), v(0.1828328921176876, -0.032483748718874494), v(0.011127212549730814, -0.0003132875217062292)];
+        let r = [
+            v(-19.861438774351907, 3.4691352695954123),
+            v(66.05688141349164, -53.03648232179356),
+            v(68.65682896350702, 36.92595579955332),
+            v(-18.821459754345756, 39.45411051813416),
+        ];
+        let d = [
+            v(-7.788781107365139e-5, 8.798021106315446e-6),
+            v(0.15482014121566579, -0.031678534861832475),
+            v(0.1828328921176876, -0.032483748718874494),
+            v(0.011127212549730814, -0.0003132875217062292),
+        ];
         let w = [12.936026691937807, 6.305456435457186, 0.0, 6.67946051999587];
         let fast = min_dissipation_hinted(&r, &d, &w, Some(None));
         let reference = min_dissipation_clarabel(&r, &d, &w, 1e-7).unwrap();

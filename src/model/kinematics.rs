@@ -183,9 +183,7 @@ impl FoldedShape {
     /// they meet only on the line where their planes cross; they overlap iff a ray of that line
     /// lies inside both sectors.
     pub fn panels_intersect(&self, sheet: &FlatSheet) -> bool {
-        [(Panel::P1, Panel::P3), (Panel::P2, Panel::P4)]
-            .into_iter()
-            .any(|(p, q)| self.sectors_overlap(sheet, p, q))
+        [(Panel::P1, Panel::P3), (Panel::P2, Panel::P4)].into_iter().any(|(p, q)| self.sectors_overlap(sheet, p, q))
     }
 
     fn sectors_overlap(&self, sheet: &FlatSheet, p: Panel, q: Panel) -> bool {

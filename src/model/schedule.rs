@@ -408,10 +408,7 @@ mod tests {
     fn step_count_is_what_a_run_takes() {
         let sheet = design_ii();
         let options = ModelOptions::default();
-        let schedule = Schedule {
-            start: None,
-            segments: vec![Segment { beta_min: 170.0, beta_max: 175.0, cycles: 2 }, Segment { beta_min: 150.5, beta_max: 160.2, cycles: 1 }],
-        };
+        let schedule = Schedule { start: None, segments: vec![Segment { beta_min: 170.0, beta_max: 175.0, cycles: 2 }, Segment { beta_min: 150.5, beta_max: 160.2, cycles: 1 }] };
         let run = run_schedule(&sheet, &options, &schedule, true).unwrap();
         assert!(run.failure.is_none());
         assert_eq!(run.steps.len() as u64, schedule.steps(&options));

@@ -56,12 +56,7 @@ impl FlatSheet {
 
         let mut points = [Vector2::zeros(); 9];
         // Corners relative to V.
-        let corners = [
-            Vector2::new(-d.x_v, -d.y_v),
-            Vector2::new(d.b - d.x_v, -d.y_v),
-            Vector2::new(d.b - d.x_v, d.h - d.y_v),
-            Vector2::new(-d.x_v, d.h - d.y_v),
-        ];
+        let corners = [Vector2::new(-d.x_v, -d.y_v), Vector2::new(d.b - d.x_v, -d.y_v), Vector2::new(d.b - d.x_v, d.h - d.y_v), Vector2::new(-d.x_v, d.h - d.y_v)];
         for (k, c) in PointId::CORNERS.iter().zip(corners) {
             points[k.index()] = c;
         }
@@ -80,9 +75,7 @@ impl FlatSheet {
         for k in PointId::CORNERS {
             let p = points[k.index()];
             let ang = p.y.atan2(p.x);
-            let sector = (0..4)
-                .find(|&i| (ang - phi[i]).rem_euclid(TAU) < theta[i])
-                .unwrap_or(3);
+            let sector = (0..4).find(|&i| (ang - phi[i]).rem_euclid(TAU) < theta[i]).unwrap_or(3);
             point_panels[k.index()] |= 1 << sector;
             panel_corners[sector].push(((ang - phi[sector]).rem_euclid(TAU), k));
         }
@@ -100,11 +93,7 @@ impl FlatSheet {
         let home_panel = std::array::from_fn(|i| {
             let mask = point_panels[i];
             // Prefer P2 (the identity rotation), then the lowest-numbered panel.
-            if mask & 0b0010 != 0 {
-                Panel::P2
-            } else {
-                Panel::ALL[mask.trailing_zeros() as usize]
-            }
+            if mask & 0b0010 != 0 { Panel::P2 } else { Panel::ALL[mask.trailing_zeros() as usize] }
         });
         let mut edge_panels = [[0u8; 9]; 9];
         for (i, panel) in panels.iter().enumerate() {

@@ -69,14 +69,7 @@ pub fn min_dissipation_clarabel(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64
     }
     let a = CscMatrix::from(rows.iter().map(|r| r.iter()));
     let cones: Vec<SupportedConeT<f64>> = (0..n).map(|_| SupportedConeT::SecondOrderConeT(3)).collect();
-    let settings = DefaultSettings {
-        verbose: false,
-        tol_gap_abs: 1e-14,
-        tol_gap_rel: 1e-13,
-        tol_feas: 1e-13,
-        max_iter: 500,
-        ..Default::default()
-    };
+    let settings = DefaultSettings { verbose: false, tol_gap_abs: 1e-14, tol_gap_rel: 1e-13, tol_feas: 1e-13, max_iter: 500, ..Default::default() };
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
     if !matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {

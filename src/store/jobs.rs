@@ -108,16 +108,7 @@ impl Store {
             "INSERT INTO jobs (id, key, job, status, cached, result, created_at, finished_at)
              VALUES (?, ?, ?, ?, ?, ?, {NOW}, CASE WHEN ? THEN {NOW} END)"
         );
-        sqlx::query(sqlx::AssertSqlSafe(sql))
-            .bind(new.id)
-            .bind(new.key)
-            .bind(new.job)
-            .bind(status)
-            .bind(cached)
-            .bind(new.cached_result)
-            .bind(cached)
-            .execute(&self.pool)
-            .await?;
+        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(new.id).bind(new.key).bind(new.job).bind(status).bind(cached).bind(new.cached_result).bind(cached).execute(&self.pool).await?;
         self.job(new.id).await?.ok_or_else(|| StoreError::NotFound(format!("job {}", new.id)))
     }
 

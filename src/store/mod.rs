@@ -594,11 +594,7 @@ impl Store {
             let mut qb = QueryBuilder::<Sqlite>::new(format!("INSERT INTO designs ({DESIGN_COLUMNS}) "));
             let mut bad_modes = None;
             qb.push_values(batch, |mut b, r| {
-                let modes = if r.modes.is_empty() {
-                    None
-                } else {
-                    serde_json::to_string(&r.modes).map_err(|e| bad_modes = Some(e.to_string())).ok()
-                };
+                let modes = if r.modes.is_empty() { None } else { serde_json::to_string(&r.modes).map_err(|e| bad_modes = Some(e.to_string())).ok() };
                 let d = &r.design;
                 b.push_bind(sweep_id)
                     .push_bind(r.index as i64)
@@ -656,7 +652,11 @@ impl Store {
                 }
                 _ => count_designs(&mut *tx, sweep_id).await?,
             };
-            sqlx::query("UPDATE sweeps SET counts = ? WHERE id = ? AND status = 'running'").bind(serde_json::to_string(&counts).expect("counts serialise")).bind(sweep_id).execute(&mut *tx).await?;
+            sqlx::query("UPDATE sweeps SET counts = ? WHERE id = ? AND status = 'running'")
+                .bind(serde_json::to_string(&counts).expect("counts serialise"))
+                .bind(sweep_id)
+                .execute(&mut *tx)
+                .await?;
         }
         sqlx::query("UPDATE sweeps SET heartbeat_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?").bind(sweep_id).execute(&mut *tx).await?;
         tx.commit().await?;
@@ -673,7 +673,11 @@ impl Store {
     /// Counts a sweep stored before counts were kept as chunks commit, and keeps the count.
     pub async fn recount(&self, sweep_id: i64) -> Result<Counts, StoreError> {
         let counts = self.counts(sweep_id).await?;
-        sqlx::query("UPDATE sweeps SET counts = ? WHERE id = ? AND status = 'running'").bind(serde_json::to_string(&counts).expect("counts serialise")).bind(sweep_id).execute(&self.pool).await?;
+        sqlx::query("UPDATE sweeps SET counts = ? WHERE id = ? AND status = 'running'")
+            .bind(serde_json::to_string(&counts).expect("counts serialise"))
+            .bind(sweep_id)
+            .execute(&self.pool)
+            .await?;
         Ok(counts)
     }
 
@@ -805,16 +809,11 @@ impl Store {
         // One row more than asked tells whether another page exists.
         qb.push(" LIMIT ").push_bind(i64::from(q.limit) + 1);
         let rows = qb.build().fetch_all(&self.pool).await?;
-        let mut rows = rows
-            .iter()
-            .map(|r| Ok(StoredDesign { mirror_id: r.try_get(design_column_count() + 1)?, ..design_from_row(r)? }))
-            .collect::<Result<Vec<_>, StoreError>>()?;
+        let mut rows = rows.iter().map(|r| Ok(StoredDesign { mirror_id: r.try_get(design_column_count() + 1)?, ..design_from_row(r)? })).collect::<Result<Vec<_>, StoreError>>()?;
         let more = rows.len() > q.limit as usize;
         rows.truncate(q.limit as usize);
         let next_cursor = match rows.last() {
-            Some(last) if more => Some(
-                Cursor { sweep_id, order: q.order, descending: q.descending, value: q.order.value(&last.record), index: last.record.index }.encode(),
-            ),
+            Some(last) if more => Some(Cursor { sweep_id, order: q.order, descending: q.descending, value: q.order.value(&last.record), index: last.record.index }.encode()),
             _ => None,
         };
         Ok(Page { sweep_id, rows, next_cursor })
@@ -830,15 +829,10 @@ impl Store {
         }
         let name = input.to_str().ok_or_else(|| bad("input", "the path must be valid UTF-8"))?.to_string();
         let mut conn = self.pool.acquire().await?;
-        sqlx::query("ATTACH DATABASE ? AS merge_src")
-            .bind(&name)
-            .persistent(false)
-            .execute(&mut *conn)
-            .await
-            .map_err(|e| match StoreError::from(e) {
-                StoreError::NotAStore(rule) | StoreError::CannotOpen(rule) => bad("input", rule),
-                e => bad("input", format!("cannot open as a database: {e}")),
-            })?;
+        sqlx::query("ATTACH DATABASE ? AS merge_src").bind(&name).persistent(false).execute(&mut *conn).await.map_err(|e| match StoreError::from(e) {
+            StoreError::NotAStore(rule) | StoreError::CannotOpen(rule) => bad("input", rule),
+            e => bad("input", format!("cannot open as a database: {e}")),
+        })?;
         let result = merge_attached(&mut conn).await;
         // Detach whatever happened, so the pooled connection is clean again.
         let detached = sqlx::query("DETACH DATABASE merge_src").persistent(false).execute(&mut *conn).await;
@@ -880,17 +874,15 @@ async fn find_or_create_sweep(
     .bind(designs as i64)
     .execute(&mut *conn)
     .await?;
-    let id = sqlx::query_scalar(
-        "SELECT id FROM sweeps WHERE grid = ? AND options = ? AND model_version = ? AND shard_index = ? AND shard_count = ? AND chunk_size = ?",
-    )
-    .bind(grid)
-    .bind(options)
-    .bind(model_version)
-    .bind(shard.index as i64)
-    .bind(shard.count as i64)
-    .bind(chunk_size as i64)
-    .fetch_one(&mut *conn)
-    .await?;
+    let id = sqlx::query_scalar("SELECT id FROM sweeps WHERE grid = ? AND options = ? AND model_version = ? AND shard_index = ? AND shard_count = ? AND chunk_size = ?")
+        .bind(grid)
+        .bind(options)
+        .bind(model_version)
+        .bind(shard.index as i64)
+        .bind(shard.count as i64)
+        .bind(chunk_size as i64)
+        .fetch_one(&mut *conn)
+        .await?;
     Ok(id)
 }
 
@@ -922,14 +914,15 @@ async fn count_designs<'e>(db: impl sqlx::Executor<'e, Database = Sqlite>, sweep
 }
 
 async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedSweep>, StoreError> {
-    let is_store: i64 = sqlx::query_scalar("SELECT count(*) FROM merge_src.sqlite_master WHERE type = 'table' AND name IN ('sweeps', 'designs', 'sweep_chunks', '_sqlx_migrations')")
-        .persistent(false)
-        .fetch_one(&mut *conn)
-        .await
-        .map_err(|e| match StoreError::from(e) {
-            StoreError::NotAStore(rule) => bad("input", rule),
-            e => bad("input", format!("not a sweep database: {e}")),
-        })?;
+    let is_store: i64 =
+        sqlx::query_scalar("SELECT count(*) FROM merge_src.sqlite_master WHERE type = 'table' AND name IN ('sweeps', 'designs', 'sweep_chunks', '_sqlx_migrations')")
+            .persistent(false)
+            .fetch_one(&mut *conn)
+            .await
+            .map_err(|e| match StoreError::from(e) {
+                StoreError::NotAStore(rule) => bad("input", rule),
+                e => bad("input", format!("not a sweep database: {e}")),
+            })?;
     if is_store != 4 {
         return Err(bad("input", "not an origami-crawl database (no sweep tables)"));
     }
@@ -939,12 +932,10 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
         let age = if theirs < ours { "an older" } else { "a newer" };
         return Err(bad("input", format!("written by {age} origami-crawl (schema {theirs}, this version's is {ours}); open it with this version first")));
     }
-    let sources = sqlx::query(
-        "SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, started_at FROM merge_src.sweeps ORDER BY id",
-    )
-    .persistent(false)
-    .fetch_all(&mut *conn)
-    .await?;
+    let sources = sqlx::query("SELECT id, grid, options, model_version, shard_index, shard_count, chunk_size, started_at FROM merge_src.sweeps ORDER BY id")
+        .persistent(false)
+        .fetch_all(&mut *conn)
+        .await?;
     let mut merged = Vec::with_capacity(sources.len());
     for src in &sources {
         let (src_id, grid, options, version): (i64, String, String, String) = (src.try_get(0)?, src.try_get(1)?, src.try_get(2)?, src.try_get(3)?);
@@ -1013,9 +1004,7 @@ const SWEEP_SELECT_ALL: &str = "SELECT id, grid, options, model_version, shard_i
 fn sweep_from_row(r: &SqliteRow) -> Result<SweepInfo, StoreError> {
     let id: i64 = r.try_get(0)?;
     let counts: Option<String> = r.try_get(9)?;
-    let counts = counts
-        .map(|c| serde_json::from_str(&c).map_err(|e| StoreError::Corrupt(format!("sweep {id} counts: {e}"))))
-        .transpose()?;
+    let counts = counts.map(|c| serde_json::from_str(&c).map_err(|e| StoreError::Corrupt(format!("sweep {id} counts: {e}")))).transpose()?;
     Ok(SweepInfo {
         id,
         grid: r.try_get(1)?,

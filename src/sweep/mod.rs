@@ -310,10 +310,7 @@ pub fn analyze_chunk_with(grid: &Grid, range: Range<u64>, options: &ModelOptions
 
 /// [`analyze_chunk_with`] for a grid and options already checked, a range inside the grid.
 pub(crate) fn analyze_checked(grid: &Grid, range: Range<u64>, options: &ModelOptions, analyze: &Analyzer) -> Vec<DesignRecord> {
-    (range.start..range.end.max(range.start))
-        .into_par_iter()
-        .filter_map(|i| grid.design(i).map(|d| DesignRecord::of_checked(i, d, options, analyze)))
-        .collect()
+    (range.start..range.end.max(range.start)).into_par_iter().filter_map(|i| grid.design(i).map(|d| DesignRecord::of_checked(i, d, options, analyze))).collect()
 }
 
 /// One deterministic slice of a sweep: the chunks whose number c has c mod count = index − 1.
