@@ -389,7 +389,8 @@ fn help_describes_every_flag_and_names_files_example_and_exit_codes() {
         let failed = if c == "optimise" { "3 the work itself failed" } else { "1 the work failed" };
         assert!(help.contains("Exit status: 0") && help.contains(failed) && help.contains("2 bad input"), "{c}:\n{help}");
         assert!(help.contains(&format!("Example:\n  origami-crawl {c} ")), "{c}:\n{help}");
-        flags_without_description(&help).iter().for_each(|f| panic!("{c} --help: {f} has no description:\n{help}"));
+        let bare = flags_without_description(&help);
+        assert!(bare.is_empty(), "{c} --help: {bare:?} have no description:\n{help}");
     }
     let help = |c: &str| String::from_utf8(bin().args([c, "--help"]).output().unwrap().stdout).unwrap();
     // The file formats, each with a one-line JSON example.

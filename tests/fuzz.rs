@@ -269,7 +269,7 @@ fn check_run(sheet: &FlatSheet, o: &ModelOptions, schedule: &Schedule) {
     let Ok(run) = run else { return };
     assert!(accepted, "accepted a schedule or options that do not validate: {schedule:?} {o:?}");
     json_has_only_finite_numbers(&SimulationOut::new(sheet.design(), o, &run, record, record));
-    assert_eq!(run.cycles.len() as u64 <= schedule.cycles(), true);
+    assert!(run.cycles.len() as u64 <= schedule.cycles(), "{} cycles of {}", run.cycles.len(), schedule.cycles());
     if run.failure.is_none() {
         assert_eq!(run.cycles.len() as u64, schedule.cycles());
         if record {

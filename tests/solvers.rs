@@ -50,7 +50,7 @@ fn sampled_agreement(seed: u64, count: usize, percent_tight: usize, weight: impl
         let d: Vec<_> = (0..n).map(|_| v(&mut rng, 1.0)).collect();
         let w: Vec<_> = (0..n).map(|_| weight(&mut rng)).collect();
         let (rel, same, msg) = compare(&r, &d, &w);
-        assert!(rel <= 1e-9 && rel >= -1e-7, "objective differs by {rel:e}: {msg}");
+        assert!((-1e-7..=1e-9).contains(&rel), "objective differs by {rel:e}: {msg}");
         assert!(same, "anchors differ: {msg}");
         tight += usize::from(rel.abs() <= 1e-9);
     }
@@ -205,7 +205,7 @@ fn solvers_agree_on_every_slow_step_of_the_public_designs() {
             if support.facet().points == crawler.support().facet().points {
                 let p = crawler.slip_problem(&support, &s, crawler.pose());
                 let (rel, same, msg) = compare(&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
-                assert!(rel <= 1e-9 && rel >= -1e-7, "β {}: objective differs by {rel:e}: {msg}", b.to_degrees());
+                assert!((-1e-7..=1e-9).contains(&rel), "β {}: objective differs by {rel:e}: {msg}", b.to_degrees());
                 assert!(same, "β {}: anchors differ: {msg}", b.to_degrees());
                 checked += 1;
                 tight += usize::from(rel.abs() <= 1e-9);

@@ -69,7 +69,7 @@ pub fn run(designs: usize, seed: u64) -> Result<BenchReport, FieldError> {
     let options = ModelOptions::default();
     let mut rng = StdRng::seed_from_u64(seed);
     let (mut analysis_us, mut all_us, mut qs_us, mut fold_us, mut inflation_us) = (vec![], vec![], vec![], vec![], vec![]);
-    let mut problems: Vec<(Vec<Vector2<f64>>, Vec<Vector2<f64>>, Vec<f64>)> = vec![];
+    let mut problems: Vec<ContactProblem> = vec![];
     let mut valid_shape = 0;
     for _ in 0..designs {
         let d = random_grid_design(&mut rng);
@@ -145,8 +145,11 @@ pub fn run(designs: usize, seed: u64) -> Result<BenchReport, FieldError> {
     })
 }
 
+/// A slip problem's contacts: their positions, their motions and their weights.
+type ContactProblem = (Vec<Vector2<f64>>, Vec<Vector2<f64>>, Vec<f64>);
+
 /// A realistic step problem: the contacts of the design at 150° and their motion to 150.5°.
-fn contact_problem(sheet: &FlatSheet, options: &ModelOptions) -> (Vec<Vector2<f64>>, Vec<Vector2<f64>>, Vec<f64>) {
+fn contact_problem(sheet: &FlatSheet, options: &ModelOptions) -> ContactProblem {
     let mut c = Crawler::new(sheet, options);
     let step = options.step_deg.to_radians();
     for b in ramp(PI, 150f64.to_radians(), step) {

@@ -157,10 +157,10 @@ impl Observations {
                 return err(at("segment"), format!("the schedule has {} segments", o.schedule.segments.len()));
             }
             let n = o.schedule.segments[o.segment].cycles;
-            if let Some(c) = &o.cycles {
-                if c.is_empty() || c.iter().any(|&k| k >= n) {
-                    return err(at("cycles"), format!("must be a non-empty list of cycle indices below {n}"));
-                }
+            if let Some(c) = &o.cycles
+                && (c.is_empty() || c.iter().any(|&k| k >= n))
+            {
+                return err(at("cycles"), format!("must be a non-empty list of cycle indices below {n}"));
             }
             let sigmas = [
                 ("step_mm.sigma", o.step_mm.map(|m| (m.value, m.sigma))),

@@ -186,7 +186,7 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
         Pause::Go
     };
     for r in 0.. {
-        match search::round(&cx, &meter, &archive, &starts, effort, job.seed, r, &mut checkpoint) {
+        match search::round(&cx, &meter, &archive, &starts, effort, search::stream(job.seed, r), &mut checkpoint) {
             Ok(Pause::Halt) => break,
             Ok(Pause::Go) => {}
             Err(stop) => {

@@ -112,9 +112,8 @@ impl Library {
         let mut fast_prefix = vec![Pose::default(); n + 1];
         let mut q_fast = vec![flat_com; n + 1];
         let mut facet_fast = vec![PointSet::ALL; n + 1];
-        for k in 0..n {
+        for (k, s) in fast.iter().enumerate() {
             let i = n - 1 - k;
-            let s = &fast[k];
             fast_prefix[i] = fast_prefix[i + 1].compose(&s.motion);
             q_fast[i] = s.pose.inverse().apply(s.com);
             facet_fast[i] = s.facet;
@@ -133,7 +132,7 @@ impl Library {
         let [lo, hi] = grid.beta_range;
         // The grid counts from flat, so that windows end at 180° and at whole degrees below it
         // wherever the analysis starts.
-        let on_grid = |i: usize| (n - i) % grid.stride.max(1) == 0 && (lo - 1e-9..=hi + 1e-9).contains(&beta(i));
+        let on_grid = |i: usize| (n - i).is_multiple_of(grid.stride.max(1)) && (lo - 1e-9..=hi + 1e-9).contains(&beta(i));
         let mut tops = Vec::new();
         let mut top_of = vec![usize::MAX; n + 1];
         for i in (0..=n).filter(|&i| on_grid(i) || i == n) {

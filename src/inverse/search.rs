@@ -455,24 +455,20 @@ pub enum Pause {
     Halt,
 }
 
+/// The random stream of a job's round: each round draws its own.
+pub fn stream(seed: u64, round: u64) -> u64 {
+    seed ^ round.wrapping_mul(0x9e37_79b9_7f4a_7c15)
+}
+
 /// One round of the search: screen `starts` and random designs, swarm from the best, polish the
 /// best. Everything scored goes into `archive`; `checkpoint` runs after the screen and after
-/// the swarm (to check the best answers exactly) and may halt the round. `round` varies the
-/// random stream.
-pub fn round(
-    cx: &Context,
-    meter: &Meter,
-    archive: &Archive,
-    starts: &[Vec<f64>],
-    effort: Effort,
-    seed: u64,
-    round: u64,
-    checkpoint: &mut dyn FnMut() -> Pause,
-) -> Result<Pause, Stop> {
+/// the swarm (to check the best answers exactly) and may halt the round. `stream` seeds its
+/// random stream ([`stream`]).
+pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>], effort: Effort, stream: u64, checkpoint: &mut dyn FnMut() -> Pause) -> Result<Pause, Stop> {
     let dims = cx.bounds.dimensions();
     let stop = Mutex::new(None);
     let objective = Objective { cx, meter, archive, beam: effort.beam, stations: effort.stations, stop: &stop };
-    let mut rng = StdRng::seed_from_u64(seed ^ round.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    let mut rng = StdRng::seed_from_u64(stream);
     // The solvers stop when the objective refuses a batch: the budget, the clock or a cancel.
     let fail = |_: Error| stop.lock().unwrap_or_else(|p| p.into_inner()).unwrap_or(Stop::Evaluations);
     if dims == 0 {

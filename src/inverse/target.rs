@@ -262,7 +262,7 @@ impl Grid {
     fn cell_of(&self, p: Vector2<f64>) -> Option<(i64, i64)> {
         let x = ((p.x - self.origin.x) / self.cell).floor();
         let y = ((p.y - self.origin.y) / self.cell).floor();
-        (x >= 0.0 && y >= 0.0 && x < self.nx as f64 && y < self.ny as f64).then(|| (x as i64, y as i64))
+        (x >= 0.0 && y >= 0.0 && x < self.nx as f64 && y < self.ny as f64).then_some((x as i64, y as i64))
     }
 
     fn list(&self, x: i64, y: i64) -> Option<&Vec<u32>> {

@@ -11,6 +11,7 @@ use crate::error::FieldError;
 use crate::math::wrap;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
 use std::f64::consts::PI;
 
 /// The shape of a COM path: per segment between consecutive points its length, tangent
@@ -232,7 +233,7 @@ impl Analysis {
     /// β_max < 180°) from the fast steps inside it and the slow steps inside it.
     pub fn window_cycle(&self, beta_min_deg: f64, beta_max_deg: f64) -> Option<WindowCycle> {
         let (lo, hi) = (beta_min_deg, beta_max_deg);
-        if self.report.failure.is_some() || !(lo < hi) || hi >= 180.0 {
+        if self.report.failure.is_some() || !matches!(lo.partial_cmp(&hi), Some(Ordering::Less)) || hi >= 180.0 {
             return None;
         }
         let (fast, slow) = self.steps.split_at(self.inflation_steps);

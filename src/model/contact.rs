@@ -11,6 +11,7 @@ use super::kinematics::FoldedShape;
 use super::sheet::FlatSheet;
 use crate::math::{fit_rotation_2d, kabsch, rodrigues};
 use nalgebra::{Matrix3, Vector2, Vector3};
+use std::cmp::Ordering;
 
 /// A face of the folded sheet's convex hull: the points on it and its outward normal.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -229,7 +230,7 @@ fn monotone_chain<T: Copy>(sorted: &[T], at: impl Fn(&T) -> Vector2<f64>, hull: 
         for k in 0..n {
             let p = if pass == 0 { sorted[k] } else { sorted[n - 1 - k] };
             // Not a left turn (a NaN is none either): drop the middle point.
-            while len >= start + 2 && !(cross(&hull[len - 2], &hull[len - 1], &p) > 0.0) {
+            while len >= start + 2 && cross(&hull[len - 2], &hull[len - 1], &p).partial_cmp(&0.0) != Some(Ordering::Greater) {
                 len -= 1;
             }
             hull[len] = p;
@@ -502,7 +503,7 @@ fn on_the_hull_boundary(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64, 
         let (i, j) = (hull[k], hull[(k + 1) % hull.len()]);
         let e = contacts[j] - contacts[i];
         let len = e.norm();
-        if !(len > 0.0) {
+        if len.partial_cmp(&0.0) != Some(Ordering::Greater) {
             continue;
         }
         let beyond = Vector2::new(e.y, -e.x).dot(&(com - contacts[i])) / len;
@@ -522,7 +523,7 @@ fn on_the_hull_boundary(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64, 
         _ => return None,
     };
     let held = a + e * along;
-    if !((held - com).norm() <= tol) {
+    if !matches!((held - com).norm().partial_cmp(&tol), Some(Ordering::Less | Ordering::Equal)) {
         return None;
     }
     // On the edge means on its line to rounding: a contact a resolvable distance off it (the
@@ -569,8 +570,8 @@ impl<F: Fn(usize) -> Vector3<f64>> MinNorm<F> {
         let (n, col) = (self.n, &self.col);
         let g = Vector3::new(1.0, 0.0, 0.0);
         let forces = |lambda: &Vector3<f64>, out: &mut [f64]| {
-            for i in 0..n {
-                out[i] = col(i).dot(lambda).max(0.0);
+            for (i, o) in out.iter_mut().enumerate().take(n) {
+                *o = col(i).dot(lambda).max(0.0);
             }
         };
         let dual = |lambda: &Vector3<f64>| (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda);
@@ -597,8 +598,8 @@ impl<F: Fn(usize) -> Vector3<f64>> MinNorm<F> {
             forces(&lambda, out);
             let mut grad = -g;
             let mut hess = Matrix3::identity() * 1e-14;
-            for i in 0..n {
-                grad += col(i) * out[i];
+            for (i, &f) in out.iter().enumerate().take(n) {
+                grad += col(i) * f;
                 if col(i).dot(&lambda) > 0.0 {
                     hess += col(i) * col(i).transpose();
                 }

@@ -13,6 +13,7 @@ use super::sheet::FlatSheet;
 use crate::math::{fit_rotation_2d, wrap};
 use nalgebra::{Matrix2, Matrix3, Rotation3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
 use std::f64::consts::PI;
 
 /// A planar rigid motion: rotate by `phi` (radians, CCW), then translate by (x, y) mm.
@@ -595,7 +596,7 @@ impl<'a> Crawler<'a> {
         let mut dphi = 0.0;
         for _ in 0..8 {
             let (l, inertia) = spin_of(dphi);
-            if !(inertia > 0.0) {
+            if inertia.partial_cmp(&0.0) != Some(Ordering::Greater) {
                 break;
             }
             let correction = l / inertia;

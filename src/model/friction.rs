@@ -829,7 +829,7 @@ mod regression {
         let w = [1.0, 1.0, 1.0];
         for rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
             assert!(!solve_step(rule, &r, &d, &w, &[0, 1, 2], None).status.converged);
-            assert_eq!(solve_step(rule, &r, &[v(1e300, 0.0), v(-1e300, 0.0), v(0.0, 1e300)], &w, &[0, 1, 2], None).status.converged, false);
+            assert!(!solve_step(rule, &r, &[v(1e300, 0.0), v(-1e300, 0.0), v(0.0, 1e300)], &w, &[0, 1, 2], None).status.converged);
             assert!(!solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, f64::NAN, 1.0], &[0, 1, 2], None).status.converged);
             assert!(!solve_step(rule, &[v(f64::NAN, 0.0), r[1], r[2]], &[v(0.1, 0.0); 3], &[0.0, 1.0, 1.0], &[0, 1, 2], None).status.converged);
         }
