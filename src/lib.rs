@@ -5,7 +5,7 @@
 //! Dependencies point one way, from the adapters down to the model:
 //!
 //! ```text
-//! model            the forward model (MODEL.md): design → sheet → folded(β) → facet → forces
+//! model            the forward model (docs/model.md): design → sheet → folded(β) → facet → forces
 //!   ↑                → step → schedule → analysis. Pure: no I/O, no async.
 //! calibrate, inverse, sweep, reference
 //!   ↑              pure computation over the model (fits, inverse design, the design grid,

@@ -35,7 +35,8 @@ fn synthetic(name: &str, design: Design, lo: f64, hi: f64, truth: &ModelOptions)
 
 #[test]
 fn recovers_known_parameters_from_synthetic_observations() {
-    // From MODEL.md read literally (model 1.2.0), so the test does not move when the defaults do.
+    // From the specification read literally (model 1.2.0, docs/model.md §11), so the test does
+    // not move when the defaults do.
     let mut truth = ModelOptions::model_1_2();
     Parameter::FrictionRatio.set(&mut truth, 1.8);
     Parameter::PouchMass.set(&mut truth, 1.2);
@@ -91,8 +92,8 @@ fn the_public_measurements_parse_and_their_residuals_are_the_models_figures() {
         let step = r.iter().find(|r| r.quantity == "step_mm").expect("a step residual");
         assert!((step.residual - (model - seen.value) / seen.sigma).abs() < 1e-12, "{}: {step:?} vs model {model}", o.name);
     }
-    // MODEL.md's own options misfit the paper; fitting the friction ratio alone improves that
-    // by a clear margin, and every residual stays finite.
+    // The specification's own options (model 1.2.0) misfit the paper; fitting the friction ratio
+    // alone improves that by a clear margin, and every residual stays finite.
     let before = calibrate::fit(&obs, &options, &[], Reading::LowerLeft, 1, 1).unwrap();
     let after = calibrate::fit(&obs, &options, &[Parameter::FrictionRatio], Reading::LowerLeft, 2, 1).unwrap();
     assert!(after.cost < 0.8 * before.cost, "{} vs {}", after.cost, before.cost);
@@ -151,7 +152,7 @@ fn cross_validation_recovers_known_parameters_and_prefers_the_true_model() {
     let friction = vec![Parameter::FrictionRatio];
     let candidates = [
         candidate("true rule, fitted", AnchorRule::MaxFriction, InflationRule::Inertial, friction.clone()),
-        candidate("MODEL.md defaults", AnchorRule::MinDissipation, InflationRule::Inertial, vec![]),
+        candidate("model 1.2.0 defaults", AnchorRule::MinDissipation, InflationRule::Inertial, vec![]),
         candidate("other rule, fitted", AnchorRule::MinDissipation, InflationRule::Inertial, friction.clone()),
         candidate("other inflation, fitted", AnchorRule::MaxFriction, InflationRule::QuasiStatic, friction),
     ];

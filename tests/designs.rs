@@ -1,4 +1,4 @@
-//! The public reference designs (MODEL.md §8) and the mirror symmetry of the model.
+//! The public reference designs (docs/model.md §8) and the mirror symmetry of the model.
 
 mod common;
 

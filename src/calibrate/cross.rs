@@ -43,7 +43,7 @@ pub struct Assessment {
     pub folds: Vec<Fold>,
     /// The fit on every observation: options, parameters, residuals.
     pub fit: Fit,
-    /// MODEL.md allows it as the defaults ([`adoptable`]).
+    /// docs/model.md allows it as the defaults ([`adoptable`]).
     pub adoptable: bool,
 }
 
@@ -147,7 +147,7 @@ pub fn assess(obs: &Observations, candidate: &Candidate, restarts: usize, seed: 
     }
 }
 
-/// Whether MODEL.md allows a candidate as the model's defaults (see [`adopt`]).
+/// Whether docs/model.md allows a candidate as the model's defaults (see [`adopt`]).
 pub fn adoptable(c: &Candidate) -> bool {
     c.reading == Reading::LowerLeft && c.options.inflation != InflationRule::QuasiStatic
 }
@@ -165,10 +165,10 @@ pub fn fits(obs: &Observations, base: &ModelOptions, params: &[Parameter]) -> us
 
 /// The candidate to adopt: the best cross-validated one with no parameter at a bound, if it
 /// beats the model's defaults; else the defaults. An index into `assessed`. Two kinds of
-/// candidate are judged but never adopted, because MODEL.md fixes what they change: other
+/// candidate are judged but never adopted, because docs/model.md fixes what they change: other
 /// readings reinterpret the paper's printed coordinates (every design the program is given is
-/// written in MODEL.md's reading), and the quasi-static inflation rule lets contacts stick
-/// during inflation, where MODEL.md §5 has every contact slip.
+/// written in the reading of docs/model.md §1), and the quasi-static inflation rule lets contacts
+/// stick during inflation, where docs/model.md §5 has every contact slip.
 pub fn adopt(assessed: &[Assessment]) -> usize {
     let spec = assessed.iter().position(|a| a.candidate.name == SPECIFICATION).unwrap_or(0);
     let best = assessed

@@ -198,7 +198,7 @@ impl Observations {
     }
 }
 
-/// How the paper's printed design coordinates are read (MODEL.md §1 fixes the first).
+/// How the paper's printed design coordinates are read (docs/model.md §1 fixes the first).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Reading {

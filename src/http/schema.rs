@@ -14,7 +14,7 @@ use serde_json::{Value, json};
 
 /// The rules only the server checks, answered 422 with the field named.
 pub const CROSS_FIELD_RULES: &str = "Rules between fields, which a schema cannot state, are answered 422 with the field named: \
-a design's θ2 + θ3 < 180° and the other conditions of MODEL.md §1 (0 < x_v < b, 0 < y_v < h); a segment's beta_min < beta_max; \
+a design's θ2 + θ3 < 180° and the other conditions of docs/model.md §1 (0 < x_v < b, 0 < y_v < h); a segment's beta_min < beta_max; \
 a schedule of at most 100,000 cycles in all (10,000 and 1,000,000 β steps per simulate request); a friction table's ψ increasing \
 row to row, within [0, 90]°; a job's bounds with lo ≤ hi and a vertex range reaching inside the sheet, a target 1 mm to 10 m long \
 within 10 m of the origin, a beta_range at least 1° wide and no narrower than options.step_deg; a grid without repeated values and \
@@ -137,12 +137,12 @@ pub fn tighten(doc: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
     serde_json::from_value(v).unwrap_or(doc)
 }
 
-/// A sweep row's design is a grid point as swept, which may break MODEL.md §1 (θ1 = 0 on the
+/// A sweep row's design is a grid point as swept, which may break docs/model.md §1 (θ1 = 0 on the
 /// paper's grid; the row's `error` says which rule): it gets the design's shape without the
 /// ranges an input must keep.
 fn grid_point(v: &mut Value) {
     let Some(mut point) = v.pointer("/components/schemas/Design").cloned() else { return };
-    point["description"] = json!("A grid point as swept, in mm and degrees. Unlike a Design sent in, it may break MODEL.md §1; the row's `valid` and `error` say so.");
+    point["description"] = json!("A grid point as swept, in mm and degrees. Unlike a Design sent in, it may break docs/model.md §1; the row's `valid` and `error` say so.");
     if let Some(record) = v.pointer_mut("/components/schemas/DesignRecord/properties/design") {
         *record = json!({"$ref": "#/components/schemas/GridPoint"});
     }

@@ -1,4 +1,4 @@
-//! The paper's analysis of one design (MODEL.md §7): one cycle 180° → β_min (inflation rule) →
+//! The paper's analysis of one design (docs/model.md §7): one cycle 180° → β_min (inflation rule) →
 //! 180° (slow), its failures, contact changes, and the crawling modes of the deflation path;
 //! and the shape of a COM path ([`PathGeometry`]), which schedules use too.
 
@@ -258,7 +258,7 @@ impl Analysis {
     }
 }
 
-/// Validates a design and the options, then analyses the design (MODEL.md §7).
+/// Validates a design and the options, then analyses the design (docs/model.md §7).
 ///
 /// ```
 /// use origami_crawl::{Design, ModelOptions, analyze};
@@ -349,7 +349,7 @@ pub(crate) struct PathPoint {
     pub transition: bool,
 }
 
-/// Curvature labels, modes and path metrics of the COM path of the slow unfold (MODEL.md §7).
+/// Curvature labels, modes and path metrics of the COM path of the slow unfold (docs/model.md §7).
 /// Segment i runs from point i to point i + 1; it is a transition when point i + 1 is. A
 /// transition has no label and belongs to no mode; the runs on either side are separate modes;
 /// turns across one are not tangent changes (the path is discontinuous there). The report's
@@ -445,7 +445,7 @@ pub(crate) fn describe_path(path: &[PathPoint], options: &ModelOptions, report: 
     report.modes = modes;
 }
 
-/// The most contact changes a classified design may have (MODEL.md §7).
+/// The most contact changes a classified design may have (docs/model.md §7).
 pub const MAX_CLASSIFIED_CHANGES: usize = 2;
 
 /// A run of segments `start..end` of one label, inside one stretch between transitions.

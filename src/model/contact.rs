@@ -1,4 +1,4 @@
-//! Resting on the substrate (MODEL.md §3): the convex hull's facets, quasi-static facet
+//! Resting on the substrate (docs/model.md §3): the convex hull's facets, quasi-static facet
 //! tracking with tipping, and the normal forces.
 //!
 //! Frames: facets live in the body frame. The *ground frame* of a facet turns the body so that
@@ -23,7 +23,7 @@ pub struct Facet {
     pub triple: [PointId; 3],
 }
 
-/// Why the sheet cannot rest (MODEL.md §3's three causes of "cannot stand").
+/// Why the sheet cannot rest (docs/model.md §3's three causes of "cannot stand").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StandError {
@@ -294,8 +294,8 @@ pub fn balance(support: &Support, margin: f64) -> Balance {
 /// the one's points to the other's, so that the choice belongs to the sheet as a whole and not
 /// to the frame of P2 (a mirrored design, whose fixed panel is another, chooses the mirror).
 /// Returns the resting facet in its ground frame.
-/// A facet containing the vertex fails only if `vertex_down_fails` (MODEL.md §3's rule, not the
-/// paper's).
+/// A facet containing the vertex fails only if `vertex_down_fails` (docs/model.md §3: model 1.2's
+/// rule, not the paper's).
 pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previous: &Facet, tol: f64, vertex_down_fails: bool) -> Result<Support, StandError> {
     let margin = tol;
     let mut facet = match track(&shape.points, previous, tol) {

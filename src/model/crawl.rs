@@ -1,4 +1,4 @@
-//! One β step at a time (MODEL.md §3–§5): the crawler's state carried from β to β, the slow
+//! One β step at a time (docs/model.md §3–§5): the crawler's state carried from β to β, the slow
 //! step's minimum-dissipation motion, the fast step's inflation rule, facet changes.
 //!
 //! World frame: z up, the table at z = 0. A [`Pose`] places the ground frame of the resting
@@ -106,10 +106,10 @@ impl Anchor {
     }
 }
 
-/// Why the sheet cannot go on. The first three are physics (MODEL.md §7), "cannot stand" with
-/// its cause; `Numerical` is a solver that did not converge, reported apart so that it is never
-/// counted as physics. Serialized as its name (`cannot_stand`, …); the cause has its own field
-/// where a document carries one.
+/// Why the sheet cannot go on. The first three are physics (docs/model.md §7, §10), "cannot
+/// stand" with its cause; `Numerical` is a solver that did not converge, reported apart so that it
+/// is never counted as physics. Serialized as its name (`cannot_stand`, …); the cause has its own
+/// field where a document carries one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Failure {
     CannotStand(StandError),
@@ -626,8 +626,8 @@ fn rotation_vector(m: &Matrix3<f64>) -> Vector3<f64> {
     if sin > 0.0 { v * (angle / sin) } else { Vector3::zeros() }
 }
 
-/// Facet collision (MODEL.md §7): a fold angle reaching ±180° (on the mountain branch ρ_A,
-/// ρ_B, ρ_D stay negative; past −180° they wrap positive), or non-adjacent panels meeting.
+/// Facet collision (docs/model.md §7, §10): a fold angle reaching ±180° (on the mountain branch
+/// ρ_A, ρ_B, ρ_D stay negative; past −180° they wrap positive), or non-adjacent panels meeting.
 /// Written so that a NaN angle collides: it is not inside the open range.
 pub fn collides(sheet: &FlatSheet, shape: &FoldedShape) -> bool {
     let rho = shape.rho.rho;

@@ -1,4 +1,4 @@
-//! The design (MODEL.md §1) as users write it, its validity, and the names of its parts: the
+//! The design (docs/model.md §1) as users write it, its validity, and the names of its parts: the
 //! nine points, the four creases and the four panels.
 //!
 //! Frame: the *sheet frame* has its origin at the vertex V, x along the sheet's width, y along
@@ -127,7 +127,7 @@ impl Panel {
     pub const ALL: [Panel; 4] = [Panel::P1, Panel::P2, Panel::P3, Panel::P4];
 }
 
-/// A crawler design as users write it: mm and degrees (MODEL.md §1).
+/// A crawler design as users write it: mm and degrees (docs/model.md §1).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Design {
@@ -156,18 +156,19 @@ impl Design {
 }
 
 /// The range every length of a design must lie in, mm: a sheet between a millimetre and ten
-/// metres. (MODEL.md asks only for b, h > 0; without an upper bound a 1e308 mm sheet overflows.)
+/// metres. (The geometry of docs/model.md §1 asks only for b, h > 0; without an upper bound a
+/// 1e308 mm sheet overflows.)
 pub const LENGTH_RANGE_MM: (f64, f64) = (1.0, 10_000.0);
 
-/// The range of each sector angle θ1..θ4, degrees. MODEL.md asks for (0°, 180°); a sector of
-/// under a degree makes the closed forms divide by nearly zero, and the paper's grid (multiples
-/// of 10°) has none, so its counts are the same either way.
+/// The range of each sector angle θ1..θ4, degrees. The geometry (docs/model.md §1) asks for
+/// (0°, 180°); a sector of under a degree makes the closed forms divide by nearly zero, and the
+/// paper's grid (multiples of 10°) has none, so its counts are the same either way.
 pub const SECTOR_RANGE_DEG: (f64, f64) = (1.0, 179.0);
 
 /// θv may be written in [−360°, 360°]: any direction, either way round.
 pub const THETA_V_RANGE_DEG: (f64, f64) = (-360.0, 360.0);
 
-/// A violated design condition (MODEL.md §1). Displayed, it is the rule alone; [`DesignError::field`]
+/// A violated design condition (docs/model.md §1). Displayed, it is the rule alone; [`DesignError::field`]
 /// names the input field and [`DesignError::code`] is a stable name for stores and APIs.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum DesignError {
@@ -213,7 +214,7 @@ impl From<DesignError> for FieldError {
 }
 
 impl Design {
-    /// Checks every condition of MODEL.md §1, in the order of the fields, and the physical
+    /// Checks every condition of docs/model.md §1, in the order of the fields, and the physical
     /// ranges above.
     ///
     /// ```

@@ -1,4 +1,4 @@
-//! Friction (MODEL.md §4): the friction law μ(ψ), and the quasi-static step's in-plane motion,
+//! Friction (docs/model.md §4): the friction law μ(ψ), and the quasi-static step's in-plane motion,
 //! the rigid motion that minimises frictional dissipation Σ μᵢ Nᵢ |Δpᵢ|.
 //!
 //! The step problem is posed in the world plane, linearised in the rotation: contact i moves by

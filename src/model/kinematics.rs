@@ -1,4 +1,4 @@
-//! Closed-form rigid folding of the degree-four vertex (MODEL.md §2) and the folded shape.
+//! Closed-form rigid folding of the degree-four vertex (docs/model.md §2) and the folded shape.
 //!
 //! Fold angles ρ are signed, valley positive, seen from the top side; flat is 0. The actuated
 //! crease C has ρ_C = π − β. Panel P2 is fixed: the *body frame* is the sheet frame of P2.
@@ -31,7 +31,7 @@ fn acos_clamped(x: f64) -> f64 {
     x.clamp(-1.0, 1.0).acos()
 }
 
-/// The fold angles at β (radians) on the branch where A, B, D are mountains (MODEL.md §2).
+/// The fold angles at β (radians) on the branch where A, B, D are mountains (docs/model.md §2).
 pub fn fold_angles(sheet: &FlatSheet, beta: f64) -> FoldAngles {
     if beta >= PI {
         // The roots are double at flat; rounding under the square root would give ~1e-8.
@@ -68,7 +68,7 @@ pub fn reachable(sheet: &FlatSheet, beta: f64) -> bool {
     cos_rho_a(sheet, beta.cos()) >= -1.0
 }
 
-/// The panel rotations of MODEL.md §2: R_P2 = I, R_P3 = Rot(C, ρ_C), R_P4 = R_P3·Rot(D, ρ_D),
+/// The panel rotations of docs/model.md §2: R_P2 = I, R_P3 = Rot(C, ρ_C), R_P4 = R_P3·Rot(D, ρ_D),
 /// R_P1 = Rot(B, −ρ_B).
 pub fn panel_rotations(sheet: &FlatSheet, rho: &FoldAngles) -> [Matrix3<f64>; 4] {
     let axis = |c: Crease| sheet.crease_dir[c as usize].push(0.0);

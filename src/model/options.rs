@@ -1,23 +1,23 @@
-//! Every choice MODEL.md leaves open, in one place, with its documented default.
+//! Every choice the model leaves open (docs/model.md §9), in one place, with its documented default.
 
 use super::friction::{AnchorRule, FrictionLaw};
 use crate::error::{FieldError, in_range, num};
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever a default or a rule changes what the model predicts; stored beside results.
-/// 1.2.0: MODEL.md's options are the defaults again (cross-validation), contact changes split
-/// modes (MODEL.md §7 as it now reads), solver fixes turn the paper grid's numerical failures
-/// into answers, and cannot-stand records its cause.
+/// 1.2.0: the specification's options are the defaults again (cross-validation), contact changes
+/// split modes (the specification's §7 as it then read), solver fixes turn the paper grid's
+/// numerical failures into answers, and cannot-stand records its cause.
 /// 1.3.0: anchors and contact changes as the paper counts them: a resting edge is one contact,
 /// the contact with the largest static friction sticks, N_change is counted on the unfold, a
 /// sheet may rest on its vertex, and κ_T keeps the tangent's change across a contact change.
-/// `examples/options/model-1.2.json` restores 1.2.0's defaults.
+/// `examples/options/model-1.2.json` restores 1.2.0's defaults. The history: docs/model.md §11.
 pub const MODEL_VERSION: &str = "1.3.0";
 
 /// Standard gravity, mN per gram.
 pub const G_MN_PER_G: f64 = 9.806_65;
 
-/// How the heading and position change during the fast fold (inflation, MODEL.md §5).
+/// How the heading and position change during the fast fold (inflation, docs/model.md §5).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InflationRule {
@@ -112,19 +112,20 @@ pub struct ModelOptions {
     /// in contact", the edge the anchor). False: its two end points are separate contacts, and
     /// one of them can stick alone while the sheet pivots about it (model 1.2).
     pub edge_contacts: bool,
-    /// "Cannot stand" when the resting facet contains the vertex V (MODEL.md §3 adds this; no
+    /// "Cannot stand" when the resting facet contains the vertex V (model 1.2 added this, docs/model.md §3; no
     /// sentence of the paper does). Off by default (model 1.3): a sheet that rests on V rests
     /// there.
     pub vertex_down_fails: bool,
     pub analysis: AnalysisOptions,
 }
 
-/// The defaults are MODEL.md's as model 1.3.0 reads the paper (see [`MODEL_VERSION`]; MODEL.md's
-/// own 1.2 readings are [`ModelOptions::model_1_2`]). Model 1.1.0 adopted options fitted to
-/// the paper's public figures, which put the pouch mass at its bound and predicted designs kept
-/// out of the fit worse than MODEL.md's options. Now a candidate is adopted only if it predicts
-/// each public design, fitted to the others, better than the defaults do, with no fitted
-/// parameter at a bound (`calibrate`'s cross-validation; README, "Calibration").
+/// The defaults (docs/model.md §9) are the original specification's as model 1.3.0 reads the
+/// paper (see [`MODEL_VERSION`]; the specification's own 1.2 readings are
+/// [`ModelOptions::model_1_2`]). Model 1.1.0 adopted options fitted to the paper's public
+/// figures, which put the pouch mass at its bound and predicted designs kept out of the fit worse
+/// than the specification's options. Now a candidate is adopted only if it predicts each public
+/// design, fitted to the others, better than the defaults do, with no fitted parameter at a bound
+/// (`calibrate`'s cross-validation; README, "Calibration").
 impl Default for ModelOptions {
     fn default() -> Self {
         ModelOptions::specification()
@@ -150,9 +151,9 @@ impl ModelOptions {
         }
     }
 
-    /// Model 1.2.0's defaults, MODEL.md read literally: end points as contacts, minimum
-    /// dissipation, N_change over the cycle, the vertex down cannot stand, κ_T without the
-    /// change across a jump. `examples/options/model-1.2.json` holds the same.
+    /// Model 1.2.0's defaults, the specification read literally (docs/model.md §11): end points as
+    /// contacts, minimum dissipation, N_change over the cycle, the vertex down cannot stand, κ_T
+    /// without the change across a jump. `examples/options/model-1.2.json` holds the same.
     pub fn model_1_2() -> Self {
         ModelOptions {
             anchor_rule: AnchorRule::MinDissipation,

@@ -1,4 +1,4 @@
-//! Actuation schedules and their runs (MODEL.md §6): segments of β windows, the start pose, the
+//! Actuation schedules and their runs (docs/model.md §6): segments of β windows, the start pose, the
 //! per-cycle rigid motions, and the caps that bound the work one run may do.
 
 use super::analysis::PathGeometry;
@@ -171,7 +171,7 @@ pub struct Run {
     pub failure: Option<FailureAt>,
 }
 
-/// Runs a schedule from its start (MODEL.md §6), after checking the options, the schedule and
+/// Runs a schedule from its start (docs/model.md §6), after checking the options, the schedule and
 /// the work it asks for ([`MAX_STEPS`]; [`MAX_RECORDED_STEPS`] when `record_steps` keeps every
 /// step).
 ///

@@ -1,4 +1,4 @@
-//! The flat sheet a design cuts (MODEL.md §1): crease directions, the nine points, the four
+//! The flat sheet a design cuts (docs/model.md §1): crease directions, the nine points, the four
 //! panels with their areas and moments. Everything about a design that does not depend on β.
 //!
 //! Frame: the sheet frame, origin at V (see [`crate::model::design`]). Lengths in mm, angles

@@ -40,7 +40,7 @@ pub struct Grid {
 pub const MAX_AXIS_VALUES: usize = 100_000;
 
 impl Grid {
-    /// The paper's grid (MODEL.md §1): 2,211,840 designs.
+    /// The paper's grid (docs/model.md §1): 2,211,840 designs.
     pub fn paper() -> Grid {
         let thetas: Vec<f64> = (2..=17).map(|k| 10.0 * k as f64).collect();
         Grid {
@@ -70,7 +70,7 @@ impl Grid {
     }
 
     /// Every axis lists 1 to [`MAX_AXIS_VALUES`] finite values without repeats; the grid holds
-    /// at most [`MAX_GRID_DESIGNS`]. Designs that break MODEL.md §1 are allowed: the sweep
+    /// at most [`MAX_GRID_DESIGNS`]. Designs that break docs/model.md §1 are allowed: the sweep
     /// records them as invalid.
     pub fn validate(&self) -> Result<(), FieldError> {
         let err = |field: String, rule: String| Err(FieldError::new(field, rule));
@@ -127,7 +127,7 @@ impl Grid {
     }
 }
 
-/// Why a design has no crawl: a failure of the analysis, or a design that breaks MODEL.md §1.
+/// Why a design has no crawl: a failure of the analysis, or a design that breaks docs/model.md §1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum FailureCode {
@@ -187,7 +187,7 @@ pub struct DesignRecord {
     pub failure_cause: Option<StandError>,
     /// β (degrees) where an analysis failure showed.
     pub failure_beta: Option<f64>,
-    /// The broken MODEL.md §1 condition of an invalid design ([`crate::model::design::DesignError::code`]),
+    /// The broken docs/model.md §1 condition of an invalid design ([`crate::model::design::DesignError::code`]),
     /// or a model error's message.
     pub error: Option<String>,
     /// Valid, and the deflation path is long enough to count as crawling.
@@ -400,7 +400,7 @@ impl Plan {
     }
 }
 
-/// Failures by kind ("invalid" = breaks MODEL.md §1).
+/// Failures by kind ("invalid" = breaks docs/model.md §1).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct FailureCounts {
     pub cannot_stand: u64,
@@ -438,7 +438,7 @@ pub struct Counts {
     pub valid: u64,
     /// Valid designs that crawl.
     pub crawl: u64,
-    /// Crawling designs with a class: those that change contact at most twice (MODEL.md §7).
+    /// Crawling designs with a class: those that change contact at most twice (docs/model.md §7).
     pub classified: u64,
     pub failures: FailureCounts,
     pub cannot_stand_causes: CauseCounts,
