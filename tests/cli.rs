@@ -1,40 +1,19 @@
 //! The command line end to end: documents on stdout, bad input as exit status 2 with one line
 //! on stderr naming the field and the rule.
 
+mod common;
+
+use common::{TempFile, bin};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
-}
 
 fn example(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples").join(name)
 }
 
-fn temp_json(text: &str) -> tempfile_lite::TempFile {
-    tempfile_lite::TempFile::with(text)
-}
-
-/// A file that removes itself; enough for these tests without another dependency.
-mod tempfile_lite {
-    use super::*;
-    pub struct TempFile(pub PathBuf);
-    impl TempFile {
-        pub fn with(text: &str) -> TempFile {
-            static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-            let k = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-            let path = std::env::temp_dir().join(format!("origami-crawl-cli-{}-{k}.json", std::process::id()));
-            std::fs::File::create(&path).unwrap().write_all(text.as_bytes()).unwrap();
-            TempFile(path)
-        }
-    }
-    impl Drop for TempFile {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_file(&self.0);
-        }
-    }
+fn temp_json(text: &str) -> TempFile {
+    TempFile::with(text)
 }
 
 fn json(out: &Output) -> serde_json::Value {
@@ -251,8 +230,8 @@ fn every_bad_invocation_is_one_line_in_one_form() {
     // A valid four-design grid, so that no case can start the paper's 2.2M-design sweep.
     let grid = temp_json(r#"{"b":[90],"h":[135],"theta1":[140],"theta2":[100,80],"theta3":[60],"theta_v":[60,90],"x_v":[27],"y_v":[36]}"#);
     let calibration = example("calibration/paper.json");
-    let f = |t: &tempfile_lite::TempFile| t.0.to_str().unwrap().to_string();
-    let name = |t: &tempfile_lite::TempFile| t.0.file_name().unwrap().to_str().unwrap().to_string();
+    let f = |t: &TempFile| t.0.to_str().unwrap().to_string();
+    let name = |t: &TempFile| t.0.file_name().unwrap().to_str().unwrap().to_string();
     let cal = calibration.to_str().unwrap().to_string();
     let missing_dir_db = "/nonexistent-origami-dir/sweep.db".to_string();
     let missing_db = std::env::temp_dir().join(format!("origami-crawl-cli-missing-{}.db", std::process::id())).to_str().unwrap().to_string();

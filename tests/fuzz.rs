@@ -14,19 +14,17 @@ use origami_crawl::sweep::{self, Grid};
 use origami_crawl::{Design, FlatSheet, InflationRule, ModelOptions, PointId, Schedule, Segment, Start, analyze, analyze_sheet, run_schedule};
 use proptest::prelude::*;
 use serde_json::Value;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-/// Longest any one case may take. The slowest accepted inputs here take about a second (0.01°
-/// steps under the `least_friction` inflation rule), several on a loaded machine; the house
-/// bound for wall-clock limits in tests is 5 s. The caps the library enforces on larger inputs
-/// are tested where they are defined.
-const BOUND: Duration = Duration::from_secs(5);
-
+/// Longest any one case may take: no input makes an entry point hang. The slowest accepted
+/// inputs here take about a second (0.01° steps under the `least_friction` inflation rule),
+/// several on a loaded machine, so the bound is ten ([`common::wall`]). The caps the library
+/// enforces on larger inputs are tested where they are defined.
 fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
     let start = Instant::now();
     let out = f();
     let took = start.elapsed();
-    assert!(took < BOUND, "{what} took {took:?}");
+    assert!(took < common::wall(10), "{what} took {took:?}");
     out
 }
 

@@ -1,6 +1,8 @@
 //! Inverse design: known answers recovered, the prediction a fresh simulation, the same answer
 //! for the same job and seed on any number of threads, the heading turn exact, the cache.
 
+mod common;
+
 use nalgebra::Vector2;
 use origami_crawl::inverse::refine::path_of;
 use origami_crawl::inverse::{Bounds, Budget, Ending, Job, optimise};
@@ -249,7 +251,7 @@ fn a_cancel_ends_the_search_soon_with_the_best_answer_so_far() {
         (out, at.elapsed())
     });
     // The README quotes the measured latency; here only a bound no loaded machine misses.
-    assert!(latency < Duration::from_secs(2), "took {latency:?} to stop");
+    assert!(latency < common::wall(5), "took {latency:?} to stop");
     let out = out.expect("an answer was checked before the cancel");
     assert_eq!(out.ending, Ending::Cancelled);
     assert!(!out.met);

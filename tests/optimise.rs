@@ -1,38 +1,11 @@
 //! `optimise` end to end: bad jobs refused with one line naming the field, a job's result
 //! document and files, the JUnit report and exit status, and the cache answering a repeat.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
-}
-
-/// A scratch directory under the temp dir, removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("origami-crawl-optimise-{}-{tag}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+use common::{Scratch, bin};
+use std::path::Path;
+use std::process::Output;
 
 fn optimise(dir: &Scratch, job: &Path, extra: &[&str]) -> Output {
     bin().arg("optimise").arg("--job").arg(job).arg("--db").arg(dir.path("cache.db")).args(extra).output().unwrap()

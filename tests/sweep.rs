@@ -2,14 +2,13 @@
 //! `analyze`, resumption after a crash, merged shards, queries, and the CLI end to end.
 
 mod common;
-use common::TempDb;
+use common::{TempDb, bin};
 use origami_crawl::ModelOptions;
 use origami_crawl::jobs::sweep::{RunOutcome, run_sweep};
 use origami_crawl::store::{DesignQuery, Order, Store, StoredDesign};
 use origami_crawl::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard};
 use origami_crawl::{Class, ModeKind, analyze};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::Arc;
 
 fn block_on<F: std::future::Future>(f: F) -> F::Output {
@@ -442,10 +441,6 @@ fn queries_reject_bad_parameters() {
 }
 
 // ---- The command line, end to end ----
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
-}
 
 fn write_grid(db: &TempDb, grid: &Grid) -> PathBuf {
     let path = PathBuf::from(format!("{}.grid.json", db.path().display()));

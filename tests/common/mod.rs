@@ -46,29 +46,84 @@ pub fn sample<S: Strategy>(strategy: S, n: usize, seed: u64) -> Vec<S::Value> {
     (0..n).map(|_| strategy.new_tree(&mut runner).expect("a value").current()).collect()
 }
 
-/// A database path under the temp dir, removed (with its WAL files) on drop.
-pub struct TempDb(std::path::PathBuf);
+/// The crate's binary, for tests of the command line.
+pub fn bin() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
+}
 
-impl TempDb {
-    pub fn new(tag: &str) -> TempDb {
+/// A wall-clock bound a test may assert where the bound is the behaviour (a cancel that stops,
+/// a runtime that stays responsive): `seconds` (at least 5) times `$ORIGAMI_CRAWL_TEST_SLACK`
+/// (default 1), so that a slow machine can allow more.
+pub fn wall(seconds: u64) -> std::time::Duration {
+    let slack = std::env::var("ORIGAMI_CRAWL_TEST_SLACK").ok().and_then(|s| s.parse::<f64>().ok()).filter(|s| s.is_finite() && *s >= 1.0).unwrap_or(1.0);
+    std::time::Duration::from_secs_f64(seconds.max(5) as f64 * slack)
+}
+
+/// A scratch directory under the temp dir, removed with all it holds on drop: the one temporary
+/// type of the tests.
+pub struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    pub fn new(tag: &str) -> Scratch {
         static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let k = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        let db = TempDb(std::env::temp_dir().join(format!("origami-crawl-test-{}-{tag}-{k}.db", std::process::id())));
-        db.remove();
-        db
+        let dir = std::env::temp_dir().join(format!("origami-crawl-test-{}-{tag}-{k}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
     }
-    pub fn path(&self) -> &std::path::Path {
-        &self.0
+    /// The path of `name` in the directory (not created).
+    pub fn path(&self, name: &str) -> std::path::PathBuf {
+        self.0.join(name)
     }
-    pub fn remove(&self) {
-        for suffix in ["", "-wal", "-shm"] {
-            let _ = std::fs::remove_file(format!("{}{suffix}", self.0.display()));
-        }
+    /// `name` written with `text`, and its path.
+    pub fn file(&self, name: &str, text: &str) -> std::path::PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, text).unwrap();
+        p
     }
 }
 
-impl Drop for TempDb {
+impl Drop for Scratch {
     fn drop(&mut self) {
-        self.remove();
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A file written with `text` in a scratch directory of its own: its path, and the directory
+/// that removes it.
+pub struct TempFile(pub std::path::PathBuf, Scratch);
+
+impl TempFile {
+    pub fn with(text: &str) -> TempFile {
+        let dir = Scratch::new("file");
+        TempFile(dir.file("file.json", text), dir)
+    }
+}
+
+/// A database path in a scratch directory of its own (so that its WAL files go with it).
+pub struct TempDb {
+    dir: Scratch,
+    db: std::path::PathBuf,
+}
+
+impl TempDb {
+    pub fn new(tag: &str) -> TempDb {
+        let dir = Scratch::new(tag);
+        let db = dir.path("store.db");
+        TempDb { dir, db }
+    }
+    pub fn path(&self) -> &std::path::Path {
+        &self.db
+    }
+    /// The scratch directory the database sits in, for files that go with it.
+    pub fn dir(&self) -> &Scratch {
+        &self.dir
+    }
+    /// Removes the database and its WAL files (the directory stays).
+    pub fn remove(&self) {
+        for suffix in ["", "-wal", "-shm"] {
+            let _ = std::fs::remove_file(format!("{}{suffix}", self.db.display()));
+        }
     }
 }
