@@ -176,5 +176,5 @@ fn track_svg(job: &Job, answer: &Answer, t: &Tracked) -> String {
         crate::error::num(job.tolerance_mm),
         t.replans.len()
     )];
-    crate::io::svg::track_svg(&v(&job.target.points), &v(&t.closed_loop), &v(&t.open_loop), &replans, answer.start_pose(job).as_ref(), &caption)
+    crate::io::svg::track_svg(&v(&job.target.points), &v(&t.closed_loop), &v(&t.open_loop), &replans, Some(&answer.start_pose(job)), &caption)
 }

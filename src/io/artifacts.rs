@@ -13,18 +13,33 @@ use crate::model::sheet::FlatSheet;
 use nalgebra::Vector2;
 use serde::Deserialize;
 
-/// The parts of a result document the files are drawn from.
-#[derive(Clone, Debug, Deserialize)]
+/// The parts of a result document the files are drawn from; made only by [`Answer::of`], which
+/// checks that its design makes a sheet.
+#[derive(Clone, Debug)]
 pub struct Answer {
     pub design: Design,
     pub schedule: Schedule,
     pub predicted: Predicted,
     pub error: PathError,
     pub met: bool,
-    #[serde(default)]
     pub verdict: String,
-    #[serde(default)]
     pub robust: Option<Robust>,
+    /// The design's sheet, as `of` made it.
+    sheet: FlatSheet,
+}
+
+/// A result document as it reads, before its design is checked.
+#[derive(Deserialize)]
+struct Document {
+    design: Design,
+    schedule: Schedule,
+    predicted: Predicted,
+    error: PathError,
+    met: bool,
+    #[serde(default)]
+    verdict: String,
+    #[serde(default)]
+    robust: Option<Robust>,
 }
 
 /// The worst scenario of a result document.
@@ -43,9 +58,9 @@ pub struct Predicted {
 impl Answer {
     /// Reads the parts of a result document (as `optimise` prints it).
     pub fn of(doc: &serde_json::Value) -> Result<Answer, String> {
-        let answer: Answer = serde_json::from_value(doc.clone()).map_err(|e| format!("not a result document: {e}"))?;
-        FlatSheet::new(&answer.design).map_err(|e| format!("result design: {e}"))?;
-        Ok(answer)
+        let d: Document = serde_json::from_value(doc.clone()).map_err(|e| format!("not a result document: {e}"))?;
+        let sheet = FlatSheet::new(&d.design).map_err(|e| format!("result design: {e}"))?;
+        Ok(Answer { design: d.design, schedule: d.schedule, predicted: d.predicted, error: d.error, met: d.met, verdict: d.verdict, robust: d.robust, sheet })
     }
 
     /// The target, the predicted path (segment switches marked), the worst scenario's path and
@@ -77,28 +92,26 @@ impl Answer {
             caption.push(format!("Worst scenario: {} ({:.2} mm)", r.worst_label, r.worst_mm));
         }
         let start = self.start_pose(job);
-        path_svg(&target, &predicted, worst.as_deref(), &switches, start.as_ref(), &caption)
+        path_svg(&target, &predicted, worst.as_deref(), &switches, Some(&start), &caption)
     }
 
     /// The flat sheet at the schedule's start, in world mm.
-    pub fn start_pose(&self, job: &Job) -> Option<StartPose> {
-        let sheet = FlatSheet::new(&self.design).ok()?;
-        let pose = self.schedule.start_pose(&sheet, &job.options);
-        let crawler = Crawler::at(&sheet, &job.options, pose);
+    pub fn start_pose(&self, job: &Job) -> StartPose {
+        let pose = self.schedule.start_pose(&self.sheet, &job.options);
+        let crawler = Crawler::at(&self.sheet, &job.options, pose);
         let corner = |p: PointId| crawler.world(p);
-        Some(StartPose { outline: PointId::CORNERS.map(corner), com: crawler.com(), heading: pose.phi })
+        StartPose { outline: PointId::CORNERS.map(corner), com: crawler.com(), heading: pose.phi }
     }
 
     /// The crease pattern to cut, with its build marks.
     pub fn pattern_svg(&self, job: &Job) -> String {
-        let sheet = FlatSheet::new(&self.design).expect("checked in Answer::of");
-        pattern_svg(&sheet, &job.options, self.schedule.start.map(|s| s.heading_deg))
+        pattern_svg(&self.sheet, &job.options, self.schedule.start.map(|s| s.heading_deg))
     }
 
     /// The FOLD file, its creases folded as at the schedule's lowest β.
     pub fn fold_json(&self) -> String {
         let lowest = self.schedule.segments.iter().map(|s| s.beta_min).fold(180.0, f64::min);
-        let fold = fold_file(&FlatSheet::new(&self.design).expect("checked in Answer::of"), lowest, "origami crawler");
+        let fold = fold_file(&self.sheet, lowest, "origami crawler");
         serde_json::to_string_pretty(&fold).expect("a FOLD file serialises")
     }
 }
