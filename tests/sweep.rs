@@ -5,7 +5,7 @@ mod common;
 use common::TempDb;
 use origami_crawl::ModelOptions;
 use origami_crawl::jobs::sweep::{RunOutcome, run_sweep};
-use origami_crawl::store::{DesignQuery, Order, Store, StoredDesign};
+use origami_crawl::store::{DesignQuery, Order, QueryParam, Store, StoredDesign};
 use origami_crawl::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard};
 use origami_crawl::{Class, ModeKind, analyze};
 use std::path::{Path, PathBuf};
@@ -316,7 +316,7 @@ fn shards_merged_equal_the_unsharded_run() {
         // A file that is no sweep database is refused, and a missing one too.
         let not_db = TempDb::new("not-a-db");
         std::fs::write(not_db.path(), b"hello").unwrap();
-        assert!(matches!(store.merge_from(not_db.path()).await, Err(origami_crawl::store::StoreError::Bad { .. })));
+        assert!(matches!(store.merge_from(not_db.path()).await, Err(origami_crawl::store::StoreError::BadInput(_))));
         assert!(store.merge_from(Path::new("/nonexistent/x.db")).await.is_err());
         store.close().await;
     });
@@ -423,18 +423,18 @@ fn queries_reject_bad_parameters() {
         let store = &store;
         let field = |q: DesignQuery| async move {
             match store.query(&q).await {
-                Err(origami_crawl::store::StoreError::Bad(e)) => e.path,
+                Err(origami_crawl::store::StoreError::BadQuery { param, .. }) => param,
                 other => panic!("{q:?}: {other:?}"),
             }
         };
-        assert_eq!(field(DesignQuery { limit: 0, ..base.clone() }).await, "limit");
-        assert_eq!(field(DesignQuery { limit: origami_crawl::store::MAX_PAGE + 1, ..base.clone() }).await, "limit");
-        assert_eq!(field(DesignQuery { min_l_mm: Some(f64::NAN), ..base.clone() }).await, "min_L");
+        assert_eq!(field(DesignQuery { limit: 0, ..base.clone() }).await, QueryParam::Limit);
+        assert_eq!(field(DesignQuery { limit: origami_crawl::store::MAX_PAGE + 1, ..base.clone() }).await, QueryParam::Limit);
+        assert_eq!(field(DesignQuery { min_l_mm: Some(f64::NAN), ..base.clone() }).await, QueryParam::MinL);
         let missing = store.query(&DesignQuery { sweep_id: Some(outcome.summary.sweep_id + 7), ..base.clone() }).await;
         assert!(matches!(missing, Err(origami_crawl::store::StoreError::NotFound(_))), "{missing:?}");
-        assert_eq!(field(DesignQuery { cursor: Some("garbage".into()), ..base.clone() }).await, "cursor");
-        assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), order: Order::Alpha, ..base.clone() }).await, "cursor");
-        assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), descending: true, ..base.clone() }).await, "cursor");
+        assert_eq!(field(DesignQuery { cursor: Some("garbage".into()), ..base.clone() }).await, QueryParam::Cursor);
+        assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), order: Order::Alpha, ..base.clone() }).await, QueryParam::Cursor);
+        assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), descending: true, ..base.clone() }).await, QueryParam::Cursor);
         let next = store.query(&DesignQuery { cursor: Some(cursor), ..base.clone() }).await.unwrap();
         assert!(next.rows.iter().all(|r| !page.rows.iter().any(|p| p.id == r.id)));
         store.clone().close().await;

@@ -6,7 +6,7 @@ use super::{CliError, flag_error, load, load_options, one_standard_input, shown}
 use crate::error::{FieldError, quote};
 use crate::jobs;
 use crate::model::analysis::{Class, ModeKind};
-use crate::store::{DesignQuery, Order, Store, StoreError};
+use crate::store::{DesignQuery, Order, QueryParam, Store, StoreError};
 use crate::sweep::{Grid, Plan, Shard};
 use clap::Args;
 use std::io::Write;
@@ -114,17 +114,22 @@ pub(super) fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
     tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| CliError::Failed(e.to_string()))
 }
 
+/// The flag of `query` a store's query parameter comes from.
+fn query_flag(param: QueryParam) -> &'static str {
+    match param {
+        QueryParam::Limit => "--limit",
+        QueryParam::Cursor => "--cursor",
+        QueryParam::MinL => "--min-L",
+        QueryParam::MaxL => "--max-L",
+    }
+}
+
 /// A store error as the CLI reports it: `db` names the database the error is about.
 pub(super) fn store_error(db: &Path, e: StoreError) -> CliError {
     let db = shown(db);
     match e {
-        StoreError::Bad(e) => match e.path.as_str() {
-            "min_L" => flag_error("--min-L", e.rule),
-            "max_L" => flag_error("--max-L", e.rule),
-            "" | "input" => CliError::input(db, FieldError::new("", e.rule)),
-            flag => flag_error(&format!("--{}", flag.replace('_', "-")), e.rule),
-        },
-        StoreError::NotAStore(rule) | StoreError::NotFound(rule) | StoreError::CannotOpen(rule) => CliError::input(db, FieldError::new("", rule)),
+        StoreError::BadQuery { param, rule } => flag_error(query_flag(param), rule),
+        StoreError::BadInput(rule) | StoreError::NotAStore(rule) | StoreError::NotFound(rule) | StoreError::CannotOpen(rule) => CliError::input(db, FieldError::new("", rule)),
         StoreError::Compute(rule) => CliError::Failed(format!("sweep: {rule}")),
         e => CliError::Failed(format!("{db}: {e}")),
     }
@@ -345,10 +350,10 @@ mod tests {
         assert_eq!((e.exit_code(), e.to_string().as_str()), (1, "sweep: designs 0..16384: internal error: boom (a bug; please report it)"));
         let e = store_error(db, StoreError::CannotOpen("cannot open or create the file".into()));
         assert_eq!((e.exit_code(), e.to_string().as_str()), (2, "/data/sweeps.db: cannot open or create the file"));
-        let e = store_error(db, StoreError::Bad(FieldError::new("input", "not an SQLite database")));
+        let e = store_error(db, StoreError::BadInput("not an SQLite database".into()));
         assert_eq!(e.to_string(), "/data/sweeps.db: not an SQLite database");
-        let e = store_error(db, StoreError::Bad(FieldError::new("max_n_change", "must be ≥ 0")));
-        assert_eq!(e.to_string(), "--max-n-change: must be ≥ 0");
+        let e = store_error(db, StoreError::BadQuery { param: QueryParam::MinL, rule: "must be a finite number".into() });
+        assert_eq!((e.exit_code(), e.to_string().as_str()), (2, "--min-L: must be a finite number"));
         let long = PathBuf::from(format!("/{}/x.db", "d".repeat(500)));
         let e = store_error(&long, StoreError::NotAStore("not an SQLite database".into()));
         assert!(e.to_string().len() < 120 && e.to_string().ends_with("d/x.db: not an SQLite database"), "{e}");

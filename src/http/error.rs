@@ -4,7 +4,7 @@
 use crate::error::FieldError;
 use crate::jobs::queue::QueueError;
 use crate::jobs::sweep::StartError;
-use crate::store::StoreError;
+use crate::store::{QueryParam, StoreError};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
@@ -135,10 +135,21 @@ impl From<FieldError> for ApiError {
     }
 }
 
+/// The query parameter of this API a store's query parameter comes from.
+fn query_parameter(param: QueryParam) -> &'static str {
+    match param {
+        QueryParam::Limit => "limit",
+        QueryParam::Cursor => "cursor",
+        QueryParam::MinL => "min_L",
+        QueryParam::MaxL => "max_L",
+    }
+}
+
 impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> ApiError {
         match e {
-            StoreError::Bad(e) => ApiError::invalid(e),
+            StoreError::BadQuery { param, rule } => ApiError::invalid(FieldError::new(query_parameter(param), rule)),
+            StoreError::BadInput(rule) => ApiError::invalid(FieldError::new("", rule)),
             StoreError::NotFound(m) => ApiError::not_found(m),
             e => ApiError::internal(e.to_string()),
         }

@@ -53,8 +53,8 @@ pub async fn run_sweep_observed(
     mut progress: impl FnMut(&SweepProgress),
 ) -> Result<RunOutcome, StoreError> {
     let t0 = Instant::now();
-    plan.grid.validate().map_err(|e| e.within("grid"))?;
-    options.validate().map_err(|e| e.within("options"))?;
+    plan.grid.validate().map_err(|e| StoreError::BadInput(e.within("grid").to_string()))?;
+    options.validate().map_err(|e| StoreError::BadInput(e.within("options").to_string()))?;
     let info = store.begin_sweep(plan, options).await?;
     let done = store.done_chunks(info.id, plan.n_chunks()).await?;
     let size = |c: u64| {

@@ -2,9 +2,7 @@
 //! progress while it runs and its result once done. The queue ([`crate::jobs::queue`]) is the
 //! only writer; readers page through them by submission order.
 
-use super::{Store, StoreError, bad};
-use sqlx::Row;
-use sqlx::sqlite::SqliteRow;
+use super::{NOW, Store, StoreError, check_limit, not_a_cursor};
 
 /// Where a job is in its life.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
@@ -61,27 +59,50 @@ pub struct JobRow {
 }
 
 const JOB_COLUMNS: &str = "seq, id, key, job, status, cached, progress, result, error, created_at, started_at, finished_at, parent";
-const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
-fn job_from_row(r: &SqliteRow) -> Result<JobRow, StoreError> {
-    let seq: i64 = r.try_get(0)?;
-    let status: String = r.try_get(4)?;
-    let status = JobStatus::from_name(&status).ok_or_else(|| StoreError::Corrupt(format!("job {seq}: unknown status")))?;
-    Ok(JobRow {
-        seq,
-        id: r.try_get(1)?,
-        key: r.try_get(2)?,
-        job: r.try_get(3)?,
-        status,
-        cached: r.try_get(5)?,
-        progress: r.try_get(6)?,
-        result: r.try_get(7)?,
-        error: r.try_get(8)?,
-        created_at: r.try_get(9)?,
-        started_at: r.try_get(10)?,
-        finished_at: r.try_get(11)?,
-        parent: r.try_get(12)?,
-    })
+/// A row of `SELECT {JOB_COLUMNS}` as SQLite holds it.
+#[derive(sqlx::FromRow)]
+struct JobRecord {
+    seq: i64,
+    id: String,
+    key: String,
+    job: String,
+    status: String,
+    cached: bool,
+    progress: Option<String>,
+    result: Option<String>,
+    error: Option<String>,
+    created_at: String,
+    started_at: Option<String>,
+    finished_at: Option<String>,
+    parent: Option<String>,
+}
+
+impl TryFrom<JobRecord> for JobRow {
+    type Error = StoreError;
+
+    fn try_from(r: JobRecord) -> Result<JobRow, StoreError> {
+        let status = JobStatus::from_name(&r.status).ok_or_else(|| StoreError::Corrupt(format!("job {}: unknown status", r.seq)))?;
+        Ok(JobRow {
+            seq: r.seq,
+            id: r.id,
+            key: r.key,
+            job: r.job,
+            status,
+            cached: r.cached,
+            progress: r.progress,
+            result: r.result,
+            error: r.error,
+            created_at: r.created_at,
+            started_at: r.started_at,
+            finished_at: r.finished_at,
+            parent: r.parent,
+        })
+    }
+}
+
+fn job_rows(rows: Vec<JobRecord>) -> Result<Vec<JobRow>, StoreError> {
+    rows.into_iter().map(JobRow::try_from).collect()
 }
 
 /// A new job: queued, or (answered from the cache) done with its result.
@@ -126,37 +147,33 @@ impl Store {
     /// A job's re-plans in the order they were made, at most [`super::MAX_PAGE`] (the latest).
     pub async fn replans(&self, parent: &str) -> Result<Vec<JobRow>, StoreError> {
         let sql = format!("SELECT {JOB_COLUMNS} FROM (SELECT {JOB_COLUMNS} FROM jobs WHERE parent = ? ORDER BY seq DESC LIMIT ?) ORDER BY seq");
-        let rows = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(parent).bind(i64::from(super::MAX_PAGE)).fetch_all(&self.pool).await?;
-        rows.iter().map(job_from_row).collect()
+        job_rows(sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(parent).bind(i64::from(super::MAX_PAGE)).fetch_all(&self.pool).await?)
     }
 
     pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
         let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = ?");
-        let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
-        row.as_ref().map(job_from_row).transpose()
+        let row: Option<JobRecord> = sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
+        row.map(JobRow::try_from).transpose()
     }
 
     /// The most recent job of this key with one of these statuses.
     pub async fn job_by_key(&self, key: &str, statuses: &[JobStatus]) -> Result<Option<JobRow>, StoreError> {
         let list = statuses.iter().map(|s| format!("'{}'", s.name())).collect::<Vec<_>>().join(", ");
         let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE key = ? AND status IN ({list}) ORDER BY seq DESC LIMIT 1");
-        let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(key).fetch_optional(&self.pool).await?;
-        row.as_ref().map(job_from_row).transpose()
+        let row: Option<JobRecord> = sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(key).fetch_optional(&self.pool).await?;
+        row.map(JobRow::try_from).transpose()
     }
 
     /// Jobs newest first, optionally of one status; `limit` 1..=[`super::MAX_PAGE`].
     pub async fn jobs(&self, status: Option<JobStatus>, limit: u32, cursor: Option<&str>) -> Result<JobPage, StoreError> {
-        if limit == 0 || limit > super::MAX_PAGE {
-            return Err(bad("limit", format!("must lie in 1..={} (got {limit})", super::MAX_PAGE)));
-        }
+        check_limit(limit)?;
         let before = match cursor {
             None => i64::MAX,
-            Some(c) => c.strip_prefix('j').and_then(|n| n.parse::<i64>().ok()).filter(|n| *n > 0).ok_or_else(|| bad("cursor", "not a cursor this API made"))?,
+            Some(c) => c.strip_prefix('j').and_then(|n| n.parse::<i64>().ok()).filter(|n| *n > 0).ok_or_else(not_a_cursor)?,
         };
         let filter = status.map_or(String::new(), |s| format!(" AND status = '{}'", s.name()));
         let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE seq < ?{filter} ORDER BY seq DESC LIMIT ?");
-        let rows = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(before).bind(i64::from(limit) + 1).fetch_all(&self.pool).await?;
-        let mut rows = rows.iter().map(job_from_row).collect::<Result<Vec<_>, _>>()?;
+        let mut rows = job_rows(sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(before).bind(i64::from(limit) + 1).fetch_all(&self.pool).await?)?;
         let more = rows.len() > limit as usize;
         rows.truncate(limit as usize);
         let next_cursor = if more { rows.last().map(|r| format!("j{}", r.seq)) } else { None };
@@ -184,7 +201,7 @@ impl Store {
     /// Ends a job: done, failed or cancelled, with its last progress and its result or error.
     pub async fn finish_job(&self, id: &str, status: JobStatus, progress: Option<&str>, result: Option<&str>, error: Option<&str>) -> Result<(), StoreError> {
         if !status.is_final() {
-            return Err(bad("status", "a job ends done, failed or cancelled"));
+            return Err(StoreError::BadInput("a job ends done, failed or cancelled".into()));
         }
         let sql = format!("UPDATE jobs SET status = ?, progress = coalesce(?, progress), result = ?, error = ?, finished_at = {NOW} WHERE id = ?");
         sqlx::query(sqlx::AssertSqlSafe(sql)).bind(status.name()).bind(progress).bind(result).bind(error).bind(id).execute(&self.pool).await?;
@@ -199,13 +216,16 @@ impl Store {
 
     /// Jobs by status.
     pub async fn job_counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
-        let rows = sqlx::query("SELECT status, count(*) FROM jobs GROUP BY status").fetch_all(&self.pool).await?;
+        #[derive(sqlx::FromRow)]
+        struct StatusCount {
+            status: String,
+            n: i64,
+        }
+        let rows: Vec<StatusCount> = sqlx::query_as("SELECT status, count(*) AS n FROM jobs GROUP BY status").fetch_all(&self.pool).await?;
         let mut counts: Vec<(JobStatus, u64)> = JobStatus::ALL.iter().map(|s| (*s, 0)).collect();
         for r in rows {
-            let status: String = r.try_get(0)?;
-            let n: i64 = r.try_get(1)?;
-            if let Some(slot) = counts.iter_mut().find(|(s, _)| s.name() == status) {
-                slot.1 = n.max(0) as u64;
+            if let Some(slot) = counts.iter_mut().find(|(s, _)| s.name() == r.status) {
+                slot.1 = r.n.max(0) as u64;
             }
         }
         Ok(counts)

@@ -1,6 +1,6 @@
 //! The inverse-design result cache: answers by their job's canonical JSON and model version.
 
-use super::{Store, StoreError};
+use super::{NOW, Store, StoreError};
 
 /// The cache key of a job: the model version, a newline, the job's canonical JSON.
 pub fn result_key(model_version: &str, canonical_job: &str) -> String {
@@ -15,15 +15,8 @@ impl Store {
 
     /// Keeps an answer; an answer already kept for the key stays (they are equal but for time).
     pub async fn store_result(&self, key: &str, model_version: &str, result_json: &str) -> Result<(), StoreError> {
-        sqlx::query(
-            "INSERT INTO inverse_results (key, model_version, result, created_at) VALUES (?, ?, ?, strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
-             ON CONFLICT (key) DO NOTHING",
-        )
-        .bind(key)
-        .bind(model_version)
-        .bind(result_json)
-        .execute(&self.pool)
-        .await?;
+        let sql = format!("INSERT INTO inverse_results (key, model_version, result, created_at) VALUES (?, ?, ?, {NOW}) ON CONFLICT (key) DO NOTHING");
+        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(key).bind(model_version).bind(result_json).execute(&self.pool).await?;
         Ok(())
     }
 }
