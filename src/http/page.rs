@@ -1,6 +1,10 @@
 //! `GET /`: the web page. Plain HTML, CSS and JavaScript (`page/`), put together at compile
 //! time into one document with the example jobs as presets, so the binary serves it with no
-//! files beside it and the browser fetches nothing but the `/v1` API.
+//! files beside it and the browser fetches nothing but the `/v1` API. The script is one
+//! closure over the files of `page/js/`, joined in the order below: `prelude.js` opens it
+//! (with the helpers every part uses) and `end.js` closes it, so the parts share its scope.
+//! What a part runs as the page loads may use the functions of any part but the constants of
+//! earlier ones only; `start.js`, last, draws the first view.
 
 use axum::http::header;
 use axum::response::IntoResponse;
@@ -21,7 +25,19 @@ pub const PAGE: &str = concat!(
     ",\"right-angle\":",
     include_str!("../../examples/jobs/right-angle.json"),
     "}</script>\n<script>\n",
-    include_str!("page/page.js"),
+    include_str!("page/js/prelude.js"),
+    include_str!("page/js/api.js"),
+    include_str!("page/js/canvas.js"),
+    include_str!("page/js/tabs.js"),
+    include_str!("page/js/target.js"),
+    include_str!("page/js/bounds.js"),
+    include_str!("page/js/job.js"),
+    include_str!("page/js/result.js"),
+    include_str!("page/js/crawl.js"),
+    include_str!("page/js/sweep.js"),
+    include_str!("page/js/whatif.js"),
+    include_str!("page/js/start.js"),
+    include_str!("page/js/end.js"),
     "</script>\n</body>\n</html>\n",
 );
 

@@ -1,0 +1,2 @@
+  // The closure prelude.js opens.
+})();
