@@ -107,7 +107,7 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
     let (status, doc) = s.post("/v1/simulate", &json!({"design": design_iii(), "schedule": schedule})).await;
     assert_eq!(status, StatusCode::OK, "{doc}");
     assert_eq!(doc["summary"]["cycles"], 10);
-    assert!(doc.get("steps").is_none());
+    assert!(doc.get("steps").is_none() && doc.get("panels").is_none());
     // The same document the CLI prints.
     let cli = Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
         .args(["simulate", "--design", "examples/design-iii.json", "--schedule", "-"])
@@ -126,6 +126,13 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
         s.post("/v1/simulate", &json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":157,"beta_max":163,"cycles":1}]}, "steps": true, "points": true})).await;
     assert_eq!(status, StatusCode::OK);
     assert!(doc["steps"][0]["points"]["K_TL"].as_array().is_some_and(|p| p.len() == 3), "{}", doc["steps"][0]);
+    // With the points, the flat sheet's four panels as polygons of their names, each from V.
+    let panels = doc["panels"].as_array().unwrap_or_else(|| panic!("no panels: {}", doc["panels"]));
+    assert_eq!(panels.len(), 4);
+    for panel in panels {
+        let names: Vec<&str> = panel.as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+        assert!(names.len() >= 3 && names[0] == "V" && names.iter().all(|n| doc["steps"][0]["points"].get(n).is_some()), "{panel}");
+    }
 
     let (status, doc) = s.post("/v1/analyze", &json!({"design": design_iii(), "options": {"anchor_rule": "max_friction"}})).await;
     assert_eq!(status, StatusCode::OK, "{doc}");

@@ -33,7 +33,8 @@ pub struct SimulateRequest {
     /// Also answer every β step (pose, COM, contacts, anchor); at most 100,000 steps.
     #[serde(default)]
     pub steps: bool,
-    /// With `steps`, also each step's nine points in world coordinates (mm).
+    /// With `steps`, also each step's nine points in world coordinates (mm), and the four panels
+    /// as polygons of their names.
     #[serde(default)]
     pub points: bool,
 }
@@ -87,7 +88,7 @@ fn too_large_answer(bytes: usize, max: usize, points: bool) -> ApiError {
     operation_id = "simulate",
     tag = "model",
     description = "Runs an actuation schedule on a design and answers the `simulate` document: per-cycle COM, heading, \
-step, turn, tangent change, anchors and contacts; with `steps` every β step, with `points` also each step's nine world points. \
+step, turn, tangent change, anchors and contacts; with `steps` every β step, with `points` also each step's nine world points and the flat sheet's `panels` (polygons of point names). \
 Limits: a body of at most 2 MiB (413); at most 10,000 cycles and 1,000,000 β steps per request, at most 100,000 steps with \
 `steps` (422); an answer of at most the server's --max-response-mb (default 16 MiB; 413, `field` naming `steps` or `points`). Computed on the server's bounded pool: 429 with Retry-After when every slot stays busy.",
     request_body(content = SimulateRequest, example = json!({

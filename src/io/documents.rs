@@ -5,6 +5,7 @@ use crate::model::crawl::{Anchor, Phase, Step, beta_deg};
 use crate::model::design::{Design, PointId};
 use crate::model::options::{MODEL_VERSION, ModelOptions};
 use crate::model::schedule::{CycleResult, FailureAt, Run};
+use crate::model::sheet::FlatSheet;
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -174,10 +175,15 @@ pub struct SimulationOut<'a> {
     pub failure: Option<FailureOut>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub steps: Option<Vec<StepOut>>,
+    /// With `points`: the flat sheet's four panels P1..P4, each a polygon of the steps' point
+    /// names, counter-clockwise from V (V, a crease end, the corners on the panel, the next
+    /// crease end), so a client can draw the sheet from each step's points.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub panels: Option<Vec<Vec<&'static str>>>,
 }
 
 impl<'a> SimulationOut<'a> {
-    /// `with_points` adds each recorded step's nine world points.
+    /// `with_points` adds each recorded step's nine world points, and the panels they bound.
     pub fn new(design: &'a Design, options: &'a ModelOptions, run: &Run, with_steps: bool, with_points: bool) -> Self {
         SimulationOut {
             design,
@@ -192,6 +198,10 @@ impl<'a> SimulationOut<'a> {
             },
             failure: run.failure.as_ref().map(FailureOut::from),
             steps: with_steps.then(|| run.steps.iter().enumerate().map(|(i, s)| StepOut::new(s, if with_points { run.points.get(i) } else { None })).collect()),
+            panels: (with_steps && with_points)
+                .then(|| FlatSheet::new(design).ok())
+                .flatten()
+                .map(|sheet| sheet.panels().iter().map(|p| p.polygon.iter().map(|q| q.name()).collect()).collect()),
         }
     }
 }

@@ -1,26 +1,6 @@
   // ---- Watch it crawl ----------------------------------------------------------------------
 
   const EDGE = ['E_A', 'E_B', 'E_C', 'E_D'];
-  const CORNER = ['K_BL', 'K_BR', 'K_TR', 'K_TL'];
-
-  // The four panels as polygons of point names, from the flat sheet (as the model builds them).
-  function panelsOf(d) {
-    const rad = Math.PI / 180;
-    const theta = [d.theta1, d.theta2, d.theta3, 360 - d.theta1 - d.theta2 - d.theta3].map((t) => t * rad);
-    const phi = [d.theta_v * rad];
-    for (let i = 1; i < 4; i++) phi.push(phi[i - 1] + theta[i - 1]);
-    const corners = [[-d.x_v, -d.y_v], [d.b - d.x_v, -d.y_v], [d.b - d.x_v, d.h - d.y_v], [-d.x_v, d.h - d.y_v]];
-    const tau = 2 * Math.PI;
-    const mod = (a) => ((a % tau) + tau) % tau;
-    const inSector = [[], [], [], []];
-    corners.forEach(([x, y], k) => {
-      const ang = Math.atan2(y, x);
-      let sector = [0, 1, 2, 3].find((i) => mod(ang - phi[i]) < theta[i]);
-      if (sector === undefined) sector = 3;
-      inSector[sector].push([mod(ang - phi[sector]), CORNER[k]]);
-    });
-    return [0, 1, 2, 3].map((i) => ['V', EDGE[i], ...inSector[i].sort((a, b) => a[0] - b[0]).map((c) => c[1]), EDGE[(i + 1) % 4]]);
-  }
 
   const crawl = { ready: false, playing: false, p: 0, last: 0, raf: 0 };
   const crawlCanvas = $('crawl-canvas');
@@ -80,7 +60,8 @@
       return;
     }
     crawl.cycles = cycles;
-    crawl.panels = panelsOf(r.design);
+    // The flat sheet's four panels, as polygons of the steps' point names.
+    crawl.panels = sim.panels;
     crawl.path = r.predicted.path;
     crawl.target = out.job.target.points;
     crawl.segments = r.schedule.segments;
