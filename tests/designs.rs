@@ -141,6 +141,9 @@ fn a_resting_edge_that_sticks_holds_place_and_heading() {
         held += 1;
     }
     assert!(held > 20);
+    // A cycle's anchors name the edge as one, as the steps do.
+    let run = origami_crawl::run_schedule(&sheet, &options, &origami_crawl::Schedule::single(157.0, 163.0, 2), false).unwrap();
+    assert!(run.cycles.iter().all(|c| c.anchors == vec![edge]), "{:?}", run.cycles.iter().map(|c| &c.anchors).collect::<Vec<_>>());
     // With its ends as separate contacts (model 1.2) one end anchors alone at some step.
     let points = ModelOptions::model_1_2();
     let mut crawler = common::folded_fast(&sheet, &points, 155.5);

@@ -3,7 +3,7 @@
 //! would set them. Nothing here talks to any other address.
 
 mod common;
-use common::TempDb;
+use common::{TempDb, wall};
 use origami_crawl::http::{Config, Server};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -193,7 +193,7 @@ async fn slow_and_idle_clients_time_out_and_connections_are_capped() {
     tokio::time::sleep(Duration::from_millis(300)).await;
     let t0 = Instant::now();
     s.server.stop().await;
-    assert!(t0.elapsed() < Duration::from_secs(5), "stopping took {:?}", t0.elapsed());
+    assert!(t0.elapsed() < wall(5), "stopping took {:?}", t0.elapsed());
 }
 
 /// Item 4: a body not declared JSON is 415 (what a `no-cors` fetch sends), a foreign Origin is

@@ -137,9 +137,9 @@ pub fn tighten(doc: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
     serde_json::from_value(v).unwrap_or(doc)
 }
 
-/// A sweep row's design is a grid point as swept, which may break docs/model.md §1 (θ1 = 0 on the
-/// paper's grid; the row's `error` says which rule): it gets the design's shape without the
-/// ranges an input must keep.
+/// A sweep row's design is a grid point as swept, which may break docs/model.md §1 (a grid may
+/// hold θ1 = 0, and the paper's has points with θ4 ≤ 0; the row's `error` says which rule): it
+/// gets the design's shape without the ranges an input must keep.
 fn grid_point(v: &mut Value) {
     let Some(mut point) = v.pointer("/components/schemas/Design").cloned() else { return };
     point["description"] = json!("A grid point as swept, in mm and degrees. Unlike a Design sent in, it may break docs/model.md §1; the row's `valid` and `error` say so.");
@@ -188,8 +188,8 @@ mod tests {
         assert_eq!(v.pointer("/components/schemas/Job/properties/beta_range/maxItems"), Some(&json!(2)));
     }
 
-    /// The paper's grid has θ1 = 0, and a sweep answers that row: its schema must allow it
-    /// while a design sent in keeps the range.
+    /// A grid may hold θ1 = 0 (Schemathesis sent one), and a sweep answers that row: its schema
+    /// must allow it while a design sent in keeps the range.
     #[test]
     fn a_sweep_row_may_hold_a_grid_point_no_input_may() {
         let v = serde_json::to_value(crate::http::openapi()).unwrap();

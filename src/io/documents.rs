@@ -22,7 +22,9 @@ pub struct CycleOut {
     pub step_mm: f64,
     pub turn_deg: f64,
     pub tangent_change_deg: f64,
-    pub anchors: Vec<&'static str>,
+    /// The unfold's anchors in order: a point's name, or a resting edge's names joined by `-`
+    /// (`E_C-K_BR`), as a step's `anchor`.
+    pub anchors: Vec<String>,
     pub contacts: Vec<&'static str>,
 }
 
@@ -36,7 +38,7 @@ impl From<&CycleResult> for CycleOut {
             step_mm: c.step_mm,
             turn_deg: deg(c.turn),
             tangent_change_deg: deg(c.tangent_change),
-            anchors: c.anchors.iter().map(|p| p.name()).collect(),
+            anchors: c.anchors.iter().map(|a| a.names().join("-")).collect(),
             contacts: c.contacts.names(),
         }
     }

@@ -3,7 +3,7 @@
 
 use super::analysis::PathGeometry;
 use super::crawl::{Crawler, Failure, Phase, Pose, Step, ramp, ramp_len};
-use super::design::{PointId, PointSet};
+use super::design::PointSet;
 use super::options::ModelOptions;
 use super::sheet::FlatSheet;
 use crate::error::{FieldError, num};
@@ -140,8 +140,9 @@ pub struct CycleResult {
     /// keeps the COM still), radians. Not the heading change: the path can bend while the
     /// sheet's heading returns.
     pub tangent_change: f64,
-    /// The anchors of the cycle's slow unfold, in order of first appearance.
-    pub anchors: Vec<PointId>,
+    /// The anchors of the cycle's slow unfold, in order of first appearance: each a point, or
+    /// the points of a resting edge that stuck as one.
+    pub anchors: Vec<PointSet>,
     pub contacts: PointSet,
 }
 
@@ -367,10 +368,9 @@ impl<'a> Runner<'a> {
             match self.crawler.step(beta, phase) {
                 Ok(s) => {
                     if let Some((anchors, path)) = trace.as_deref_mut() {
-                        if let Some(p) = s.anchor.point()
-                            && !anchors.contains(&p)
-                        {
-                            anchors.push(p);
+                        let held = s.anchor.points();
+                        if s.anchor.anchored() && !anchors.contains(&held) {
+                            anchors.push(held);
                         }
                         path.push(s.com);
                     }
@@ -393,7 +393,7 @@ impl<'a> Runner<'a> {
 }
 
 /// The unfold's anchors, in order of first appearance, and its COM path.
-type Trace = (Vec<PointId>, Vec<Vector2<f64>>);
+type Trace = (Vec<PointSet>, Vec<Vector2<f64>>);
 
 #[cfg(test)]
 mod tests {
