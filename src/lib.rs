@@ -17,9 +17,9 @@
 //! bench            timings of all of the above (`bench http` drives the service)
 //! ```
 //!
-//! [`math`] (small geometry) and [`error`] ([`FieldError`], the one error for bad input) sit
-//! under everything. Every public entry point validates all it takes and caps the work it will
-//! do. Units at every interface: mm and degrees.
+//! [`math`] (small geometry), [`error`] ([`FieldError`], the one error for bad input) and
+//! `names` (the enums' API names, one macro) sit under everything. Every public entry point
+//! validates all it takes and caps the work it will do. Units at every interface: mm and degrees.
 //!
 //! ```
 //! use origami_crawl::{Design, ModelOptions, Schedule, FlatSheet, run_schedule};
@@ -39,6 +39,7 @@ pub mod io;
 pub mod jobs;
 pub mod math;
 pub mod model;
+mod names;
 pub mod reference;
 pub mod store;
 pub mod sweep;

@@ -60,7 +60,7 @@ fn run_once(job: &Job, seeds: &[Design]) -> Option<JobRun> {
         seconds: t0.elapsed().as_secs_f64(),
         segments: out.verified.schedule.segments.len(),
         cycles: out.verified.schedule.cycles(),
-        ending: serde_json::to_value(out.ending).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(),
+        ending: out.ending.name().to_string(),
     })
 }
 

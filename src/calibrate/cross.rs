@@ -58,7 +58,7 @@ pub fn candidates(base: &ModelOptions, params: &[Parameter]) -> Vec<Candidate> {
     for anchor_rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
         for inflation in [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic] {
             let base_rules = (anchor_rule, inflation) == (base.anchor_rule, base.inflation);
-            let rules = if base_rules { String::new() } else { format!("{} anchor, {} inflation", rule_name(&anchor_rule), rule_name(&inflation)) };
+            let rules = if base_rules { String::new() } else { format!("{} anchor, {} inflation", anchor_rule.name(), inflation.name()) };
             let options = ModelOptions { anchor_rule, inflation, ..base.clone() };
             for mask in 0..(1u32 << params.len()) {
                 let subset: Vec<Parameter> = params.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0).map(|(_, p)| *p).collect();
@@ -80,14 +80,9 @@ pub fn candidates(base: &ModelOptions, params: &[Parameter]) -> Vec<Candidate> {
         return out;
     }
     for reading in &Reading::ALL[1..] {
-        out.push(Candidate { name: format!("{} reading; fit {}", rule_name(reading), names(params)), options: base.clone(), reading: *reading, fitted: params.to_vec() });
+        out.push(Candidate { name: format!("{} reading; fit {}", reading.name(), names(params)), options: base.clone(), reading: *reading, fitted: params.to_vec() });
     }
     out
-}
-
-/// A rule's JSON name (`max_friction`, `fixed_heading`, `lower_right`).
-fn rule_name(rule: &impl Serialize) -> String {
-    serde_json::to_value(rule).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
 }
 
 /// The folds: the observations grouped by design (the same design in one group).

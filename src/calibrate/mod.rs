@@ -12,6 +12,7 @@ use crate::model::friction::{AnchorRule, FrictionLaw};
 use crate::model::options::{InflationRule, ModelOptions};
 use crate::model::schedule::{Run, Schedule, run_schedule};
 use crate::model::sheet::FlatSheet;
+use crate::names::api_names;
 pub mod cross;
 
 use argmin::core::{CostFunction, Executor, State};
@@ -211,9 +212,15 @@ pub enum Reading {
     LowerLeftClockwise,
 }
 
-impl Reading {
-    pub const ALL: [Reading; 5] = [Reading::LowerLeft, Reading::LowerRight, Reading::UpperLeft, Reading::UpperRight, Reading::LowerLeftClockwise];
+api_names!(Reading(self) {
+    LowerLeft => "lower_left",
+    LowerRight => "lower_right",
+    UpperLeft => "upper_left",
+    UpperRight => "upper_right",
+    LowerLeftClockwise => "lower_left_clockwise",
+});
 
+impl Reading {
     /// The design as this reading understands the printed numbers.
     pub fn apply(&self, d: &Design) -> Design {
         match self {

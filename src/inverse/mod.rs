@@ -32,6 +32,7 @@ pub use target::PathError;
 
 use crate::error::FieldError;
 use crate::model::design::Design;
+use crate::names::api_names;
 use refine::verify;
 use search::{Archive, Context, Effort, Meter, Pause, Stop};
 use serde::Serialize;
@@ -63,6 +64,8 @@ pub enum Ending {
     /// Nothing is left to try: every design the bounds allow was checked (all fixed).
     Exhausted,
 }
+
+api_names!(Ending(self) { Met => "met", Evaluations => "evaluations", Time => "time", Cancelled => "cancelled", Exhausted => "exhausted" });
 
 impl From<Stop> for Ending {
     fn from(s: Stop) -> Ending {

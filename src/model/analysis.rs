@@ -9,6 +9,7 @@ use super::options::ModelOptions;
 use super::sheet::FlatSheet;
 use crate::error::FieldError;
 use crate::math::wrap;
+use crate::names::api_names;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
@@ -79,20 +80,7 @@ pub enum ModeKind {
     Right,
 }
 
-impl ModeKind {
-    pub const ALL: [ModeKind; 3] = [ModeKind::Straight, ModeKind::Left, ModeKind::Right];
-    pub fn name(&self) -> &'static str {
-        match self {
-            ModeKind::Straight => "straight",
-            ModeKind::Left => "left",
-            ModeKind::Right => "right",
-        }
-    }
-    /// The kind by its API name (`straight`, `left`, `right`).
-    pub fn from_name(name: &str) -> Option<ModeKind> {
-        ModeKind::ALL.into_iter().find(|k| k.name() == name)
-    }
-}
+api_names!(ModeKind(&self) { Straight => "straight", Left => "left", Right => "right" });
 
 /// A maximal β-run of one label on the deflation path.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -120,23 +108,14 @@ pub enum Class {
     ThreeModes,
 }
 
-impl Class {
-    pub const ALL: [Class; 6] = [Class::StraightOnly, Class::TurnOnly, Class::StraightAndTurn, Class::LeftAndRight, Class::TwoStraightDirections, Class::ThreeModes];
-    pub fn name(&self) -> &'static str {
-        match self {
-            Class::StraightOnly => "straight_only",
-            Class::TurnOnly => "turn_only",
-            Class::StraightAndTurn => "straight_and_turn",
-            Class::LeftAndRight => "left_and_right",
-            Class::TwoStraightDirections => "two_straight_directions",
-            Class::ThreeModes => "three_modes",
-        }
-    }
-    /// The class by its API name (`straight_only`, …).
-    pub fn from_name(name: &str) -> Option<Class> {
-        Class::ALL.into_iter().find(|c| c.name() == name)
-    }
-}
+api_names!(Class(&self) {
+    StraightOnly => "straight_only",
+    TurnOnly => "turn_only",
+    StraightAndTurn => "straight_and_turn",
+    LeftAndRight => "left_and_right",
+    TwoStraightDirections => "two_straight_directions",
+    ThreeModes => "three_modes",
+});
 
 /// The §7 figures of one design.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]

@@ -10,6 +10,7 @@ use super::friction::SolveStatus;
 use super::kinematics::FoldedShape;
 use super::sheet::FlatSheet;
 use crate::math::{fit_rotation_2d, kabsch, rodrigues};
+use crate::names::api_names;
 use nalgebra::{Matrix3, Vector2, Vector3};
 use std::cmp::Ordering;
 
@@ -35,22 +36,7 @@ pub enum StandError {
     PouchSideDown,
 }
 
-impl StandError {
-    pub const ALL: [StandError; 3] = [StandError::NoStableFacet, StandError::VertexDown, StandError::PouchSideDown];
-
-    /// The API name: no_stable_facet, vertex_down, pouch_side_down.
-    pub fn name(&self) -> &'static str {
-        match self {
-            StandError::NoStableFacet => "no_stable_facet",
-            StandError::VertexDown => "vertex_down",
-            StandError::PouchSideDown => "pouch_side_down",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<StandError> {
-        StandError::ALL.into_iter().find(|c| c.name() == name)
-    }
-}
+api_names!(StandError(&self) { NoStableFacet => "no_stable_facet", VertexDown => "vertex_down", PouchSideDown => "pouch_side_down" });
 
 /// Absolute tolerance for coplanarity, as a fraction of the sheet's size.
 pub const COPLANAR_TOL: f64 = 1e-9;

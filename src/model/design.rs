@@ -6,6 +6,7 @@
 //! (the interface type); radians inside the model.
 
 use crate::error::{FieldError, num};
+use crate::names::api_names;
 use serde::{Deserialize, Serialize};
 
 /// One of the nine points of the folded sheet. The names are the API's.
@@ -30,8 +31,19 @@ pub enum PointId {
     KTL,
 }
 
+api_names!(PointId(self) {
+    V => "V",
+    EA => "E_A",
+    EB => "E_B",
+    EC => "E_C",
+    ED => "E_D",
+    KBL => "K_BL",
+    KBR => "K_BR",
+    KTR => "K_TR",
+    KTL => "K_TL",
+});
+
 impl PointId {
-    pub const ALL: [PointId; 9] = [PointId::V, PointId::EA, PointId::EB, PointId::EC, PointId::ED, PointId::KBL, PointId::KBR, PointId::KTR, PointId::KTL];
     pub const CORNERS: [PointId; 4] = [PointId::KBL, PointId::KBR, PointId::KTR, PointId::KTL];
 
     pub fn index(self) -> usize {
@@ -39,19 +51,6 @@ impl PointId {
     }
     pub fn from_index(i: usize) -> PointId {
         Self::ALL[i]
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            PointId::V => "V",
-            PointId::EA => "E_A",
-            PointId::EB => "E_B",
-            PointId::EC => "E_C",
-            PointId::ED => "E_D",
-            PointId::KBL => "K_BL",
-            PointId::KBR => "K_BR",
-            PointId::KTR => "K_TR",
-            PointId::KTL => "K_TL",
-        }
     }
     /// The end of crease `c` on the sheet boundary.
     pub fn crease_end(c: Crease) -> PointId {

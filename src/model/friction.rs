@@ -7,6 +7,7 @@
 //! uᵢ = 0 sticks: it is the anchor.
 
 use crate::error::{FieldError, num};
+use crate::names::api_names;
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -109,6 +110,8 @@ pub enum AnchorRule {
     #[default]
     MaxFriction,
 }
+
+api_names!(AnchorRule(self) { MinDissipation => "min_dissipation", MaxFriction => "max_friction" });
 
 /// How an iterative solve ended, as Clarabel reports a `SolverStatus`: whether its convergence
 /// test passed, after how many iterations, and what that test measured at the end (a relative

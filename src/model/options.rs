@@ -2,6 +2,7 @@
 
 use super::friction::{AnchorRule, FrictionLaw};
 use crate::error::{FieldError, in_range, num};
+use crate::names::api_names;
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever a default or a rule changes what the model predicts; stored beside results.
@@ -36,6 +37,8 @@ pub enum InflationRule {
     /// Frame-independent.
     LeastFriction,
 }
+
+api_names!(InflationRule(self) { Inertial => "inertial", FixedHeading => "fixed_heading", QuasiStatic => "quasi_static", LeastFriction => "least_friction" });
 
 /// The default shortest mode, mm. Why 1 mm: the public designs' classes are the same for any
 /// value from 0 to 5 mm (I left and right, II straight only, III three modes), and their

@@ -3,6 +3,7 @@
 //! only writer; readers page through them by submission order.
 
 use super::{NOW, Store, StoreError, check_limit, not_a_cursor};
+use crate::names::api_names;
 
 /// Where a job is in its life.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
@@ -15,23 +16,9 @@ pub enum JobStatus {
     Cancelled,
 }
 
+api_names!(JobStatus(self) { Queued => "queued", Running => "running", Done => "done", Failed => "failed", Cancelled => "cancelled" });
+
 impl JobStatus {
-    pub const ALL: [JobStatus; 5] = [JobStatus::Queued, JobStatus::Running, JobStatus::Done, JobStatus::Failed, JobStatus::Cancelled];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            JobStatus::Queued => "queued",
-            JobStatus::Running => "running",
-            JobStatus::Done => "done",
-            JobStatus::Failed => "failed",
-            JobStatus::Cancelled => "cancelled",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<JobStatus> {
-        JobStatus::ALL.into_iter().find(|s| s.name() == name)
-    }
-
     /// Done, failed or cancelled: nothing will change it again.
     pub fn is_final(self) -> bool {
         matches!(self, JobStatus::Done | JobStatus::Failed | JobStatus::Cancelled)

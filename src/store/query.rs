@@ -6,6 +6,7 @@ use super::{DESIGN_COLUMNS, QueryParam, Store, StoreError, bad_query, check_limi
 use crate::model::analysis::{Class, ModeKind};
 use crate::model::contact::StandError;
 use crate::model::design::Design;
+use crate::names::api_names;
 use crate::sweep::{DesignRecord, FailureCode};
 use serde::Serialize;
 use sqlx::{QueryBuilder, Sqlite};
@@ -38,25 +39,9 @@ pub enum Order {
     KappaT,
 }
 
+api_names!(Order(self) { Index => "index", L => "L", LMin => "L_min", LT => "L_T", Alpha => "alpha", KappaT => "kappa_T" });
+
 impl Order {
-    pub const ALL: [Order; 6] = [Order::Index, Order::L, Order::LMin, Order::LT, Order::Alpha, Order::KappaT];
-
-    /// The API name: index, L, L_min, L_T, alpha, kappa_T.
-    pub fn name(self) -> &'static str {
-        match self {
-            Order::Index => "index",
-            Order::L => "L",
-            Order::LMin => "L_min",
-            Order::LT => "L_T",
-            Order::Alpha => "alpha",
-            Order::KappaT => "kappa_T",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Order> {
-        Order::ALL.into_iter().find(|o| o.name() == name)
-    }
-
     /// The metric column; None for grid order.
     fn column(self) -> Option<&'static str> {
         match self {

@@ -9,6 +9,7 @@ use crate::model::crawl::Failure;
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
 use crate::model::sheet::FlatSheet;
+use crate::names::api_names;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -141,25 +142,15 @@ pub enum FailureCode {
     Invalid,
 }
 
-impl FailureCode {
-    pub const ALL: [FailureCode; 6] =
-        [FailureCode::CannotStand, FailureCode::FacetCollision, FailureCode::NoAnchor, FailureCode::Numerical, FailureCode::ModelError, FailureCode::Invalid];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            FailureCode::CannotStand => "cannot_stand",
-            FailureCode::FacetCollision => Failure::FacetCollision.name(),
-            FailureCode::NoAnchor => Failure::NoAnchor.name(),
-            FailureCode::Numerical => Failure::Numerical.name(),
-            FailureCode::ModelError => "model_error",
-            FailureCode::Invalid => "invalid",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<FailureCode> {
-        FailureCode::ALL.into_iter().find(|f| f.name() == name)
-    }
-}
+// A model failure's code has the failure's name (`Failure::name`; the test below holds them together).
+api_names!(FailureCode(self) {
+    CannotStand => "cannot_stand",
+    FacetCollision => "facet_collision",
+    NoAnchor => "no_anchor",
+    Numerical => "numerical",
+    ModelError => "model_error",
+    Invalid => "invalid",
+});
 
 impl From<Failure> for FailureCode {
     fn from(f: Failure) -> FailureCode {
@@ -512,4 +503,16 @@ pub struct Summary {
     pub computed: u64,
     /// Wall time of this run, seconds.
     pub seconds: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_model_failure_keeps_its_name_as_a_code() {
+        for f in [Failure::CannotStand(StandError::VertexDown), Failure::FacetCollision, Failure::NoAnchor, Failure::Numerical] {
+            assert_eq!(FailureCode::from(f).name(), f.name(), "{f:?}");
+        }
+    }
 }
