@@ -45,8 +45,9 @@ pub mod store;
 pub mod sweep;
 
 pub use error::FieldError;
+pub use math::Pose;
 pub use model::analysis::{Analysis, Class, Mode, ModeKind, Report, analyze, analyze_sheet};
-pub use model::crawl::{Anchor, Crawler, Failure, Phase, Pose, Step};
+pub use model::crawl::{Anchor, Crawler, Failure, Phase, Step};
 pub use model::design::{Design, DesignError, PointId, PointSet};
 pub use model::friction::{AnchorRule, FrictionLaw};
 pub use model::options::{AnalysisOptions, InflationRule, MODEL_VERSION, ModelOptions};

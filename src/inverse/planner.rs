@@ -377,7 +377,7 @@ fn aim(library: &Library, w: usize, target: &Polyline, span: f64) -> Option<f64>
 mod tests {
     use super::*;
     use crate::inverse::primitives::Top;
-    use crate::model::crawl::Pose;
+    use crate::math::Pose;
 
     /// Made-up primitives: one top, a window that steps 5 mm straight ahead and one that steps
     /// 5 mm while turning 9° left, and one that turns right.

@@ -7,8 +7,9 @@
 //! state a segment's cycles start from) has its own ground-frame COM `q`; the COM's world place
 //! is `pose.apply(q)`.
 
+use crate::math::Pose;
 use crate::model::analysis::Analysis;
-use crate::model::crawl::{Phase, Pose, beta_deg};
+use crate::model::crawl::{Phase, beta_deg};
 use crate::model::design::PointSet;
 use nalgebra::Vector2;
 

@@ -1,8 +1,9 @@
 //! Pictures, as SVG in mm: the crease pattern to cut, a target with the path predicted for it,
 //! and a design's deflation path with its modes coloured. Plain strings, no dependencies.
 
+use crate::math::Pose;
 use crate::model::analysis::{Mode, ModeKind};
-use crate::model::crawl::{Crawler, Pose};
+use crate::model::crawl::Crawler;
 use crate::model::design::{Crease, Design, PointId};
 use crate::model::options::ModelOptions;
 use crate::model::sheet::FlatSheet;

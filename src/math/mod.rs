@@ -1,6 +1,10 @@
 //! The small pieces of geometry the model uses in more than one place, each written once:
-//! Rodrigues' rotation, the best-fit planar rotation between two point sets, Kabsch's best-fit
-//! rotation in 3-D, and angle wrapping. Radians throughout.
+//! planar rigid motions ([`Pose`]), Rodrigues' rotation, the best-fit planar rotation between
+//! two point sets, Kabsch's best-fit rotation in 3-D, and angle wrapping. Radians throughout.
+
+mod pose;
+
+pub use pose::{Pose, rotation_2d};
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use std::f64::consts::PI;

@@ -3,12 +3,12 @@
 //! and the shape of a COM path ([`PathGeometry`]), which schedules use too.
 
 use super::contact::StandError;
-use super::crawl::{Anchor, Crawler, Failure, Phase, Pose, Step, beta_deg, ramp, ramp_len};
+use super::crawl::{Anchor, Crawler, Failure, Phase, Step, beta_deg, ramp, ramp_len};
 use super::design::Design;
 use super::options::ModelOptions;
 use super::sheet::FlatSheet;
 use crate::error::FieldError;
-use crate::math::wrap;
+use crate::math::{Pose, wrap};
 use crate::names::api_names;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};

@@ -3,7 +3,7 @@
 //!
 //! Frames: facets live in the body frame. The *ground frame* of a facet turns the body so that
 //! the facet's outward normal points along −z (the minimal rotation that does so); the world
-//! frame is the ground frame turned about z and shifted (see [`crate::model::crawl::Pose`]).
+//! frame is the ground frame turned about z and shifted (see [`crate::math::Pose`]).
 
 use super::design::{PointId, PointSet};
 use super::friction::SolveStatus;

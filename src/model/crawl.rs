@@ -10,50 +10,12 @@ use super::friction::{self, AnchorRule};
 use super::kinematics::{FoldedShape, MassModel};
 use super::options::{G_MN_PER_G, InflationRule, ModelOptions};
 use super::sheet::FlatSheet;
-use crate::math::{fit_rotation_2d, wrap};
-use nalgebra::{Matrix2, Matrix3, Rotation3, Vector2, Vector3};
+pub use crate::math::Pose;
+use crate::math::{fit_rotation_2d, rotation_2d, wrap};
+use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::f64::consts::PI;
-
-/// A planar rigid motion: rotate by `phi` (radians, CCW), then translate by (x, y) mm.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Pose {
-    pub x: f64,
-    pub y: f64,
-    pub phi: f64,
-}
-
-fn rot2(phi: f64) -> Matrix2<f64> {
-    let (s, c) = phi.sin_cos();
-    Matrix2::new(c, -s, s, c)
-}
-
-impl Pose {
-    pub fn apply(&self, q: Vector2<f64>) -> Vector2<f64> {
-        rot2(self.phi) * q + self.translation()
-    }
-    pub fn rotation(&self) -> Matrix2<f64> {
-        rot2(self.phi)
-    }
-    pub fn translation(&self) -> Vector2<f64> {
-        Vector2::new(self.x, self.y)
-    }
-    /// `self ∘ other`: first `other`, then `self`.
-    pub fn compose(&self, other: &Pose) -> Pose {
-        let t = self.apply(Vector2::new(other.x, other.y));
-        Pose { x: t.x, y: t.y, phi: self.phi + other.phi }
-    }
-    pub fn inverse(&self) -> Pose {
-        let t = rot2(-self.phi) * -Vector2::new(self.x, self.y);
-        Pose { x: t.x, y: t.y, phi: -self.phi }
-    }
-    /// The pose with heading `phi` that puts ground point `q` at `world`.
-    pub fn with_rotation_fixing(phi: f64, q: Vector2<f64>, world: Vector2<f64>) -> Pose {
-        let t = world - rot2(phi) * q;
-        Pose { x: t.x, y: t.y, phi }
-    }
-}
 
 /// What drives a β step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -500,7 +462,7 @@ impl<'a> Crawler<'a> {
                 }
                 None => {
                     let c = p.reference;
-                    let t = c + rot2(slip.dphi) * (Vector2::new(pose.x, pose.y) - c) + slip.dt;
+                    let t = c + rotation_2d(slip.dphi) * (Vector2::new(pose.x, pose.y) - c) + slip.dt;
                     (Pose { x: t.x, y: t.y, phi }, Anchor::Slipping)
                 }
             };
@@ -665,15 +627,6 @@ pub fn ramp_len(from: f64, to: f64, step: f64) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn pose_algebra() {
-        let a = Pose { x: 1.0, y: -2.0, phi: 0.7 };
-        let b = Pose { x: -0.5, y: 3.0, phi: -1.9 };
-        let q = Vector2::new(0.3, 0.8);
-        assert!((a.compose(&b).apply(q) - a.apply(b.apply(q))).norm() < 1e-12);
-        assert!((a.inverse().apply(a.apply(q)) - q).norm() < 1e-12);
-    }
 
     /// A design of the paper grid whose slow step at β = 121.5° turns the sheet by 0.7°: the
     /// re-posing's corrections shrink by 0.12 a pass and need 10 passes, and with 8 allowed

@@ -2,11 +2,12 @@
 //! per-cycle rigid motions, and the caps that bound the work one run may do.
 
 use super::analysis::PathGeometry;
-use super::crawl::{Crawler, Failure, Phase, Pose, Step, ramp, ramp_len};
+use super::crawl::{Crawler, Failure, Phase, Step, ramp, ramp_len};
 use super::design::{PointId, PointSet};
 use super::options::ModelOptions;
 use super::sheet::FlatSheet;
 use crate::error::{FieldError, num};
+use crate::math::Pose;
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
