@@ -126,17 +126,17 @@ fn a_resting_edge_that_sticks_holds_place_and_heading() {
     let mut crawler = common::folded_fast(&sheet, &options, 155.5);
     let edge: PointSet = [PointId::EC, PointId::KBR].into_iter().collect();
     let mut held = 0;
-    for beta in origami_crawl::model::crawl::ramp(crawler.beta(), 170f64.to_radians(), options.step_deg.to_radians()) {
+    for beta in origami_crawl::model::crawl::ramp(155.5, 170.0, options.step_deg) {
         let before = crawler.clone();
         let s = crawler.step(beta, Phase::Deflate).unwrap();
-        assert_eq!(s.anchor, origami_crawl::Anchor::Body(edge), "β {}", beta.to_degrees());
+        assert_eq!(s.anchor, origami_crawl::Anchor::Body(edge), "β {beta}");
         for p in [PointId::EC, PointId::KBR] {
             let moved = (crawler.world(p) - before.world(p)).norm();
-            assert!(moved < 1e-9, "β {}: {p} moved {moved} mm", beta.to_degrees());
+            assert!(moved < 1e-9, "β {beta}: {p} moved {moved} mm");
         }
         let w = |c: &origami_crawl::Crawler| c.world(PointId::KBR) - c.world(PointId::EC);
         let turn = w(&before).angle(&w(&crawler));
-        assert!(turn < 1e-10, "β {}: the edge turned {turn} rad", beta.to_degrees());
+        assert!(turn < 1e-10, "β {beta}: the edge turned {turn} rad");
         assert!((crawler.com() - before.com()).norm() > 1e-3, "the COM moves");
         held += 1;
     }
@@ -145,7 +145,7 @@ fn a_resting_edge_that_sticks_holds_place_and_heading() {
     let points = ModelOptions::model_1_2();
     let mut crawler = common::folded_fast(&sheet, &points, 155.5);
     let mut pivots = 0;
-    for beta in origami_crawl::model::crawl::ramp(crawler.beta(), 170f64.to_radians(), points.step_deg.to_radians()) {
+    for beta in origami_crawl::model::crawl::ramp(155.5, 170.0, points.step_deg) {
         if matches!(crawler.step(beta, Phase::Deflate).unwrap().anchor, origami_crawl::Anchor::Point(PointId::EC | PointId::KBR)) {
             pivots += 1;
         }

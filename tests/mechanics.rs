@@ -10,16 +10,15 @@ use origami_crawl::model::crawl::{Crawler, Failure, Phase, ramp};
 use origami_crawl::model::friction::min_dissipation;
 use origami_crawl::model::options::{G_MN_PER_G, ModelOptions};
 use proptest::prelude::*;
-use std::f64::consts::PI;
 
 /// Runs 180° → 125° (fast) → 180° (slow) and checks every step's statics. Returns the steps
 /// checked and the failure that ended the run early, if one did.
 fn check_statics(crawler: &mut Crawler, options: &ModelOptions) -> (usize, Option<Failure>) {
     let weight = crawler.mass().total() * G_MN_PER_G;
-    let step = options.step_deg.to_radians();
+    let step = options.step_deg;
     let mut checked = 0;
-    for (phase, to) in [(Phase::Inflate, 125f64.to_radians()), (Phase::Deflate, PI - step)] {
-        for b in ramp(crawler.beta(), to, step) {
+    for (phase, to) in [(Phase::Inflate, 125.0), (Phase::Deflate, 180.0 - step)] {
+        for b in ramp(crawler.beta().to_degrees(), to, step) {
             let s = match crawler.step(b, phase) {
                 Ok(s) => s,
                 Err(f) => return (checked, Some(f)),
@@ -33,7 +32,7 @@ fn check_statics(crawler: &mut Crawler, options: &ModelOptions) -> (usize, Optio
             assert!(s.normal.iter().all(|&n| n >= 0.0));
             // Every contact carries friction; nothing off the facet carries a force.
             for p in PointId::ALL {
-                assert_eq!(s.facet.contains(p), s.mu[p.index()] > 0.0, "{p} at β {}", b.to_degrees());
+                assert_eq!(s.facet.contains(p), s.mu[p.index()] > 0.0, "{p} at β {b}");
                 assert!(s.facet.contains(p) || s.normal[p.index()] == 0.0);
             }
             checked += 1;
@@ -69,13 +68,12 @@ proptest! {
         let options = ModelOptions::default();
         let sheet = FlatSheet::new(&design).unwrap();
         let mut crawler = Crawler::new(&sheet, &options);
-        let step = options.step_deg.to_radians();
-        for b in ramp(PI, 150f64.to_radians(), step) {
+        for b in ramp(180.0, 150.0, options.step_deg) {
             if crawler.step(b, Phase::Fold).is_err() {
                 return Ok(());
             }
         }
-        let Ok((_, support, s)) = crawler.preview(crawler.beta() + step, Phase::Deflate) else { return Ok(()) };
+        let Ok((_, support, s)) = crawler.preview(crawler.beta() + options.step_deg.to_radians(), Phase::Deflate) else { return Ok(()) };
         prop_assume!(support.facet().points == crawler.support().facet().points);
         let p = crawler.slip_problem(&support, &s, crawler.pose());
         let (r, d, w) = (&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
@@ -100,9 +98,9 @@ fn anchors_stay_put_and_max_friction_rule_anchors_the_heaviest() {
         for design in common::public_designs() {
             let sheet = FlatSheet::new(&design).unwrap();
             let mut crawler = common::folded_fast(&sheet, &options, 120.0);
-            let step = options.step_deg.to_radians();
+            let step = options.step_deg;
             let mut anchored = 0;
-            for b in ramp(crawler.beta(), PI - step, step) {
+            for b in ramp(crawler.beta().to_degrees(), 180.0 - step, step) {
                 let before = crawler.clone();
                 let s = crawler.step(b, Phase::Deflate).unwrap();
                 if s.anchor.anchored() {

@@ -13,7 +13,6 @@ use origami_crawl::reference;
 use origami_crawl::reference::min_dissipation_clarabel;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng, rngs::StdRng};
-use std::f64::consts::PI;
 
 /// Compares the two solvers on one problem. Returns the relative objective difference
 /// (fast − clarabel) and whether the fast anchor is among the contacts Clarabel leaves still.
@@ -199,14 +198,14 @@ fn solvers_agree_on_every_slow_step_of_the_public_designs() {
     for design in common::public_designs() {
         let sheet = FlatSheet::new(&design).unwrap();
         let mut crawler = common::folded_fast(&sheet, &options, 120.0);
-        let step = options.step_deg.to_radians();
-        for b in ramp(crawler.beta(), PI - step, step) {
-            let (_, support, s) = crawler.preview(b, Phase::Deflate).unwrap();
+        let step = options.step_deg;
+        for b in ramp(crawler.beta().to_degrees(), 180.0 - step, step) {
+            let (_, support, s) = crawler.preview(b.to_radians(), Phase::Deflate).unwrap();
             if support.facet().points == crawler.support().facet().points {
                 let p = crawler.slip_problem(&support, &s, crawler.pose());
                 let (rel, same, msg) = compare(&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
-                assert!((-1e-7..=1e-9).contains(&rel), "β {}: objective differs by {rel:e}: {msg}", b.to_degrees());
-                assert!(same, "β {}: anchors differ: {msg}", b.to_degrees());
+                assert!((-1e-7..=1e-9).contains(&rel), "β {b}: objective differs by {rel:e}: {msg}");
+                assert!(same, "β {b}: anchors differ: {msg}");
                 checked += 1;
                 tight += usize::from(rel.abs() <= 1e-9);
             }

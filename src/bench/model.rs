@@ -93,13 +93,13 @@ pub fn run(designs: usize, seed: u64) -> Result<BenchReport, FieldError> {
         let fast: Vec<f64> = ramp(PI, 120f64.to_radians(), step).collect();
         let t1 = Instant::now();
         for &b in &fast {
-            let _ = std::hint::black_box(c.step(b, Phase::Inflate));
+            let _ = std::hint::black_box(c.step_rad(b, Phase::Inflate));
         }
         inflation_us.push(t1.elapsed().as_secs_f64() * 1e6 / fast.len() as f64);
         let betas: Vec<f64> = ramp(c.beta(), PI - step, step).collect();
         let t1 = Instant::now();
         for &b in &betas {
-            let _ = std::hint::black_box(c.step(b, Phase::Deflate));
+            let _ = std::hint::black_box(c.step_rad(b, Phase::Deflate));
         }
         qs_us.push(t1.elapsed().as_secs_f64() * 1e6 / betas.len() as f64);
         let mass = MassModel::new(&sheet, options.areal_density_g_per_mm2, 0.0, 0.5);
@@ -153,7 +153,7 @@ fn contact_problem(sheet: &FlatSheet, options: &ModelOptions) -> ContactProblem 
     let mut c = Crawler::new(sheet, options);
     let step = options.step_deg.to_radians();
     for b in ramp(PI, 150f64.to_radians(), step) {
-        c.step(b, Phase::Fold).ok();
+        c.step_rad(b, Phase::Fold).ok();
     }
     match c.preview(c.beta() + step, Phase::Fold) {
         Ok((_, support, s)) if support.facet().points == c.support().facet().points => {

@@ -268,7 +268,7 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
     let mut inflation_steps = 0;
     'outer: for (phase, to) in [(Phase::Inflate, low), (Phase::Deflate, PI)] {
         for beta in ramp(crawler.beta(), to, step) {
-            match crawler.step(beta, phase) {
+            match crawler.step_rad(beta, phase) {
                 Ok(s) => steps.push(s),
                 Err(f) => {
                     failure = Some((f, beta));

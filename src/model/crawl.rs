@@ -228,6 +228,7 @@ impl<'a> Crawler<'a> {
         self.pose = by.compose(&self.pose);
     }
 
+    /// β now, radians (the model's unit inside; [`Crawler::step`] takes degrees).
     pub fn beta(&self) -> f64 {
         self.shape.beta
     }
@@ -255,10 +256,10 @@ impl<'a> Crawler<'a> {
     }
 
     /// The lower-left corner's pose for [`Crawler::at`] that puts the flat sheet's COM at `com`
-    /// (world, mm) with heading `heading` (radians).
-    pub fn corner_pose_for(sheet: &'a FlatSheet, options: &'a ModelOptions, com: Vector2<f64>, heading: f64) -> Pose {
+    /// (world, mm) with heading `heading_deg` (degrees CCW from world x).
+    pub fn corner_pose_for(sheet: &'a FlatSheet, options: &'a ModelOptions, com: Vector2<f64>, heading_deg: f64) -> Pose {
         let origin = Crawler::new(sheet, options);
-        Pose::with_rotation_fixing(heading, origin.support.com, com).compose(&origin.pose.inverse())
+        Pose::with_rotation_fixing(heading_deg.to_radians(), origin.support.com, com).compose(&origin.pose.inverse())
     }
 
     /// COM ground position, world frame.
@@ -282,8 +283,25 @@ impl<'a> Crawler<'a> {
         self.pose.apply(self.support.q[p.index()])
     }
 
-    /// Moves β to `beta` (radians) in one step.
-    pub fn step(&mut self, beta: f64, phase: Phase) -> Result<Step, Failure> {
+    /// Moves β to `beta_deg` (degrees) in one step. [`run_schedule`](crate::model::schedule::run_schedule)
+    /// and [`analyze`](crate::model::analysis::analyze) step whole runs.
+    ///
+    /// ```
+    /// use origami_crawl::{Crawler, Design, FlatSheet, ModelOptions, Phase};
+    /// let design = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
+    /// let (sheet, options) = (FlatSheet::new(&design).unwrap(), ModelOptions::default());
+    /// let mut crawler = Crawler::new(&sheet, &options);
+    /// for beta_deg in [179.5, 179.0, 178.5] {
+    ///     crawler.step(beta_deg, Phase::Fold).unwrap();
+    /// }
+    /// assert!((crawler.beta().to_degrees() - 178.5).abs() < 1e-12);
+    /// ```
+    pub fn step(&mut self, beta_deg: f64, phase: Phase) -> Result<Step, Failure> {
+        self.step_rad(beta_deg.to_radians(), phase)
+    }
+
+    /// [`Crawler::step`] with β in radians, as the runs' inner loops keep it.
+    pub(crate) fn step_rad(&mut self, beta: f64, phase: Phase) -> Result<Step, Failure> {
         let (shape, support, mut step) = self.preview(beta, phase)?;
         let pose = if support.facet.points != self.support.facet.points {
             self.reseat(&support)
@@ -309,7 +327,8 @@ impl<'a> Crawler<'a> {
         Ok(step)
     }
 
-    /// The new shape, its resting support and forces at `beta`, before the sheet moves.
+    /// The new shape, its resting support and forces at `beta` (radians, as [`Crawler::beta`]),
+    /// before the sheet moves.
     pub fn preview(&self, beta: f64, phase: Phase) -> Result<(FoldedShape, Support, Step), Failure> {
         let shape = FoldedShape::new(self.sheet, &self.mass, beta);
         if !shape.rho.is_finite() || !shape.points.iter().all(|p| p.iter().all(|x| x.is_finite())) {

@@ -120,7 +120,7 @@ impl Schedule {
     pub fn start_pose(&self, sheet: &FlatSheet, options: &ModelOptions) -> Pose {
         match &self.start {
             None => Pose::default(),
-            Some(s) => Crawler::corner_pose_for(sheet, options, Vector2::new(s.com[0], s.com[1]), s.heading_deg.to_radians()),
+            Some(s) => Crawler::corner_pose_for(sheet, options, Vector2::new(s.com[0], s.com[1]), s.heading_deg),
         }
     }
 }
@@ -365,7 +365,7 @@ impl<'a> Runner<'a> {
         }
         let step = self.crawler.options().step_deg.to_radians();
         for beta in ramp(self.crawler.beta(), to, step) {
-            match self.crawler.step(beta, phase) {
+            match self.crawler.step_rad(beta, phase) {
                 Ok(s) => {
                     if let Some((anchors, path)) = trace.as_deref_mut() {
                         if let Some(p) = s.anchor.point()

@@ -28,7 +28,7 @@ pub fn valid_design() -> impl Strategy<Value = Design> {
 pub fn folded_fast<'a>(sheet: &'a origami_crawl::FlatSheet, options: &'a origami_crawl::ModelOptions, beta_deg: f64) -> origami_crawl::Crawler<'a> {
     use origami_crawl::model::crawl::{Crawler, Phase, ramp};
     let mut crawler = Crawler::new(sheet, options);
-    for b in ramp(std::f64::consts::PI, beta_deg.to_radians(), options.step_deg.to_radians()) {
+    for b in ramp(180.0, beta_deg, options.step_deg) {
         crawler.step(b, Phase::Inflate).unwrap();
     }
     crawler
