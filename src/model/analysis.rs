@@ -3,12 +3,13 @@
 //! and the shape of a COM path ([`PathGeometry`]), which schedules use too.
 
 use super::contact::StandError;
-use super::crawl::{Anchor, Crawler, Failure, Phase, Pose, Step, beta_deg, ramp, ramp_len};
+use super::crawl::{Anchor, Crawler, Failure, Phase, Step, beta_deg, ramp, ramp_len};
 use super::design::Design;
 use super::options::ModelOptions;
 use super::sheet::FlatSheet;
 use crate::error::FieldError;
-use crate::math::wrap;
+use crate::math::{Pose, wrap};
+use crate::names::api_names;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
@@ -79,20 +80,7 @@ pub enum ModeKind {
     Right,
 }
 
-impl ModeKind {
-    pub const ALL: [ModeKind; 3] = [ModeKind::Straight, ModeKind::Left, ModeKind::Right];
-    pub fn name(&self) -> &'static str {
-        match self {
-            ModeKind::Straight => "straight",
-            ModeKind::Left => "left",
-            ModeKind::Right => "right",
-        }
-    }
-    /// The kind by its API name (`straight`, `left`, `right`).
-    pub fn from_name(name: &str) -> Option<ModeKind> {
-        ModeKind::ALL.into_iter().find(|k| k.name() == name)
-    }
-}
+api_names!(ModeKind(&self) { Straight => "straight", Left => "left", Right => "right" });
 
 /// A maximal β-run of one label on the deflation path.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -120,23 +108,14 @@ pub enum Class {
     ThreeModes,
 }
 
-impl Class {
-    pub const ALL: [Class; 6] = [Class::StraightOnly, Class::TurnOnly, Class::StraightAndTurn, Class::LeftAndRight, Class::TwoStraightDirections, Class::ThreeModes];
-    pub fn name(&self) -> &'static str {
-        match self {
-            Class::StraightOnly => "straight_only",
-            Class::TurnOnly => "turn_only",
-            Class::StraightAndTurn => "straight_and_turn",
-            Class::LeftAndRight => "left_and_right",
-            Class::TwoStraightDirections => "two_straight_directions",
-            Class::ThreeModes => "three_modes",
-        }
-    }
-    /// The class by its API name (`straight_only`, …).
-    pub fn from_name(name: &str) -> Option<Class> {
-        Class::ALL.into_iter().find(|c| c.name() == name)
-    }
-}
+api_names!(Class(&self) {
+    StraightOnly => "straight_only",
+    TurnOnly => "turn_only",
+    StraightAndTurn => "straight_and_turn",
+    LeftAndRight => "left_and_right",
+    TwoStraightDirections => "two_straight_directions",
+    ThreeModes => "three_modes",
+});
 
 /// The §7 figures of one design.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -289,7 +268,7 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
     let mut inflation_steps = 0;
     'outer: for (phase, to) in [(Phase::Inflate, low), (Phase::Deflate, PI)] {
         for beta in ramp(crawler.beta(), to, step) {
-            match crawler.step(beta, phase) {
+            match crawler.step_rad(beta, phase) {
                 Ok(s) => steps.push(s),
                 Err(f) => {
                     failure = Some((f, beta));

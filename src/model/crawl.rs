@@ -10,50 +10,12 @@ use super::friction::{self, AnchorRule};
 use super::kinematics::{FoldedShape, MassModel};
 use super::options::{G_MN_PER_G, InflationRule, ModelOptions};
 use super::sheet::FlatSheet;
-use crate::math::{fit_rotation_2d, wrap};
-use nalgebra::{Matrix2, Matrix3, Rotation3, Vector2, Vector3};
+pub use crate::math::Pose;
+use crate::math::{fit_rotation_2d, rotation_2d, wrap};
+use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::f64::consts::PI;
-
-/// A planar rigid motion: rotate by `phi` (radians, CCW), then translate by (x, y) mm.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Pose {
-    pub x: f64,
-    pub y: f64,
-    pub phi: f64,
-}
-
-fn rot2(phi: f64) -> Matrix2<f64> {
-    let (s, c) = phi.sin_cos();
-    Matrix2::new(c, -s, s, c)
-}
-
-impl Pose {
-    pub fn apply(&self, q: Vector2<f64>) -> Vector2<f64> {
-        rot2(self.phi) * q + self.translation()
-    }
-    pub fn rotation(&self) -> Matrix2<f64> {
-        rot2(self.phi)
-    }
-    pub fn translation(&self) -> Vector2<f64> {
-        Vector2::new(self.x, self.y)
-    }
-    /// `self ∘ other`: first `other`, then `self`.
-    pub fn compose(&self, other: &Pose) -> Pose {
-        let t = self.apply(Vector2::new(other.x, other.y));
-        Pose { x: t.x, y: t.y, phi: self.phi + other.phi }
-    }
-    pub fn inverse(&self) -> Pose {
-        let t = rot2(-self.phi) * -Vector2::new(self.x, self.y);
-        Pose { x: t.x, y: t.y, phi: -self.phi }
-    }
-    /// The pose with heading `phi` that puts ground point `q` at `world`.
-    pub fn with_rotation_fixing(phi: f64, q: Vector2<f64>, world: Vector2<f64>) -> Pose {
-        let t = world - rot2(phi) * q;
-        Pose { x: t.x, y: t.y, phi }
-    }
-}
 
 /// What drives a β step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -266,6 +228,7 @@ impl<'a> Crawler<'a> {
         self.pose = by.compose(&self.pose);
     }
 
+    /// β now, radians (the model's unit inside; [`Crawler::step`] takes degrees).
     pub fn beta(&self) -> f64 {
         self.shape.beta
     }
@@ -293,10 +256,10 @@ impl<'a> Crawler<'a> {
     }
 
     /// The lower-left corner's pose for [`Crawler::at`] that puts the flat sheet's COM at `com`
-    /// (world, mm) with heading `heading` (radians).
-    pub fn corner_pose_for(sheet: &'a FlatSheet, options: &'a ModelOptions, com: Vector2<f64>, heading: f64) -> Pose {
+    /// (world, mm) with heading `heading_deg` (degrees CCW from world x).
+    pub fn corner_pose_for(sheet: &'a FlatSheet, options: &'a ModelOptions, com: Vector2<f64>, heading_deg: f64) -> Pose {
         let origin = Crawler::new(sheet, options);
-        Pose::with_rotation_fixing(heading, origin.support.com, com).compose(&origin.pose.inverse())
+        Pose::with_rotation_fixing(heading_deg.to_radians(), origin.support.com, com).compose(&origin.pose.inverse())
     }
 
     /// COM ground position, world frame.
@@ -320,8 +283,25 @@ impl<'a> Crawler<'a> {
         self.pose.apply(self.support.q[p.index()])
     }
 
-    /// Moves β to `beta` (radians) in one step.
-    pub fn step(&mut self, beta: f64, phase: Phase) -> Result<Step, Failure> {
+    /// Moves β to `beta_deg` (degrees) in one step. [`run_schedule`](crate::model::schedule::run_schedule)
+    /// and [`analyze`](crate::model::analysis::analyze) step whole runs.
+    ///
+    /// ```
+    /// use origami_crawl::{Crawler, Design, FlatSheet, ModelOptions, Phase};
+    /// let design = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
+    /// let (sheet, options) = (FlatSheet::new(&design).unwrap(), ModelOptions::default());
+    /// let mut crawler = Crawler::new(&sheet, &options);
+    /// for beta_deg in [179.5, 179.0, 178.5] {
+    ///     crawler.step(beta_deg, Phase::Fold).unwrap();
+    /// }
+    /// assert!((crawler.beta().to_degrees() - 178.5).abs() < 1e-12);
+    /// ```
+    pub fn step(&mut self, beta_deg: f64, phase: Phase) -> Result<Step, Failure> {
+        self.step_rad(beta_deg.to_radians(), phase)
+    }
+
+    /// [`Crawler::step`] with β in radians, as the runs' inner loops keep it.
+    pub(crate) fn step_rad(&mut self, beta: f64, phase: Phase) -> Result<Step, Failure> {
         let (shape, support, mut step) = self.preview(beta, phase)?;
         let pose = if support.facet.points != self.support.facet.points {
             self.reseat(&support)
@@ -347,7 +327,8 @@ impl<'a> Crawler<'a> {
         Ok(step)
     }
 
-    /// The new shape, its resting support and forces at `beta`, before the sheet moves.
+    /// The new shape, its resting support and forces at `beta` (radians, as [`Crawler::beta`]),
+    /// before the sheet moves.
     pub fn preview(&self, beta: f64, phase: Phase) -> Result<(FoldedShape, Support, Step), Failure> {
         let shape = FoldedShape::new(self.sheet, &self.mass, beta);
         if !shape.rho.is_finite() || !shape.points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
@@ -500,7 +481,7 @@ impl<'a> Crawler<'a> {
                 }
                 None => {
                     let c = p.reference;
-                    let t = c + rot2(slip.dphi) * (Vector2::new(pose.x, pose.y) - c) + slip.dt;
+                    let t = c + rotation_2d(slip.dphi) * (Vector2::new(pose.x, pose.y) - c) + slip.dt;
                     (Pose { x: t.x, y: t.y, phi }, Anchor::Slipping)
                 }
             };
@@ -665,15 +646,6 @@ pub fn ramp_len(from: f64, to: f64, step: f64) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn pose_algebra() {
-        let a = Pose { x: 1.0, y: -2.0, phi: 0.7 };
-        let b = Pose { x: -0.5, y: 3.0, phi: -1.9 };
-        let q = Vector2::new(0.3, 0.8);
-        assert!((a.compose(&b).apply(q) - a.apply(b.apply(q))).norm() < 1e-12);
-        assert!((a.inverse().apply(a.apply(q)) - q).norm() < 1e-12);
-    }
 
     /// A design of the paper grid whose slow step at β = 121.5° turns the sheet by 0.7°: the
     /// re-posing's corrections shrink by 0.12 a pass and need 10 passes, and with 8 allowed

@@ -2,11 +2,12 @@
 //! per-cycle rigid motions, and the caps that bound the work one run may do.
 
 use super::analysis::PathGeometry;
-use super::crawl::{Crawler, Failure, Phase, Pose, Step, ramp, ramp_len};
+use super::crawl::{Crawler, Failure, Phase, Step, ramp, ramp_len};
 use super::design::PointSet;
 use super::options::ModelOptions;
 use super::sheet::FlatSheet;
 use crate::error::{FieldError, num};
+use crate::math::Pose;
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -119,7 +120,7 @@ impl Schedule {
     pub fn start_pose(&self, sheet: &FlatSheet, options: &ModelOptions) -> Pose {
         match &self.start {
             None => Pose::default(),
-            Some(s) => Crawler::corner_pose_for(sheet, options, Vector2::new(s.com[0], s.com[1]), s.heading_deg.to_radians()),
+            Some(s) => Crawler::corner_pose_for(sheet, options, Vector2::new(s.com[0], s.com[1]), s.heading_deg),
         }
     }
 }
@@ -365,7 +366,7 @@ impl<'a> Runner<'a> {
         }
         let step = self.crawler.options().step_deg.to_radians();
         for beta in ramp(self.crawler.beta(), to, step) {
-            match self.crawler.step(beta, phase) {
+            match self.crawler.step_rad(beta, phase) {
                 Ok(s) => {
                     if let Some((anchors, path)) = trace.as_deref_mut() {
                         let held = s.anchor.points();
