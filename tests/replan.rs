@@ -21,13 +21,8 @@ use std::sync::atomic::AtomicBool;
 fn run_with(design: &Design, options: &ModelOptions, schedule: &Schedule, repeat: bool) -> Run {
     let sheet = FlatSheet::new(design).unwrap();
     let runner = Runner::new(&sheet, options, schedule.start_pose(&sheet, options), false).tracing_com();
-    let mut runner = if repeat { runner.repeating_cycles() } else { runner };
-    for s in &schedule.segments {
-        if !runner.segment(s) {
-            break;
-        }
-    }
-    runner.into_run()
+    let runner = if repeat { runner.repeating_cycles() } else { runner };
+    runner.run_segments(&schedule.segments)
 }
 
 fn run(design: &Design, options: &ModelOptions, schedule: &Schedule) -> Run {

@@ -256,13 +256,7 @@ pub fn after_cycles(schedule: &Schedule, cycles: u64, start: Start) -> Schedule 
 
 fn run_upto(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, cycles: u32) -> crate::model::schedule::Run {
     let cut = first_cycles(schedule, u64::from(cycles));
-    let mut runner = Runner::new(sheet, options, cut.start_pose(sheet, options), false).repeating_cycles();
-    for s in &cut.segments {
-        if !runner.segment(s) {
-            break;
-        }
-    }
-    runner.into_run()
+    Runner::new(sheet, options, cut.start_pose(sheet, options), false).repeating_cycles().run_segments(&cut.segments)
 }
 
 /// The options of a fit's parameters.

@@ -111,15 +111,7 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
     let fine = Polyline::new(points).resampled(HAUSDORFF_STEP_MM);
     let judged = |run: &crate::model::schedule::Run| run.failure.is_none().then(|| path_error(&fine, &path_of(run)));
 
-    let open = {
-        let mut runner = Runner::new(&sheet, truth, answer.start_pose(&sheet, truth), false);
-        for s in &answer.segments {
-            if !runner.segment(s) {
-                break;
-            }
-        }
-        runner.into_run()
-    };
+    let open = Runner::new(&sheet, truth, answer.start_pose(&sheet, truth), false).run_segments(&answer.segments);
 
     let mut rng = StdRng::seed_from_u64(spec.seed);
     let radius = 0.5 * design.b.hypot(design.h);

@@ -197,13 +197,7 @@ pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedu
 }
 
 fn run_validated(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, record_steps: bool) -> Run {
-    let mut runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), record_steps);
-    for segment in &schedule.segments {
-        if !runner.segment(segment) {
-            break;
-        }
-    }
-    runner.into_run()
+    Runner::new(sheet, options, schedule.start_pose(sheet, options), record_steps).run_segments(&schedule.segments)
 }
 
 /// A run in progress, advanced one segment or one cycle at a time: [`run_schedule`] drives one
@@ -356,6 +350,16 @@ impl<'a> Runner<'a> {
     }
 
     pub fn into_run(self) -> Run {
+        self.run
+    }
+
+    /// Runs `segments` one after another until the run fails, and gives the run.
+    pub fn run_segments(mut self, segments: &[Segment]) -> Run {
+        for segment in segments {
+            if !self.segment(segment) {
+                break;
+            }
+        }
         self.run
     }
 
