@@ -43,6 +43,7 @@ mod names;
 pub mod reference;
 pub mod store;
 pub mod sweep;
+mod whole;
 
 pub use error::FieldError;
 pub use math::Pose;

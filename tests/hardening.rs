@@ -21,7 +21,11 @@ struct Running {
 }
 
 async fn start(tag: &str, configure: impl FnOnce(&mut Config)) -> Running {
-    let db = TempDb::new(tag);
+    start_on(TempDb::new(tag), configure).await
+}
+
+/// A server on an existing database (a restart).
+async fn start_on(db: TempDb, configure: impl FnOnce(&mut Config)) -> Running {
     let mut config = Config::new(db.path().to_path_buf());
     config.addr = "127.0.0.1:0".parse().unwrap();
     config.workers = 1;
@@ -138,6 +142,47 @@ async fn a_job_whose_store_write_fails_is_failed_and_frees_its_worker() {
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
     side.close().await;
+    s.server.stop().await;
+}
+
+/// Item 2, the other way out: the server stops while the store still refuses writes, so the
+/// failure is never recorded. At the next start the job is one left running, as after kill -9,
+/// and is queued and run again; it is not left "running" with no worker.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_failed_by_the_store_runs_again_after_a_restart() {
+    let s = start("full-disk-restart", |_| {}).await;
+    let url = format!("sqlite://{}", s.db.path().display());
+    let side = sqlx::sqlite::SqlitePoolOptions::new().max_connections(1).connect(&url).await.unwrap();
+    sqlx::query("CREATE TRIGGER disk_full BEFORE UPDATE OF progress ON jobs WHEN NEW.progress IS NOT NULL BEGIN SELECT RAISE(ABORT, 'database or disk is full'); END")
+        .execute(&side)
+        .await
+        .unwrap();
+    let job = json!({"target": {"points": [[0, 0], [60, 0]]}, "tolerance_mm": 3, "seed": 3, "max_segments": 2, "budget": {"evaluations": 3000, "seconds": 600}});
+    let (status, queued) = s.post("/v1/jobs", &job).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{queued}");
+    let id = queued["id"].as_str().unwrap().to_string();
+    let t0 = Instant::now();
+    while s.get(&format!("/v1/jobs/{id}")).await.1["status"] != "failed" {
+        assert!(t0.elapsed() < wall(60), "never failed");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    s.server.stop().await;
+    let stored: (String,) = sqlx::query_as("SELECT status FROM jobs WHERE id = ?").bind(&id).fetch_one(&side).await.unwrap();
+    assert_eq!(stored.0, "running", "the store never took the job's failure");
+    sqlx::query("DROP TRIGGER disk_full").execute(&side).await.unwrap();
+    side.close().await;
+    let s = start_on(s.db, |_| {}).await;
+    let t0 = Instant::now();
+    let done = loop {
+        let (_, doc) = s.get(&format!("/v1/jobs/{id}")).await;
+        if doc["status"] == "done" {
+            break doc;
+        }
+        assert!(["queued", "running"].contains(&doc["status"].as_str().unwrap_or("")), "{doc}");
+        assert!(t0.elapsed() < wall(120), "the job never ran again: {doc}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    assert!(done["result"]["design"].is_object(), "{done}");
     s.server.stop().await;
 }
 

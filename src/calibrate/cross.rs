@@ -144,7 +144,7 @@ pub fn assess(obs: &Observations, candidate: &Candidate, restarts: usize, seed: 
 
 /// Whether docs/model.md allows a candidate as the model's defaults (see [`adopt`]).
 pub fn adoptable(c: &Candidate) -> bool {
-    c.reading == Reading::LowerLeft && c.options.inflation != InflationRule::QuasiStatic
+    c.reading == Reading::LowerLeft && c.options.inflation != InflationRule::QuasiStatic && c.options.anchor_rule == AnchorRule::MaxFriction
 }
 
 /// Every candidate judged (in parallel, in the candidates' order).
@@ -159,11 +159,13 @@ pub fn fits(obs: &Observations, base: &ModelOptions, params: &[Parameter]) -> us
 }
 
 /// The candidate to adopt: the best cross-validated one with no parameter at a bound, if it
-/// beats the model's defaults; else the defaults. An index into `assessed`. Two kinds of
-/// candidate are judged but never adopted, because docs/model.md fixes what they change: other
-/// readings reinterpret the paper's printed coordinates (every design the program is given is
-/// written in the reading of docs/model.md §1), and the quasi-static inflation rule lets contacts
-/// stick during inflation, where docs/model.md §5 has every contact slip.
+/// beats the model's defaults; else the defaults. An index into `assessed`. Three kinds of
+/// candidate are judged but never adopted, because the paper's words, as docs/model.md gives
+/// them, fix what they change: other readings reinterpret the paper's printed coordinates (every
+/// design the program is given is written in the reading of docs/model.md §1); the quasi-static
+/// inflation rule lets contacts stick during inflation, where §5 has every contact slip; and
+/// minimum dissipation picks the anchor where the paper names it: "contact points with higher
+/// static friction forces tend to stick and act as anchor points" (§4, `max_friction`).
 pub fn adopt(assessed: &[Assessment]) -> usize {
     let spec = assessed.iter().position(|a| a.candidate.name == SPECIFICATION).unwrap_or(0);
     let best = assessed

@@ -5,7 +5,9 @@
 //! state (θ2 + θ3 < 180°, x_v < b, β_min < β_max, a table's ψ increasing) stay 422s, listed in
 //! [`CROSS_FIELD_RULES`] and in the document's description.
 
-use crate::inverse::job::{MAX_EVALUATIONS, MAX_SECONDS, MAX_SEGMENTS as MAX_JOB_SEGMENTS, MAX_TARGET_MM, MAX_TARGET_POINTS};
+use crate::inverse::job::{MAX_BETA_ERROR_DEG, MAX_EVALUATIONS, MAX_MIN_SECTOR_DEG, MAX_SECONDS, MAX_SEGMENTS as MAX_JOB_SEGMENTS, MAX_TARGET_MM, MAX_TARGET_POINTS};
+use crate::inverse::replan::MAX_OBSERVATIONS;
+use crate::jobs::queue::MAX_REPLAN_SECONDS;
 use crate::model::design::{LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
 use crate::model::friction::{MAX_MU, MAX_TABLE_POINTS};
 use crate::model::options::{MAX_BETA_OFFSET_DEG, STEP_DEG_RANGE};
@@ -18,7 +20,8 @@ a design's θ2 + θ3 < 180° and the other conditions of docs/model.md §1 (0 < 
 a schedule of at most 100,000 cycles in all (10,000 and 1,000,000 β steps per simulate request); a friction table's ψ increasing \
 row to row, within [0, 90]°; a job's bounds with lo ≤ hi and a vertex range reaching inside the sheet, a target 1 mm to 10 m long \
 within 10 m of the origin, a beta_range at least 1° wide and no narrower than options.step_deg; a grid without repeated values and \
-within the server's --max-sweep-designs.";
+within the server's --max-sweep-designs; a job's min_window_deg no wider than its beta_range and its uncertainty.beta_error_deg under half \
+of min_window_deg; a re-plan's observations in increasing order of cycles_done and within executed, which the job's design must be able to run.";
 
 const JOB_CURSOR: &str = "^j[1-9][0-9]{0,17}$";
 const DESIGN_CURSOR: &str = "^[0-9]{1,18}[.](index[.](asc|desc)[.]-|(L|L_min|L_T|alpha|kappa_T)[.](asc|desc)[.][0-9a-f]{16})[.][0-9]{1,18}$";
@@ -100,6 +103,21 @@ fn rules() -> Vec<(String, Value)> {
     add("/Job/properties/max_cycles", json!({"minimum": 1, "maximum": MAX_CYCLES}));
     add("/Budget/properties/seconds", json!({"exclusiveMinimum": 0.0, "maximum": MAX_SECONDS}));
     add("/Budget/properties/evaluations", json!({"minimum": 1, "maximum": MAX_EVALUATIONS}));
+    add("/Job/properties/min_window_deg", range(0.0, 180.0));
+    // [lo, hi] around 1: lo in [0.5, 1], hi in [1, 2].
+    add(
+        "/Uncertainty/properties/friction_ratio",
+        json!({"minItems": 2, "maxItems": 2, "prefixItems": [{"type": "number", "minimum": 0.5, "maximum": 1.0}, {"type": "number", "minimum": 1.0, "maximum": 2.0}]}),
+    );
+    add("/Uncertainty/properties/beta_error_deg", range(0.0, MAX_BETA_ERROR_DEG));
+    add("/Fabrication/properties/min_crease_mm", range(0.0, LENGTH_RANGE_MM.1));
+    add("/Fabrication/properties/min_vertex_margin_mm", range(0.0, LENGTH_RANGE_MM.1));
+    add("/Fabrication/properties/min_sector_deg", range(0.0, MAX_MIN_SECTOR_DEG));
+    add("/ReplanRequest/properties/observed", json!({"minItems": 1, "maxItems": MAX_OBSERVATIONS}));
+    add("/ReplanRequest/properties/seconds", json!({"exclusiveMinimum": 0.0, "maximum": MAX_REPLAN_SECONDS}));
+    add("/Observation/properties/com", pair());
+    add("/Observation/properties/com/items", range(-MAX_START_MM, MAX_START_MM));
+    add("/Observation/properties/heading_deg", range(-3600.0, 3600.0));
     out
 }
 
@@ -108,11 +126,13 @@ fn rules() -> Vec<(String, Value)> {
 pub fn tighten(doc: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
     let Ok(mut v) = serde_json::to_value(&doc) else { return doc };
     grid_point(&mut v);
+    let planned = v.pointer("/components/schemas/Schedule").cloned();
     for (at, patch) in rules() {
         if let Some(node) = v.pointer_mut(&format!("/components/schemas{at}")) {
             merge(node, &patch);
         }
     }
+    planned_schedule(&mut v, planned);
     if let Some(paths) = v.pointer_mut("/paths").and_then(Value::as_object_mut) {
         for (path, item) in paths.iter_mut() {
             let guarded = super::guarded(path);
@@ -148,6 +168,20 @@ fn grid_point(v: &mut Value) {
     }
     if let Some(schemas) = v.pointer_mut("/components/schemas").and_then(Value::as_object_mut) {
         schemas.insert("GridPoint".into(), point);
+    }
+}
+
+/// An answer's schedule may have no segments (a re-plan that has reached the target's end),
+/// which a schedule sent in may not: answers get the schedule's shape without that minimum.
+fn planned_schedule(v: &mut Value, schedule: Option<Value>) {
+    let Some(mut planned) = schedule else { return };
+    planned["description"] = json!("A schedule as planned: like a Schedule sent in, but with no segments when there is nothing left to run.");
+    merge(&mut planned["properties"]["segments"], &json!({"maxItems": MAX_SEGMENTS}));
+    if let Some(out) = v.pointer_mut("/components/schemas/InverseOut/properties/schedule") {
+        *out = json!({"$ref": "#/components/schemas/PlannedSchedule"});
+    }
+    if let Some(schemas) = v.pointer_mut("/components/schemas").and_then(Value::as_object_mut) {
+        schemas.insert("PlannedSchedule".into(), planned);
     }
 }
 
@@ -200,5 +234,16 @@ mod tests {
             let rule = schemas["GridPoint"]["properties"][field].as_object().unwrap();
             assert!(!rule.contains_key("minimum") && !rule.contains_key("exclusiveMinimum"), "{field}: {rule:?}");
         }
+    }
+
+    /// A re-plan at the target's end answers a schedule of no segments; a schedule sent in needs one.
+    #[test]
+    fn an_answer_may_plan_nothing_a_request_may_not() {
+        let v = serde_json::to_value(crate::http::openapi()).unwrap();
+        let schemas = &v["components"]["schemas"];
+        assert_eq!(schemas["InverseOut"]["properties"]["schedule"]["$ref"], json!("#/components/schemas/PlannedSchedule"));
+        assert_eq!(schemas["Schedule"]["properties"]["segments"]["minItems"], json!(1));
+        assert!(schemas["PlannedSchedule"]["properties"]["segments"].get("minItems").is_none());
+        assert_eq!(schemas["PlannedSchedule"]["properties"]["segments"]["maxItems"], json!(MAX_SEGMENTS));
     }
 }

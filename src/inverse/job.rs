@@ -19,6 +19,10 @@ pub const MAX_SECONDS: f64 = 600.0;
 pub const MAX_EVALUATIONS: u64 = 10_000_000;
 /// Most segments a job may ask for.
 pub const MAX_SEGMENTS: u32 = 64;
+/// The widest β error an uncertainty box may allow, degrees.
+pub const MAX_BETA_ERROR_DEG: f64 = 5.0;
+/// The largest smallest sector angle a fabrication rule may ask, degrees.
+pub const MAX_MIN_SECTOR_DEG: f64 = 89.0;
 
 /// The path the centre of mass should follow, mm.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -40,6 +44,7 @@ pub struct StartHeading {
 pub struct Budget {
     pub seconds: f64,
     /// Runs of the forward model: analyses and exact simulations.
+    #[serde(deserialize_with = "crate::whole::u64")]
     pub evaluations: u64,
 }
 
@@ -248,18 +253,18 @@ pub struct Job {
     pub tolerance_mm: f64,
     #[serde(default)]
     pub budget: Budget,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::whole::u64")]
     pub seed: u64,
     #[serde(default)]
     pub bounds: Bounds,
     /// The β range the schedule may use, degrees (the pouch's range by default).
     #[serde(default = "default_beta_range")]
     pub beta_range: [f64; 2],
-    #[serde(default = "default_max_segments")]
+    #[serde(default = "default_max_segments", deserialize_with = "crate::whole::u32")]
     pub max_segments: u32,
     /// Most cycles in the whole schedule; None (the default): what the target's length needs
     /// ([`Job::cycle_cap`]).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::whole::option_u32")]
     pub max_cycles: Option<u32>,
     /// The narrowest β window the schedule may use, degrees: in a narrower one a few β steps
     /// decide the motion, and a real pouch's error is a large share of it.
@@ -359,7 +364,7 @@ impl Job {
             let [flo, fhi] = u.friction_ratio;
             in_range("uncertainty.friction_ratio[0]", flo, 0.5, 1.0, "")?;
             in_range("uncertainty.friction_ratio[1]", fhi, 1.0, 2.0, "")?;
-            in_range("uncertainty.beta_error_deg", u.beta_error_deg, 0.0, 5.0, "°")?;
+            in_range("uncertainty.beta_error_deg", u.beta_error_deg, 0.0, MAX_BETA_ERROR_DEG, "°")?;
             if 2.0 * u.beta_error_deg >= self.min_window_deg.max(self.options.step_deg) {
                 return Err(FieldError::new(
                     "uncertainty.beta_error_deg",
@@ -370,7 +375,7 @@ impl Job {
         let f = &self.fabrication;
         in_range("fabrication.min_crease_mm", f.min_crease_mm, 0.0, LENGTH_RANGE_MM.1, " mm")?;
         in_range("fabrication.min_vertex_margin_mm", f.min_vertex_margin_mm, 0.0, LENGTH_RANGE_MM.1, " mm")?;
-        in_range("fabrication.min_sector_deg", f.min_sector_deg, 0.0, 89.0, "°")?;
+        in_range("fabrication.min_sector_deg", f.min_sector_deg, 0.0, MAX_MIN_SECTOR_DEG, "°")?;
         self.search_bounds().map(|_| ())
     }
 

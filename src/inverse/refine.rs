@@ -285,7 +285,11 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
 pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedule, meter: &Meter) -> Result<Verified, Stop> {
     let judge = cx.job.judge;
     let runs = in_scenarios(cx, sheet, &schedule, meter, true)?;
-    let swept_error = |run: &Run| (run.swept.len() > 1).then(|| path_error(fine, &run.swept).hausdorff_mm);
+    // A schedule of no segments sweeps nothing: the sheet stays at its start, which `path` holds.
+    let swept_error = |run: &Run, path: &[Vector2<f64>]| {
+        let at = if run.swept.is_empty() { path } else { &run.swept };
+        (!at.is_empty()).then(|| path_error(fine, at).hausdorff_mm)
+    };
     let scenarios: Vec<Checked> = cx
         .scenarios
         .iter()
@@ -293,7 +297,7 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
         .map(|((scenario, _), run)| {
             let path = path_of(run);
             let ok = run.failure.is_none();
-            Checked { scenario: *scenario, error: ok.then(|| path_error(fine, &path)), swept_mm: if ok { swept_error(run) } else { None }, failure: run.failure, path }
+            Checked { scenario: *scenario, error: ok.then(|| path_error(fine, &path)), swept_mm: if ok { swept_error(run, &path) } else { None }, failure: run.failure, path }
         })
         .collect();
     let (worst, worst_mm) = scenarios.iter().map(|c| c.judged(judge)).enumerate().fold((0, 0.0), |(bi, be), (i, e)| if e > be { (i, e) } else { (bi, be) });

@@ -44,6 +44,7 @@ use std::sync::atomic::AtomicBool;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Observation {
+    #[serde(deserialize_with = "crate::whole::u32")]
     pub cycles_done: u32,
     pub com: [f64; 2],
     pub heading_deg: f64,
@@ -55,6 +56,7 @@ pub struct Observation {
 #[serde(deny_unknown_fields)]
 pub struct Following {
     pub schedule: Schedule,
+    #[serde(deserialize_with = "crate::whole::u32")]
     pub from_cycle: u32,
 }
 

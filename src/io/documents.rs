@@ -248,8 +248,9 @@ pub struct ScenarioOut {
 /// How the answer holds up under the job's uncertainty.
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct RobustOut {
-    /// The worst scenario's error under the job's judge, mm.
-    pub worst_mm: f64,
+    /// The worst scenario's error under the job's judge, mm; null when a scenario cannot run the
+    /// schedule at all (it is then the worst).
+    pub worst_mm: Option<f64>,
     /// The index of the worst scenario in `scenarios`, and its label.
     pub worst_scenario: usize,
     pub worst_label: String,
@@ -280,8 +281,8 @@ pub struct InverseOut<'a> {
     pub predicted: PredictedOut,
     /// The nominal path's cycle-end errors.
     pub error: crate::inverse::PathError,
-    /// The nominal path's error over the COM at every step, mm.
-    pub swept_hausdorff_mm: f64,
+    /// The nominal path's error over the COM at every step, mm; null when the nominal run fails.
+    pub swept_hausdorff_mm: Option<f64>,
     /// Every scenario and the fine-step check within the tolerance, under the job's judge.
     pub met: bool,
     /// The same in one sentence: robust, met at nominal only (by how much the worst scenario
@@ -299,6 +300,11 @@ pub struct InverseOut<'a> {
     pub model_version: &'static str,
     /// Answered from the result cache.
     pub cached: bool,
+}
+
+/// A figure that may be infinite (a run that failed) as JSON can carry it.
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
 }
 
 impl<'a> InverseOut<'a> {
@@ -325,11 +331,11 @@ impl<'a> InverseOut<'a> {
             schedule: &v.schedule,
             predicted: PredictedOut { path: xy(&crate::inverse::refine::path_of(run)), cycles: run.cycles.iter().map(CycleOut::from).collect() },
             error: v.error,
-            swept_hausdorff_mm: v.swept_mm,
+            swept_hausdorff_mm: finite(v.swept_mm),
             met: o.met,
             verdict: o.verdict(job),
             judge: job.judge,
-            robust: RobustOut { worst_mm: v.worst_mm, worst_scenario: v.worst, worst_label: worst.scenario.label(), worst_path: xy(&worst.path), scenarios },
+            robust: RobustOut { worst_mm: finite(v.worst_mm), worst_scenario: v.worst, worst_label: worst.scenario.label(), worst_path: xy(&worst.path), scenarios },
             convergence: v.convergence,
             fabrication: FabricationOut { met: job.fabrication.shortfall(&measures) <= 1e-9, measures },
             ending: o.ending,

@@ -556,6 +556,9 @@ impl<'a> Crawler<'a> {
         let rel0: [Vector3<f64>; 5] = std::array::from_fn(|i| r0 * (self.mass_point(&self.shape, i) - com0));
         let rel1: [Vector3<f64>; 5] = std::array::from_fn(|i| r1 * (self.mass_point(shape, i) - com1));
         let masses = [self.mass.panel_mass[0], self.mass.panel_mass[1], self.mass.panel_mass[2], self.mass.panel_mass[3], self.mass.pouch_mass];
+        // The old panels' placements and inertia tensors do not depend on Δφ.
+        let w0: [Matrix3<f64>; 4] = std::array::from_fn(|i| r0 * self.shape.panel_rot[i]);
+        let tensor0: [Matrix3<f64>; 4] = std::array::from_fn(|i| w0[i] * self.mass.panel_inertia[i] * w0[i].transpose());
         let spin_of = |dphi: f64| {
             let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), dphi).into_inner();
             let (mut l, mut inertia) = (0.0, 0.0);
@@ -564,11 +567,11 @@ impl<'a> Crawler<'a> {
                 l += masses[i] * rel0[i].xy().perp(&c1.xy());
                 inertia += masses[i] * (0.5 * (rel0[i] + c1)).xy().norm_squared();
             }
+            let turned = turn * r1;
             for i in 0..4 {
-                let (w0, w1) = (r0 * self.shape.panel_rot[i], turn * r1 * shape.panel_rot[i]);
-                let spin = rotation_vector(&(w1 * w0.transpose()));
-                let inertia_p = self.mass.panel_inertia[i];
-                let tensor = (w0 * inertia_p * w0.transpose() + w1 * inertia_p * w1.transpose()) * 0.5;
+                let w1 = turned * shape.panel_rot[i];
+                let spin = rotation_vector(&(w1 * w0[i].transpose()));
+                let tensor = (tensor0[i] + w1 * self.mass.panel_inertia[i] * w1.transpose()) * 0.5;
                 l += (tensor * spin).z;
                 inertia += tensor[(2, 2)];
             }

@@ -5,7 +5,7 @@
 
 use super::design::{Crease, Panel, PointId};
 use super::sheet::FlatSheet;
-use crate::math::{angle_about, rotation, wrap};
+use crate::math::{rotation, wrap};
 use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
 
@@ -187,24 +187,21 @@ impl FoldedShape {
     }
 
     fn sectors_overlap(&self, sheet: &FlatSheet, p: Panel, q: Panel) -> bool {
+        type Span = (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64, (f64, f64));
         // A sector is spanned by its two bounding creases (folded), CCW about its top normal.
         let span = |panel: Panel| {
             let i = panel as usize;
             let r = self.panel_rot[i];
             let e0 = r * sheet.crease_dir[i].push(0.0);
             let e1 = r * sheet.crease_dir[(i + 1) % 4].push(0.0);
-            (e0, e1, r.column(2).into_owned(), sheet.theta[i])
+            (e0, e1, r.column(2).into_owned(), sheet.theta[i], sheet.theta_sin_cos[i])
         };
-        let inside = |(e0, _e1, n, theta): (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64), dir: Vector3<f64>| {
-            let a = angle_about(n, e0, dir);
-            let margin = 1e-9;
-            a > margin && a < theta - margin
-        };
+        let inside = |(e0, _e1, n, theta, sin_cos): Span, dir: Vector3<f64>| within_sector(n, e0, dir, theta, sin_cos);
         let (sp, sq) = (span(p), span(q));
         let line = sp.2.cross(&sq.2);
         if line.norm() < 1e-12 {
             // Coplanar: the sectors overlap if either's bisector lies in the other.
-            let bis = |s: &(Vector3<f64>, Vector3<f64>, Vector3<f64>, f64)| rotation(s.2, s.3 / 2.0) * s.0;
+            let bis = |s: &Span| rotation(s.2, s.3 / 2.0) * s.0;
             let same_side = sp.2.dot(&sq.2) > 0.0;
             if !same_side {
                 return false;
@@ -216,9 +213,45 @@ impl FoldedShape {
     }
 }
 
+/// Whether `dir` lies strictly inside the sector of angle θ (< 180°) that starts at `e0` and
+/// turns CCW about `n`, by more than 1e-9 rad from either side. `sin_cos` is θ's.
+fn within_sector(n: Vector3<f64>, e0: Vector3<f64>, dir: Vector3<f64>, theta: f64, (sin, cos): (f64, f64)) -> bool {
+    const MARGIN: f64 = 1e-9;
+    // The angle a from e0 to dir about n is atan2(y, x). Signs tell 0 < a < θ (a < θ ⟺
+    // sin(θ − a) > 0, as θ < 180°) unless a lies within about 1e-6 of either side, where the
+    // arctangent decides as before: the same answer, without an arctangent in most calls.
+    let (up, vp) = (e0 - n * n.dot(&e0), dir - n * n.dot(&dir));
+    let (y, x) = (n.dot(&up.cross(&vp)), up.dot(&vp));
+    if y.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return false; // a ≤ 0, or a = 180° > θ, or NaN
+    }
+    let band = 1e-6 * (x.abs() + y);
+    let below_theta = x * sin - y * cos;
+    if y > band && below_theta.abs() > band {
+        return below_theta > 0.0;
+    }
+    let a = y.atan2(x);
+    a > MARGIN && a < theta - MARGIN
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        /// The sign test decides as the arctangent does, near the sector's sides too.
+        #[test]
+        fn within_sector_agrees_with_the_angle(theta_deg in 1.0f64..179.0, a_deg in -180.0f64..180.0, near in 0usize..4, tiny in -1e-5f64..1e-5, tilt in -1.0f64..1.0) {
+            let theta = deg(theta_deg);
+            // Angles near the sides (0, θ, within 1e-9 and 1e-5 rad) as often as anywhere.
+            let a = match near { 0 => deg(a_deg), 1 => tiny, 2 => theta + tiny, _ => theta + tiny * 1e-4 };
+            let n = Vector3::new(0.3 * tilt, -0.2, 1.0).normalize();
+            let e0 = n.cross(&Vector3::new(1.0, 0.4 * tilt, 0.1)).normalize();
+            let dir = (crate::math::rotation(n, a) * e0) * 3.7 + n * tilt;
+            let old = { let x = crate::math::angle_about(n, e0, dir); x > 1e-9 && x < theta - 1e-9 };
+            proptest::prop_assert_eq!(within_sector(n, e0, dir, theta, theta.sin_cos()), old);
+        }
+    }
     use crate::model::design::Design;
 
     fn deg(x: f64) -> f64 {

@@ -18,6 +18,7 @@ use std::f64::consts::PI;
 pub struct Segment {
     pub beta_min: f64,
     pub beta_max: f64,
+    #[serde(deserialize_with = "crate::whole::u32")]
     pub cycles: u32,
 }
 
