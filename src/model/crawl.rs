@@ -329,6 +329,7 @@ impl<'a> Crawler<'a> {
 
     /// The new shape, its resting support and forces at `beta` (radians, as [`Crawler::beta`]),
     /// before the sheet moves.
+    #[inline(always)]
     pub fn preview(&self, beta: f64, phase: Phase) -> Result<(FoldedShape, Support, Step), Failure> {
         let shape = FoldedShape::new(self.sheet, &self.mass, beta);
         if !shape.rho.is_finite() || !shape.points.iter().all(|p| p.iter().all(|x| x.is_finite())) {

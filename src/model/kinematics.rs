@@ -127,11 +127,13 @@ pub struct FoldedShape {
 }
 
 impl FoldedShape {
+    #[inline(always)]
     pub fn new(sheet: &FlatSheet, mass: &MassModel, beta: f64) -> FoldedShape {
         let rho = fold_angles(sheet, beta);
         Self::from_angles(sheet, mass, beta, rho)
     }
 
+    #[inline(always)]
     pub fn from_angles(sheet: &FlatSheet, mass: &MassModel, beta: f64, rho: FoldAngles) -> FoldedShape {
         let panel_rot = panel_rotations(sheet, &rho);
         let points = std::array::from_fn(|i| panel_rot[sheet.home_panel[i] as usize] * sheet.points[i].push(0.0));
