@@ -5,7 +5,10 @@
 //! state (θ2 + θ3 < 180°, x_v < b, β_min < β_max, a table's ψ increasing) stay 422s, listed in
 //! [`CROSS_FIELD_RULES`] and in the document's description.
 
-use crate::inverse::job::{MAX_BETA_ERROR_DEG, MAX_EVALUATIONS, MAX_MIN_SECTOR_DEG, MAX_SECONDS, MAX_SEGMENTS as MAX_JOB_SEGMENTS, MAX_TARGET_MM, MAX_TARGET_POINTS};
+use crate::inverse::job::{
+    FRICTION_RATIO_HI_RANGE, FRICTION_RATIO_LO_RANGE, MAX_BETA_ERROR_DEG, MAX_EVALUATIONS, MAX_MIN_SECTOR_DEG, MAX_SECONDS, MAX_SEGMENTS as MAX_JOB_SEGMENTS, MAX_TARGET_MM,
+    MAX_TARGET_POINTS,
+};
 use crate::inverse::replan::MAX_OBSERVATIONS;
 use crate::jobs::queue::MAX_REPLAN_SECONDS;
 use crate::model::design::{LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
@@ -104,10 +107,11 @@ fn rules() -> Vec<(String, Value)> {
     add("/Budget/properties/seconds", json!({"exclusiveMinimum": 0.0, "maximum": MAX_SECONDS}));
     add("/Budget/properties/evaluations", json!({"minimum": 1, "maximum": MAX_EVALUATIONS}));
     add("/Job/properties/min_window_deg", range(0.0, 180.0));
-    // [lo, hi] around 1: lo in [0.5, 1], hi in [1, 2].
+    // [lo, hi] around 1.
+    let (lo, hi) = (FRICTION_RATIO_LO_RANGE, FRICTION_RATIO_HI_RANGE);
     add(
         "/Uncertainty/properties/friction_ratio",
-        json!({"minItems": 2, "maxItems": 2, "prefixItems": [{"type": "number", "minimum": 0.5, "maximum": 1.0}, {"type": "number", "minimum": 1.0, "maximum": 2.0}]}),
+        json!({"minItems": 2, "maxItems": 2, "prefixItems": [{"type": "number", "minimum": lo.0, "maximum": lo.1}, {"type": "number", "minimum": hi.0, "maximum": hi.1}]}),
     );
     add("/Uncertainty/properties/beta_error_deg", range(0.0, MAX_BETA_ERROR_DEG));
     add("/Fabrication/properties/min_crease_mm", range(0.0, LENGTH_RANGE_MM.1));

@@ -19,6 +19,9 @@ pub const MAX_SECONDS: f64 = 600.0;
 pub const MAX_EVALUATIONS: u64 = 10_000_000;
 /// Most segments a job may ask for.
 pub const MAX_SEGMENTS: u32 = 64;
+/// The ranges of an uncertainty box's factors on μ90/μ0: lo, then hi.
+pub const FRICTION_RATIO_LO_RANGE: (f64, f64) = (0.5, 1.0);
+pub const FRICTION_RATIO_HI_RANGE: (f64, f64) = (1.0, 2.0);
 /// The widest β error an uncertainty box may allow, degrees.
 pub const MAX_BETA_ERROR_DEG: f64 = 5.0;
 /// The largest smallest sector angle a fabrication rule may ask, degrees.
@@ -362,8 +365,8 @@ impl Job {
         }
         if let Some(u) = &self.uncertainty {
             let [flo, fhi] = u.friction_ratio;
-            in_range("uncertainty.friction_ratio[0]", flo, 0.5, 1.0, "")?;
-            in_range("uncertainty.friction_ratio[1]", fhi, 1.0, 2.0, "")?;
+            in_range("uncertainty.friction_ratio[0]", flo, FRICTION_RATIO_LO_RANGE.0, FRICTION_RATIO_LO_RANGE.1, "")?;
+            in_range("uncertainty.friction_ratio[1]", fhi, FRICTION_RATIO_HI_RANGE.0, FRICTION_RATIO_HI_RANGE.1, "")?;
             in_range("uncertainty.beta_error_deg", u.beta_error_deg, 0.0, MAX_BETA_ERROR_DEG, "°")?;
             if 2.0 * u.beta_error_deg >= self.min_window_deg.max(self.options.step_deg) {
                 return Err(FieldError::new(
