@@ -198,10 +198,11 @@ def _fewer_cycles(schedule, most):
 
 def _replan_ok(body):
     executed = body.get("executed")
-    if not _schedule_ok(executed):
-        return False
+    # Mapped first: two windows' ends may meet once squeezed into 150°-180°.
     _near_flat(executed)
     _fewer_cycles(executed, REPLAN_CYCLES)
+    if not _schedule_ok(executed):
+        return False
     if isinstance(body.get("following"), dict) and not _schedule_ok(body["following"].get("schedule")):
         return False
     observed = body.get("observed")

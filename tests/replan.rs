@@ -215,6 +215,27 @@ fn at_nominal_a_replan_keeps_the_plan_in_hand() {
     assert!(apart <= CONVERGENCE_SHARE * job.tolerance_mm, "the re-planned path lies {apart:.3} mm from the original's rest");
 }
 
+/// A control loop waits on the answer: with too little time and too few evaluations for any
+/// plan, and a plan in hand that cannot be judged in time either, a re-plan still answers
+/// (standing still, judged), never "no answer".
+#[test]
+fn a_replan_answers_however_little_it_may_spend() {
+    let (mut job, design, plan) = arc();
+    job.budget.evaluations = 3;
+    let nominal = run(&design, &ModelOptions::default(), &plan);
+    let log = RunLog {
+        executed: origami_crawl::inverse::replan::first_cycles(&plan, 5),
+        observed: observe(&nominal, &[5]),
+        following: Some(Following { schedule: plan.clone(), from_cycle: 0 }),
+    };
+    for seconds in [1e-6, 0.05] {
+        let r = replan(&job, &design, &log, seconds, &AtomicBool::new(false)).unwrap_or_else(|e| panic!("{seconds} s: {e}"));
+        let start = r.verified.schedule.start.expect("the plan starts where the sheet was seen");
+        assert_eq!(start.com, log.observed[0].com);
+        assert!(r.verified.score.is_finite(), "{seconds} s: an answer judged: {}", r.verified.score);
+    }
+}
+
 /// A run the design cannot run, observations out of order and one beyond `executed` are each
 /// refused, naming the field.
 #[test]

@@ -632,7 +632,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         Err(Stop::Cancelled) => return Err(InverseError::NoAnswer(Ending::Cancelled)),
         Err(_) => {
             // Nothing fitted: the job's options, their residual measured (one run).
-            let once = Meter::new(evaluations, MAX_REPLAN_SECONDS, cancel);
+            let once = Meter::new(evaluations.max(OWED_EVALUATIONS), MAX_REPLAN_SECONDS, cancel);
             let mut f = fit_at_most(&sheet, &job.options, log, &once, 0).map_err(|s| InverseError::NoAnswer(Ending::from(s)))?;
             f.note = Some("the fit ran out of its share of the time: the job's options are used".into());
             f
@@ -655,8 +655,10 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
     let tol = job.tolerance_mm;
     let stay = Schedule { start: Some(start), segments: vec![] };
     let reached_end = remaining <= 0.5 * tol;
+    // What an answer is owed: standing still judged, whatever the plan's meter has left.
+    let owed = |seconds: f64| Meter::new(evaluations.max(OWED_EVALUATIONS), seconds.max(FALLBACK_S), cancel);
     let (verified, kept) = if reached_end {
-        (refine::judge(&cx, &fine, &sheet, stay, &meter).map_err(no_answer)?, false)
+        (refine::judge(&cx, &fine, &sheet, stay, &owed(left(1.0))).map_err(no_answer)?, false)
     } else {
         // The plan in hand, from here, kept as it is if it still holds.
         let in_hand = log.following.as_ref().map(|f| after_cycles(&f.schedule, u64::from(last.cycles_done.saturating_sub(f.from_cycle)), start)).filter(|s| !s.segments.is_empty());
@@ -671,11 +673,12 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                 // Nothing was checked in time: the plan in hand, judged in what time is left;
                 // else (or if nothing runs) standing still, which says how far off that is.
                 None => {
-                    // At least FALLBACK_S, past the cap if need be: an answer is owed.
-                    let last = Meter::new(evaluations, left(1.0).max(FALLBACK_S), cancel);
-                    match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &last).ok()) {
+                    // At least FALLBACK_S each, past the cap and the job's evaluations if need
+                    // be: an answer is owed. Standing still gets a meter of its own, since the
+                    // plan in hand may have spent the first.
+                    match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &owed(left(1.0))).ok()) {
                         Some(k) => (k, true),
-                        None => (refine::judge(&cx, &fine, &sheet, stay, &last).map_err(no_answer)?, false),
+                        None => (refine::judge(&cx, &fine, &sheet, stay, &owed(0.0)).map_err(no_answer)?, false),
                     }
                 }
             }
@@ -700,6 +703,9 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
 const FIT_SHARE: f64 = 0.4;
 /// The least time the last answer (the plan in hand, or standing still) is given, seconds.
 const FALLBACK_S: f64 = 0.5;
+/// Evaluations an owed answer may take even when the job's budget is smaller: judging a plan in
+/// every scenario and at the fine step takes a few.
+const OWED_EVALUATIONS: u64 = 64;
 const PLAN_SHARE: f64 = 0.85;
 
 /// The flat sheet's COM at the start of `schedule`.

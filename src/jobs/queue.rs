@@ -414,7 +414,10 @@ impl JobQueue {
         .map_err(|e| StoreError::Corrupt(format!("the re-plan stopped: {e}")))?
         .map_err(|e| match e {
             InverseError::Invalid(f) => QueueError::Invalid(f),
-            InverseError::NoAnswer(_) => QueueError::OutOfTime(format!("the re-plan found no answer within its {} s", crate::error::num(seconds))),
+            InverseError::NoAnswer(ending) => QueueError::OutOfTime(match ending {
+                crate::inverse::Ending::Evaluations => format!("the re-plan found no answer within the job's {} evaluations", job.budget.evaluations),
+                _ => format!("the re-plan found no answer within its {} s", crate::error::num(seconds)),
+            }),
         })?;
         let run = serde_json::to_string(&request).expect("a request of finite numbers serialises");
         let child = store.insert_replan(&new_id(), &row.id, &row.job, &run, &doc.to_string()).await?;
