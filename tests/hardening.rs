@@ -48,10 +48,34 @@ impl Running {
     async fn post(&self, path: &str, body: &Value) -> (StatusCode, Value) {
         self.send(self.http.post(format!("{}{path}", self.url)).json(body)).await
     }
+    /// The job's document once its status is `status`, polled every 50 ms for at most `bound`.
+    async fn until_status(&self, id: &str, status: &str, bound: Duration) -> Value {
+        let t0 = Instant::now();
+        loop {
+            let (_, doc) = self.get(&format!("/v1/jobs/{id}")).await;
+            if doc["status"] == status {
+                return doc;
+            }
+            assert!(t0.elapsed() < bound, "never {status}: {doc}");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
     /// A body sent as given, declared JSON.
     async fn post_raw(&self, path: &str, body: &str) -> (StatusCode, Value) {
         self.send(self.http.post(format!("{}{path}", self.url)).header("content-type", "application/json").body(body.to_string())).await
     }
+}
+
+/// A second connection to the server's database, on which progress can no longer be written:
+/// the trigger refuses it as a full disk does, until it is dropped.
+async fn fill_the_disk(s: &Running) -> sqlx::SqlitePool {
+    let url = format!("sqlite://{}", s.db.path().display());
+    let side = sqlx::sqlite::SqlitePoolOptions::new().max_connections(1).connect(&url).await.unwrap();
+    sqlx::query("CREATE TRIGGER disk_full BEFORE UPDATE OF progress ON jobs WHEN NEW.progress IS NOT NULL BEGIN SELECT RAISE(ABORT, 'database or disk is full'); END")
+        .execute(&side)
+        .await
+        .unwrap();
+    side
 }
 
 fn error_field(doc: &Value) -> Option<&str> {
@@ -99,25 +123,12 @@ async fn an_answer_over_the_cap_is_413_naming_steps_or_points() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_whose_store_write_fails_is_failed_and_frees_its_worker() {
     let s = start("full-disk", |_| {}).await;
-    let url = format!("sqlite://{}", s.db.path().display());
-    let side = sqlx::sqlite::SqlitePoolOptions::new().max_connections(1).connect(&url).await.unwrap();
-    sqlx::query("CREATE TRIGGER disk_full BEFORE UPDATE OF progress ON jobs WHEN NEW.progress IS NOT NULL BEGIN SELECT RAISE(ABORT, 'database or disk is full'); END")
-        .execute(&side)
-        .await
-        .unwrap();
+    let side = fill_the_disk(&s).await;
     let job = json!({"target": {"points": [[0, 0], [100, 0], [100, 8]]}, "tolerance_mm": 0.01, "seed": 7, "max_segments": 2, "max_cycles": 30, "budget": {"evaluations": 1000000, "seconds": 600}});
     let (status, queued) = s.post("/v1/jobs", &job).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{queued}");
     let id = queued["id"].as_str().unwrap().to_string();
-    let t0 = Instant::now();
-    let failed = loop {
-        let (_, doc) = s.get(&format!("/v1/jobs/{id}")).await;
-        if doc["status"] == "failed" {
-            break doc;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(60), "never failed: {doc}");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
+    let failed = s.until_status(&id, "failed", Duration::from_secs(60)).await;
     assert!(failed["error"].as_str().is_some_and(|e| e.contains("database")), "{failed}");
     // Failed as everyone sees it: no busy worker, no running job, no cancel, a new job on resubmission.
     let metrics = s.http.get(format!("{}/metrics", s.url)).send().await.unwrap().text().await.unwrap();
@@ -151,21 +162,12 @@ async fn a_job_whose_store_write_fails_is_failed_and_frees_its_worker() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_failed_by_the_store_runs_again_after_a_restart() {
     let s = start("full-disk-restart", |_| {}).await;
-    let url = format!("sqlite://{}", s.db.path().display());
-    let side = sqlx::sqlite::SqlitePoolOptions::new().max_connections(1).connect(&url).await.unwrap();
-    sqlx::query("CREATE TRIGGER disk_full BEFORE UPDATE OF progress ON jobs WHEN NEW.progress IS NOT NULL BEGIN SELECT RAISE(ABORT, 'database or disk is full'); END")
-        .execute(&side)
-        .await
-        .unwrap();
+    let side = fill_the_disk(&s).await;
     let job = json!({"target": {"points": [[0, 0], [60, 0]]}, "tolerance_mm": 3, "seed": 3, "max_segments": 2, "budget": {"evaluations": 3000, "seconds": 600}});
     let (status, queued) = s.post("/v1/jobs", &job).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{queued}");
     let id = queued["id"].as_str().unwrap().to_string();
-    let t0 = Instant::now();
-    while s.get(&format!("/v1/jobs/{id}")).await.1["status"] != "failed" {
-        assert!(t0.elapsed() < wall(60), "never failed");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+    s.until_status(&id, "failed", wall(60)).await;
     s.server.stop().await;
     let stored: (String,) = sqlx::query_as("SELECT status FROM jobs WHERE id = ?").bind(&id).fetch_one(&side).await.unwrap();
     assert_eq!(stored.0, "running", "the store never took the job's failure");

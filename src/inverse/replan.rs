@@ -626,14 +626,15 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
     // The fit may take up to 40% of the time; planning runs to 85%; what is left answers with
     // the plan in hand or with standing still, so that a control loop always gets an answer.
     let evaluations = job.budget.evaluations;
+    // What an answer is owed, past the cap and the job's evaluations if need be.
+    let owed = |seconds: f64| Meter::new(evaluations.max(OWED_EVALUATIONS), seconds.max(FALLBACK_S), cancel);
     let fit_meter = Meter::new(evaluations, left(FIT_SHARE), cancel);
     let fit = match fit(&sheet, &job.options, log, &fit_meter) {
         Ok(f) => f,
         Err(Stop::Cancelled) => return Err(InverseError::NoAnswer(Ending::Cancelled)),
         Err(_) => {
             // Nothing fitted: the job's options, their residual measured (one run).
-            let once = Meter::new(evaluations.max(OWED_EVALUATIONS), MAX_REPLAN_SECONDS, cancel);
-            let mut f = fit_at_most(&sheet, &job.options, log, &once, 0).map_err(|s| InverseError::NoAnswer(Ending::from(s)))?;
+            let mut f = fit_at_most(&sheet, &job.options, log, &owed(MAX_REPLAN_SECONDS), 0).map_err(|s| InverseError::NoAnswer(Ending::from(s)))?;
             f.note = Some("the fit ran out of its share of the time: the job's options are used".into());
             f
         }
@@ -655,8 +656,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
     let tol = job.tolerance_mm;
     let stay = Schedule { start: Some(start), segments: vec![] };
     let reached_end = remaining <= 0.5 * tol;
-    // What an answer is owed: standing still judged, whatever the plan's meter has left.
-    let owed = |seconds: f64| Meter::new(evaluations.max(OWED_EVALUATIONS), seconds.max(FALLBACK_S), cancel);
+    // At the end, standing still is judged, whatever the plan's meter has left.
     let (verified, kept) = if reached_end {
         (refine::judge(&cx, &fine, &sheet, stay, &owed(left(1.0))).map_err(no_answer)?, false)
     } else {

@@ -302,11 +302,6 @@ pub struct InverseOut<'a> {
     pub cached: bool,
 }
 
-/// A figure that may be infinite (a run that failed) as JSON can carry it.
-fn finite(x: f64) -> Option<f64> {
-    x.is_finite().then_some(x)
-}
-
 impl<'a> InverseOut<'a> {
     pub fn new(job: &crate::inverse::Job, o: &'a crate::inverse::Outcome) -> InverseOut<'a> {
         let v = &o.verified;
@@ -331,11 +326,11 @@ impl<'a> InverseOut<'a> {
             schedule: &v.schedule,
             predicted: PredictedOut { path: xy(&crate::inverse::refine::path_of(run)), cycles: run.cycles.iter().map(CycleOut::from).collect() },
             error: v.error,
-            swept_hausdorff_mm: finite(v.swept_mm),
+            swept_hausdorff_mm: crate::math::finite(v.swept_mm),
             met: o.met,
             verdict: o.verdict(job),
             judge: job.judge,
-            robust: RobustOut { worst_mm: finite(v.worst_mm), worst_scenario: v.worst, worst_label: worst.scenario.label(), worst_path: xy(&worst.path), scenarios },
+            robust: RobustOut { worst_mm: crate::math::finite(v.worst_mm), worst_scenario: v.worst, worst_label: worst.scenario.label(), worst_path: xy(&worst.path), scenarios },
             convergence: v.convergence,
             fabrication: FabricationOut { met: job.fabrication.shortfall(&measures) <= 1e-9, measures },
             ending: o.ending,

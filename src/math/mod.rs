@@ -1,6 +1,7 @@
 //! The small pieces of geometry the model uses in more than one place, each written once:
 //! planar rigid motions ([`Pose`]), Rodrigues' rotation, the best-fit planar rotation between
-//! two point sets, Kabsch's best-fit rotation in 3-D, and angle wrapping. Radians throughout.
+//! two point sets, Kabsch's best-fit rotation in 3-D, angle wrapping, and a figure made fit for
+//! JSON. Radians throughout.
 
 mod pose;
 
@@ -8,6 +9,16 @@ pub use pose::{Pose, rotation_2d};
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use std::f64::consts::PI;
+
+/// A figure as JSON can carry it: None for an infinite one (a run that failed) or NaN.
+///
+/// ```
+/// assert_eq!(origami_crawl::math::finite(2.5), Some(2.5));
+/// assert_eq!(origami_crawl::math::finite(f64::INFINITY), None);
+/// ```
+pub fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
 
 /// Wraps an angle to (−π, π].
 ///

@@ -3,6 +3,7 @@
 //! SQLite adapter is [`crate::store`], the pipeline that feeds it [`crate::jobs::sweep`].
 
 use crate::error::{FieldError, num};
+use crate::math::finite;
 use crate::model::analysis::{self, Class, Mode, ModeKind};
 use crate::model::contact::StandError;
 use crate::model::crawl::Failure;
@@ -198,10 +199,6 @@ pub struct DesignRecord {
     pub l_t_mm: Option<f64>,
     pub alpha_deg: Option<f64>,
     pub modes: Vec<Mode>,
-}
-
-fn finite(x: f64) -> Option<f64> {
-    x.is_finite().then_some(x)
 }
 
 impl DesignRecord {
