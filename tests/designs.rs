@@ -135,7 +135,9 @@ fn a_resting_edge_that_sticks_holds_place_and_heading() {
             assert!(moved < 1e-9, "β {beta}: {p} moved {moved} mm");
         }
         let w = |c: &origami_crawl::Crawler| c.world(PointId::KBR) - c.world(PointId::EC);
-        let turn = w(&before).angle(&w(&crawler));
+        // atan2, not acos: acos cannot tell a turn under 1.5e-8 rad from none.
+        let (a, b) = (w(&before), w(&crawler));
+        let turn = a.perp(&b).atan2(a.dot(&b)).abs();
         assert!(turn < 1e-10, "β {beta}: the edge turned {turn} rad");
         assert!((crawler.com() - before.com()).norm() > 1e-3, "the COM moves");
         held += 1;

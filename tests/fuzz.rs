@@ -11,7 +11,7 @@ use origami_crawl::model::contact::{self, ForceError};
 use origami_crawl::model::friction::{self, AnchorRule, FrictionLaw};
 use origami_crawl::model::options::AnalysisOptions;
 use origami_crawl::sweep::{self, Grid};
-use origami_crawl::{Design, FlatSheet, InflationRule, ModelOptions, PointId, Schedule, Segment, Start, analyze, analyze_sheet, run_schedule};
+use origami_crawl::{Design, FlatSheet, InflationRule, ModelOptions, PointId, Schedule, Segment, Start, StepRule, analyze, analyze_sheet, run_schedule};
 use proptest::prelude::*;
 use serde_json::Value;
 use std::time::Instant;
@@ -128,9 +128,22 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
         analysis,
         (any::<bool>(), any::<bool>()),
         prop::sample::select(vec![0.0, 0.75, -2.0, 10.0]),
+        prop::sample::select(vec![StepRule::Midpoint, StepRule::End]),
     )
         .prop_map(
-            |(friction, anchor_rule, inflation, step_deg, areal_density_g_per_mm2, pouch_mass_g, pouch_position, analysis, (edge_contacts, vertex_down_fails), beta_offset_deg)| {
+            |(
+                friction,
+                anchor_rule,
+                inflation,
+                step_deg,
+                areal_density_g_per_mm2,
+                pouch_mass_g,
+                pouch_position,
+                analysis,
+                (edge_contacts, vertex_down_fails),
+                beta_offset_deg,
+                step_rule,
+            )| {
                 ModelOptions {
                     friction,
                     anchor_rule,
@@ -142,6 +155,7 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
                     beta_offset_deg,
                     edge_contacts,
                     vertex_down_fails,
+                    step_rule,
                     analysis,
                 }
             },

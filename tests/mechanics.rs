@@ -140,3 +140,29 @@ fn a_quasi_static_cycle_is_reversible_for_a_symmetric_design() {
     let run = origami_crawl::run_schedule(&sheet, &ModelOptions::default(), &schedule, false).unwrap();
     assert!(run.cycles.iter().all(|c| c.step_mm > 1.0));
 }
+
+/// The path does not depend on the step (docs/model.md §6): under `midpoint` a 0.5° step's
+/// cycle ends lie within a tenth of a millimetre of a 0.01° step's, also where the resting
+/// facet changes inside a step; under model 1.3's `end` they do not.
+#[test]
+fn a_coarse_step_follows_the_fine_one() {
+    use origami_crawl::{Schedule, StepRule, run_schedule};
+    let gap = |design: &origami_crawl::Design, schedule: &Schedule, step_rule: StepRule| {
+        let ends = |step_deg: f64| {
+            let options = ModelOptions { step_rule, step_deg, ..ModelOptions::default() };
+            let run = run_schedule(&FlatSheet::new(design).unwrap(), &options, schedule, false).unwrap();
+            assert!(run.failure.is_none(), "{:?}", run.failure);
+            run.cycles.iter().map(|c| c.com).collect::<Vec<_>>()
+        };
+        let (coarse, fine) = (ends(0.5), ends(0.01));
+        coarse.iter().zip(&fine).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max)
+    };
+    // Design III's window across its change at 155° (212 mm in 10 cycles): measured 0.034 mm
+    // against 8.7 mm under `end`. Design I's 130°–170° (159 mm in 5): 0.0004 against 0.048.
+    let iii = Schedule::single(150.0, 165.0, 10);
+    let (midpoint, end) = (gap(&common::design_iii(), &iii, StepRule::Midpoint), gap(&common::design_iii(), &iii, StepRule::End));
+    assert!(midpoint < 0.1 && end > 1.0, "Design III: {midpoint} mm (midpoint), {end} mm (end)");
+    let i = Schedule::single(130.0, 170.0, 5);
+    let (midpoint, end) = (gap(&common::design_i(), &i, StepRule::Midpoint), gap(&common::design_i(), &i, StepRule::End));
+    assert!(midpoint < 0.005 && end > 10.0 * midpoint, "Design I: {midpoint} mm (midpoint), {end} mm (end)");
+}

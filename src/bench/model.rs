@@ -7,7 +7,7 @@ use crate::model::crawl::{Crawler, Phase, ramp};
 use crate::model::design::Design;
 use crate::model::friction;
 use crate::model::kinematics::{FoldedShape, MassModel};
-use crate::model::options::ModelOptions;
+use crate::model::options::{ModelOptions, StepRule};
 use crate::model::sheet::FlatSheet;
 use crate::reference;
 use crate::sweep::Grid;
@@ -32,6 +32,13 @@ pub struct BenchReport {
     pub designs_without_failure: usize,
     /// Median wall time of one full §7 analysis (flat sheet to report), designs without failure.
     pub median_analysis_us: Option<f64>,
+    /// Baseline in the same process: the same designs' analyses under model 1.3's first-order
+    /// step rule (`step_rule: end`), and the default rule's time over it, design by design.
+    pub median_analysis_end_rule_us: Option<f64>,
+    pub median_midpoint_over_end_ratio: Option<f64>,
+    /// What the sweep pays for the default rule over `end`: total analysis time over every
+    /// sampled design of a valid shape, failures included, one rule's over the other's.
+    pub grid_midpoint_over_end_ratio: Option<f64>,
     /// Mean analysis time over every sampled grid design, failures and invalid ones included:
     /// what the sweep pays per design.
     pub mean_grid_design_us: f64,
@@ -67,6 +74,8 @@ pub fn run(designs: usize, seed: u64) -> Result<BenchReport, FieldError> {
         return Err(FieldError::new("designs", format!("must lie in 1..={MAX_DESIGNS} (got {designs})")));
     }
     let options = ModelOptions::default();
+    let end_rule = ModelOptions { step_rule: StepRule::End, ..options.clone() };
+    let (mut end_rule_us, mut rule_ratio, mut end_rule_total_us, mut rule_total_us) = (vec![], vec![], 0.0, 0.0);
     let mut rng = StdRng::seed_from_u64(seed);
     let (mut analysis_us, mut all_us, mut qs_us, mut fold_us, mut inflation_us) = (vec![], vec![], vec![], vec![], vec![]);
     let mut problems: Vec<ContactProblem> = vec![];
@@ -83,10 +92,16 @@ pub fn run(designs: usize, seed: u64) -> Result<BenchReport, FieldError> {
         let a = analyze_validated(&sheet, &options);
         let us = t0.elapsed().as_secs_f64() * 1e6;
         all_us.push(us);
+        let t1 = Instant::now();
+        std::hint::black_box(analyze_validated(&sheet, &end_rule));
+        let end_us = t1.elapsed().as_secs_f64() * 1e6;
+        (end_rule_total_us, rule_total_us) = (end_rule_total_us + end_us, rule_total_us + us);
         if a.report.failure.is_some() {
             continue;
         }
         analysis_us.push(us);
+        end_rule_us.push(end_us);
+        rule_ratio.push(us / end_us);
         // Fast steps alone (the fold to 120°), then slow steps alone (the unfold).
         let mut c = Crawler::new(&sheet, &options);
         let step = options.step_deg.to_radians();
@@ -133,6 +148,9 @@ pub fn run(designs: usize, seed: u64) -> Result<BenchReport, FieldError> {
         designs_valid_shape: valid_shape,
         designs_without_failure: analysis_us.len(),
         median_analysis_us: median(&mut analysis_us),
+        median_analysis_end_rule_us: median(&mut end_rule_us),
+        median_midpoint_over_end_ratio: median(&mut rule_ratio),
+        grid_midpoint_over_end_ratio: ratio(Some(rule_total_us), Some(end_rule_total_us)),
         mean_grid_design_us: mean_all,
         median_quasi_static_step_us: qs,
         median_inflation_step_us: median(&mut inflation_us),

@@ -322,6 +322,13 @@ pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previou
     Ok(support)
 }
 
+/// Whether the sheet at `shape` still rests on `previous`'s points: what [`settle`] would keep,
+/// found without the hull, which only a change needs (the bisection that locates a change asks
+/// this at every halving).
+pub fn still_rests(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64) -> bool {
+    track(&shape.points, previous, tol).is_some_and(|facet| matches!(balance(&Support::new(sheet, shape, facet), tol), Balance::Stable))
+}
+
 fn closest(all: &[Facet], normal: &Vector3<f64>) -> Option<Facet> {
     all.iter().max_by(|x, y| x.normal.dot(normal).total_cmp(&y.normal.dot(normal))).copied()
 }

@@ -8,7 +8,7 @@ use super::contact::{self, COPLANAR_TOL, ForceError, StandError, Support};
 use super::design::{Panel, PointId, PointSet};
 use super::friction::{self, AnchorRule};
 use super::kinematics::{FoldedShape, MassModel};
-use super::options::{G_MN_PER_G, InflationRule, ModelOptions};
+use super::options::{G_MN_PER_G, InflationRule, ModelOptions, StepRule};
 use super::sheet::FlatSheet;
 pub use crate::math::Pose;
 use crate::math::{fit_rotation_2d, rotation_2d, wrap};
@@ -201,6 +201,8 @@ pub struct Crawler<'a> {
     /// What held the sheet in the last step, and how far it turned (hints for the next).
     last_hold: Anchor,
     last_turn: f64,
+    /// μN per point at the last step's end: a slow step's friction is the mean of its two ends'.
+    last_w: [f64; 9],
 }
 
 impl<'a> Crawler<'a> {
@@ -218,7 +220,7 @@ impl<'a> Crawler<'a> {
         let pose = start.compose(&Pose::with_rotation_fixing(0.0, corner, Vector2::zeros()));
         let weight = mass.total * G_MN_PER_G;
         let tol = COPLANAR_TOL * sheet.scale();
-        Crawler { sheet, options, mass, shape, support, pose, weight, tol, last_hold: Anchor::Transition, last_turn: 0.0 }
+        Crawler { sheet, options, mass, shape, support, pose, weight, tol, last_hold: Anchor::Transition, last_turn: 0.0, last_w: [0.0; 9] }
     }
 
     /// Moves the sheet rigidly on the table: its pose becomes `by ∘ pose`, its shape, β and
@@ -302,7 +304,57 @@ impl<'a> Crawler<'a> {
 
     /// [`Crawler::step`] with β in radians, as the runs' inner loops keep it.
     pub(crate) fn step_rad(&mut self, beta: f64, phase: Phase) -> Result<Step, Failure> {
-        let (shape, support, mut step) = self.preview(beta, phase)?;
+        let (shape, support, step) = self.preview(beta, phase)?;
+        if support.facet.points == self.support.facet.points || self.options.step_rule == StepRule::End {
+            return self.commit(shape, support, step, phase);
+        }
+        self.located(beta, phase, shape, support, step, EVENT_DEPTH)
+    }
+
+    /// A step in which the resting facet changes, taken in parts: the old facet's motion up to
+    /// the change (found by bisection on β to [`EVENT_TOL`]), the change itself over that last
+    /// sliver, and the new facet's motion to `beta`. Without it the whole step moves as the
+    /// change does, and where in the step the change falls decides the path: an error of the
+    /// order of the step. The step is reported as one, a transition, as before.
+    fn located(&mut self, beta: f64, phase: Phase, shape: FoldedShape, support: Support, step: Step, depth: u32) -> Result<Step, Failure> {
+        let from = self.shape.beta;
+        let (mut lo, mut hi) = (from, beta);
+        while (hi - lo).abs() > EVENT_TOL {
+            let mid = 0.5 * (lo + hi);
+            let at = FoldedShape::new(self.sheet, &self.mass, mid);
+            if !at.points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
+                // Something else happens inside the step: take it whole, as it comes.
+                return self.commit(shape, support, step, phase);
+            }
+            if contact::still_rests(self.sheet, &at, &self.support.facet, self.tol) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let start = self.pose;
+        if lo != from {
+            let (shape, support, step) = self.preview(lo, phase)?;
+            self.commit(shape, support, step, phase)?;
+        }
+        let (shape, support, step) = self.preview(hi, phase)?;
+        let mut last = self.commit(shape, support, step, phase)?;
+        if hi != beta {
+            let (shape, support, step) = self.preview(beta, phase)?;
+            last = if depth > 0 && support.facet.points != self.support.facet.points {
+                self.located(beta, phase, shape, support, step, depth - 1)?
+            } else {
+                self.commit(shape, support, step, phase)?
+            };
+        }
+        last.anchor = Anchor::Transition;
+        last.motion = start.inverse().compose(&last.pose);
+        Ok(last)
+    }
+
+    /// Moves the sheet to a previewed shape and support: reseated when the facet changed,
+    /// else by the phase's rule.
+    fn commit(&mut self, shape: FoldedShape, support: Support, mut step: Step, phase: Phase) -> Result<Step, Failure> {
         let pose = if support.facet.points != self.support.facet.points {
             self.reseat(&support)
         } else if phase == Phase::Inflate && self.options.inflation != InflationRule::QuasiStatic {
@@ -319,6 +371,7 @@ impl<'a> Crawler<'a> {
         step.motion = self.pose.inverse().compose(&pose);
         self.last_hold = step.anchor;
         self.last_turn = pose.phi - self.pose.phi;
+        self.last_w = std::array::from_fn(|i| step.mu[i] * step.normal[i]);
         step.pose = pose;
         step.com = pose.apply(support.com);
         self.shape = shape;
@@ -439,7 +492,7 @@ impl<'a> Crawler<'a> {
             p.old[k] = before * self.support.q[i] + self.pose.translation();
             p.r[k] = x - p.reference;
             p.d[k] = x - p.old[k];
-            p.w[k] = step.mu[i] * step.normal[i];
+            p.w[k] = if self.options.step_rule == StepRule::Midpoint { 0.5 * (step.mu[i] * step.normal[i] + self.last_w[i]) } else { step.mu[i] * step.normal[i] };
             // Facet points come in index order, so a body's first member is met first.
             let first = PointId::from_index(step.body[i] as usize);
             p.body[k] = p.ids[..=k].iter().position(|q| *q == first).unwrap_or(k) as u8;
@@ -623,6 +676,12 @@ pub fn collides(sheet: &FlatSheet, shape: &FoldedShape) -> bool {
 /// three, and up to 12 on the paper grid, where one step turns the sheet by most of a degree
 /// and the corrections shrink slowly; 8 made 44 of its designs fail as numerical.
 const SLIP_PASSES: usize = 32;
+
+/// How closely a facet change inside a step is located, radians: the finest step the options
+/// allow (0.01°), so a coarse step places the change where the finest would.
+pub const EVENT_TOL: f64 = crate::model::options::STEP_DEG_RANGE.0 * PI / 180.0;
+/// Facet changes located inside one step, at most (more are taken as they come).
+const EVENT_DEPTH: u32 = 4;
 
 /// β in degrees for output: radians back to degrees, rounded to 1e-9° so that grid values
 /// print as written.

@@ -12,8 +12,11 @@ use serde::{Deserialize, Serialize};
 /// 1.3.0: anchors and contact changes as the paper counts them: a resting edge is one contact,
 /// the contact with the largest static friction sticks, N_change is counted on the unfold, a
 /// sheet may rest on its vertex, and κ_T keeps the tangent's change across a contact change.
-/// `examples/options/model-1.2.json` restores 1.2.0's defaults. The history: docs/model.md §11.
-pub const MODEL_VERSION: &str = "1.3.0";
+/// 1.4.0: steps that converge: a slow step's friction is the mean of its two ends', and a facet
+/// change inside a step is located and the step taken in parts ([`StepRule::Midpoint`]).
+/// `examples/options/model-1.2.json` restores 1.2.0's defaults, `model-1.3.json` 1.3.0's. The
+/// history: docs/model.md §11.
+pub const MODEL_VERSION: &str = "1.4.0";
 
 /// Standard gravity, mN per gram.
 pub const G_MN_PER_G: f64 = 9.806_65;
@@ -39,6 +42,24 @@ pub enum InflationRule {
 }
 
 api_names!(InflationRule(self) { Inertial => "inertial", FixedHeading => "fixed_heading", QuasiStatic => "quasi_static", LeastFriction => "least_friction" });
+
+/// How a finite β step stands for the continuous motion (docs/model.md §6). Both rules tend to
+/// the same motion as the step shrinks; they differ in how fast.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StepRule {
+    /// A slow step's friction μN at each contact is the mean of the step's two ends' (the
+    /// midpoint rule), and a change of the resting facet inside a step is located by bisection
+    /// on β to [`crate::model::crawl::EVENT_TOL`], the step taken in parts (model 1.4): 0.023 mm
+    /// from the finest step's path at 0.5° over a 400 mm path.
+    #[default]
+    Midpoint,
+    /// Friction at the step's end, and a step holding a facet change moves as the change does
+    /// (model 1.3): an error of the order of the step, 1.9 mm at 0.5° on the same path.
+    End,
+}
+
+api_names!(StepRule(self) { Midpoint => "midpoint", End => "end" });
 
 /// The default shortest mode, mm. Why 1 mm: the public designs' classes are the same for any
 /// value from 0 to 5 mm (I left and right, II straight only, III three modes), and their
@@ -119,6 +140,8 @@ pub struct ModelOptions {
     /// sentence of the paper does). Off by default (model 1.3): a sheet that rests on V rests
     /// there.
     pub vertex_down_fails: bool,
+    /// How a finite β step stands for the continuous motion (docs/model.md §6).
+    pub step_rule: StepRule,
     pub analysis: AnalysisOptions,
 }
 
@@ -150,18 +173,21 @@ impl ModelOptions {
             beta_offset_deg: 0.0,
             edge_contacts: true,
             vertex_down_fails: false,
+            step_rule: StepRule::default(),
             analysis: AnalysisOptions::default(),
         }
     }
 
     /// Model 1.2.0's defaults, the specification read literally (docs/model.md §11): end points as
     /// contacts, minimum dissipation, N_change over the cycle, the vertex down cannot stand, κ_T
-    /// without the change across a jump. `examples/options/model-1.2.json` holds the same.
+    /// without the change across a jump, friction at a step's end. `examples/options/model-1.2.json`
+    /// holds the same.
     pub fn model_1_2() -> Self {
         ModelOptions {
             anchor_rule: AnchorRule::MinDissipation,
             edge_contacts: false,
             vertex_down_fails: true,
+            step_rule: StepRule::End,
             analysis: AnalysisOptions { n_change_on_deflation: false, kappa_t_across_changes: false, ..AnalysisOptions::default() },
             ..ModelOptions::specification()
         }
