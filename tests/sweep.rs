@@ -822,3 +822,24 @@ fn a_panic_in_one_designs_model_is_recorded_and_the_sweep_goes_on() {
         store.close().await;
     });
 }
+
+#[test]
+fn stores_opened_at_once_on_a_new_file_all_open() {
+    // Two CLI jobs started together on a fresh database race to apply its migrations; the
+    // loser's first migration failed ("table sweeps already exists") and so did its job.
+    for round in 0..4 {
+        let db = TempDb::new(&format!("race-{round}"));
+        block_on(async {
+            let opens: Vec<_> = (0..6)
+                .map(|_| {
+                    let path = db.path().to_path_buf();
+                    tokio::spawn(async move { Store::open(&path).await })
+                })
+                .collect();
+            for open in opens {
+                let store = open.await.unwrap().unwrap_or_else(|e| panic!("round {round}: {e}"));
+                assert!(store.sweeps().await.unwrap().is_empty());
+            }
+        });
+    }
+}

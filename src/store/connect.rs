@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
+/// Runs of the migrations before a failure is the store's: one per migration a racing process
+/// may apply first, and one more.
+const MIGRATE_ATTEMPTS: u64 = 10;
 
 /// The tables a database of this program holds, for a check that it is one.
 const STORE_TABLES: &str = "'sweeps', 'designs', 'sweep_chunks', '_sqlx_migrations'";
@@ -128,12 +131,21 @@ impl Store {
     }
 
     async fn migrate(&self) -> Result<(), StoreError> {
-        match MIGRATOR.run(&self.pool).await {
-            Ok(()) => Ok(()),
-            Err(sqlx::migrate::MigrateError::Execute(db)) => Err(StoreError::from(db)),
-            Err(sqlx::migrate::MigrateError::VersionMissing(v)) => Err(newer_schema(v)),
-            Err(e) => Err(e.into()),
+        // Processes opening a new file at once race to apply the same migration: the loser's
+        // fails ("table … already exists") and rolls back whole, and run again it finds the
+        // winner's recorded and goes on.
+        for attempt in 1.. {
+            match MIGRATOR.run(&self.pool).await {
+                Ok(()) => return Ok(()),
+                Err(sqlx::migrate::MigrateError::Execute(_) | sqlx::migrate::MigrateError::ExecuteMigration(..)) if attempt < MIGRATE_ATTEMPTS => {
+                    tokio::time::sleep(Duration::from_millis(50 * attempt)).await
+                }
+                Err(sqlx::migrate::MigrateError::Execute(db)) => return Err(StoreError::from(db)),
+                Err(sqlx::migrate::MigrateError::VersionMissing(v)) => return Err(newer_schema(v)),
+                Err(e) => return Err(e.into()),
+            }
         }
+        unreachable!("the loop returns")
     }
 
     /// Opens an existing database read-only: nothing is created, migrated or written, so a
