@@ -322,7 +322,7 @@ impl<'a> Crawler<'a> {
         while (hi - lo).abs() > EVENT_TOL {
             let mid = 0.5 * (lo + hi);
             let at = FoldedShape::new(self.sheet, &self.mass, mid);
-            if !at.points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
+            if !at.is_finite() {
                 // Something else happens inside the step: take it whole, as it comes.
                 return self.commit(shape, support, step, phase);
             }
@@ -385,7 +385,7 @@ impl<'a> Crawler<'a> {
     #[inline(always)]
     pub fn preview(&self, beta: f64, phase: Phase) -> Result<(FoldedShape, Support, Step), Failure> {
         let shape = FoldedShape::new(self.sheet, &self.mass, beta);
-        if !shape.rho.is_finite() || !shape.points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
+        if !shape.is_finite() {
             // Past lock-up the closed forms have no real root: a collision, not a numerical fault.
             return Err(if crate::model::kinematics::reachable(self.sheet, beta) { Failure::Numerical } else { Failure::FacetCollision });
         }
@@ -492,7 +492,8 @@ impl<'a> Crawler<'a> {
             p.old[k] = before * self.support.q[i] + self.pose.translation();
             p.r[k] = x - p.reference;
             p.d[k] = x - p.old[k];
-            p.w[k] = if self.options.step_rule == StepRule::Midpoint { 0.5 * (step.mu[i] * step.normal[i] + self.last_w[i]) } else { step.mu[i] * step.normal[i] };
+            let w = step.mu[i] * step.normal[i];
+            p.w[k] = if self.options.step_rule == StepRule::Midpoint { 0.5 * (w + self.last_w[i]) } else { w };
             // Facet points come in index order, so a body's first member is met first.
             let first = PointId::from_index(step.body[i] as usize);
             p.body[k] = p.ids[..=k].iter().position(|q| *q == first).unwrap_or(k) as u8;

@@ -149,6 +149,12 @@ impl FoldedShape {
         FoldedShape { beta, rho, panel_rot, points, panel_centroid, com, top_normal }
     }
 
+    /// Whether the closed forms gave numbers at this β: past lock-up, or at a degenerate
+    /// vertex, they do not.
+    pub fn is_finite(&self) -> bool {
+        self.rho.is_finite() && self.points.iter().all(|p| p.iter().all(|x| x.is_finite()))
+    }
+
     /// β, radians.
     pub fn beta(&self) -> f64 {
         self.beta

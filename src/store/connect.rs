@@ -134,18 +134,20 @@ impl Store {
         // Processes opening a new file at once race to apply the same migration: the loser's
         // fails ("table … already exists") and rolls back whole, and run again it finds the
         // winner's recorded and goes on.
-        for attempt in 1.. {
-            match MIGRATOR.run(&self.pool).await {
-                Ok(()) => return Ok(()),
+        let mut attempt = 1;
+        loop {
+            return match MIGRATOR.run(&self.pool).await {
+                Ok(()) => Ok(()),
                 Err(sqlx::migrate::MigrateError::Execute(_) | sqlx::migrate::MigrateError::ExecuteMigration(..)) if attempt < MIGRATE_ATTEMPTS => {
-                    tokio::time::sleep(Duration::from_millis(50 * attempt)).await
+                    tokio::time::sleep(Duration::from_millis(50 * attempt)).await;
+                    attempt += 1;
+                    continue;
                 }
-                Err(sqlx::migrate::MigrateError::Execute(db)) => return Err(StoreError::from(db)),
-                Err(sqlx::migrate::MigrateError::VersionMissing(v)) => return Err(newer_schema(v)),
-                Err(e) => return Err(e.into()),
-            }
+                Err(sqlx::migrate::MigrateError::Execute(db)) => Err(StoreError::from(db)),
+                Err(sqlx::migrate::MigrateError::VersionMissing(v)) => Err(newer_schema(v)),
+                Err(e) => Err(e.into()),
+            };
         }
-        unreachable!("the loop returns")
     }
 
     /// Opens an existing database read-only: nothing is created, migrated or written, so a
