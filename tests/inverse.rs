@@ -190,6 +190,15 @@ fn every_returned_design_can_be_made() {
         .unwrap();
 }
 
+#[test]
+fn a_straight_line_is_one_or_two_segments() {
+    // Robust by default: the merge keeps a segment only where the answer needs it to stay met.
+    let job = Job { budget: Budget { seconds: 300.0, evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0) };
+    let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
+    assert!(out.met, "{}", out.verdict(&job));
+    assert!(out.verified.schedule.segments.len() <= 2, "{:?}", out.verified.schedule.segments);
+}
+
 /// The answer without its time.
 fn answer(job: &Job) -> serde_json::Value {
     let out = optimise(job, &[], &quiet(), &AtomicBool::new(false)).unwrap();

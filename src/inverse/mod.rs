@@ -139,6 +139,11 @@ pub enum InverseError {
     NoAnswer(Ending),
 }
 
+/// The search's version, part of the result cache's key beside the model's: raised when the
+/// answer the search gives a job changes, so that a cached answer is never an older search's.
+/// 2: a met answer's segments merged into either neighbour while it stays met.
+pub const SEARCH_VERSION: u32 = 2;
+
 /// Stored designs used to start the search, at most this many.
 pub const MAX_SEEDS: usize = 64;
 /// Answers checked exactly after each round of the search.

@@ -256,17 +256,31 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
             break;
         }
     }
-    // Fewer segments at equal robustness: a segment whose cycles, given to its neighbour, leave
-    // the worst case within a twentieth of the tolerance of what it was (and met if it was).
-    let mut i = 1;
+    // Fewer segments at equal robustness: a segment whose cycles, given to a neighbour, leave a
+    // met answer met in every scenario; or, for a miss, leave its worst case within a twentieth
+    // of the tolerance of what it was (the neighbour before it only: a miss's time is better
+    // spent on the search).
+    let unmerged = best.schedule.clone();
+    let was_met = best.worst <= tol;
+    let mut i = usize::from(!was_met);
     while i < best.schedule.segments.len() {
-        let mut merged = best.schedule.clone();
-        let gone = merged.segments.remove(i);
-        merged.segments[i - 1].cycles += gone.cycles;
-        let equal = |t: &Trial| t.worst <= best.worst + 0.05 * tol && (best.worst > tol || t.worst <= tol);
-        match trial(cx, &sheet, &merged, meter, false)? {
-            Some(t) if equal(&t) => best = t,
-            _ => i += 1,
+        let equal = |t: &Trial| if was_met { t.worst <= tol } else { t.worst <= best.worst + 0.05 * tol };
+        let neighbours = [i.checked_sub(1), Some(i + 1).filter(|_| was_met)];
+        let mut merged_one = false;
+        for into in neighbours.into_iter().flatten().filter(|&j| j < best.schedule.segments.len()) {
+            let mut merged = best.schedule.clone();
+            merged.segments[into].cycles += merged.segments[i].cycles;
+            merged.segments.remove(i);
+            if let Some(t) = trial(cx, &sheet, &merged, meter, false)?
+                && equal(&t)
+            {
+                best = t;
+                merged_one = true;
+                break;
+            }
+        }
+        if !merged_one {
+            i += 1;
         }
     }
     debug_assert_eq!(best.errors.len(), cx.scenarios.len());
@@ -277,7 +291,16 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     {
         best = t;
     }
-    judge(cx, fine, &sheet, best.schedule, meter).map(Some)
+    let merged = best.schedule.segments.len() < unmerged.segments.len();
+    let verified = judge(cx, fine, &sheet, best.schedule, meter)?;
+    // A met answer merged into one that the fine judgement misses: the unmerged one, if better.
+    if merged && was_met && verified.score > tol {
+        let before = judge(cx, fine, &sheet, unmerged, meter)?;
+        if before.score < verified.score {
+            return Ok(Some(before));
+        }
+    }
+    Ok(Some(verified))
 }
 
 /// The final check of a schedule: every scenario with the COM traced at every step, and the

@@ -1,8 +1,8 @@
 //! Inverse-design jobs over the store: answered from the result cache when the same job ran
-//! before under this model version, else searched (starting from the stored sweep's designs
-//! that turn both ways, when there is a sweep) and kept.
+//! before under this model version and search version, else searched (starting from the
+//! stored sweep's designs that turn both ways, when there is a sweep) and kept.
 
-use crate::inverse::{InverseError, Job, Progress, optimise};
+use crate::inverse::{InverseError, Job, Progress, SEARCH_VERSION, optimise};
 use crate::io::documents::InverseOut;
 use crate::model::analysis::ModeKind;
 use crate::model::design::Design;
@@ -13,9 +13,9 @@ use std::sync::atomic::AtomicBool;
 /// Stored designs considered as starting points.
 const SEED_QUERY: u32 = 256;
 
-/// The cache key of a job under this model version.
+/// The cache key of a job under this model version and this search.
 pub fn key(job: &Job) -> String {
-    result_key(MODEL_VERSION, &job.canonical())
+    result_key(&format!("{MODEL_VERSION} search {SEARCH_VERSION}"), &job.canonical())
 }
 
 /// The cached answer to `job`, marked `"cached": true`.

@@ -12,7 +12,7 @@ use super::options::{G_MN_PER_G, InflationRule, ModelOptions, StepRule};
 use super::sheet::FlatSheet;
 pub use crate::math::Pose;
 use crate::math::{fit_rotation_2d, rotation_2d, wrap};
-use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::f64::consts::PI;
@@ -611,24 +611,32 @@ impl<'a> Crawler<'a> {
         let rel0: [Vector3<f64>; 5] = std::array::from_fn(|i| r0 * (self.mass_point(&self.shape, i) - com0));
         let rel1: [Vector3<f64>; 5] = std::array::from_fn(|i| r1 * (self.mass_point(shape, i) - com1));
         let masses = [self.mass.panel_mass[0], self.mass.panel_mass[1], self.mass.panel_mass[2], self.mass.panel_mass[3], self.mass.pouch_mass];
-        // The old panels' placements and inertia tensors do not depend on Δφ.
+        // What does not depend on Δφ. Turning the new shape by R(Δφ) turns each panel's
+        // rotation over the step, w₁w₀ᵀ, into R(Δφ)·w₁w₀ᵀ, and its inertia tensor T₁ into
+        // R T₁ Rᵀ, whose vertical row is T₁'s turned: the spin's z is all that is asked, so
+        // only the tensors' vertical rows are needed.
         let w0: [Matrix3<f64>; 4] = std::array::from_fn(|i| r0 * self.shape.panel_rot[i]);
-        let tensor0: [Matrix3<f64>; 4] = std::array::from_fn(|i| w0[i] * self.mass.panel_inertia[i] * w0[i].transpose());
+        let w1: [Matrix3<f64>; 4] = std::array::from_fn(|i| r1 * shape.panel_rot[i]);
+        let over_step: [Matrix3<f64>; 4] = std::array::from_fn(|i| w1[i] * w0[i].transpose());
+        let vertical = |w: &Matrix3<f64>, i: usize| (w.row(2) * self.mass.panel_inertia[i] * w.transpose()).transpose();
+        let row0: [Vector3<f64>; 4] = std::array::from_fn(|i| vertical(&w0[i], i));
+        let row1: [Vector3<f64>; 4] = std::array::from_fn(|i| vertical(&w1[i], i));
         let spin_of = |dphi: f64| {
-            let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), dphi).into_inner();
+            let (sin, cos) = dphi.sin_cos();
+            let turn = Matrix3::new(cos, -sin, 0.0, sin, cos, 0.0, 0.0, 0.0, 1.0);
             let (mut l, mut inertia) = (0.0, 0.0);
             for i in 0..5 {
-                let c1 = turn * rel1[i];
-                l += masses[i] * rel0[i].xy().perp(&c1.xy());
-                inertia += masses[i] * (0.5 * (rel0[i] + c1)).xy().norm_squared();
+                let c1 = (turn * rel1[i]).xy();
+                l += masses[i] * rel0[i].xy().perp(&c1);
+                inertia += masses[i] * (0.5 * (rel0[i].xy() + c1)).norm_squared();
             }
-            let turned = turn * r1;
             for i in 0..4 {
-                let w1 = turned * shape.panel_rot[i];
-                let spin = rotation_vector(&(w1 * w0[i].transpose()));
-                let tensor = (tensor0[i] + w1 * self.mass.panel_inertia[i] * w1.transpose()) * 0.5;
-                l += (tensor * spin).z;
-                inertia += tensor[(2, 2)];
+                let spin = rotation_vector(&(turn * over_step[i]));
+                let r = row1[i];
+                let turned = Vector3::new(r.x * cos - r.y * sin, r.x * sin + r.y * cos, r.z);
+                let row = (row0[i] + turned) * 0.5;
+                l += row.dot(&spin);
+                inertia += row.z;
             }
             (l, inertia)
         };
