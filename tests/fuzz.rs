@@ -224,7 +224,8 @@ fn cycles() -> impl Strategy<Value = u32> {
 }
 
 fn start() -> impl Strategy<Value = Option<Start>> {
-    prop::option::weighted(0.3, (around(100.0), around(-50.0), prop_oneof![around(90.0), Just(3600.0), Just(3600.1)]).prop_map(|(x, y, h)| Start { com: [x, y], heading_deg: h }))
+    let at = (around(100.0), around(-50.0), prop_oneof![around(90.0), Just(3600.0), Just(3600.1)], prop::option::weighted(0.5, beta()));
+    prop::option::weighted(0.3, at.prop_map(|(x, y, h, beta_deg)| Start { com: [x, y], heading_deg: h, beta_deg }))
 }
 
 /// A few segments of any kind, or up to a thousand and one narrow ones.

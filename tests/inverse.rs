@@ -22,7 +22,7 @@ fn crawler() -> Design {
 /// the recovered path ends 13 mm off).
 fn known_schedule() -> Schedule {
     Schedule {
-        start: Some(Start { com: [0.0, 0.0], heading_deg: 0.0 }),
+        start: Some(Start::flat([0.0, 0.0], 0.0)),
         segments: vec![
             Segment { beta_min: 130.0, beta_max: 160.0, cycles: 8 },
             Segment { beta_min: 140.0, beta_max: 170.0, cycles: 6 },
@@ -229,7 +229,7 @@ fn turning_the_start_turns_the_whole_path_about_it() {
     let options = ModelOptions::default();
     let mut schedule = known_schedule();
     let a = path_of(&run_schedule(&sheet, &options, &schedule, false).unwrap());
-    schedule.start = Some(Start { com: [0.0, 0.0], heading_deg: 37.0 });
+    schedule.start = Some(Start::flat([0.0, 0.0], 37.0));
     let b = path_of(&run_schedule(&sheet, &options, &schedule, false).unwrap());
     let (s, c) = 37f64.to_radians().sin_cos();
     for (p, q) in a.iter().zip(&b) {

@@ -20,7 +20,7 @@ use std::sync::atomic::AtomicBool;
 
 fn run_with(design: &Design, options: &ModelOptions, schedule: &Schedule, repeat: bool) -> Run {
     let sheet = FlatSheet::new(design).unwrap();
-    let runner = Runner::new(&sheet, options, schedule.start_pose(&sheet, options), false).tracing_com();
+    let runner = Runner::starting(&sheet, options, schedule, false).tracing_com();
     let runner = if repeat { runner.repeating_cycles() } else { runner };
     runner.run_segments(&schedule.segments)
 }
@@ -189,8 +189,15 @@ fn a_long_run_is_fitted_on_its_latest_stretch() {
 /// same schedule, its path the original's to within the fine-step share of the tolerance.
 #[test]
 fn at_nominal_a_replan_keeps_the_plan_in_hand() {
+    keeps_the_plan_in_hand(180.0, None);
+    // Seen at the end of a cycle that unfolds to 178°, the sheet is folded: the plan goes on
+    // from there, not from a flat sheet put down where the folded one stood.
+    keeps_the_plan_in_hand(178.0, Some(178.0));
+}
+
+fn keeps_the_plan_in_hand(beta_max: f64, held: Option<f64>) {
     let design = design_ii();
-    let plan = Schedule { start: Some(Start { com: [0.0, 0.0], heading_deg: 0.0 }), segments: vec![Segment { beta_min: 150.0, beta_max: 180.0, cycles: 20 }] };
+    let plan = Schedule { start: Some(Start::flat([0.0, 0.0], 0.0)), segments: vec![Segment { beta_min: 150.0, beta_max, cycles: 20 }] };
     let nominal = run(&design, &ModelOptions::default(), &plan);
     let path = path_of(&nominal);
     let (start, end) = (path[0], path[path.len() - 1]);
@@ -206,7 +213,7 @@ fn at_nominal_a_replan_keeps_the_plan_in_hand() {
     assert!(r.kept, "a new plan replaced one that holds: {:?}", r.verified.schedule);
     assert!(r.met && !r.reached_end, "{}", origami_crawl::inverse::verdict(&job, &r.verified));
     let seen = log.observed[0];
-    assert_eq!(r.verified.schedule, after_cycles(&plan, k, Start { com: seen.com, heading_deg: seen.heading_deg }));
+    assert_eq!(r.verified.schedule, after_cycles(&plan, k, Start { com: seen.com, heading_deg: seen.heading_deg, beta_deg: held }));
     assert_eq!(r.fit.friction_ratio, 1.0);
     assert_eq!(r.fit.beta_offset_deg, 0.0);
     let original = Polyline::new(path[k as usize..].to_vec()).resampled(HAUSDORFF_STEP_MM);

@@ -71,6 +71,7 @@ fn rules() -> Vec<(String, Value)> {
     add("/Start/properties/com", pair());
     add("/Start/properties/com/items", range(-MAX_START_MM, MAX_START_MM));
     add("/Start/properties/heading_deg", range(-3600.0, 3600.0));
+    add("/Start/properties/beta_deg", beta.clone());
     add("/StartHeading/properties/heading_deg", range(-3600.0, 3600.0));
     add("/ModelOptions/properties/step_deg", range(STEP_DEG_RANGE.0, STEP_DEG_RANGE.1));
     add("/ModelOptions/properties/areal_density_g_per_mm2", json!({"exclusiveMinimum": 0.0, "maximum": 1.0}));

@@ -86,13 +86,13 @@ pub fn path_of(run: &Run) -> Vec<Vector2<f64>> {
     std::iter::once(run.start_com).chain(run.cycles.iter().map(|c| c.com)).collect()
 }
 
-/// The schedule a plan stands for, starting from the target's first point. The library's
-/// windows are the β the sheet reaches; the schedule asks for them less the pouch's
-/// calibration error (`options.beta_offset_deg`).
-pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, beta_offset_deg: f64) -> Schedule {
+/// The schedule a plan stands for, starting from the target's first point (folded at
+/// `start_beta_deg`, if given). The library's windows are the β the sheet reaches; the
+/// schedule asks for them less the pouch's calibration error (`options.beta_offset_deg`).
+pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, start_beta_deg: Option<f64>, beta_offset_deg: f64) -> Schedule {
     let asked = |beta: f64| (beta - beta_offset_deg).clamp(0.0, 180.0);
     Schedule {
-        start: Some(Start { com: [start.x, start.y], heading_deg: plan.heading.to_degrees() }),
+        start: Some(Start { com: [start.x, start.y], heading_deg: plan.heading.to_degrees(), beta_deg: start_beta_deg }),
         segments: plan
             .segments
             .iter()
@@ -105,7 +105,7 @@ pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, beta_off
 /// evaluations are reserved by the caller). `trace` keeps every step's COM. Err when the time
 /// is up or the job was cancelled.
 fn execute(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Run, Stop> {
-    let runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), false).repeating_cycles();
+    let runner = Runner::starting(sheet, options, schedule, false).repeating_cycles();
     let mut runner = if trace { runner.tracing_com() } else { runner };
     for segment in &schedule.segments {
         if !runner.begin(segment.beta_max) {
@@ -226,7 +226,7 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     let Ok(sheet) = FlatSheet::new(design) else { return Ok(None) };
     let tol = cx.job.tolerance_mm;
     let cap = cx.job.cycle_cap() as i64;
-    let Some(mut best) = trial(cx, &sheet, &schedule_of(library, plan, fine.start(), cx.job.options.beta_offset_deg), meter, true)? else { return Ok(None) };
+    let Some(mut best) = trial(cx, &sheet, &schedule_of(library, plan, fine.start(), cx.start_beta_deg, cx.job.options.beta_offset_deg), meter, true)? else { return Ok(None) };
     // Mend the cycle counts: each segment one more or one fewer, kept when the worst case is
     // closer, until nothing helps or the tolerance is met. Not when it is far off: a cycle
     // more or less does not make up for a design that cannot follow the target.

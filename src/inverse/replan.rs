@@ -256,9 +256,21 @@ pub fn after_cycles(schedule: &Schedule, cycles: u64, start: Start) -> Schedule 
     Schedule { start: Some(start), segments }
 }
 
+/// The sheet as `o` saw it: at its COM and heading, folded at the β_max of the window whose
+/// cycle of `executed` had just ended (flat before the first cycle, and in a window to 180°).
+fn seen_start(executed: &Schedule, o: &Observation) -> Start {
+    let mut ended = 0;
+    let held = executed.segments.iter().find(|s| {
+        ended += u64::from(s.cycles);
+        ended >= u64::from(o.cycles_done)
+    });
+    let beta_deg = held.map(|s| s.beta_max).filter(|&b| o.cycles_done > 0 && b < 180.0);
+    Start { com: o.com, heading_deg: o.heading_deg, beta_deg }
+}
+
 fn run_upto(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, cycles: u32) -> crate::model::schedule::Run {
     let cut = first_cycles(schedule, u64::from(cycles));
-    Runner::new(sheet, options, cut.start_pose(sheet, options), false).repeating_cycles().run_segments(&cut.segments)
+    Runner::starting(sheet, options, &cut, false).repeating_cycles().run_segments(&cut.segments)
 }
 
 /// The options of a fit's parameters.
@@ -309,7 +321,7 @@ impl Problem<'_> {
     fn sum_sq(&self, x: &[f64]) -> f64 {
         let (f, b) = self.values(x);
         let options = fitted_options(self.base, f, b);
-        let mut runner = Runner::new(self.sheet, &options, self.executed.start_pose(self.sheet, &options), false).repeating_cycles();
+        let mut runner = Runner::starting(self.sheet, &options, &self.executed, false).repeating_cycles();
         let mut sum = 0.0;
         let mut done: u32 = 0;
         let mut next = 0;
@@ -412,7 +424,7 @@ fn window(executed: &Schedule, informative: &[Observation], base: &ModelOptions)
     if informative.len() < 2 || steps_per_run(&whole, base) <= budget {
         return (whole, informative.to_vec(), 0);
     }
-    let from = |o: &Observation| after_cycles(&whole, u64::from(o.cycles_done), Start { com: o.com, heading_deg: o.heading_deg });
+    let from = |o: &Observation| after_cycles(&whole, u64::from(o.cycles_done), seen_start(&whole, o));
     // Later starts make shorter stretches: the first affordable one, by bisection.
     let starts = &informative[..informative.len() - 1];
     let i = starts.partition_point(|o| steps_per_run(&from(o), base) > budget).min(starts.len() - 1);
@@ -648,10 +660,11 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
     let start_com = sheet_start(&sheet, &job.options, &log.executed);
     let joins_at_mm = join(&target, start_com, &log.observed, job.tolerance_mm);
     let rest = rest_of(&target, joins_at_mm, from);
-    let start = Start { com: last.com, heading_deg: last.heading_deg };
+    let start = seen_start(&log.executed, &last);
     let remaining = target.length() - joins_at_mm;
     let derived = rest_job(job, rest.clone(), last.heading_deg, fit.options.clone(), last.cycles_done, seconds);
-    let cx = Context::new(&derived);
+    let mut cx = Context::new(&derived);
+    cx.start_beta_deg = start.beta_deg;
     let fine = Polyline::new(rest.iter().map(|p| Vector2::new(p[0], p[1])).collect()).resampled(HAUSDORFF_STEP_MM);
     let tol = job.tolerance_mm;
     let stay = Schedule { start: Some(start), segments: vec![] };
@@ -710,7 +723,7 @@ const PLAN_SHARE: f64 = 0.85;
 
 /// The flat sheet's COM at the start of `schedule`.
 fn sheet_start(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule) -> Vector2<f64> {
-    Runner::new(sheet, options, schedule.start_pose(sheet, options), false).run().start_com
+    Runner::starting(sheet, options, schedule, false).run().start_com
 }
 
 /// A new plan for the design against the rest of the target, checked.
@@ -730,7 +743,7 @@ mod tests {
         let s = Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 170.0, cycles: 3 }, Segment { beta_min: 140.0, beta_max: 175.0, cycles: 4 }] };
         let head = first_cycles(&s, 5);
         assert_eq!(head.segments.iter().map(|s| s.cycles).collect::<Vec<_>>(), vec![3, 2]);
-        let start = Start { com: [1.0, 2.0], heading_deg: 3.0 };
+        let start = Start::flat([1.0, 2.0], 3.0);
         let tail = after_cycles(&s, 5, start);
         assert_eq!(tail.segments, vec![Segment { beta_min: 140.0, beta_max: 175.0, cycles: 2 }]);
         assert_eq!(head.cycles() + tail.cycles(), s.cycles());

@@ -135,6 +135,9 @@ pub struct Context {
     pub needs: Vec<f64>,
     /// The options the analyses run with: the job's, analysing down to the bottom of its β range.
     pub options: ModelOptions,
+    /// The β the pouch holds at the start, degrees, when the sheet starts folded (a re-plan's
+    /// sheet, seen mid-run); None: flat.
+    pub start_beta_deg: Option<f64>,
 }
 
 /// Spacing of the target's points when planning, mm.
@@ -150,7 +153,7 @@ impl Context {
         options.analysis.beta_min_deg = job.beta_range[0].max(options.step_deg).min(179.0);
         let scenarios = scenarios(job.uncertainty.as_ref()).into_iter().map(|s| (s, s.options(&job.options))).collect();
         let bounds = job.search_bounds().unwrap_or(job.bounds);
-        Context { job: job.clone(), bounds, scenarios, coarse, needs, options }
+        Context { job: job.clone(), bounds, scenarios, coarse, needs, options, start_beta_deg: None }
     }
 
     /// The planner's settings: `beam` nodes kept at each of `stations`, `relax` to keep

@@ -111,17 +111,17 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
     let fine = Polyline::new(points).resampled(HAUSDORFF_STEP_MM);
     let judged = |run: &crate::model::schedule::Run| run.failure.is_none().then(|| path_error(&fine, &path_of(run)));
 
-    let open = Runner::new(&sheet, truth, answer.start_pose(&sheet, truth), false).run_segments(&answer.segments);
+    let open = Runner::starting(&sheet, truth, answer, false).run_segments(&answer.segments);
 
     let mut rng = StdRng::seed_from_u64(spec.seed);
     let radius = 0.5 * design.b.hypot(design.h);
-    let mut world = Runner::new(&sheet, truth, answer.start_pose(&sheet, truth), false);
+    let mut world = Runner::starting(&sheet, truth, answer, false);
     let mut executed = Schedule { start: answer.start, segments: vec![] };
     let mut following = Following { schedule: answer.clone(), from_cycle: 0 };
     let mut observed: Vec<Observation> = Vec::new();
     let mut replans = Vec::new();
     let cap = u64::from(job.cycle_cap());
-    let any = Start { com: [0.0, 0.0], heading_deg: 0.0 };
+    let any = Start::flat([0.0, 0.0], 0.0);
     let mut failure = None;
     let mut missed = 0;
     while executed.cycles() < cap {

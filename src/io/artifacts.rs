@@ -5,10 +5,9 @@
 use super::fold::fold_file;
 use super::svg::{StartPose, path_svg, pattern_svg};
 use crate::inverse::{Job, PathError};
-use crate::model::crawl::Crawler;
 use crate::model::design::Design;
 use crate::model::design::PointId;
-use crate::model::schedule::Schedule;
+use crate::model::schedule::{Runner, Schedule};
 use crate::model::sheet::FlatSheet;
 use nalgebra::Vector2;
 use serde::Deserialize;
@@ -95,12 +94,12 @@ impl Answer {
         path_svg(&target, &predicted, worst.as_deref(), &switches, Some(&start), &caption)
     }
 
-    /// The flat sheet at the schedule's start, in world mm.
+    /// The sheet at the schedule's start (flat, or folded as a re-plan's starts), in world mm.
     pub fn start_pose(&self, job: &Job) -> StartPose {
-        let pose = self.schedule.start_pose(&self.sheet, &job.options);
-        let crawler = Crawler::at(&self.sheet, &job.options, pose);
+        let runner = Runner::starting(&self.sheet, &job.options, &self.schedule, false);
+        let crawler = runner.crawler();
         let corner = |p: PointId| crawler.world(p);
-        StartPose { outline: PointId::CORNERS.map(corner), com: crawler.com(), heading: pose.phi }
+        StartPose { outline: PointId::CORNERS.map(corner), com: crawler.com(), heading: crawler.pose().phi }
     }
 
     /// The crease pattern to cut, with its build marks.

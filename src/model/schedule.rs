@@ -22,13 +22,25 @@ pub struct Segment {
     pub cycles: u32,
 }
 
-/// Where the flat sheet starts: its COM on the table (mm) and its heading (degrees CCW from
-/// world x, the direction of the sheet's own x axis).
+/// Where the sheet starts: its COM on the table (mm) and its heading (degrees CCW from world x,
+/// the direction of the sheet's own x axis).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Start {
     pub com: [f64; 2],
     pub heading_deg: f64,
+    /// The β the pouch holds at the start, degrees; absent: flat (180°). A sheet seen in the
+    /// middle of a run, as a re-plan starts, is folded: it starts as the flat sheet folded
+    /// slowly to this β, moved rigidly so that its COM is `com` and its heading `heading_deg`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta_deg: Option<f64>,
+}
+
+impl Start {
+    /// A flat start.
+    pub fn flat(com: [f64; 2], heading_deg: f64) -> Start {
+        Start { com, heading_deg, beta_deg: None }
+    }
 }
 
 /// An actuation schedule: segments run in order, from `start` (default: the sheet's lower-left
@@ -75,6 +87,9 @@ impl Schedule {
                 crate::error::in_range(&format!("start.com[{i}]"), *v, -MAX_START_MM, MAX_START_MM, " mm")?;
             }
             crate::error::in_range("start.heading_deg", start.heading_deg, -3600.0, 3600.0, "°")?;
+            if let Some(beta) = start.beta_deg {
+                crate::error::in_range("start.beta_deg", beta, 0.0, 180.0, "°")?;
+            }
         }
         let mut total: u64 = 0;
         for (i, s) in self.segments.iter().enumerate() {
@@ -108,6 +123,10 @@ impl Schedule {
         let reached = |b: f64| (b + options.beta_offset_deg).clamp(0.0, 180.0).to_radians();
         let mut beta = PI;
         let mut total: u64 = 0;
+        if let Some(held) = self.start.and_then(|s| s.beta_deg) {
+            total = ramp_len(beta, reached(held), step) as u64;
+            beta = reached(held);
+        }
         for s in &self.segments {
             let (lo, hi) = (reached(s.beta_min), reached(s.beta_max));
             let cycle = ramp_len(hi, lo, step) as u64 + ramp_len(lo, hi, step) as u64;
@@ -160,7 +179,8 @@ pub struct FailureAt {
 /// A schedule's run.
 #[derive(Clone, Debug, Default)]
 pub struct Run {
-    /// The COM and heading of the flat sheet before the first step.
+    /// The COM and heading of the sheet at its start (flat, or folded: [`Start::beta_deg`]),
+    /// before the first step.
     pub start_com: Vector2<f64>,
     pub start_heading: f64,
     pub cycles: Vec<CycleResult>,
@@ -198,7 +218,7 @@ pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedu
 }
 
 fn run_validated(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, record_steps: bool) -> Run {
-    Runner::new(sheet, options, schedule.start_pose(sheet, options), record_steps).run_segments(&schedule.segments)
+    Runner::starting(sheet, options, schedule, record_steps).run_segments(&schedule.segments)
 }
 
 /// A run in progress, advanced one segment or one cycle at a time: [`run_schedule`] drives one
@@ -235,6 +255,30 @@ impl<'a> Runner<'a> {
         let crawler = Crawler::at(sheet, options, start);
         let run = Run { start_com: crawler.com(), start_heading: crawler.pose().phi, ..Run::default() };
         Runner { crawler, run, record_steps, trace_com: false, segments: 0, cycle: 0, repeat: false, last_pose: None, last_motion: None, periodic: false, swept_from: 0 }
+    }
+
+    /// A run of `schedule` from its start, flat or folded ([`Start::beta_deg`]), before its
+    /// first segment. A folded start that cannot be reached is the run's failure.
+    pub fn starting(sheet: &'a FlatSheet, options: &'a ModelOptions, schedule: &Schedule, record_steps: bool) -> Runner<'a> {
+        let mut runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), record_steps);
+        if let Some(start) = schedule.start
+            && let Some(held) = start.beta_deg
+        {
+            runner.hold(start, held);
+        }
+        runner
+    }
+
+    /// Folds the flat sheet slowly to `held` (degrees) unrecorded, and moves it to `start`.
+    fn hold(&mut self, start: Start, held: f64) {
+        let record = std::mem::replace(&mut self.record_steps, false);
+        let folded = self.go(self.reached(held), Phase::Fold, None, None, None);
+        self.record_steps = record;
+        if folded {
+            let at = Pose::with_rotation_fixing(start.heading_deg.to_radians(), self.crawler.support().com, Vector2::new(start.com[0], start.com[1]));
+            self.crawler.moved(&at.compose(&self.crawler.pose().inverse()));
+        }
+        (self.run.start_com, self.run.start_heading) = (self.crawler.com(), self.crawler.pose().phi);
     }
 
     /// Once a segment's cycle repeats (two in a row move the sheet the same in its own frame,
@@ -444,7 +488,7 @@ mod tests {
     fn the_start_places_the_flat_com_and_heading() {
         let sheet = design_ii();
         let options = ModelOptions::default();
-        let schedule = Schedule { start: Some(Start { com: [100.0, -50.0], heading_deg: 90.0 }), segments: vec![Segment { beta_min: 150.0, beta_max: 180.0, cycles: 3 }] };
+        let schedule = Schedule { start: Some(Start::flat([100.0, -50.0], 90.0)), segments: vec![Segment { beta_min: 150.0, beta_max: 180.0, cycles: 3 }] };
         let moved = run_schedule(&sheet, &options, &schedule, false).unwrap();
         assert!((moved.start_com - Vector2::new(100.0, -50.0)).norm() < 1e-9);
         assert!((moved.start_heading - PI / 2.0).abs() < 1e-12);
@@ -457,5 +501,29 @@ mod tests {
             assert!((rotated - b.com).norm() < 1e-6, "{rotated} vs {}", b.com);
         }
         assert!(moved.cycles[2].com.x < 100.0 - 10.0);
+    }
+
+    #[test]
+    fn a_folded_start_goes_on_as_the_run_it_was_seen_in() {
+        // A sheet seen at the end of a cycle, and started there folded, crawls on as the run
+        // it was seen in, moved rigidly to where it was seen; started flat there, it does not.
+        let sheet = design_ii();
+        let options = ModelOptions::default();
+        let window = Segment { beta_min: 140.0, beta_max: 165.0, cycles: 6 };
+        let whole = run_schedule(&sheet, &options, &Schedule { start: None, segments: vec![window] }, false).unwrap();
+        let seen = &whole.cycles[2];
+        let rest = |beta_deg| Schedule {
+            start: Some(Start { com: [seen.com.x, seen.com.y], heading_deg: seen.heading.to_degrees(), beta_deg }),
+            segments: vec![Segment { cycles: 3, ..window }],
+        };
+        let folded = run_schedule(&sheet, &options, &rest(Some(165.0)), false).unwrap();
+        assert!((folded.start_com - seen.com).norm() < 1e-9 && (folded.start_heading - seen.heading).abs() < 1e-12);
+        for (a, b) in whole.cycles[3..].iter().zip(&folded.cycles) {
+            assert!((a.com - b.com).norm() < 1e-6 && (a.heading - b.heading).abs() < 1e-9, "{} vs {}", a.com, b.com);
+        }
+        let flat = run_schedule(&sheet, &options, &rest(None), false).unwrap();
+        assert!((flat.cycles[2].com - whole.cycles[5].com).norm() > 0.1);
+        // β outside [0°, 180°] is refused, by name.
+        assert_eq!(rest(Some(180.5)).validate().unwrap_err().path, "start.beta_deg");
     }
 }
