@@ -721,7 +721,7 @@ const FALLBACK_S: f64 = 0.5;
 const OWED_EVALUATIONS: u64 = 64;
 const PLAN_SHARE: f64 = 0.85;
 
-/// The flat sheet's COM at the start of `schedule`.
+/// The sheet's COM at the start of `schedule`, before its first step.
 fn sheet_start(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule) -> Vector2<f64> {
     Runner::starting(sheet, options, schedule, false).run().start_com
 }
