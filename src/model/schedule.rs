@@ -120,15 +120,14 @@ impl Schedule {
     /// pouch's offset on every window).
     pub fn steps(&self, options: &ModelOptions) -> u64 {
         let step = options.step_deg.to_radians();
-        let reached = |b: f64| (b + options.beta_offset_deg).clamp(0.0, 180.0).to_radians();
         let mut beta = PI;
         let mut total: u64 = 0;
         if let Some(held) = self.start.and_then(|s| s.beta_deg) {
-            total = ramp_len(beta, reached(held), step) as u64;
-            beta = reached(held);
+            total = ramp_len(beta, reached(options, held), step) as u64;
+            beta = reached(options, held);
         }
         for s in &self.segments {
-            let (lo, hi) = (reached(s.beta_min), reached(s.beta_max));
+            let (lo, hi) = (reached(options, s.beta_min), reached(options, s.beta_max));
             let cycle = ramp_len(hi, lo, step) as u64 + ramp_len(lo, hi, step) as u64;
             total = total.saturating_add(ramp_len(beta, hi, step) as u64).saturating_add(cycle.saturating_mul(u64::from(s.cycles)));
             beta = hi;
@@ -136,7 +135,8 @@ impl Schedule {
         total
     }
 
-    /// The start as a pose of the lower-left corner on `sheet` (see [`Crawler::at`]).
+    /// The start as a pose of the flat sheet's lower-left corner on `sheet` (see
+    /// [`Crawler::at`]); a folded start ([`Start::beta_deg`]) is [`Runner::starting`]'s.
     pub fn start_pose(&self, sheet: &FlatSheet, options: &ModelOptions) -> Pose {
         match &self.start {
             None => Pose::default(),
@@ -165,6 +165,12 @@ pub struct CycleResult {
     /// the points of a resting edge that stuck as one.
     pub anchors: Vec<PointSet>,
     pub contacts: PointSet,
+}
+
+/// The β (radians) the pouch reaches when asked for `beta_deg`: off by its calibration error,
+/// never past flat. A run's steps and their count both go by it.
+fn reached(options: &ModelOptions, beta_deg: f64) -> f64 {
+    (beta_deg + options.beta_offset_deg).clamp(0.0, 180.0).to_radians()
 }
 
 /// Where and why a run stopped early.
@@ -250,8 +256,9 @@ pub struct Runner<'a> {
 const REPEAT_TOL: f64 = 1e-9;
 
 impl<'a> Runner<'a> {
-    /// The flat sheet with its lower-left corner at `start` (see [`Schedule::start_pose`]).
-    pub fn new(sheet: &'a FlatSheet, options: &'a ModelOptions, start: Pose, record_steps: bool) -> Runner<'a> {
+    /// The flat sheet with its lower-left corner at `start`. Private: a schedule's start may be
+    /// folded, which [`Runner::starting`] alone honours.
+    fn new(sheet: &'a FlatSheet, options: &'a ModelOptions, start: Pose, record_steps: bool) -> Runner<'a> {
         let crawler = Crawler::at(sheet, options, start);
         let run = Run { start_com: crawler.com(), start_heading: crawler.pose().phi, ..Run::default() };
         Runner { crawler, run, record_steps, trace_com: false, segments: 0, cycle: 0, repeat: false, last_pose: None, last_motion: None, periodic: false, swept_from: 0 }
@@ -379,10 +386,8 @@ impl<'a> Runner<'a> {
         true
     }
 
-    /// The β (radians) the pouch reaches when asked for `beta_deg`: off by its calibration
-    /// error, never past flat.
     fn reached(&self, beta_deg: f64) -> f64 {
-        (beta_deg + self.crawler.options().beta_offset_deg).clamp(0.0, 180.0).to_radians()
+        reached(self.crawler.options(), beta_deg)
     }
 
     pub fn crawler(&self) -> &Crawler<'a> {
