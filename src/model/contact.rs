@@ -192,12 +192,18 @@ impl Support {
 /// ignored), by the monotone chain; sorts `pts` in place. Returns the hull's vertices and their
 /// count (fewer than three points come back as they are).
 pub fn convex_hull_2d(pts: &mut [(PointId, Vector2<f64>)]) -> ([(PointId, Vector2<f64>); 18], usize) {
+    let mut hull = [(PointId::V, Vector2::zeros()); 18];
+    let len = convex_hull_into(pts, &mut hull);
+    (hull, len)
+}
+
+/// [`convex_hull_2d`] into the caller's `hull`: the step's hot path keeps the hull on its own
+/// stack rather than copying it back.
+fn convex_hull_into(pts: &mut [(PointId, Vector2<f64>)], hull: &mut [(PointId, Vector2<f64>); 18]) -> usize {
     let n = pts.len().min(9);
     let pts = &mut pts[..n];
     pts.sort_unstable_by(|a, b| a.1.x.total_cmp(&b.1.x).then(a.1.y.total_cmp(&b.1.y)));
-    let mut hull = [(PointId::V, Vector2::zeros()); 18];
-    let len = monotone_chain(pts, |p| p.1, &mut hull);
-    (hull, len)
+    monotone_chain(pts, |p| p.1, hull)
 }
 
 /// The monotone chain over `sorted` (by x, then y), `at` giving each item's place: the hull's
@@ -243,7 +249,8 @@ pub fn balance(support: &Support, margin: f64) -> Balance {
         pts[n] = c;
         n += 1;
     }
-    let (hull, len) = convex_hull_2d(&mut pts[..n]);
+    let mut hull = [(PointId::V, Vector2::zeros()); 18];
+    let len = convex_hull_into(&mut pts[..n], &mut hull);
     if len == 0 {
         return Balance::Stable;
     }

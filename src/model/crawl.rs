@@ -185,6 +185,19 @@ pub struct SlipProblem {
     pub reference: Vector2<f64>,
 }
 
+impl SlipProblem {
+    /// The same problem with the sheet at another trial `pose`: only the positions and
+    /// displacements move (a slip's passes re-pose it without rebuilding the rest).
+    fn repose(&mut self, new: &Support, pose: &Pose) {
+        let now = pose.rotation();
+        for k in 0..self.n {
+            let x = now * new.q[self.ids[k].index()] + pose.translation();
+            self.r[k] = x - self.reference;
+            self.d[k] = x - self.old[k];
+        }
+    }
+}
+
 /// The crawler between steps: its shape, resting facet and placement. Its options must pass
 /// [`ModelOptions::validate`]; the public runs ([`crate::model::schedule::run_schedule`],
 /// [`crate::model::analysis::analyze`]) check them.
@@ -484,14 +497,11 @@ impl<'a> Crawler<'a> {
             n: 0,
             reference: self.com(),
         };
-        let (now, before) = (pose.rotation(), self.pose.rotation());
+        let before = self.pose.rotation();
         for id in new.facet.points.iter() {
             let (i, k) = (id.index(), p.n);
-            let x = now * new.q[i] + pose.translation();
             p.ids[k] = id;
             p.old[k] = before * self.support.q[i] + self.pose.translation();
-            p.r[k] = x - p.reference;
-            p.d[k] = x - p.old[k];
             let w = step.mu[i] * step.normal[i];
             p.w[k] = if self.options.step_rule == StepRule::Midpoint { 0.5 * (w + self.last_w[i]) } else { w };
             // Facet points come in index order, so a body's first member is met first.
@@ -499,6 +509,7 @@ impl<'a> Crawler<'a> {
             p.body[k] = p.ids[..=k].iter().position(|q| *q == first).unwrap_or(k) as u8;
             p.n += 1;
         }
+        p.repose(new, pose);
         p
     }
 
@@ -518,8 +529,11 @@ impl<'a> Crawler<'a> {
             _ => (None, 0.0),
         };
         let mut pose = Pose::with_rotation_fixing(self.pose.phi + turn, new.com, self.com());
-        for _ in 0..SLIP_PASSES {
-            let p = self.slip_problem(new, step, &pose);
+        let mut p = self.slip_problem(new, step, &pose);
+        for pass in 0..SLIP_PASSES {
+            if pass > 0 {
+                p.repose(new, &pose);
+            }
             let n = p.n;
             let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], hint);
             if !slip.status.converged {
@@ -587,8 +601,11 @@ impl<'a> Crawler<'a> {
     /// correction vanishes, as a slow step is.
     fn least_friction_turn(&self, new: &Support, step: &Step) -> Result<Pose, Failure> {
         let mut pose = Pose::with_rotation_fixing(self.pose.phi + self.last_turn, new.com, self.com());
-        for _ in 0..SLIP_PASSES {
-            let p = self.slip_problem(new, step, &pose);
+        let mut p = self.slip_problem(new, step, &pose);
+        for pass in 0..SLIP_PASSES {
+            if pass > 0 {
+                p.repose(new, &pose);
+            }
             let slip = friction::least_dissipation_turn(&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
             if !slip.status.converged {
                 return Err(Failure::Numerical);
@@ -640,7 +657,8 @@ impl<'a> Crawler<'a> {
             }
             (l, inertia)
         };
-        let mut dphi = 0.0;
+        // The last fast step's turn is close to this one's: Newton starts there.
+        let mut dphi = if self.last_hold == Anchor::Inertial { self.last_turn } else { 0.0 };
         for _ in 0..8 {
             let (l, inertia) = spin_of(dphi);
             if inertia.partial_cmp(&0.0) != Some(Ordering::Greater) {
@@ -668,9 +686,25 @@ impl<'a> Crawler<'a> {
 /// identity's trace above 3, as on a panel lying flat on the table.)
 fn rotation_vector(m: &Matrix3<f64>) -> Vector3<f64> {
     let v = Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]) * 0.5;
-    let sin = v.norm();
-    let angle = sin.atan2(0.5 * (m.trace() - 1.0));
+    let cos = 0.5 * (m.trace() - 1.0);
+    let sin2 = v.norm_squared();
+    if cos > 0.0 && sin2 < SMALL_TURN_SIN2 {
+        // A step's turn is small: angle / sin is asin(s) / s, whose series in s² is exact to
+        // rounding here (the first term left out is below 1e-22), and costs no arctangent.
+        return v * asin_over_sin(sin2);
+    }
+    let sin = sin2.sqrt();
+    let angle = sin.atan2(cos);
     if sin > 0.0 { v * (angle / sin) } else { Vector3::zeros() }
+}
+
+/// sin² of the largest turn (about 1.1°) that [`rotation_vector`] takes by its series.
+const SMALL_TURN_SIN2: f64 = 4e-4;
+
+/// asin(s) / s from s², |s| ≤ 0.02: the Maclaurin series to s¹⁰ (the next term, 231/13312·s¹²,
+/// is under 1e-22).
+fn asin_over_sin(s2: f64) -> f64 {
+    1.0 + s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0 + s2 * (35.0 / 1152.0 + s2 * (63.0 / 2816.0)))))
 }
 
 /// Facet collision (docs/model.md §7, §10): a fold angle reaching ±180° (on the mountain branch
@@ -731,6 +765,21 @@ mod tests {
         let report = crate::model::analysis::analyze(&design, &options).unwrap().report;
         assert_eq!(report.failure, None, "{report:?}");
         assert!(report.crawls);
+    }
+
+    proptest::proptest! {
+        /// The series for a small turn gives the arctangent form's rotation vector to rounding,
+        /// on both sides of its cut-off, about any axis.
+        #[test]
+        fn a_small_turn_s_rotation_vector_is_the_arctangent_s(angle in 1e-9f64..0.04, z in -1.0f64..1.0, az in 0.0f64..std::f64::consts::TAU) {
+            let axis = Vector3::new((1.0 - z * z).sqrt() * az.cos(), (1.0 - z * z).sqrt() * az.sin(), z);
+            let m = crate::math::rotation(axis, angle);
+            let v = Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]) * 0.5;
+            let by_atan2 = v * (v.norm().atan2(0.5 * (m.trace() - 1.0)) / v.norm());
+            let got = rotation_vector(&m);
+            proptest::prop_assert!((got - by_atan2).norm() <= 4.0 * f64::EPSILON * angle, "{got} against {by_atan2}");
+            proptest::prop_assert!((got - axis * angle).norm() <= 1e-15 + 1e-12 * angle, "{got} against {}", axis * angle);
+        }
     }
 
     #[test]
