@@ -66,7 +66,7 @@ impl Track {
 
     /// One cycle from top `b` down to `a` and back: its rigid motion in the frame at `b`.
     fn cycle(&self, a: usize, b: usize) -> Pose {
-        self.fast[b].inverse().compose(&self.fast[a]).compose(&self.slow[a].inverse().compose(&self.slow[b]))
+        self.fast[b].motion_to(&self.fast[a]).compose(&self.slow[a].motion_to(&self.slow[b]))
     }
 }
 
@@ -146,7 +146,7 @@ impl Library {
                 if facet_fast[b] != facet_slow[b] || facet_fast[a] != facet_slow[a] {
                     continue;
                 }
-                let motion = fast_prefix[b].inverse().compose(&fast_prefix[a]).compose(&slow_prefix[a].inverse().compose(&slow_prefix[b]));
+                let motion = fast_prefix[b].motion_to(&fast_prefix[a]).compose(&slow_prefix[a].motion_to(&slow_prefix[b]));
                 let q = q_slow[b];
                 windows.push(Window { beta_min: beta(a), top: top_of[b], motion, step: motion.apply(q) - q, turn: motion.phi });
             }
@@ -181,7 +181,7 @@ impl Library {
             if a >= b {
                 return None;
             }
-            pose = pose.compose(&t.slow[at].inverse().compose(&t.slow[b]));
+            pose = pose.compose(&t.slow[at].motion_to(&t.slow[b]));
             at = b;
             let motion = t.cycle(a, b);
             for _ in 0..cycles {
@@ -217,7 +217,7 @@ impl Library {
     /// The slow move from top `from` to top `to`: the composed slow unfold between them, or its
     /// inverse when folding (a quasi-static move reversed, to first order).
     pub fn transition(&self, from: usize, to: usize) -> Pose {
-        self.tops[from].slow.inverse().compose(&self.tops[to].slow)
+        self.tops[from].slow.motion_to(&self.tops[to].slow)
     }
 }
 

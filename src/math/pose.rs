@@ -40,6 +40,13 @@ impl Pose {
         let t = self.apply(Vector2::new(other.x, other.y));
         Pose { x: t.x, y: t.y, phi: self.phi + other.phi }
     }
+    /// `self⁻¹ ∘ other`: the motion that takes this pose to `other` (self ∘ motion = other), with
+    /// one sine and cosine where composing the inverse takes two of the same angle.
+    pub fn motion_to(&self, other: &Pose) -> Pose {
+        let back = rotation_2d(-self.phi);
+        let t = back * Vector2::new(other.x, other.y) + back * -Vector2::new(self.x, self.y);
+        Pose { x: t.x, y: t.y, phi: -self.phi + other.phi }
+    }
     pub fn inverse(&self) -> Pose {
         let t = rotation_2d(-self.phi) * -Vector2::new(self.x, self.y);
         Pose { x: t.x, y: t.y, phi: -self.phi }
@@ -64,5 +71,17 @@ mod tests {
         assert!((a.inverse().apply(a.apply(q)) - q).norm() < 1e-12);
         let w = Vector2::new(4.0, 5.0);
         assert!((Pose::with_rotation_fixing(0.7, q, w).apply(q) - w).norm() < 1e-12);
+    }
+
+    proptest::proptest! {
+        /// The motion between two poses is the inverse composed, to the bit (a step's motion
+        /// and the search's primitives use either).
+        #[test]
+        fn the_motion_to_a_pose_is_the_inverse_composed(x in -1e3f64..1e3, y in -1e3f64..1e3, phi in -20.0f64..20.0, x2 in -1e3f64..1e3, y2 in -1e3f64..1e3, phi2 in -20.0f64..20.0) {
+            let (a, b) = (Pose { x, y, phi }, Pose { x: x2, y: y2, phi: phi2 });
+            proptest::prop_assert_eq!(a.motion_to(&b), a.inverse().compose(&b));
+            let back = a.compose(&a.motion_to(&b));
+            proptest::prop_assert!((back.translation() - b.translation()).norm() < 1e-9 && (back.phi - b.phi).abs() < 1e-12);
+        }
     }
 }

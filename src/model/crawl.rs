@@ -12,7 +12,7 @@ use super::options::{G_MN_PER_G, InflationRule, ModelOptions, StepRule};
 use super::sheet::FlatSheet;
 pub use crate::math::Pose;
 use crate::math::{fit_rotation_2d, rotation_2d, wrap};
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::f64::consts::PI;
@@ -209,6 +209,8 @@ pub struct Crawler<'a> {
     shape: FoldedShape,
     support: Support,
     pose: Pose,
+    /// `pose`'s rotation, kept with it: the step asks for it many times.
+    pose_rotation: Matrix2<f64>,
     weight: f64,
     tol: f64,
     /// What held the sheet in the last step, and how far it turned (hints for the next).
@@ -233,7 +235,8 @@ impl<'a> Crawler<'a> {
         let pose = start.compose(&Pose::with_rotation_fixing(0.0, corner, Vector2::zeros()));
         let weight = mass.total * G_MN_PER_G;
         let tol = COPLANAR_TOL * sheet.scale();
-        Crawler { sheet, options, mass, shape, support, pose, weight, tol, last_hold: Anchor::Transition, last_turn: 0.0, last_w: [0.0; 9] }
+        let pose_rotation = pose.rotation();
+        Crawler { sheet, options, mass, shape, support, pose, pose_rotation, weight, tol, last_hold: Anchor::Transition, last_turn: 0.0, last_w: [0.0; 9] }
     }
 
     /// Moves the sheet rigidly on the table: its pose becomes `by ∘ pose`, its shape, β and
@@ -241,6 +244,7 @@ impl<'a> Crawler<'a> {
     /// the sheet moved behaves as it did, moved.
     pub fn moved(&mut self, by: &Pose) {
         self.pose = by.compose(&self.pose);
+        self.pose_rotation = self.pose.rotation();
     }
 
     /// β now, radians (the model's unit inside; [`Crawler::step`] takes degrees).
@@ -279,7 +283,7 @@ impl<'a> Crawler<'a> {
 
     /// COM ground position, world frame.
     pub fn com(&self) -> Vector2<f64> {
-        self.pose.apply(self.support.com)
+        self.place(self.support.com)
     }
 
     /// The nine points in world coordinates, mm, z the height above the table.
@@ -288,14 +292,19 @@ impl<'a> Crawler<'a> {
         let floor = (r * self.shape.point(self.support.facet.triple[0])).z;
         std::array::from_fn(|i| {
             let g = r * self.shape.points[i];
-            let xy = self.pose.apply(g.xy());
+            let xy = self.place(g.xy());
             Vector3::new(xy.x, xy.y, g.z - floor)
         })
     }
 
     /// World (x, y) of a point.
     pub fn world(&self, p: PointId) -> Vector2<f64> {
-        self.pose.apply(self.support.q[p.index()])
+        self.place(self.support.q[p.index()])
+    }
+
+    /// A ground-frame point in the world: `pose.apply`, by the kept rotation.
+    fn place(&self, q: Vector2<f64>) -> Vector2<f64> {
+        self.pose_rotation * q + self.pose.translation()
     }
 
     /// Moves β to `beta_deg` (degrees) in one step. [`run_schedule`](crate::model::schedule::run_schedule)
@@ -361,7 +370,7 @@ impl<'a> Crawler<'a> {
             };
         }
         last.anchor = Anchor::Transition;
-        last.motion = start.inverse().compose(&last.pose);
+        last.motion = start.motion_to(&last.pose);
         Ok(last)
     }
 
@@ -381,15 +390,17 @@ impl<'a> Crawler<'a> {
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.phi.is_finite()) {
             return Err(Failure::Numerical);
         }
-        step.motion = self.pose.inverse().compose(&pose);
+        step.motion = self.pose.motion_to(&pose);
         self.last_hold = step.anchor;
         self.last_turn = pose.phi - self.pose.phi;
         self.last_w = std::array::from_fn(|i| step.mu[i] * step.normal[i]);
+        let rotation = pose.rotation();
         step.pose = pose;
-        step.com = pose.apply(support.com);
+        step.com = rotation * support.com + pose.translation();
         self.shape = shape;
         self.support = support;
         self.pose = pose;
+        self.pose_rotation = rotation;
         Ok(step)
     }
 
@@ -497,11 +508,10 @@ impl<'a> Crawler<'a> {
             n: 0,
             reference: self.com(),
         };
-        let before = self.pose.rotation();
         for id in new.facet.points.iter() {
             let (i, k) = (id.index(), p.n);
             p.ids[k] = id;
-            p.old[k] = before * self.support.q[i] + self.pose.translation();
+            p.old[k] = self.place(self.support.q[i]);
             let w = step.mu[i] * step.normal[i];
             p.w[k] = if self.options.step_rule == StepRule::Midpoint { 0.5 * (w + self.last_w[i]) } else { w };
             // Facet points come in index order, so a body's first member is met first.
@@ -640,17 +650,21 @@ impl<'a> Crawler<'a> {
         let row1: [Vector3<f64>; 4] = std::array::from_fn(|i| vertical(&w1[i], i));
         let spin_of = |dphi: f64| {
             let (sin, cos) = dphi.sin_cos();
-            let turn = Matrix3::new(cos, -sin, 0.0, sin, cos, 0.0, 0.0, 0.0, 1.0);
+            // Turning about the vertical mixes x and y only: rows, not a full product.
+            let turn_xy = |v: &Vector3<f64>| Vector2::new(v.x * cos - v.y * sin, v.x * sin + v.y * cos);
             let (mut l, mut inertia) = (0.0, 0.0);
             for i in 0..5 {
-                let c1 = (turn * rel1[i]).xy();
+                let c1 = turn_xy(&rel1[i]);
                 l += masses[i] * rel0[i].xy().perp(&c1);
                 inertia += masses[i] * (0.5 * (rel0[i].xy() + c1)).norm_squared();
             }
             for i in 0..4 {
-                let spin = rotation_vector(&(turn * over_step[i]));
+                let m = &over_step[i];
+                let (row_x, row_y) = (m.row(0), m.row(1));
+                let turned_step = Matrix3::from_rows(&[row_x * cos - row_y * sin, row_x * sin + row_y * cos, m.row(2).into_owned()]);
+                let spin = rotation_vector(&turned_step);
                 let r = row1[i];
-                let turned = Vector3::new(r.x * cos - r.y * sin, r.x * sin + r.y * cos, r.z);
+                let turned = turn_xy(&r).push(r.z);
                 let row = (row0[i] + turned) * 0.5;
                 l += row.dot(&spin);
                 inertia += row.z;

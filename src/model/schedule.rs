@@ -354,7 +354,7 @@ impl<'a> Runner<'a> {
         self.cycle += 1;
         if self.repeat {
             let pose = *self.crawler.pose();
-            let motion = self.last_pose.map(|p| p.inverse().compose(&pose));
+            let motion = self.last_pose.map(|p| p.motion_to(&pose));
             self.periodic = match (self.last_motion, motion) {
                 (Some(a), Some(b)) => (a.x - b.x).abs().max((a.y - b.y).abs()).max((a.phi - b.phi).abs() * 1e3) < REPEAT_TOL,
                 _ => false,
