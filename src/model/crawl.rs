@@ -243,8 +243,13 @@ impl<'a> Crawler<'a> {
     /// contacts as they were. The table is the same everywhere and in every direction, so
     /// the sheet moved behaves as it did, moved.
     pub fn moved(&mut self, by: &Pose) {
-        self.pose = by.compose(&self.pose);
-        self.pose_rotation = self.pose.rotation();
+        self.set_pose(by.compose(&self.pose));
+    }
+
+    /// The one way the pose changes after [`Crawler::at`]: with the rotation kept beside it.
+    fn set_pose(&mut self, pose: Pose) {
+        self.pose = pose;
+        self.pose_rotation = pose.rotation();
     }
 
     /// β now, radians (the model's unit inside; [`Crawler::step`] takes degrees).
@@ -394,13 +399,11 @@ impl<'a> Crawler<'a> {
         self.last_hold = step.anchor;
         self.last_turn = pose.phi - self.pose.phi;
         self.last_w = std::array::from_fn(|i| step.mu[i] * step.normal[i]);
-        let rotation = pose.rotation();
         step.pose = pose;
-        step.com = rotation * support.com + pose.translation();
         self.shape = shape;
         self.support = support;
-        self.pose = pose;
-        self.pose_rotation = rotation;
+        self.set_pose(pose);
+        step.com = self.com();
         Ok(step)
     }
 
@@ -540,10 +543,7 @@ impl<'a> Crawler<'a> {
         };
         let mut pose = Pose::with_rotation_fixing(self.pose.phi + turn, new.com, self.com());
         let mut p = self.slip_problem(new, step, &pose);
-        for pass in 0..SLIP_PASSES {
-            if pass > 0 {
-                p.repose(new, &pose);
-            }
+        for _ in 0..SLIP_PASSES {
             let n = p.n;
             let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], hint);
             if !slip.status.converged {
@@ -571,6 +571,7 @@ impl<'a> Crawler<'a> {
             if slip.dphi.abs() < 1e-9 {
                 return Ok((pose, anchor));
             }
+            p.repose(new, &pose);
         }
         Err(Failure::Numerical)
     }
@@ -612,10 +613,7 @@ impl<'a> Crawler<'a> {
     fn least_friction_turn(&self, new: &Support, step: &Step) -> Result<Pose, Failure> {
         let mut pose = Pose::with_rotation_fixing(self.pose.phi + self.last_turn, new.com, self.com());
         let mut p = self.slip_problem(new, step, &pose);
-        for pass in 0..SLIP_PASSES {
-            if pass > 0 {
-                p.repose(new, &pose);
-            }
+        for _ in 0..SLIP_PASSES {
             let slip = friction::least_dissipation_turn(&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
             if !slip.status.converged {
                 return Err(Failure::Numerical);
@@ -624,6 +622,7 @@ impl<'a> Crawler<'a> {
             if slip.dphi.abs() < 1e-9 {
                 return Ok(pose);
             }
+            p.repose(new, &pose);
         }
         Err(Failure::Numerical)
     }
