@@ -264,7 +264,7 @@ fn check_analysis(d: &Design, o: &ModelOptions) {
     json_has_only_finite_numbers(&AnalysisOut::new(d, o, &a));
     for s in &a.steps {
         let numbers = [s.beta, s.pose.x, s.pose.y, s.pose.phi, s.motion.x, s.motion.y, s.motion.phi, s.com.x, s.com.y];
-        assert!(numbers.iter().chain(&s.normal).chain(&s.mu).chain(&s.psi).all(|x| x.is_finite()), "{d:?} {o:?}: step {s:?}");
+        assert!(numbers.iter().chain(&s.normal).chain(&s.mu).chain(&s.cos_psi).all(|x| x.is_finite()), "{d:?} {o:?}: step {s:?}");
     }
     assert!(a.report.modes.iter().all(|m| m.length_mm >= 0.0));
 }

@@ -24,6 +24,13 @@ proptest! {
         // R_P4 · Rot(A, ρ_A) = R_P1.
         let closure = (r[3] * rotation(sheet.crease_dir()[0].push(0.0), f.rho[0]) - r[0]).norm();
         prop_assert!(closure < 1e-9, "closure error {closure}");
+        // The folded shape turns its panels by the closed forms' own sines and cosines: as the
+        // angles' do.
+        let shape = FoldedShape::new(&sheet, &MassModel::new(&sheet, 3e-4, 0.0, 0.5), beta);
+        for p in Panel::ALL {
+            let (closed, by_trig) = (shape.panel_rotation(p), r[p as usize]);
+            prop_assert!((closed - by_trig).norm() < 1e-13, "{p:?}: {closed} against {by_trig}");
+        }
         let g = fold_angles_spherical(&sheet, beta);
         for i in 0..4 {
             let diff = wrap(f.rho[i] - g.rho[i]).abs().to_degrees();

@@ -122,7 +122,7 @@ impl StepOut {
                 .iter()
                 .map(|p: PointId| {
                     let i = p.index();
-                    ContactOut { point: p.name(), n_mn: s.normal[i], mu: s.mu[i], psi_deg: deg(s.psi[i]) }
+                    ContactOut { point: p.name(), n_mn: s.normal[i], mu: s.mu[i], psi_deg: deg(s.psi(p)) }
                 })
                 .collect(),
             anchor: s.anchor.anchored().then(|| s.anchor.points().names().join("-")),

@@ -53,8 +53,14 @@ impl Pose {
     }
     /// The pose with heading `phi` that puts the point `q` at `world`.
     pub fn with_rotation_fixing(phi: f64, q: Vector2<f64>, world: Vector2<f64>) -> Pose {
-        let t = world - rotation_2d(phi) * q;
-        Pose { x: t.x, y: t.y, phi }
+        Pose::placing(phi, q, world).0
+    }
+    /// [`Pose::with_rotation_fixing`] and the pose's rotation, which it computes anyway: the
+    /// model's step needs both, and a sine and cosine are its dearest parts.
+    pub fn placing(phi: f64, q: Vector2<f64>, world: Vector2<f64>) -> (Pose, Matrix2<f64>) {
+        let rotation = rotation_2d(phi);
+        let t = world - rotation * q;
+        (Pose { x: t.x, y: t.y, phi }, rotation)
     }
 }
 

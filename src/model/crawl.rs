@@ -159,13 +159,22 @@ pub struct Step {
     pub com: Vector2<f64>,
     pub facet: PointSet,
     pub anchor: Anchor,
-    /// Normal force (mN), friction coefficient and face angle ψ (radians) per point; zero off contact.
+    /// Normal force (mN) and friction coefficient per point, zero off contact, and the cosine
+    /// of the face angle ψ (ψ itself by [`Step::psi`]; 1 off contact).
     pub normal: [f64; 9],
     pub mu: [f64; 9],
-    pub psi: [f64; 9],
+    pub cos_psi: [f64; 9],
     /// Per point on the facet, the index of the first point of the contact it belongs to: its
     /// own for a point contact, shared by the points of a resting edge.
     pub body: [u8; 9],
+}
+
+impl Step {
+    /// The face angle ψ at point `p`, radians: the angle between the table and the flattest
+    /// panel holding it (0 off contact).
+    pub fn psi(&self, p: PointId) -> f64 {
+        self.cos_psi[p.index()].acos()
+    }
 }
 
 /// A slow step's contact problem (see [`friction`]); the first `n` entries are used.
@@ -188,8 +197,7 @@ pub struct SlipProblem {
 impl SlipProblem {
     /// The same problem with the sheet at another trial `pose`: only the positions and
     /// displacements move (a slip's passes re-pose it without rebuilding the rest).
-    fn repose(&mut self, new: &Support, pose: &Pose) {
-        let now = pose.rotation();
+    fn repose(&mut self, new: &Support, pose: &Pose, now: &Matrix2<f64>) {
         for k in 0..self.n {
             let x = now * new.q[self.ids[k].index()] + pose.translation();
             self.r[k] = x - self.reference;
@@ -248,8 +256,13 @@ impl<'a> Crawler<'a> {
 
     /// The one way the pose changes after [`Crawler::at`]: with the rotation kept beside it.
     fn set_pose(&mut self, pose: Pose) {
+        self.set_placed((pose, pose.rotation()));
+    }
+
+    /// [`Crawler::set_pose`] with the pose's rotation already known.
+    fn set_placed(&mut self, (pose, rotation): (Pose, Matrix2<f64>)) {
         self.pose = pose;
-        self.pose_rotation = pose.rotation();
+        self.pose_rotation = rotation;
     }
 
     /// β now, radians (the model's unit inside; [`Crawler::step`] takes degrees).
@@ -305,6 +318,13 @@ impl<'a> Crawler<'a> {
     /// World (x, y) of a point.
     pub fn world(&self, p: PointId) -> Vector2<f64> {
         self.place(self.support.q[p.index()])
+    }
+
+    /// [`Pose::motion_to`] from the pose now, by the kept rotation: its transpose turns back.
+    fn motion_to(&self, other: &Pose) -> Pose {
+        let back = self.pose_rotation.transpose();
+        let t = back * other.translation() + back * -self.pose.translation();
+        Pose { x: t.x, y: t.y, phi: -self.pose.phi + other.phi }
     }
 
     /// A ground-frame point in the world: `pose.apply`, by the kept rotation.
@@ -382,27 +402,28 @@ impl<'a> Crawler<'a> {
     /// Moves the sheet to a previewed shape and support: reseated when the facet changed,
     /// else by the phase's rule.
     fn commit(&mut self, shape: FoldedShape, support: Support, mut step: Step, phase: Phase) -> Result<Step, Failure> {
-        let pose = if support.facet.points != self.support.facet.points {
+        let placed = if support.facet.points != self.support.facet.points {
             self.reseat(&support)
         } else if phase == Phase::Inflate && self.options.inflation != InflationRule::QuasiStatic {
             step.anchor = Anchor::Inertial;
             self.inflate(&shape, &support, &step)?
         } else {
-            let (pose, anchor) = self.slip(&support, &step, self.options.anchor_rule)?;
+            let (placed, anchor) = self.slip(&support, &step, self.options.anchor_rule)?;
             step.anchor = anchor;
-            pose
+            placed
         };
+        let pose = placed.0;
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.phi.is_finite()) {
             return Err(Failure::Numerical);
         }
-        step.motion = self.pose.motion_to(&pose);
+        step.motion = self.motion_to(&pose);
         self.last_hold = step.anchor;
         self.last_turn = pose.phi - self.pose.phi;
         self.last_w = std::array::from_fn(|i| step.mu[i] * step.normal[i]);
         step.pose = pose;
         self.shape = shape;
         self.support = support;
-        self.set_pose(pose);
+        self.set_placed(placed);
         step.com = self.com();
         Ok(step)
     }
@@ -435,7 +456,7 @@ impl<'a> Crawler<'a> {
             anchor: Anchor::Transition,
             normal: [0.0; 9],
             mu: [0.0; 9],
-            psi: [0.0; 9],
+            cos_psi: [1.0; 9],
             body: std::array::from_fn(|i| i as u8),
         };
         self.forces(&shape, &support, &mut step)?;
@@ -492,8 +513,8 @@ impl<'a> Crawler<'a> {
             if !on_edge {
                 cos = self.sheet.panels_of(ids[k]).map(flatness).fold(0.0f64, f64::max);
             }
-            step.psi[i] = cos.min(1.0).acos();
-            step.mu[i] = self.options.friction.mu(step.psi[i]);
+            step.cos_psi[i] = cos.min(1.0);
+            step.mu[i] = self.options.friction.mu_at_cos(step.cos_psi[i]);
         }
         Ok(())
     }
@@ -501,6 +522,11 @@ impl<'a> Crawler<'a> {
     /// The slow step's problem if the sheet, reshaped to `new`, were placed at `pose`:
     /// contacts relative to the COM, their displacement from their old places, and μN.
     pub fn slip_problem(&self, new: &Support, step: &Step, pose: &Pose) -> SlipProblem {
+        self.slip_problem_placed(new, step, (*pose, pose.rotation()))
+    }
+
+    /// [`Crawler::slip_problem`] at a pose whose rotation is known.
+    fn slip_problem_placed(&self, new: &Support, step: &Step, (pose, rotation): (Pose, Matrix2<f64>)) -> SlipProblem {
         let mut p = SlipProblem {
             ids: [PointId::V; 9],
             old: [Vector2::zeros(); 9],
@@ -522,7 +548,7 @@ impl<'a> Crawler<'a> {
             p.body[k] = p.ids[..=k].iter().position(|q| *q == first).unwrap_or(k) as u8;
             p.n += 1;
         }
-        p.repose(new, pose);
+        p.repose(new, &pose, &rotation);
         p
     }
 
@@ -530,7 +556,7 @@ impl<'a> Crawler<'a> {
     /// The step problem is linear in the rotation, so it is solved again about the motion it
     /// found until the correction vanishes: the result is the finite motion's, whatever the
     /// ground frame's own turning. A solve or a re-posing that does not converge is numerical.
-    fn slip(&self, new: &Support, step: &Step, rule: AnchorRule) -> Result<(Pose, Anchor), Failure> {
+    fn slip(&self, new: &Support, step: &Step, rule: AnchorRule) -> Result<((Pose, Matrix2<f64>), Anchor), Failure> {
         // The outcome usually carries over from the last step, and from pass to pass; so does
         // the turn, which makes the first pass's correction small.
         let (mut hint, turn) = match self.last_hold {
@@ -541,8 +567,8 @@ impl<'a> Crawler<'a> {
             Anchor::Slipping => (Some(None), self.last_turn),
             _ => (None, 0.0),
         };
-        let mut pose = Pose::with_rotation_fixing(self.pose.phi + turn, new.com, self.com());
-        let mut p = self.slip_problem(new, step, &pose);
+        let mut placed = Pose::placing(self.pose.phi + turn, new.com, self.com());
+        let mut p = self.slip_problem_placed(new, step, placed);
         for _ in 0..SLIP_PASSES {
             let n = p.n;
             let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], hint);
@@ -550,18 +576,20 @@ impl<'a> Crawler<'a> {
                 return Err(Failure::Numerical);
             }
             hint = Some(slip.anchor);
+            let pose = placed.0;
             let phi = pose.phi + slip.dphi;
             let anchor;
-            (pose, anchor) = match slip.anchor {
+            (placed, anchor) = match slip.anchor {
                 Some(k) => {
                     let members: PointSet = (0..n).filter(|&j| p.body[j] as usize == k).map(|j| p.ids[j]).collect();
                     let anchor = if members.len() > 1 { Anchor::Body(members) } else { Anchor::Point(p.ids[k]) };
-                    (Pose::with_rotation_fixing(phi, new.q[p.ids[k].index()], p.old[k]), anchor)
+                    (Pose::placing(phi, new.q[p.ids[k].index()], p.old[k]), anchor)
                 }
                 None => {
                     let c = p.reference;
                     let t = c + rotation_2d(slip.dphi) * (Vector2::new(pose.x, pose.y) - c) + slip.dt;
-                    (Pose { x: t.x, y: t.y, phi }, Anchor::Slipping)
+                    let pose = Pose { x: t.x, y: t.y, phi };
+                    ((pose, pose.rotation()), Anchor::Slipping)
                 }
             };
             // Each pass applies its correction exactly; what it misses is the curvature of the
@@ -569,9 +597,9 @@ impl<'a> Crawler<'a> {
             // shrink geometrically (by up to 0.3 a pass on the paper grid) and what is left after
             // one below 1e-9 rad is smaller still: under 1e-7° a cycle.
             if slip.dphi.abs() < 1e-9 {
-                return Ok((pose, anchor));
+                return Ok((placed, anchor));
             }
-            p.repose(new, &pose);
+            p.repose(new, &placed.0, &placed.1);
         }
         Err(Failure::Numerical)
     }
@@ -579,50 +607,50 @@ impl<'a> Crawler<'a> {
     /// The facet changed: the points the old and new facets share keep their world places
     /// (a best fit when more than two are shared; with one, the heading is kept; with none,
     /// the COM and heading are kept).
-    fn reseat(&self, new: &Support) -> Pose {
+    fn reseat(&self, new: &Support) -> (Pose, Matrix2<f64>) {
         let shared = self.support.facet.points.intersection(new.facet.points);
         let pairs = shared.iter().map(|p| (new.q[p.index()], self.world(p)));
         match shared.len() {
-            0 => Pose::with_rotation_fixing(self.pose.phi, new.com, self.com()),
+            0 => Pose::placing(self.pose.phi, new.com, self.com()),
             1 => {
                 let (q, w) = pairs.clone().next().expect("one shared point");
-                Pose::with_rotation_fixing(self.pose.phi, q, w)
+                Pose::placing(self.pose.phi, q, w)
             }
             _ => {
                 let ((s, c), qc, wc) = fit_rotation_2d(pairs);
                 // Keep the heading continuous: the fit's angle is only known mod 2π.
                 let phi = self.pose.phi + wrap(s.atan2(c) - self.pose.phi);
-                Pose::with_rotation_fixing(phi, qc, wc)
+                Pose::placing(phi, qc, wc)
             }
         }
     }
 
     /// A fast step: the COM's ground position stays; the heading follows the inflation rule.
-    fn inflate(&self, shape: &FoldedShape, new: &Support, step: &Step) -> Result<Pose, Failure> {
+    fn inflate(&self, shape: &FoldedShape, new: &Support, step: &Step) -> Result<(Pose, Matrix2<f64>), Failure> {
         let dphi = match self.options.inflation {
             InflationRule::Inertial => self.zero_spin_turn(shape, new)?,
             InflationRule::LeastFriction => return self.least_friction_turn(new, step),
             _ => 0.0,
         };
-        Ok(Pose::with_rotation_fixing(self.pose.phi + dphi, new.com, self.com()))
+        Ok(Pose::placing(self.pose.phi + dphi, new.com, self.com()))
     }
 
     /// The `least_friction` rule: the COM's ground position stays and the heading turns by
     /// what dissipates least, every contact slipping; re-posed about the turn found until its
     /// correction vanishes, as a slow step is.
-    fn least_friction_turn(&self, new: &Support, step: &Step) -> Result<Pose, Failure> {
-        let mut pose = Pose::with_rotation_fixing(self.pose.phi + self.last_turn, new.com, self.com());
-        let mut p = self.slip_problem(new, step, &pose);
+    fn least_friction_turn(&self, new: &Support, step: &Step) -> Result<(Pose, Matrix2<f64>), Failure> {
+        let mut placed = Pose::placing(self.pose.phi + self.last_turn, new.com, self.com());
+        let mut p = self.slip_problem_placed(new, step, placed);
         for _ in 0..SLIP_PASSES {
             let slip = friction::least_dissipation_turn(&p.r[..p.n], &p.d[..p.n], &p.w[..p.n]);
             if !slip.status.converged {
                 return Err(Failure::Numerical);
             }
-            pose = Pose::with_rotation_fixing(pose.phi + slip.dphi, new.com, self.com());
+            placed = Pose::placing(placed.0.phi + slip.dphi, new.com, self.com());
             if slip.dphi.abs() < 1e-9 {
-                return Ok(pose);
+                return Ok(placed);
             }
-            p.repose(new, &pose);
+            p.repose(new, &placed.0, &placed.1);
         }
         Err(Failure::Numerical)
     }
@@ -648,7 +676,7 @@ impl<'a> Crawler<'a> {
         let row0: [Vector3<f64>; 4] = std::array::from_fn(|i| vertical(&w0[i], i));
         let row1: [Vector3<f64>; 4] = std::array::from_fn(|i| vertical(&w1[i], i));
         let spin_of = |dphi: f64| {
-            let (sin, cos) = dphi.sin_cos();
+            let (sin, cos) = small_turn_sin_cos(dphi);
             // Turning about the vertical mixes x and y only: rows, not a full product.
             let turn_xy = |v: &Vector3<f64>| Vector2::new(v.x * cos - v.y * sin, v.x * sin + v.y * cos);
             let (mut l, mut inertia) = (0.0, 0.0);
@@ -718,6 +746,19 @@ const SMALL_TURN_SIN2: f64 = 4e-4;
 /// is under 1e-22).
 fn asin_over_sin(s2: f64) -> f64 {
     1.0 + s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0 + s2 * (35.0 / 1152.0 + s2 * (63.0 / 2816.0)))))
+}
+
+/// sin and cos of a fast step's turn (radians). A turn under 0.02 rad (the usual one) by the
+/// Maclaurin series to x⁹ and x⁸, exact to rounding (the first terms left out are under 1e-23),
+/// larger ones by the library.
+fn small_turn_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() >= 0.02 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    let sin = x + x * x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0))));
+    let cos = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0))));
+    (sin, cos)
 }
 
 /// Facet collision (docs/model.md §7, §10): a fold angle reaching ±180° (on the mountain branch
@@ -792,6 +833,14 @@ mod tests {
             let got = rotation_vector(&m);
             proptest::prop_assert!((got - by_atan2).norm() <= 4.0 * f64::EPSILON * angle, "{got} against {by_atan2}");
             proptest::prop_assert!((got - axis * angle).norm() <= 1e-15 + 1e-12 * angle, "{got} against {}", axis * angle);
+        }
+
+        /// A turn's sine and cosine by the series agree with the library's to rounding, on both
+        /// sides of the cut-off and of zero.
+        #[test]
+        fn a_small_turn_s_sine_and_cosine_are_the_library_s(x in -0.04f64..0.04) {
+            let ((s, c), (ls, lc)) = (small_turn_sin_cos(x), x.sin_cos());
+            proptest::prop_assert!((s - ls).abs() <= 2.0 * f64::EPSILON * x.abs() && (c - lc).abs() <= 2.0 * f64::EPSILON, "{x}: {s} {c} against {ls} {lc}");
         }
     }
 

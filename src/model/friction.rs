@@ -62,6 +62,25 @@ impl FrictionLaw {
         }
     }
 
+    /// μ of a face whose normal makes the angle ψ with the table's, given cos ψ in [0, 1]: the
+    /// model's contacts know the cosine, and the sine law needs only sin ψ = √((1 − c)(1 + c))
+    /// (no arccosine; the product keeps the digits that 1 − c² loses near a flat face).
+    ///
+    /// ```
+    /// use origami_crawl::FrictionLaw;
+    /// let law = FrictionLaw::Sine { mu0: 0.4, mu90: 0.2 };
+    /// let psi = 0.3f64;
+    /// assert!((law.mu_at_cos(psi.cos()) - law.mu(psi)).abs() < 1e-15);
+    /// assert_eq!(law.mu_at_cos(1.0), 0.4);
+    /// ```
+    pub fn mu_at_cos(&self, cos_psi: f64) -> f64 {
+        match self {
+            FrictionLaw::Constant { mu } => *mu,
+            FrictionLaw::Sine { mu0, mu90 } => mu0 + (mu90 - mu0) * ((1.0 - cos_psi) * (1.0 + cos_psi)).max(0.0).sqrt(),
+            FrictionLaw::Table { .. } => self.mu(cos_psi.acos()),
+        }
+    }
+
     /// μ at ψ = 0, the face lying flat: the scale that every other μ is measured against.
     pub fn mu_flat(&self) -> f64 {
         self.mu(0.0)
@@ -838,5 +857,17 @@ mod regression {
         }
         // Finite and ordinary: solved as before.
         assert!(min_dissipation(&r, &[v(0.1, 0.0), v(0.0, 0.2), v(-0.1, 0.1)], &w).status.converged);
+    }
+
+    proptest::proptest! {
+        /// μ from ψ's cosine is μ at its arccosine for every law, from a flat face to an
+        /// upright one.
+        #[test]
+        fn mu_at_the_cosine_is_mu_at_the_angle(cos in 0.0f64..=1.0, mu0 in 0.05f64..2.0, mu90 in 0.05f64..2.0) {
+            for law in [FrictionLaw::Constant { mu: mu0 }, FrictionLaw::Sine { mu0, mu90 }, FrictionLaw::Table { points: vec![[0.0, mu0], [30.0, mu90], [90.0, mu0]] }] {
+                let (by_cos, by_angle) = (law.mu_at_cos(cos), law.mu(cos.acos()));
+                proptest::prop_assert!((by_cos - by_angle).abs() <= 1e-14, "{law:?} at cos ψ = {cos}: {by_cos} against {by_angle}");
+            }
+        }
     }
 }

@@ -5,7 +5,7 @@
 
 use super::design::{Crease, Panel, PointId};
 use super::sheet::FlatSheet;
-use crate::math::{rotation, wrap};
+use crate::math::{rodrigues, rotation};
 use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
 
@@ -14,6 +14,9 @@ use std::f64::consts::PI;
 pub struct FoldAngles {
     pub rho: [f64; 4],
 }
+
+/// Each fold angle's sine and cosine, creases A..D: what the panels' rotations are made of.
+type SinCos = [(f64, f64); 4];
 
 impl FoldAngles {
     pub fn of(&self, c: Crease) -> f64 {
@@ -25,36 +28,57 @@ impl FoldAngles {
     }
 }
 
-/// arccos of a cosine that rounding may push just past ±1. NaN stays NaN (clamp keeps it), so
-/// a degenerate vertex shows as a non-finite angle, never as a plausible one.
-fn acos_clamped(x: f64) -> f64 {
-    x.clamp(-1.0, 1.0).acos()
+/// The sine and cosine of arccos x, for a cosine that rounding may push just past ±1 (clamped):
+/// the angle is in [0, π], so its sine is the non-negative root, from a product that keeps the
+/// digits 1 − x² loses near ±1. NaN stays NaN (clamp keeps it), so a degenerate vertex shows
+/// as a non-finite angle, never as a plausible one.
+fn acos_sin_cos(x: f64) -> (f64, f64) {
+    let x = x.clamp(-1.0, 1.0);
+    (((1.0 - x) * (1.0 + x)).sqrt(), x)
 }
 
 /// The fold angles at β (radians) on the branch where A, B, D are mountains (docs/model.md §2).
 pub fn fold_angles(sheet: &FlatSheet, beta: f64) -> FoldAngles {
+    closed_form(sheet, beta).0
+}
+
+/// [`fold_angles`] with each angle's sine and cosine, which the closed forms give without
+/// trigonometry (ρ_B and ρ_D are then one arctangent each).
+#[inline(always)]
+fn closed_form(sheet: &FlatSheet, beta: f64) -> (FoldAngles, SinCos) {
     if beta >= PI {
         // The roots are double at flat; rounding under the square root would give ~1e-8.
-        return FoldAngles { rho: [0.0; 4] };
+        return (FoldAngles { rho: [0.0; 4] }, [(0.0, 1.0); 4]);
     }
     let [(s1, c1), (s2, c2), (s3, c3), (s4, c4)] = sheet.theta_sin_cos;
     let (sb, cb) = beta.sin_cos();
-    let rho_a = -acos_clamped(cos_rho_a(sheet, cb));
+    let (sin_a, cos_a) = acos_sin_cos(cos_rho_a(sheet, cb));
+    let rho_a = cos_a.acos();
     // ρ_D is ρ_B under the mirror substitution θ1↔θ4, θ2↔θ3.
     let a_b = -s1 * (s2 * c3 - c2 * s3 * cb);
     let b_b = s1 * s3 * sb;
     let c_b = c4 - c1 * (c2 * c3 + s2 * s3 * cb);
-    // hypot(a_B, b_B) = 0 only at β = 0 with θ2 = θ3: c_B/0 is ±∞ or NaN, never a clamped ±1.
-    let rho_b = wrap(b_b.atan2(a_b) + acos_ratio(c_b, a_b.hypot(b_b)));
+    let (rho_b, sin_cos_b) = phase_plus_acos(a_b, b_b, c_b);
     let a_d = -s4 * (s3 * c2 - c3 * s2 * cb);
     let b_d = s4 * s2 * sb;
     let c_d = c1 - c4 * (c3 * c2 + s3 * s2 * cb);
-    let rho_d = wrap(b_d.atan2(a_d) + acos_ratio(c_d, a_d.hypot(b_d)));
-    FoldAngles { rho: [rho_a, rho_b, PI - beta, rho_d] }
+    let (rho_d, sin_cos_d) = phase_plus_acos(a_d, b_d, c_d);
+    (FoldAngles { rho: [-rho_a, rho_b, PI - beta, rho_d] }, [(-sin_a, cos_a), sin_cos_b, (sb, -cb), sin_cos_d])
 }
 
-fn acos_ratio(num: f64, den: f64) -> f64 {
-    if den > 0.0 { acos_clamped(num / den) } else { f64::NAN }
+/// The root ρ = atan2(b, a) + acos(c / hypot(a, b)) of a cos ρ + b sin ρ = c, in (−π, π], with
+/// its sine and cosine: by the angle-sum formulas (the phase's are b/h and a/h), and ρ from
+/// them by one arctangent.
+fn phase_plus_acos(a: f64, b: f64, c: f64) -> (f64, (f64, f64)) {
+    // h = 0 only at β = 0 with θ2 = θ3: c/0 is ±∞ or NaN, never a clamped ±1.
+    let h = a.hypot(b);
+    if h <= 0.0 {
+        return (f64::NAN, (f64::NAN, f64::NAN));
+    }
+    let (sin_psi, cos_psi) = acos_sin_cos(c / h);
+    let (sin_phase, cos_phase) = (b / h, a / h);
+    let (sin, cos) = (sin_phase * cos_psi + cos_phase * sin_psi, cos_phase * cos_psi - sin_phase * sin_psi);
+    (sin.atan2(cos), (sin, cos))
 }
 
 fn cos_rho_a(sheet: &FlatSheet, cos_beta: f64) -> f64 {
@@ -71,11 +95,21 @@ pub fn reachable(sheet: &FlatSheet, beta: f64) -> bool {
 /// The panel rotations of docs/model.md §2: R_P2 = I, R_P3 = Rot(C, ρ_C), R_P4 = R_P3·Rot(D, ρ_D),
 /// R_P1 = Rot(B, −ρ_B).
 pub fn panel_rotations(sheet: &FlatSheet, rho: &FoldAngles) -> [Matrix3<f64>; 4] {
+    rotations_of(sheet, &rho.rho.map(f64::sin_cos))
+}
+
+/// [`panel_rotations`] from the angles' sines and cosines.
+#[inline(always)]
+fn rotations_of(sheet: &FlatSheet, sin_cos: &SinCos) -> [Matrix3<f64>; 4] {
     let axis = |c: Crease| sheet.crease_dir[c as usize].push(0.0);
+    let turn = |c: Crease, sign: f64| {
+        let (s, cos) = sin_cos[c as usize];
+        rodrigues(axis(c), sign * s, cos)
+    };
     let r2 = Matrix3::identity();
-    let r3 = rotation(axis(Crease::C), rho.of(Crease::C));
-    let r4 = r3 * rotation(axis(Crease::D), rho.of(Crease::D));
-    let r1 = rotation(axis(Crease::B), -rho.of(Crease::B));
+    let r3 = turn(Crease::C, 1.0);
+    let r4 = r3 * turn(Crease::D, 1.0);
+    let r1 = turn(Crease::B, -1.0);
     [r1, r2, r3, r4]
 }
 
@@ -129,13 +163,17 @@ pub struct FoldedShape {
 impl FoldedShape {
     #[inline(always)]
     pub fn new(sheet: &FlatSheet, mass: &MassModel, beta: f64) -> FoldedShape {
-        let rho = fold_angles(sheet, beta);
-        Self::from_angles(sheet, mass, beta, rho)
+        let (rho, sin_cos) = closed_form(sheet, beta);
+        Self::turned(sheet, mass, beta, rho, rotations_of(sheet, &sin_cos))
     }
 
     #[inline(always)]
     pub fn from_angles(sheet: &FlatSheet, mass: &MassModel, beta: f64, rho: FoldAngles) -> FoldedShape {
-        let panel_rot = panel_rotations(sheet, &rho);
+        Self::turned(sheet, mass, beta, rho, panel_rotations(sheet, &rho))
+    }
+
+    #[inline(always)]
+    fn turned(sheet: &FlatSheet, mass: &MassModel, beta: f64, rho: FoldAngles, panel_rot: [Matrix3<f64>; 4]) -> FoldedShape {
         let points = std::array::from_fn(|i| panel_rot[sheet.home_panel[i] as usize] * sheet.points[i].push(0.0));
         let panel_centroid = std::array::from_fn(|i| panel_rot[i] * sheet.panels[i].centroid.push(0.0));
         let mut com = mass.pouch_point * mass.pouch_mass;
