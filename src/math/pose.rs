@@ -43,7 +43,11 @@ impl Pose {
     /// `self⁻¹ ∘ other`: the motion that takes this pose to `other` (self ∘ motion = other), with
     /// one sine and cosine where composing the inverse takes two of the same angle.
     pub fn motion_to(&self, other: &Pose) -> Pose {
-        let back = rotation_2d(-self.phi);
+        self.motion_to_turning_back(&rotation_2d(-self.phi), other)
+    }
+    /// [`Pose::motion_to`] where the caller knows this pose's inverse rotation `back` (a
+    /// crawler keeps its pose's rotation, whose transpose it is).
+    pub fn motion_to_turning_back(&self, back: &Matrix2<f64>, other: &Pose) -> Pose {
         let t = back * Vector2::new(other.x, other.y) + back * -Vector2::new(self.x, self.y);
         Pose { x: t.x, y: t.y, phi: -self.phi + other.phi }
     }

@@ -322,9 +322,7 @@ impl<'a> Crawler<'a> {
 
     /// [`Pose::motion_to`] from the pose now, by the kept rotation: its transpose turns back.
     fn motion_to(&self, other: &Pose) -> Pose {
-        let back = self.pose_rotation.transpose();
-        let t = back * other.translation() + back * -self.pose.translation();
-        Pose { x: t.x, y: t.y, phi: -self.pose.phi + other.phi }
+        self.pose.motion_to_turning_back(&self.pose_rotation.transpose(), other)
     }
 
     /// A ground-frame point in the world: `pose.apply`, by the kept rotation.

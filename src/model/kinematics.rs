@@ -53,7 +53,7 @@ fn closed_form(sheet: &FlatSheet, beta: f64) -> (FoldAngles, SinCos) {
     let [(s1, c1), (s2, c2), (s3, c3), (s4, c4)] = sheet.theta_sin_cos;
     let (sb, cb) = beta.sin_cos();
     let (sin_a, cos_a) = acos_sin_cos(cos_rho_a(sheet, cb));
-    let rho_a = cos_a.acos();
+    let rho_a = -cos_a.acos();
     // ρ_D is ρ_B under the mirror substitution θ1↔θ4, θ2↔θ3.
     let a_b = -s1 * (s2 * c3 - c2 * s3 * cb);
     let b_b = s1 * s3 * sb;
@@ -63,10 +63,10 @@ fn closed_form(sheet: &FlatSheet, beta: f64) -> (FoldAngles, SinCos) {
     let b_d = s4 * s2 * sb;
     let c_d = c1 - c4 * (c3 * c2 + s3 * s2 * cb);
     let (rho_d, sin_cos_d) = phase_plus_acos(a_d, b_d, c_d);
-    (FoldAngles { rho: [-rho_a, rho_b, PI - beta, rho_d] }, [(-sin_a, cos_a), sin_cos_b, (sb, -cb), sin_cos_d])
+    (FoldAngles { rho: [rho_a, rho_b, PI - beta, rho_d] }, [(-sin_a, cos_a), sin_cos_b, (sb, -cb), sin_cos_d])
 }
 
-/// The root ρ = atan2(b, a) + acos(c / hypot(a, b)) of a cos ρ + b sin ρ = c, in (−π, π], with
+/// The root ρ = atan2(b, a) + acos(c / hypot(a, b)) of a cos ρ + b sin ρ = c, in [−π, π], with
 /// its sine and cosine: by the angle-sum formulas (the phase's are b/h and a/h), and ρ from
 /// them by one arctangent.
 fn phase_plus_acos(a: f64, b: f64, c: f64) -> (f64, (f64, f64)) {
