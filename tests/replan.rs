@@ -146,17 +146,22 @@ fn the_fit_finds_the_truth_in_most_runs() {
     assert!(found.len() >= 30 && share >= 0.75, "{} of {} runs fitted to 0.05 mm", found.iter().filter(|&&x| x).count(), found.len());
 }
 
-/// One observation fits the friction ratio alone; an observation at the start alone fits
-/// nothing.
+/// One observation fits one parameter, the one that explains it: a pouch that is off is not
+/// taken for a slicker table. An observation at the start alone fits nothing.
 #[test]
 fn fewer_observations_fit_fewer_parameters() {
     let schedule = Schedule::single(150.0, 180.0, 10);
-    let world = run(&design_ii(), &truth(0.9, 0.5), &schedule);
     let cancel = AtomicBool::new(false);
     let sheet = FlatSheet::new(&design_ii()).unwrap();
     let meter = Meter::new(10_000_000, 60.0, &cancel);
-    let one = RunLog { executed: schedule.clone(), observed: observe(&world, &[5]), following: None };
-    assert_eq!(fit(&sheet, &ModelOptions::default(), &one, &meter).unwrap().fitted, vec![FitParameter::FrictionRatio]);
+    let seen_once = |world: &ModelOptions| RunLog { executed: schedule.clone(), observed: observe(&run(&design_ii(), world, &schedule), &[5]), following: None };
+    let off = fit(&sheet, &ModelOptions::default(), &seen_once(&truth(1.0, 0.75)), &meter).unwrap();
+    assert_eq!(off.fitted, vec![FitParameter::BetaOffsetDeg], "{off:?}");
+    assert!((off.beta_offset_deg - 0.75).abs() <= 0.05 && off.friction_ratio == 1.0 && off.residual_mm < 0.05, "{off:?}");
+    let slick = fit(&sheet, &ModelOptions::default(), &seen_once(&truth(0.8, 0.0)), &meter).unwrap();
+    assert_eq!(slick.fitted, vec![FitParameter::FrictionRatio], "{slick:?}");
+    assert!(slick.beta_offset_deg == 0.0 && slick.residual_mm < 0.05, "{slick:?}");
+    let world = run(&design_ii(), &truth(0.9, 0.5), &schedule);
     let start = Observation { cycles_done: 0, com: [world.start_com.x, world.start_com.y], heading_deg: 0.0 };
     let none = RunLog { executed: schedule, observed: vec![start], following: None };
     let f = fit(&sheet, &ModelOptions::default(), &none, &meter).unwrap();
@@ -294,4 +299,12 @@ fn tracking_is_deterministic_and_closes_the_loop() {
     assert!(exact.closed_met && closed <= job.tolerance_mm, "closed loop {closed:.2} mm, open {open:.2} mm");
     let v = |p: &[f64; 2]| Vector2::new(p[0], p[1]);
     assert_eq!(v(&exact.closed_loop[0]), v(&exact.open_loop[0]));
+    // Up to the first look both loops ran the first answer, and what they strayed there is a
+    // floor under the closed loop's error.
+    let first = exact.replans[0].cycles_done as usize;
+    for (c, o) in exact.closed_loop[..=first].iter().zip(&exact.open_loop[..=first]) {
+        assert!((v(c) - v(o)).norm() < 1e-9);
+    }
+    let floor = exact.before_first_look_mm.expect("observed");
+    assert!(floor > 0.0 && floor <= closed, "{floor} against {closed}");
 }

@@ -27,6 +27,9 @@ pub struct TrackRow {
     pub closed_mm: Option<f64>,
     pub open_met: bool,
     pub closed_met: bool,
+    /// How far the world strayed before the first observation (see
+    /// [`crate::inverse::track::Tracked::before_first_look_mm`]).
+    pub before_first_look_mm: Option<f64>,
     pub replans: usize,
     /// The friction ratio fitted at the re-plan after 10 cycles, and whether the observations
     /// pinned it down.
@@ -42,6 +45,10 @@ pub struct TrackReport {
     pub runs: usize,
     pub closed_met: usize,
     pub open_met: usize,
+    /// Runs already off the target by more than the tolerance at the first observation: no
+    /// re-plan can meet them, so `runs` less these is the most a controller that runs the first
+    /// answer's first K cycles can meet.
+    pub off_before_first_look: usize,
     /// Runs without noise with a re-plan at 10 cycles; of them, those whose observations pin
     /// the friction ratio down, and of those, the ones fitted within 0.05 of the truth; and
     /// of all, the ones within 0.05.
@@ -83,6 +90,7 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
                     closed_mm: None,
                     open_met: false,
                     closed_met: false,
+                    before_first_look_mm: None,
                     replans: 0,
                     fitted_ratio_at_10: None,
                     ratio_determined_at_10: None,
@@ -97,6 +105,7 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
                         row.closed_mm = t.closed_loop_error.map(|e| e.hausdorff_mm);
                         row.open_met = t.open_met;
                         row.closed_met = t.closed_met;
+                        row.before_first_look_mm = t.before_first_look_mm;
                         row.replans = t.replans.len();
                         let at10 = t.replans.iter().find(|r| r.cycles_done == 10);
                         row.fitted_ratio_at_10 = at10.map(|r| r.friction_ratio);
@@ -117,6 +126,7 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
         runs: rows.len(),
         closed_met: rows.iter().filter(|r| r.closed_met).count(),
         open_met: rows.iter().filter(|r| r.open_met).count(),
+        off_before_first_look: rows.iter().filter(|r| r.before_first_look_mm.is_some_and(|d| d > r.tolerance_mm)).count(),
         fit_within_0_05: at10.iter().filter(|r| within(r)).count(),
         fit_determined_at_10: at10.iter().filter(|r| r.ratio_determined_at_10 == Some(true)).count(),
         fit_determined_within_0_05: at10.iter().filter(|r| r.ratio_determined_at_10 == Some(true) && within(r)).count(),

@@ -91,12 +91,13 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.2}"));
                 let _ = writeln!(
                     std::io::stderr(),
-                    "{} ×{} noise {}: open {} closed {} mm, {} re-plans",
+                    "{} ×{} noise {}: open {} closed {} mm (before the first look {}), {} re-plans",
                     r.job,
                     r.truth_friction_ratio,
                     r.noise_mm,
                     mm(r.open_mm),
                     mm(r.closed_mm),
+                    mm(r.before_first_look_mm),
                     r.replans
                 );
             });

@@ -148,6 +148,10 @@ pub fn table(job: &Job, truth: &ModelOptions, t: &Tracked) -> String {
     s += &format!("{:<26}{:>16}{:>16}\n", "Hausdorff to the target", mm(&t.open_loop_error), mm(&t.closed_loop_error));
     s += &format!("{:<26}{:>16}{:>16}\n", format!("tolerance {} mm", crate::error::num(job.tolerance_mm)), verdict(t.open_met), verdict(t.closed_met));
     s += &format!("{:<26}{:>16}{:>16}\n", "cycles", t.open_loop.len().saturating_sub(1), t.closed_loop.len().saturating_sub(1));
+    if let Some(d) = t.before_first_look_mm {
+        let sealed = if d > job.tolerance_mm { ": no re-plan can meet the tolerance" } else { "" };
+        s += &format!("off the target before the first look: {d:.2} mm{sealed}\n");
+    }
     let last = t.replans.last();
     let truth_ratio = ratio(truth) / ratio(&job.options);
     s += &format!("re-plans: {} ({} kept the plan in hand)\n", t.replans.len(), t.replans.iter().filter(|r| r.kept).count());

@@ -246,8 +246,8 @@ pub async fn design_fold(State(app): State<AppState>, Path(id): Path<String>) ->
     tag = "jobs",
     description = "Closed loop: re-fits the model to a run of the job's sheet and plans the rest of its target, within the request. \
 The body is what was run (`executed`, a schedule with its start, exactly as run) and seen (`observed`: poses `{cycles_done, com, heading_deg}` \
-in increasing order of `cycles_done`, none beyond `executed`). The fit moves the table's μ90/μ0 and the pouch's β offset (the friction ratio \
-alone with one observation after a cycle); the plan starts at the last pose seen, under the fitted options and the job's scenarios about them, \
+in increasing order of `cycles_done`, none beyond `executed`). The fit moves the table's μ90/μ0 and the pouch's β offset (with one observation \
+after a cycle, whichever of the two fits it better alone); the plan starts at the last pose seen, under the fitted options and the job's scenarios about them, \
 and keeps the plan in hand (`following`, by default the job's latest re-plan, else its answer) when it still holds. The answer, a result of the \
 same shape as the job's with `fitted`, is stored as a done child job (201, Location its URL; its path.svg, pattern.svg and design.fold are \
 served as any job's), and `GET /v1/jobs/{id}` lists the re-plans in order. The id may be a re-plan's: its parent is re-planned. Limits: \

@@ -94,6 +94,29 @@ pub enum FitParameter {
     BetaOffsetDeg,
 }
 
+impl FitParameter {
+    /// The fit's coarse grid of this parameter, nearest the job's options (`base`) first;
+    /// `wide` when the fit can afford more points.
+    fn grid(self, wide: bool, base: &ModelOptions) -> Vec<f64> {
+        let own = base.beta_offset_deg;
+        match self {
+            FitParameter::FrictionRatio if wide => vec![1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8],
+            FitParameter::FrictionRatio => vec![1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5],
+            FitParameter::BetaOffsetDeg if wide => (0..=12).map(|k| own + if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect(),
+            FitParameter::BetaOffsetDeg => [0.0, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0].iter().map(|b| own + b).collect(),
+        }
+    }
+
+    /// The step of the fine lines through the grid's best points, and how many steps they go
+    /// either way.
+    fn line(self) -> (f64, i32) {
+        match self {
+            FitParameter::FrictionRatio => (0.01, 12),
+            FitParameter::BetaOffsetDeg => (0.05, 8),
+        }
+    }
+}
+
 /// The model fitted to the observations.
 #[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Fit {
@@ -105,8 +128,8 @@ pub struct Fit {
     /// μ(90°)/μ(0°) of the fitted law.
     pub mu90_over_mu0: f64,
     pub beta_offset_deg: f64,
-    /// The parameters fitted: none without an observation after a cycle, the friction ratio
-    /// alone with one, both with two or more.
+    /// The parameters fitted: none without an observation after a cycle, with one the one
+    /// that fits it better alone, both with two or more.
     pub fitted: Vec<FitParameter>,
     /// The fitted parameters the observations do not pin down: moving one by its resolution
     /// (0.05 on the friction ratio, 0.25° on the offset) either way moves the poses by less
@@ -433,17 +456,30 @@ fn window(executed: &Schedule, informative: &[Observation], base: &ModelOptions)
     (from(&o), seen, o.cycles_done)
 }
 
-/// [`fit`] of at most `most` parameters (0: the residual of `base`).
+/// [`fit`] of at most `most` parameters (0: the residual of `base`). One observation fits one
+/// parameter: the β offset where it fits better than the friction ratio by more than
+/// [`RESOLVED_MM`] RMS, else the ratio.
 fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter, most: usize) -> Result<Fit, Stop> {
     let informative: Vec<Observation> = log.observed.iter().copied().filter(|o| o.cycles_done > 0).collect();
     let (executed, seen, from_cycle) = window(&log.executed, &informative, base);
-    let params: Vec<FitParameter> = match seen.len().min(most) {
-        0 => vec![],
-        1 => vec![FitParameter::FrictionRatio],
-        _ => vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg],
-    };
+    let fit = |params: Vec<FitParameter>| fit_of(sheet, base, executed.clone(), &seen, from_cycle, params, meter);
+    match seen.len().min(most) {
+        0 => fit(vec![]),
+        1 => {
+            let ratio = fit(vec![FitParameter::FrictionRatio])?;
+            let offset = fit(vec![FitParameter::BetaOffsetDeg])?;
+            // The offset must fit better by the fit's resolution: within it, noise decides.
+            Ok(if offset.residual_mm < ratio.residual_mm - RESOLVED_MM { offset } else { ratio })
+        }
+        _ => fit(vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg]),
+    }
+}
+
+/// The fit of `params` to the observations `seen` of `executed` (a stretch of the run that
+/// starts at cycle `from_cycle`).
+fn fit_of(sheet: &FlatSheet, base: &ModelOptions, executed: Schedule, seen: &[Observation], from_cycle: u32, params: Vec<FitParameter>, meter: &Meter) -> Result<Fit, Stop> {
     let d = sheet.design();
-    let mut problem = Problem { sheet, base, executed, observed: seen.clone(), params: params.clone(), radius: 0.5 * d.b.hypot(d.h), meter };
+    let mut problem = Problem { sheet, base, executed, observed: seen.to_vec(), params: params.clone(), radius: 0.5 * d.b.hypot(d.h), meter };
     let n = seen.len().max(1) as f64;
     let mut notes = Vec::new();
     if from_cycle > 0 {
@@ -523,13 +559,11 @@ fn search(problem: &Problem, best: &mut Option<(f64, Vec<f64>)>) -> Result<(), S
         a if a >= 150 => (1, 1, POLISH_ITERS, true),
         _ => (0, 1, 10, false),
     };
-    let ratios: &[f64] = if wide { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8] } else { &[1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5] };
-    let offsets: Vec<f64> =
-        if wide { (0..=12).map(|k| if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect() } else { vec![0.0, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0] };
-    let mut points: Vec<Vec<f64>> = match problem.params.len() {
-        1 => ratios.iter().map(|&r| vec![r]).collect(),
-        _ => offsets.iter().flat_map(|&b| ratios.iter().map(move |&r| vec![r, base.beta_offset_deg + b])).collect(),
-    };
+    // Every combination of the parameters' grids, the first parameter changing fastest.
+    let mut points: Vec<Vec<f64>> = vec![vec![]];
+    for p in &problem.params {
+        points = p.grid(wide, base).into_iter().flat_map(|v| points.iter().map(move |e| [e.as_slice(), &[v]].concat())).collect();
+    }
     let mut costs = evaluate(problem, &points, meter)?;
     let least = |costs: &[f64], points: &[Vec<f64>]| {
         let i = best_of(costs, 1)[0];
@@ -540,13 +574,14 @@ fn search(problem: &Problem, best: &mut Option<(f64, Vec<f64>)>) -> Result<(), S
         .into_iter()
         .flat_map(|i| {
             let at = points[i].clone();
-            let along_ratio = (-12..=12).filter(|&k| k != 0).map(move |k| (0, 0.01 * k as f64));
-            let along_offset = (-8..=8).filter(|&k| k != 0).map(|k| (1, 0.05 * k as f64));
-            let n = at.len();
-            along_ratio.chain(along_offset).filter(move |&(p, _)| p < n).map(move |(p, d)| {
-                let mut y = at.clone();
-                y[p] += d;
-                y
+            problem.params.iter().enumerate().flat_map(move |(p, param)| {
+                let (step, n) = param.line();
+                let at = at.clone();
+                (-n..=n).filter(|&k| k != 0).map(move |k| {
+                    let mut y = at.clone();
+                    y[p] += step * f64::from(k);
+                    y
+                })
             })
         })
         .collect();
@@ -559,11 +594,10 @@ fn search(problem: &Problem, best: &mut Option<(f64, Vec<f64>)>) -> Result<(), S
         .par_iter()
         .map(|&i| {
             let start = points[i].clone();
-            let steps = [0.01, 0.05];
             let mut simplex = vec![start.clone()];
-            for k in 0..start.len() {
+            for (k, p) in problem.params.iter().enumerate() {
                 let mut v = start.clone();
-                v[k] += steps[k];
+                v[k] += p.line().0;
                 simplex.push(v);
             }
             let found: Option<Vec<f64>> = NelderMead::new(simplex)

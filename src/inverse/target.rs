@@ -285,12 +285,27 @@ pub struct PathError {
 /// [`HAUSDORFF_STEP_MM`]).
 pub fn path_error(target: &Polyline, predicted: &[Vector2<f64>]) -> PathError {
     let pred = Polyline::new(predicted.to_vec());
-    // One pass over the predicted points resampled (every original point kept, as
-    // `resampled` makes them): the originals give the mean, all of them the far side.
-    let (mut there, mut sum) = (0.0f64, 0.0);
+    let mut sum = 0.0;
+    let there = walk_from(target, predicted, |d| sum += d);
+    let back = target.points().iter().map(|q| pred.nearest(*q).distance).fold(0.0, f64::max);
+    PathError { hausdorff_mm: there.max(back), mean_mm: sum / predicted.len().max(1) as f64, final_mm: (pred.end() - target.end()).norm() }
+}
+
+/// The farthest the polyline `predicted` strays from `target` (resampled as for
+/// [`path_error`]), mm: one side of the Hausdorff distance, so a floor under that of any path
+/// that goes on from `predicted`.
+pub fn farthest_from(target: &Polyline, predicted: &[Vector2<f64>]) -> f64 {
+    walk_from(target, predicted, |_| ())
+}
+
+/// One pass over `predicted` resampled at [`HAUSDORFF_STEP_MM`] (every original point kept, as
+/// `resampled` makes them): each original point's distance from `target` goes to `original`,
+/// and the largest of all of them is returned.
+fn walk_from(target: &Polyline, predicted: &[Vector2<f64>], mut original: impl FnMut(f64)) -> f64 {
+    let mut there = 0.0f64;
     for (i, p) in predicted.iter().enumerate() {
         let d = target.nearest(*p).distance;
-        sum += d;
+        original(d);
         there = there.max(d);
         if let Some(q) = predicted.get(i + 1) {
             let n = ((q - p).norm() / HAUSDORFF_STEP_MM).ceil().max(1.0) as usize;
@@ -299,8 +314,7 @@ pub fn path_error(target: &Polyline, predicted: &[Vector2<f64>]) -> PathError {
             }
         }
     }
-    let back = target.points().iter().map(|q| pred.nearest(*q).distance).fold(0.0, f64::max);
-    PathError { hausdorff_mm: there.max(back), mean_mm: sum / predicted.len().max(1) as f64, final_mm: (pred.end() - target.end()).norm() }
+    there
 }
 
 /// The symmetric Hausdorff distance between `target` (already resampled at `step`) and the
@@ -351,6 +365,20 @@ mod tests {
         // Overshooting is off too.
         let e = path_error(&target, &[v(0.0, 0.0), v(130.0, 0.0)]);
         assert!((e.hausdorff_mm - 30.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_farthest_a_path_strays_is_a_floor_under_its_hausdorff() {
+        let target = Polyline::new(vec![v(0.0, 0.0), v(100.0, 0.0)]).resampled(HAUSDORFF_STEP_MM);
+        // Half way and on the line: the far end left uncovered counts in the Hausdorff only.
+        assert_eq!(farthest_from(&target, &[v(0.0, 0.0), v(50.0, 0.0)]), 0.0);
+        // Between two points on the line 3 mm off, the path strays 3 mm, however it goes on.
+        let start = [v(0.0, 1.0), v(20.0, 3.0), v(40.0, 1.0)];
+        let d = farthest_from(&target, &start);
+        assert!((d - 3.0).abs() < 1e-9, "{d}");
+        let mut on = start.to_vec();
+        on.extend([v(70.0, 0.0), v(100.0, 0.0)]);
+        assert!(path_error(&target, &on).hausdorff_mm >= d);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 
 use super::refine::path_of;
 use super::replan::{Following, Observation, RunLog, after_cycles, first_cycles, replan};
-use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, path_error};
+use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, farthest_from, path_error};
 use super::{InverseError, Job};
 use crate::error::{FieldError, in_range, num};
 use crate::model::design::Design;
@@ -77,6 +77,11 @@ pub struct Tracked {
     /// What the controller ran, in the world.
     pub closed_loop: Vec<[f64; 2]>,
     pub closed_loop_error: Option<PathError>,
+    /// The farthest the world's path strays from the target before the controller's first
+    /// look (the start to the first observed cycle's end), mm. No re-plan can undo it: above
+    /// the tolerance, no controller that runs the first answer's first K cycles meets it.
+    /// None when nothing was observed.
+    pub before_first_look_mm: Option<f64>,
     pub executed: Schedule,
     pub replans: Vec<ReplanPoint>,
     /// Re-plans that found nothing to run within their time (the plan in hand ran on).
@@ -192,13 +197,16 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
     }
     let closed = world.into_run();
     let (open_loop_error, closed_loop_error) = (judged(&open), judged(&closed));
+    let closed_path = path_of(&closed);
+    let before_first_look_mm = observed.first().map(|o| farthest_from(&fine, &closed_path[..=(o.cycles_done as usize).min(closed_path.len() - 1)]));
     Ok(Tracked {
         open_loop: xy(&path_of(&open)),
         open_met: open_loop_error.is_some_and(|e| e.hausdorff_mm <= tol),
         open_loop_error,
-        closed_loop: xy(&path_of(&closed)),
+        closed_loop: xy(&closed_path),
         closed_met: closed_loop_error.is_some_and(|e| e.hausdorff_mm <= tol),
         closed_loop_error,
+        before_first_look_mm,
         executed,
         replans,
         replans_out_of_time: missed,
