@@ -203,11 +203,16 @@ def _replan_ok(body):
     _fewer_cycles(executed, REPLAN_CYCLES)
     if not _schedule_ok(executed):
         return False
-    if isinstance(body.get("following"), dict) and not _schedule_ok(body["following"].get("schedule")):
-        return False
+    total = sum(_count(s.get("cycles")) for s in _segments(executed))
+    following = body.get("following")
+    if isinstance(following, dict):
+        if not _schedule_ok(following.get("schedule")):
+            return False
+        # The plan in hand began at a cycle of executed, not beyond it.
+        if _count(following.get("from_cycle")) > total:
+            following["from_cycle"] = total
     observed = body.get("observed")
     if isinstance(observed, list):
-        total = sum(_count(s.get("cycles")) for s in _segments(executed))
         for o in observed:
             if isinstance(o, dict) and _count(o.get("cycles_done")) > total:
                 o["cycles_done"] = total

@@ -252,7 +252,7 @@ and keeps the plan in hand (`following`, by default the job's latest re-plan, el
 same shape as the job's with `fitted`, is stored as a done child job (201, Location its URL; its path.svg, pattern.svg and design.fold are \
 served as any job's), and `GET /v1/jobs/{id}` lists the re-plans in order. The id may be a re-plan's: its parent is re-planned. Limits: \
 `seconds` at most 10 (default 2; 503 with Retry-After when nothing was found in time), at most 10,000 observations, an `executed` of at most \
-2,000,000 β steps; an `executed` the sheet cannot run, observations out of order or beyond `executed` are 422 naming the field. 409 while \
+2,000,000 β steps; an `executed` the sheet cannot run, observations out of order or beyond `executed`, or a `following.from_cycle` beyond it, are 422 naming the field. 409 while \
 the job has no answer. Needs the server's token, when it has one (401).",
     params(("id" = String, Path, description = "The job's id, or one of its re-plans'")),
     request_body(content = crate::jobs::queue::ReplanRequest, example = json!({"executed": {"start": {"com": [0, 0], "heading_deg": 0}, "segments": [{"beta_min": 150, "beta_max": 180, "cycles": 5}]}, "observed": [{"cycles_done": 5, "com": [80, 1], "heading_deg": 0.5}]})),
