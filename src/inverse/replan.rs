@@ -467,7 +467,13 @@ fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Met
         0 => fit(vec![]),
         1 => {
             let ratio = fit(vec![FitParameter::FrictionRatio])?;
-            let offset = fit(vec![FitParameter::BetaOffsetDeg])?;
+            // The ratio's fit stands if the offset's runs out of time: the second is a choice,
+            // not what the answer needs.
+            let offset = match fit(vec![FitParameter::BetaOffsetDeg]) {
+                Ok(offset) => offset,
+                Err(Stop::Cancelled) => return Err(Stop::Cancelled),
+                Err(_) => return Ok(ratio),
+            };
             // The offset must fit better by the fit's resolution: within it, noise decides.
             Ok(if offset.residual_mm < ratio.residual_mm - RESOLVED_MM { offset } else { ratio })
         }

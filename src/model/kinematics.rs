@@ -75,9 +75,9 @@ fn phase_plus_acos(a: f64, b: f64, c: f64) -> (f64, (f64, f64)) {
     if h <= 0.0 {
         return (f64::NAN, (f64::NAN, f64::NAN));
     }
-    let (sin_psi, cos_psi) = acos_sin_cos(c / h);
+    let (sin_acos, cos_acos) = acos_sin_cos(c / h);
     let (sin_phase, cos_phase) = (b / h, a / h);
-    let (sin, cos) = (sin_phase * cos_psi + cos_phase * sin_psi, cos_phase * cos_psi - sin_phase * sin_psi);
+    let (sin, cos) = (sin_phase * cos_acos + cos_phase * sin_acos, cos_phase * cos_acos - sin_phase * sin_acos);
     (sin.atan2(cos), (sin, cos))
 }
 
