@@ -268,6 +268,9 @@ fn every_bad_invocation_is_one_line_in_one_form() {
         (vec!["bench".into(), "--designs".into(), "0".into()], "--designs".into(), "1..="),
         (vec!["bench".into(), "--designs".into(), "abc".into()], "--designs".into(), "invalid value"),
         (vec!["bench".into(), "--designs".into(), "-1".into()], "--designs".into(), "invalid value"),
+        (vec!["bench".into(), "inverse".into(), "--repeat".into(), "0".into()], "--repeat".into(), "1..=100"),
+        (vec!["bench".into(), "inverse".into(), "--repeat".into(), "-1".into()], "--repeat".into(), "invalid value"),
+        (vec!["bench".into(), "inverse".into(), "--frontier".into(), "--repeat".into(), "2".into()], "--repeat".into(), "seed only"),
         (vec!["calibrate".into(), "--data".into(), at(4)], placed(4), "observations[0]: gives no figure"),
         (vec!["calibrate".into(), "--data".into(), at(5)], placed(5), "observations[0].design.theta2"),
         (vec!["calibrate".into(), "--data".into(), cal.clone(), "--fit".into(), "friction,friction".into()], "--fit".into(), "twice"),
@@ -519,4 +522,34 @@ fn a_missing_database_is_named_by_where_its_path_came_from() {
     assert!(line.starts_with("error: origami-crawl.db: no database here"), "{line}");
     assert!(std::fs::read_dir(&empty_dir).unwrap().next().is_none(), "a query creates no file");
     std::fs::remove_dir(&empty_dir).unwrap();
+}
+
+#[test]
+fn bench_inverse_repeats_each_job_under_the_next_seeds_and_sums_each_seed_up() {
+    let job = example("jobs/short-line.json");
+    let out = bin().args(["bench", "inverse", "--repeat", "2", "--job"]).arg(&job).output().unwrap();
+    let report = json(&out);
+    let runs = report.as_array().unwrap();
+    assert_eq!(runs.iter().map(|r| r["search_seed"].as_u64().unwrap()).collect::<Vec<_>>(), vec![0, 1]);
+    assert!(runs.iter().all(|r| r["job"] == "short-line" && r["cold"]["tolerance_mm"] == 3.0));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let met = runs.iter().filter(|r| r["cold"]["met"] == true).count();
+    for line in ["seed 0: robust-met ", "seed 1: robust-met ", &format!("all seeds: robust-met {met} of 2")] {
+        assert!(stderr.contains(line), "{line} in {stderr}");
+    }
+}
+
+#[test]
+fn the_held_out_jobs_are_valid_jobs() {
+    let dir = example("held-out");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|x| x == "json") {
+            let job: origami_crawl::inverse::Job = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            job.validate().unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
+            n += 1;
+        }
+    }
+    assert_eq!(n, 6);
 }

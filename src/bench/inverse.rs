@@ -41,7 +41,47 @@ pub struct JobBench {
     pub time_ratio: Option<f64>,
     /// Started from the stored sweep's designs (None without a sweep).
     pub warm: Option<JobRun>,
+    /// Stored designs within the job's bounds, which the warm run started from.
     pub seeds: usize,
+    /// The search's seed these runs used (the job's `seed`).
+    pub search_seed: u64,
+}
+
+/// The robust runs from nothing of one search seed (or all, `search_seed` None), summed up.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub search_seed: Option<u64>,
+    pub runs: usize,
+    pub met: usize,
+    /// The mean over runs of the tolerance needed over the tolerance, each counted at most
+    /// [`NEEDED_CAP`] (a search that found nothing counts as the cap): below 1 all is met.
+    pub mean_needed: f64,
+}
+
+/// A run's tolerance needed over its tolerance counts at most this in a [`Summary`], so that
+/// one far miss does not hide every other run's change.
+pub const NEEDED_CAP: f64 = 3.0;
+
+/// One summary per search seed, in the order first seen, then one of all runs.
+pub fn summaries(report: &[JobBench]) -> Vec<Summary> {
+    let mut seeds: Vec<u64> = Vec::new();
+    for r in report {
+        if !seeds.contains(&r.search_seed) {
+            seeds.push(r.search_seed);
+        }
+    }
+    let of = |search_seed: Option<u64>| {
+        let runs: Vec<&JobBench> = report.iter().filter(|r| search_seed.is_none_or(|s| r.search_seed == s)).collect();
+        let needed = |r: &JobBench| r.cold.as_ref().map_or(NEEDED_CAP, |c| (c.tolerance_needed_mm / c.tolerance_mm).min(NEEDED_CAP));
+        let total: f64 = runs.iter().map(|r| needed(r)).sum();
+        Summary {
+            search_seed,
+            runs: runs.len(),
+            met: runs.iter().filter(|r| r.cold.as_ref().is_some_and(|c| c.met)).count(),
+            mean_needed: if runs.is_empty() { 0.0 } else { total / runs.len() as f64 },
+        }
+    };
+    seeds.iter().map(|&s| of(Some(s))).chain(std::iter::once(of(None))).collect()
 }
 
 fn run_once(job: &Job, seeds: &[Design]) -> Option<JobRun> {
@@ -64,10 +104,14 @@ fn run_once(job: &Job, seeds: &[Design]) -> Option<JobRun> {
     })
 }
 
-/// Runs every job cold, robust and nominal, then (with `seeds`) robust warm.
-pub fn run(jobs: &[(String, Job)], seeds: Option<&[Design]>) -> Vec<JobBench> {
-    jobs.iter()
+/// Runs every job cold, robust and nominal, then (with `seeds`) robust warm; each `repeat`
+/// times, under the job's search seed and the ones after it. A search is chaotic (one other
+/// choice early changes every later one), so a change to it is judged over several seeds.
+pub fn run(jobs: &[(String, Job)], seeds: Option<&[Design]>, repeat: u64) -> Vec<JobBench> {
+    (0..repeat.max(1))
+        .flat_map(|k| jobs.iter().map(move |(name, job)| (name, Job { seed: job.seed.wrapping_add(k), ..job.clone() })))
         .map(|(name, job)| {
+            let job = &job;
             let cold = run_once(job, &[]);
             let nominal = run_once(&Job { uncertainty: None, ..job.clone() }, &[]);
             let time_ratio = cold.as_ref().zip(nominal.as_ref()).map(|(r, n)| r.seconds / n.seconds.max(1e-9));
@@ -79,6 +123,7 @@ pub fn run(jobs: &[(String, Job)], seeds: Option<&[Design]>) -> Vec<JobBench> {
                 time_ratio,
                 warm: seeds.and_then(|s| run_once(job, s)),
                 seeds: seeds.map_or(0, |s| s.iter().filter(|d| job.bounds.position(d).is_some()).count()),
+                search_seed: job.seed,
             }
         })
         .collect()
@@ -118,4 +163,37 @@ pub fn frontier(jobs: &[(String, Job)]) -> Vec<FrontierPoint> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bench(search_seed: u64, needed_over_tolerance: Option<f64>) -> JobBench {
+        let cold = needed_over_tolerance.map(|r| JobRun {
+            met: r <= 1.0,
+            verdict: String::new(),
+            worst_mm: 8.0 * r,
+            tolerance_needed_mm: 8.0 * r,
+            hausdorff_mm: 1.0,
+            tolerance_mm: 8.0,
+            error_fraction: 0.01,
+            evaluations: 1,
+            seconds: 1.0,
+            segments: 1,
+            cycles: 1,
+            ending: "met".into(),
+        });
+        JobBench { job: "j".into(), length_mm: 100.0, cold, nominal: None, time_ratio: None, warm: None, seeds: 0, search_seed }
+    }
+
+    #[test]
+    fn summaries_count_each_seed_then_all_and_cap_a_far_miss() {
+        let report = [bench(4, Some(0.5)), bench(5, Some(12.0)), bench(4, Some(1.5)), bench(5, None)];
+        let s = summaries(&report);
+        assert_eq!(s.iter().map(|s| (s.search_seed, s.runs, s.met)).collect::<Vec<_>>(), vec![(Some(4), 2, 1), (Some(5), 2, 0), (None, 4, 1)]);
+        assert!((s[0].mean_needed - 1.0).abs() < 1e-12);
+        assert!((s[1].mean_needed - NEEDED_CAP).abs() < 1e-12);
+        assert!((s[2].mean_needed - (0.5 + 1.5 + 2.0 * NEEDED_CAP) / 4.0).abs() < 1e-12);
+    }
 }

@@ -43,6 +43,10 @@ pub enum BenchWhat {
         /// Instead: the frontier, each job searched under twelve widths of the uncertainty box.
         #[arg(long)]
         frontier: bool,
+        /// Run every job under this many search seeds: the job's, then the next ones. Prints a
+        /// summary per seed on stderr.
+        #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+        repeat: u64,
     },
     /// Closed-loop tracking: each job's answer (optimised, or from the cache in --db) in truth
     /// worlds μ90/μ0 ×0.8, ×0.9, ×1.1, ×1.2 with the pouch 0.75° off, noise 0 and 0.5 mm.
@@ -103,7 +107,13 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
             });
             serde_json::to_writer_pretty(&mut *out, &report)?;
         }
-        Some(BenchWhat::Inverse { jobs, db, frontier }) => {
+        Some(BenchWhat::Inverse { jobs, db, frontier, repeat }) => {
+            if !(1..=MAX_REPEAT).contains(&repeat) {
+                return Err(flag_error("--repeat", format!("must lie in 1..={MAX_REPEAT} (got {repeat})")));
+            }
+            if frontier && repeat > 1 {
+                return Err(flag_error("--repeat", "the frontier runs each box under the job's seed only"));
+            }
             let jobs = named_jobs(jobs)?;
             if frontier {
                 serde_json::to_writer_pretty(&mut *out, &crate::bench::inverse::frontier(&jobs))?;
@@ -129,13 +139,20 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
                     Some(designs)
                 }
             };
-            let report = crate::bench::inverse::run(&jobs, stored.as_deref());
+            let report = crate::bench::inverse::run(&jobs, stored.as_deref(), repeat);
+            for s in crate::bench::inverse::summaries(&report) {
+                let seed = s.search_seed.map_or("all seeds".into(), |v| format!("seed {v}"));
+                let _ = writeln!(std::io::stderr(), "{seed}: robust-met {} of {}, mean tolerance needed ÷ tolerance {:.3}", s.met, s.runs, s.mean_needed);
+            }
             serde_json::to_writer_pretty(&mut *out, &report)?;
         }
     }
     writeln!(out)?;
     Ok(())
 }
+
+/// Most search seeds `bench inverse --repeat` runs every job under.
+const MAX_REPEAT: u64 = 100;
 
 /// The jobs named, or every example job, each with its file's stem.
 fn named_jobs(paths: Vec<PathBuf>) -> Result<Vec<(String, Job)>, CliError> {

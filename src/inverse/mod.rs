@@ -141,8 +141,9 @@ pub enum InverseError {
 
 /// The search's version, part of the result cache's key beside the model's: raised when the
 /// answer the search gives a job changes, so that a cached answer is never an older search's.
-/// 2: a met answer's segments merged into either neighbour while it stays met.
-pub const SEARCH_VERSION: u32 = 2;
+/// 2: a met answer's segments merged into either neighbour while it stays met. 3: a design
+/// scored by the most robust of its best few finished plans.
+pub const SEARCH_VERSION: u32 = 3;
 
 /// Stored designs used to start the search, at most this many.
 pub const MAX_SEEDS: usize = 64;
@@ -237,9 +238,8 @@ fn check(cx: &Context, fine: &Polyline, design: &Design, quick: Option<&planner:
     meter.refund(most - runs.min(most));
     let Some(libraries) = libraries else { return Ok(None) };
     let library = &libraries.nominal;
-    let wide = planner::plan(library, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some());
-    // The plan that holds up best over the scenarios.
-    let plan = [wide, quick.cloned()].into_iter().flatten().map(|p| (cx.robust_error(&libraries, &p), p)).min_by(|a, b| a.0.total_cmp(&b.0)).map(|(_, p)| p);
-    let Some(plan) = plan else { return Ok(None) };
+    let wide = planner::plans(library, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some());
+    // Of both plannings' plans, the one judged best in the scenarios.
+    let Some((_, plan)) = cx.plan_to_run(&libraries, wide.into_iter().chain(quick.cloned())) else { return Ok(None) };
     verify(cx, fine, design, library, &plan, meter)
 }

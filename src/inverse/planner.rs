@@ -28,6 +28,9 @@ pub struct PlanSpec {
     pub relax: bool,
     /// Most cycles the planner simulates in one pass; past it the plan stops where it is.
     pub work: u64,
+    /// Finished plans [`plans`] offers, the best first: the nominal error ranks them, and a
+    /// caller that judges by another measure (the worst scenario) chooses among them.
+    pub keep: usize,
 }
 
 /// One planned segment: a window and its cycles.
@@ -153,7 +156,7 @@ impl Context<'_> {
     /// Runs window `w` from `node` until the path reaches arc length `until` (or cannot),
     /// returning the node there; while near the end of the target, also offers every cycle
     /// count as a finished plan.
-    fn run_to(&self, mut node: Node, w: usize, until: f64, finished: &mut Option<(f64, Node)>) -> Option<Node> {
+    fn run_to(&self, mut node: Node, w: usize, until: f64, finished: &mut Finished) -> Option<Node> {
         let step = self.library.windows()[w].step.norm().max(1e-3);
         let stall = ((until - node.s).max(0.0) / step * 3.0 + 3.0).min(400.0) as u32;
         let mut used = 0;
@@ -168,13 +171,37 @@ impl Context<'_> {
                 return None;
             }
             if node.s >= near_end {
-                let e = self.finish_error(&node);
-                if finished.as_ref().is_none_or(|(best, _)| e < *best) {
-                    *finished = Some((e, node.clone()));
-                }
+                finished.offer(self.finish_error(&node), &node);
             }
         }
         Some(node)
+    }
+}
+
+/// The best finished nodes by error, at most `keep`, one of each shape (the same windows with
+/// the same cycles, but for the last segment's). Its first is the best node offered, the
+/// earliest of equals.
+struct Finished {
+    keep: usize,
+    nodes: Vec<(f64, Node)>,
+}
+
+impl Finished {
+    fn offer(&mut self, e: f64, node: &Node) {
+        if self.nodes.len() >= self.keep && self.nodes.last().is_some_and(|(worst, _)| e >= *worst) {
+            return;
+        }
+        let windows = |n: &Node| n.segments.iter().map(|s| s.window).collect::<Vec<_>>();
+        let before_last = |n: &Node| n.segments.iter().rev().skip(1).map(|s| s.cycles).collect::<Vec<_>>();
+        if let Some(i) = self.nodes.iter().position(|(_, n)| windows(n) == windows(node) && before_last(n) == before_last(node)) {
+            if e >= self.nodes[i].0 {
+                return;
+            }
+            self.nodes.remove(i);
+        }
+        let at = self.nodes.partition_point(|(other, _)| *other <= e);
+        self.nodes.insert(at, (e, node.clone()));
+        self.nodes.truncate(self.keep.max(1));
     }
 }
 
@@ -185,33 +212,40 @@ impl Context<'_> {
 /// when no window makes progress along the target. `stop` is asked between stations: when it
 /// says so, the plan ends where it is (a cancelled job stops within a station's work).
 pub fn plan(library: &Library, target: &Polyline, spec: &PlanSpec, stop: &dyn Fn() -> bool) -> Option<Plan> {
+    plans(library, target, spec, stop).into_iter().next()
+}
+
+/// [`plan`]'s plan first, then up to `spec.keep` − 1 others of its pass that finished nearly as
+/// well, by their nominal error.
+pub fn plans(library: &Library, target: &Polyline, spec: &PlanSpec, stop: &dyn Fn() -> bool) -> Vec<Plan> {
     let prune = (4.0 * spec.tolerance_mm).max(0.02 * target.length());
-    let mut best: Option<Plan> = None;
+    let mut best: Vec<Plan> = Vec::new();
     let prunes: &[f64] = if spec.relax { &[prune, 4.0 * prune, f64::INFINITY] } else { &[prune] };
     for &p in prunes {
-        let Some(plan) = plan_within(library, target, spec, p, stop) else { continue };
+        let found = plan_within(library, target, spec, p, stop);
+        let Some(plan) = found.first() else { continue };
         let complete = plan.reached >= target.length() - 1e-6;
-        if best.as_ref().is_none_or(|b| plan.error_mm < b.error_mm) {
-            best = Some(plan);
+        if best.first().is_none_or(|b| plan.error_mm < b.error_mm) {
+            best = found;
         }
         if complete || stop() {
             break;
         }
     }
-    best.map(|mut b| {
+    for b in &mut best {
         b.reached = b.reached.min(target.length());
-        b
-    })
+    }
+    best
 }
 
-fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64, stop: &dyn Fn() -> bool) -> Option<Plan> {
+fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64, stop: &dyn Fn() -> bool) -> Vec<Plan> {
     let length = target.length();
     let tol = spec.tolerance_mm;
     let cx = Context { library, target, spec, prune, work: std::cell::Cell::new(0), stop };
     let stations = spec.stations.max(1);
     let station = |j: usize| length * j as f64 / stations as f64;
     let start = target.start();
-    let mut finished: Option<(f64, Node)> = None;
+    let mut finished = Finished { keep: spec.keep, nodes: Vec::new() };
 
     // Roots: each window from the flat start, its heading aimed down the target's first stretch.
     let mut beam: Vec<Node> = Vec::new();
@@ -295,17 +329,21 @@ fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64
         beam = next;
     }
     for node in &beam {
-        let e = cx.finish_error(node);
-        if finished.as_ref().is_none_or(|(best, _)| e < *best) {
-            finished = Some((e, node.clone()));
-        }
+        finished.offer(cx.finish_error(node), node);
     }
-    let (error_mm, node) = finished?;
-    let node = count_cycles(node);
-    // A node that got within a cycle's reach of the end reached it.
-    let reached = if node.s >= length - 3.0 * tol.max(0.02 * length) { length } else { node.s };
-    let segments: Vec<PlannedSegment> = node.segments.into_iter().filter(|s| s.cycles > 0).collect();
-    (!segments.is_empty()).then_some(Plan { heading: node.heading, segments, path: node.path, error_mm, reached })
+    let as_plan = |(error_mm, node): (f64, Node)| {
+        let node = count_cycles(node);
+        // A node that got within a cycle's reach of the end reached it.
+        let reached = if node.s >= length - 3.0 * tol.max(0.02 * length) { length } else { node.s };
+        let segments: Vec<PlannedSegment> = node.segments.into_iter().filter(|s| s.cycles > 0).collect();
+        (!segments.is_empty()).then_some(Plan { heading: node.heading, segments, path: node.path, error_mm, reached })
+    };
+    // When the best node ran no cycle there is no plan, whatever else finished.
+    let mut nodes = finished.nodes.into_iter().map(as_plan);
+    match nodes.next().flatten() {
+        Some(first) => std::iter::once(first).chain(nodes.flatten()).collect(),
+        None => Vec::new(),
+    }
 }
 
 /// Recounts the cycles of each segment from the node's total (the last segment gets the rest).
@@ -392,7 +430,7 @@ mod tests {
     }
 
     fn spec(windows: Vec<usize>) -> PlanSpec {
-        PlanSpec { max_segments: 4, max_cycles: 500, heading: None, beam: 16, stations: 20, windows, tolerance_mm: 2.0, relax: true, work: 1_000_000 }
+        PlanSpec { max_segments: 4, max_cycles: 500, heading: None, beam: 16, stations: 20, windows, tolerance_mm: 2.0, relax: true, work: 1_000_000, keep: 1 }
     }
 
     #[test]
@@ -405,23 +443,47 @@ mod tests {
         assert!((plan.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
     }
 
+    /// The path of running each `(window, cycles)` in turn from the origin, as a target.
+    fn target_of(lib: &Library, moves: &[(usize, usize)]) -> Polyline {
+        let mut turtle = Turtle::flat(lib, Vector2::zeros(), 0.0);
+        let mut pts = vec![Vector2::zeros()];
+        for &(w, n) in moves {
+            turtle.begin(lib, w);
+            for _ in 0..n {
+                pts.push(turtle.cycle(lib, w));
+            }
+        }
+        Polyline::new(pts).resampled(0.5)
+    }
+
     #[test]
     fn straight_then_a_quarter_turn_left_then_straight_is_found() {
         // The known optimum: 10 straight steps, 10 left turns of 9° (a quarter turn), 10 straight.
         let lib = library();
-        let mut turtle = Turtle::flat(&lib, Vector2::zeros(), 0.0);
-        let mut pts = vec![Vector2::zeros()];
-        for (w, n) in [(0, 10), (1, 10), (0, 10)] {
-            turtle.begin(&lib, w);
-            for _ in 0..n {
-                pts.push(turtle.cycle(&lib, w));
-            }
-        }
-        let target = Polyline::new(pts).resampled(0.5);
+        let target = target_of(&lib, &[(0, 10), (1, 10), (0, 10)]);
         let plan = plan(&lib, &target, &spec(vec![0, 1, 2]), &|| false).unwrap();
         let want = vec![PlannedSegment { window: 0, cycles: 10 }, PlannedSegment { window: 1, cycles: 10 }, PlannedSegment { window: 0, cycles: 10 }];
         assert_eq!(plan.segments, want, "error {}", plan.error_mm);
         assert!(plan.error_mm < 1e-6 && plan.heading.abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_plans_offered_are_the_best_plan_then_others_of_other_shapes_by_error() {
+        let lib = library();
+        let target = target_of(&lib, &[(0, 6), (2, 8), (0, 6)]);
+        let one = spec(vec![0, 1, 2]);
+        let best = plan(&lib, &target, &one, &|| false).unwrap();
+        let offered = plans(&lib, &target, &PlanSpec { keep: 6, ..one }, &|| false);
+        assert_eq!(offered[0], best);
+        assert!(offered.len() > 1 && offered.len() <= 6, "{} plans", offered.len());
+        assert!(offered.windows(2).all(|w| w[0].error_mm <= w[1].error_mm));
+        let shape = |p: &Plan| {
+            let (last, before) = p.segments.split_last().unwrap();
+            (before.to_vec(), last.window)
+        };
+        for (i, a) in offered.iter().enumerate() {
+            assert!(offered[i + 1..].iter().all(|b| shape(a) != shape(b)), "two plans of one shape: {:?}", a.segments);
+        }
     }
 
     #[test]

@@ -770,7 +770,7 @@ fn sheet_start(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule) -
 fn plan_fresh(cx: &Context, fine: &Polyline, design: &Design, meter: &Meter) -> Option<Verified> {
     let (libraries, _) = cx.libraries(design);
     let libraries = libraries?;
-    let plan = planner::plan(&libraries.nominal, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some())?;
+    let (_, plan) = cx.plan_to_run(&libraries, planner::plans(&libraries.nominal, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some()))?;
     refine::verify(cx, fine, design, &libraries.nominal, &plan, meter).ok().flatten()
 }
 

@@ -5,7 +5,7 @@
 //! at a time so that the same seed and budget give the same answer on any number of threads.
 
 use super::job::{Bounds, Fabrication, Job, SheetMeasures};
-use super::planner::{Plan, PlanSpec, plan};
+use super::planner::{Plan, PlanSpec, plans};
 use super::primitives::{Grid, Library, curvatures_needed, representatives};
 use super::robust::{Scenario, scenarios};
 use super::target::{Polyline, hausdorff_of};
@@ -143,6 +143,11 @@ pub struct Context {
 /// Spacing of the target's points when planning, mm.
 pub const PLAN_STEP_MM: f64 = 2.0;
 
+/// Finished plans a planner's pass offers to be judged in the scenarios (chosen among 1, 3, 6
+/// and 12 on the example jobs under three seeds, then checked on the held-out jobs:
+/// docs/benchmarks.md).
+const PLANS_KEPT: usize = 3;
+
 impl Context {
     /// The context of a valid job.
     pub fn new(job: &Job) -> Context {
@@ -172,6 +177,8 @@ impl Context {
             relax,
             // About 20 ms of planning for a quick score, ten times that for a careful plan.
             work: if relax { 400_000 } else { 40_000 },
+            // Only the scenarios tell nearly equal plans apart.
+            keep: if self.scenarios.len() > 1 { PLANS_KEPT } else { 1 },
         }
     }
 
@@ -267,6 +274,19 @@ impl Context {
         2 + ratios.len() as u64
     }
 
+    /// The plan of `plans` to run, and its worst error over the scenarios: of those whose worst
+    /// scenario is within the tolerance, the one of fewest segments (a straight line stays one
+    /// segment); else the one whose worst scenario is closest to the target. The first of
+    /// equals.
+    pub fn plan_to_run(&self, libraries: &Libraries, plans: impl IntoIterator<Item = Plan>) -> Option<(f64, Plan)> {
+        let tol = self.job.tolerance_mm;
+        let rank = |(e, p): &(f64, Plan)| if *e <= tol { (0, p.segments.len(), *e) } else { (1, 0, *e) };
+        plans.into_iter().map(|p| (self.robust_error(libraries, &p), p)).min_by(|a, b| {
+            let (x, y) = (rank(a), rank(b));
+            x.0.cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.total_cmp(&y.2))
+        })
+    }
+
     /// A plan's worst error over the scenarios, each replayed on its friction's library with
     /// its β shifts (mm, against the coarse target; infinite where a scenario cannot run).
     pub fn robust_error(&self, libraries: &Libraries, plan: &Plan) -> f64 {
@@ -335,12 +355,13 @@ pub fn score(cx: &Context, x: &[f64], beam: usize, stations: usize, stop: &dyn F
         return (Scored { x: x.to_vec(), design, cost: INVALID + bad, plan: None }, 0);
     }
     let (libraries, runs) = cx.libraries(&design);
-    let plan = libraries.as_ref().and_then(|libs| plan(&libs.nominal, &cx.coarse, &cx.spec(libs, beam, stations, false), stop));
-    let cost = match (&libraries, &plan) {
+    let best = libraries.as_ref().and_then(|libs| cx.plan_to_run(libs, plans(&libs.nominal, &cx.coarse, &cx.spec(libs, beam, stations, false), stop)));
+    let cost = match (&libraries, &best) {
         (None, _) => CANNOT_CRAWL,
         (Some(_), None) => CANNOT_FOLLOW,
-        (Some(libs), Some(p)) => cx.robust_error(libs, p).min(CANNOT_FOLLOW / 2.0),
+        (Some(_), Some((e, _))) => e.min(CANNOT_FOLLOW / 2.0),
     };
+    let plan = best.map(|(_, p)| p);
     (Scored { x: x.to_vec(), design, cost, plan }, runs)
 }
 
@@ -519,4 +540,47 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
         return Err(refused);
     }
     Ok(checkpoint())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::inverse::planner::plan;
+
+    /// Judging a pass's finished plans in the scenarios keeps the planner's own best among them
+    /// (first), so a design is never judged worse than by that plan alone: a miss no farther
+    /// off, a met plan never traded for one of more segments. On some designs another plan
+    /// holds up better.
+    #[test]
+    fn a_design_is_scored_by_the_best_in_the_scenarios_of_its_finished_plans() {
+        let job = Job::new(vec![[0.0, 0.0], [150.0, 0.0], [150.0, -150.0]], 8.0);
+        let cx = Context::new(&job);
+        let mut rng = StdRng::seed_from_u64(7);
+        let (mut scored, mut better) = (0, 0);
+        while scored < 12 {
+            let x: Vec<f64> = (0..cx.bounds.dimensions()).map(|_| rng.random()).collect();
+            let design = cx.bounds.design(&x);
+            if invalidity(&design, &job.fabrication) > 0.0 {
+                continue;
+            }
+            let (Some(libraries), _) = cx.libraries(&design) else { continue };
+            let spec = cx.spec(&libraries, 4, 14, false);
+            assert_eq!(spec.keep, PLANS_KEPT);
+            let offered = plans(&libraries.nominal, &cx.coarse, &spec, &|| false);
+            let Some(first) = plan(&libraries.nominal, &cx.coarse, &PlanSpec { keep: 1, ..spec }, &|| false) else { continue };
+            assert_eq!(offered[0], first);
+            let (e, chosen) = cx.plan_to_run(&libraries, offered.clone()).unwrap();
+            let alone = cx.robust_error(&libraries, &first);
+            let tol = job.tolerance_mm;
+            if alone <= tol {
+                assert!(e <= tol && chosen.segments.len() <= first.segments.len(), "{e} in {} segments against {alone} in {}", chosen.segments.len(), first.segments.len());
+            } else {
+                assert!(e <= alone, "{e} against {alone}");
+            }
+            assert!(offered.contains(&chosen));
+            scored += 1;
+            better += usize::from(e < alone);
+        }
+        assert!(better > 0, "no design's score changed");
+    }
 }
