@@ -191,9 +191,13 @@ impl Finished {
         if self.nodes.len() >= self.keep && self.nodes.last().is_some_and(|(worst, _)| e >= *worst) {
             return;
         }
-        let windows = |n: &Node| n.segments.iter().map(|s| s.window).collect::<Vec<_>>();
-        let before_last = |n: &Node| n.segments.iter().rev().skip(1).map(|s| s.cycles).collect::<Vec<_>>();
-        if let Some(i) = self.nodes.iter().position(|(_, n)| windows(n) == windows(node) && before_last(n) == before_last(node)) {
+        // Offered at every cycle near the end: compared in place, not collected.
+        let same_shape = |n: &Node| {
+            let last = node.segments.len().saturating_sub(1);
+            n.segments.len() == node.segments.len()
+                && n.segments.iter().zip(&node.segments).enumerate().all(|(i, (a, b))| a.window == b.window && (i == last || a.cycles == b.cycles))
+        };
+        if let Some(i) = self.nodes.iter().position(|(_, n)| same_shape(n)) {
             if e >= self.nodes[i].0 {
                 return;
             }
