@@ -111,7 +111,10 @@ fn the_reported_prediction_is_a_fresh_simulation_of_the_reported_schedule() {
     assert_eq!(scenarios.len(), 9);
     assert_eq!(scenarios[0]["label"], "nominal");
     let worst = doc["robust"]["worst_mm"].as_f64().unwrap();
-    let most = scenarios.iter().map(|s| s["error"]["hausdorff_mm"].as_f64().unwrap_or(f64::INFINITY)).fold(0.0, f64::max);
+    // Each scenario's error is its Hausdorff distance, or its end's distance from the target's
+    // end where that is larger.
+    let judged = |s: &serde_json::Value| s["error"]["hausdorff_mm"].as_f64().unwrap_or(f64::INFINITY).max(s["error"]["final_mm"].as_f64().unwrap_or(f64::INFINITY));
+    let most = scenarios.iter().map(judged).fold(0.0, f64::max);
     assert!((worst - most).abs() < 1e-9, "{worst} vs {most}");
     // The swept error is the nominal scenario's, over every step.
     assert_eq!(doc["swept_hausdorff_mm"], scenarios[0]["swept_hausdorff_mm"]);
@@ -140,7 +143,10 @@ fn hausdorff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 #[test]
 fn a_met_answer_holds_in_every_scenario_and_at_the_fine_step_when_simulated_again() {
     let mut met = 0;
-    for (points, tol) in [(vec![[0.0, 0.0], [200.0, 0.0]], 8.0), (vec![[0.0, 0.0], [150.0, 0.0], [220.0, 50.0]], 10.0)] {
+    // A circle of radius 90 too: a closed target, where only the end's distance sees a path
+    // that runs on round it.
+    let circle: Vec<[f64; 2]> = (0..=48).map(|k| f64::from(k) * std::f64::consts::TAU / 48.0).map(|t| [90.0 * t.sin(), 90.0 * (1.0 - t.cos())]).collect();
+    for (points, tol) in [(vec![[0.0, 0.0], [200.0, 0.0]], 8.0), (vec![[0.0, 0.0], [150.0, 0.0], [220.0, 50.0]], 10.0), (circle, 12.0)] {
         let job = Job { budget: Budget { seconds: 300.0, evaluations: 6000 }, ..Job::new(points.clone(), tol) };
         let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
         if !out.met {
@@ -160,6 +166,9 @@ fn a_met_answer_holds_in_every_scenario_and_at_the_fine_step_when_simulated_agai
             let e = hausdorff(&path, &points);
             // The crate measures at 0.5 mm, this test at 0.25 mm: they agree to a few hundredths.
             assert!(e <= tol + 0.05, "{e} mm > {tol} mm under {:?} {:?}", options.friction, schedule.segments);
+            let (end, last) = (path[path.len() - 1], points[points.len() - 1]);
+            let off = (end[0] - last[0]).hypot(end[1] - last[1]);
+            assert!(off <= tol + 1e-9, "ends {off} mm from the target's end under {:?} {:?}", options.friction, schedule.segments);
         }
     }
     assert!(met > 0, "no job was met robustly: nothing was checked");

@@ -168,6 +168,77 @@ fn fewer_observations_fit_fewer_parameters() {
     assert!(f.fitted.is_empty() && f.friction_ratio == 1.0 && f.beta_offset_deg == 0.0, "{f:?}");
 }
 
+/// A parameter the poses cannot tell is the job's own value, not wherever the polish stopped
+/// on a flat cost: on this sheet (the figure-eight's) the table's friction ratio moves no pose
+/// of these windows, and a fit that read ×0.55 off them steered the next plan by a table the
+/// run never showed.
+#[test]
+fn what_the_poses_cannot_tell_is_the_jobs_own_value() {
+    let design = Design {
+        b: 90.0,
+        h: 124.929_450_630_815_58,
+        theta1: 94.975_534_874_412_49,
+        theta2: 94.987_777_639_022_6,
+        theta3: 75.963_626_579_307_4,
+        theta_v: 137.461_588_850_961_48,
+        x_v: 44.564_804_694_076_72,
+        y_v: 74.959_854_255_936_25,
+    };
+    let segments = vec![
+        Segment { beta_min: 149.0, beta_max: 180.0, cycles: 5 },
+        Segment { beta_min: 149.25, beta_max: 178.25, cycles: 14 },
+        Segment { beta_min: 162.25, beta_max: 179.25, cycles: 1 },
+    ];
+    let executed = Schedule { start: Some(Start::flat([0.0, 0.0], 58.86)), segments };
+    let world = run(&design, &truth(0.8, 0.75), &executed);
+    // The ratio moves nothing here: ×1 runs the same poses.
+    let same = run(&design, &truth(1.0, 0.75), &executed);
+    assert!(world.failure.is_none() && world.cycles.iter().zip(&same.cycles).all(|(a, b)| (a.com - b.com).norm() < 1e-9));
+    let log = RunLog { executed, observed: observe(&world, &[5, 10, 15, 20]), following: None };
+    let cancel = AtomicBool::new(false);
+    let f = fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
+    assert!(f.undetermined.contains(&FitParameter::FrictionRatio) && f.friction_ratio == 1.0, "{f:?}");
+    assert!(!f.undetermined.contains(&FitParameter::BetaOffsetDeg) && (f.beta_offset_deg - 0.75).abs() <= 0.05 && f.residual_mm < 0.05, "{f:?}");
+}
+
+/// A long run of many short segments (a closed loop's, re-planned every 5 cycles) is fitted by
+/// a search with lines, on its latest stretch if need be: the narrow grid's 0.5° and a short
+/// polish from it fitted this pouch 0.5° off for tens of cycles, where the truth is 0.75°.
+#[test]
+fn a_run_of_many_segments_is_fitted_to_the_truth() {
+    let design = Design {
+        b: 90.0,
+        h: 125.244_374_310_327_6,
+        theta1: 94.564_192_188_281_1,
+        theta2: 95.476_981_713_063_08,
+        theta3: 76.041_665_189_325_13,
+        theta_v: 137.140_463_030_627_8,
+        x_v: 44.601_840_766_692_16,
+        y_v: 76.098_543_879_337,
+    };
+    let windows = [
+        (149.0, 179.0, 5),
+        (148.25, 179.25, 6),
+        (143.25, 179.25, 3),
+        (148.25, 179.25, 6),
+        (143.25, 179.25, 2),
+        (152.25, 179.25, 1),
+        (143.25, 159.25, 2),
+        (152.25, 179.25, 1),
+        (143.25, 159.25, 4),
+        (126.25, 153.25, 4),
+        (126.25, 146.25, 1),
+    ];
+    let segments = windows.iter().map(|&(beta_min, beta_max, cycles)| Segment { beta_min, beta_max, cycles }).collect();
+    let executed = Schedule { start: Some(Start::flat([0.0, 0.0], 58.98)), segments };
+    let world = run(&design, &truth(0.8, 0.75), &executed);
+    assert!(world.failure.is_none() && world.cycles.len() == 35);
+    let log = RunLog { executed, observed: observe(&world, &[5, 10, 15, 20, 25, 30, 35]), following: None };
+    let cancel = AtomicBool::new(false);
+    let f = fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
+    assert!((f.beta_offset_deg - 0.75).abs() <= 0.05 && f.residual_mm < 0.05, "{f:?}");
+}
+
 /// A run too long to simulate for every candidate is fitted on its latest stretch, restarted
 /// from the pose seen where it begins; the fit says so, and still finds the pouch's offset.
 #[test]

@@ -101,8 +101,8 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
                     Ok(t) => {
                         let mut own: Vec<f64> = t.replans.iter().map(|r| r.seconds).collect();
                         times.extend(own.iter().copied());
-                        row.open_mm = t.open_loop_error.map(|e| e.hausdorff_mm);
-                        row.closed_mm = t.closed_loop_error.map(|e| e.hausdorff_mm);
+                        row.open_mm = t.open_loop_error.map(|e| e.judged_mm());
+                        row.closed_mm = t.closed_loop_error.map(|e| e.judged_mm());
                         row.open_met = t.open_met;
                         row.closed_met = t.closed_met;
                         row.before_first_look_mm = t.before_first_look_mm;

@@ -3,9 +3,9 @@
 
 use super::{CliError, load, shown};
 use crate::error::FieldError;
-use crate::inverse::Job;
 use crate::inverse::replan::RunLog;
 use crate::inverse::track::{TrackSpec, Tracked, track};
+use crate::inverse::{Job, PathError};
 use crate::io::artifacts::Answer;
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
@@ -139,13 +139,19 @@ pub fn run_track(args: TrackArgs, out: &mut dyn Write) -> Result<(), CliError> {
     Ok(())
 }
 
+/// One of a path's errors, or why there is none.
+fn mm(e: &Option<PathError>, of: fn(&PathError) -> f64) -> String {
+    e.as_ref().map_or("cannot run".to_string(), |e| format!("{:.2} mm", of(e)))
+}
+
 /// Open and closed loop side by side, the fit against the truth.
 pub fn table(job: &Job, truth: &ModelOptions, t: &Tracked) -> String {
-    let mm = |e: &Option<crate::inverse::PathError>| e.map_or("cannot run".to_string(), |e| format!("{:.2} mm", e.hausdorff_mm));
+    let row = |name: &str, of: fn(&PathError) -> f64| format!("{name:<26}{:>16}{:>16}\n", mm(&t.open_loop_error, of), mm(&t.closed_loop_error, of));
     let verdict = |met: bool| if met { "within" } else { "misses" };
     let ratio = |o: &ModelOptions| o.friction.mu(std::f64::consts::FRAC_PI_2) / o.friction.mu(0.0);
     let mut s = format!("{:<26}{:>16}{:>16}\n", "", "open loop", "closed loop");
-    s += &format!("{:<26}{:>16}{:>16}\n", "Hausdorff to the target", mm(&t.open_loop_error), mm(&t.closed_loop_error));
+    s += &row("Hausdorff to the target", |e| e.hausdorff_mm);
+    s += &row("end to the target's end", |e| e.final_mm);
     s += &format!("{:<26}{:>16}{:>16}\n", format!("tolerance {} mm", crate::error::num(job.tolerance_mm)), verdict(t.open_met), verdict(t.closed_met));
     s += &format!("{:<26}{:>16}{:>16}\n", "cycles", t.open_loop.len().saturating_sub(1), t.closed_loop.len().saturating_sub(1));
     if let Some(d) = t.before_first_look_mm {
@@ -172,11 +178,11 @@ pub fn table(job: &Job, truth: &ModelOptions, t: &Tracked) -> String {
 fn track_svg(job: &Job, answer: &Answer, t: &Tracked) -> String {
     let v = |p: &[[f64; 2]]| -> Vec<Vector2<f64>> { p.iter().map(|p| Vector2::new(p[0], p[1])).collect() };
     let replans: Vec<usize> = t.replans.iter().map(|r| r.cycles_done as usize).collect();
-    let mm = |e: &Option<crate::inverse::PathError>| e.map_or("cannot run".to_string(), |e| format!("{:.2} mm", e.hausdorff_mm));
+    let judged = |e: &Option<PathError>| mm(e, PathError::judged_mm);
     let caption = vec![format!(
         "Closed loop {} against open loop {} (tolerance {} mm), {} re-plans",
-        mm(&t.closed_loop_error),
-        mm(&t.open_loop_error),
+        judged(&t.closed_loop_error),
+        judged(&t.open_loop_error),
         crate::error::num(job.tolerance_mm),
         t.replans.len()
     )];

@@ -142,8 +142,9 @@ pub enum InverseError {
 /// The search's version, part of the result cache's key beside the model's: raised when the
 /// answer the search gives a job changes, so that a cached answer is never an older search's.
 /// 2: a met answer's segments merged into either neighbour while it stays met. 3: a design
-/// scored by the most robust of its best few finished plans.
-pub const SEARCH_VERSION: u32 = 3;
+/// scored by the most robust of its best few finished plans. 4: `met` also asks the path to end
+/// within the tolerance of the target's end, and the last segment's count is chosen for it.
+pub const SEARCH_VERSION: u32 = 4;
 
 /// Stored designs used to start the search, at most this many.
 pub const MAX_SEEDS: usize = 64;

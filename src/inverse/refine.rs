@@ -9,7 +9,7 @@ use super::planner::Plan;
 use super::primitives::Library;
 use super::robust::Scenario;
 use super::search::{Context, Meter, PLAN_STEP_MM, Stop};
-use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, hausdorff_of, path_error};
+use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, judged_of, path_error};
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
 use crate::model::schedule::{FailureAt, MAX_STEPS, Run, Runner, Schedule, Segment, Start};
@@ -43,9 +43,9 @@ impl Checked {
     pub fn judged(&self, judge: Judge) -> f64 {
         match (judge, self.error, self.swept_mm) {
             (_, None, _) => f64::INFINITY,
-            (Judge::CycleEnds, Some(e), _) => e.hausdorff_mm,
-            (Judge::Swept, Some(_), Some(s)) => s,
-            (Judge::Swept, Some(e), None) => e.hausdorff_mm,
+            (Judge::CycleEnds, Some(e), _) => e.judged_mm(),
+            (Judge::Swept, Some(e), Some(s)) => s.max(e.final_mm),
+            (Judge::Swept, Some(e), None) => e.judged_mm(),
         }
     }
 }
@@ -217,8 +217,43 @@ fn trial(cx: &Context, sheet: &FlatSheet, schedule: &Schedule, meter: &Meter, fi
     }
     // Against the coarse target: trials only rank schedules; the final judgement is fine.
     let errors: Vec<f64> =
-        paths.iter().map(|p| p.as_ref().map_or(f64::INFINITY, |p| hausdorff_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM))).collect();
+        paths.iter().map(|p| p.as_ref().map_or(f64::INFINITY, |p| judged_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM))).collect();
     Ok(Some(Trial { worst: worst_of(&errors), schedule, errors }))
+}
+
+/// The last segment's cycle count, from one to twice what it is (within the job's cap), whose
+/// worst case is least: where the sheet stops is what that count decides, and the mending's
+/// cycle or two each way does not reach a stop a loop's worth of cycles off. One run in each
+/// scenario of the longest count gives every shorter one (its cycle ends are theirs). None
+/// when no count is better.
+fn last_count(cx: &Context, sheet: &FlatSheet, best: &Trial, meter: &Meter) -> Result<Option<Trial>, Stop> {
+    let Some(last) = best.schedule.segments.last() else { return Ok(None) };
+    let before = (best.schedule.cycles() - u64::from(last.cycles)) as usize;
+    let room = u64::from(cx.job.cycle_cap()).saturating_sub(best.schedule.cycles()).min(u64::from(last.cycles)) as u32;
+    let mut longest = best.schedule.clone();
+    if let Some(l) = longest.segments.last_mut() {
+        l.cycles += room;
+    }
+    let runs = in_scenarios(cx, sheet, &longest, meter, false)?;
+    let paths: Vec<Vec<Vector2<f64>>> = runs.iter().map(path_of).collect();
+    let errors = |count: u32| -> Vec<f64> {
+        let end = before + count as usize;
+        // A run that failed holds the cycles it made: a shorter count that ends before is whole.
+        paths.iter().map(|p| if end < p.len() { judged_of(&cx.coarse, &Polyline::new(p[..=end].to_vec()), PLAN_STEP_MM) } else { f64::INFINITY }).collect()
+    };
+    let mut found: Option<Trial> = None;
+    for count in 1..=last.cycles + room {
+        let errors = errors(count);
+        let worst = worst_of(&errors);
+        if worst < found.as_ref().map_or(best.worst - 1e-9, |f| f.worst) {
+            let mut schedule = best.schedule.clone();
+            if let Some(l) = schedule.segments.last_mut() {
+                l.cycles = count;
+            }
+            found = Some(Trial { schedule, errors, worst });
+        }
+    }
+    Ok(found)
 }
 
 /// Checks a plan exactly and mends it. `fine` is the target at 0.5 mm.
@@ -283,6 +318,9 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
             i += 1;
         }
     }
+    if let Some(t) = last_count(cx, &sheet, &best, meter)? {
+        best = t;
+    }
     debug_assert_eq!(best.errors.len(), cx.scenarios.len());
     // The heading fitted again to the mended schedule, if that helps.
     if cx.job.start.is_none()
@@ -336,7 +374,7 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
         if run.failure.is_none() && nominal.failure.is_none() {
             let reported = Polyline::new(pick(nominal)).resampled(HAUSDORFF_STEP_MM);
             let there = pick(&run);
-            Convergence { step_deg: fine_step, error_mm: Some(path_error(&reported, &there).hausdorff_mm), target_mm: Some(path_error(fine, &there).hausdorff_mm) }
+            Convergence { step_deg: fine_step, error_mm: Some(path_error(&reported, &there).hausdorff_mm), target_mm: Some(path_error(fine, &there).judged_mm()) }
         } else {
             Convergence { step_deg: fine_step, error_mm: None, target_mm: None }
         }

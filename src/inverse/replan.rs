@@ -107,6 +107,23 @@ impl FitParameter {
         }
     }
 
+    /// The job's own value of this parameter, which the fit keeps where the poses cannot tell
+    /// another from it.
+    fn prior(self, base: &ModelOptions) -> f64 {
+        match self {
+            FitParameter::FrictionRatio => 1.0,
+            FitParameter::BetaOffsetDeg => base.beta_offset_deg,
+        }
+    }
+
+    /// The change of this parameter that a pinned-down fit must see in the poses.
+    fn resolution(self) -> f64 {
+        match self {
+            FitParameter::FrictionRatio => 0.05,
+            FitParameter::BetaOffsetDeg => 0.25,
+        }
+    }
+
     /// The step of the fine lines through the grid's best points, and how many steps they go
     /// either way.
     fn line(self) -> (f64, i32) {
@@ -133,8 +150,8 @@ pub struct Fit {
     pub fitted: Vec<FitParameter>,
     /// The fitted parameters the observations do not pin down: moving one by its resolution
     /// (0.05 on the friction ratio, 0.25° on the offset) either way moves the poses by less
-    /// than 0.1 mm RMS. Such a value is the one nearest the job's options that fits, and
-    /// another would predict this run as well.
+    /// than 0.1 mm RMS. Such a value is the job's own wherever that predicts the poses as well
+    /// (to that resolution), and another would predict this run as well.
     pub undetermined: Vec<FitParameter>,
     /// Root mean square of the pose residuals at the fit, mm: the COM's miss and the heading's
     /// miss as an arc at the sheet's half-diagonal.
@@ -319,6 +336,43 @@ const POLISHED_STARTS: usize = 2;
 const LINED_STARTS: usize = 3;
 const POLISH_ITERS: u64 = 30;
 
+/// How far a fit's search goes: the wide grid or the narrow one, the grid points it runs fine
+/// lines through, the points it polishes and the polish's iterations.
+#[derive(Clone, Copy)]
+struct Thinned {
+    wide: bool,
+    lined: usize,
+    polished: usize,
+    iters: u64,
+}
+
+impl Thinned {
+    /// The simulations this search of `params` makes: its grid, the fine lines through its best
+    /// points along each parameter, and the polish.
+    fn runs(&self, params: &[FitParameter], base: &ModelOptions) -> u64 {
+        let grid: usize = params.iter().map(|p| p.grid(self.wide, base).len()).product();
+        let line: usize = params.iter().map(|p| 2 * p.line().1 as usize).sum();
+        (grid + self.lined * line) as u64 + self.polished as u64 * self.iters
+    }
+}
+
+/// The thinnest search with lines, which a fit of both parameters is given a stretch of the
+/// run for ([`window`]).
+const LINED: Thinned = Thinned { wide: false, lined: 1, polished: 1, iters: 10 };
+/// The thinnest search, for a stretch that cannot afford even [`LINED`].
+const LEAST: Thinned = Thinned { wide: false, lined: 0, polished: 1, iters: 10 };
+
+/// The searches a fit may make, the whole one first: a run too long for one takes the next it
+/// can afford. The lines go before the polish's iterations: the cost is rugged, and a line
+/// steps across what Nelder–Mead from the narrow grid's best point stops short of.
+const THINNED: [Thinned; 5] = [
+    Thinned { wide: true, lined: LINED_STARTS, polished: POLISHED_STARTS, iters: POLISH_ITERS },
+    Thinned { wide: true, lined: 1, polished: 1, iters: POLISH_ITERS },
+    Thinned { wide: false, lined: 1, polished: 1, iters: POLISH_ITERS },
+    LINED,
+    LEAST,
+];
+
 /// A parameter is pinned down when its resolution moves the poses by this much RMS, mm.
 const RESOLVED_MM: f64 = 0.1;
 
@@ -330,7 +384,7 @@ const FAILED: f64 = 1e12;
 
 impl Problem<'_> {
     fn values(&self, x: &[f64]) -> (f64, f64) {
-        let mut v = (1.0, self.base.beta_offset_deg);
+        let mut v = (FitParameter::FrictionRatio.prior(self.base), FitParameter::BetaOffsetDeg.prior(self.base));
         for (p, x) in self.params.iter().zip(x) {
             match p {
                 FitParameter::FrictionRatio => v.0 = x.clamp(FRICTION_RATIO_RANGE.0, FRICTION_RATIO_RANGE.1),
@@ -432,18 +486,16 @@ pub fn fit(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter) 
     fit_at_most(sheet, base, log, meter, 2)
 }
 
-/// The fewest simulations a fit makes: the thinnest search (a 7 × 7 grid, ten polishing
-/// steps) and the checks of its answer.
-const LEAST_RUNS: u64 = 64;
-
 /// The stretch of the run a fit looks at, the observations in it (cycles counted from its
-/// start) and the cycle it starts at. All of the run while the fit can afford [`LEAST_RUNS`]
-/// simulations of it; else the latest stretch it can afford (at least the last observation),
-/// restarted from the pose seen where it begins.
+/// start) and the cycle it starts at. All of the run while a fit of both parameters can afford
+/// a search with lines ([`LINED`]) on it; else the latest stretch it can afford that for (at
+/// least the last observation), restarted from the pose seen where it begins. Without the
+/// lines a long run's fit could stop in a wrong basin for tens of cycles: the figure-eight's
+/// pouch fitted 0.5° off from cycle 30 to 90 (the truth 0.75°, the fit's residual 1–3 mm).
 fn window(executed: &Schedule, informative: &[Observation], base: &ModelOptions) -> (Schedule, Vec<Observation>, u32) {
     let upto = informative.last().map_or(0, |o| o.cycles_done);
     let whole = first_cycles(executed, u64::from(upto));
-    let budget = FIT_STEPS / LEAST_RUNS;
+    let budget = FIT_STEPS / LINED.runs(&[FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg], base);
     if informative.len() < 2 || steps_per_run(&whole, base) <= budget {
         return (whole, informative.to_vec(), 0);
     }
@@ -511,25 +563,34 @@ fn fit_of(sheet: &FlatSheet, base: &ModelOptions, executed: Schedule, seen: &[Ob
     // Its checks run to the end (a few simulations, of a stretch the fit can afford).
     let finish = meter.extended(MAX_REPLAN_SECONDS);
     problem.meter = &finish;
-    let (friction_ratio, beta_offset_deg) = problem.values(&x);
-    let residual = if seen.is_empty() { 0.0 } else { problem.sum_sq(&x) };
+    let mut x = x;
+    let least = if seen.is_empty() { 0.0 } else { problem.sum_sq(&x) };
+    let mut residual = least;
+    // What the poses cannot tell from the job's own value is the job's value: along a flat
+    // direction the polish wanders, and a value it stopped at by chance would steer the plan.
+    let resolved = n * RESOLVED_MM * RESOLVED_MM;
+    for (k, p) in params.iter().enumerate() {
+        let mut y = x.clone();
+        y[k] = p.prior(base);
+        let cost = problem.sum_sq(&y);
+        if y[k] != x[k] && cost - least < resolved {
+            (x, residual) = (y, cost);
+        }
+    }
     if let Some(stop) = finish.interrupted() {
         return Err(stop);
     }
+    let (friction_ratio, beta_offset_deg) = problem.values(&x);
     let undetermined: Vec<FitParameter> = params
         .iter()
         .enumerate()
         .filter(|&(k, p)| {
-            let h = match p {
-                FitParameter::FrictionRatio => 0.05,
-                FitParameter::BetaOffsetDeg => 0.25,
-            };
             let moved = |sign: f64| {
                 let mut y = x.clone();
-                y[k] += sign * h;
+                y[k] += sign * p.resolution();
                 problem.sum_sq(&y)
             };
-            moved(1.0).min(moved(-1.0)) - residual < n * RESOLVED_MM * RESOLVED_MM
+            moved(1.0).min(moved(-1.0)) - residual < resolved
         })
         .map(|(_, p)| *p)
         .collect();
@@ -560,11 +621,7 @@ fn fit_of(sheet: &FlatSheet, base: &ModelOptions, executed: Schedule, seen: &[Ob
 fn search(problem: &Problem, best: &mut Option<(f64, Vec<f64>)>) -> Result<(), Stop> {
     let (base, meter) = (problem.base, problem.meter);
     let affordable = FIT_STEPS / steps_per_run(&problem.executed, base).max(1);
-    let (lined, polished_starts, iters, wide) = match affordable {
-        a if a >= 300 => (LINED_STARTS, POLISHED_STARTS, POLISH_ITERS, true),
-        a if a >= 150 => (1, 1, POLISH_ITERS, true),
-        _ => (0, 1, 10, false),
-    };
+    let Thinned { wide, lined, polished: polished_starts, iters } = THINNED.into_iter().find(|t| t.runs(&problem.params, base) <= affordable).unwrap_or(LEAST);
     // Every combination of the parameters' grids, the first parameter changing fastest.
     let mut points: Vec<Vec<f64>> = vec![vec![]];
     for p in &problem.params {

@@ -281,6 +281,16 @@ pub struct PathError {
     pub final_mm: f64,
 }
 
+impl PathError {
+    /// The error that decides whether the path follows the target, mm: the Hausdorff distance,
+    /// or the end's distance from the target's end where that is larger. On a closed target a
+    /// path that runs on past the end retraces the start, and the Hausdorff distance cannot see
+    /// it; on an open one running on leaves the target, so the two agree.
+    pub fn judged_mm(&self) -> f64 {
+        self.hausdorff_mm.max(self.final_mm)
+    }
+}
+
 /// The errors of the polyline `predicted` against `target` (the target already resampled at
 /// [`HAUSDORFF_STEP_MM`]).
 pub fn path_error(target: &Polyline, predicted: &[Vector2<f64>]) -> PathError {
@@ -325,6 +335,11 @@ pub fn hausdorff_of(target: &Polyline, predicted: &Polyline, step: f64) -> f64 {
     there.max(back)
 }
 
+/// [`PathError::judged_mm`] as [`hausdorff_of`] estimates it.
+pub fn judged_of(target: &Polyline, predicted: &Polyline, step: f64) -> f64 {
+    hausdorff_of(target, predicted, step).max((predicted.end() - target.end()).norm())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -365,6 +380,22 @@ mod tests {
         // Overshooting is off too.
         let e = path_error(&target, &[v(0.0, 0.0), v(130.0, 0.0)]);
         assert!((e.hausdorff_mm - 30.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_path_that_runs_on_round_a_closed_target_is_judged_by_its_end() {
+        // A square, and a path that goes round it and on along the first side for 60 mm.
+        let corners = [v(0.0, 0.0), v(100.0, 0.0), v(100.0, 100.0), v(0.0, 100.0), v(0.0, 0.0)];
+        let target = Polyline::new(corners.to_vec()).resampled(HAUSDORFF_STEP_MM);
+        let mut on = corners.to_vec();
+        on.push(v(60.0, 0.0));
+        let e = path_error(&target, &on);
+        assert!(e.hausdorff_mm < 1e-9 && (e.final_mm - 60.0).abs() < 1e-9 && e.judged_mm() == e.final_mm);
+        assert!((judged_of(&target, &Polyline::new(on), 1.0) - 60.0).abs() < 1e-9);
+        // On an open target the two agree: running on leaves it.
+        let line = Polyline::new(vec![v(0.0, 0.0), v(100.0, 0.0)]).resampled(HAUSDORFF_STEP_MM);
+        let e = path_error(&line, &[v(0.0, 0.0), v(130.0, 0.0)]);
+        assert_eq!(e.judged_mm(), e.hausdorff_mm);
     }
 
     #[test]

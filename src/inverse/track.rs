@@ -201,10 +201,10 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
     let before_first_look_mm = observed.first().map(|o| farthest_from(&fine, &closed_path[..=(o.cycles_done as usize).min(closed_path.len() - 1)]));
     Ok(Tracked {
         open_loop: xy(&path_of(&open)),
-        open_met: open_loop_error.is_some_and(|e| e.hausdorff_mm <= tol),
+        open_met: open_loop_error.is_some_and(|e| e.judged_mm() <= tol),
         open_loop_error,
         closed_loop: xy(&closed_path),
-        closed_met: closed_loop_error.is_some_and(|e| e.hausdorff_mm <= tol),
+        closed_met: closed_loop_error.is_some_and(|e| e.judged_mm() <= tol),
         closed_loop_error,
         before_first_look_mm,
         executed,
