@@ -231,7 +231,8 @@ fn key(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
 
-/// Plans a candidate again with a wider beam and checks the better plan exactly.
+/// Plans a candidate again with a wider beam and checks the better plan exactly (with `quick`
+/// None: a re-plan's new plan for its sheet).
 fn check(cx: &Context, fine: &Polyline, design: &Design, quick: Option<&planner::Plan>, meter: &Meter) -> Result<Option<Verified>, Stop> {
     let most = cx.max_analyses();
     meter.reserve_final(most)?;

@@ -21,7 +21,6 @@
 //! ```
 
 use super::job::{Job, StartHeading, Target};
-use super::planner;
 use super::refine::{self, Verified};
 use super::robust::scaled_friction;
 use super::search::{Context, Meter, Stop};
@@ -777,7 +776,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             (k.clone(), true)
         } else {
             // A new plan replaces the one in hand only if it is better by a hundredth of a mm.
-            let fresh = plan_fresh(&cx, &fine, design, &meter);
+            let fresh = super::check(&cx, &fine, design, None, &meter).ok().flatten();
             match [kept.map(|k| (k, true)), fresh.map(|v| (v, false))].into_iter().flatten().reduce(|a, b| if b.0.score < a.0.score - 0.01 { b } else { a }) {
                 Some(best) => best,
                 // Nothing was checked in time: the plan in hand, judged in what time is left;
@@ -821,14 +820,6 @@ const PLAN_SHARE: f64 = 0.85;
 /// The sheet's COM at the start of `schedule`, before its first step.
 fn sheet_start(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule) -> Vector2<f64> {
     Runner::starting(sheet, options, schedule, false).run().start_com
-}
-
-/// A new plan for the design against the rest of the target, checked.
-fn plan_fresh(cx: &Context, fine: &Polyline, design: &Design, meter: &Meter) -> Option<Verified> {
-    let (libraries, _) = cx.libraries(design);
-    let libraries = libraries?;
-    let (_, plan) = cx.plan_to_run(&libraries, planner::plans(&libraries.nominal, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some()))?;
-    refine::verify(cx, fine, design, &libraries.nominal, &plan, meter).ok().flatten()
 }
 
 #[cfg(test)]
