@@ -236,16 +236,21 @@ fn last_count(cx: &Context, sheet: &FlatSheet, best: &Trial, meter: &Meter) -> R
     }
     let runs = in_scenarios(cx, sheet, &longest, meter, false)?;
     let paths: Vec<Vec<Vector2<f64>>> = runs.iter().map(path_of).collect();
-    let errors = |count: u32| -> Vec<f64> {
-        let end = before + count as usize;
-        // A run that failed holds the cycles it made: a shorter count that ends before is whole.
-        paths.iter().map(|p| if end < p.len() { judged_of(&cx.coarse, &Polyline::new(p[..=end].to_vec()), PLAN_STEP_MM) } else { f64::INFINITY }).collect()
-    };
+    let target_end = cx.coarse.end();
     let mut found: Option<Trial> = None;
     for count in 1..=last.cycles + room {
-        let errors = errors(count);
+        // A run that failed holds the cycles it made: a shorter count that ends before is whole.
+        let end = before + count as usize;
+        let to_beat = found.as_ref().map_or(best.worst - 1e-9, |f| f.worst);
+        // The end's distance is a floor under each error: a count whose ends are already as far
+        // off as the best needs no Hausdorff distance.
+        let floor = paths.iter().map(|p| p.get(end).map_or(f64::INFINITY, |e| (e - target_end).norm())).fold(0.0, f64::max);
+        if floor >= to_beat {
+            continue;
+        }
+        let errors: Vec<f64> = paths.iter().map(|p| p.get(..=end).map_or(f64::INFINITY, |q| judged_of(&cx.coarse, &Polyline::new(q.to_vec()), PLAN_STEP_MM))).collect();
         let worst = worst_of(&errors);
-        if worst < found.as_ref().map_or(best.worst - 1e-9, |f| f.worst) {
+        if worst < to_beat {
             let mut schedule = best.schedule.clone();
             if let Some(l) = schedule.segments.last_mut() {
                 l.cycles = count;
