@@ -16,6 +16,7 @@ use crate::model::schedule::{FailureAt, MAX_STEPS, Run, Runner, Schedule, Segmen
 use crate::model::sheet::FlatSheet;
 use nalgebra::Vector2;
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// The step of the convergence check, degrees (or half the job's step, if that is finer).
 pub const FINE_STEP_DEG: f64 = 0.05;
@@ -106,8 +107,17 @@ pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, start_be
 /// is up or the job was cancelled.
 fn execute(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Run, Stop> {
     let runner = Runner::starting(sheet, options, schedule, false).repeating_cycles();
-    let mut runner = if trace { runner.tracing_com() } else { runner };
-    for segment in &schedule.segments {
+    let runner = if trace { runner.tracing_com() } else { runner };
+    Ok(go_on(runner, &schedule.segments, 0, meter, None)?.into_run())
+}
+
+/// Runs `segments[from..]` on from `runner`, which stands at the start of segment `from`.
+/// `starts`, if given, gets the runner as it stands at the start of each segment begun.
+fn go_on<'a>(mut runner: Runner<'a>, segments: &[Segment], from: usize, meter: &Meter, mut starts: Option<&mut Vec<Arc<Runner<'a>>>>) -> Result<Runner<'a>, Stop> {
+    for segment in &segments[from.min(segments.len())..] {
+        if let Some(starts) = starts.as_mut() {
+            starts.push(Arc::new(runner.clone()));
+        }
         if !runner.begin(segment.beta_max) {
             break;
         }
@@ -123,7 +133,7 @@ fn execute(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter
             break;
         }
     }
-    Ok(runner.into_run())
+    Ok(runner)
 }
 
 /// Simulates a schedule exactly: one evaluation.
@@ -132,10 +142,35 @@ pub fn simulate(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, 
     execute(sheet, options, schedule, meter, false)
 }
 
-/// The schedule in every scenario of the context, in parallel: one evaluation each.
-fn in_scenarios(cx: &Context, sheet: &FlatSheet, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Vec<Run>, Stop> {
+/// Each scenario's runner at the start of every segment of one schedule: a schedule that
+/// shares its first segments goes on from there instead of running them again (the runner is
+/// the whole state, so the run is the same to the bit).
+type Starts<'a> = Vec<Vec<Arc<Runner<'a>>>>;
+
+/// The schedule in every scenario, in parallel (one evaluation each), going on from `from`'s
+/// runners where the two schedules begin alike; with the new schedule's starts.
+fn resumed<'a>(cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, from: Option<(&Schedule, &Starts<'a>)>, meter: &Meter) -> Result<(Vec<Run>, Starts<'a>), Stop> {
     meter.reserve_final(cx.scenarios.len() as u64)?;
-    cx.scenarios.par_iter().map(|(s, options)| execute(sheet, options, &s.schedule(schedule), meter, trace)).collect()
+    let shared = from.filter(|(base, _)| base.start == schedule.start).map_or(0, |(base, _)| base.segments.iter().zip(&schedule.segments).take_while(|(a, b)| a == b).count());
+    let done: Vec<(Run, Vec<Arc<Runner<'a>>>)> = cx
+        .scenarios
+        .par_iter()
+        .enumerate()
+        .map(|(i, (s, options))| {
+            let moved = s.schedule(schedule);
+            // A base run that failed holds the starts of the segments it began: go on from its last.
+            let (runner, at, mut starts) = match from.map(|(_, starts)| &starts[i]).filter(|_| shared > 0) {
+                Some(base) if !base.is_empty() => {
+                    let at = shared.min(base.len() - 1);
+                    ((*base[at]).clone(), at, base[..at].to_vec())
+                }
+                _ => (Runner::starting(sheet, options, &moved, false).repeating_cycles(), 0, Vec::new()),
+            };
+            let runner = go_on(runner, &moved.segments, at, meter, Some(&mut starts))?;
+            Ok((runner.into_run(), starts))
+        })
+        .collect::<Result<_, Stop>>()?;
+    Ok(done.into_iter().unzip())
 }
 
 /// `path` turned by `t` radians about `centre`.
@@ -188,20 +223,40 @@ fn best_turn(coarse: &Polyline, paths: &[&[Vector2<f64>]], centre: Vector2<f64>,
 
 /// A schedule tried in every scenario: the schedule (its heading fitted when free) and each
 /// scenario's cycle-end error (infinite when it cannot run), the worst last.
-struct Trial {
+struct Trial<'a> {
     schedule: Schedule,
     errors: Vec<f64>,
     worst: f64,
+    /// The runs' starts, when they are the schedule's own (not when its heading was turned after).
+    starts: Option<Starts<'a>>,
+}
+
+impl<'a> Trial<'a> {
+    /// The trial's schedule and its runs' starts, to go on from, if it has them.
+    fn from(&self) -> Option<(&Schedule, &Starts<'a>)> {
+        self.starts.as_ref().map(|s| (&self.schedule, s))
+    }
+
+    /// Tries `schedule`, going on from this trial's runs where the two begin alike. The runs
+    /// are made once for their starts (one evaluation a scenario) if the trial has none: the
+    /// mending tries many schedules against one.
+    fn then(&mut self, cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, meter: &Meter) -> Result<Option<Trial<'a>>, Stop> {
+        let alike = self.schedule.start == schedule.start && self.schedule.segments.first() == schedule.segments.first();
+        if alike && self.starts.is_none() {
+            self.starts = Some(resumed(cx, sheet, &self.schedule, None, meter)?.1);
+        }
+        trial(cx, sheet, schedule, meter, false, if alike { self.from() } else { None })
+    }
 }
 
 fn worst_of(errors: &[f64]) -> f64 {
     errors.iter().copied().fold(0.0, f64::max)
 }
 
-/// Tries a schedule, turning its start heading to fit when `fit` (and the job leaves it free);
-/// None when it cannot run at nominal.
-fn trial(cx: &Context, sheet: &FlatSheet, schedule: &Schedule, meter: &Meter, fit: bool) -> Result<Option<Trial>, Stop> {
-    let runs = in_scenarios(cx, sheet, schedule, meter, false)?;
+/// Tries a schedule, going on from `from`'s runs where they begin alike and turning its start
+/// heading to fit when `fit` (and the job leaves it free); None when it cannot run at nominal.
+fn trial<'a>(cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, meter: &Meter, fit: bool, from: Option<(&Schedule, &Starts<'a>)>) -> Result<Option<Trial<'a>>, Stop> {
+    let (runs, starts) = resumed(cx, sheet, schedule, from, meter)?;
     if runs[0].failure.is_some() {
         return Ok(None);
     }
@@ -217,8 +272,8 @@ fn trial(cx: &Context, sheet: &FlatSheet, schedule: &Schedule, meter: &Meter, fi
     }
     // Against the coarse target: trials only rank schedules; the final judgement is fine.
     let errors: Vec<f64> =
-        paths.iter().map(|p| p.as_ref().map_or(f64::INFINITY, |p| judged_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM))).collect();
-    Ok(Some(Trial { worst: worst_of(&errors), schedule, errors }))
+        paths.par_iter().map(|p| p.as_ref().map_or(f64::INFINITY, |p| judged_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM))).collect();
+    Ok(Some(Trial { worst: worst_of(&errors), schedule, errors, starts: (turn == 0.0).then_some(starts) }))
 }
 
 /// The last segment's cycle count, from one to twice what it is (within the job's cap), whose
@@ -226,7 +281,7 @@ fn trial(cx: &Context, sheet: &FlatSheet, schedule: &Schedule, meter: &Meter, fi
 /// cycle or two each way does not reach a stop a loop's worth of cycles off. One run in each
 /// scenario of the longest count gives every shorter one (its cycle ends are theirs). None
 /// when no count is better.
-fn last_count(cx: &Context, sheet: &FlatSheet, best: &Trial, meter: &Meter) -> Result<Option<Trial>, Stop> {
+fn last_count<'a>(cx: &'a Context, sheet: &'a FlatSheet, best: &Trial<'a>, meter: &Meter) -> Result<Option<Trial<'a>>, Stop> {
     let Some(last) = best.schedule.segments.last() else { return Ok(None) };
     let before = (best.schedule.cycles() - u64::from(last.cycles)) as usize;
     let room = u64::from(cx.job.cycle_cap()).saturating_sub(best.schedule.cycles()).min(u64::from(last.cycles)) as u32;
@@ -234,7 +289,7 @@ fn last_count(cx: &Context, sheet: &FlatSheet, best: &Trial, meter: &Meter) -> R
     if let Some(l) = longest.segments.last_mut() {
         l.cycles += room;
     }
-    let runs = in_scenarios(cx, sheet, &longest, meter, false)?;
+    let runs = resumed(cx, sheet, &longest, best.from(), meter)?.0;
     let paths: Vec<Vec<Vector2<f64>>> = runs.iter().map(path_of).collect();
     let target_end = cx.coarse.end();
     let mut found: Option<Trial> = None;
@@ -255,7 +310,7 @@ fn last_count(cx: &Context, sheet: &FlatSheet, best: &Trial, meter: &Meter) -> R
             if let Some(l) = schedule.segments.last_mut() {
                 l.cycles = count;
             }
-            found = Some(Trial { schedule, errors, worst });
+            found = Some(Trial { schedule, errors, worst, starts: None });
         }
     }
     Ok(found)
@@ -266,7 +321,9 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     let Ok(sheet) = FlatSheet::new(design) else { return Ok(None) };
     let tol = cx.job.tolerance_mm;
     let cap = cx.job.cycle_cap() as i64;
-    let Some(mut best) = trial(cx, &sheet, &schedule_of(library, plan, fine.start(), cx.start_beta_deg, cx.job.options.beta_offset_deg), meter, true)? else { return Ok(None) };
+    let Some(mut best) = trial(cx, &sheet, &schedule_of(library, plan, fine.start(), cx.start_beta_deg, cx.job.options.beta_offset_deg), meter, true, None)? else {
+        return Ok(None);
+    };
     // Mend the cycle counts: each segment one more or one fewer, kept when the worst case is
     // closer, until nothing helps or the tolerance is met. Not when it is far off: a cycle
     // more or less does not make up for a design that cannot follow the target.
@@ -284,7 +341,7 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
                 }
                 let mut schedule = best.schedule.clone();
                 schedule.segments[i].cycles = cycles as u32;
-                if let Some(t) = trial(cx, &sheet, &schedule, meter, false)?
+                if let Some(t) = best.then(cx, &sheet, &schedule, meter)?
                     && t.worst < best.worst - 1e-9
                 {
                     best = t;
@@ -304,14 +361,16 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     let was_met = best.worst <= tol;
     let mut i = usize::from(!was_met);
     while i < best.schedule.segments.len() {
-        let equal = |t: &Trial| if was_met { t.worst <= tol } else { t.worst <= best.worst + 0.05 * tol };
+        let within = if was_met { tol } else { best.worst + 0.05 * tol };
+        let equal = |t: &Trial| t.worst <= within;
         let neighbours = [i.checked_sub(1), Some(i + 1).filter(|_| was_met)];
         let mut merged_one = false;
-        for into in neighbours.into_iter().flatten().filter(|&j| j < best.schedule.segments.len()) {
+        let count = best.schedule.segments.len();
+        for into in neighbours.into_iter().flatten().filter(|&j| j < count) {
             let mut merged = best.schedule.clone();
             merged.segments[into].cycles += merged.segments[i].cycles;
             merged.segments.remove(i);
-            if let Some(t) = trial(cx, &sheet, &merged, meter, false)?
+            if let Some(t) = best.then(cx, &sheet, &merged, meter)?
                 && equal(&t)
             {
                 best = t;
@@ -329,7 +388,7 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     debug_assert_eq!(best.errors.len(), cx.scenarios.len());
     // The heading fitted again to the mended schedule, if that helps.
     if cx.job.start.is_none()
-        && let Some(t) = trial(cx, &sheet, &best.schedule, meter, true)?
+        && let Some(t) = trial(cx, &sheet, &best.schedule, meter, true, best.from())?
         && t.worst < best.worst
     {
         best = t;
@@ -350,7 +409,20 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
 /// nominal schedule again at the fine step.
 pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedule, meter: &Meter) -> Result<Verified, Stop> {
     let judge = cx.job.judge;
-    let runs = in_scenarios(cx, sheet, &schedule, meter, true)?;
+    let step = cx.job.options.step_deg;
+    let fine_step = if step > FINE_STEP_DEG { FINE_STEP_DEG } else { (step / 2.0).max(crate::model::options::STEP_DEG_RANGE.0) };
+    let options = ModelOptions { step_deg: fine_step, ..cx.job.options.clone() };
+    let fine_runs = schedule.steps(&options) <= MAX_STEPS;
+    meter.reserve_final(cx.scenarios.len() as u64)?;
+    if fine_runs {
+        meter.reserve_final((step / fine_step).ceil() as u64)?;
+    }
+    // The fine-step run is the longest: it runs beside the scenarios.
+    let (runs, fine_run) = rayon::join(
+        || cx.scenarios.par_iter().map(|(s, options)| execute(sheet, options, &s.schedule(&schedule), meter, true)).collect::<Result<Vec<Run>, Stop>>(),
+        || fine_runs.then(|| execute(sheet, &options, &schedule, meter, true)).transpose(),
+    );
+    let (runs, fine_run) = (runs?, fine_run?);
     // A schedule of no segments sweeps nothing: the sheet stays at its start, which `path` holds.
     let swept_error = |run: &Run, path: &[Vector2<f64>]| {
         let at = if run.swept.is_empty() { path } else { &run.swept };
@@ -358,7 +430,7 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
     };
     let scenarios: Vec<Checked> = cx
         .scenarios
-        .iter()
+        .par_iter()
         .zip(&runs)
         .map(|((scenario, _), run)| {
             let path = path_of(run);
@@ -368,26 +440,72 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
         .collect();
     let (worst, worst_mm) = scenarios.iter().map(|c| c.judged(judge)).enumerate().fold((0, 0.0), |(bi, be), (i, e)| if e > be { (i, e) } else { (bi, be) });
     // The fine step: the nominal schedule again, compared with the path reported.
-    let step = cx.job.options.step_deg;
-    let fine_step = if step > FINE_STEP_DEG { FINE_STEP_DEG } else { (step / 2.0).max(crate::model::options::STEP_DEG_RANGE.0) };
-    let options = ModelOptions { step_deg: fine_step, ..cx.job.options.clone() };
     let nominal = &runs[0];
     let pick = |run: &Run| if judge == Judge::Swept { run.swept.clone() } else { path_of(run) };
-    let convergence = if schedule.steps(&options) <= MAX_STEPS {
-        meter.reserve_final((step / fine_step).ceil() as u64)?;
-        let run = execute(sheet, &options, &schedule, meter, true)?;
-        if run.failure.is_none() && nominal.failure.is_none() {
+    let convergence = match fine_run {
+        Some(run) if run.failure.is_none() && nominal.failure.is_none() => {
             let reported = Polyline::new(pick(nominal)).resampled(HAUSDORFF_STEP_MM);
             let there = pick(&run);
             Convergence { step_deg: fine_step, error_mm: Some(path_error(&reported, &there).hausdorff_mm), target_mm: Some(path_error(fine, &there).judged_mm()) }
-        } else {
-            Convergence { step_deg: fine_step, error_mm: None, target_mm: None }
         }
-    } else {
-        Convergence { step_deg: fine_step, error_mm: None, target_mm: None }
+        _ => Convergence { step_deg: fine_step, error_mm: None, target_mm: None },
     };
     let score = worst_mm.max(convergence.target_mm.unwrap_or(f64::INFINITY)).max(convergence.error_mm.map_or(f64::INFINITY, |e| e / CONVERGENCE_SHARE));
     let error = scenarios[0].error.unwrap_or(PathError { hausdorff_mm: f64::INFINITY, mean_mm: f64::INFINITY, final_mm: f64::INFINITY });
     let swept_mm = scenarios[0].swept_mm.unwrap_or(f64::INFINITY);
     Ok(Verified { design: *sheet.design(), schedule, run: runs.into_iter().next().unwrap_or_default(), error, swept_mm, scenarios, worst, worst_mm, convergence, score })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::inverse::job::Job;
+    use std::sync::atomic::AtomicBool;
+
+    /// A schedule that goes on from another's runs where the two begin alike runs to the bit as
+    /// it does from the start, in every scenario: after a changed count, a removed segment, a
+    /// longer last segment, the same schedule, and from a base that failed part way.
+    #[test]
+    fn going_on_from_a_base_run_is_the_run_from_the_start() {
+        let design = Design { b: 90.0, h: 135.0, theta1: 50.0, theta2: 40.0, theta3: 120.0, theta_v: 110.0, x_v: 27.0, y_v: 108.0 };
+        let sheet = FlatSheet::new(&design).unwrap();
+        let cx = Context::new(&Job::new(vec![[0.0, 0.0], [300.0, 0.0]], 8.0));
+        let cancel = AtomicBool::new(false);
+        let meter = Meter::new(u64::MAX / 4, 600.0, &cancel);
+        let segment = |beta_min: f64, beta_max: f64, cycles: u32| Segment { beta_min, beta_max, cycles };
+        let base = Schedule {
+            start: Some(Start::flat([0.0, 0.0], 0.0)),
+            segments: vec![segment(130.0, 160.0, 4), segment(140.0, 170.0, 3), segment(150.0, 180.0, 3), segment(135.0, 165.0, 2)],
+        };
+        let (_, starts) = resumed(&cx, &sheet, &base, None, &meter).unwrap();
+        assert!(starts.iter().all(|s| s.len() == base.segments.len()));
+        let mut variants = vec![base.clone()];
+        for (i, delta) in [(1, 1i32), (2, -1), (3, 2)] {
+            let mut v = base.clone();
+            v.segments[i].cycles = (v.segments[i].cycles as i32 + delta) as u32;
+            variants.push(v);
+        }
+        let mut merged = base.clone();
+        merged.segments[1].cycles += merged.segments[2].cycles;
+        merged.segments.remove(2);
+        variants.push(merged);
+        let mut other_start = base.clone();
+        other_start.start = Some(Start::flat([0.0, 0.0], 10.0));
+        variants.push(other_start);
+        let paths = |runs: &[Run]| runs.iter().map(|r| (path_of(r), r.failure.is_some())).collect::<Vec<_>>();
+        for v in &variants {
+            let (fresh, _) = resumed(&cx, &sheet, v, None, &meter).unwrap();
+            let (on, on_starts) = resumed(&cx, &sheet, v, Some((&base, &starts)), &meter).unwrap();
+            assert_eq!(paths(&on), paths(&fresh), "{v:?}");
+            assert!(on_starts.iter().all(|s| s.len() == v.segments.len()));
+        }
+        // A base whose runs fail part way: a fold deeper than the sheet can take.
+        let mut failing = base.clone();
+        failing.segments[1] = segment(1.0, 170.0, 3);
+        let (failed, failed_starts) = resumed(&cx, &sheet, &failing, None, &meter).unwrap();
+        assert!(failed.iter().all(|r| r.failure.is_some()));
+        let mut after = failing.clone();
+        after.segments[2].cycles += 1;
+        assert_eq!(paths(&resumed(&cx, &sheet, &after, Some((&failing, &failed_starts)), &meter).unwrap().0), paths(&resumed(&cx, &sheet, &after, None, &meter).unwrap().0));
+    }
 }

@@ -220,21 +220,27 @@ impl Context {
     /// The primitives of a design under every scenario's friction: the nominal library, and one
     /// for each other friction ratio the scenarios name (None where that analysis fails).
     pub fn libraries(&self, design: &Design) -> (Option<Libraries>, u64) {
-        let (found, mut runs) = self.nominal_library(design);
+        let (found, runs) = self.nominal_library(design);
         let Some((nominal, bottom)) = found else { return (None, runs) };
         let Ok(sheet) = FlatSheet::new(design) else { return (None, runs) };
-        let mut tables: Vec<(f64, Option<Library>)> = Vec::new();
+        let mut ratios: Vec<(f64, &ModelOptions)> = Vec::new();
         for (s, options) in &self.scenarios {
-            if s.friction_ratio == 1.0 || tables.iter().any(|(f, _)| *f == s.friction_ratio) {
-                continue;
+            if s.friction_ratio != 1.0 && !ratios.iter().any(|(f, _)| *f == s.friction_ratio) {
+                ratios.push((s.friction_ratio, options));
             }
-            let mut options = options.clone();
-            options.analysis.beta_min_deg = bottom;
-            let analysis = analyze_validated(&sheet, &options);
-            runs += 1;
-            let ok = matches!(analysis.report.failure, None | Some(Failure::NoAnchor));
-            tables.push((s.friction_ratio, if ok { self.library_of(&sheet, &analysis, &options) } else { None }));
         }
+        // In parallel: the polish scores one design at a time.
+        let tables: Vec<(f64, Option<Library>)> = ratios
+            .par_iter()
+            .map(|&(ratio, options)| {
+                let mut options = options.clone();
+                options.analysis.beta_min_deg = bottom;
+                let analysis = analyze_validated(&sheet, &options);
+                let ok = matches!(analysis.report.failure, None | Some(Failure::NoAnchor));
+                (ratio, if ok { self.library_of(&sheet, &analysis, &options) } else { None })
+            })
+            .collect();
+        let runs = runs + tables.len() as u64;
         (Some(Libraries { nominal, tables }), runs)
     }
 
