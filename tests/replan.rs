@@ -51,6 +51,13 @@ fn arc() -> (Job, Design, Schedule) {
     (job, serde_json::from_value(answer["design"].clone()).unwrap(), serde_json::from_value(answer["schedule"].clone()).unwrap())
 }
 
+/// The open-loop answer of examples/jobs/spiral.json, as optimise found it (seed 0).
+fn spiral() -> (Job, Design, Schedule) {
+    let job: Job = serde_json::from_str(include_str!("../examples/jobs/spiral.json")).unwrap();
+    let answer: serde_json::Value = serde_json::from_str(include_str!("fixtures/spiral-answer.json")).unwrap();
+    (job, serde_json::from_value(answer["design"].clone()).unwrap(), serde_json::from_value(answer["schedule"].clone()).unwrap())
+}
+
 proptest! {
     #![proptest_config(seeded(24, 16))]
 
@@ -378,4 +385,18 @@ fn tracking_is_deterministic_and_closes_the_loop() {
     }
     let floor = exact.before_first_look_mm.expect("observed");
     assert!(floor > 0.0 && floor <= closed, "{floor} against {closed}");
+}
+
+/// Where no plan of the rest holds in every scenario centred on the fit, a re-plan runs one that
+/// holds at the fit itself, not merely the plan of least worst case: on the spiral's sheet, in
+/// a world of friction ×0.9 with the pouch 0.75° off, the first looks find no robust plan, and
+/// the closed loop still meets the tolerance (the least worst case drifted 13 mm off).
+#[test]
+fn with_no_robust_plan_a_replan_runs_what_holds_at_the_fit() {
+    let (job, design, schedule) = spiral();
+    let spec = TrackSpec { every: 5, noise_mm: 0.0, seed: 1, replan_seconds: 60.0 };
+    let t = track(&job, &design, &schedule, &truth(0.9, 0.75), &spec, &AtomicBool::new(false)).unwrap();
+    assert!(t.replans.iter().any(|r| r.score_mm > job.tolerance_mm), "every look found a robust plan");
+    let closed = t.closed_loop_error.unwrap().judged_mm();
+    assert!(t.closed_met && closed <= job.tolerance_mm, "closed loop {closed:.2} mm of {}", job.tolerance_mm);
 }

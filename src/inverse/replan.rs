@@ -20,7 +20,7 @@
 //! println!("μ90/μ0 ×{:.3}, {} segments to go", answer.fit.friction_ratio, answer.verified.schedule.segments.len());
 //! ```
 
-use super::job::{Job, StartHeading, Target};
+use super::job::{Job, Judge, StartHeading, Target};
 use super::refine::{self, Verified};
 use super::robust::scaled_friction;
 use super::search::{Context, Meter, Stop};
@@ -775,9 +775,33 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         if let Some(k) = kept.as_ref().filter(|k| k.score <= tol) {
             (k.clone(), true)
         } else {
-            // A new plan replaces the one in hand only if it is better by a hundredth of a mm.
             let fresh = super::check(&cx, &fine, design, None, &meter).ok().flatten();
-            match [kept.map(|k| (k, true)), fresh.map(|v| (v, false))].into_iter().flatten().reduce(|a, b| if b.0.score < a.0.score - 0.01 { b } else { a }) {
+            // Nothing holds in every scenario: also the plan best at the fit alone, judged in
+            // every scenario. A plan that misses its worst scenario misses anyway, and the fit
+            // is the best estimate of the table there is.
+            let at_fit = if [&kept, &fresh].into_iter().flatten().any(|v| v.score <= tol) {
+                None
+            } else {
+                let mut nominal = Context::new(&Job { uncertainty: None, ..derived.clone() });
+                nominal.start_beta_deg = start.beta_deg;
+                super::check(&nominal, &fine, design, None, &meter).ok().flatten().and_then(|v| refine::judge(&cx, &fine, &sheet, v.schedule, &meter).ok())
+            };
+            // Robust first; then holding at the fit, if the sheet runs it in every scenario and
+            // under the job's own options (the next re-plan's check of `executed`); then the
+            // least worst case. A new plan replaces the one in hand only if it is better by a
+            // hundredth of a mm.
+            let rank = |v: &Verified| {
+                let runs = || v.scenarios.iter().all(|c| c.failure.is_none()) && run_upto(&sheet, &job.options, &v.schedule, u32::MAX).failure.is_none();
+                if v.score <= tol {
+                    0
+                } else if holds_at_fit(v, job.judge, tol) && runs() {
+                    1
+                } else {
+                    2
+                }
+            };
+            let ranked = [kept.map(|k| (k, true)), fresh.map(|v| (v, false)), at_fit.map(|v| (v, false))].into_iter().flatten().map(|(v, k)| (rank(&v), v, k));
+            match ranked.reduce(|a, b| if b.0 < a.0 || (b.0 == a.0 && b.1.score < a.1.score - 0.01) { b } else { a }).map(|(_, v, k)| (v, k)) {
                 Some(best) => best,
                 // Nothing was checked in time: the plan in hand, judged in what time is left;
                 // else (or if nothing runs) standing still, which says how far off that is.
@@ -806,6 +830,15 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         seconds: clock.elapsed().as_secs_f64(),
         verified,
     })
+}
+
+/// Whether a checked plan holds at the fit itself: its nominal scenario and its fine-step check
+/// within the tolerance (as [`super::verdict`] reads them).
+fn holds_at_fit(v: &Verified, judge: Judge, tol: f64) -> bool {
+    let nominal = v.scenarios.first().map_or(f64::INFINITY, |c| c.judged(judge));
+    let conv = v.convergence;
+    let fine = conv.target_mm.unwrap_or(f64::INFINITY).max(conv.error_mm.map_or(f64::INFINITY, |e| e / refine::CONVERGENCE_SHARE));
+    nominal.max(fine) <= tol
 }
 
 /// The shares of a re-plan's time the fit, then the fit and the plan, may take.
