@@ -62,6 +62,14 @@ pub struct Convergence {
     pub target_mm: Option<f64>,
 }
 
+impl Convergence {
+    /// The fine step's part of an answer's score, mm: the fine-step path's error against the
+    /// target, and the convergence error over its share (infinite when the fine run failed).
+    pub fn score_mm(&self) -> f64 {
+        self.target_mm.unwrap_or(f64::INFINITY).max(self.error_mm.map_or(f64::INFINITY, |e| e / CONVERGENCE_SHARE))
+    }
+}
+
 /// A schedule checked by the exact model in every scenario.
 #[derive(Clone, Debug)]
 pub struct Verified {
@@ -450,7 +458,7 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
         }
         _ => Convergence { step_deg: fine_step, error_mm: None, target_mm: None },
     };
-    let score = worst_mm.max(convergence.target_mm.unwrap_or(f64::INFINITY)).max(convergence.error_mm.map_or(f64::INFINITY, |e| e / CONVERGENCE_SHARE));
+    let score = worst_mm.max(convergence.score_mm());
     let error = scenarios[0].error.unwrap_or(PathError { hausdorff_mm: f64::INFINITY, mean_mm: f64::INFINITY, final_mm: f64::INFINITY });
     let swept_mm = scenarios[0].swept_mm.unwrap_or(f64::INFINITY);
     Ok(Verified { design: *sheet.design(), schedule, run: runs.into_iter().next().unwrap_or_default(), error, swept_mm, scenarios, worst, worst_mm, convergence, score })

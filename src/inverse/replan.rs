@@ -835,10 +835,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
 /// Whether a checked plan holds at the fit itself: its nominal scenario and its fine-step check
 /// within the tolerance (as [`super::verdict`] reads them).
 fn holds_at_fit(v: &Verified, judge: Judge, tol: f64) -> bool {
-    let nominal = v.scenarios.first().map_or(f64::INFINITY, |c| c.judged(judge));
-    let conv = v.convergence;
-    let fine = conv.target_mm.unwrap_or(f64::INFINITY).max(conv.error_mm.map_or(f64::INFINITY, |e| e / refine::CONVERGENCE_SHARE));
-    nominal.max(fine) <= tol
+    v.scenarios.first().map_or(f64::INFINITY, |c| c.judged(judge)).max(v.convergence.score_mm()) <= tol
 }
 
 /// The shares of a re-plan's time the fit, then the fit and the plan, may take.
