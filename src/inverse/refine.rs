@@ -155,11 +155,19 @@ pub fn simulate(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, 
 /// the whole state, so the run is the same to the bit).
 type Starts<'a> = Vec<Vec<Arc<Runner<'a>>>>;
 
+/// How many leading segments two schedules of the same start share (0 for different starts).
+fn shared_segments(a: &Schedule, b: &Schedule) -> usize {
+    if a.start != b.start {
+        return 0;
+    }
+    a.segments.iter().zip(&b.segments).take_while(|(x, y)| x == y).count()
+}
+
 /// The schedule in every scenario, in parallel (one evaluation each), going on from `from`'s
 /// runners where the two schedules begin alike; with the new schedule's starts.
 fn resumed<'a>(cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, from: Option<(&Schedule, &Starts<'a>)>, meter: &Meter) -> Result<(Vec<Run>, Starts<'a>), Stop> {
     meter.reserve_final(cx.scenarios.len() as u64)?;
-    let shared = from.filter(|(base, _)| base.start == schedule.start).map_or(0, |(base, _)| base.segments.iter().zip(&schedule.segments).take_while(|(a, b)| a == b).count());
+    let shared = from.map_or(0, |(base, _)| shared_segments(base, schedule));
     let done: Vec<(Run, Vec<Arc<Runner<'a>>>)> = cx
         .scenarios
         .par_iter()
@@ -249,7 +257,7 @@ impl<'a> Trial<'a> {
     /// are made once for their starts (one evaluation a scenario) if the trial has none: the
     /// mending tries many schedules against one.
     fn then(&mut self, cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, meter: &Meter) -> Result<Option<Trial<'a>>, Stop> {
-        let alike = self.schedule.start == schedule.start && self.schedule.segments.first() == schedule.segments.first();
+        let alike = shared_segments(&self.schedule, schedule) > 0;
         if alike && self.starts.is_none() {
             self.starts = Some(resumed(cx, sheet, &self.schedule, None, meter)?.1);
         }

@@ -223,14 +223,9 @@ impl Context {
         let (found, runs) = self.nominal_library(design);
         let Some((nominal, bottom)) = found else { return (None, runs) };
         let Ok(sheet) = FlatSheet::new(design) else { return (None, runs) };
-        let mut ratios: Vec<(f64, &ModelOptions)> = Vec::new();
-        for (s, options) in &self.scenarios {
-            if s.friction_ratio != 1.0 && !ratios.iter().any(|(f, _)| *f == s.friction_ratio) {
-                ratios.push((s.friction_ratio, options));
-            }
-        }
         // In parallel: the polish scores one design at a time.
-        let tables: Vec<(f64, Option<Library>)> = ratios
+        let tables: Vec<(f64, Option<Library>)> = self
+            .other_frictions()
             .par_iter()
             .map(|&(ratio, options)| {
                 let mut options = options.clone();
@@ -275,9 +270,19 @@ impl Context {
 
     /// The most analyses [`Context::libraries`] runs for one design.
     pub fn max_analyses(&self) -> u64 {
-        let mut ratios: Vec<f64> = self.scenarios.iter().map(|(s, _)| s.friction_ratio).filter(|f| *f != 1.0).collect();
-        ratios.dedup();
-        2 + ratios.len() as u64
+        2 + self.other_frictions().len() as u64
+    }
+
+    /// The friction ratios the scenarios name besides the nominal, each once, with the options
+    /// of its first scenario.
+    fn other_frictions(&self) -> Vec<(f64, &ModelOptions)> {
+        let mut ratios: Vec<(f64, &ModelOptions)> = Vec::new();
+        for (s, options) in &self.scenarios {
+            if s.friction_ratio != 1.0 && !ratios.iter().any(|(f, _)| *f == s.friction_ratio) {
+                ratios.push((s.friction_ratio, options));
+            }
+        }
+        ratios
     }
 
     /// The plan of `plans` to run, and its worst error over the scenarios: of those whose worst
