@@ -240,6 +240,14 @@ proptest! {
     fn mirrored_designs_crawl_as_mirror_images(design in common::valid_design()) {
         assert_mirrored(&design, 140.0, 170.0)?;
     }
+
+    /// Halfway to its mirror image is a design that is its own mirror image.
+    #[test]
+    fn symmetrized_designs_are_their_own_mirror_images(design in common::valid_design()) {
+        let s = design.symmetrized();
+        prop_assert!(s.is_symmetric() && s.symmetrized() == s, "{s:?}");
+        prop_assert!((s.theta1 + s.theta2 + s.theta3 + s.theta4() - 360.0).abs() < 1e-9);
+    }
 }
 
 #[test]

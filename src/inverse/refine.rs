@@ -386,9 +386,14 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
             let mut merged = best.schedule.clone();
             merged.segments[into].cycles += merged.segments[i].cycles;
             merged.segments.remove(i);
-            if let Some(t) = best.then(cx, &sheet, &merged, meter)?
-                && equal(&t)
-            {
+            // A segment that ends the schedule once merged gets its count chosen again: a
+            // neighbour's cycles, given to it, rarely cover the same ground.
+            let ends = into.max(i) == count - 1;
+            let Some(mut t) = best.then(cx, &sheet, &merged, meter)? else { continue };
+            if ends && let Some(l) = last_count(cx, &sheet, &t, meter)? {
+                t = l;
+            }
+            if equal(&t) {
                 best = t;
                 merged_one = true;
                 break;

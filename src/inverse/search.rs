@@ -192,6 +192,9 @@ impl Context {
         let hi = self.job.beta_range[1];
         for run in 1..=2 {
             let analysis = analyze_validated(&sheet, &options);
+            if breaks_symmetry(design, &analysis) {
+                return (None, run);
+            }
             match analysis.report.failure {
                 None | Some(Failure::NoAnchor) => return (self.library_of(&sheet, &analysis, &options).map(|l| (l, options.analysis.beta_min_deg)), run),
                 Some(_) => {
@@ -231,7 +234,7 @@ impl Context {
                 let mut options = options.clone();
                 options.analysis.beta_min_deg = bottom;
                 let analysis = analyze_validated(&sheet, &options);
-                let ok = matches!(analysis.report.failure, None | Some(Failure::NoAnchor));
+                let ok = matches!(analysis.report.failure, None | Some(Failure::NoAnchor)) && !breaks_symmetry(design, &analysis);
                 (ratio, if ok { self.library_of(&sheet, &analysis, &options) } else { None })
             })
             .collect();
@@ -266,6 +269,13 @@ impl Context {
                 (cycles * worst / tol).min(1e6)
             })
             .collect()
+    }
+
+    /// Whether a straight path from the target's start to its end is within the tolerance: the
+    /// one kind of target a sheet that cannot turn can follow.
+    pub fn straight(&self) -> bool {
+        let chord = Polyline::new(vec![self.coarse.start(), self.coarse.end()]);
+        hausdorff_of(&self.coarse, &chord, PLAN_STEP_MM) <= self.job.tolerance_mm
     }
 
     /// The most analyses [`Context::libraries`] runs for one design.
@@ -313,6 +323,12 @@ impl Context {
         }
         worst
     }
+}
+
+/// Whether a symmetric design's analysis leaves its mirror line: the model broke a tie between
+/// mirror-image contacts, which a real sheet, never cut exactly, breaks either way.
+fn breaks_symmetry(design: &Design, analysis: &crate::model::analysis::Analysis) -> bool {
+    design.is_symmetric() && analysis.steps.iter().any(|s| s.pose.phi.abs() > 1e-9 || (s.com.x - 0.5 * design.b).abs() > 1e-6)
 }
 
 /// A design's primitives: the nominal library the planner plans on, and the libraries of the
@@ -490,6 +506,10 @@ pub enum Pause {
     Halt,
 }
 
+/// For a straight target, one design in this many of a screen's random ones is replaced by its
+/// symmetric twin ([`Design::symmetrized`]). Set once, before any measurement, and not tuned.
+const SYMMETRIC_EVERY: usize = 8;
+
 /// The random stream of a job's round: each round draws its own.
 pub fn stream(seed: u64, round: u64) -> u64 {
     seed ^ round.wrapping_mul(0x9e37_79b9_7f4a_7c15)
@@ -514,8 +534,13 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
     // take two analyses).
     let size = effort.screen.max(starts.len()).min((meter.search_left() / cx.max_analyses()).max(1) as usize);
     let mut screen: Vec<Vec<f64>> = starts.iter().take(size).cloned().collect();
+    // For a straight target, some are their symmetric twins where the bounds hold them: a sheet
+    // that is its own mirror image goes straight in every scenario (and can do nothing else).
+    let twins = cx.straight();
     while screen.len() < size {
-        screen.push((0..dims).map(|_| rng.random::<f64>()).collect());
+        let x: Vec<f64> = (0..dims).map(|_| rng.random::<f64>()).collect();
+        let twin = if twins && screen.len().is_multiple_of(SYMMETRIC_EVERY) { cx.bounds.position(&cx.bounds.design(&x).symmetrized()) } else { None };
+        screen.push(twin.unwrap_or(x));
     }
     let refs: Vec<&Vec<f64>> = screen.iter().collect();
     let costs = objective.evaluate(&refs).map_err(fail)?;
@@ -557,6 +582,51 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
 mod tests {
     use super::*;
     use crate::inverse::planner::plan;
+
+    /// Two symmetric sheets: one crawls along its mirror line, anchored on the valley crease's
+    /// end; the other's model motion leaves the line (the model anchors one of two mirror-image
+    /// edges), so the search does not offer it. Its unsymmetric neighbour is offered.
+    #[test]
+    fn a_symmetric_sheet_is_offered_only_when_its_motion_is_symmetric() {
+        let cx = Context::new(&Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0));
+        let sheet = |theta1: f64, h: f64, y_v: f64| Design { b: 90.0, h, theta1, theta2: 180.0 - theta1, theta3: 180.0 - theta1, theta_v: 270.0, x_v: 45.0, y_v };
+        let along = sheet(117.41264789019966, 108.19440296287675, 34.71059465874287);
+        let off = sheet(119.37360905298499, 109.34731983305215, 93.81568277797297);
+        assert!(along.is_symmetric() && off.is_symmetric());
+        let (libraries, _) = cx.libraries(&along);
+        let libraries = libraries.expect("the symmetric motion is offered");
+        assert!(libraries.nominal.windows().iter().all(|w| w.turn.abs() < 1e-9 && w.step.x.abs() < 1e-6));
+        assert!(cx.libraries(&off).0.is_none());
+        let nudged = Design { x_v: 45.5, ..off };
+        assert!(!nudged.is_symmetric() && cx.libraries(&nudged).0.is_some());
+    }
+
+    /// Every symmetric design the search is offered goes straight along its mirror line, in
+    /// every window of every friction's library.
+    #[test]
+    fn offered_symmetric_designs_go_straight_in_every_window() {
+        let cx = Context::new(&Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0));
+        let mut rng = StdRng::seed_from_u64(11);
+        let (mut offered, mut refused) = (0, 0);
+        for _ in 0..200 {
+            let x: Vec<f64> = (0..cx.bounds.dimensions()).map(|_| rng.random()).collect();
+            let design = cx.bounds.design(&x).symmetrized();
+            if invalidity(&design, &cx.job.fabrication) > 0.0 || design.validate().is_err() {
+                continue;
+            }
+            let Some(libraries) = cx.libraries(&design).0 else {
+                refused += 1;
+                continue;
+            };
+            for library in std::iter::once(&libraries.nominal).chain(libraries.tables.iter().filter_map(|(_, l)| l.as_ref())) {
+                for w in library.windows() {
+                    assert!(w.turn.abs() < 1e-9 && w.step.x.abs() < 1e-6, "{design:?}: a window turns {} and steps {}", w.turn, w.step);
+                }
+            }
+            offered += 1;
+        }
+        assert!(offered >= 5 && refused >= 1, "{offered} offered, {refused} refused");
+    }
 
     /// Judging a pass's finished plans in the scenarios keeps the planner's own best among them
     /// (first), so a design is never judged worse than by that plan alone: a miss no farther

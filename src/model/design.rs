@@ -152,6 +152,30 @@ impl Design {
     pub fn mirrored(&self) -> Design {
         Design { theta_v: (180.0 - self.theta_v).rem_euclid(360.0), theta1: self.theta4(), theta2: self.theta3, theta3: self.theta2, x_v: self.b - self.x_v, ..*self }
     }
+
+    /// The design halfway between this one and its mirror image: θ1 = θ4, θ2 = θ3, the vertex
+    /// on the sheet's mid-line, θ_v at 90° or 270° (whichever is nearer). It is its own mirror
+    /// image, so it crawls straight on, whatever the friction and the β window.
+    ///
+    /// ```
+    /// use origami_crawl::model::design::Design;
+    /// let d = Design { b: 90.0, h: 100.0, theta1: 100.0, theta2: 70.0, theta3: 90.0, theta_v: 80.0, x_v: 40.0, y_v: 50.0 };
+    /// let s = d.symmetrized();
+    /// assert_eq!((s.theta1, s.theta2, s.theta3, s.theta_v, s.x_v), (100.0, 80.0, 80.0, 90.0, 45.0));
+    /// assert_eq!(s.mirrored(), s);
+    /// ```
+    pub fn symmetrized(&self) -> Design {
+        let side = 0.5 * (self.theta2 + self.theta3);
+        let theta_v = if self.theta_v.to_radians().sin() >= 0.0 { 90.0 } else { 270.0 };
+        Design { theta1: 180.0 - side, theta2: side, theta3: side, theta_v, x_v: 0.5 * self.b, ..*self }
+    }
+
+    /// Whether the design is its own mirror image (to 1e-9 in degrees and mm).
+    pub fn is_symmetric(&self) -> bool {
+        let m = self.mirrored();
+        let turn = (m.theta_v - self.theta_v + 180.0).rem_euclid(360.0) - 180.0;
+        [m.theta1 - self.theta1, m.theta2 - self.theta2, turn, m.x_v - self.x_v].iter().all(|d| d.abs() < 1e-9)
+    }
 }
 
 /// The range every length of a design must lie in, mm: a sheet between a millimetre and ten
