@@ -208,6 +208,20 @@ fn a_straight_line_is_one_or_two_segments() {
     assert!(out.verified.schedule.segments.len() <= 2, "{:?}", out.verified.schedule.segments);
 }
 
+#[test]
+fn a_straight_line_is_crawled_by_a_symmetric_sheet() {
+    // A sheet that is its own mirror image goes straight in every scenario. At seed 9 the line
+    // was three segments (18, 2 and 1 cycles) until a merge that ends the schedule had its count
+    // chosen again.
+    for seed in [1, 9] {
+        let job = Job { seed, budget: Budget { seconds: 300.0, evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0) };
+        let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
+        assert!(out.met, "seed {seed}: {}", out.verdict(&job));
+        assert!(out.verified.design.is_symmetric(), "seed {seed}: {:?}", out.verified.design);
+        assert_eq!(out.verified.schedule.segments.len(), 1, "seed {seed}: {:?}", out.verified.schedule.segments);
+    }
+}
+
 /// The answer without its time.
 fn answer(job: &Job) -> serde_json::Value {
     let out = optimise(job, &[], &quiet(), &AtomicBool::new(false)).unwrap();

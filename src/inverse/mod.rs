@@ -144,7 +144,8 @@ pub enum InverseError {
 /// 2: a met answer's segments merged into either neighbour while it stays met. 3: a design
 /// scored by the most robust of its best few finished plans. 4: `met` also asks the path to end
 /// within the tolerance of the target's end, and the last segment's count is chosen for it.
-/// 5: the screen holds symmetric designs, which go straight in every scenario.
+/// 5: for a straight target the screen holds symmetric designs, which go straight in every
+/// scenario; a merge that leaves the absorbing segment last has its count chosen again.
 pub const SEARCH_VERSION: u32 = 5;
 
 /// Stored designs used to start the search, at most this many.
