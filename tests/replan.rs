@@ -44,18 +44,20 @@ fn truth(f: f64, offset: f64) -> ModelOptions {
     ModelOptions { friction: scaled_friction(&base.friction, f), beta_offset_deg: offset, ..base }
 }
 
+/// A job and its stored open-loop answer (the design and schedule of a result document).
+fn answered(job: &str, answer: &str) -> (Job, Design, Schedule) {
+    let answer: serde_json::Value = serde_json::from_str(answer).unwrap();
+    (serde_json::from_str(job).unwrap(), serde_json::from_value(answer["design"].clone()).unwrap(), serde_json::from_value(answer["schedule"].clone()).unwrap())
+}
+
 /// The open-loop answer of examples/jobs/arc.json, as optimise found it.
 fn arc() -> (Job, Design, Schedule) {
-    let job: Job = serde_json::from_str(include_str!("../examples/jobs/arc.json")).unwrap();
-    let answer: serde_json::Value = serde_json::from_str(include_str!("fixtures/arc-answer.json")).unwrap();
-    (job, serde_json::from_value(answer["design"].clone()).unwrap(), serde_json::from_value(answer["schedule"].clone()).unwrap())
+    answered(include_str!("../examples/jobs/arc.json"), include_str!("fixtures/arc-answer.json"))
 }
 
 /// The open-loop answer of examples/jobs/spiral.json, as optimise found it (seed 0).
 fn spiral() -> (Job, Design, Schedule) {
-    let job: Job = serde_json::from_str(include_str!("../examples/jobs/spiral.json")).unwrap();
-    let answer: serde_json::Value = serde_json::from_str(include_str!("fixtures/spiral-answer.json")).unwrap();
-    (job, serde_json::from_value(answer["design"].clone()).unwrap(), serde_json::from_value(answer["schedule"].clone()).unwrap())
+    answered(include_str!("../examples/jobs/spiral.json"), include_str!("fixtures/spiral-answer.json"))
 }
 
 proptest! {
