@@ -791,7 +791,9 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             // least worst case. A new plan replaces the one in hand only if it is better by a
             // hundredth of a mm.
             let rank = |v: &Verified| {
-                let runs = || v.scenarios.iter().all(|c| c.failure.is_none()) && run_upto(&sheet, &job.options, &v.schedule, u32::MAX).failure.is_none();
+                // Within the re-plan's own time, as every other run here is: the plan may be long.
+                let runs =
+                    || v.scenarios.iter().all(|c| c.failure.is_none()) && refine::simulate(&sheet, &job.options, &v.schedule, &owed(left(1.0))).is_ok_and(|r| r.failure.is_none());
                 if v.score <= tol {
                     0
                 } else if holds_at_fit(v, job.judge, tol) && runs() {
