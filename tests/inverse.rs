@@ -5,7 +5,7 @@ mod common;
 
 use nalgebra::Vector2;
 use origami_crawl::inverse::refine::path_of;
-use origami_crawl::inverse::{Bounds, Budget, Ending, Job, optimise};
+use origami_crawl::inverse::{Bounds, Budget, Ending, Job, Scenario, Uncertainty, optimise};
 use origami_crawl::io::documents::InverseOut;
 use origami_crawl::{Design, FlatSheet, ModelOptions, Schedule, Segment, Start, run_schedule};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -42,7 +42,7 @@ fn known_job(design: &Design, schedule: &Schedule) -> Job {
     let length: f64 = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
     assert!(length > 100.0, "the known path is {length} mm");
     // The nominal search: this recovers the path the model predicts, not a robust one.
-    Job { budget: Budget { seconds: 120.0, evaluations: 4000 }, uncertainty: None, options, ..Job::new(points, 0.02 * length) }
+    Job { budget: Budget { seconds: Some(120.0), evaluations: 4000 }, uncertainty: None, options, ..Job::new(points, 0.02 * length) }
 }
 
 fn fixed(d: &Design) -> Bounds {
@@ -73,7 +73,7 @@ fn a_known_design_and_schedule_are_recovered_within_the_tolerance() {
 
 #[test]
 fn the_reported_prediction_is_a_fresh_simulation_of_the_reported_schedule() {
-    let job = Job { budget: Budget { seconds: 120.0, evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [150.0, 0.0], [250.0, 60.0]], 5.0) };
+    let job = Job { budget: Budget { seconds: Some(120.0), evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [150.0, 0.0], [250.0, 60.0]], 5.0) };
     let out = optimise(&job, &[crawler()], &quiet(), &AtomicBool::new(false)).unwrap();
     let v = &out.verified;
     let fresh = run_schedule(&FlatSheet::new(&v.design).unwrap(), &job.options, &v.schedule, false).unwrap();
@@ -147,7 +147,7 @@ fn a_met_answer_holds_in_every_scenario_and_at_the_fine_step_when_simulated_agai
     // that runs on round it.
     let circle: Vec<[f64; 2]> = (0..=48).map(|k| f64::from(k) * std::f64::consts::TAU / 48.0).map(|t| [90.0 * t.sin(), 90.0 * (1.0 - t.cos())]).collect();
     for (points, tol) in [(vec![[0.0, 0.0], [200.0, 0.0]], 8.0), (vec![[0.0, 0.0], [150.0, 0.0], [220.0, 50.0]], 10.0), (circle, 12.0)] {
-        let job = Job { budget: Budget { seconds: 300.0, evaluations: 6000 }, ..Job::new(points.clone(), tol) };
+        let job = Job { budget: Budget { seconds: Some(300.0), evaluations: 6000 }, ..Job::new(points.clone(), tol) };
         let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
         if !out.met {
             continue;
@@ -179,7 +179,7 @@ fn every_returned_design_can_be_made() {
     use proptest::prelude::*;
     let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig { cases: 6, ..ProptestConfig::default() });
     let job = (20.0..300.0f64, -60.0..60.0f64, 1.0..20.0f64, 0u64..1000).prop_map(|(x, y, tol, seed)| Job {
-        budget: Budget { seconds: 300.0, evaluations: 3000 },
+        budget: Budget { seconds: Some(300.0), evaluations: 3000 },
         seed,
         ..Job::new(vec![[0.0, 0.0], [x, 0.0], [x, y]], tol)
     });
@@ -202,7 +202,7 @@ fn every_returned_design_can_be_made() {
 #[test]
 fn a_straight_line_is_one_or_two_segments() {
     // Robust by default: the merge keeps a segment only where the answer needs it to stay met.
-    let job = Job { budget: Budget { seconds: 300.0, evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0) };
+    let job = Job { budget: Budget { seconds: Some(300.0), evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0) };
     let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
     assert!(out.met, "{}", out.verdict(&job));
     assert!(out.verified.schedule.segments.len() <= 2, "{:?}", out.verified.schedule.segments);
@@ -214,7 +214,7 @@ fn a_straight_line_is_crawled_by_a_symmetric_sheet() {
     // was three segments (18, 2 and 1 cycles) until a merge that ends the schedule had its count
     // chosen again.
     for seed in [1, 9] {
-        let job = Job { seed, budget: Budget { seconds: 300.0, evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0) };
+        let job = Job { seed, budget: Budget { seconds: Some(300.0), evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0) };
         let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
         assert!(out.met, "seed {seed}: {}", out.verdict(&job));
         assert!(out.verified.design.is_symmetric(), "seed {seed}: {:?}", out.verified.design);
@@ -230,20 +230,96 @@ fn answer(job: &Job) -> serde_json::Value {
     doc
 }
 
+/// Runs `f` while two other threads keep the CPU busy.
+fn under_load<T>(f: impl FnOnce() -> T) -> T {
+    let stop = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        for _ in 0..2 {
+            scope.spawn(|| {
+                let mut x = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            });
+        }
+        let out = f();
+        stop.store(true, Ordering::Relaxed);
+        out
+    })
+}
+
 #[test]
 fn the_same_job_and_seed_give_the_same_answer_on_any_number_of_threads() {
-    // A tolerance no design meets, so that the evaluation budget ends the search.
-    let job = Job { budget: Budget { seconds: 300.0, evaluations: 900 }, seed: 5, ..Job::new(vec![[0.0, 0.0], [120.0, 30.0]], 1e-3) };
+    // A tolerance no design meets, so that the evaluation budget ends the search: the default
+    // kind of budget, with no time cap.
+    let job = Job { budget: Budget { seconds: None, evaluations: 900 }, seed: 5, ..Job::new(vec![[0.0, 0.0], [120.0, 30.0]], 1e-3) };
     let pool = |n: usize| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
     let one = pool(1).install(|| answer(&job));
-    let two = pool(2).install(|| answer(&job));
+    let two = under_load(|| pool(2).install(|| answer(&job)));
     assert_eq!(one["ending"], "evaluations");
+    assert!(one["capability"]["robust_at_tolerance_mm"].is_number(), "{}", one["capability"]);
     assert_eq!(one, two);
     let other_seed = pool(2).install(|| answer(&Job { seed: 6, ..job.clone() }));
     assert_ne!(one["design"], other_seed["design"], "the seed must matter");
     // The nominal search too.
     let nominal = Job { uncertainty: None, ..job.clone() };
-    assert_eq!(pool(1).install(|| answer(&nominal)), pool(2).install(|| answer(&nominal)));
+    assert_eq!(pool(1).install(|| answer(&nominal)), under_load(|| pool(2).install(|| answer(&nominal))));
+}
+
+/// A path's error as an outside check measures it: the Hausdorff distance at 0.25 mm.
+fn outside_error(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, target: &[[f64; 2]]) -> f64 {
+    let run = run_schedule(sheet, options, schedule, false).unwrap();
+    if run.failure.is_some() {
+        return f64::INFINITY;
+    }
+    let path: Vec<[f64; 2]> = path_of(&run).iter().map(|p| [p.x, p.y]).collect();
+    hausdorff(&path, target)
+}
+
+/// Every run an outside check makes in a box: the corners, each factor alone, the fine step.
+fn box_runs(job: &Job, u: &Uncertainty, schedule: &Schedule) -> Vec<(ModelOptions, Schedule)> {
+    let e = u.beta_error_deg;
+    let mut scenarios = origami_crawl::inverse::robust::scenarios(Some(u));
+    for f in u.friction_ratio {
+        scenarios.push(Scenario { friction_ratio: f, ..Scenario::NOMINAL });
+    }
+    for (dmin, dmax) in [(-e, -e), (-e, e), (e, -e), (e, e)] {
+        scenarios.push(Scenario { beta_min_deg: dmin, beta_max_deg: dmax, ..Scenario::NOMINAL });
+    }
+    let fine = ModelOptions { step_deg: 0.05, ..job.options.clone() };
+    scenarios.iter().map(|s| (s.options(&job.options), s.schedule(schedule))).chain([(fine, schedule.clone())]).collect()
+}
+
+#[test]
+fn an_answer_says_what_it_would_take_and_its_figures_hold_when_simulated_again() {
+    // A right angle: at 8 mm a path may turn its corner at 46.6 mm at most (8 / tan²(22.5°)).
+    let points = vec![[0.0, 0.0], [200.0, 0.0], [200.0, -200.0]];
+    let job = Job { budget: Budget { seconds: None, evaluations: 3000 }, ..Job::new(points.clone(), 8.0) };
+    let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
+    let c = out.capability.clone().unwrap();
+    let bend = c.bend.unwrap();
+    assert!((c.needed_radius_mm.unwrap() - 46.63).abs() < 0.01 && bend.at == [200.0, 0.0] && bend.turn_deg == -90.0 && bend.rest_mm == 200.0, "{c:?}");
+    assert!(c.tightest_robust_radius_seen_mm.unwrap() <= c.tightest_robust_radius_mm.unwrap_or(f64::INFINITY), "{c:?}");
+    let sheet = FlatSheet::new(&out.verified.design).unwrap();
+    let v = &out.verified;
+    // Robust at its tolerance in the job's box, each factor alone and the fine step included.
+    let robust_at = c.robust_at_tolerance_mm.unwrap();
+    assert!(robust_at >= v.score, "{robust_at} < {}", v.score);
+    for (options, schedule) in box_runs(&job, &job.uncertainty.unwrap(), &v.schedule) {
+        let e = outside_error(&sheet, &options, &schedule, &points);
+        assert!(e <= robust_at + 0.05, "{e} mm > {robust_at} mm under {:?} {:?}", options.friction, schedule.segments);
+    }
+    // Within the job's tolerance in its box; a miss says how to meet it.
+    if let Some(u) = c.holds_within {
+        for (options, schedule) in box_runs(&job, &u, &v.schedule) {
+            let e = outside_error(&sheet, &options, &schedule, &points);
+            assert!(e <= job.tolerance_mm + 0.05, "{e} mm under {:?} {:?} in {u:?}", options.friction, schedule.segments);
+        }
+    }
+    assert!(c.holds_within.is_some() || !out.met, "{c:?}");
+    if !out.met {
+        assert!(c.suggestions.iter().any(|s| s.contains(&format!("A tolerance of {robust_at} mm"))), "{c:?}");
+    }
 }
 
 #[test]
@@ -262,7 +338,7 @@ fn turning_the_start_turns_the_whole_path_about_it() {
 
 #[test]
 fn a_cancel_ends_the_search_soon_with_the_best_answer_so_far() {
-    let job = Job { budget: Budget { seconds: 300.0, evaluations: 10_000_000 }, ..Job::new(vec![[0.0, 0.0], [200.0, 0.0], [200.0, 200.0]], 1e-3) };
+    let job = Job { budget: Budget { seconds: Some(300.0), evaluations: 10_000_000 }, ..Job::new(vec![[0.0, 0.0], [200.0, 0.0], [200.0, 200.0]], 1e-3) };
     let cancel = AtomicBool::new(false);
     let answered = AtomicBool::new(false);
     let progress = |p: &origami_crawl::inverse::Progress| {

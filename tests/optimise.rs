@@ -94,6 +94,11 @@ fn a_job_not_met_exits_1_and_fails_its_test_case() {
     // The job and the nine scenarios as test cases; the job itself fails.
     assert!(junit.contains(r#"tests="12""#) && junit.contains(r#"<testcase classname="optimise" name="tight" time"#) && junit.contains("<failure"), "{junit}");
     assert!(doc["verdict"].as_str().unwrap().starts_with("Not met"), "{}", doc["verdict"]);
+    // What it would take, on stderr and in the failure message.
+    let robust_at = doc["capability"]["robust_at_tolerance_mm"].as_f64().unwrap();
+    let said = format!("A tolerance of {robust_at} mm is met robustly");
+    assert!(junit.contains(&said) && String::from_utf8_lossy(&out.stderr).contains(&said), "{junit}");
+    assert!(doc["capability"]["holds_within"].is_null(), "it misses at nominal: {}", doc["capability"]);
 }
 
 #[test]

@@ -82,12 +82,25 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
         let e = &answer.error;
         let verdict = doc["verdict"].as_str().unwrap_or_default();
+        let capability = capability_lines(&doc);
         let _ = writeln!(std::io::stderr(), "{name}: {verdict}");
+        for line in &capability {
+            let _ = writeln!(std::io::stderr(), "{name}:   {line}");
+        }
         done.push(Done {
             name: name.clone(),
             met: answer.met,
             seconds: t0.elapsed().as_secs_f64(),
-            summary: format!("{verdict}. Nominal: Hausdorff {:.3} mm (tolerance {} mm), mean {:.3} mm, end {:.3} mm", e.hausdorff_mm, job.tolerance_mm, e.mean_mm, e.final_mm),
+            summary: format!(
+                "{verdict}. Nominal: Hausdorff {:.3} mm (tolerance {} mm), mean {:.3} mm, end {:.3} mm. {}",
+                e.hausdorff_mm,
+                job.tolerance_mm,
+                e.mean_mm,
+                e.final_mm,
+                capability.join(". ")
+            )
+            .trim_end()
+            .to_string(),
             tolerance_mm: job.tolerance_mm,
             doc,
         });
@@ -98,6 +111,13 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     let missed: Vec<&str> = done.iter().filter(|d| !d.met).map(|d| d.name.as_str()).collect();
     if missed.is_empty() { Ok(()) } else { Err(CliError::NotMet(format!("not met: {}", missed.join(", ")))) }
+}
+
+/// An answer's capability for a person: its summary, then each suggestion (none for an answer
+/// without one).
+pub(super) fn capability_lines(doc: &serde_json::Value) -> Vec<String> {
+    let Ok(Some(c)) = serde_json::from_value::<Option<crate::inverse::Capability>>(doc["capability"].clone()) else { return Vec::new() };
+    std::iter::once(c.summary()).chain(c.suggestions).collect()
 }
 
 /// One job's answer: from the cache in `db`, else searched and kept there.
@@ -200,7 +220,7 @@ fn junit(done: &[Done]) -> String {
         if c.passed {
             s += &format!("<system-out>{}</system-out>", xml(&c.text));
         } else {
-            s += &format!("<failure message=\"not met\">{}</failure>", xml(&c.text));
+            s += &format!("<failure message=\"not met: {}\">{}</failure>", xml(&c.text), xml(&c.text));
         }
         s += "</testcase>\n";
     }

@@ -47,7 +47,8 @@ pub struct ServeArgs {
     /// several): on a loopback address any other is refused (403), against DNS rebinding.
     #[arg(long, value_name = "NAME")]
     pub allow_host: Vec<String>,
-    /// Longest time budget a job may ask for, seconds (at most 600).
+    /// Longest a job may run, seconds (at most 600): the cap a job's budget.seconds may ask
+    /// for, and the time cap of a job that gives none.
     #[arg(long, allow_hyphen_values = true)]
     pub max_job_seconds: Option<String>,
     /// Print the OpenAPI document and exit (`> api/openapi.json` regenerates the committed one).

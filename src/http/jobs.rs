@@ -44,7 +44,7 @@ A job whose answer is in the result cache is answered at once, 200 with `cached:
 recorded for it); the same job already queued or running is answered with that job (202); else it is queued (202) and its \
 Location is `/v1/jobs/{id}`. With `?wait=S` (at most 60 s) the answer waits for the job to finish: 200 with the result if it \
 does in time, else 202 as it is then. Limits: a body of at most 2 MiB (413); a target of 2 to 1,000 points within 10 m of the \
-origin, 1 mm to 10 m long; a budget of at most 600 s (or the server's --max-job-seconds) and 10,000,000 evaluations (422). \
+origin, 1 mm to 10 m long; a budget of at most 600 s (or the server's --max-job-seconds, the time cap of a job that gives none) and 10,000,000 evaluations (422). \
 When the queue is full (the server's --queue), 429 with Retry-After. Needs the server's token, when it has one (401).",
     request_body(content = Job, example = json!({"target": {"points": [[0, 0], [100, 0]]}, "tolerance_mm": 5, "budget": {"evaluations": 300}})),
     params(("wait" = Option<u64>, Query, description = "Seconds to wait for the job to finish, 0 to 60", minimum = 0, maximum = 60)),

@@ -41,19 +41,34 @@ pub struct StartHeading {
     pub heading_deg: f64,
 }
 
-/// How long the search may go on: whichever runs out first ends it.
+/// How long the search may go on: its evaluations, and a time cap if one is given (whichever
+/// runs out first ends it). Evaluations alone give the same answer on any machine and under any
+/// load; a time cap does not.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct Budget {
-    pub seconds: f64,
+    /// A time cap, seconds; none by default (the service applies its own, `--max-job-seconds`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seconds: Option<f64>,
     /// Runs of the forward model: analyses and exact simulations.
     #[serde(deserialize_with = "crate::whole::u64")]
     pub evaluations: u64,
 }
 
+/// The default evaluation budget: about what a 30 s search used on the machines the defaults
+/// were measured on (docs/benchmarks.md).
+pub const DEFAULT_EVALUATIONS: u64 = 20_000;
+
 impl Default for Budget {
     fn default() -> Self {
-        Budget { seconds: 30.0, evaluations: 200_000 }
+        Budget { seconds: None, evaluations: DEFAULT_EVALUATIONS }
+    }
+}
+
+impl Budget {
+    /// The time the work may take, seconds: the cap given, else `cap`.
+    pub fn seconds_or(&self, cap: f64) -> f64 {
+        self.seconds.unwrap_or(cap)
     }
 }
 
@@ -334,8 +349,10 @@ impl Job {
         if !(self.tolerance_mm.is_finite() && self.tolerance_mm > 0.0 && self.tolerance_mm <= MAX_TARGET_MM) {
             return Err(FieldError::new("tolerance_mm", format!("must be a finite number in (0, {}] mm (got {})", num(MAX_TARGET_MM), num(self.tolerance_mm))));
         }
-        if !(self.budget.seconds.is_finite() && self.budget.seconds > 0.0 && self.budget.seconds <= MAX_SECONDS) {
-            return Err(FieldError::new("budget.seconds", format!("must lie in (0, {}] s (got {})", num(MAX_SECONDS), num(self.budget.seconds))));
+        if let Some(seconds) = self.budget.seconds
+            && !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_SECONDS)
+        {
+            return Err(FieldError::new("budget.seconds", format!("must lie in (0, {}] s (got {})", num(MAX_SECONDS), num(seconds))));
         }
         if self.budget.evaluations == 0 || self.budget.evaluations > MAX_EVALUATIONS {
             return Err(FieldError::new("budget.evaluations", format!("must lie in 1..={MAX_EVALUATIONS} (got {})", self.budget.evaluations)));
@@ -441,7 +458,7 @@ mod tests {
     fn defaults_fill_in_and_the_canonical_form_ignores_how_they_were_written() {
         let short: Job = crate::io::parse(r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6}"#).unwrap();
         let long: Job = crate::io::parse(
-            r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6,"budget":{"seconds":30},"seed":0,"beta_range":[120,180],"max_segments":8,"min_window_deg":4,"uncertainty":{"friction_ratio":[0.9,1.1],"beta_error_deg":0.5},"judge":"cycle_ends"}"#,
+            r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6,"budget":{"evaluations":20000},"seed":0,"beta_range":[120,180],"max_segments":8,"min_window_deg":4,"uncertainty":{"friction_ratio":[0.9,1.1],"beta_error_deg":0.5},"judge":"cycle_ends"}"#,
         )
         .unwrap();
         assert_eq!(short, job());
@@ -463,10 +480,11 @@ mod tests {
             (Job::new(vec![[0.0, 0.0], [f64::INFINITY, 0.0]], 6.0), "target.points[1][0]"),
             (Job { tolerance_mm: 0.0, ..job() }, "tolerance_mm"),
             (Job { tolerance_mm: -1.0, ..job() }, "tolerance_mm"),
-            (Job { budget: Budget { seconds: 0.0, evaluations: 10 }, ..job() }, "budget.seconds"),
-            (Job { budget: Budget { seconds: 1e9, evaluations: 10 }, ..job() }, "budget.seconds"),
-            (Job { budget: Budget { seconds: 10.0, evaluations: 0 }, ..job() }, "budget.evaluations"),
-            (Job { budget: Budget { seconds: 10.0, evaluations: u64::MAX }, ..job() }, "budget.evaluations"),
+            (Job { budget: Budget { seconds: Some(0.0), evaluations: 10 }, ..job() }, "budget.seconds"),
+            (Job { budget: Budget { seconds: Some(1e9), evaluations: 10 }, ..job() }, "budget.seconds"),
+            (Job { budget: Budget { seconds: Some(f64::NAN), evaluations: 10 }, ..job() }, "budget.seconds"),
+            (Job { budget: Budget { seconds: None, evaluations: 0 }, ..job() }, "budget.evaluations"),
+            (Job { budget: Budget { seconds: Some(10.0), evaluations: u64::MAX }, ..job() }, "budget.evaluations"),
             (Job { bounds: Bounds { theta1: Some([100.0, 50.0]), ..Bounds::default() }, ..job() }, "bounds.theta1"),
             (Job { bounds: Bounds { theta2: Some([0.0, 50.0]), ..Bounds::default() }, ..job() }, "bounds.theta2[0]"),
             (Job { bounds: Bounds { h: Some([90.0, 1e6]), ..Bounds::default() }, ..job() }, "bounds.h[1]"),

@@ -15,6 +15,7 @@
 //! println!("{:?} within {} mm: {}", outcome.verified.design, job.tolerance_mm, outcome.met);
 //! ```
 
+pub mod capability;
 pub mod job;
 pub mod planner;
 pub mod primitives;
@@ -24,7 +25,9 @@ pub mod robust;
 pub mod search;
 pub mod target;
 pub mod track;
+pub mod turns;
 
+pub use capability::Capability;
 pub use job::{Bounds, Budget, Fabrication, Job, Judge, SheetMeasures, StartHeading, Target, Uncertainty};
 pub use refine::Verified;
 pub use robust::Scenario;
@@ -86,6 +89,9 @@ pub struct Outcome {
     pub evaluations: u64,
     pub seconds: f64,
     pub seed: u64,
+    /// What the answer would take ([`capability::assess`]); None for a cancelled search and a
+    /// re-plan.
+    pub capability: Option<Capability>,
 }
 
 impl Outcome {
@@ -146,7 +152,8 @@ pub enum InverseError {
 /// within the tolerance of the target's end, and the last segment's count is chosen for it.
 /// 5: for a straight target the screen holds symmetric designs, which go straight in every
 /// scenario; a merge that leaves the absorbing segment last has its count chosen again.
-pub const SEARCH_VERSION: u32 = 5;
+/// 6: every answer carries its capability, out of a share of the budget.
+pub const SEARCH_VERSION: u32 = 6;
 
 /// Stored designs used to start the search, at most this many.
 pub const MAX_SEEDS: usize = 64;
@@ -163,7 +170,10 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
     let tol = job.tolerance_mm;
     let points: Vec<_> = job.target.points.iter().map(|p| nalgebra::Vector2::new(p[0], p[1])).collect();
     let fine = Polyline::new(points).resampled(HAUSDORFF_STEP_MM);
-    let meter = Meter::new(job.budget.evaluations, job.budget.seconds, cancel);
+    // The answer's capability is owed a share of the budget: evaluations and a tenth of any time cap.
+    let seconds = job.budget.seconds_or(job::MAX_SECONDS);
+    let owed = capability::reserve(job.budget.evaluations);
+    let meter = Meter::new(job.budget.evaluations - owed, job.budget.seconds.map_or(seconds, |s| 0.9 * s), cancel);
     let archive = Archive::new(64);
     let effort = Effort::default();
     let mut starts: Vec<Vec<f64>> = seeds.iter().filter_map(|d| cx.bounds.position(d)).take(MAX_SEEDS).collect();
@@ -217,8 +227,14 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
         starts = archive.top(8).into_iter().map(|s| s.x).collect();
     }
     let verified = best.ok_or(InverseError::NoAnswer(ending))?;
+    let capability = (ending != Ending::Cancelled).then(|| {
+        let owed = Meter::new(owed, (seconds - meter.seconds()).max(0.0), cancel);
+        let c = capability::assess(&cx, &fine, &verified, &owed);
+        meter.add(owed.used());
+        c
+    });
     let met = verified.score <= tol;
-    Ok(Outcome { met, ending, evaluations: meter.used(), seconds: meter.seconds(), seed: job.seed, verified })
+    Ok(Outcome { met, ending, evaluations: meter.used(), seconds: meter.seconds(), seed: job.seed, verified, capability })
 }
 
 /// Whether answer `a` beats `b`: the lower score (worst case, fine step), then at equal score

@@ -116,12 +116,20 @@ pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, start_be
 fn execute(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Run, Stop> {
     let runner = Runner::starting(sheet, options, schedule, false).repeating_cycles();
     let runner = if trace { runner.tracing_com() } else { runner };
-    Ok(go_on(runner, &schedule.segments, 0, meter, None)?.into_run())
+    Ok(go_on(runner, &schedule.segments, 0, meter, None, &|_| true)?.into_run())
 }
 
 /// Runs `segments[from..]` on from `runner`, which stands at the start of segment `from`.
-/// `starts`, if given, gets the runner as it stands at the start of each segment begun.
-fn go_on<'a>(mut runner: Runner<'a>, segments: &[Segment], from: usize, meter: &Meter, mut starts: Option<&mut Vec<Arc<Runner<'a>>>>) -> Result<Runner<'a>, Stop> {
+/// `starts`, if given, gets the runner as it stands at the start of each segment begun. The run
+/// ends early where `keep_on`, asked after every cycle, says no.
+fn go_on<'a>(
+    mut runner: Runner<'a>,
+    segments: &[Segment],
+    from: usize,
+    meter: &Meter,
+    mut starts: Option<&mut Vec<Arc<Runner<'a>>>>,
+    keep_on: &dyn Fn(&Runner) -> bool,
+) -> Result<Runner<'a>, Stop> {
     for segment in &segments[from.min(segments.len())..] {
         if let Some(starts) = starts.as_mut() {
             starts.push(Arc::new(runner.clone()));
@@ -135,6 +143,9 @@ fn go_on<'a>(mut runner: Runner<'a>, segments: &[Segment], from: usize, meter: &
             }
             if !runner.cycle(segment) {
                 break;
+            }
+            if !keep_on(&runner) {
+                return Ok(runner);
             }
         }
         if runner.run().failure.is_some() {
@@ -182,7 +193,7 @@ fn resumed<'a>(cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, from:
                 }
                 _ => (Runner::starting(sheet, options, &moved, false).repeating_cycles(), 0, Vec::new()),
             };
-            let runner = go_on(runner, &moved.segments, at, meter, Some(&mut starts))?;
+            let runner = go_on(runner, &moved.segments, at, meter, Some(&mut starts), &|_| true)?;
             Ok((runner.into_run(), starts))
         })
         .collect::<Result<_, Stop>>()?;
@@ -426,6 +437,34 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     Ok(Some(verified))
 }
 
+/// One scenario's run judged against the target (`fine`, at 0.5 mm).
+fn checked(fine: &Polyline, scenario: Scenario, run: &Run) -> Checked {
+    let path = path_of(run);
+    let ok = run.failure.is_none();
+    // A schedule of no segments sweeps nothing: the sheet stays at its start, which `path` holds.
+    let at = if run.swept.is_empty() { &path } else { &run.swept };
+    let swept_mm = (ok && !at.is_empty()).then(|| path_error(fine, at).hausdorff_mm);
+    Checked { scenario, error: ok.then(|| path_error(fine, &path)), swept_mm, failure: run.failure, path }
+}
+
+/// A schedule's error in one scenario under the job's judge, mm, from an exact run (the
+/// evaluation reserved by the caller): infinite where it cannot run, or once a cycle ends
+/// farther than `give_up_mm` from the target (the error can only be larger).
+pub fn judged_in(cx: &Context, fine: &Polyline, sheet: &FlatSheet, scenario: &Scenario, schedule: &Schedule, give_up_mm: f64, meter: &Meter) -> Result<f64, Stop> {
+    let options = scenario.options(&cx.job.options);
+    let moved = scenario.schedule(schedule);
+    let runner = Runner::starting(sheet, &options, &moved, false).repeating_cycles();
+    let runner = if cx.job.judge == Judge::Swept { runner.tracing_com() } else { runner };
+    let strayed = std::cell::Cell::new(false);
+    let keep_on = |r: &Runner| {
+        let far = r.run().cycles.last().is_some_and(|c| cx.coarse.nearest(c.com).distance > give_up_mm);
+        strayed.set(far);
+        !far
+    };
+    let run = go_on(runner, &moved.segments, 0, meter, None, &keep_on)?.into_run();
+    Ok(if strayed.get() { f64::INFINITY } else { checked(fine, *scenario, &run).judged(cx.job.judge) })
+}
+
 /// The final check of a schedule: every scenario with the COM traced at every step, and the
 /// nominal schedule again at the fine step.
 pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedule, meter: &Meter) -> Result<Verified, Stop> {
@@ -444,21 +483,7 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
         || fine_runs.then(|| execute(sheet, &options, &schedule, meter, true)).transpose(),
     );
     let (runs, fine_run) = (runs?, fine_run?);
-    // A schedule of no segments sweeps nothing: the sheet stays at its start, which `path` holds.
-    let swept_error = |run: &Run, path: &[Vector2<f64>]| {
-        let at = if run.swept.is_empty() { path } else { &run.swept };
-        (!at.is_empty()).then(|| path_error(fine, at).hausdorff_mm)
-    };
-    let scenarios: Vec<Checked> = cx
-        .scenarios
-        .par_iter()
-        .zip(&runs)
-        .map(|((scenario, _), run)| {
-            let path = path_of(run);
-            let ok = run.failure.is_none();
-            Checked { scenario: *scenario, error: ok.then(|| path_error(fine, &path)), swept_mm: if ok { swept_error(run, &path) } else { None }, failure: run.failure, path }
-        })
-        .collect();
+    let scenarios: Vec<Checked> = cx.scenarios.par_iter().zip(&runs).map(|((scenario, _), run)| checked(fine, *scenario, run)).collect();
     let (worst, worst_mm) = scenarios.iter().map(|c| c.judged(judge)).enumerate().fold((0, 0.0), |(bi, be), (i, e)| if e > be { (i, e) } else { (bi, be) });
     // The fine step: the nominal schedule again, compared with the path reported.
     let nominal = &runs[0];

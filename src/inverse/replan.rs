@@ -192,6 +192,7 @@ impl Replan {
             evaluations: self.evaluations,
             seconds: self.seconds,
             seed,
+            capability: None,
         }
     }
 }
@@ -205,7 +206,7 @@ fn rest_job(job: &Job, target: Vec<[f64; 2]>, heading_deg: f64, options: ModelOp
         start: Some(StartHeading { heading_deg }),
         max_cycles: Some(cap),
         options,
-        budget: super::Budget { seconds, ..job.budget },
+        budget: super::Budget { seconds: Some(seconds), ..job.budget },
         ..job.clone()
     }
 }

@@ -9,6 +9,7 @@ use super::planner::{Plan, PlanSpec, plans};
 use super::primitives::{Grid, Library, curvatures_needed, representatives};
 use super::robust::{Scenario, scenarios};
 use super::target::{Polyline, hausdorff_of};
+use super::turns::{Seen, Turn, Turns, radius_of};
 use crate::model::analysis::analyze_validated;
 use crate::model::crawl::{Crawler, Failure};
 use crate::model::design::Design;
@@ -113,6 +114,11 @@ impl<'a> Meter<'a> {
         self.used.load(Ordering::SeqCst)
     }
 
+    /// Counts `n` evaluations made on another meter.
+    pub fn add(&self, n: u64) {
+        self.used.fetch_add(n, Ordering::SeqCst);
+    }
+
     /// Evaluations left to the search.
     pub fn search_left(&self) -> u64 {
         self.search_limit.saturating_sub(self.used())
@@ -138,6 +144,8 @@ pub struct Context {
     /// The β the pouch holds at the start, degrees, when the sheet starts folded (a re-plan's
     /// sheet, seen mid-run); None: flat.
     pub start_beta_deg: Option<f64>,
+    /// The tightest robust turns of the designs scored so far.
+    pub seen: Seen,
 }
 
 /// Spacing of the target's points when planning, mm.
@@ -158,21 +166,21 @@ impl Context {
         options.analysis.beta_min_deg = job.beta_range[0].max(options.step_deg).min(179.0);
         let scenarios = scenarios(job.uncertainty.as_ref()).into_iter().map(|s| (s, s.options(&job.options))).collect();
         let bounds = job.search_bounds().unwrap_or(job.bounds);
-        Context { job: job.clone(), bounds, scenarios, coarse, needs, options, start_beta_deg: None }
+        Context { job: job.clone(), bounds, scenarios, coarse, needs, options, start_beta_deg: None, seen: Seen::default() }
     }
 
     /// The planner's settings: `beam` nodes kept at each of `stations`, `relax` to keep
     /// straying nodes when nothing else reaches the end.
     pub fn spec(&self, libraries: &Libraries, beam: usize, stations: usize, relax: bool) -> PlanSpec {
         let library = &libraries.nominal;
-        let fragility = self.fragility(libraries);
+        let fragility = &libraries.fragility;
         PlanSpec {
             max_segments: self.job.max_segments as usize,
             max_cycles: self.job.cycle_cap(),
             heading: self.job.start.map(|s| s.heading_deg.to_radians()),
             beam,
             stations,
-            windows: representatives(library, &self.needs, 50.0, if relax { 3 } else { 1 }, &fragility),
+            windows: representatives(library, &self.needs, 50.0, if relax { 3 } else { 1 }, fragility),
             tolerance_mm: self.job.tolerance_mm,
             relax,
             // About 20 ms of planning for a quick score, ten times that for a careful plan.
@@ -239,36 +247,48 @@ impl Context {
             })
             .collect();
         let runs = runs + tables.len() as u64;
-        (Some(Libraries { nominal, tables }), runs)
+        let mut libraries = Libraries { nominal, tables, fragility: Vec::new(), turns: Turns::default() };
+        (libraries.fragility, libraries.turns) = self.spread(&libraries);
+        (Some(libraries), runs)
     }
 
-    /// Each nominal window's worst drift over the scenarios, in tolerances: the cycles the
-    /// target's length takes at its step, times how far one cycle's step and turn (its turn
-    /// over half the target) move in the worst scenario. Empty with no scenarios.
-    fn fragility(&self, libraries: &Libraries) -> Vec<f64> {
-        if self.scenarios.len() < 2 {
-            return Vec::new();
-        }
+    /// Each nominal window's worst drift over the scenarios, in tolerances (the cycles the
+    /// target's length takes at its step, times how far one cycle's step and turn, its turn
+    /// over half the target, move in the worst scenario), and the design's tightest robust
+    /// turns. Empty fragility with no scenarios.
+    fn spread(&self, libraries: &Libraries) -> (Vec<f64>, Turns) {
+        let nominal = &libraries.nominal;
         let length = self.coarse.length();
         let tol = self.job.tolerance_mm;
-        let nominal = &libraries.nominal;
-        nominal
+        let others = &self.scenarios[1..];
+        let mut turns = Turns::default();
+        let fragility = nominal
             .windows()
             .iter()
             .enumerate()
             .map(|(w, window)| {
                 let (lo, hi) = (window.beta_min, nominal.beta_max(w));
                 let cycles = length / window.step.norm().max(1e-3);
-                let worst = self.scenarios[1..]
-                    .iter()
-                    .map(|(s, _)| {
-                        let moved = libraries.get(s.friction_ratio).and_then(|l| l.cycle_between(lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0)));
-                        moved.map_or(f64::INFINITY, |(step, turn)| (step - window.step).norm() + (turn - window.turn).abs() * 0.5 * length)
-                    })
-                    .fold(0.0, f64::max);
+                let mut worst = 0.0f64;
+                let mut robust = Some(Turn { radius_mm: radius_of(window.step, window.turn), spread: 0.0 });
+                for (s, _) in others {
+                    let moved = libraries.get(s.friction_ratio).and_then(|l| l.cycle_between(lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0)));
+                    worst = worst.max(moved.map_or(f64::INFINITY, |(step, turn)| (step - window.step).norm() + (turn - window.turn).abs() * 0.5 * length));
+                    // A turn is robust while it keeps its sense in every scenario.
+                    robust = match (robust, moved) {
+                        (Some(t), Some((step, turn))) if turn * window.turn > 0.0 => {
+                            Some(Turn { radius_mm: t.radius_mm.max(radius_of(step, turn)), spread: t.spread.max((turn / window.turn - 1.0).abs()) })
+                        }
+                        _ => None,
+                    };
+                }
+                if let Some(t) = robust {
+                    turns.offer(window.turn, t);
+                }
                 (cycles * worst / tol).min(1e6)
             })
-            .collect()
+            .collect();
+        (if others.is_empty() { Vec::new() } else { fragility }, turns)
     }
 
     /// Whether a straight path from the target's start to its end is within the tolerance: the
@@ -336,6 +356,10 @@ fn breaks_symmetry(design: &Design, analysis: &crate::model::analysis::Analysis)
 pub struct Libraries {
     pub nominal: Library,
     tables: Vec<(f64, Option<Library>)>,
+    /// Each nominal window's drift over the scenarios ([`Context::spread`]).
+    fragility: Vec<f64>,
+    /// The robust turns the design makes.
+    pub turns: Turns,
 }
 
 impl Libraries {
@@ -382,6 +406,9 @@ pub fn score(cx: &Context, x: &[f64], beam: usize, stations: usize, stop: &dyn F
         return (Scored { x: x.to_vec(), design, cost: INVALID + bad, plan: None }, 0);
     }
     let (libraries, runs) = cx.libraries(&design);
+    if let Some(libs) = &libraries {
+        cx.seen.offer(x, &design, &libs.turns);
+    }
     let best = libraries.as_ref().and_then(|libs| cx.plan_to_run(libs, plans(&libs.nominal, &cx.coarse, &cx.spec(libs, beam, stations, false), stop)));
     let cost = match (&libraries, &best) {
         (None, _) => CANNOT_CRAWL,

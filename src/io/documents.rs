@@ -292,6 +292,10 @@ pub struct InverseOut<'a> {
     pub robust: RobustOut,
     pub convergence: crate::inverse::refine::Convergence,
     pub fabrication: FabricationOut,
+    /// What the answer would take: the radius the target asks for and the sheets' tightest
+    /// robust turns, the tolerance and the box it is robust in, and suggestions. Null for a
+    /// cancelled search and a re-plan.
+    pub capability: Option<crate::inverse::Capability>,
     /// Why the search ended: met, evaluations, time or cancelled.
     pub ending: crate::inverse::Ending,
     pub evaluations: u64,
@@ -333,6 +337,7 @@ impl<'a> InverseOut<'a> {
             robust: RobustOut { worst_mm: crate::math::finite(v.worst_mm), worst_scenario: v.worst, worst_label: worst.scenario.label(), worst_path: xy(&worst.path), scenarios },
             convergence: v.convergence,
             fabrication: FabricationOut { met: job.fabrication.shortfall(&measures) <= 1e-9, measures },
+            capability: o.capability.clone(),
             ending: o.ending,
             evaluations: o.evaluations,
             seconds: o.seconds,

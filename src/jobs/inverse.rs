@@ -51,10 +51,10 @@ pub fn replan(job: &Job, design: &Design, log: &crate::inverse::replan::RunLog, 
     Ok(serde_json::to_value(crate::io::documents::ReplanOut::new(job, &r, &outcome)).expect("the result document serialises"))
 }
 
-/// Keeps an answer in the cache. A cancelled search's answer is not kept: the job did not end
-/// on its own terms.
+/// Keeps an answer in the cache. A cancelled search's answer is not kept, nor one that a time
+/// cap the job did not ask for ended (the server's): the job did not end on its own terms.
 pub async fn keep(store: &Store, job: &Job, doc: &serde_json::Value) -> Result<(), StoreError> {
-    if doc["ending"] == "cancelled" {
+    if doc["ending"] == "cancelled" || (doc["ending"] == "time" && job.budget.seconds.is_none()) {
         return Ok(());
     }
     store.store_result(&key(job), MODEL_VERSION, &doc.to_string()).await

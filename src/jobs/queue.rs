@@ -325,12 +325,10 @@ impl JobQueue {
     pub async fn submit(&self, job: Job) -> Result<Submitted, QueueError> {
         job.validate()?;
         let max = self.inner.config.max_job_seconds;
-        if job.budget.seconds > max {
-            return Err(FieldError::new(
-                "budget.seconds",
-                format!("this server runs jobs of at most {} s (got {})", crate::error::num(max), crate::error::num(job.budget.seconds)),
-            )
-            .into());
+        if let Some(seconds) = job.budget.seconds
+            && seconds > max
+        {
+            return Err(FieldError::new("budget.seconds", format!("this server runs jobs of at most {} s (got {})", crate::error::num(max), crate::error::num(seconds))).into());
         }
         if *self.inner.stopping.borrow() {
             return Err(QueueError::Stopping);
@@ -642,7 +640,10 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
         Vec::new()
     });
     let solving = {
-        let (job, live) = (job.clone(), live.clone());
+        // A job with no time cap of its own runs under the server's.
+        let mut job = job.clone();
+        job.budget.seconds = Some(job.budget.seconds_or(inner.config.max_job_seconds));
+        let live = live.clone();
         tokio::task::spawn_blocking(move || {
             let progress = |p: &Progress| *guard(&live.progress) = Some(*p);
             inverse::solve(&job, &seeds, &progress, &live.cancel)

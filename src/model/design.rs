@@ -141,6 +141,11 @@ pub struct Design {
 }
 
 impl Design {
+    /// The paper's Designs I, II and III (`examples/design-i.json` … `design-iii.json`).
+    pub const PAPER_I: Design = Design { b: 90.0, h: 130.0, theta1: 109.0, theta2: 79.0, theta3: 80.0, theta_v: 45.0, x_v: 45.0, y_v: 80.0 };
+    pub const PAPER_II: Design = Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 };
+    pub const PAPER_III: Design = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
+
     pub fn theta4(&self) -> f64 {
         360.0 - self.theta1 - self.theta2 - self.theta3
     }

@@ -67,16 +67,17 @@
     $('progress-box').hidden = false;
     const p = out.progress;
     const budget = job.budget || {};
-    const maxEval = budget.evaluations || 200000;
-    const maxSec = budget.seconds || 30;
+    const maxEval = budget.evaluations || 20000;
+    const maxSec = budget.seconds;
     let frac = 0;
     let text;
     if (out.status === 'queued') text = 'Queued: waiting for a worker…';
     else if (!p) text = out.status === 'running' ? 'Starting…' : `${out.status}${out.cached ? ' (answered from the cache)' : ''}`;
     else {
-      frac = Math.min(1, Math.max(p.evaluations / maxEval, p.elapsed_s / maxSec));
+      frac = Math.min(1, Math.max(p.evaluations / maxEval, maxSec ? p.elapsed_s / maxSec : 0));
       text = `${out.status === 'running' ? 'Running' : out.status}: ${whole(p.evaluations)} of ${whole(maxEval)} evaluations · best error ` +
-        `${p.best_error_mm === null || p.best_error_mm === undefined ? '–' : fmt(p.best_error_mm, 2) + ' mm'} · ${fmt(p.elapsed_s)} s of ${fmt(maxSec, 0)} s`;
+        `${p.best_error_mm === null || p.best_error_mm === undefined ? '–' : fmt(p.best_error_mm, 2) + ' mm'} · ${fmt(p.elapsed_s)} s` +
+        (maxSec ? ` of ${fmt(maxSec, 0)} s` : '');
     }
     if (['done', 'failed', 'cancelled'].includes(out.status)) frac = 1;
     $('progress').value = frac;
