@@ -185,6 +185,7 @@ def _near_flat(schedule):
                 s[k] = 150.0 + s[k] / 6.0
 
 
+JOB_CYCLE_CAP = 200  # a job's plans run at most max(200, twice its length in mm) cycles
 REPLAN_CYCLES = 250  # runs of at most 2,000,000 β steps even at the finest step_deg (0.01°)
 
 
@@ -208,9 +209,12 @@ def _replan_ok(body):
     if isinstance(following, dict):
         if not _schedule_ok(following.get("schedule")):
             return False
-        # The plan in hand began at a cycle of executed, not beyond it.
-        if _count(following.get("from_cycle")) > total:
-            following["from_cycle"] = total
+        # The plan in hand began at a cycle of executed, not beyond it, and runs within the
+        # job's cycle cap (at least JOB_CYCLE_CAP, whatever the job).
+        following["from_cycle"] = min(_count(following.get("from_cycle")), total, JOB_CYCLE_CAP // 2)
+        _fewer_cycles(following.get("schedule"), JOB_CYCLE_CAP - following["from_cycle"])
+        if following["from_cycle"] + sum(_count(s.get("cycles")) for s in _segments(following.get("schedule"))) > JOB_CYCLE_CAP:
+            return False
     observed = body.get("observed")
     if isinstance(observed, list):
         for o in observed:

@@ -781,9 +781,14 @@ async fn a_replan_answers_within_the_request_and_is_listed_under_its_job() {
     // A re-plan's id re-plans its parent's sheet; both are listed under the parent, in order.
     let (status, second) = s.post(&format!("/v1/jobs/{child_id}/replan"), &json!({"executed": executed, "observed": [seen]})).await;
     assert_eq!((status, &second["parent"]), (StatusCode::CREATED, &json!(id)));
+    // Without `following`, each compared against the job's answer, never the earlier re-plan.
+    assert_eq!((&child["result"]["fitted"]["plan_in_hand"], &second["result"]["fitted"]["plan_in_hand"]), (&json!("answer"), &json!("answer")));
+    let named = json!({"executed": executed, "observed": [seen], "following": {"from_cycle": 0, "schedule": answer["schedule"]}});
+    let (status, third) = s.post(&format!("/v1/jobs/{id}/replan"), &named).await;
+    assert_eq!((status, &third["result"]["fitted"]["plan_in_hand"]), (StatusCode::CREATED, &json!("following")));
     let (_, parent) = s.get(&format!("/v1/jobs/{id}")).await;
     let listed: Vec<&str> = parent["replans"].as_array().unwrap().iter().map(|r| r["id"].as_str().unwrap()).collect();
-    assert_eq!(listed, vec![child_id.as_str(), second["id"].as_str().unwrap()]);
+    assert_eq!(listed, vec![child_id.as_str(), second["id"].as_str().unwrap(), third["id"].as_str().unwrap()]);
     let r = s.http.get(format!("{}/v1/jobs/{child_id}/path.svg", s.url)).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::OK);
     s.stop().await;

@@ -351,8 +351,28 @@ fn bad_runs_name_their_field() {
     let broken = sample(valid_design(), 400, 5).into_iter().find(|d| run(d, &ModelOptions::default(), &deep).failure.is_some()).expect("a design that fails");
     let cannot = RunLog { executed: deep, observed: vec![Observation { cycles_done: 3, com: [0.0, 0.0], heading_deg: 0.0 }], following: None };
     assert_eq!(refused(cannot, &broken).as_deref(), Some("executed"));
+    // A plan in hand longer than the job lets any of its plans run.
+    let long = Following { schedule: Schedule::single(100.0, 180.0, job.cycle_cap() + 1), from_cycle: 0 };
+    let past_cap = RunLog { executed: schedule.clone(), observed: seen.clone(), following: Some(long) };
+    assert_eq!(refused(past_cap, &design).as_deref(), Some("following.schedule"));
     let none = RunLog { executed: schedule, observed: vec![], following: None };
     assert_eq!(refused(none, &design).as_deref(), Some("observed"));
+}
+
+/// A plan in hand as long as the job allows, of wide windows, judged at every step in every
+/// scenario: the re-plan still answers within its time (it took 5.3 s of a 0.5 s budget, and
+/// 105 MB, when the distance over its millions of points saw no clock).
+#[test]
+fn a_long_plan_in_hand_is_judged_within_the_replans_time() {
+    let (job, design, schedule) = arc();
+    let world = run(&design, &ModelOptions::default(), &schedule);
+    let executed = origami_crawl::inverse::replan::first_cycles(&schedule, 2);
+    let long = Following { schedule: Schedule::single(100.0, 180.0, job.cycle_cap()), from_cycle: 0 };
+    let log = RunLog { executed, observed: observe(&world, &[2]), following: Some(long) };
+    let t0 = std::time::Instant::now();
+    let answer = replan(&job, &design, &log, 0.5, &AtomicBool::new(false)).unwrap();
+    assert!(t0.elapsed().as_secs_f64() < 5.0, "{:.1} s", t0.elapsed().as_secs_f64());
+    assert_eq!(answer.cycles_done, 2);
 }
 
 /// The experiment repeats exactly for a seed, noise and all; in a world off the model the

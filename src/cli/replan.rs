@@ -95,8 +95,10 @@ pub fn run_replan(args: ReplanArgs, out: &mut dyn Write) -> Result<(), CliError>
     let design = load_cut_design(&args.design)?;
     let log: RunLog = load(&args.run, |_: &RunLog| Ok(()))?;
     crate::inverse::replan::validate(&log, &design, &job.options).map_err(|e| CliError::input(shown(&args.run), e))?;
-    let doc = crate::jobs::inverse::replan(&job, &design, &log, args.seconds, &AtomicBool::new(false)).map_err(|e| match e {
+    let in_hand = log.following.as_ref().map(|_| crate::io::documents::PlanInHand::Following);
+    let doc = crate::jobs::inverse::replan(&job, &design, &log, in_hand, args.seconds, &AtomicBool::new(false)).map_err(|e| match e {
         crate::inverse::InverseError::Invalid(f) if f.path == "seconds" => super::flag_error("--seconds", f.rule),
+        crate::inverse::InverseError::Invalid(f) => CliError::input(shown(&args.run), f),
         other => CliError::WorkFailed(other.to_string()),
     })?;
     let answer = Answer::of(&doc).map_err(CliError::WorkFailed)?;

@@ -248,11 +248,11 @@ pub async fn design_fold(State(app): State<AppState>, Path(id): Path<String>) ->
 The body is what was run (`executed`, a schedule with its start, exactly as run) and seen (`observed`: poses `{cycles_done, com, heading_deg}` \
 in increasing order of `cycles_done`, none beyond `executed`). The fit moves the table's μ90/μ0 and the pouch's β offset (with one observation \
 after a cycle, whichever of the two fits it better alone); the plan starts at the last pose seen, under the fitted options and the job's scenarios about them, \
-and keeps the plan in hand (`following`, by default the job's latest re-plan, else its answer) when it still holds. The answer, a result of the \
+and keeps the plan in hand (`following`, by default the job's answer, never an earlier re-plan; `fitted.plan_in_hand` says which) when it still holds. The answer, a result of the \
 same shape as the job's with `fitted`, is stored as a done child job (201, Location its URL; its path.svg, pattern.svg and design.fold are \
 served as any job's), and `GET /v1/jobs/{id}` lists the re-plans in order. The id may be a re-plan's: its parent is re-planned. Limits: \
 `seconds` at most 10 (default 2; 503 with Retry-After when nothing was found in time), at most 10,000 observations, an `executed` of at most \
-2,000,000 β steps; an `executed` the sheet cannot run, observations out of order or beyond `executed`, or a `following.from_cycle` beyond it, are 422 naming the field. 409 while \
+2,000,000 β steps; an `executed` the sheet cannot run, observations out of order or beyond `executed`, a `following.from_cycle` beyond it, or a `following` that runs past the job's cycle cap, are 422 naming the field. 409 while \
 the job has no answer. Needs the server's token, when it has one (401).",
     params(("id" = String, Path, description = "The job's id, or one of its re-plans'")),
     request_body(content = crate::jobs::queue::ReplanRequest, example = json!({"executed": {"start": {"com": [0, 0], "heading_deg": 0}, "segments": [{"beta_min": 150, "beta_max": 180, "cycles": 5}]}, "observed": [{"cycles_done": 5, "com": [80, 1], "heading_deg": 0.5}]})),

@@ -246,20 +246,10 @@ pub fn assess(cx: &Context, fine: &Polyline, v: &Verified, meter: &Meter) -> Cap
         }
         if let Some(b) = &boxes {
             if let Some(f) = b.largest(|k| unit_scaled(job, &unit, k, STEPS_PER_BOX)).filter(|u| u.friction_ratio != [1.0, 1.0]) {
-                suggestions.push(format!(
-                    "Met if the table's μ90/μ0 is known to ×{}–×{} (β to ±{}°)",
-                    num(f.friction_ratio[0]),
-                    num(f.friction_ratio[1]),
-                    num(f.beta_error_deg)
-                ));
+                suggestions.push(format!("Met if the table's μ90/μ0 is known to ×{}–×{} (β to ±{}°)", num(f.friction_ratio[0]), num(f.friction_ratio[1]), num(f.beta_error_deg)));
             }
             if let Some(e) = b.largest(|k| unit_scaled(job, &unit, STEPS_PER_BOX, k)).filter(|u| u.beta_error_deg > 0.0) {
-                suggestions.push(format!(
-                    "Met if the pouch's β is known to ±{}° (μ90/μ0 to ×{}–×{})",
-                    num(e.beta_error_deg),
-                    num(e.friction_ratio[0]),
-                    num(e.friction_ratio[1])
-                ));
+                suggestions.push(format!("Met if the pouch's β is known to ±{}° (μ90/μ0 to ×{}–×{})", num(e.beta_error_deg), num(e.friction_ratio[0]), num(e.friction_ratio[1])));
             }
         }
     }
@@ -398,9 +388,17 @@ fn widen(bounds: &super::job::Bounds, design: &Design, turn_deg: f64) -> Vec<Str
         let edge = 0.01 * (hi - lo);
         let unit = if name.starts_with("theta") { "°" } else { " mm" };
         if v - lo <= edge && lo > vlo {
-            out.push(format!("The sheet seen to turn {} tightest has {name} at its lower bound ({}{unit}): one below it may turn tighter (widen bounds.{name})", sense(turn_deg), num(lo)));
+            out.push(format!(
+                "The sheet seen to turn {} tightest has {name} at its lower bound ({}{unit}): one below it may turn tighter (widen bounds.{name})",
+                sense(turn_deg),
+                num(lo)
+            ));
         } else if hi - v <= edge && hi < vhi {
-            out.push(format!("The sheet seen to turn {} tightest has {name} at its upper bound ({}{unit}): one above it may turn tighter (widen bounds.{name})", sense(turn_deg), num(hi)));
+            out.push(format!(
+                "The sheet seen to turn {} tightest has {name} at its upper bound ({}{unit}): one above it may turn tighter (widen bounds.{name})",
+                sense(turn_deg),
+                num(hi)
+            ));
         }
     }
     out

@@ -9,7 +9,7 @@ use super::planner::Plan;
 use super::primitives::Library;
 use super::robust::Scenario;
 use super::search::{Context, Meter, PLAN_STEP_MM, Stop};
-use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, judged_of, path_error};
+use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, judged_of, path_error_until};
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
 use crate::model::schedule::{FailureAt, MAX_STEPS, Run, Runner, Schedule, Segment, Start};
@@ -437,15 +437,30 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
     Ok(Some(verified))
 }
 
-/// One scenario's run judged against the target (`fine`, at 0.5 mm).
-fn checked(fine: &Polyline, scenario: Scenario, run: &Run) -> Checked {
+/// One scenario's run judged against the target (`fine`, at 0.5 mm); Err when the meter stops
+/// it (a swept path of millions of steps takes seconds).
+fn checked(fine: &Polyline, scenario: Scenario, run: &Run, traced: bool, meter: &Meter) -> Result<Checked, Stop> {
+    let stopped = || meter.interrupted().unwrap_or(Stop::Time);
     let path = path_of(run);
     let ok = run.failure.is_none();
     // A schedule of no segments sweeps nothing: the sheet stays at its start, which `path` holds.
     let at = if run.swept.is_empty() { &path } else { &run.swept };
-    let swept_mm = (ok && !at.is_empty()).then(|| path_error(fine, at).hausdorff_mm);
-    Checked { scenario, error: ok.then(|| path_error(fine, &path)), swept_mm, failure: run.failure, path }
+    let stop = || meter.interrupted().is_some();
+    let swept_mm = match ok && traced && !at.is_empty() {
+        true => Some(path_error_until(fine, at, &stop).ok_or_else(stopped)?.hausdorff_mm),
+        false => None,
+    };
+    let error = match ok {
+        true => Some(path_error_until(fine, &path, &stop).ok_or_else(stopped)?),
+        false => None,
+    };
+    Ok(Checked { scenario, error, swept_mm, failure: run.failure, path })
 }
+
+/// The most β steps of a run whose COM at every step is kept to judge it, when the job's judge
+/// does not ask for it (`swept_hausdorff_mm` is then null): memory stays bounded by a plan's
+/// length, not by what a request may ask.
+pub const MAX_TRACED_STEPS: u64 = 250_000;
 
 /// A schedule's error in one scenario under the job's judge, mm, from an exact run (the
 /// evaluation reserved by the caller): infinite where it cannot run, or once a cycle ends
@@ -462,7 +477,7 @@ pub fn judged_in(cx: &Context, fine: &Polyline, sheet: &FlatSheet, scenario: &Sc
         !far
     };
     let run = go_on(runner, &moved.segments, 0, meter, None, &keep_on)?.into_run();
-    Ok(if strayed.get() { f64::INFINITY } else { checked(fine, *scenario, &run).judged(cx.job.judge) })
+    Ok(if strayed.get() { f64::INFINITY } else { checked(fine, *scenario, &run, cx.job.judge == Judge::Swept, meter)?.judged(cx.job.judge) })
 }
 
 /// The final check of a schedule: every scenario with the COM traced at every step, and the
@@ -477,13 +492,16 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
     if fine_runs {
         meter.reserve_final((step / fine_step).ceil() as u64)?;
     }
+    // Every step's COM where the judge asks for it, or the run is short enough to report it.
+    let swept = judge == Judge::Swept;
+    let traced = swept || schedule.steps(&cx.job.options) <= MAX_TRACED_STEPS;
     // The fine-step run is the longest: it runs beside the scenarios.
     let (runs, fine_run) = rayon::join(
-        || cx.scenarios.par_iter().map(|(s, options)| execute(sheet, options, &s.schedule(&schedule), meter, true)).collect::<Result<Vec<Run>, Stop>>(),
-        || fine_runs.then(|| execute(sheet, &options, &schedule, meter, true)).transpose(),
+        || cx.scenarios.par_iter().map(|(s, options)| execute(sheet, options, &s.schedule(&schedule), meter, traced)).collect::<Result<Vec<Run>, Stop>>(),
+        || fine_runs.then(|| execute(sheet, &options, &schedule, meter, swept)).transpose(),
     );
     let (runs, fine_run) = (runs?, fine_run?);
-    let scenarios: Vec<Checked> = cx.scenarios.par_iter().zip(&runs).map(|((scenario, _), run)| checked(fine, *scenario, run)).collect();
+    let scenarios: Vec<Checked> = cx.scenarios.par_iter().zip(&runs).map(|((scenario, _), run)| checked(fine, *scenario, run, traced, meter)).collect::<Result<_, Stop>>()?;
     let (worst, worst_mm) = scenarios.iter().map(|c| c.judged(judge)).enumerate().fold((0, 0.0), |(bi, be), (i, e)| if e > be { (i, e) } else { (bi, be) });
     // The fine step: the nominal schedule again, compared with the path reported.
     let nominal = &runs[0];
@@ -492,7 +510,10 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
         Some(run) if run.failure.is_none() && nominal.failure.is_none() => {
             let reported = Polyline::new(pick(nominal)).resampled(HAUSDORFF_STEP_MM);
             let there = pick(&run);
-            Convergence { step_deg: fine_step, error_mm: Some(path_error(&reported, &there).hausdorff_mm), target_mm: Some(path_error(fine, &there).judged_mm()) }
+            let stop = || meter.interrupted().is_some();
+            let stopped = || meter.interrupted().unwrap_or(Stop::Time);
+            let error_mm = path_error_until(&reported, &there, &stop).ok_or_else(stopped)?.hausdorff_mm;
+            Convergence { step_deg: fine_step, error_mm: Some(error_mm), target_mm: Some(path_error_until(fine, &there, &stop).ok_or_else(stopped)?.judged_mm()) }
         }
         _ => Convergence { step_deg: fine_step, error_mm: None, target_mm: None },
     };

@@ -730,6 +730,23 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         return Err(FieldError::new("seconds", format!("must lie in (0, {}] s (got {})", num(MAX_REPLAN_SECONDS), num(seconds))).into());
     }
     let sheet = validate(log, design, &job.options)?;
+    if let Some(f) = &log.following {
+        // A plan in hand is one of this job's plans: no longer than the job lets a plan run
+        // (its max_cycles, or what its target needs when that is more).
+        let cap = u64::from(job.cycle_cap().max(Job { max_cycles: None, ..job.clone() }.cycle_cap()));
+        let to = u64::from(f.from_cycle) + f.schedule.cycles();
+        if to > cap {
+            return Err(FieldError::new(
+                "following.schedule",
+                format!(
+                    "runs to cycle {to} (from_cycle {} and {} cycles), past this job's cap of {cap} cycles (its max_cycles, or twice its target's length in mm and at least 200)",
+                    f.from_cycle,
+                    f.schedule.cycles()
+                ),
+            )
+            .into());
+        }
+    }
     let clock = std::time::Instant::now();
     let left = |share: f64| (share * seconds - clock.elapsed().as_secs_f64()).max(0.01);
     // The fit may take up to 40% of the time; planning runs to 85%; what is left answers with

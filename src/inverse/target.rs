@@ -294,28 +294,50 @@ impl PathError {
 /// The errors of the polyline `predicted` against `target` (the target already resampled at
 /// [`HAUSDORFF_STEP_MM`]).
 pub fn path_error(target: &Polyline, predicted: &[Vector2<f64>]) -> PathError {
+    path_error_until(target, predicted, &|| false).expect("never stopped")
+}
+
+/// [`path_error`], asking `stop` every few thousand points whether to give up (None when it
+/// does): a path of millions of steps takes seconds.
+pub fn path_error_until(target: &Polyline, predicted: &[Vector2<f64>], stop: &dyn Fn() -> bool) -> Option<PathError> {
     let pred = Polyline::new(predicted.to_vec());
     let mut sum = 0.0;
-    let there = walk_from(target, predicted, |d| sum += d);
-    let back = target.points().iter().map(|q| pred.nearest(*q).distance).fold(0.0, f64::max);
-    PathError { hausdorff_mm: there.max(back), mean_mm: sum / predicted.len().max(1) as f64, final_mm: (pred.end() - target.end()).norm() }
+    let mut seen = 0usize;
+    let there = walk_from(target, predicted, |d| {
+        sum += d;
+        seen += 1;
+        !(seen.is_multiple_of(STOP_EVERY) && stop())
+    })?;
+    let mut back = 0.0f64;
+    for chunk in target.points().chunks(STOP_EVERY) {
+        if stop() {
+            return None;
+        }
+        back = chunk.iter().map(|q| pred.nearest(*q).distance).fold(back, f64::max);
+    }
+    Some(PathError { hausdorff_mm: there.max(back), mean_mm: sum / predicted.len().max(1) as f64, final_mm: (pred.end() - target.end()).norm() })
 }
+
+/// Points measured between two questions to a `stop`.
+const STOP_EVERY: usize = 4096;
 
 /// The farthest the polyline `predicted` strays from `target` (resampled as for
 /// [`path_error`]), mm: one side of the Hausdorff distance, so a floor under that of any path
 /// that goes on from `predicted`.
 pub fn farthest_from(target: &Polyline, predicted: &[Vector2<f64>]) -> f64 {
-    walk_from(target, predicted, |_| ())
+    walk_from(target, predicted, |_| true).expect("never stopped")
 }
 
 /// One pass over `predicted` resampled at [`HAUSDORFF_STEP_MM`] (every original point kept, as
 /// `resampled` makes them): each original point's distance from `target` goes to `original`,
-/// and the largest of all of them is returned.
-fn walk_from(target: &Polyline, predicted: &[Vector2<f64>], mut original: impl FnMut(f64)) -> f64 {
+/// which says whether to go on, and the largest of all of them is returned (None if it stopped).
+fn walk_from(target: &Polyline, predicted: &[Vector2<f64>], mut original: impl FnMut(f64) -> bool) -> Option<f64> {
     let mut there = 0.0f64;
     for (i, p) in predicted.iter().enumerate() {
         let d = target.nearest(*p).distance;
-        original(d);
+        if !original(d) {
+            return None;
+        }
         there = there.max(d);
         if let Some(q) = predicted.get(i + 1) {
             let n = ((q - p).norm() / HAUSDORFF_STEP_MM).ceil().max(1.0) as usize;
@@ -324,7 +346,7 @@ fn walk_from(target: &Polyline, predicted: &[Vector2<f64>], mut original: impl F
             }
         }
     }
-    there
+    Some(there)
 }
 
 /// The symmetric Hausdorff distance between `target` (already resampled at `step`) and the

@@ -97,7 +97,11 @@ impl Seen {
     /// and the design that turns it.
     pub fn tightest(&self, turn: f64, spread: f64) -> Option<(f64, Design)> {
         let fronts = self.0.lock().unwrap_or_else(|p| p.into_inner());
-        fronts[usize::from(turn <= 0.0)].iter().filter(|(t, _, _)| t.spread <= spread).min_by(|a, b| a.0.radius_mm.total_cmp(&b.0.radius_mm).then(a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal))).map(|(t, _, d)| (t.radius_mm, *d))
+        fronts[usize::from(turn <= 0.0)]
+            .iter()
+            .filter(|(t, _, _)| t.spread <= spread)
+            .min_by(|a, b| a.0.radius_mm.total_cmp(&b.0.radius_mm).then(a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal)))
+            .map(|(t, _, d)| (t.radius_mm, *d))
     }
 }
 

@@ -364,6 +364,19 @@ pub struct FittedOut {
     pub reached_end: bool,
     /// The plan in hand (`following`) still holds and was kept as it is.
     pub kept: bool,
+    /// The plan in hand the new plan was compared against: the request's `following`, or the
+    /// job's answer when the request names none; null for none (a fresh plan).
+    pub plan_in_hand: Option<PlanInHand>,
+}
+
+/// Where a re-plan's plan in hand came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanInHand {
+    /// The request's `following`.
+    Following,
+    /// The job's own answer, from its first cycle.
+    Answer,
 }
 
 /// What `replan` prints and `POST /v1/jobs/{id}/replan` answers: a result of the same shape as
@@ -376,8 +389,9 @@ pub struct ReplanOut<'a> {
 }
 
 impl<'a> ReplanOut<'a> {
-    /// `outcome` wraps the re-plan's checked plan ([`crate::inverse::replan::Replan::outcome`]).
-    pub fn new(job: &crate::inverse::Job, r: &crate::inverse::replan::Replan, outcome: &'a crate::inverse::Outcome) -> ReplanOut<'a> {
+    /// `outcome` wraps the re-plan's checked plan ([`crate::inverse::replan::Replan::outcome`]);
+    /// `plan_in_hand` says where the run log's `following` came from.
+    pub fn new(job: &crate::inverse::Job, r: &crate::inverse::replan::Replan, outcome: &'a crate::inverse::Outcome, plan_in_hand: Option<PlanInHand>) -> ReplanOut<'a> {
         let mut answer = InverseOut::new(job, outcome);
         if r.reached_end {
             let end = job.target.points.last().map_or([0.0, 0.0], |p| *p);
@@ -390,7 +404,15 @@ impl<'a> ReplanOut<'a> {
         }
         ReplanOut {
             answer,
-            fitted: FittedOut { fit: r.fit.clone(), joins_at_mm: r.joins_at_mm, cycles_done: r.cycles_done, target: r.target.clone(), reached_end: r.reached_end, kept: r.kept },
+            fitted: FittedOut {
+                fit: r.fit.clone(),
+                joins_at_mm: r.joins_at_mm,
+                cycles_done: r.cycles_done,
+                target: r.target.clone(),
+                reached_end: r.reached_end,
+                kept: r.kept,
+                plan_in_hand,
+            },
         }
     }
 }

@@ -3,7 +3,7 @@
 //! stored sweep's designs that turn both ways, when there is a sweep) and kept.
 
 use crate::inverse::{InverseError, Job, Progress, SEARCH_VERSION, optimise};
-use crate::io::documents::InverseOut;
+use crate::io::documents::{InverseOut, PlanInHand};
 use crate::model::analysis::ModeKind;
 use crate::model::design::Design;
 use crate::model::options::MODEL_VERSION;
@@ -44,11 +44,19 @@ pub fn solve(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Sync),
 }
 
 /// Re-fits and re-plans a run of a job's sheet (CPU-bound: call from a blocking thread) and
-/// returns the result document, fit included.
-pub fn replan(job: &Job, design: &Design, log: &crate::inverse::replan::RunLog, seconds: f64, cancel: &AtomicBool) -> Result<serde_json::Value, InverseError> {
+/// returns the result document, fit included. `plan_in_hand` says where `log.following` came
+/// from, for the document.
+pub fn replan(
+    job: &Job,
+    design: &Design,
+    log: &crate::inverse::replan::RunLog,
+    plan_in_hand: Option<PlanInHand>,
+    seconds: f64,
+    cancel: &AtomicBool,
+) -> Result<serde_json::Value, InverseError> {
     let r = crate::inverse::replan::replan(job, design, log, seconds, cancel)?;
     let outcome = r.outcome(job.seed);
-    Ok(serde_json::to_value(crate::io::documents::ReplanOut::new(job, &r, &outcome)).expect("the result document serialises"))
+    Ok(serde_json::to_value(crate::io::documents::ReplanOut::new(job, &r, &outcome, plan_in_hand)).expect("the result document serialises"))
 }
 
 /// Keeps an answer in the cache. A cancelled search's answer is not kept, nor one that a time

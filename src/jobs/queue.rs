@@ -13,6 +13,7 @@
 
 use crate::error::FieldError;
 use crate::inverse::{Ending, InverseError, Job, Progress};
+use crate::io::documents::PlanInHand;
 use crate::jobs::inverse;
 use crate::store::{JobRow, JobStatus, NewJob, Store, StoreError};
 use serde::Serialize;
@@ -384,29 +385,24 @@ impl JobQueue {
         };
         let job: Job = serde_json::from_str(&row.job).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
         let parsed = crate::io::artifacts::Answer::of(&answer).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
-        // The plan in hand by default: the latest re-plan that fits this run (made no later than
-        // it, with cycles to run), else the job's answer.
-        let following = match request.following.clone() {
-            Some(f) => Some(f),
-            None => {
-                let done = request.executed.cycles();
-                let answer = crate::inverse::replan::Following { schedule: parsed.schedule.clone(), from_cycle: 0 };
-                let latest = store.replans(&row.id).await?.pop();
-                let from = latest.as_ref().and_then(|r| r.result.as_deref()).and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
-                let replanned = from.and_then(|doc| {
-                    let schedule: crate::model::schedule::Schedule = serde_json::from_value(doc["schedule"].clone()).ok()?;
-                    let from_cycle = u32::try_from(doc["fitted"]["cycles_done"].as_u64()?).ok()?;
-                    (!schedule.segments.is_empty() && u64::from(from_cycle) <= done).then_some(crate::inverse::replan::Following { schedule, from_cycle })
-                });
-                replanned.or((!answer.schedule.segments.is_empty()).then_some(answer))
+        // The plan in hand: the request's, else the job's answer (never an earlier re-plan that
+        // the request does not name: its user may not have followed it).
+        let (following, in_hand) = match request.following.clone() {
+            Some(f) => (Some(f), Some(PlanInHand::Following)),
+            None if !parsed.schedule.segments.is_empty() => {
+                (Some(crate::inverse::replan::Following { schedule: parsed.schedule.clone(), from_cycle: 0 }), Some(PlanInHand::Answer))
             }
+            None => (None, None),
         };
         let log = crate::inverse::replan::RunLog { executed: request.executed.clone(), observed: request.observed.clone(), following };
         let permit = self.inner.replanning.clone().try_acquire_owned().map_err(|_| QueueError::Replanning(self.inner.config.workers))?;
         let (design, for_job) = (parsed.design, job.clone());
+        // A client gone (the request's future dropped) or a server stopping ends the work.
+        let cancel = CancelOnDrop(Arc::new(AtomicBool::new(false)));
+        let flag = cancel.0.clone();
         let doc = tokio::task::spawn_blocking(move || {
             let _permit = permit;
-            inverse::replan(&for_job, &design, &log, seconds, &AtomicBool::new(false))
+            inverse::replan(&for_job, &design, &log, in_hand, seconds, &flag)
         })
         .await
         .map_err(|e| StoreError::Corrupt(format!("the re-plan stopped: {e}")))?
@@ -540,6 +536,16 @@ impl JobQueue {
 }
 
 /// A job id: 16 hex digits, random.
+/// Sets its flag when dropped: work on a blocking thread stops when the request waiting for it
+/// is dropped.
+struct CancelOnDrop(Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
 fn new_id() -> String {
     format!("{:016x}", rand::random::<u64>())
 }
