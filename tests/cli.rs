@@ -281,6 +281,8 @@ fn every_bad_invocation_is_one_line_in_one_form() {
         (vec!["sweep".into(), "--grid".into(), f(&grid), "--threads".into(), "abc".into(), "--db".into(), missing_db.clone()], "--threads".into(), "1..=256"),
         (vec!["sweep".into(), "--grid".into(), f(&grid), "--shard".into(), "0/2".into(), "--db".into(), missing_db.clone()], "--shard".into(), "I/N"),
         (vec!["sweep".into(), "--grid".into(), at(6), "--db".into(), missing_db.clone()], placed(6), "h"),
+        // The four-design grid past a cap of three: refused before anything runs.
+        (vec!["sweep".into(), "--grid".into(), f(&grid), "--max-designs".into(), "3".into(), "--db".into(), missing_db.clone()], "--grid".into(), "--max-designs lifts the cap"),
         (vec!["sweep".into(), "--grid".into(), at(6), "--db".into(), f(&text)], placed(6), "h"),
         (vec!["sweep".into(), "--grid".into(), "-".into(), "--options".into(), "-".into()], "--options".into(), "standard input"),
         (vec!["sweep".into(), "--grid".into(), f(&grid), "--db".into(), f(&text)], name(&text), "not an SQLite database"),

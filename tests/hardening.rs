@@ -243,11 +243,44 @@ async fn slow_and_idle_clients_time_out_and_connections_are_capped() {
     assert!(t0.elapsed() < wall(5), "stopping took {:?}", t0.elapsed());
 }
 
+/// A connection that sends nothing, one byte, or half its headers is closed at the header
+/// timeout (2 s here), not at the idle one (20 s): it was held for the idle one.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_request_slow_to_send_its_headers_is_closed_at_the_header_timeout() {
+    let s = start("header-timeout", |c| {
+        c.header_timeout = Duration::from_secs(2);
+        c.idle_timeout = Duration::from_secs(20);
+    })
+    .await;
+    let addr = s.addr.clone();
+    let sent: [&'static [u8]; 3] = [b"", b"G", b"GET /healthz HTTP/1.1\r\nhost: 127.0.0.1\r\n"];
+    let held = tokio::task::spawn_blocking(move || {
+        sent.map(|bytes| {
+            let mut t = TcpStream::connect(&addr).unwrap();
+            t.write_all(bytes).unwrap();
+            t.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+            let t0 = std::time::Instant::now();
+            let mut b = Vec::new();
+            let _ = t.read_to_end(&mut b);
+            t0.elapsed()
+        })
+    })
+    .await
+    .unwrap();
+    for (case, held) in ["nothing", "one byte", "half a header"].into_iter().zip(held) {
+        assert!(held < Duration::from_secs(10), "{case}: held {held:?}");
+    }
+    s.server.stop().await;
+}
+
 /// Item 4: a body not declared JSON is 415 (what a `no-cors` fetch sends), a foreign Origin is
 /// 403, and on loopback only a loopback Host (or one given with --allow-host) is answered.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn cross_site_requests_cannot_start_work() {
     let s = start("cross-site", |c| c.allow_hosts = vec!["crawler.lan".into()]).await;
+    // No other site may frame the page.
+    let page = s.http.get(format!("{}/", s.url)).send().await.unwrap();
+    assert_eq!((page.headers()["x-frame-options"].to_str().unwrap(), page.headers()["content-security-policy"].to_str().unwrap()), ("DENY", "frame-ancestors 'none'"));
     let body = json!({"design": design_iii()}).to_string();
     let url = format!("{}/v1/analyze", s.url);
     let (status, doc) = s.send(s.http.post(&url).body(body.clone())).await;

@@ -204,7 +204,7 @@ pub enum Command {
         "the first K cycles of each plan. Prints open and closed loop side by side; writes track.json\n",
         "and path.svg to --out.\n\n",
         "Example:\n  origami-crawl track --job examples/jobs/arc.json --truth examples/options/world-0.8-offset-0.75.json --every 5\n\n",
-        exit_status_help!()
+        "Exit status: as optimise's (0 the closed loop met, 1 it missed, 2 bad input, 3 the work failed)."
     ))]
     Track(replan::TrackArgs),
 }

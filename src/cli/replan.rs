@@ -112,12 +112,21 @@ pub fn run_replan(args: ReplanArgs, out: &mut dyn Write) -> Result<(), CliError>
         write_file(&dir.join("design.fold"), &answer.fold_json())?;
     }
     let verdict = doc["verdict"].as_str().unwrap_or_default().to_string();
+    let fitted = &doc["fitted"];
+    let _ = writeln!(
+        std::io::stderr(),
+        "replan: fit μ90/μ0 ×{:.3}, β offset {:+.2}°, residual {:.2} mm",
+        fitted["friction_ratio"].as_f64().unwrap_or(f64::NAN),
+        fitted["beta_offset_deg"].as_f64().unwrap_or(f64::NAN),
+        fitted["residual_mm"].as_f64().unwrap_or(f64::NAN)
+    );
     let _ = writeln!(std::io::stderr(), "replan: {verdict}");
     if let Some(path) = &args.junit {
         let name = super::optimise::job_name(&args.job);
         write_file(path, &super::optimise::junit_of(&name, answer.met, &verdict, job.tolerance_mm, &doc))?;
     }
-    if answer.met { Ok(()) } else { Err(CliError::NotMet(format!("not met: {verdict}"))) }
+    // The verdict is said above, once.
+    if answer.met { Ok(()) } else { Err(CliError::NotMet("not met".into())) }
 }
 
 pub fn run_track(args: TrackArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -138,7 +147,8 @@ pub fn run_track(args: TrackArgs, out: &mut dyn Write) -> Result<(), CliError> {
     write_file(&args.out.join("track.json"), &serde_json::to_string_pretty(&tracked)?)?;
     write_file(&args.out.join("path.svg"), &track_svg(&job, &answer, &tracked))?;
     write!(out, "{}", table(&job, &truth, &tracked))?;
-    Ok(())
+    // As optimise does for an answer that is not met: 1.
+    if tracked.closed_met { Ok(()) } else { Err(CliError::NotMet(format!("not met: the closed loop misses the tolerance of {} mm", crate::error::num(job.tolerance_mm)))) }
 }
 
 /// One of a path's errors, or why there is none.

@@ -36,6 +36,9 @@ pub struct SweepArgs {
     /// Model options JSON file (default: the model's documented defaults).
     #[arg(long)]
     pub options: Option<PathBuf>,
+    /// Largest grid to sweep, designs (default: the paper's 2,211,840); raise it to sweep more.
+    #[arg(long, allow_hyphen_values = true)]
+    pub max_designs: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -154,6 +157,11 @@ fn load_grid(arg: &str) -> Result<Grid, CliError> {
 pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
     one_standard_input(&[("--grid", Some(Path::new(&args.grid))), ("--options", args.options.as_deref())])?;
     let grid = load_grid(&args.grid)?;
+    let max = match &args.max_designs {
+        None => Grid::paper().len(),
+        Some(m) => parse_number::<u64>("--max-designs", m, "a whole number of designs")?,
+    };
+    grid.within(max).map_err(|e| flag_error("--grid", format!("{}; --max-designs lifts the cap", e.rule)))?;
     let shard = match &args.shard {
         None => Shard::WHOLE,
         Some(s) => s.parse::<Shard>().map_err(|rule| flag_error("--shard", rule))?,

@@ -1,7 +1,8 @@
 //! Connections served by hand over hyper's HTTP/1, for what `axum::serve` leaves unbounded: a
 //! client that sends its headers slowly, holds a keep-alive connection open doing nothing, or
 //! opens connections without end. Each connection is watched: headers must arrive within
-//! `header`, an idle keep-alive connection is closed after `idle` (the body's own bound is
+//! `header` (a new connection's first request's, and a request's from its first byte), an idle
+//! keep-alive connection is closed after `idle` (the body's own bound is
 //! read by [`super::input::Body`] as [`BodyTimeout`]); beyond `max_connections` a new
 //! connection is answered 503 at once and closed. Stopping closes idle and half-sent
 //! connections at once and gives requests in flight [`DRAIN`] to finish.
@@ -45,10 +46,17 @@ enum Phase {
     Busy(usize),
 }
 
-type Shared = Arc<Mutex<Phase>>;
+/// A connection's phase, and a wake-up for its watcher when a request's first bytes arrive:
+/// the deadline is then the header's, not the idle one it was sleeping on.
+struct Watch {
+    phase: Mutex<Phase>,
+    begun: tokio::sync::Notify,
+}
+
+type Shared = Arc<Watch>;
 
 fn phase(p: &Shared) -> std::sync::MutexGuard<'_, Phase> {
-    p.lock().unwrap_or_else(|e| e.into_inner())
+    p.phase.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// A TCP stream that notes when a request's first bytes arrive.
@@ -65,6 +73,8 @@ impl AsyncRead for Watched {
             let mut p = phase(&self.phase);
             if let Phase::Idle(_) = *p {
                 *p = Phase::Head(Instant::now());
+                drop(p);
+                self.phase.begun.notify_one();
             }
         }
         read
@@ -179,7 +189,8 @@ async fn refuse(mut tcp: TcpStream, cap: usize) {
 }
 
 async fn connection(tcp: TcpStream, app: Router, limits: ConnLimits, mut stopped: watch::Receiver<bool>) {
-    let shared: Shared = Arc::new(Mutex::new(Phase::Idle(Instant::now())));
+    // A new connection owes its first request's headers: the header bound holds from the start.
+    let shared: Shared = Arc::new(Watch { phase: Mutex::new(Phase::Head(Instant::now())), begun: tokio::sync::Notify::new() });
     let io = TokioIo::new(Watched { tcp, phase: shared.clone() });
     let in_service = shared.clone();
     let service = hyper::service::service_fn(move |mut req: hyper::Request<Incoming>| {
@@ -201,6 +212,7 @@ async fn connection(tcp: TcpStream, app: Router, limits: ConnLimits, mut stopped
         let (at, closes) = deadline(&shared, &limits, stopping);
         tokio::select! {
             _ = conn.as_mut() => return,
+            _ = shared.begun.notified() => {}
             _ = until(&mut stopped), if !stopping => {
                 stopping = true;
                 conn.as_mut().graceful_shutdown();

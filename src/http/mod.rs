@@ -59,7 +59,7 @@ pub struct Config {
     pub workers: usize,
     /// Most jobs waiting to run.
     pub queue: usize,
-    /// Every request that starts work must carry it as a Bearer token.
+    /// Every request to /v1 and /metrics must carry it as a Bearer token.
     pub token: Option<String>,
     /// Largest grid a sweep request may ask for.
     pub max_sweep_designs: u64,
@@ -441,7 +441,7 @@ fn router(api: axum::Router<AppState>, state: AppState, who: Gate, known: Parame
 /// Why the server could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum ServeError {
-    #[error("--addr: {0} is not a loopback address: give a token (--token or ${TOKEN_ENV}), which requests that start work must then carry")]
+    #[error("--addr: {0} is not a loopback address: give a token (--token or ${TOKEN_ENV}), which every request to /v1 and /metrics must then carry")]
     NeedsToken(SocketAddr),
     #[error("--addr: cannot listen on {0}: {1}")]
     Bind(SocketAddr, String),

@@ -120,13 +120,7 @@ has one (401).",
 )]
 pub async fn start(State(app): State<AppState>, Body(req): Body<SweepRequest>) -> Result<Response, ApiError> {
     let grid = req.grid.unwrap_or_else(Grid::paper);
-    // The cap first: it is the whole grid's size that breaks it, not the last field's.
-    let max = app.limits.max_sweep_designs;
-    let designs = grid.axes().iter().fold(1u64, |n, (_, a)| n.saturating_mul(a.len() as u64));
-    if designs > max {
-        let held = if designs == u64::MAX { "more than 2^64".to_string() } else { designs.to_string() };
-        return Err(FieldError::new("grid", format!("this server sweeps at most {max} designs at a time (the grid holds {held})")).into());
-    }
+    grid.within(app.limits.max_sweep_designs)?;
     grid.validate().map_err(|e| e.within("grid"))?;
     req.options.validate().map_err(|e| e.within("options"))?;
     let (info, started) = app.sweeps.start(Plan::new(grid, Shard::WHOLE), req.options).await?;

@@ -200,7 +200,12 @@ impl SweepRunner {
                 if runner.inner.stop.load(Ordering::Relaxed) {
                     break;
                 }
-                runner.state().current = Some((id, SweepProgress { total: plan.designs(), ..SweepProgress::default() }));
+                {
+                    let mut state = runner.state();
+                    state.current = Some((id, SweepProgress { total: plan.designs(), ..SweepProgress::default() }));
+                    // A resumed sweep's earlier stop is over: it says so again if it stops again.
+                    state.errors.remove(&id);
+                }
                 let inner = &runner.inner;
                 let outcome = run_sweep_observed(&inner.store, &plan, &options, inner.pool.clone(), None, &inner.stop, |p| {
                     runner.state().current = Some((id, *p));

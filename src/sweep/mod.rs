@@ -107,6 +107,23 @@ impl Grid {
         self.len() == 0
     }
 
+    /// Refuses a grid of more than `max` designs, naming `grid` (checked before the fields:
+    /// it is the whole grid's size that breaks it, not the last field's).
+    ///
+    /// ```
+    /// use origami_crawl::sweep::Grid;
+    /// assert!(Grid::paper().within(Grid::paper().len()).is_ok());
+    /// assert_eq!(Grid::paper().within(1000).unwrap_err().path, "grid");
+    /// ```
+    pub fn within(&self, max: u64) -> Result<(), FieldError> {
+        let designs = self.axes().iter().fold(1u64, |n, (_, a)| n.saturating_mul(a.len() as u64));
+        if designs > max {
+            let held = if designs == u64::MAX { "more than 2^64".to_string() } else { designs.to_string() };
+            return Err(FieldError::new("grid", format!("at most {max} designs are swept at a time (the grid holds {held})")));
+        }
+        Ok(())
+    }
+
     /// The design with this index, by mixed radix over [`Grid::axes`] (y_v fastest); None past
     /// the end.
     pub fn design(&self, index: u64) -> Option<Design> {
