@@ -422,3 +422,22 @@ fn with_no_robust_plan_a_replan_runs_what_holds_at_the_fit() {
     let closed = t.closed_loop_error.unwrap().judged_mm();
     assert!(t.closed_met && closed <= job.tolerance_mm, "closed loop {closed:.2} mm of {}", job.tolerance_mm);
 }
+
+/// Poses the sheet cannot have made (far from anything the fit reaches) are said to be so, in
+/// the fit and first in the verdict; poses the fit explains are not.
+#[test]
+fn poses_the_sheet_cannot_have_made_are_said_to_be_so() {
+    let (job, design, schedule) = arc();
+    let executed = origami_crawl::inverse::replan::first_cycles(&schedule, 4);
+    let world = run(&design, &ModelOptions::default(), &schedule);
+    let cancel = AtomicBool::new(false);
+    let elsewhere = RunLog { executed: executed.clone(), observed: vec![Observation { cycles_done: 4, com: [400.0, -300.0], heading_deg: 90.0 }], following: None };
+    let r = replan(&job, &design, &elsewhere, 2.0, &cancel).unwrap();
+    assert!(r.fit.residual_mm > job.tolerance_mm, "{}", r.fit.residual_mm);
+    assert!(r.fit.warning.as_deref().is_some_and(|w| w.contains("may not be this sheet's run")), "{:?}", r.fit.warning);
+    let outcome = r.outcome(job.seed);
+    let doc = origami_crawl::io::documents::ReplanOut::new(&job, &r, &outcome, None);
+    assert!(doc.answer.verdict.starts_with("Warning: the poses lie"), "{}", doc.answer.verdict);
+    let here = RunLog { executed, observed: observe(&world, &[4]), following: None };
+    assert_eq!(replan(&job, &design, &here, 2.0, &cancel).unwrap().fit.warning, None);
+}

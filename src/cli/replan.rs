@@ -125,8 +125,14 @@ pub fn run_replan(args: ReplanArgs, out: &mut dyn Write) -> Result<(), CliError>
         let name = super::optimise::job_name(&args.job);
         write_file(path, &super::optimise::junit_of(&name, answer.met, &verdict, job.tolerance_mm, &doc))?;
     }
-    // The verdict is said above, once.
-    if answer.met { Ok(()) } else { Err(CliError::NotMet("not met".into())) }
+    // The verdict is said above, once; poses the fit cannot explain are not met whatever the plan.
+    if fitted["warning"].is_string() {
+        Err(CliError::NotMet("not met: the poses do not fit this sheet's run".into()))
+    } else if answer.met {
+        Ok(())
+    } else {
+        Err(CliError::NotMet("not met".into()))
+    }
 }
 
 pub fn run_track(args: TrackArgs, out: &mut dyn Write) -> Result<(), CliError> {

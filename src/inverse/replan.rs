@@ -160,6 +160,11 @@ pub struct Fit {
     /// Why nothing was fitted, when that is not for want of observations.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// Said when the residual is above the job's tolerance: no table and pouch the fit can
+    /// reach make this sheet run as the poses say, so they may be another run's, or `executed`
+    /// may not be what was run. The plan made from them is not to be trusted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warning: Option<String>,
 }
 
 /// A re-plan: the fit, where on the target the new plan joins, and the plan checked.
@@ -606,6 +611,7 @@ fn fit_of(sheet: &FlatSheet, base: &ModelOptions, executed: Schedule, seen: &[Ob
         residual_mm: (residual / n).sqrt(),
         observations: seen.len(),
         note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
+        warning: None,
     })
 }
 
@@ -755,7 +761,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
     // What an answer is owed, past the cap and the job's evaluations if need be.
     let owed = |seconds: f64| Meter::new(evaluations.max(OWED_EVALUATIONS), seconds.max(FALLBACK_S), cancel);
     let fit_meter = Meter::new(evaluations, left(FIT_SHARE), cancel);
-    let fit = match fit(&sheet, &job.options, log, &fit_meter) {
+    let mut fit = match fit(&sheet, &job.options, log, &fit_meter) {
         Ok(f) => f,
         Err(Stop::Cancelled) => return Err(InverseError::NoAnswer(Ending::Cancelled)),
         Err(_) => {
@@ -765,6 +771,13 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             f
         }
     };
+    if fit.residual_mm > job.tolerance_mm {
+        fit.warning = Some(format!(
+            "the poses lie {:.1} mm (RMS) from the best fit, more than the tolerance of {} mm: they may not be this sheet's run, or executed not what was run",
+            fit.residual_mm,
+            num(job.tolerance_mm)
+        ));
+    }
     let meter = Meter::new(evaluations, left(PLAN_SHARE), cancel);
     let no_answer = |s: Stop| InverseError::NoAnswer(Ending::from(s));
     let last = *log.observed.last().expect("validated: at least one observation");

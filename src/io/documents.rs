@@ -402,6 +402,9 @@ impl<'a> ReplanOut<'a> {
         } else if r.kept {
             answer.verdict = format!("No new plan does better than the plan in hand, which is kept. {}", answer.verdict);
         }
+        if let Some(w) = &r.fit.warning {
+            answer.verdict = format!("Warning: {w}. {}", answer.verdict);
+        }
         ReplanOut {
             answer,
             fitted: FittedOut {
