@@ -248,6 +248,7 @@ fn every_bad_invocation_is_one_line_in_one_form() {
         bad_file(BAD_OBSERVED_DESIGN),
         bad_file(r#"{"b":[90],"h":[],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#),
         bad_file(r#"{"analysis":{"beta_min_deg":190}}"#),
+        bad_file("[90,135,140,100,60,60,27,36]"),
     ];
     let at = |k: usize| f(&files[k]);
     let placed = |k: usize| name(&files[k]);
@@ -261,6 +262,8 @@ fn every_bad_invocation_is_one_line_in_one_form() {
         (vec!["analyze".into(), "--design".into(), f(&empty)], name(&empty), "empty document"),
         (vec!["analyze".into(), "--design".into(), at(3)], placed(3), "NaN"),
         (vec!["analyze".into(), "--design".into(), f(&design), "--options".into(), at(7)], placed(7), "analysis.beta_min_deg"),
+        // An array where an object belongs, refused as the service refuses it.
+        (vec!["analyze".into(), "--design".into(), at(8)], placed(8), "must be a JSON object, not an array"),
         (vec!["analyze".into(), "--design".into(), f(&design), "--x".into()], "--x".into(), "is not an option"),
         (vec!["analyze".into(), "--design".into()], "--design".into(), "needs a value"),
         (vec!["analyze".into(), "--design".into(), f(&design), "--design".into(), f(&design)], "--design".into(), "more than once"),

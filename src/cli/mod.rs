@@ -311,8 +311,9 @@ fn read(path: &Path) -> Result<String, CliError> {
 }
 
 /// Reads and parses a JSON file, then checks it; errors name the file and the field.
-fn load<T: serde::de::DeserializeOwned>(path: &Path, check: impl FnOnce(&T) -> Result<(), FieldError>) -> Result<T, CliError> {
-    let value: T = crate::io::parse(&read(path)?).map_err(|e| CliError::input(shown(path), e))?;
+fn load<T: serde::de::DeserializeOwned + serde::Serialize>(path: &Path, check: impl FnOnce(&T) -> Result<(), FieldError>) -> Result<T, CliError> {
+    // As the service reads a body: an array where an object belongs is refused.
+    let value: T = crate::io::parse_strict(read(path)?.as_bytes()).map_err(|e| CliError::input(shown(path), e))?;
     check(&value).map_err(|e| CliError::input(shown(path), e))?;
     Ok(value)
 }

@@ -71,26 +71,7 @@ pub fn parse_json<T: DeserializeOwned + Serialize>(bytes: &[u8]) -> Result<T, Ap
         let rule = crate::io::parse_bytes::<serde::de::IgnoredAny>(bytes).err().map_or_else(|| e.to_string(), |f| f.rule);
         return Err(ApiError::bad_request(rule));
     }
-    let value: T = crate::io::parse_bytes(bytes).map_err(ApiError::invalid)?;
-    // serde reads a struct from an array of its fields in order; the document says object.
-    if let (Ok(given), Ok(read)) = (serde_json::from_slice::<serde_json::Value>(bytes), serde_json::to_value(&value)) {
-        objects_stay_objects(&given, &read, "")?;
-    }
-    Ok(value)
-}
-
-/// Refuses an array given where what was read is an object.
-fn objects_stay_objects(given: &serde_json::Value, read: &serde_json::Value, path: &str) -> Result<(), FieldError> {
-    use serde_json::Value;
-    match (given, read) {
-        (Value::Array(_), Value::Object(_)) => Err(FieldError::new(path, "must be a JSON object, not an array")),
-        (Value::Object(g), Value::Object(r)) => g.iter().filter_map(|(k, v)| r.get(k).map(|w| (k, v, w))).try_for_each(|(k, v, w)| {
-            let at = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
-            objects_stay_objects(v, w, &at)
-        }),
-        (Value::Array(g), Value::Array(r)) if g.len() == r.len() => g.iter().zip(r).enumerate().try_for_each(|(i, (v, w))| objects_stay_objects(v, w, &format!("{path}[{i}]"))),
-        _ => Ok(()),
-    }
+    crate::io::parse_strict(bytes).map_err(ApiError::invalid)
 }
 
 /// 422 for a query parameter the path does not take.

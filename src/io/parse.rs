@@ -25,6 +25,36 @@ pub fn parse<T: DeserializeOwned>(text: &str) -> Result<T, FieldError> {
     parse_bytes(text.as_bytes())
 }
 
+/// [`parse_bytes`], refusing an array given where an object is read: serde reads a struct from
+/// an array of its fields in order, and the documents say object.
+///
+/// ```
+/// use origami_crawl::{Design, io::parse_strict};
+/// let e = parse_strict::<Design>(b"[90,135,140,100,60,60,27,36]").unwrap_err();
+/// assert_eq!(e.rule, "must be a JSON object, not an array");
+/// ```
+pub fn parse_strict<T: DeserializeOwned + serde::Serialize>(bytes: &[u8]) -> Result<T, FieldError> {
+    let value: T = parse_bytes(bytes)?;
+    if let (Ok(given), Ok(read)) = (serde_json::from_slice::<serde_json::Value>(bytes), serde_json::to_value(&value)) {
+        objects_stay_objects(&given, &read, "")?;
+    }
+    Ok(value)
+}
+
+/// Refuses an array given where what was read is an object.
+fn objects_stay_objects(given: &serde_json::Value, read: &serde_json::Value, path: &str) -> Result<(), FieldError> {
+    use serde_json::Value;
+    match (given, read) {
+        (Value::Array(_), Value::Object(_)) => Err(FieldError::new(path, "must be a JSON object, not an array")),
+        (Value::Object(g), Value::Object(r)) => g.iter().filter_map(|(k, v)| r.get(k).map(|w| (k, v, w))).try_for_each(|(k, v, w)| {
+            let at = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            objects_stay_objects(v, w, &at)
+        }),
+        (Value::Array(g), Value::Array(r)) if g.len() == r.len() => g.iter().zip(r).enumerate().try_for_each(|(i, (v, w))| objects_stay_objects(v, w, &format!("{path}[{i}]"))),
+        _ => Ok(()),
+    }
+}
+
 /// [`parse`] for raw bytes (a request body); text that is not UTF-8 is an error, not a panic.
 pub fn parse_bytes<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, FieldError> {
     if bytes.iter().all(u8::is_ascii_whitespace) {
