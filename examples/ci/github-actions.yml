@@ -1,6 +1,8 @@
 # Inverse design in CI (GitHub Actions): copy to .github/workflows/optimise.yml in a repository
 # that holds origami-crawl (or builds it) and your job files. Every job is a JUnit test case; the
 # run fails when a job's tolerance is not met, and keeps the answers and pictures as artifacts.
+# Give each job a budget of evaluations ("budget": {"evaluations": N}), not seconds: the same
+# job and seed then give the same answer on any runner, however loaded (the default is 20,000).
 name: optimise
 on: [push, workflow_dispatch]
 jobs:

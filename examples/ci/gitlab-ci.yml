@@ -1,5 +1,7 @@
 # Inverse design in CI (GitLab): include from .gitlab-ci.yml. Each job file is a JUnit test case
 # GitLab shows on the pipeline; the answers, pictures and FOLD files are kept as artifacts.
+# Give each job a budget of evaluations ("budget": {"evaluations": N}), not seconds: the same
+# job and seed then give the same answer on any runner, however loaded (the default is 20,000).
 optimise:
   image: rust:1.95
   cache:
