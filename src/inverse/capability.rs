@@ -4,13 +4,13 @@
 //!
 //! The box is found on the answer itself, by bisection over exact runs: no new search.
 
-use super::job::{FRICTION_RATIO_HI_RANGE, FRICTION_RATIO_LO_RANGE, Job, PARAMETERS, Uncertainty};
+use super::job::{Bounds, Job, PARAMETER_RANGES, PARAMETERS, Uncertainty, parameter_values};
 use super::refine::{Verified, judged_in};
 use super::robust::{Scenario, scenarios};
 use super::search::{Context, Meter, Stop};
 use super::target::Polyline;
 use crate::error::num;
-use crate::model::design::{Design, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
+use crate::model::design::Design;
 use crate::model::sheet::FlatSheet;
 use nalgebra::Vector2;
 use rayon::prelude::*;
@@ -227,7 +227,7 @@ pub fn assess(cx: &Context, fine: &Polyline, v: &Verified, meter: &Meter) -> Cap
             b.needed_radius_mm,
             (seen_mm - allowance).max(0.0).ceil()
         ));
-        suggestions.extend(widen(&cx.bounds, &seen_design, b.turn_deg));
+        suggestions.extend(widen(job, &cx.bounds, &seen_design, b.turn_deg));
     } else if let (Some(b), Some((seen_mm, _))) = (bend, seen)
         && !met
         && sheet_mm.is_none_or(|r| r > b.needed_radius_mm)
@@ -281,9 +281,8 @@ fn unit_scaled(job: &Job, unit: &Uncertainty, f: u32, e: u32) -> Option<Uncertai
     let k = |n: u32| f64::from(n) / f64::from(STEPS_PER_BOX);
     let lo = round(1.0 - k(f) * (1.0 - unit.friction_ratio[0]));
     let hi = round(1.0 + k(f) * (unit.friction_ratio[1] - 1.0));
-    let beta = round(k(e) * unit.beta_error_deg);
-    let fits = lo >= FRICTION_RATIO_LO_RANGE.0 && hi <= FRICTION_RATIO_HI_RANGE.1 && 2.0 * beta < job.min_window_deg.max(job.options.step_deg);
-    fits.then_some(Uncertainty { friction_ratio: [lo, hi], beta_error_deg: beta })
+    let scaled = Uncertainty { friction_ratio: [lo, hi], beta_error_deg: round(k(e) * unit.beta_error_deg) };
+    scaled.check(job.min_window_deg, job.options.step_deg).is_ok().then_some(scaled)
 }
 
 /// Every run a box is checked by: its corners (as the job's scenarios are), then each factor
@@ -376,30 +375,29 @@ impl<'a> Boxes<'a> {
 }
 
 /// "Widen bounds.x" where the tightest-turning sheet seen sits at the edge of a free bound that
-/// the job set inside the parameter's valid range: a sheet past it may turn tighter.
-fn widen(bounds: &super::job::Bounds, design: &Design, turn_deg: f64) -> Vec<String> {
-    let values = [design.b, design.h, design.theta1, design.theta2, design.theta3, design.theta_v, design.x_v, design.y_v];
-    let valid = [LENGTH_RANGE_MM, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG, (0.0, LENGTH_RANGE_MM.1), (0.0, LENGTH_RANGE_MM.1)];
+/// is the job's own (not one that the fabrication limits set) and inside the parameter's valid
+/// range: a sheet past it may turn tighter.
+fn widen(job: &Job, search: &Bounds, design: &Design, turn_deg: f64) -> Vec<String> {
     let mut out = Vec::new();
-    for (((name, [lo, hi]), v), (vlo, vhi)) in PARAMETERS.iter().zip(bounds.ranges()).zip(values).zip(valid) {
+    let ranges = PARAMETERS.iter().zip(search.ranges()).zip(job.bounds.ranges()).zip(PARAMETER_RANGES);
+    for ((((name, [lo, hi]), [own_lo, own_hi]), (valid_lo, valid_hi)), v) in ranges.zip(parameter_values(design)) {
         if hi <= lo || *name == "theta_v" {
             continue;
         }
         let edge = 0.01 * (hi - lo);
         let unit = if name.starts_with("theta") { "°" } else { " mm" };
-        if v - lo <= edge && lo > vlo {
-            out.push(format!(
-                "The sheet seen to turn {} tightest has {name} at its lower bound ({}{unit}): one below it may turn tighter (widen bounds.{name})",
-                sense(turn_deg),
-                num(lo)
-            ));
-        } else if hi - v <= edge && hi < vhi {
-            out.push(format!(
-                "The sheet seen to turn {} tightest has {name} at its upper bound ({}{unit}): one above it may turn tighter (widen bounds.{name})",
-                sense(turn_deg),
-                num(hi)
-            ));
-        }
+        let (side, bound, past) = if v - lo <= edge && lo == own_lo && lo > valid_lo {
+            ("lower", lo, "below")
+        } else if hi - v <= edge && hi == own_hi && hi < valid_hi {
+            ("upper", hi, "above")
+        } else {
+            continue;
+        };
+        out.push(format!(
+            "The sheet seen to turn {} tightest has {name} at its {side} bound ({}{unit}): one {past} it may turn tighter (widen bounds.{name})",
+            sense(turn_deg),
+            num(bound)
+        ));
     }
     out
 }
@@ -429,6 +427,17 @@ mod tests {
         assert_eq!(bends(&[[0.0, 0.0], [100.0, 0.0], [300.0, 0.0]], 5.0), [None, None]);
         let [l, r] = bends(&[[0.0, 0.0], [100.0, 50.0], [200.0, 0.0], [300.0, 50.0]], 5.0);
         assert!(l.is_some() && r.is_some());
+    }
+
+    #[test]
+    fn only_a_bound_the_job_set_is_worth_widening() {
+        let job = Job::new(vec![[0.0, 0.0], [100.0, 0.0]], 5.0);
+        let search = job.search_bounds().unwrap();
+        // h at the job's upper bound; x_v at the vertex margin fabrication sets; θ1 inside.
+        let design = Design { h: 135.0, x_v: 10.0, theta1: 100.0, ..Design::PAPER_III };
+        let said = widen(&job, &search, &design, 1.0);
+        assert_eq!(said.len(), 1, "{said:?}");
+        assert!(said[0].contains("h at its upper bound (135 mm)") && said[0].contains("widen bounds.h"), "{said:?}");
     }
 
     #[test]

@@ -98,6 +98,15 @@ pub struct Bounds {
 /// The eight design parameters in [`Design`]'s order, with their names.
 pub const PARAMETERS: [&str; 8] = ["b", "h", "theta1", "theta2", "theta3", "theta_v", "x_v", "y_v"];
 
+/// Each parameter's valid range, in [`PARAMETERS`] order (the vertex's up to the largest sheet).
+pub const PARAMETER_RANGES: [(f64, f64); 8] =
+    [LENGTH_RANGE_MM, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG, (0.0, LENGTH_RANGE_MM.1), (0.0, LENGTH_RANGE_MM.1)];
+
+/// A design's parameters in [`PARAMETERS`] order.
+pub fn parameter_values(design: &Design) -> [f64; 8] {
+    [design.b, design.h, design.theta1, design.theta2, design.theta3, design.theta_v, design.x_v, design.y_v]
+}
+
 impl Bounds {
     /// Every parameter's range, defaults filled in, in [`PARAMETERS`] order.
     pub fn ranges(&self) -> [[f64; 2]; 8] {
@@ -116,8 +125,7 @@ impl Bounds {
 
     /// Each given range lies within the parameter's valid range, with lo ≤ hi.
     pub fn validate(&self) -> Result<(), FieldError> {
-        let valid = [LENGTH_RANGE_MM, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG, (0.0, LENGTH_RANGE_MM.1), (0.0, LENGTH_RANGE_MM.1)];
-        for ((name, range), (vlo, vhi)) in PARAMETERS.iter().zip(self.given()).zip(valid) {
+        for ((name, range), (vlo, vhi)) in PARAMETERS.iter().zip(self.given()).zip(PARAMETER_RANGES) {
             let Some([lo, hi]) = range else { continue };
             for (i, v) in [lo, hi].into_iter().enumerate() {
                 let path = format!("{name}[{i}]");
@@ -146,9 +154,8 @@ impl Bounds {
 
     /// Where `design` lies in the free parameters' [0, 1] box (None if outside the bounds).
     pub fn position(&self, design: &Design) -> Option<Vec<f64>> {
-        let values = [design.b, design.h, design.theta1, design.theta2, design.theta3, design.theta_v, design.x_v, design.y_v];
         let mut x = Vec::new();
-        for ([lo, hi], v) in self.ranges().into_iter().zip(values) {
+        for ([lo, hi], v) in self.ranges().into_iter().zip(parameter_values(design)) {
             if hi > lo {
                 if !(lo..=hi).contains(&v) {
                     return None;
@@ -194,6 +201,22 @@ pub struct Uncertainty {
 impl Default for Uncertainty {
     fn default() -> Self {
         Uncertainty { friction_ratio: [0.9, 1.1], beta_error_deg: 0.5 }
+    }
+}
+
+impl Uncertainty {
+    /// Checks the box's factors against their ranges and against the job's windows (the β error
+    /// must leave every window open: under half of `min_window_deg`, or of the β step if that is
+    /// larger). The path names the field.
+    pub fn check(&self, min_window_deg: f64, step_deg: f64) -> Result<(), FieldError> {
+        let [lo, hi] = self.friction_ratio;
+        in_range("friction_ratio[0]", lo, FRICTION_RATIO_LO_RANGE.0, FRICTION_RATIO_LO_RANGE.1, "")?;
+        in_range("friction_ratio[1]", hi, FRICTION_RATIO_HI_RANGE.0, FRICTION_RATIO_HI_RANGE.1, "")?;
+        in_range("beta_error_deg", self.beta_error_deg, 0.0, MAX_BETA_ERROR_DEG, "°")?;
+        if 2.0 * self.beta_error_deg >= min_window_deg.max(step_deg) {
+            return Err(FieldError::new("beta_error_deg", format!("must be under half of min_window_deg ({}°): the window must stay open", num(min_window_deg))));
+        }
+        Ok(())
     }
 }
 
@@ -381,16 +404,7 @@ impl Job {
             return Err(FieldError::new("options.step_deg", "must be no more than the width of beta_range"));
         }
         if let Some(u) = &self.uncertainty {
-            let [flo, fhi] = u.friction_ratio;
-            in_range("uncertainty.friction_ratio[0]", flo, FRICTION_RATIO_LO_RANGE.0, FRICTION_RATIO_LO_RANGE.1, "")?;
-            in_range("uncertainty.friction_ratio[1]", fhi, FRICTION_RATIO_HI_RANGE.0, FRICTION_RATIO_HI_RANGE.1, "")?;
-            in_range("uncertainty.beta_error_deg", u.beta_error_deg, 0.0, MAX_BETA_ERROR_DEG, "°")?;
-            if 2.0 * u.beta_error_deg >= self.min_window_deg.max(self.options.step_deg) {
-                return Err(FieldError::new(
-                    "uncertainty.beta_error_deg",
-                    format!("must be under half of min_window_deg ({}°): the window must stay open", num(self.min_window_deg)),
-                ));
-            }
+            u.check(self.min_window_deg, self.options.step_deg).map_err(|e| e.within("uncertainty"))?;
         }
         let f = &self.fabrication;
         in_range("fabrication.min_crease_mm", f.min_crease_mm, 0.0, LENGTH_RANGE_MM.1, " mm")?;

@@ -114,9 +114,14 @@ pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, start_be
 /// evaluations are reserved by the caller). `trace` keeps every step's COM. Err when the time
 /// is up or the job was cancelled.
 fn execute(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Run, Stop> {
+    execute_while(sheet, options, schedule, meter, trace, &|_| true)
+}
+
+/// [`execute`], ended early where `keep_on`, asked after every cycle, says no.
+fn execute_while(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool, keep_on: &dyn Fn(&Runner) -> bool) -> Result<Run, Stop> {
     let runner = Runner::starting(sheet, options, schedule, false).repeating_cycles();
     let runner = if trace { runner.tracing_com() } else { runner };
-    Ok(go_on(runner, &schedule.segments, 0, meter, None, &|_| true)?.into_run())
+    Ok(go_on(runner, &schedule.segments, 0, meter, None, keep_on)?.into_run())
 }
 
 /// Runs `segments[from..]` on from `runner`, which stands at the start of segment `from`.
@@ -440,21 +445,19 @@ pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library,
 /// One scenario's run judged against the target (`fine`, at 0.5 mm); Err when the meter stops
 /// it (a swept path of millions of steps takes seconds).
 fn checked(fine: &Polyline, scenario: Scenario, run: &Run, traced: bool, meter: &Meter) -> Result<Checked, Stop> {
-    let stopped = || meter.interrupted().unwrap_or(Stop::Time);
     let path = path_of(run);
     let ok = run.failure.is_none();
     // A schedule of no segments sweeps nothing: the sheet stays at its start, which `path` holds.
     let at = if run.swept.is_empty() { &path } else { &run.swept };
-    let stop = || meter.interrupted().is_some();
-    let swept_mm = match ok && traced && !at.is_empty() {
-        true => Some(path_error_until(fine, at, &stop).ok_or_else(stopped)?.hausdorff_mm),
-        false => None,
-    };
-    let error = match ok {
-        true => Some(path_error_until(fine, &path, &stop).ok_or_else(stopped)?),
-        false => None,
-    };
+    let swept_mm = if ok && traced && !at.is_empty() { Some(measured(fine, at, meter)?.hausdorff_mm) } else { None };
+    let error = if ok { Some(measured(fine, &path, meter)?) } else { None };
     Ok(Checked { scenario, error, swept_mm, failure: run.failure, path })
+}
+
+/// [`super::target::path_error`] on the meter's clock: Err when the time is up or the job was
+/// cancelled part way (a path of millions of steps takes seconds to measure).
+fn measured(target: &Polyline, path: &[Vector2<f64>], meter: &Meter) -> Result<PathError, Stop> {
+    path_error_until(target, path, &|| meter.interrupted().is_some()).ok_or_else(|| meter.interrupted().unwrap_or(Stop::Time))
 }
 
 /// The most β steps of a run whose COM at every step is kept to judge it, when the job's judge
@@ -466,18 +469,15 @@ pub const MAX_TRACED_STEPS: u64 = 250_000;
 /// evaluation reserved by the caller): infinite where it cannot run, or once a cycle ends
 /// farther than `give_up_mm` from the target (the error can only be larger).
 pub fn judged_in(cx: &Context, fine: &Polyline, sheet: &FlatSheet, scenario: &Scenario, schedule: &Schedule, give_up_mm: f64, meter: &Meter) -> Result<f64, Stop> {
-    let options = scenario.options(&cx.job.options);
-    let moved = scenario.schedule(schedule);
-    let runner = Runner::starting(sheet, &options, &moved, false).repeating_cycles();
-    let runner = if cx.job.judge == Judge::Swept { runner.tracing_com() } else { runner };
+    let swept = cx.job.judge == Judge::Swept;
     let strayed = std::cell::Cell::new(false);
     let keep_on = |r: &Runner| {
         let far = r.run().cycles.last().is_some_and(|c| cx.coarse.nearest(c.com).distance > give_up_mm);
         strayed.set(far);
         !far
     };
-    let run = go_on(runner, &moved.segments, 0, meter, None, &keep_on)?.into_run();
-    Ok(if strayed.get() { f64::INFINITY } else { checked(fine, *scenario, &run, cx.job.judge == Judge::Swept, meter)?.judged(cx.job.judge) })
+    let run = execute_while(sheet, &scenario.options(&cx.job.options), &scenario.schedule(schedule), meter, swept, &keep_on)?;
+    Ok(if strayed.get() { f64::INFINITY } else { checked(fine, *scenario, &run, swept, meter)?.judged(cx.job.judge) })
 }
 
 /// The final check of a schedule: every scenario with the COM traced at every step, and the
@@ -510,10 +510,7 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
         Some(run) if run.failure.is_none() && nominal.failure.is_none() => {
             let reported = Polyline::new(pick(nominal)).resampled(HAUSDORFF_STEP_MM);
             let there = pick(&run);
-            let stop = || meter.interrupted().is_some();
-            let stopped = || meter.interrupted().unwrap_or(Stop::Time);
-            let error_mm = path_error_until(&reported, &there, &stop).ok_or_else(stopped)?.hausdorff_mm;
-            Convergence { step_deg: fine_step, error_mm: Some(error_mm), target_mm: Some(path_error_until(fine, &there, &stop).ok_or_else(stopped)?.judged_mm()) }
+            Convergence { step_deg: fine_step, error_mm: Some(measured(&reported, &there, meter)?.hausdorff_mm), target_mm: Some(measured(fine, &there, meter)?.judged_mm()) }
         }
         _ => Convergence { step_deg: fine_step, error_mm: None, target_mm: None },
     };
