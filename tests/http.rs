@@ -538,6 +538,8 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
         ("limit=1&limit=2", "limit"),
         ("n_change=-1", "n_change"),
         ("max_L=x", "max_L"),
+        ("turns_left_within=-1", "turns_left_within"),
+        ("straight_step_at_least=inf", "straight_step_at_least"),
     ] {
         let (status, doc) = s.get(&format!("/v1/sweeps/{id}/designs?{query}")).await;
         assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{query}");
@@ -546,6 +548,24 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
         let (status, doc) = s.get(path).await;
         assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"), "{path}");
     }
+
+    // The finished sweep's atlas is built in the background; then capability queries answer.
+    let t0 = Instant::now();
+    loop {
+        let (_, sweep) = s.get(&format!("/v1/sweeps/{id}")).await;
+        if sweep["atlas"]["status"] == "done" {
+            assert!(sweep["atlas"]["entries"].as_u64().unwrap() > 0, "{sweep}");
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(300), "{sweep}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let turners = every_row(&s, &format!("/v1/sweeps/{id}/designs?order=robust_radius&turns_right_within=150")).await;
+    assert!(!turners.is_empty());
+    let radii: Vec<f64> = turners.iter().map(|r| r["atlas"]["right_radius_mm"].as_f64().unwrap()).collect();
+    assert!(radii.iter().all(|r| *r <= 150.0), "{radii:?}");
+    let tightest: Vec<f64> = turners.iter().map(|r| r["atlas"]["left_radius_mm"].as_f64().unwrap_or(f64::INFINITY).min(r["atlas"]["right_radius_mm"].as_f64().unwrap())).collect();
+    assert!(tightest.windows(2).all(|w| w[0] <= w[1]), "{tightest:?}");
 
     // One design, its pictures and FOLD file; an invalid design has none.
     let best = seen[0].1;

@@ -365,7 +365,8 @@ fn queries_filter_and_order_like_an_in_memory_filter() {
     };
 
     let mut queries = Vec::new();
-    for order in Order::ALL {
+    // The atlas's order has its own test (tests/atlas.rs): this sweep has no atlas.
+    for order in Order::ALL.into_iter().filter(|o| *o != Order::RobustRadius) {
         for descending in [false, true] {
             queries.push(DesignQuery { order, descending, ..DesignQuery::default() });
             queries.push(DesignQuery { order, descending, min_l_mm: Some(l_median), max_n_change: Some(1), ..DesignQuery::default() });

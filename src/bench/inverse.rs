@@ -107,10 +107,10 @@ fn run_once(job: &Job, seeds: &[Design]) -> Option<JobRun> {
 /// Runs every job cold, robust and nominal, then (with `seeds`) robust warm; each `repeat`
 /// times, under the job's search seed and the ones after it. A search is chaotic (one other
 /// choice early changes every later one), so a change to it is judged over several seeds.
-pub fn run(jobs: &[(String, Job)], seeds: Option<&[Design]>, repeat: u64) -> Vec<JobBench> {
+pub fn run(jobs: &[(String, Job)], seeds: Option<&[Vec<Design>]>, repeat: u64) -> Vec<JobBench> {
     (0..repeat.max(1))
-        .flat_map(|k| jobs.iter().map(move |(name, job)| (name, Job { seed: job.seed.wrapping_add(k), ..job.clone() })))
-        .map(|(name, job)| {
+        .flat_map(|k| jobs.iter().enumerate().map(move |(i, (name, job))| (name, Job { seed: job.seed.wrapping_add(k), ..job.clone() }, seeds.map(|s| s[i].as_slice()))))
+        .map(|(name, job, seeds)| {
             let job = &job;
             let cold = run_once(job, &[]);
             let nominal = run_once(&Job { uncertainty: None, ..job.clone() }, &[]);

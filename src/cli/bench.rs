@@ -126,14 +126,12 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
                     let runtime = super::sweep::runtime()?;
                     let designs = runtime.block_on(async {
                         let store = Store::open(path).await.map_err(|e| super::sweep::store_error(path, e))?;
-                        // Every job's bounds are the defaults here or the job's own: query with each.
+                        // Each job's own, as the service would start it: from its atlas, or the sweep.
                         let mut all = Vec::new();
                         for (_, job) in &jobs {
-                            all.extend(seeds(&store, job).await.map_err(|e| super::sweep::store_error(path, e))?);
+                            all.push(seeds(&store, job).await.map_err(|e| super::sweep::store_error(path, e))?);
                         }
                         store.close().await;
-                        all.sort_by(|a, b| format!("{a:?}").cmp(&format!("{b:?}")));
-                        all.dedup();
                         Ok::<_, CliError>(all)
                     })?;
                     Some(designs)

@@ -39,6 +39,10 @@ pub struct SweepArgs {
     /// Largest grid to sweep, designs (default: the paper's 2,211,840); raise it to sweep more.
     #[arg(long, allow_hyphen_values = true)]
     pub max_designs: Option<String>,
+    /// Also build the sweep's design atlas: what each design does robustly in a default job's
+    /// uncertainty box, which `query` filters on and searches start from. Resumes as the sweep does.
+    #[arg(long)]
+    pub atlas: bool,
 }
 
 #[derive(Args, Debug)]
@@ -78,8 +82,18 @@ pub struct QueryArgs {
     /// Keep designs with a mode of this kind: straight, left or right; repeat to require several.
     #[arg(long)]
     pub mode: Vec<String>,
-    /// Order by L_min, L_T, L, alpha, kappa_T (|κ_T|) or index (grid order, the default); designs without the
-    /// metric are left out.
+    /// Keep designs that turn left at a radius of at most this, mm, in every scenario of a
+    /// default job's uncertainty box (needs the sweep's atlas: `sweep --atlas`).
+    #[arg(long, value_name = "MM", allow_hyphen_values = true)]
+    pub turns_left_within: Option<String>,
+    /// Keep designs that turn right at a radius of at most this, mm, robustly (the atlas).
+    #[arg(long, value_name = "MM", allow_hyphen_values = true)]
+    pub turns_right_within: Option<String>,
+    /// Keep designs that go straight with a step of at least this, mm per cycle, robustly (the atlas).
+    #[arg(long, value_name = "MM", allow_hyphen_values = true)]
+    pub straight_step_at_least: Option<String>,
+    /// Order by L_min, L_T, L, alpha, kappa_T (|κ_T|), robust_radius (the atlas's tightest robust
+    /// turn) or index (grid order, the default); designs without the metric are left out.
     #[arg(long)]
     pub order: Option<String>,
     /// Largest first (default: smallest first).
@@ -124,6 +138,9 @@ fn query_flag(param: QueryParam) -> &'static str {
         QueryParam::Cursor => "--cursor",
         QueryParam::MinL => "--min-L",
         QueryParam::MaxL => "--max-L",
+        QueryParam::LeftRadius => "--turns-left-within",
+        QueryParam::RightRadius => "--turns-right-within",
+        QueryParam::StraightStep => "--straight-step-at-least",
     }
 }
 
@@ -187,14 +204,35 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
             bar.reset_eta();
         }
     };
+    let pool = Arc::new(pool);
     let outcome = runtime()?.block_on(async {
         let store = Store::open(&path).await.map_err(|e| store_error(&path, e))?;
-        let outcome = jobs::sweep::run_sweep(&store, &plan, &options, Arc::new(pool), None, progress).await;
+        let outcome = jobs::sweep::run_sweep(&store, &plan, &options, pool.clone(), None, progress).await;
+        let outcome = match outcome {
+            Ok(o) if args.atlas => build_atlas(&store, o.summary.sweep_id, pool).await.map(|a| (o, Some(a))),
+            o => o.map(|o| (o, None)),
+        };
         store.close().await;
         outcome.map_err(|e| store_error(&path, e))
     });
     bar.finish_and_clear();
-    write_json(out, &outcome?.summary)
+    let (outcome, atlas) = outcome?;
+    let mut doc = serde_json::to_value(&outcome.summary)?;
+    if let Some(atlas) = atlas {
+        doc["atlas"] = serde_json::to_value(atlas)?;
+    }
+    write_json(out, &doc)
+}
+
+/// Builds the default atlas of a stored sweep, with its own progress bar.
+async fn build_atlas(store: &Store, sweep_id: i64, pool: Arc<rayon::ThreadPool>) -> Result<jobs::atlas::AtlasSummary, StoreError> {
+    let sweep = store.sweep(sweep_id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {sweep_id}")))?;
+    let bar = super::progress_bar(sweep.designs, "designs in the atlas");
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let spec = crate::inverse::atlas::AtlasSpec::default();
+    let summary = jobs::atlas::run_atlas(store, &sweep, &spec, pool, &never, |done, _| bar.set_position(done)).await;
+    bar.finish_and_clear();
+    summary
 }
 
 pub fn run_merge(args: MergeArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -264,6 +302,9 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
     };
     q.min_l_mm = length("--min-L", &args.min_l)?;
     q.max_l_mm = length("--max-L", &args.max_l)?;
+    q.robust.left_radius_max_mm = length("--turns-left-within", &args.turns_left_within)?;
+    q.robust.right_radius_max_mm = length("--turns-right-within", &args.turns_right_within)?;
+    q.robust.straight_step_min_mm = length("--straight-step-at-least", &args.straight_step_at_least)?;
     let count = |flag: &str, k: &Option<String>| k.as_ref().map(|k| parse_number::<u32>(flag, k, "a whole number ≥ 0")).transpose();
     q.max_n_change = count("--max-n-change", &args.max_n_change)?;
     q.n_change = count("--n-change", &args.n_change)?;
@@ -274,7 +315,7 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
         }
     }
     if let Some(o) = &args.order {
-        q.order = Order::from_name(o).ok_or_else(|| flag_error("--order", format!("must be L_min, L_T, L, alpha, kappa_T or index (got {})", quote(o))))?;
+        q.order = Order::from_name(o).ok_or_else(|| flag_error("--order", format!("must be L_min, L_T, L, alpha, kappa_T, robust_radius or index (got {})", quote(o))))?;
     }
     q.descending = args.desc;
     let limit = match &args.limit {

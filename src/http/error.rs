@@ -142,6 +142,9 @@ fn query_parameter(param: QueryParam) -> &'static str {
         QueryParam::Cursor => "cursor",
         QueryParam::MinL => "min_L",
         QueryParam::MaxL => "max_L",
+        QueryParam::LeftRadius => "turns_left_within",
+        QueryParam::RightRadius => "turns_right_within",
+        QueryParam::StraightStep => "straight_step_at_least",
     }
 }
 
@@ -151,6 +154,7 @@ impl From<StoreError> for ApiError {
             StoreError::BadQuery { param, rule } => ApiError::invalid(FieldError::new(query_parameter(param), rule)),
             StoreError::BadInput(rule) => ApiError::invalid(FieldError::new("", rule)),
             StoreError::NotFound(m) => ApiError::not_found(m),
+            StoreError::Busy => ApiError::unavailable(e.to_string(), 5),
             e => ApiError::internal(e.to_string()),
         }
     }

@@ -5,6 +5,7 @@ use super::error::{ApiError, ErrorBody};
 use super::input::{Body, Query};
 use super::{AppState, MAX_LIST, json};
 use crate::error::{FieldError, quote};
+use crate::inverse::atlas::AtlasSpec;
 use crate::model::analysis::{Class, ModeKind};
 use crate::model::options::ModelOptions;
 use crate::store::{DesignQuery, Order, Page, SweepInfo};
@@ -51,6 +52,20 @@ pub struct SweepOut {
     pub finished_at: Option<String>,
     /// Why it stopped early in this run of the server, if it did.
     pub error: Option<String>,
+    /// Its design atlas (what each design does robustly, which capability queries filter on
+    /// and searches start from), if one is stored or being built.
+    pub atlas: Option<AtlasOut>,
+}
+
+/// A sweep's atlas as the service shows it.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct AtlasOut {
+    /// building (in this server), done, or stopped (it resumes when the server starts again).
+    pub status: String,
+    /// Designs with an entry so far.
+    pub entries: u64,
+    /// While building: the sweep's designs looked at so far.
+    pub looked_at: Option<u64>,
 }
 
 #[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
@@ -59,7 +74,18 @@ pub struct SweepList {
 }
 
 async fn sweep_out(app: &AppState, info: SweepInfo) -> Result<SweepOut, ApiError> {
-    let live = app.sweeps.current().filter(|(id, _)| *id == info.id).map(|(_, p)| p);
+    let live = app.sweeps.current().filter(|(id, _)| *id == info.id && info.status != "done").map(|(_, p)| p);
+    let building = app.sweeps.atlas_progress().filter(|(id, _, _)| *id == info.id).map(|(_, done, _)| done);
+    let atlas = app.store.atlas_of(info.id, &AtlasSpec::default()).await?.map(|a| AtlasOut {
+        status: match (building, a.status.as_str()) {
+            (Some(_), _) => "building",
+            (None, "done") => "done",
+            _ => "stopped",
+        }
+        .to_string(),
+        entries: a.entries,
+        looked_at: building,
+    });
     let (status, stored, counts) = match (&live, info.status.as_str(), info.counts) {
         (Some(p), _, _) => ("running", p.stored, p.counts),
         (None, "done", Some(c)) => ("done", info.designs, c),
@@ -84,6 +110,7 @@ async fn sweep_out(app: &AppState, info: SweepInfo) -> Result<SweepOut, ApiError
         started_at: info.started_at,
         finished_at: info.finished_at,
         error: app.sweeps.error(info.id),
+        atlas,
     })
 }
 
@@ -192,7 +219,10 @@ keeps only designs that have it (the valid ones); ties go by grid index. Limits:
         ("max_L" = Option<f64>, Query, description = "Only designs whose deflation path is at most this long, mm"),
         ("max_n_change" = Option<i32>, Query, description = "Only designs with at most this many contact-set changes", minimum = 0),
         ("n_change" = Option<i32>, Query, description = "Only designs with exactly this many contact-set changes (N_change)", minimum = 0),
-        ("order" = Option<String>, Query, description = "index (grid order, the default), L, L_min, L_T, alpha or kappa_T (by |κ_T|: with desc false, the straightest crawlers first)", pattern = "^(index|L|L_min|L_T|alpha|kappa_T)$"),
+        ("turns_left_within" = Option<f64>, Query, description = "Only designs that turn left at a radius of at most this, mm, in every scenario of a default job's uncertainty box (the sweep's atlas; 404 without one)", minimum = 0),
+        ("turns_right_within" = Option<f64>, Query, description = "Only designs that turn right at a radius of at most this, mm, robustly (the atlas)", minimum = 0),
+        ("straight_step_at_least" = Option<f64>, Query, description = "Only designs that go straight with a step of at least this, mm per cycle, robustly (the atlas)", minimum = 0),
+        ("order" = Option<String>, Query, description = "index (grid order, the default), L, L_min, L_T, alpha, kappa_T (by |κ_T|: with desc false, the straightest crawlers first) or robust_radius (the atlas's tightest robust turn, tightest first)", pattern = "^(index|L|L_min|L_T|alpha|kappa_T|robust_radius)$"),
         ("desc" = Option<bool>, Query, description = "Largest first"),
         ("limit" = Option<u32>, Query, description = "Designs per page, 1 to 1,000 (default 100)", minimum = 1, maximum = 1000),
         ("cursor" = Option<String>, Query, description = "The previous page's `next_cursor`"),
@@ -205,7 +235,7 @@ keeps only designs that have it (the valid ones); ties go by grid index. Limits:
             ("DesignTrajectorySvg" = (operation_id = "design_trajectory_svg", parameters(("id" = "$response.body#/rows/0/id")))),
         )),
         (status = 400, description = "The query cannot be read", body = ErrorBody),
-        (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 404, description = "No such sweep, or an atlas filter or order on a sweep with no atlas", body = ErrorBody),
         (status = 422, description = "Invalid parameter; `field` names it", body = ErrorBody),
     )
 )]
@@ -226,10 +256,13 @@ pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut qu
     }
     q.min_l_mm = query.number("min_L")?;
     q.max_l_mm = query.number("max_L")?;
+    q.robust.left_radius_max_mm = query.number("turns_left_within")?;
+    q.robust.right_radius_max_mm = query.number("turns_right_within")?;
+    q.robust.straight_step_min_mm = query.number("straight_step_at_least")?;
     q.max_n_change = query.whole("max_n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
     q.n_change = query.whole("n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
     if let Some(o) = query.text("order")? {
-        q.order = Order::from_name(&o).ok_or_else(|| FieldError::new("order", format!("must be index, L, L_min, L_T, alpha or kappa_T (got {})", quote(&o))))?;
+        q.order = Order::from_name(&o).ok_or_else(|| FieldError::new("order", format!("must be index, L, L_min, L_T, alpha, kappa_T or robust_radius (got {})", quote(&o))))?;
     }
     q.descending = query.flag("desc")?.unwrap_or(false);
     q.limit = query.whole("limit", 1, MAX_LIST)?.unwrap_or(100) as u32;

@@ -15,6 +15,7 @@
 //! println!("{:?} within {} mm: {}", outcome.verified.design, job.tolerance_mm, outcome.met);
 //! ```
 
+pub mod atlas;
 pub mod capability;
 pub mod job;
 pub mod planner;
@@ -153,7 +154,9 @@ pub enum InverseError {
 /// 5: for a straight target the screen holds symmetric designs, which go straight in every
 /// scenario; a merge that leaves the absorbing segment last has its count chosen again.
 /// 6: every answer carries its capability, out of a share of the budget.
-pub const SEARCH_VERSION: u32 = 6;
+/// 7: the search starts from a matching atlas's designs, and windows are composed from cached
+/// rotations (the same turns, steps that may differ in the last bits, so other answers).
+pub const SEARCH_VERSION: u32 = 7;
 
 /// Stored designs used to start the search, at most this many.
 pub const MAX_SEEDS: usize = 64;

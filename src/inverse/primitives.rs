@@ -7,11 +7,11 @@
 //! state a segment's cycles start from) has its own ground-frame COM `q`; the COM's world place
 //! is `pose.apply(q)`.
 
-use crate::math::Pose;
+use crate::math::{Pose, rotation_2d};
 use crate::model::analysis::Analysis;
 use crate::model::crawl::{Phase, beta_deg};
 use crate::model::design::PointSet;
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 /// One top state: β (degrees), the slow prefix S(β) (the composed slow unfold from the bottom
 /// of the analysis up to β) and the ground-frame COM there.
@@ -52,21 +52,54 @@ struct Track {
     fast: Vec<Pose>,
     slow: Vec<Pose>,
     q: Vec<Vector2<f64>>,
+    /// The inverse rotations of `fast` and `slow`: a cycle's step is composed from them with no
+    /// sine or cosine, the dearest part of judging a window in every scenario.
+    fast_back: Vec<Matrix2<f64>>,
+    slow_back: Vec<Matrix2<f64>>,
 }
 
 impl Track {
     /// The index of the β nearest to `beta` (degrees), if within half a step of one.
     fn index(&self, beta: f64) -> Option<usize> {
+        let half = if self.beta.len() > 1 { 0.5 * (self.beta[1] - self.beta[0]).abs() + 1e-9 } else { 1e-9 };
+        // The β are evenly spaced down from flat: a guess nearer than both its neighbours is
+        // the nearest, found without a search.
+        let n = self.beta.len();
+        if n > 2 {
+            let step = self.beta[n - 1] - self.beta[n - 2];
+            let k = ((self.beta[n - 1] - beta) / step).round();
+            if step > 0.0 && (0.0..n as f64).contains(&k) {
+                let i = n - 1 - k as usize;
+                let d = (self.beta[i] - beta).abs();
+                if (i == 0 || (self.beta[i - 1] - beta).abs() > d) && (i + 1 == n || (self.beta[i + 1] - beta).abs() > d) {
+                    return (d <= half).then_some(i);
+                }
+            }
+        }
         let k = self.beta.partition_point(|b| *b < beta);
         let near =
             [k.checked_sub(1), (k < self.beta.len()).then_some(k)].into_iter().flatten().min_by(|&a, &b| (self.beta[a] - beta).abs().total_cmp(&(self.beta[b] - beta).abs()))?;
-        let half = if self.beta.len() > 1 { 0.5 * (self.beta[1] - self.beta[0]).abs() + 1e-9 } else { 1e-9 };
         ((self.beta[near] - beta).abs() <= half).then_some(near)
     }
 
-    /// One cycle from top `b` down to `a` and back: its rigid motion in the frame at `b`.
-    fn cycle(&self, a: usize, b: usize) -> Pose {
-        self.fast[b].motion_to(&self.fast[a]).compose(&self.slow[a].motion_to(&self.slow[b]))
+    /// One cycle from top `b` down to `a` and back: its rigid motion in the frame at `b`, and
+    /// that motion's rotation. Composed from the cached inverse rotations, with no sine or
+    /// cosine: the dearest part of judging a window in every scenario.
+    fn cycle(&self, a: usize, b: usize) -> (Pose, Matrix2<f64>) {
+        let (fa, fb, sa, sb) = (&self.fast[a], &self.fast[b], &self.slow[a], &self.slow[b]);
+        let r1 = self.fast_back[b] * self.fast_back[a].transpose();
+        let t1 = self.fast_back[b] * (fa.translation() - fb.translation());
+        let r2 = self.slow_back[a] * self.slow_back[b].transpose();
+        let t2 = self.slow_back[a] * (sb.translation() - sa.translation());
+        let t = r1 * t2 + t1;
+        (Pose { x: t.x, y: t.y, phi: (fa.phi - fb.phi) + (sb.phi - sa.phi) }, r1 * r2)
+    }
+
+    /// A cycle's motion and its COM step at top `b` (ground frame, mm).
+    fn cycle_step(&self, a: usize, b: usize) -> (Pose, Vector2<f64>) {
+        let (motion, rotation) = self.cycle(a, b);
+        let q = self.q[b];
+        (motion, rotation * q + motion.translation() - q)
     }
 }
 
@@ -140,18 +173,19 @@ impl Library {
             top_of[i] = tops.len();
             tops.push(Top { beta: beta(i), slow: slow_prefix[i], q: q_slow[i] });
         }
+        let back = |poses: &[Pose]| poses.iter().map(|p| rotation_2d(-p.phi)).collect();
+        let (fast_back, slow_back) = (back(&fast_prefix), back(&slow_prefix));
+        let track = Track { beta: (0..=n).map(beta).collect(), fast: fast_prefix, slow: slow_prefix, q: q_slow, fast_back, slow_back };
         let mut windows = Vec::new();
         for b in (1..=n).filter(|&b| on_grid(b)) {
             for a in (0..b).filter(|&a| on_grid(a) && beta(b) - beta(a) >= grid.min_width - 1e-9) {
                 if facet_fast[b] != facet_slow[b] || facet_fast[a] != facet_slow[a] {
                     continue;
                 }
-                let motion = fast_prefix[b].motion_to(&fast_prefix[a]).compose(&slow_prefix[a].motion_to(&slow_prefix[b]));
-                let q = q_slow[b];
-                windows.push(Window { beta_min: beta(a), top: top_of[b], motion, step: motion.apply(q) - q, turn: motion.phi });
+                let (motion, step) = track.cycle_step(a, b);
+                windows.push(Window { beta_min: beta(a), top: top_of[b], motion, step, turn: motion.phi });
             }
         }
-        let track = Track { beta: (0..=n).map(beta).collect(), fast: fast_prefix, slow: slow_prefix, q: q_slow };
         Some(Library { tops, windows, flat: top_of[n], track })
     }
 
@@ -163,8 +197,8 @@ impl Library {
         if a >= b {
             return None;
         }
-        let motion = t.cycle(a, b);
-        Some((motion.apply(t.q[b]) - t.q[b], motion.phi))
+        let (motion, step) = t.cycle_step(a, b);
+        Some((step, motion.phi))
     }
 
     /// The cycle-end COM path of `segments` (β_min, β_max in degrees, cycles) from the flat
@@ -183,7 +217,7 @@ impl Library {
             }
             pose = pose.compose(&t.slow[at].motion_to(&t.slow[b]));
             at = b;
-            let motion = t.cycle(a, b);
+            let motion = t.cycle(a, b).0;
             for _ in 0..cycles {
                 pose = pose.compose(&motion);
                 path.push(pose.apply(t.q[b]));
@@ -344,4 +378,33 @@ pub fn curvatures_needed(points: &[Vector2<f64>], span: f64) -> Vec<f64> {
     out.sort_by(f64::total_cmp);
     out.dedup_by(|a, b| (*a - *b).abs() < 1e-4);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The nearest β by a plain search, ties to the lower index, as the track's guess must find.
+    fn nearest(beta: &[f64], b: f64) -> Option<usize> {
+        let half = if beta.len() > 1 { 0.5 * (beta[1] - beta[0]).abs() + 1e-9 } else { 1e-9 };
+        let i = (0..beta.len()).min_by(|&x, &y| (beta[x] - b).abs().total_cmp(&(beta[y] - b).abs()))?;
+        ((beta[i] - b).abs() <= half).then_some(i)
+    }
+
+    proptest! {
+        #[test]
+        fn the_tracks_guess_finds_the_nearest_beta(step in 0.05..2.0f64, n in 2usize..400, bottom_cut in 0.0..1.0f64, b in 60.0..190.0f64) {
+            // Even steps down from flat, the bottom one shorter (an analysis stopped between two).
+            let mut beta: Vec<f64> = (0..n).map(|k| 180.0 - k as f64 * step).rev().collect();
+            beta[0] += bottom_cut * step * 0.99;
+            let track = Track { beta: beta.clone(), ..Track::default() };
+            let found = track.index(b);
+            // Equal distances are a tie either index may take; else the one nearest.
+            match (found, nearest(&beta, b)) {
+                (Some(i), Some(j)) if i != j => prop_assert!(((beta[i] - b).abs() - (beta[j] - b).abs()).abs() < 1e-12),
+                (f, e) => prop_assert_eq!(f, e),
+            }
+        }
+    }
 }

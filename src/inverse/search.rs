@@ -19,6 +19,7 @@ use argmin::core::PopulationState;
 use argmin::core::{CostFunction, Error, Executor};
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::{Particle, ParticleSwarm};
+use nalgebra::Vector2;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -231,6 +232,16 @@ impl Context {
     /// The primitives of a design under every scenario's friction: the nominal library, and one
     /// for each other friction ratio the scenarios name (None where that analysis fails).
     pub fn libraries(&self, design: &Design) -> (Option<Libraries>, u64) {
+        let (libraries, runs) = self.tables(design);
+        let libraries = libraries.map(|mut l| {
+            (l.fragility, l.turns) = self.spread(&l);
+            l
+        });
+        (libraries, runs)
+    }
+
+    /// [`Context::libraries`] without the windows' spread over the scenarios.
+    pub fn tables(&self, design: &Design) -> (Option<Libraries>, u64) {
         let (found, runs) = self.nominal_library(design);
         let Some((nominal, bottom)) = found else { return (None, runs) };
         let Ok(sheet) = FlatSheet::new(design) else { return (None, runs) };
@@ -247,9 +258,7 @@ impl Context {
             })
             .collect();
         let runs = runs + tables.len() as u64;
-        let mut libraries = Libraries { nominal, tables, fragility: Vec::new(), turns: Turns::default() };
-        (libraries.fragility, libraries.turns) = self.spread(&libraries);
-        (Some(libraries), runs)
+        (Some(Libraries { nominal, tables, fragility: Vec::new(), turns: Turns::default() }), runs)
     }
 
     /// Each nominal window's worst drift over the scenarios, in tolerances (the cycles the
@@ -260,19 +269,16 @@ impl Context {
         let nominal = &libraries.nominal;
         let length = self.coarse.length();
         let tol = self.job.tolerance_mm;
-        let others = &self.scenarios[1..];
         let mut turns = Turns::default();
         let fragility = nominal
             .windows()
             .iter()
             .enumerate()
             .map(|(w, window)| {
-                let (lo, hi) = (window.beta_min, nominal.beta_max(w));
                 let cycles = length / window.step.norm().max(1e-3);
                 let mut worst = 0.0f64;
                 let mut robust = Some(Turn { radius_mm: radius_of(window.step, window.turn), spread: 0.0 });
-                for (s, _) in others {
-                    let moved = libraries.get(s.friction_ratio).and_then(|l| l.cycle_between(lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0)));
+                for moved in self.moved(libraries, w) {
                     worst = worst.max(moved.map_or(f64::INFINITY, |(step, turn)| (step - window.step).norm() + (turn - window.turn).abs() * 0.5 * length));
                     // A turn is robust while it keeps its sense in every scenario.
                     robust = match (robust, moved) {
@@ -288,7 +294,14 @@ impl Context {
                 (cycles * worst / tol).min(1e6)
             })
             .collect();
-        (if others.is_empty() { Vec::new() } else { fragility }, turns)
+        (if self.scenarios.len() == 1 { Vec::new() } else { fragility }, turns)
+    }
+
+    /// Nominal window `w`'s cycle, step and turn, in each scenario but the nominal: on its
+    /// friction's library with its β shifts (None where that scenario cannot run it).
+    pub fn moved<'s>(&'s self, libraries: &'s Libraries, w: usize) -> impl Iterator<Item = Option<(Vector2<f64>, f64)>> + 's {
+        let (lo, hi) = (libraries.nominal.windows()[w].beta_min, libraries.nominal.beta_max(w));
+        self.scenarios[1..].iter().map(move |(s, _)| libraries.get(s.friction_ratio).and_then(|l| l.cycle_between(lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0))))
     }
 
     /// Whether a straight path from the target's start to its end is within the tolerance: the

@@ -2,6 +2,7 @@
 //! before under this model version and search version, else searched (starting from the
 //! stored sweep's designs that turn both ways, when there is a sweep) and kept.
 
+use crate::inverse::atlas::{AtlasSpec, AtlasWants};
 use crate::inverse::{InverseError, Job, Progress, SEARCH_VERSION, optimise};
 use crate::io::documents::{InverseOut, PlanInHand};
 use crate::model::analysis::ModeKind;
@@ -26,9 +27,13 @@ pub async fn cached(store: &Store, job: &Job) -> Result<Option<serde_json::Value
     Ok(Some(doc))
 }
 
-/// Designs of the latest stored sweep that turn both ways, longest paths first, inside the
-/// job's bounds: starting points for the search. None without a sweep.
+/// Starting points for the search: from an atlas of the job's options and box when the store
+/// holds one, else designs of the latest stored sweep that turn both ways, longest paths first,
+/// inside the job's bounds. None without a sweep.
 pub async fn seeds(store: &Store, job: &Job) -> Result<Vec<Design>, StoreError> {
+    if let Some(designs) = atlas_seeds(store, job).await? {
+        return Ok(designs);
+    }
     let query = DesignQuery { modes: vec![ModeKind::Left, ModeKind::Right], order: Order::L, descending: true, limit: SEED_QUERY, ..DesignQuery::default() };
     match store.query(&query).await {
         Ok(page) => Ok(page.rows.into_iter().map(|r| r.record.design).filter(|d| job.bounds.position(d).is_some()).collect()),
@@ -36,6 +41,20 @@ pub async fn seeds(store: &Store, job: &Job) -> Result<Vec<Design>, StoreError> 
         Err(e) => Err(e),
     }
 }
+
+/// Designs an atlas of the job's options and uncertainty box offers ([`AtlasWants`]); None
+/// when the store holds no such atlas.
+async fn atlas_seeds(store: &Store, job: &Job) -> Result<Option<Vec<Design>>, StoreError> {
+    let Some(spec) = AtlasSpec::of(job) else { return Ok(None) };
+    let options = serde_json::to_string(&job.options).map_err(|e| StoreError::BadInput(format!("options: {e}")))?;
+    let Some(atlas) = store.atlas_for(&options, &spec).await? else { return Ok(None) };
+    let wants = AtlasWants::of(job);
+    let candidates = store.atlas_candidates(&atlas, &wants, ATLAS_CANDIDATES).await?;
+    Ok(Some(wants.draw(candidates, job.options.analysis.straight_kappa_per_mm)))
+}
+
+/// Atlas designs ranked by what they cover, of the store's best by its cheaper rank.
+const ATLAS_CANDIDATES: u32 = 512;
 
 /// Runs the search (CPU-bound: call from a blocking thread) and returns the answer's document.
 pub fn solve(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Sync), cancel: &AtomicBool) -> Result<serde_json::Value, InverseError> {

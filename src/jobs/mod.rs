@@ -2,6 +2,7 @@
 //! inverse-design jobs with their result cache ([`inverse`]), and the service's persistent job
 //! queue with its bounded pool of workers ([`queue`]).
 
+pub mod atlas;
 pub mod inverse;
 pub mod queue;
 pub mod sweep;

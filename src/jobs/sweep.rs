@@ -1,6 +1,8 @@
 //! The sweep's pipeline: rayon computes chunks off the async runtime while the store inserts
 //! the ones before, so a killed run loses at most the chunks in flight.
 
+use super::atlas::run_atlas;
+use crate::inverse::atlas::AtlasSpec;
 use crate::model::options::ModelOptions;
 use crate::store::{Store, StoreError};
 use crate::sweep::{self, Counts, Plan, Summary};
@@ -119,6 +121,8 @@ struct RunnerInner {
 struct RunnerState {
     /// The sweep running now and how far it has got.
     current: Option<(i64, SweepProgress)>,
+    /// The atlas being built, as [`SweepRunner::atlas_progress`] gives it.
+    atlas: Option<(i64, u64, u64)>,
     /// Why a sweep of this run of the service ended early, by sweep id.
     errors: std::collections::HashMap<i64, String>,
     task: Option<tokio::task::JoinHandle<()>>,
@@ -127,7 +131,7 @@ struct RunnerState {
 /// Why a sweep could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
-    #[error("sweep {0} is running; one sweep runs at a time")]
+    #[error("sweep {0} is running, or its atlas is being built; one runs at a time")]
     Busy(i64),
     #[error("the server is stopping")]
     Stopping,
@@ -154,8 +158,13 @@ impl SweepRunner {
     /// (new, or the stored one of the same plan and options, which then resumes) and whether it
     /// was started: a sweep already done is only returned. Check the grid and options first.
     pub async fn start(&self, plan: Plan, options: ModelOptions) -> Result<(crate::store::SweepInfo, bool), StartError> {
-        if let Some((id, _)) = self.state().current {
-            return Err(StartError::Busy(id));
+        let current = self.state().current;
+        if let Some((id, _)) = current {
+            // A sweep already done is answered even while another runs or an atlas is built.
+            return match self.inner.store.find_sweep(&plan, &options).await? {
+                Some(info) if info.status == "done" => Ok((info, false)),
+                _ => Err(StartError::Busy(id)),
+            };
         }
         let info = self.inner.store.begin_sweep(&plan, &options).await?;
         if info.status == "done" {
@@ -178,6 +187,15 @@ impl SweepRunner {
             todo.push((info.id, info.plan()?, options));
         }
         let ids = todo.iter().map(|t| t.0).collect();
+        // Done sweeps whose atlas is missing or unfinished: their chunks are all stored, so the
+        // run below goes straight to the atlas.
+        for info in self.inner.store.sweeps().await? {
+            let atlas_done = self.inner.store.atlas_of(info.id, &AtlasSpec::default()).await?.is_some_and(|a| a.status == "done");
+            if info.status == "done" && !atlas_done && info.model_version == crate::model::options::MODEL_VERSION {
+                let options: ModelOptions = serde_json::from_str(&info.options).map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", info.id)))?;
+                todo.push((info.id, info.plan()?, options));
+            }
+        }
         if !todo.is_empty() {
             self.run_in_background(todo)?;
         }
@@ -211,6 +229,11 @@ impl SweepRunner {
                     runner.state().current = Some((id, *p));
                 })
                 .await;
+                // A finished sweep's atlas is built next, on the same threads, before the next sweep.
+                let outcome = match outcome {
+                    Ok(o) if o.complete && !inner.stop.load(Ordering::Relaxed) => runner.build_atlas(id).await,
+                    o => o.map(|_| ()),
+                };
                 if let Err(e) = outcome {
                     tracing::error!(sweep = id, "sweep: {e}");
                     runner.state().errors.insert(id, e.to_string());
@@ -219,6 +242,24 @@ impl SweepRunner {
             runner.state().current = None;
         }));
         Ok(())
+    }
+
+    /// Builds (or resumes) the default atlas of stored sweep `id`, its progress the sweep's.
+    async fn build_atlas(&self, id: i64) -> Result<(), StoreError> {
+        let inner = &self.inner;
+        let info = inner.store.sweep(id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
+        tracing::info!(sweep = id, "building the sweep's atlas");
+        run_atlas(&inner.store, &info, &AtlasSpec::default(), inner.pool.clone(), &inner.stop, |done, total| {
+            self.state().atlas = Some((id, done, total));
+        })
+        .await?;
+        self.state().atlas = None;
+        Ok(())
+    }
+
+    /// The atlas being built now: its sweep, and the sweep's designs looked at of how many.
+    pub fn atlas_progress(&self) -> Option<(i64, u64, u64)> {
+        self.state().atlas
     }
 
     /// The sweep running now, with its progress.
@@ -242,7 +283,7 @@ impl SweepRunner {
 }
 
 /// A chunk's analysis that did not finish: a panic in the model (a bug), or a cancelled task.
-fn chunk_failed(designs: std::ops::Range<u64>, e: tokio::task::JoinError) -> StoreError {
+pub(super) fn chunk_failed(designs: std::ops::Range<u64>, e: tokio::task::JoinError) -> StoreError {
     let why = match e.try_into_panic() {
         Ok(payload) => format!("internal error: {} (a bug; please report it)", crate::error::panic_message(&*payload)),
         Err(_) => "the analysis was cancelled".to_string(),

@@ -15,6 +15,11 @@ const MIGRATE_ATTEMPTS: u64 = 10;
 /// The tables a database of this program holds, for a check that it is one.
 const STORE_TABLES: &str = "'sweeps', 'designs', 'sweep_chunks', '_sqlx_migrations'";
 
+/// Connections for long reads, and how long a read waits for one before it is told the
+/// database is busy (HTTP 503): listings over a large sweep take seconds each.
+const READ_CONNECTIONS: u32 = 3;
+const READ_WAIT: Duration = Duration::from_secs(20);
+
 /// A pool for writing. Entering WAL mode needs the file to itself, and that lock is not waited
 /// for by SQLite's busy timeout: a reader holding it for a moment is waited for here.
 async fn connect_for_writing(options: SqliteConnectOptions) -> Result<SqlitePool, StoreError> {
@@ -108,7 +113,12 @@ impl Store {
             Store::refuse_foreign(path).await?;
         }
         let pool = connect_for_writing(options).await?;
-        let store = Store { pool, path: path.to_path_buf(), writer: true };
+        // Made lazily: the file is in WAL mode by now, and the migrations come first.
+        let reads = SqlitePoolOptions::new()
+            .max_connections(READ_CONNECTIONS)
+            .acquire_timeout(READ_WAIT)
+            .connect_lazy_with(SqliteConnectOptions::new().filename(path).read_only(true).busy_timeout(Duration::from_secs(10)).pragma("cache_size", "-16384"));
+        let store = Store { pool, reads, path: path.to_path_buf(), writer: true };
         if let Err(e) = store.migrate().await {
             store.pool.close().await;
             return Err(e);
@@ -180,7 +190,7 @@ impl Store {
 
     async fn connect_read_only(path: &Path, options: SqliteConnectOptions) -> Result<Store, StoreError> {
         let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
-        Ok(Store { pool, path: path.to_path_buf(), writer: false })
+        Ok(Store { reads: pool.clone(), pool, path: path.to_path_buf(), writer: false })
     }
 
     /// The schema is the one this program's migrations make, all of them applied.
@@ -210,6 +220,7 @@ impl Store {
     /// rollback-journal mode when no one else has it open, so that readers need no -wal or
     /// -shm file beside it: an archive on read-only media opens, and a query creates nothing.
     pub async fn close(self) {
+        self.reads.close().await;
         self.pool.close().await;
         if self.writer {
             leave_wal(&self.path).await;

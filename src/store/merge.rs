@@ -1,7 +1,8 @@
 //! Merging shard databases: every sweep of another store joins the whole-grid sweep of the same
 //! grid, options, model version and chunk size here, its designs and chunk marks copied with
-//! what is already here skipped.
+//! what is already here skipped, and their atlases with them.
 
+use super::atlas::find_or_create_atlas;
 use super::connect::{applied_schema_sql, schema_version, store_tables_sql};
 use super::sweeps::{SweepRow, find_or_create_sweep};
 use super::{DESIGN_COLUMNS, SWEEP_COLUMNS, Store, StoreError};
@@ -46,6 +47,10 @@ impl Store {
         drop(conn);
         for m in &merged {
             self.finish_sweep(m.sweep_id).await?;
+            let n_chunks = self.sweep(m.sweep_id).await?.map(|s| s.plan()).transpose()?.map_or(0, |p| p.chunks().count() as u64);
+            for atlas in self.atlases(m.sweep_id).await? {
+                self.finish_atlas(atlas.id, n_chunks).await?;
+            }
         }
         let mut out = Vec::with_capacity(merged.len());
         for mut m in merged {
@@ -101,8 +106,37 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
             .bind(target)
             .execute(&mut *tx)
             .await?;
+        merge_atlases(&mut tx, src.id, target).await?;
         tx.commit().await?;
         merged.push(MergedSweep { from_sweep: src.id, from_shard: src.shard(), sweep_id: target, added, status: String::new() });
     }
     Ok(merged)
+}
+
+/// Copies the atlases of input sweep `from` into the atlases of the same spec and model version
+/// of sweep `into`, entries and chunk marks, what is here already skipped. They are marked done
+/// when the merged sweep is ([`Store::merge_from`]).
+async fn merge_atlases(conn: &mut sqlx::SqliteConnection, from: i64, into: i64) -> Result<(), StoreError> {
+    let atlases: Vec<(i64, String, String)> =
+        sqlx::query_as("SELECT id, spec, model_version FROM merge_src.atlases WHERE sweep_id = ? ORDER BY id").bind(from).persistent(false).fetch_all(&mut *conn).await?;
+    for (id, spec, model_version) in atlases {
+        let target = find_or_create_atlas(&mut *conn, into, &spec, &model_version).await?;
+        sqlx::query(
+            "INSERT INTO atlas_designs (atlas_id, atlas_index, left_radius_mm, right_radius_mm, robust_radius_mm, straight_step_mm, windows)
+             SELECT ?, atlas_index, left_radius_mm, right_radius_mm, robust_radius_mm, straight_step_mm, windows FROM merge_src.atlas_designs WHERE atlas_id = ? ON CONFLICT DO NOTHING",
+        )
+        .bind(target)
+        .bind(id)
+        .persistent(false)
+        .execute(&mut *conn)
+        .await?;
+        sqlx::query("UPDATE atlases SET entries = (SELECT count(*) FROM atlas_designs WHERE atlas_id = ?) WHERE id = ?").bind(target).bind(target).execute(&mut *conn).await?;
+        sqlx::query("INSERT INTO atlas_chunks (atlas_id, chunk, finished_at) SELECT ?, chunk, finished_at FROM merge_src.atlas_chunks WHERE atlas_id = ? ON CONFLICT DO NOTHING")
+            .bind(target)
+            .bind(id)
+            .persistent(false)
+            .execute(&mut *conn)
+            .await?;
+    }
+    Ok(())
 }

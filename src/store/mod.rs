@@ -12,15 +12,17 @@ use sqlx::sqlite::SqlitePool;
 use std::fmt;
 use std::path::PathBuf;
 
+mod atlas;
 mod connect;
 mod jobs;
 mod merge;
 mod query;
 mod results;
 mod sweeps;
+pub use atlas::AtlasInfo;
 pub use jobs::{JobPage, JobRow, JobStatus, NewJob};
 pub use merge::MergedSweep;
-pub use query::{DesignQuery, Order, Page, StoredDesign};
+pub use query::{DesignQuery, Order, Page, RobustFilter, StoredDesign};
 pub use results::result_key;
 pub use sweeps::{ChunkSet, HEARTBEAT_S, SweepInfo};
 
@@ -45,6 +47,10 @@ const SWEEP_COLUMNS: &str = "id, grid, options, model_version, shard_index, shar
 #[derive(Clone, Debug)]
 pub struct Store {
     pool: SqlitePool,
+    /// The long reads (design listings and counts): read-only connections of their own, a few,
+    /// so that a flood of listings never holds a connection a job needs to write (the writer's
+    /// pool itself, for a read-only store).
+    reads: SqlitePool,
     path: PathBuf,
     /// Opened by [`Store::open`]; closing a writer leaves the file in rollback-journal mode.
     writer: bool,
@@ -80,6 +86,9 @@ pub enum StoreError {
     /// The analysis of a chunk failed (a panic in the model).
     #[error("{0}")]
     Compute(String),
+    /// Every connection for long reads stayed busy past the wait: try again.
+    #[error("the database is busy with other reads; try again shortly")]
+    Busy,
 }
 
 /// The parameter of a listing ([`DesignQuery`], [`Store::jobs`]) that [`StoreError::BadQuery`]
@@ -94,6 +103,10 @@ pub enum QueryParam {
     MinL,
     /// [`DesignQuery::max_l_mm`].
     MaxL,
+    /// [`RobustFilter::left_radius_max_mm`].
+    LeftRadius,
+    RightRadius,
+    StraightStep,
 }
 
 /// The Rust name of the parameter; the CLI and the HTTP API each use their own.
@@ -104,6 +117,9 @@ impl fmt::Display for QueryParam {
             QueryParam::Cursor => "cursor",
             QueryParam::MinL => "min_l_mm",
             QueryParam::MaxL => "max_l_mm",
+            QueryParam::LeftRadius => "left_radius_max_mm",
+            QueryParam::RightRadius => "right_radius_max_mm",
+            QueryParam::StraightStep => "straight_step_min_mm",
         })
     }
 }
@@ -131,6 +147,7 @@ impl From<sqlx::Error> for StoreError {
             Some(SQLITE_NOTADB) => StoreError::NotAStore("not an SQLite database".into()),
             Some(SQLITE_CANTOPEN) => StoreError::CannotOpen("cannot open or create the file (is its directory there, and may it be written?)".into()),
             Some(SQLITE_READONLY) => StoreError::CannotOpen("the file is read-only (sweep and merge write to it; query only reads)".into()),
+            _ if matches!(e, sqlx::Error::PoolTimedOut) => StoreError::Busy,
             _ => StoreError::Db(e),
         }
     }

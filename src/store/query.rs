@@ -2,7 +2,9 @@
 //! and the HTTP API, filtered, ordered by a metric or by grid index, a page at a time by a
 //! keyset cursor.
 
+use super::atlas::parse_windows;
 use super::{DESIGN_COLUMNS, QueryParam, Store, StoreError, bad_query, check_limit, not_a_cursor};
+use crate::inverse::atlas::{AtlasEntry, AtlasSpec};
 use crate::model::analysis::{Class, ModeKind};
 use crate::model::contact::StandError;
 use crate::model::design::Design;
@@ -23,6 +25,10 @@ pub struct StoredDesign {
     /// turn for a right one, the same L and |κ_T|), when the sweep holds it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mirror_id: Option<i64>,
+    /// What the design does robustly, from the sweep's atlas: in listings that filter or order
+    /// on it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub atlas: Option<AtlasEntry>,
 }
 
 /// What a query is ordered by. Ties (and the default order) go by grid index.
@@ -37,9 +43,11 @@ pub enum Order {
     Alpha,
     /// |κ_T|: the straightest crawlers first (ascending).
     KappaT,
+    /// The atlas's tightest robust turn either way, mm: the tightest turners first.
+    RobustRadius,
 }
 
-api_names!(Order(self) { Index => "index", L => "L", LMin => "L_min", LT => "L_T", Alpha => "alpha", KappaT => "kappa_T" });
+api_names!(Order(self) { Index => "index", L => "L", LMin => "L_min", LT => "L_T", Alpha => "alpha", KappaT => "kappa_T", RobustRadius => "robust_radius" });
 
 impl Order {
     /// The metric column; None for grid order.
@@ -51,13 +59,22 @@ impl Order {
             Order::LT => Some("l_t_mm"),
             Order::Alpha => Some("alpha_deg"),
             Order::KappaT => Some("abs(kappa_t_deg)"),
+            Order::RobustRadius => Some("robust_radius_mm"),
         }
     }
 
-    /// The metric of a record this order sorts by.
+    /// The metric of a stored design this order sorts by.
+    pub fn value_of(self, d: &StoredDesign) -> Option<f64> {
+        match self {
+            Order::RobustRadius => d.atlas.as_ref().and_then(AtlasEntry::robust_radius_mm),
+            _ => self.value(&d.record),
+        }
+    }
+
+    /// The metric of a record this order sorts by (None for the atlas's).
     pub fn value(self, r: &DesignRecord) -> Option<f64> {
         match self {
-            Order::Index => None,
+            Order::Index | Order::RobustRadius => None,
             Order::L => r.l_mm,
             Order::LMin => r.l_min_mm,
             Order::LT => r.l_t_mm,
@@ -85,6 +102,8 @@ pub struct DesignQuery {
     pub n_change: Option<u32>,
     /// The design has every one of these mode kinds.
     pub modes: Vec<ModeKind>,
+    /// The atlas's filters: what the design does in every scenario of a default job's box.
+    pub robust: RobustFilter,
     /// One design of each mirror pair (the one first in grid order); not in [`Self::matches`].
     pub distinct: bool,
     pub order: Order,
@@ -106,6 +125,7 @@ impl Default for DesignQuery {
             max_n_change: None,
             n_change: None,
             modes: Vec::new(),
+            robust: RobustFilter::default(),
             distinct: false,
             order: Order::Index,
             descending: false,
@@ -126,6 +146,30 @@ impl DesignQuery {
             && self.n_change.is_none_or(|k| r.n_change == Some(k))
             && self.modes.iter().all(|k| r.has_mode(*k))
             && (self.order == Order::Index || self.order.value(r).is_some())
+    }
+}
+
+/// What a design must do robustly, by the sweep's atlas ([`crate::inverse::atlas`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RobustFilter {
+    /// Turns left at a radius of at most this, mm.
+    pub left_radius_max_mm: Option<f64>,
+    pub right_radius_max_mm: Option<f64>,
+    /// Goes straight with a step of at least this, mm per cycle.
+    pub straight_step_min_mm: Option<f64>,
+}
+
+impl RobustFilter {
+    pub fn is_empty(&self) -> bool {
+        *self == RobustFilter::default()
+    }
+
+    /// Does an atlas entry pass (the in-memory twin of the SQL)?
+    pub fn matches(&self, e: &AtlasEntry) -> bool {
+        let within = |limit: Option<f64>, v: Option<f64>| limit.is_none_or(|m| v.is_some_and(|v| v <= m));
+        within(self.left_radius_max_mm, e.left_radius_mm)
+            && within(self.right_radius_max_mm, e.right_radius_mm)
+            && self.straight_step_min_mm.is_none_or(|m| e.straight_step_mm.is_some_and(|s| s >= m))
     }
 }
 
@@ -216,6 +260,14 @@ struct DesignRow {
     n_anchor_change: Option<i64>,
     #[sqlx(default)]
     mirror_id: Option<i64>,
+    #[sqlx(default)]
+    left_radius_mm: Option<f64>,
+    #[sqlx(default)]
+    right_radius_mm: Option<f64>,
+    #[sqlx(default)]
+    straight_step_mm: Option<f64>,
+    #[sqlx(default)]
+    windows: Option<String>,
 }
 
 impl TryFrom<DesignRow> for StoredDesign {
@@ -232,6 +284,10 @@ impl TryFrom<DesignRow> for StoredDesign {
             Some(m) => serde_json::from_str(&m).map_err(|e| corrupt(&format!("modes: {e}")))?,
         };
         let count = |n: Option<i64>| n.map(|n| n.clamp(0, u32::MAX as i64) as u32);
+        let atlas = match &r.windows {
+            None => None,
+            Some(w) => Some(AtlasEntry { left_radius_mm: r.left_radius_mm, right_radius_mm: r.right_radius_mm, straight_step_mm: r.straight_step_mm, windows: parse_windows(w)? }),
+        };
         Ok(StoredDesign {
             id,
             sweep_id: r.sweep_id,
@@ -255,6 +311,7 @@ impl TryFrom<DesignRow> for StoredDesign {
                 modes,
             },
             mirror_id: r.mirror_id,
+            atlas,
         })
     }
 }
@@ -267,7 +324,7 @@ impl Store {
     /// Every stored design of a sweep, in grid order (checks and exports; small sweeps).
     pub async fn designs(&self, sweep_id: i64) -> Result<Vec<StoredDesign>, StoreError> {
         let sql = format!("SELECT id, {DESIGN_COLUMNS} FROM designs WHERE sweep_id = ? ORDER BY design_index");
-        stored(sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(sweep_id).fetch_all(&self.pool).await?)
+        stored(sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(sweep_id).fetch_all(&self.reads).await?)
     }
 
     /// One stored design by its row id.
@@ -305,9 +362,40 @@ impl Store {
             }
         };
 
-        let mut qb =
-            QueryBuilder::<Sqlite>::new(format!("SELECT id, {DESIGN_COLUMNS}, (SELECT m.id FROM designs m WHERE {MIRROR} LIMIT 1) AS mirror_id FROM designs WHERE sweep_id = "));
-        qb.push_bind(sweep_id);
+        let robust = &q.robust;
+        for (param, value) in
+            [(QueryParam::LeftRadius, robust.left_radius_max_mm), (QueryParam::RightRadius, robust.right_radius_max_mm), (QueryParam::StraightStep, robust.straight_step_min_mm)]
+        {
+            if value.is_some_and(|m| !(m.is_finite() && m >= 0.0)) {
+                return Err(bad_query(param, "must be a finite number ≥ 0"));
+            }
+        }
+        let atlas = if robust.is_empty() && q.order != Order::RobustRadius {
+            None
+        } else {
+            let spec = AtlasSpec::default();
+            let atlas = self
+                .atlas_of(sweep_id, &spec)
+                .await?
+                .ok_or_else(|| StoreError::NotFound(format!("sweep {sweep_id} has no atlas yet: build it with `origami-crawl sweep --atlas`")))?;
+            Some(atlas.id)
+        };
+        let mut qb = QueryBuilder::<Sqlite>::new(format!("SELECT id, {DESIGN_COLUMNS}, (SELECT m.id FROM designs m WHERE {MIRROR} LIMIT 1) AS mirror_id"));
+        match atlas {
+            None => qb.push(" FROM designs"),
+            Some(id) => qb
+                .push(", left_radius_mm, right_radius_mm, straight_step_mm, windows FROM designs JOIN atlas_designs ON atlas_id = ")
+                .push_bind(id)
+                .push(" AND atlas_index = design_index"),
+        };
+        qb.push(" WHERE sweep_id = ").push_bind(sweep_id);
+        for (column, cmp, value) in
+            [("left_radius_mm", "<=", robust.left_radius_max_mm), ("right_radius_mm", "<=", robust.right_radius_max_mm), ("straight_step_mm", ">=", robust.straight_step_min_mm)]
+        {
+            if let Some(v) = value {
+                qb.push(format!(" AND {column} {cmp} ")).push_bind(v);
+            }
+        }
         if let Some(c) = q.class {
             qb.push(" AND class = ").push_bind(c.name());
         }
@@ -358,11 +446,11 @@ impl Store {
         }
         // One row more than asked tells whether another page exists.
         qb.push(" LIMIT ").push_bind(i64::from(q.limit) + 1);
-        let mut rows = stored(qb.build_query_as().fetch_all(&self.pool).await?)?;
+        let mut rows = stored(qb.build_query_as().fetch_all(&self.reads).await?)?;
         let more = rows.len() > q.limit as usize;
         rows.truncate(q.limit as usize);
         let next_cursor = match rows.last() {
-            Some(last) if more => Some(Cursor { sweep_id, order: q.order, descending: q.descending, value: q.order.value(&last.record), index: last.record.index }.encode()),
+            Some(last) if more => Some(Cursor { sweep_id, order: q.order, descending: q.descending, value: q.order.value_of(last), index: last.record.index }.encode()),
             _ => None,
         };
         Ok(Page { sweep_id, rows, next_cursor })
@@ -426,7 +514,7 @@ mod tests {
             assert_eq!(o.column().is_none(), o == Order::Index);
         }
         let names: Vec<&str> = Order::ALL.iter().map(|o| o.name()).collect();
-        assert_eq!(names, ["index", "L", "L_min", "L_T", "alpha", "kappa_T"]);
+        assert_eq!(names, ["index", "L", "L_min", "L_T", "alpha", "kappa_T", "robust_radius"]);
         for name in ["", "l", "l_min", "L_MIN", "LMin", "Index", "alpha ", "kappa_t", "KappaT"] {
             assert_eq!(Order::from_name(name), None, "{name:?}");
         }

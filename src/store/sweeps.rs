@@ -143,6 +143,22 @@ impl Store {
         self.sweep(id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))
     }
 
+    /// The stored sweep of this plan and these options, if there is one (nothing is created).
+    pub async fn find_sweep(&self, plan: &Plan, options: &ModelOptions) -> Result<Option<SweepInfo>, StoreError> {
+        let options_json = serde_json::to_string(options).map_err(|e| StoreError::BadInput(format!("options: {e}")))?;
+        let sql = format!("SELECT {SWEEP_COLUMNS} FROM sweeps WHERE grid = ? AND options = ? AND model_version = ? AND shard_index = ? AND shard_count = ? AND chunk_size = ?");
+        let row: Option<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
+            .bind(plan.grid.spec_json())
+            .bind(options_json)
+            .bind(MODEL_VERSION)
+            .bind(plan.shard.index as i64)
+            .bind(plan.shard.count as i64)
+            .bind(plan.chunk_size as i64)
+            .fetch_optional(&self.pool)
+            .await?;
+        row.map(SweepInfo::try_from).transpose()
+    }
+
     pub async fn sweep(&self, id: i64) -> Result<Option<SweepInfo>, StoreError> {
         let sql = format!("SELECT {SWEEP_COLUMNS} FROM sweeps WHERE id = ?");
         let row: Option<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
@@ -163,15 +179,16 @@ impl Store {
 
     /// The chunks of a sweep already stored.
     pub async fn done_chunks(&self, sweep_id: i64, n_chunks: u64) -> Result<ChunkSet, StoreError> {
+        self.chunk_marks("SELECT chunk FROM sweep_chunks WHERE sweep_id = ? AND chunk > ? ORDER BY chunk LIMIT 65536", sweep_id, n_chunks).await
+    }
+
+    /// The chunk marks `sql` pages through (binding the owner's id and the last chunk seen).
+    pub(super) async fn chunk_marks(&self, sql: &'static str, id: i64, n_chunks: u64) -> Result<ChunkSet, StoreError> {
         let mut set = ChunkSet::new(n_chunks);
         let mut after = -1i64;
         // Paged, so that a huge grid's bookkeeping never sits in memory as rows.
         loop {
-            let page: Vec<i64> = sqlx::query_scalar("SELECT chunk FROM sweep_chunks WHERE sweep_id = ? AND chunk > ? ORDER BY chunk LIMIT 65536")
-                .bind(sweep_id)
-                .bind(after)
-                .fetch_all(&self.pool)
-                .await?;
+            let page: Vec<i64> = sqlx::query_scalar(sql).bind(id).bind(after).fetch_all(&self.pool).await?;
             let Some(&last) = page.last() else { break };
             page.iter().for_each(|&c| set.insert(c as u64));
             after = last;

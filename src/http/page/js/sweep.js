@@ -34,8 +34,12 @@
         for (const s of doc.sweeps.slice().reverse()) {
           const o = document.createElement('option');
           o.value = s.id;
-          o.textContent = `#${s.id} · ${s.status} · ${whole(s.designs)}`;
-          o.title = `${whole(s.stored)} of ${whole(s.designs)} designs stored, ${whole(s.counts.crawl)} crawl`;
+          // The atlas: what searches start from, built in the background after the sweep.
+          const atlas = !s.atlas ? 'no atlas yet'
+            : s.atlas.status === 'building' ? `atlas building, ${whole(s.atlas.looked_at || 0)} of ${whole(s.designs)} designs looked at`
+            : `atlas ${s.atlas.status}, ${whole(s.atlas.entries)} designs`;
+          o.textContent = `#${s.id} · ${s.status} · ${whole(s.designs)} · ${atlas}`;
+          o.title = `${whole(s.stored)} of ${whole(s.designs)} designs stored, ${whole(s.counts.crawl)} crawl; ${atlas}`;
           select.appendChild(o);
         }
         if (!doc.sweeps.length) {
