@@ -176,13 +176,13 @@ def _grid_ok(grid):
 
 
 def _near_flat(schedule):
-    """Maps a schedule's windows into 170°-180°: the job's sheet must be able to run what was
-    executed, and the hook cannot see the sheet. A sheet the search returns may collide below
-    its windows (an atlas of a fuzzed sweep offers such sheets), but none this near flat."""
+    """Maps a schedule's windows into 150°-180°: the job's sheet must be able to run what was
+    executed, and the hook cannot see the sheet; near flat, every sheet the search returns folds
+    without collision."""
     for s in _segments(schedule):
         for k in ("beta_min", "beta_max"):
             if _num(s.get(k)) and 0 <= s[k] <= 180:
-                s[k] = 170.0 + s[k] / 18.0
+                s[k] = 150.0 + s[k] / 6.0
 
 
 JOB_CYCLE_CAP = 200  # a job's plans run at most max(200, twice its length in mm) cycles
