@@ -111,18 +111,19 @@ impl AtlasEntry {
             let moved: Option<Vec<_>> = cx.moved(libraries, w).collect();
             let Some(moved) = moved else { continue };
             all.extend(moved);
-            let straight = |(step, turn): &(nalgebra::Vector2<f64>, f64)| 1.0 / radius_of(*step, *turn) < straight_kappa;
+            let straight = all.iter().all(|(step, turn)| 1.0 / radius_of(*step, *turn) < straight_kappa);
             let kept_sense = window.turn.abs() >= MIN_TURN_RAD && all.iter().all(|(_, t)| t * window.turn > 0.0);
-            if !(kept_sense || all.iter().all(straight)) {
+            if !(kept_sense || straight) {
                 continue;
             }
-            let radius = kept_sense.then(|| all.iter().map(|(s, t)| radius_of(*s, *t)).fold(0.0, f64::max)).filter(|r| r.is_finite());
+            // Straight in every scenario, else a turn that keeps its sense: its loosest radius.
+            let radius = (!straight).then(|| all.iter().map(|(s, t)| radius_of(*s, *t)).fold(0.0, f64::max));
             robust.push(AtlasWindow {
                 beta_min: window.beta_min,
                 beta_max: libraries.nominal.beta_max(w),
                 step_mm: window.step.norm(),
                 turn_deg: window.turn.to_degrees(),
-                radius_mm: radius.filter(|r| 1.0 / r >= straight_kappa),
+                radius_mm: radius,
                 step_min_mm: all.iter().map(|(s, _)| s.norm()).fold(f64::INFINITY, f64::min),
                 turn_spread_deg: all.iter().map(|(_, t)| (t - window.turn).abs()).fold(0.0, f64::max).to_degrees(),
             });

@@ -249,12 +249,12 @@ impl SweepRunner {
         let inner = &self.inner;
         let info = inner.store.sweep(id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
         tracing::info!(sweep = id, "building the sweep's atlas");
-        run_atlas(&inner.store, &info, &AtlasSpec::default(), inner.pool.clone(), &inner.stop, |done, total| {
+        let built = run_atlas(&inner.store, &info, &AtlasSpec::default(), inner.pool.clone(), &inner.stop, |done, total| {
             self.state().atlas = Some((id, done, total));
         })
-        .await?;
+        .await;
         self.state().atlas = None;
-        Ok(())
+        built.map(|_| ())
     }
 
     /// The atlas being built now: its sweep, and the sweep's designs looked at of how many.
