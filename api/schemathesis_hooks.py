@@ -175,14 +175,22 @@ def _grid_ok(grid):
     return size <= GRID_CAP
 
 
+def _to_near_flat(beta):
+    return 170.0 + beta / 18.0 if _num(beta) and 0 <= beta <= 180 else beta
+
+
 def _near_flat(schedule):
-    """Maps a schedule's windows into 150°-180°: the job's sheet must be able to run what was
-    executed, and the hook cannot see the sheet; near flat, every sheet the search returns folds
-    without collision."""
+    """Maps a schedule's windows, and the β it starts folded to, into 170°-180°: the job's sheet
+    must be able to run what was executed, and the hook cannot see the sheet; this near flat,
+    every sheet the search returns folds without collision. (Two clean-clone CI runs had a start
+    at β ≈ 0° refused, 422: the sheet collides on the way there.)"""
     for s in _segments(schedule):
         for k in ("beta_min", "beta_max"):
-            if _num(s.get(k)) and 0 <= s[k] <= 180:
-                s[k] = 150.0 + s[k] / 6.0
+            if k in s:
+                s[k] = _to_near_flat(s[k])
+    start = schedule.get("start") if isinstance(schedule, dict) else None
+    if isinstance(start, dict) and "beta_deg" in start:
+        start["beta_deg"] = _to_near_flat(start["beta_deg"])
 
 
 JOB_CYCLE_CAP = 200  # a job's plans run at most max(200, twice its length in mm) cycles
@@ -199,7 +207,7 @@ def _fewer_cycles(schedule, most):
 
 def _replan_ok(body):
     executed = body.get("executed")
-    # Mapped first: two windows' ends may meet once squeezed into 150°-180°.
+    # Mapped first: two windows' ends may meet once squeezed into 170°-180°.
     _near_flat(executed)
     _fewer_cycles(executed, REPLAN_CYCLES)
     if not _schedule_ok(executed):

@@ -44,7 +44,7 @@ fn sweep_and_atlas(path: &Path, plan: &Plan, stop_after: Option<u64>) -> (i64, b
         let store = Store::open(path).await.unwrap();
         let outcome = run_sweep(&store, plan, &ModelOptions::default(), pool(), None, |_, _| {}).await.unwrap();
         let sweep = store.sweep(outcome.summary.sweep_id).await.unwrap().unwrap();
-        let stop = AtomicBool::new(false);
+        let stop = Arc::new(AtomicBool::new(false));
         // The first call says where the build starts; each later one follows a stored chunk.
         let mut calls = 0;
         let summary = run_atlas(&store, &sweep, &AtlasSpec::default(), pool(), &stop, |_, _| {

@@ -273,8 +273,38 @@ async fn a_request_slow_to_send_its_headers_is_closed_at_the_header_timeout() {
     s.server.stop().await;
 }
 
-/// Item 4: a body not declared JSON is 415 (what a `no-cors` fetch sends), a foreign Origin is
-/// 403, and on loopback only a loopback Host (or one given with --allow-host) is answered.
+/// Issue 32 §10: what hyper refuses itself (a bad or repeated Content-Length, HTTP/0.9, a URI
+/// or headers too long) is answered in the JSON error form too, and the connection closed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn requests_hyper_cannot_parse_get_the_json_error_form() {
+    let s = start("unparsable", |_| {}).await;
+    let addr = s.addr.clone();
+    let answers = tokio::task::spawn_blocking(move || {
+        let get = |extra: &str| format!("GET /healthz HTTP/1.1\r\nhost: 127.0.0.1\r\n{extra}\r\n").into_bytes();
+        [
+            (get("content-length: x\r\n"), 400, "bad_request"),
+            (get("content-length: 1\r\ncontent-length: 2\r\n"), 400, "bad_request"),
+            (b"GET /\r\n\r\n".to_vec(), 400, "bad_request"),
+            (format!("GET /{} HTTP/1.1\r\nhost: 127.0.0.1\r\n\r\n", "a".repeat(70_000)).into_bytes(), 414, "too_large"),
+            (get(&format!("x-big: {}\r\n", "a".repeat(500_000))), 431, "too_large"),
+        ]
+        .map(|(request, status, code)| (exchange(&addr, &request), status, code))
+    })
+    .await
+    .unwrap();
+    for (answer, status, code) in answers {
+        assert_eq!(status_line(&answer), status, "{answer}");
+        let (head, body) = answer.split_once("\r\n\r\n").unwrap();
+        assert!(head.contains("content-type: application/json") && head.contains("connection: close"), "{head}");
+        let doc: Value = serde_json::from_str(body).unwrap();
+        assert_eq!(doc["error"]["code"], code, "{answer}");
+    }
+    assert_eq!(s.get("/healthz").await.0, StatusCode::OK, "the app's answers are its own");
+    s.server.stop().await;
+}
+
+/// Item 4: a body not declared JSON is 415 (what a `no-cors` fetch sends), a foreign Origin or
+/// another page's request (Sec-Fetch-Site) is 403, and on loopback only a loopback Host (or one given with --allow-host) is answered.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn cross_site_requests_cannot_start_work() {
     let s = start("cross-site", |c| c.allow_hosts = vec!["crawler.lan".into()]).await;
@@ -293,6 +323,15 @@ async fn cross_site_requests_cannot_start_work() {
     }
     let (status, _) = s.send(s.http.post(&url).header("content-type", "application/json").header("origin", s.url.clone()).body(body.clone())).await;
     assert_eq!(status, StatusCode::OK, "the page's own origin");
+    // Another page's `<img>` or script, cross-site or of another port (same-site), may not
+    // probe which ids exist; the page's own requests, and a link typed in, are answered.
+    let svg = format!("{}/v1/jobs/0000000000000000/path.svg", s.url);
+    for (made_by, code) in [("cross-site", 403), ("same-site", 403), ("same-origin", 404), ("none", 404)] {
+        let (status, _) = s.send(s.http.get(&svg).header("sec-fetch-site", made_by)).await;
+        assert_eq!(status.as_u16(), code, "Sec-Fetch-Site: {made_by}");
+    }
+    let page = s.http.get(format!("{}/", s.url)).header("sec-fetch-site", "cross-site").send().await.unwrap();
+    assert_eq!(page.status(), StatusCode::OK, "a link from another site opens the page");
     let addr = s.addr.clone();
     let hosts = tokio::task::spawn_blocking(move || {
         ["evil.example", "localhost:8080", "crawler.lan", "[::1]:1"]

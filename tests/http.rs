@@ -167,6 +167,13 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
         let (status, doc) = status_json(r).await;
         assert_eq!((status.as_u16(), error_of(&doc).0), (code, if code == 400 { "bad_request" } else { "unsupported_media_type" }), "{body:?} as {kind}");
     }
+    // 400 too for text that is not JSON's: a byte that is not UTF-8, a lone surrogate.
+    let bad_text: [&[u8]; 2] = [b"{\"design\": {\"b\": \"\xff\"}}", br#"{"design": {"b": "\ud800"}}"#];
+    for body in bad_text {
+        let r = s.http.post(format!("{}/v1/analyze", s.url)).header("content-type", "application/json").body(body.to_vec()).send().await.unwrap();
+        let (status, doc) = status_json(r).await;
+        assert_eq!((status.as_u16(), error_of(&doc).0), (400, "bad_request"), "{}: {doc}", String::from_utf8_lossy(body));
+    }
     // 413: over 2 MiB, whether declared or streamed.
     let addr = s.url.trim_start_matches("http://").to_string();
     let declared = format!("POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n", 3 << 20);
@@ -737,6 +744,73 @@ async fn a_sweep_stopped_with_the_server_resumes_when_it_starts_again() {
     let records = tokio::task::spawn_blocking(move || origami_crawl::sweep::analyze_chunk(&grid, 0..grid.len(), &options).unwrap()).await.unwrap();
     let direct = origami_crawl::sweep::Counts::of(&records);
     assert_eq!(done["counts"], serde_json::to_value(direct).unwrap());
+}
+
+/// Issue 32 §8, §9 and the sweep's DELETE: a server killed mid-sweep and started again at once
+/// resumes the sweep once the dead run's heartbeat lapses; SIGTERM with a chunk in flight ends
+/// the server at once; a deleted sweep is gone, frees the runner and does not come back.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sweep_killed_resumes_at_a_quick_restart_stops_at_sigterm_and_is_deleted() {
+    let db = TempDb::new("sweep-kill");
+    let http = reqwest::Client::new();
+    let sweep_of = |url: &str, id: i64| {
+        let (http, url) = (http.clone(), format!("{url}/v1/sweeps/{id}"));
+        async move { http.get(url).send().await.unwrap().json::<Value>().await.unwrap() }
+    };
+    // Three chunks of 16,384 designs, each some seconds long at a fine step.
+    let mut grid = tiny_grid();
+    grid["theta_v"] = json!((0..18).map(|k| 10 + 20 * k).collect::<Vec<_>>());
+    grid["theta1"] = json!([20, 40, 60, 80, 100, 120, 140, 160]);
+    let body = json!({"grid": grid, "options": {"step_deg": 0.05}});
+    let until_stored_over = async |url: &str, id: i64, n: u64| {
+        let t0 = Instant::now();
+        loop {
+            let s = sweep_of(url, id).await;
+            assert_ne!(s["status"], "stopped", "{s}");
+            if s["stored"].as_u64().unwrap() > n {
+                return s["stored"].as_u64().unwrap();
+            }
+            assert!(t0.elapsed() < Duration::from_secs(180), "{s}");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    };
+    let mut first = spawn_server(db.path());
+    let posted: Value = http.post(format!("{}/v1/sweeps", first.url)).json(&body).send().await.unwrap().json().await.unwrap();
+    let id = posted["id"].as_i64().unwrap();
+    let stored = until_stored_over(&first.url, id, 0).await;
+    first.child.kill().unwrap();
+    first.child.wait().unwrap();
+
+    // Started again at once: the dead run still beats, so the sweep waits for it to lapse,
+    // shown running, then goes on.
+    let mut second = spawn_server(db.path());
+    assert_eq!(sweep_of(&second.url, id).await["status"], "running");
+    until_stored_over(&second.url, id, stored).await;
+    let term = Command::new("kill").args(["-TERM", &second.child.id().to_string()]).status().unwrap();
+    assert!(term.success());
+    let t0 = Instant::now();
+    let exit = second.child.wait().unwrap();
+    assert!(exit.success() && t0.elapsed() < Duration::from_secs(10), "{exit:?} after {:?} with a chunk in flight", t0.elapsed());
+
+    // Deleted while it runs: gone, and another sweep may start.
+    let mut third = spawn_server(db.path());
+    let url = third.url.clone();
+    let r = http.delete(format!("{url}/v1/sweeps/{id}")).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+    let deleted: Value = r.json().await.unwrap();
+    assert_eq!(deleted["id"], id);
+    assert!(deleted["designs"].as_u64().unwrap() >= stored, "{deleted}");
+    assert_eq!(http.get(format!("{url}/v1/sweeps/{id}")).send().await.unwrap().status(), StatusCode::NOT_FOUND);
+    assert_eq!(http.delete(format!("{url}/v1/sweeps/{id}")).send().await.unwrap().status(), StatusCode::NOT_FOUND);
+    let other = http.post(format!("{url}/v1/sweeps")).json(&json!({"grid": tiny_grid()})).send().await.unwrap();
+    assert_eq!(other.status(), StatusCode::ACCEPTED, "the runner is free");
+    third.child.kill().unwrap();
+    third.child.wait().unwrap();
+    let mut fourth = spawn_server(db.path());
+    let list: Value = http.get(format!("{}/v1/sweeps", fourth.url)).send().await.unwrap().json().await.unwrap();
+    assert!(list["sweeps"].as_array().unwrap().iter().all(|s| s["designs"] == 2880), "the deleted one is not back: {list}");
+    fourth.child.kill().unwrap();
+    fourth.child.wait().unwrap();
 }
 
 #[test]

@@ -116,7 +116,7 @@ pub fn run(args: ServeArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let config = config(&args)?;
     init_logging();
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| CliError::Failed(e.to_string()))?;
-    runtime.block_on(async {
+    let served = runtime.block_on(async {
         let db = config.db.clone();
         let server = Server::start(config).await.map_err(|e| match e {
             ServeError::Store(e) => super::sweep::store_error(&db, e),
@@ -136,7 +136,11 @@ pub fn run(args: ServeArgs, out: &mut dyn Write) -> Result<(), CliError> {
         server.stop().await;
         tracing::info!("stopped");
         Ok(())
-    })
+    });
+    // Work on a blocking thread has been told to stop and its results are no longer wanted:
+    // the process does not wait for a long analysis to notice (dropping the runtime would).
+    runtime.shutdown_timeout(std::time::Duration::from_millis(500));
+    served
 }
 
 /// The page in the desktop's browser. The opener is waited for on its own thread (no zombie

@@ -228,7 +228,7 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
 async fn build_atlas(store: &Store, sweep_id: i64, pool: Arc<rayon::ThreadPool>) -> Result<jobs::atlas::AtlasSummary, StoreError> {
     let sweep = store.sweep(sweep_id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {sweep_id}")))?;
     let bar = super::progress_bar(sweep.designs, "designs in the atlas");
-    let never = std::sync::atomic::AtomicBool::new(false);
+    let never = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let spec = crate::inverse::atlas::AtlasSpec::default();
     let summary = jobs::atlas::run_atlas(store, &sweep, &spec, pool, &never, |done, _| bar.set_position(done)).await;
     bar.finish_and_clear();

@@ -5,7 +5,8 @@
 //! keep-alive connection is closed after `idle` (the body's own bound is
 //! read by [`super::input::Body`] as [`BodyTimeout`]); beyond `max_connections` a new
 //! connection is answered 503 at once and closed. Stopping closes idle and half-sent
-//! connections at once and gives requests in flight [`DRAIN`] to finish.
+//! connections at once and gives requests in flight [`DRAIN`] to finish. A request hyper
+//! cannot parse is answered in the JSON error form, as every other error.
 
 use axum::Router;
 use hyper::body::Incoming;
@@ -59,10 +60,59 @@ fn phase(p: &Shared) -> std::sync::MutexGuard<'_, Phase> {
     p.phase.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A TCP stream that notes when a request's first bytes arrive.
+/// A TCP stream that notes when a request's first bytes arrive, and gives hyper's own error
+/// answers (a request it cannot parse) the JSON error form.
 struct Watched {
     tcp: TcpStream,
     phase: Shared,
+    /// A rewritten answer still to send, from `.1` on.
+    pending: Option<(Vec<u8>, usize)>,
+}
+
+impl Watched {
+    /// Sends what is left of a rewritten answer.
+    fn drain(&mut self, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
+        while let Some((bytes, at)) = &mut self.pending {
+            if *at == bytes.len() {
+                self.pending = None;
+                break;
+            }
+            match Pin::new(&mut self.tcp).poll_write(cx, &bytes[*at..]) {
+                Poll::Ready(Ok(0)) => return Poll::Ready(Err(io::ErrorKind::WriteZero.into())),
+                Poll::Ready(Ok(n)) => *at += n,
+                Poll::Ready(Err(e)) => return Poll::Ready(Err(e)),
+                Poll::Pending => return Poll::Pending,
+            }
+        }
+        Poll::Ready(Ok(()))
+    }
+}
+
+/// The answer hyper writes itself to a request it cannot parse (a bad request line, header or
+/// Content-Length, a URI or headers too long) has no body and none of the app's headers: the
+/// same answer in the JSON error form. None for any other write.
+fn own_error_answer(written: &[u8]) -> Option<Vec<u8>> {
+    let head = std::str::from_utf8(written).ok()?;
+    let status: u16 = head.strip_prefix("HTTP/1.1 ")?.get(..3)?.parse().ok()?;
+    let lower = head.to_ascii_lowercase();
+    if !(400..600).contains(&status) || !lower.ends_with("\r\n\r\n") || !lower.contains("\r\ncontent-length: 0\r\n") || lower.contains("\r\nx-request-id:") {
+        return None;
+    }
+    let (code, message) = match status {
+        414 => ("too_large", "the request's URI is too long"),
+        431 => ("too_large", "the request's headers are too large"),
+        505 => ("bad_request", "only HTTP/1.0 and HTTP/1.1 are served"),
+        _ => ("bad_request", "the request cannot be read as HTTP/1.1 (its request line, a header or its Content-Length)"),
+    };
+    let reason = head.lines().next()?.get(13..).unwrap_or_default();
+    Some(error_answer(&format!("{status} {reason}"), code, message, ""))
+}
+
+/// A whole HTTP/1.1 answer in the JSON error form, that closes the connection.
+fn error_answer(status_line: &str, code: &'static str, message: &str, headers: &str) -> Vec<u8> {
+    let body = serde_json::to_vec(&super::error::ErrorBody { error: super::error::ErrorDetail { code, message: message.to_string(), field: None } }).unwrap_or_default();
+    let head = format!("HTTP/1.1 {status_line}\r\ncontent-type: application/json\r\ncontent-length: {}\r\n{headers}connection: close\r\n\r\n", body.len());
+    [head.into_bytes(), body].concat()
 }
 
 impl AsyncRead for Watched {
@@ -83,12 +133,23 @@ impl AsyncRead for Watched {
 
 impl AsyncWrite for Watched {
     fn poll_write(mut self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &[u8]) -> Poll<io::Result<usize>> {
+        std::task::ready!(self.drain(cx))?;
+        if let Some(answer) = own_error_answer(buf) {
+            self.pending = Some((answer, 0));
+            // Taken whole: what is left goes out on the next write or flush.
+            return match self.drain(cx) {
+                Poll::Ready(Err(e)) => Poll::Ready(Err(e)),
+                _ => Poll::Ready(Ok(buf.len())),
+            };
+        }
         Pin::new(&mut self.tcp).poll_write(cx, buf)
     }
     fn poll_flush(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
+        std::task::ready!(self.drain(cx))?;
         Pin::new(&mut self.tcp).poll_flush(cx)
     }
     fn poll_shutdown(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
+        std::task::ready!(self.drain(cx))?;
         Pin::new(&mut self.tcp).poll_shutdown(cx)
     }
 }
@@ -175,14 +236,9 @@ async fn until(stopped: &mut watch::Receiver<bool>) {
 
 /// 503 at once to a connection over the cap.
 async fn refuse(mut tcp: TcpStream, cap: usize) {
-    let body = serde_json::to_vec(&super::error::ErrorBody {
-        error: super::error::ErrorDetail { code: "busy", message: format!("the server has {cap} connections open, its most; try again shortly"), field: None },
-    })
-    .unwrap_or_default();
-    let head = format!("HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/json\r\ncontent-length: {}\r\nretry-after: 1\r\nconnection: close\r\n\r\n", body.len());
+    let answer = error_answer("503 Service Unavailable", "busy", &format!("the server has {cap} connections open, its most; try again shortly"), "retry-after: 1\r\n");
     let _ = tokio::time::timeout(Duration::from_secs(1), async {
-        tcp.write_all(head.as_bytes()).await?;
-        tcp.write_all(&body).await?;
+        tcp.write_all(&answer).await?;
         tcp.shutdown().await
     })
     .await;
@@ -191,7 +247,7 @@ async fn refuse(mut tcp: TcpStream, cap: usize) {
 async fn connection(tcp: TcpStream, app: Router, limits: ConnLimits, mut stopped: watch::Receiver<bool>) {
     // A new connection owes its first request's headers: the header bound holds from the start.
     let shared: Shared = Arc::new(Watch { phase: Mutex::new(Phase::Head(Instant::now())), begun: tokio::sync::Notify::new() });
-    let io = TokioIo::new(Watched { tcp, phase: shared.clone() });
+    let io = TokioIo::new(Watched { tcp, phase: shared.clone(), pending: None });
     let in_service = shared.clone();
     let service = hyper::service::service_fn(move |mut req: hyper::Request<Incoming>| {
         let (app, flight) = (app.clone(), InFlight::begin(&in_service));

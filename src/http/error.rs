@@ -179,7 +179,8 @@ impl From<QueueError> for ApiError {
 impl From<StartError> for ApiError {
     fn from(e: StartError) -> ApiError {
         match e {
-            StartError::Busy(_) => ApiError::conflict(e.to_string()),
+            StartError::Busy(_) | StartError::Elsewhere(_) => ApiError::conflict(e.to_string()),
+            StartError::NoSuch(_) => ApiError::not_found(e.to_string()),
             StartError::Stopping => ApiError::busy(e.to_string(), 5),
             StartError::Store(e) => e.into(),
         }

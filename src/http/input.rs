@@ -71,7 +71,12 @@ pub fn parse_json<T: DeserializeOwned + Serialize>(bytes: &[u8]) -> Result<T, Ap
         let rule = crate::io::parse_bytes::<serde::de::IgnoredAny>(bytes).err().map_or_else(|| e.to_string(), |f| f.rule);
         return Err(ApiError::bad_request(rule));
     }
-    crate::io::parse_strict(bytes).map_err(ApiError::invalid)
+    if let Err(e) = std::str::from_utf8(bytes) {
+        return Err(ApiError::bad_request(format!("the body is not UTF-8 (at byte {})", e.valid_up_to())));
+    }
+    // A lone surrogate (`"\ud800"`) passes the syntax pass above, which skips strings: it is
+    // still broken JSON text, not a broken rule.
+    crate::io::parse_strict(bytes).map_err(|e| if e.rule.starts_with(crate::io::NOT_JSON) { ApiError::bad_request(e.rule) } else { ApiError::invalid(e) })
 }
 
 /// 422 for a query parameter the path does not take.

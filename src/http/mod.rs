@@ -191,7 +191,7 @@ fn api() -> OpenApiRouter<AppState> {
         .routes(routes!(jobs::pattern_svg))
         .routes(routes!(jobs::design_fold))
         .routes(routes!(sweeps::start, sweeps::list))
-        .routes(routes!(sweeps::get))
+        .routes(routes!(sweeps::get, sweeps::delete))
         .routes(routes!(sweeps::designs))
         .routes(routes!(designs::get))
         .routes(routes!(designs::pattern))
@@ -298,6 +298,15 @@ async fn gate(State(gate): State<Gate>, req: Request, next: Next) -> Response {
         && !gate.site.origin_ok(origin.to_str().unwrap_or_default(), host)
     {
         return ApiError::forbidden("a request from another site's page is refused (its Origin is not this server)").into_response();
+    }
+    // A browser names who made the request: an `<img>` or a script of another page (even a
+    // page of another port of this host, "same-site") may not probe which ids exist. Clients
+    // that are not browsers send no such header.
+    if let Some(made_by) = headers.get("sec-fetch-site").and_then(|v| v.to_str().ok())
+        && guarded(req.uri().path())
+        && !matches!(made_by, "same-origin" | "none")
+    {
+        return ApiError::forbidden(format!("a request made by another page ({}) is refused: only this server's page may ask", crate::error::quote(made_by))).into_response();
     }
     if let Some(token) = &gate.token
         && guarded(req.uri().path())
@@ -505,7 +514,9 @@ impl Server {
             let serving = conn::serve(listener, app, limits, stopped.clone());
             let background = async {
                 until_stopped(stopped.clone()).await;
-                tokio::join!(jobs.shutdown(), sweeps.shutdown());
+                // Long work sees the stop at once; bounded all the same, so that a stop ends the
+                // server (work cut off here runs again after a restart, as after a kill).
+                let _ = tokio::time::timeout(conn::DRAIN, async { tokio::join!(jobs.shutdown(), sweeps.shutdown()) }).await;
             };
             tokio::join!(serving, background);
             store.close().await;
@@ -518,9 +529,9 @@ impl Server {
         self.addr
     }
 
-    /// Stops taking work, cancels running jobs (they run again after a restart), stops a
-    /// running sweep after its chunk in flight, closes idle connections and waits for open
-    /// requests (at most [`conn::DRAIN`]), closes the database.
+    /// Stops taking work, cancels running jobs (they run again after a restart), halts a
+    /// running sweep (its chunk in flight dropped), closes idle connections and waits for open
+    /// requests and the background work (each at most [`conn::DRAIN`]), closes the database.
     pub async fn stop(self) {
         self.stop.send_replace(true);
         let _ = self.task.await;

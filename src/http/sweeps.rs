@@ -202,6 +202,38 @@ pub async fn get(State(app): State<AppState>, Path(id): Path<String>) -> Result<
     Ok(json(StatusCode::OK, &sweep_out(&app, info).await?))
 }
 
+/// A deleted sweep.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct SweepDeleted {
+    pub id: i64,
+    /// Designs it held, now deleted with it (and its atlases).
+    pub designs: u64,
+}
+
+#[utoipa::path(
+    delete,
+    path = "/v1/sweeps/{id}",
+    operation_id = "delete_sweep",
+    tag = "sweeps",
+    description = "Deletes a sweep with its designs and atlases. A sweep running in this server is stopped first (a queued \
+one never starts), so another sweep can start and it does not resume after a restart. The deletion is one transaction, about \
+7 s a million designs. A sweep another process is running (it stored a chunk in the last 30 s) is 409. The id may later be \
+given to a new sweep. Needs the server's token, when it has one (401).",
+    params(("id" = String, Path, description = "The sweep's id, or `latest` for the most recent sweep", pattern = "^([0-9]{1,18}|latest)$")),
+    security((), ("bearer" = [])),
+    responses(
+        (status = 200, description = "Deleted", body = SweepDeleted),
+        (status = 401, description = "The server has a token and the request did not carry it", body = ErrorBody),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 409, description = "Another process is running it", body = ErrorBody),
+    )
+)]
+pub async fn delete(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
+    let info = find(&app, &id).await?;
+    let designs = app.sweeps.delete(info.id).await?;
+    Ok(json(StatusCode::OK, &SweepDeleted { id: info.id, designs }))
+}
+
 #[utoipa::path(
     get,
     path = "/v1/sweeps/{id}/designs",

@@ -10,4 +10,4 @@ mod parse;
 pub mod svg;
 
 pub(crate) use parse::shorten_to;
-pub use parse::{parse, parse_bytes, parse_strict};
+pub use parse::{NOT_JSON, parse, parse_bytes, parse_strict};

@@ -55,6 +55,9 @@ fn objects_stay_objects(given: &serde_json::Value, read: &serde_json::Value, pat
     }
 }
 
+/// How the rule of a syntax error begins.
+pub const NOT_JSON: &str = "not valid JSON";
+
 /// [`parse`] for raw bytes (a request body); text that is not UTF-8 is an error, not a panic.
 pub fn parse_bytes<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, FieldError> {
     if bytes.iter().all(u8::is_ascii_whitespace) {
@@ -79,9 +82,9 @@ pub fn parse_bytes<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, FieldError> {
         if syntax {
             let at = format!("line {line} column {column}");
             let rule = if looks_like_non_finite(bytes, line, column) {
-                format!("not valid JSON at {at}: numbers must be finite (NaN and Infinity are not JSON)")
+                format!("{NOT_JSON} at {at}: numbers must be finite (NaN and Infinity are not JSON)")
             } else {
-                format!("not valid JSON at {at}: {}", shorten(&msg))
+                format!("{NOT_JSON} at {at}: {}", shorten(&msg))
             };
             return FieldError::new(path, rule);
         }

@@ -1,8 +1,7 @@
-//! The atlas's pipeline, as the sweep's: rayon computes the entries of chunk k+1 off the async
-//! runtime while chunk k is stored, so a killed build loses at most the chunks in flight and
-//! resumes from its marks.
+//! The atlas built chunk by chunk on the sweep's chunk pipeline: a killed build
+//! loses at most the chunks in flight and resumes from its marks.
 
-use super::sweep::chunk_failed;
+use super::pipeline::{Pipeline, Work};
 use crate::inverse::atlas::{AtlasEntry, AtlasSpec};
 use crate::model::options::ModelOptions;
 use crate::store::{Store, StoreError, SweepInfo};
@@ -28,14 +27,14 @@ pub struct AtlasSummary {
 
 /// Builds (or resumes) the atlas of a finished or running sweep's stored chunks under `spec`:
 /// each chunk's valid designs that stand, entered by [`AtlasEntry::of`] under the sweep's
-/// options. Setting `stop` ends the run after the chunk in flight. `progress(done, total)`
-/// counts the sweep's designs.
+/// options. Setting `stop` ends the run at once, the chunk in flight dropped.
+/// `progress(done, total)` counts the sweep's designs.
 pub async fn run_atlas(
     store: &Store,
     sweep: &SweepInfo,
     spec: &AtlasSpec,
     pool: Arc<rayon::ThreadPool>,
-    stop: &AtomicBool,
+    stop: &Arc<AtomicBool>,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<AtlasSummary, StoreError> {
     let t0 = Instant::now();
@@ -46,33 +45,32 @@ pub async fn run_atlas(
     let done = store.done_atlas_chunks(atlas_id, plan.n_chunks()).await?;
     // Only the sweep's stored chunks: the atlas of a sweep still running catches up later.
     let stored = store.done_chunks(sweep.id, plan.n_chunks()).await?;
-    let size = |c: u64| plan.chunk_range(c).end - plan.chunk_range(c).start;
     let total = plan.designs();
-    let mut seen: u64 = plan.chunks().filter(|&c| done.contains(c)).map(size).sum();
+    let mut seen: u64 = plan.chunks().filter(|&c| done.contains(c)).map(|c| plan.chunk_len(c)).sum();
     progress(seen, total);
 
-    let (options, spec_arc) = (Arc::new(options), Arc::new(*spec));
-    let spawn = |designs: Vec<(u64, crate::model::design::Design)>| {
-        let (options, spec, pool) = (options.clone(), spec_arc.clone(), pool.clone());
-        tokio::task::spawn_blocking(move || pool.install(|| designs.into_par_iter().filter_map(|(i, d)| AtlasEntry::of(&d, &options, &spec).map(|e| (i, e))).collect::<Vec<_>>()))
-    };
+    let (options, spec) = (Arc::new(options), Arc::new(*spec));
     let mut todo = plan.chunks().filter(|&c| !done.contains(c) && stored.contains(c));
     let (mut entries, mut computed) = (0u64, 0u64);
-    let mut next = match todo.next() {
-        Some(c) => Some((c, spawn(store.standing_designs(sweep.id, plan.chunk_range(c)).await?))),
-        None => None,
+    let work = |designs: Vec<(u64, crate::model::design::Design)>| -> Work<Vec<(u64, AtlasEntry)>> {
+        let (options, spec) = (options.clone(), spec.clone());
+        Box::new(move |halt: &AtomicBool| {
+            designs.into_par_iter().filter_map(|(i, d)| if halt.load(Ordering::Relaxed) { None } else { AtlasEntry::of(&d, &options, &spec).map(|e| (i, e)) }).collect()
+        })
     };
-    while let Some((c, handle)) = next.take() {
-        let found = handle.await.map_err(|e| chunk_failed(plan.chunk_range(c), e))?;
-        if !stop.load(Ordering::Relaxed)
-            && let Some(n) = todo.next()
-        {
-            next = Some((n, spawn(store.standing_designs(sweep.id, plan.chunk_range(n)).await?)));
+    let ranges = plan.clone();
+    let mut line = Pipeline::new(&pool, stop, move |c| ranges.chunk_range(c));
+    if let Some(c) = todo.next() {
+        line.start(c, work(store.standing_designs(sweep.id, plan.chunk_range(c)).await?));
+    }
+    while let Some((c, found)) = line.finish().await? {
+        if let Some(n) = todo.next() {
+            line.start(n, work(store.standing_designs(sweep.id, plan.chunk_range(n)).await?));
         }
         store.insert_atlas_chunk(atlas_id, c, &found).await?;
         entries += found.len() as u64;
-        computed += size(c);
-        seen += size(c);
+        computed += plan.chunk_len(c);
+        seen += plan.chunk_len(c);
         progress(seen, total);
     }
     let complete = store.finish_atlas(atlas_id, plan.chunks().count() as u64).await?;

@@ -1,10 +1,11 @@
-//! The sweep's pipeline: rayon computes chunks off the async runtime while the store inserts
-//! the ones before, so a killed run loses at most the chunks in flight.
+//! Sweeps stored chunk by chunk on the chunk pipeline the atlas shares, and the service's
+//! runner of sweeps and their atlases, one at a time.
 
 use super::atlas::run_atlas;
+use super::pipeline::{Pipeline, Work};
 use crate::inverse::atlas::AtlasSpec;
 use crate::model::options::ModelOptions;
-use crate::store::{Store, StoreError};
+use crate::store::{HEARTBEAT_S, Store, StoreError};
 use crate::sweep::{self, Counts, Plan, Summary};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -30,7 +31,7 @@ pub async fn run_sweep(
     max_chunks: Option<u64>,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<RunOutcome, StoreError> {
-    let never = AtomicBool::new(false);
+    let never = Arc::new(AtomicBool::new(false));
     run_sweep_observed(store, plan, options, pool, max_chunks, &never, |p| progress(p.stored, p.total)).await
 }
 
@@ -43,15 +44,15 @@ pub struct SweepProgress {
 }
 
 /// [`run_sweep`] for a service: progress carries the counts so far (kept up chunk by chunk,
-/// so a large sweep is never counted again while it runs), and setting `stop` ends the run
-/// after the chunk in flight is stored (the sweep stays "running" and resumes later).
+/// so a large sweep is never counted again while it runs), and setting `stop` ends the run at
+/// once, the chunk in flight dropped (the sweep stays "running" and resumes later).
 pub async fn run_sweep_observed(
     store: &Store,
     plan: &Plan,
     options: &ModelOptions,
     pool: Arc<rayon::ThreadPool>,
     max_chunks: Option<u64>,
-    stop: &AtomicBool,
+    stop: &Arc<AtomicBool>,
     mut progress: impl FnMut(&SweepProgress),
 ) -> Result<RunOutcome, StoreError> {
     let t0 = Instant::now();
@@ -59,12 +60,8 @@ pub async fn run_sweep_observed(
     options.validate().map_err(|e| StoreError::BadInput(e.within("options").to_string()))?;
     let info = store.begin_sweep(plan, options).await?;
     let done = store.done_chunks(info.id, plan.n_chunks()).await?;
-    let size = |c: u64| {
-        let r = plan.chunk_range(c);
-        r.end - r.start
-    };
     let total = plan.designs();
-    let stored = plan.chunks().filter(|&c| done.contains(c)).map(size).sum();
+    let stored = plan.chunks().filter(|&c| done.contains(c)).map(|c| plan.chunk_len(c)).sum();
     let counts = match info.counts {
         _ if done.is_empty() => Counts::default(),
         Some(c) => c,
@@ -73,20 +70,22 @@ pub async fn run_sweep_observed(
     let mut seen = SweepProgress { stored, total, counts };
     progress(&seen);
 
-    let grid = Arc::new(plan.grid.clone());
-    let options_arc = Arc::new(options.clone());
-    let spawn = |c: u64| {
-        let (grid, options, pool, range) = (grid.clone(), options_arc.clone(), pool.clone(), plan.chunk_range(c));
-        tokio::task::spawn_blocking(move || pool.install(|| sweep::analyze_checked(&grid, range, &options, &crate::model::analysis::analyze_validated)))
-    };
+    let (grid, options_arc) = (Arc::new(plan.grid.clone()), Arc::new(options.clone()));
     let limit = max_chunks.map_or(usize::MAX, |k| k.min(usize::MAX as u64) as usize);
     let mut todo = plan.chunks().filter(|&c| !done.contains(c)).take(limit);
     let mut computed = 0;
-    let mut next = todo.next().map(|c| (c, spawn(c)));
-    while let Some((c, handle)) = next.take() {
-        let records = handle.await.map_err(|e| chunk_failed(plan.chunk_range(c), e))?;
-        if !stop.load(Ordering::Relaxed) {
-            next = todo.next().map(|c| (c, spawn(c)));
+    let work = |c: u64| -> Work<Vec<sweep::DesignRecord>> {
+        let (grid, options, range) = (grid.clone(), options_arc.clone(), plan.chunk_range(c));
+        Box::new(move |halt| sweep::analyze_checked(&grid, range, &options, &crate::model::analysis::analyze_validated, halt))
+    };
+    let ranges = plan.clone();
+    let mut line = Pipeline::new(&pool, stop, move |c| ranges.chunk_range(c));
+    if let Some(c) = todo.next() {
+        line.start(c, work(c));
+    }
+    while let Some((c, records)) = line.finish().await? {
+        if let Some(n) = todo.next() {
+            line.start(n, work(n));
         }
         store.insert_chunk(info.id, c, &records).await?;
         computed += records.len() as u64;
@@ -103,8 +102,8 @@ pub async fn run_sweep_observed(
 }
 
 /// Sweeps run in the background for a service, one at a time, on one rayon pool: progress and
-/// counts are kept in memory while a sweep runs, and stopping the service stops the sweep
-/// after the chunk in flight (it resumes when started again).
+/// counts are kept in memory while a sweep runs, and stopping the service stops the sweep at
+/// once (it resumes when started again).
 #[derive(Clone)]
 pub struct SweepRunner {
     inner: Arc<RunnerInner>,
@@ -125,7 +124,20 @@ struct RunnerState {
     atlas: Option<(i64, u64, u64)>,
     /// Why a sweep of this run of the service ended early, by sweep id.
     errors: std::collections::HashMap<i64, String>,
+    /// The halt of the sweep (or atlas) running now: set, it ends at once.
+    halt: Option<(i64, Arc<AtomicBool>)>,
+    /// Sweeps being deleted: a queued run skips them.
+    deleting: std::collections::HashSet<i64>,
     task: Option<tokio::task::JoinHandle<()>>,
+}
+
+/// A sweep for the runner to run (or whose atlas to build).
+struct Queued {
+    id: i64,
+    plan: Plan,
+    options: ModelOptions,
+    /// Started only once its heartbeat has lapsed (see [`SweepRunner::lapsed`]).
+    when_lapsed: bool,
 }
 
 /// Why a sweep could not start.
@@ -135,6 +147,10 @@ pub enum StartError {
     Busy(i64),
     #[error("the server is stopping")]
     Stopping,
+    #[error("no sweep {0}")]
+    NoSuch(i64),
+    #[error("sweep {0} is being run by another process (it stored a chunk in the last 30 s); stop that process first")]
+    Elsewhere(i64),
     #[error("{0}")]
     Store(#[from] StoreError),
 }
@@ -170,39 +186,55 @@ impl SweepRunner {
         if info.status == "done" {
             return Ok((info, false));
         }
-        self.run_in_background(vec![(info.id, plan, options)])?;
+        self.run_in_background(vec![Queued { id: info.id, plan, options, when_lapsed: false }])?;
         Ok((info, true))
     }
 
     /// Resumes, one after another, the sweeps of this model version that a stopped run left
-    /// unfinished; returns their ids.
+    /// unfinished, and builds the atlases missing from done ones; returns the sweeps' ids. A
+    /// sweep whose heartbeat still beats (a process killed moments ago, or one running it now)
+    /// comes last, once its heartbeat has lapsed: a process running it keeps it beating.
     pub async fn resume_unfinished(&self) -> Result<Vec<i64>, StartError> {
-        let mut todo = Vec::new();
+        let (mut todo, mut beating, mut atlases) = (Vec::new(), Vec::new(), Vec::new());
         for info in self.inner.store.sweeps().await? {
-            // A sweep another process is running (its chunks still commit) is left to it.
-            if info.status == "done" || info.beating || info.model_version != crate::model::options::MODEL_VERSION {
+            if info.model_version != crate::model::options::MODEL_VERSION {
                 continue;
             }
-            let options: ModelOptions = serde_json::from_str(&info.options).map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", info.id)))?;
-            todo.push((info.id, info.plan()?, options));
-        }
-        let ids = todo.iter().map(|t| t.0).collect();
-        // Done sweeps whose atlas is missing or unfinished: their chunks are all stored, so the
-        // run below goes straight to the atlas.
-        for info in self.inner.store.sweeps().await? {
-            let atlas_done = self.inner.store.atlas_of(info.id, &AtlasSpec::default()).await?.is_some_and(|a| a.status == "done");
-            if info.status == "done" && !atlas_done && info.model_version == crate::model::options::MODEL_VERSION {
-                let options: ModelOptions = serde_json::from_str(&info.options).map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", info.id)))?;
-                todo.push((info.id, info.plan()?, options));
+            let queued = || -> Result<Queued, StoreError> {
+                let options = serde_json::from_str(&info.options).map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", info.id)))?;
+                Ok(Queued { id: info.id, plan: info.plan()?, options, when_lapsed: info.beating })
+            };
+            if info.status != "done" {
+                if info.beating { beating.push(queued()?) } else { todo.push(queued()?) }
+            } else if self.inner.store.atlas_of(info.id, &AtlasSpec::default()).await?.is_none_or(|a| a.status != "done") {
+                // Its chunks are all stored: the run goes straight to the atlas.
+                atlases.push(queued()?);
             }
         }
+        let ids = todo.iter().chain(&beating).map(|q| q.id).collect();
+        todo.extend(beating);
+        todo.extend(atlases);
         if !todo.is_empty() {
             self.run_in_background(todo)?;
         }
         Ok(ids)
     }
 
-    fn run_in_background(&self, sweeps: Vec<(i64, Plan, ModelOptions)>) -> Result<(), StartError> {
+    /// Waits until sweep `id`'s heartbeat has lapsed (false if it is done, gone, or still beats
+    /// a heartbeat's length on: another process runs it).
+    async fn lapsed(&self, id: i64) -> Result<bool, StoreError> {
+        let since = Instant::now();
+        loop {
+            match self.inner.store.sweep(id).await? {
+                Some(info) if info.status != "done" && !info.beating => return Ok(true),
+                Some(info) if info.status != "done" && since.elapsed().as_secs() <= HEARTBEAT_S + 2 && !self.inner.stop.load(Ordering::Relaxed) => {}
+                _ => return Ok(false),
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(500)).await;
+        }
+    }
+
+    fn run_in_background(&self, sweeps: Vec<Queued>) -> Result<(), StartError> {
         if self.inner.stop.load(Ordering::Relaxed) {
             return Err(StartError::Stopping);
         }
@@ -210,30 +242,47 @@ impl SweepRunner {
         if let Some((id, _)) = state.current {
             return Err(StartError::Busy(id));
         }
-        let first = sweeps.first().map(|s| (s.0, SweepProgress { total: s.1.designs(), ..SweepProgress::default() }));
+        let first = sweeps.first().map(|s| (s.id, SweepProgress { total: s.plan.designs(), ..SweepProgress::default() }));
         state.current = first;
         let runner = self.clone();
         state.task = Some(tokio::spawn(async move {
-            for (id, plan, options) in sweeps {
+            for Queued { id, plan, options, when_lapsed } in sweeps {
                 if runner.inner.stop.load(Ordering::Relaxed) {
                     break;
                 }
+                if when_lapsed {
+                    runner.state().current = Some((id, SweepProgress { total: plan.designs(), ..SweepProgress::default() }));
+                    match runner.lapsed(id).await {
+                        Ok(true) => {}
+                        Ok(false) => continue,
+                        Err(e) => {
+                            runner.state().errors.insert(id, e.to_string());
+                            continue;
+                        }
+                    }
+                }
+                let halt = Arc::new(AtomicBool::new(false));
                 {
                     let mut state = runner.state();
+                    if state.deleting.contains(&id) {
+                        continue;
+                    }
                     state.current = Some((id, SweepProgress { total: plan.designs(), ..SweepProgress::default() }));
+                    state.halt = Some((id, halt.clone()));
                     // A resumed sweep's earlier stop is over: it says so again if it stops again.
                     state.errors.remove(&id);
                 }
                 let inner = &runner.inner;
-                let outcome = run_sweep_observed(&inner.store, &plan, &options, inner.pool.clone(), None, &inner.stop, |p| {
+                let outcome = run_sweep_observed(&inner.store, &plan, &options, inner.pool.clone(), None, &halt, |p| {
                     runner.state().current = Some((id, *p));
                 })
                 .await;
                 // A finished sweep's atlas is built next, on the same threads, before the next sweep.
                 let outcome = match outcome {
-                    Ok(o) if o.complete && !inner.stop.load(Ordering::Relaxed) => runner.build_atlas(id).await,
+                    Ok(o) if o.complete && !halt.load(Ordering::Relaxed) => runner.build_atlas(id, &halt).await,
                     o => o.map(|_| ()),
                 };
+                runner.state().halt = None;
                 if let Err(e) = outcome {
                     tracing::error!(sweep = id, "sweep: {e}");
                     runner.state().errors.insert(id, e.to_string());
@@ -245,16 +294,45 @@ impl SweepRunner {
     }
 
     /// Builds (or resumes) the default atlas of stored sweep `id`, its progress the sweep's.
-    async fn build_atlas(&self, id: i64) -> Result<(), StoreError> {
+    async fn build_atlas(&self, id: i64, halt: &Arc<AtomicBool>) -> Result<(), StoreError> {
         let inner = &self.inner;
         let info = inner.store.sweep(id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
         tracing::info!(sweep = id, "building the sweep's atlas");
-        let built = run_atlas(&inner.store, &info, &AtlasSpec::default(), inner.pool.clone(), &inner.stop, |done, total| {
+        let built = run_atlas(&inner.store, &info, &AtlasSpec::default(), inner.pool.clone(), halt, |done, total| {
             self.state().atlas = Some((id, done, total));
         })
         .await;
         self.state().atlas = None;
         built.map(|_| ())
+    }
+
+    /// Deletes sweep `id`, its designs and its atlases; a run of it here is halted first (a
+    /// queued one never starts). Returns how many designs it held. A sweep another process
+    /// runs is refused: its next chunk would bring it back.
+    pub async fn delete(&self, id: i64) -> Result<u64, StartError> {
+        let store = &self.inner.store;
+        let info = store.sweep(id).await?.ok_or(StartError::NoSuch(id))?;
+        let ours = self.state().current.is_some_and(|(c, _)| c == id);
+        if info.beating && !ours {
+            return Err(StartError::Elsewhere(id));
+        }
+        {
+            let mut state = self.state();
+            state.deleting.insert(id);
+            if let Some((_, halt)) = state.halt.as_ref().filter(|(h, _)| *h == id) {
+                halt.store(true, Ordering::Relaxed);
+            }
+        }
+        // A halted run ends within a design's analysis and the chunk being stored.
+        while self.state().halt.as_ref().is_some_and(|(h, _)| *h == id) {
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+        let deleted = store.delete_sweep(id).await;
+        let mut state = self.state();
+        state.deleting.remove(&id);
+        state.errors.remove(&id);
+        drop(state);
+        deleted?.ok_or(StartError::NoSuch(id))
     }
 
     /// The atlas being built now: its sweep, and the sweep's designs looked at of how many.
@@ -272,35 +350,19 @@ impl SweepRunner {
         self.state().errors.get(&id).cloned()
     }
 
-    /// Stops the running sweep after the chunk in flight is stored, and waits for it.
+    /// Stops the running sweep at once (the chunk in flight is dropped, computed again on
+    /// resume), and waits for it.
     pub async fn shutdown(&self) {
         self.inner.stop.store(true, Ordering::Relaxed);
-        let task = self.state().task.take();
+        let task = {
+            let mut state = self.state();
+            if let Some((_, halt)) = &state.halt {
+                halt.store(true, Ordering::Relaxed);
+            }
+            state.task.take()
+        };
         if let Some(task) = task {
             let _ = task.await;
         }
-    }
-}
-
-/// A chunk's analysis that did not finish: a panic in the model (a bug), or a cancelled task.
-pub(super) fn chunk_failed(designs: std::ops::Range<u64>, e: tokio::task::JoinError) -> StoreError {
-    let why = match e.try_into_panic() {
-        Ok(payload) => format!("internal error: {} (a bug; please report it)", crate::error::panic_message(&*payload)),
-        Err(_) => "the analysis was cancelled".to_string(),
-    };
-    StoreError::Compute(format!("designs {}..{}: {why}", designs.start, designs.end))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_panicking_chunk_is_one_plain_line() {
-        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-        let e = rt.block_on(async { tokio::task::spawn_blocking(|| panic!("boom at step 3")).await.unwrap_err() });
-        let text = chunk_failed(0..16384, e).to_string();
-        assert_eq!(text, "designs 0..16384: internal error: boom at step 3 (a bug; please report it)");
-        assert!(!text.contains("panicked") && !text.contains("chunk"), "{text}");
     }
 }

@@ -14,6 +14,7 @@ use crate::names::api_names;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Designs per chunk: the unit of parallel work, of one store transaction and of resumption.
 /// About a second of work on two cores, a few MB of records.
@@ -310,12 +311,16 @@ pub fn analyze_chunk_with(grid: &Grid, range: Range<u64>, options: &ModelOptions
     if end.saturating_sub(range.start) > MAX_CHUNK {
         return Err(FieldError::new("range", format!("at most {MAX_CHUNK} designs at a time")));
     }
-    Ok(analyze_checked(grid, range.start..end, options, analyze))
+    Ok(analyze_checked(grid, range.start..end, options, analyze, &AtomicBool::new(false)))
 }
 
 /// [`analyze_chunk_with`] for a grid and options already checked, a range inside the grid.
-pub(crate) fn analyze_checked(grid: &Grid, range: Range<u64>, options: &ModelOptions, analyze: &Analyzer) -> Vec<DesignRecord> {
-    (range.start..range.end.max(range.start)).into_par_iter().filter_map(|i| grid.design(i).map(|d| DesignRecord::of_checked(i, d, options, analyze))).collect()
+/// Once `halt` is set the designs left are skipped: the records are then not the chunk's.
+pub(crate) fn analyze_checked(grid: &Grid, range: Range<u64>, options: &ModelOptions, analyze: &Analyzer, halt: &AtomicBool) -> Vec<DesignRecord> {
+    (range.start..range.end.max(range.start))
+        .into_par_iter()
+        .filter_map(|i| if halt.load(Ordering::Relaxed) { None } else { grid.design(i).map(|d| DesignRecord::of_checked(i, d, options, analyze)) })
+        .collect()
 }
 
 /// One deterministic slice of a sweep: the chunks whose number c has c mod count = index − 1.
@@ -394,6 +399,12 @@ impl Plan {
         start..(start + self.chunk_size).min(self.grid.len())
     }
 
+    /// How many designs chunk `chunk` holds.
+    pub fn chunk_len(&self, chunk: u64) -> u64 {
+        let r = self.chunk_range(chunk);
+        r.end.saturating_sub(r.start)
+    }
+
     /// This slice's chunks, in increasing order.
     pub fn chunks(&self) -> impl Iterator<Item = u64> + use<> {
         (self.shard.index as u64 - 1..self.n_chunks()).step_by(self.shard.count as usize)
@@ -401,7 +412,7 @@ impl Plan {
 
     /// Designs in this slice.
     pub fn designs(&self) -> u64 {
-        self.chunks().map(|c| self.chunk_range(c).end - self.chunk_range(c).start).sum()
+        self.chunks().map(|c| self.chunk_len(c)).sum()
     }
 }
 
