@@ -441,3 +441,20 @@ fn poses_the_sheet_cannot_have_made_are_said_to_be_so() {
     let here = RunLog { executed, observed: observe(&world, &[4]), following: None };
     assert_eq!(replan(&job, &design, &here, 2.0, &cancel).unwrap().fit.warning, None);
 }
+
+/// The tracking example ships its poses beside the answer they were recorded against: the
+/// poses are `run.json`'s, and the fit on that answer finds the pouch's +0.5° with no warning.
+#[test]
+fn the_tracking_sample_fits_the_answer_it_was_recorded_against() {
+    let read = |name: &str| std::fs::read_to_string(format!("examples/tracking/{name}")).unwrap();
+    let answer: serde_json::Value = serde_json::from_str(&read("answer.json")).unwrap();
+    let design: Design = serde_json::from_value(answer["design"].clone()).unwrap();
+    let log: RunLog = serde_json::from_str(&read("run.json")).unwrap();
+    let rows: Vec<Vec<f64>> = read("sample.csv").lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let observed: Vec<Vec<f64>> = log.observed.iter().map(|o| vec![o.cycles_done as f64, o.com[0], o.com[1], o.heading_deg]).collect();
+    assert_eq!(rows, observed, "sample.csv is run.json's poses");
+    let cancel = AtomicBool::new(false);
+    let fitted = fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
+    assert!((fitted.beta_offset_deg - 0.5).abs() < 0.1 && fitted.residual_mm < 0.1, "offset {}°, residual {} mm", fitted.beta_offset_deg, fitted.residual_mm);
+    assert_eq!(fitted.warning, None);
+}
