@@ -125,19 +125,22 @@ fn fit_known(d: &Design, f: f64, b: f64) -> Option<(origami_crawl::inverse::repl
 proptest! {
     #![proptest_config(seeded(16, 17))]
 
-    /// A fit never explains the poses worse than the job's own options, and once it has found
-    /// the truth's basin (the poses to 0.05 mm) every parameter the observations pin down is
-    /// the truth's to its resolution.
+    /// Two observations fit both parameters, or one alone where that explains them better; a
+    /// fit never explains the poses worse than the job's own options, and once it has found
+    /// the truth's basin (the poses to 0.05 mm) every parameter it fitted and the observations
+    /// pin down is the truth's to its resolution.
     #[test]
     fn the_fit_recovers_a_known_table_and_pouch(d in crawling_design(), f in 0.8f64..1.25, b in -1.0f64..1.0) {
         let Some((fitted, unfitted)) = fit_known(&d, f, b) else { return Ok(()) };
-        prop_assert_eq!(&fitted.fitted, &vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg]);
+        let both = vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg];
+        prop_assert!(fitted.fitted == both || fitted.fitted.len() == 1, "{:?}", fitted.fitted);
         prop_assert!(fitted.residual_mm <= unfitted + 1e-9, "fitted {} mm, unfitted {unfitted} mm", fitted.residual_mm);
+        let pinned = |p: FitParameter| fitted.fitted.contains(&p) && !fitted.undetermined.contains(&p);
         if fitted.residual_mm <= 0.05 {
-            if !fitted.undetermined.contains(&FitParameter::FrictionRatio) {
+            if pinned(FitParameter::FrictionRatio) {
                 prop_assert!((fitted.friction_ratio - f).abs() <= 0.05, "ratio ×{} against ×{f}", fitted.friction_ratio);
             }
-            if !fitted.undetermined.contains(&FitParameter::BetaOffsetDeg) {
+            if pinned(FitParameter::BetaOffsetDeg) {
                 prop_assert!((fitted.beta_offset_deg - b).abs() <= 0.25, "offset {}° against {b}°", fitted.beta_offset_deg);
             }
         }
@@ -457,4 +460,28 @@ fn the_tracking_sample_fits_the_answer_it_was_recorded_against() {
     let fitted = fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
     assert!((fitted.beta_offset_deg - 0.5).abs() < 0.1 && fitted.residual_mm < 0.1, "offset {}°, residual {} mm", fitted.beta_offset_deg, fitted.residual_mm);
     assert_eq!(fitted.warning, None);
+}
+
+/// Where the search over both parameters stops in a wrong basin, the search along one finds the
+/// truth: an S-curve's sheet in a world at ×0.85 with the pouch on, seen at cycles 5 and 10
+/// of what its closed loop ran, was fitted ×1.0 and −2.08°, 5.33 mm off.
+#[test]
+fn a_fit_of_both_that_misses_a_narrow_basin_falls_back_to_one() {
+    let d = Design {
+        b: 90.0,
+        h: 104.69746312090845,
+        theta1: 94.289555699018,
+        theta2: 41.604659724832224,
+        theta3: 94.97330225388814,
+        theta_v: 234.94766361122967,
+        x_v: 75.04875503839317,
+        y_v: 68.84743337304553,
+    };
+    let segments = vec![Segment { beta_min: 151.0, beta_max: 166.0, cycles: 5 }, Segment { beta_min: 152.0, beta_max: 159.0, cycles: 5 }];
+    let executed = Schedule { start: Some(Start::flat([0.0, 0.0], 137.63957868471977)), segments };
+    let observed = observe(&run(&d, &truth(0.85, 0.0), &executed), &[5, 10]);
+    let log = RunLog { executed, observed, following: None };
+    let cancel = AtomicBool::new(false);
+    let fitted = fit(&FlatSheet::new(&d).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
+    assert!(fitted.residual_mm <= 0.1 && (fitted.friction_ratio - 0.85).abs() <= 0.02, "×{} and {}°, {} mm off", fitted.friction_ratio, fitted.beta_offset_deg, fitted.residual_mm);
 }

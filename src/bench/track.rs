@@ -1,5 +1,6 @@
 //! Closed-loop tracking over example jobs: each job's answer run in truth worlds off the
-//! model (μ90/μ0 ×0.8, ×0.9, ×1.1, ×1.2, each with the pouch 0.75° off), observed every K
+//! model (μ90/μ0 ×0.8, ×0.9, ×1.1, ×1.2, each with the pouch 0.75° off), and in worlds
+//! farther out (×0.8 and ×1.2 with the pouch 1.0° off, and ×0.85 alone), observed every K
 //! cycles with and without noise, open loop beside closed loop.
 
 use crate::inverse::Job;
@@ -14,6 +15,9 @@ use std::sync::atomic::AtomicBool;
 /// The truth worlds' friction factors and β offset.
 pub const TRUTH_RATIOS: [f64; 4] = [0.8, 0.9, 1.1, 1.2];
 pub const TRUTH_BETA_OFFSET_DEG: f64 = 0.75;
+/// Worlds outside the box, reported apart: (friction factor, β offset). The last is where an
+/// S-curve's closed loop once ended 144.5 mm off.
+pub const OUTSIDE_WORLDS: [(f64, f64); 3] = [(0.8, 1.0), (1.2, 1.0), (0.85, 0.0)];
 pub const NOISES_MM: [f64; 2] = [0.0, 0.5];
 
 #[derive(Clone, Debug, Serialize)]
@@ -23,6 +27,8 @@ pub struct TrackRow {
     pub truth_friction_ratio: f64,
     pub truth_beta_offset_deg: f64,
     pub noise_mm: f64,
+    /// One of [`OUTSIDE_WORLDS`].
+    pub outside: bool,
     pub open_mm: Option<f64>,
     pub closed_mm: Option<f64>,
     pub open_met: bool,
@@ -39,12 +45,26 @@ pub struct TrackRow {
     pub error: Option<String>,
 }
 
+/// The runs in the worlds outside the box.
 #[derive(Clone, Debug, Serialize)]
-pub struct TrackReport {
-    pub every: u32,
+pub struct OutsideReport {
     pub runs: usize,
     pub closed_met: usize,
     pub open_met: usize,
+    pub closed_worse_than_open: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TrackReport {
+    pub every: u32,
+    /// The runs in the worlds of [`TRUTH_RATIOS`] (the figures below are theirs, but for
+    /// `outside`, `replans` and the re-plan times, which count every run).
+    pub runs: usize,
+    pub closed_met: usize,
+    pub open_met: usize,
+    /// Runs whose closed loop ends farther off than the open loop by more than the tolerance.
+    pub closed_worse_than_open: usize,
+    pub outside: OutsideReport,
     /// Runs already off the target by more than the tolerance at the first observation: no
     /// re-plan can meet them, so `runs` less these is the most a controller that runs the first
     /// answer's first K cycles can meet.
@@ -75,17 +95,20 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn Fn(&TrackRow)) -> TrackReport {
     let mut rows = Vec::new();
     let mut times = Vec::new();
+    let worlds = TRUTH_RATIOS.map(|r| (r, TRUTH_BETA_OFFSET_DEG, false)).into_iter().chain(OUTSIDE_WORLDS.map(|(r, b)| (r, b, true)));
+    let worlds: Vec<(f64, f64, bool)> = worlds.collect();
     for (name, job, design, schedule) in jobs {
-        for ratio in TRUTH_RATIOS {
+        for &(ratio, offset, outside) in &worlds {
             for noise in NOISES_MM {
-                let truth = ModelOptions { friction: scaled_friction(&job.options.friction, ratio), beta_offset_deg: TRUTH_BETA_OFFSET_DEG, ..job.options.clone() };
+                let truth = ModelOptions { friction: scaled_friction(&job.options.friction, ratio), beta_offset_deg: offset, ..job.options.clone() };
                 let spec = TrackSpec { every, noise_mm: noise, seed: 1, replan_seconds: 2.0 };
                 let mut row = TrackRow {
                     job: name.clone(),
                     tolerance_mm: job.tolerance_mm,
                     truth_friction_ratio: ratio,
-                    truth_beta_offset_deg: TRUTH_BETA_OFFSET_DEG,
+                    truth_beta_offset_deg: offset,
                     noise_mm: noise,
+                    outside,
                     open_mm: None,
                     closed_mm: None,
                     open_met: false,
@@ -119,14 +142,27 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
             }
         }
     }
+    let worse = |r: &&&TrackRow| match (r.closed_mm, r.open_mm) {
+        (Some(c), Some(o)) => c > o + r.tolerance_mm,
+        (None, Some(_)) => true,
+        _ => false,
+    };
+    let (inside, out): (Vec<&TrackRow>, Vec<&TrackRow>) = rows.iter().partition(|r| !r.outside);
     let within = |r: &&TrackRow| r.fitted_ratio_at_10.is_some_and(|f| (f - r.truth_friction_ratio).abs() <= 0.05);
-    let at10: Vec<&TrackRow> = rows.iter().filter(|r| r.noise_mm == 0.0 && r.fitted_ratio_at_10.is_some()).collect();
+    let at10: Vec<&TrackRow> = inside.iter().copied().filter(|r| r.noise_mm == 0.0 && r.fitted_ratio_at_10.is_some()).collect();
     TrackReport {
         every,
-        runs: rows.len(),
-        closed_met: rows.iter().filter(|r| r.closed_met).count(),
-        open_met: rows.iter().filter(|r| r.open_met).count(),
-        off_before_first_look: rows.iter().filter(|r| r.before_first_look_mm.is_some_and(|d| d > r.tolerance_mm)).count(),
+        runs: inside.len(),
+        closed_met: inside.iter().filter(|r| r.closed_met).count(),
+        open_met: inside.iter().filter(|r| r.open_met).count(),
+        closed_worse_than_open: inside.iter().filter(worse).count(),
+        outside: OutsideReport {
+            runs: out.len(),
+            closed_met: out.iter().filter(|r| r.closed_met).count(),
+            open_met: out.iter().filter(|r| r.open_met).count(),
+            closed_worse_than_open: out.iter().filter(worse).count(),
+        },
+        off_before_first_look: inside.iter().filter(|r| r.before_first_look_mm.is_some_and(|d| d > r.tolerance_mm)).count(),
         fit_within_0_05: at10.iter().filter(|r| within(r)).count(),
         fit_determined_at_10: at10.iter().filter(|r| r.ratio_determined_at_10 == Some(true)).count(),
         fit_determined_within_0_05: at10.iter().filter(|r| r.ratio_determined_at_10 == Some(true) && within(r)).count(),

@@ -95,9 +95,11 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.2}"));
                 let _ = writeln!(
                     std::io::stderr(),
-                    "{} ×{} noise {}: open {} closed {} mm (before the first look {}), {} re-plans",
+                    "{} ×{} β {:+}°{} noise {}: open {} closed {} mm (before the first look {}), {} re-plans",
                     r.job,
                     r.truth_friction_ratio,
+                    r.truth_beta_offset_deg,
+                    if r.outside { " (outside)" } else { "" },
                     r.noise_mm,
                     mm(r.open_mm),
                     mm(r.closed_mm),

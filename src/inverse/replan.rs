@@ -145,7 +145,8 @@ pub struct Fit {
     pub mu90_over_mu0: f64,
     pub beta_offset_deg: f64,
     /// The parameters fitted: none without an observation after a cycle, with one the one
-    /// that fits it better alone, both with two or more.
+    /// that fits it better alone, both with two or more (or one alone, where it fits the poses
+    /// better than the search over both found).
     pub fitted: Vec<FitParameter>,
     /// The fitted parameters the observations do not pin down: moving one by its resolution
     /// (0.05 on the friction ratio, 0.25° on the offset) either way moves the poses by less
@@ -515,7 +516,8 @@ fn window(executed: &Schedule, informative: &[Observation], base: &ModelOptions)
 
 /// [`fit`] of at most `most` parameters (0: the residual of `base`). One observation fits one
 /// parameter: the β offset where it fits better than the friction ratio by more than
-/// [`RESOLVED_MM`] RMS, else the ratio.
+/// [`RESOLVED_MM`] RMS, else the ratio. Two or more fit both; where that leaves more than
+/// [`RESOLVED_MM`], each alone is tried too and kept if better by as much.
 fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Meter, most: usize) -> Result<Fit, Stop> {
     let informative: Vec<Observation> = log.observed.iter().copied().filter(|o| o.cycles_done > 0).collect();
     let (executed, seen, from_cycle) = window(&log.executed, &informative, base);
@@ -534,7 +536,25 @@ fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Met
             // The offset must fit better by the fit's resolution: within it, noise decides.
             Ok(if offset.residual_mm < ratio.residual_mm - RESOLVED_MM { offset } else { ratio })
         }
-        _ => fit(vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg]),
+        _ => {
+            let both = fit(vec![FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg])?;
+            if both.residual_mm <= RESOLVED_MM {
+                return Ok(both);
+            }
+            // The cost over both is rugged and a basin can be a few hundredths of the ratio
+            // wide: the grid of two can miss one that a search along one parameter finds (an
+            // S-curve's world at ×0.85 was fitted ×1.0 and −2.1°, 5.3 mm off, where the ratio
+            // alone fits it exactly). The other then keeps the job's value.
+            let mut best = both;
+            for one in [FitParameter::FrictionRatio, FitParameter::BetaOffsetDeg] {
+                match fit(vec![one]) {
+                    Ok(f) if f.residual_mm < best.residual_mm - RESOLVED_MM => best = f,
+                    Err(Stop::Cancelled) => return Err(Stop::Cancelled),
+                    _ => {}
+                }
+            }
+            Ok(best)
+        }
     }
 }
 
@@ -817,24 +837,31 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                 nominal.start_beta_deg = start.beta_deg;
                 super::check(&nominal, &fine, design, None, &meter).ok().flatten().and_then(|v| refine::judge(&cx, &fine, &sheet, v.schedule, &meter).ok())
             };
-            // Robust first; then holding at the fit, if the sheet runs it in every scenario and
-            // under the job's own options (the next re-plan's check of `executed`); then the
-            // least worst case. A new plan replaces the one in hand only if it is better by a
-            // hundredth of a mm.
+            // Robust first, the least worst case winning; then, of the plans the sheet runs in
+            // every scenario and under the job's own options (the next re-plan's check of
+            // `executed`), those that hold at the fit, then the rest, the least error at the
+            // fit winning: the fit is the best estimate of the table there is, and a worst
+            // case ruled by the box's far corner steered an S-curve's world at ×0.85 into plans
+            // of tiny steps that ran out of cycles 58 mm short. Last, plans that do not run,
+            // the least worst case winning. A new plan replaces the one in hand only if it is
+            // better by a hundredth of a mm.
             let rank = |v: &Verified| {
                 // Within the re-plan's own time, as every other run here is: the plan may be long.
                 let runs =
                     || v.scenarios.iter().all(|c| c.failure.is_none()) && refine::simulate(&sheet, &job.options, &v.schedule, &owed(left(1.0))).is_ok_and(|r| r.failure.is_none());
                 if v.score <= tol {
                     0
-                } else if holds_at_fit(v, job.judge, tol) && runs() {
+                } else if !runs() {
+                    3
+                } else if holds_at_fit(v, job.judge, tol) {
                     1
                 } else {
                     2
                 }
             };
+            let measure = |rank: u8, v: &Verified| if rank == 1 || rank == 2 { at_fit_mm(v, job.judge) } else { v.score };
             let ranked = [kept.map(|k| (k, true)), fresh.map(|v| (v, false)), at_fit.map(|v| (v, false))].into_iter().flatten().map(|(v, k)| (rank(&v), v, k));
-            match ranked.reduce(|a, b| if b.0 < a.0 || (b.0 == a.0 && b.1.score < a.1.score - 0.01) { b } else { a }).map(|(_, v, k)| (v, k)) {
+            match ranked.reduce(|a, b| if b.0 < a.0 || (b.0 == a.0 && measure(b.0, &b.1) < measure(a.0, &a.1) - 0.01) { b } else { a }).map(|(_, v, k)| (v, k)) {
                 Some(best) => best,
                 // Nothing was checked in time: the plan in hand, judged in what time is left;
                 // else (or if nothing runs) standing still, which says how far off that is.
@@ -868,7 +895,13 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
 /// Whether a checked plan holds at the fit itself: its nominal scenario and its fine-step check
 /// within the tolerance (as [`super::verdict`] reads them).
 fn holds_at_fit(v: &Verified, judge: Judge, tol: f64) -> bool {
-    v.scenarios.first().map_or(f64::INFINITY, |c| c.judged(judge)).max(v.convergence.score_mm()) <= tol
+    at_fit_mm(v, judge) <= tol
+}
+
+/// A checked plan's error at the fit itself: its nominal scenario's, or its fine-step check's
+/// if larger.
+fn at_fit_mm(v: &Verified, judge: Judge) -> f64 {
+    v.scenarios.first().map_or(f64::INFINITY, |c| c.judged(judge)).max(v.convergence.score_mm())
 }
 
 /// The shares of a re-plan's time the fit, then the fit and the plan, may take.
