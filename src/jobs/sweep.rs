@@ -126,7 +126,7 @@ struct RunnerState {
     errors: std::collections::HashMap<i64, String>,
     /// The halt of the sweep (or atlas) running now: set, it ends at once.
     halt: Option<(i64, Arc<AtomicBool>)>,
-    /// Sweeps being deleted: a queued run skips them.
+    /// Sweeps deleted (or being deleted) while the runner's list runs: it skips them.
     deleting: std::collections::HashSet<i64>,
     task: Option<tokio::task::JoinHandle<()>>,
 }
@@ -244,6 +244,8 @@ impl SweepRunner {
         }
         let first = sweeps.first().map(|s| (s.id, SweepProgress { total: s.plan.designs(), ..SweepProgress::default() }));
         state.current = first;
+        // A list made now holds no deleted sweep (an id may be given again).
+        state.deleting.clear();
         let runner = self.clone();
         state.task = Some(tokio::spawn(async move {
             for Queued { id, plan, options, when_lapsed } in sweeps {
@@ -288,7 +290,10 @@ impl SweepRunner {
                     runner.state().errors.insert(id, e.to_string());
                 }
             }
-            runner.state().current = None;
+            let mut state = runner.state();
+            state.current = None;
+            // Kept till now: a deleted sweep still queued must not be made again.
+            state.deleting.clear();
         }));
         Ok(())
     }
@@ -328,10 +333,7 @@ impl SweepRunner {
             tokio::time::sleep(std::time::Duration::from_millis(20)).await;
         }
         let deleted = store.delete_sweep(id).await;
-        let mut state = self.state();
-        state.deleting.remove(&id);
-        state.errors.remove(&id);
-        drop(state);
+        self.state().errors.remove(&id);
         deleted?.ok_or(StartError::NoSuch(id))
     }
 
