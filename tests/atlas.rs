@@ -3,7 +3,7 @@
 //! and the search's starting designs drawn from it.
 
 mod common;
-use common::TempDb;
+use common::{TempDb, block_on, pool};
 use origami_crawl::ModelOptions;
 use origami_crawl::inverse::Job;
 use origami_crawl::inverse::atlas::{AtlasEntry, AtlasSpec};
@@ -14,14 +14,6 @@ use origami_crawl::sweep::{Grid, Plan, Shard};
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-fn block_on<F: std::future::Future>(f: F) -> F::Output {
-    tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap().block_on(f)
-}
-
-fn pool() -> Arc<rayon::ThreadPool> {
-    Arc::new(rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap())
-}
 
 /// 288 designs, about half of them crawlers that turn one way, the other or both.
 fn grid() -> Grid {

@@ -2,22 +2,13 @@
 //! `analyze`, resumption after a crash, merged shards, queries, and the CLI end to end.
 
 mod common;
-use common::{TempDb, bin};
+use common::{TempDb, bin, block_on, pool};
 use origami_crawl::ModelOptions;
 use origami_crawl::jobs::sweep::{RunOutcome, run_sweep};
 use origami_crawl::store::{DesignQuery, Order, QueryParam, Store, StoredDesign};
 use origami_crawl::sweep::{Counts, DesignRecord, FailureCode, Grid, Plan, Shard};
 use origami_crawl::{Class, ModeKind, analyze};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-
-fn block_on<F: std::future::Future>(f: F) -> F::Output {
-    tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap().block_on(f)
-}
-
-fn pool() -> Arc<rayon::ThreadPool> {
-    Arc::new(rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap())
-}
 
 /// 576 designs, about half invalid (θ2 + θ3 ≥ 180°, θ4 out of range), with failures of
 /// each kind and several crawling classes among the rest.

@@ -127,3 +127,13 @@ impl TempDb {
         }
     }
 }
+
+/// Runs a future to its end on a runtime of its own (for tests that are not async).
+pub fn block_on<F: std::future::Future>(f: F) -> F::Output {
+    tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap().block_on(f)
+}
+
+/// A rayon pool of two threads, as the sweep's.
+pub fn pool() -> std::sync::Arc<rayon::ThreadPool> {
+    std::sync::Arc::new(rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap())
+}
