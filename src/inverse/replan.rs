@@ -837,41 +837,47 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                 nominal.start_beta_deg = start.beta_deg;
                 super::check(&nominal, &fine, design, None, &meter).ok().flatten().and_then(|v| refine::judge(&cx, &fine, &sheet, v.schedule, &meter).ok())
             };
-            // Robust first, the least worst case winning; then, of the plans the sheet runs in
-            // every scenario and under the job's own options (the next re-plan's check of
-            // `executed`), those that hold at the fit, then the rest, the least error at the
-            // fit winning: the fit is the best estimate of the table there is, and a worst
-            // case ruled by the box's far corner steered an S-curve's world at ×0.85 into plans
-            // of tiny steps that ran out of cycles 58 mm short. Last, plans that do not run,
-            // the least worst case winning. A new plan replaces the one in hand only if it is
-            // better by a hundredth of a mm.
+            // Robust first, the least worst case winning. Then the plans the sheet runs at the
+            // fit and under the job's own options (the next re-plan's check of `executed`):
+            // those that hold at the fit and run in every scenario, then the rest, the least
+            // error at the fit winning. The fit is the best estimate of the table there is: a
+            // worst case ruled by the box's far corner steered an S-curve's world at ×0.85 into
+            // plans of tiny steps that ran out of cycles 58 mm short. A plan the sheet cannot
+            // run so is never the answer: standing still is. A new plan replaces the one in
+            // hand only if it is better by a hundredth of a mm.
+            // Within the re-plan's own time, as every other run here is: the plan may be long.
+            let runs = |v: &Verified| {
+                v.scenarios.first().is_some_and(|c| c.failure.is_none())
+                    && at_fit_mm(v, job.judge).is_finite()
+                    && refine::simulate(&sheet, &job.options, &v.schedule, &owed(left(1.0))).is_ok_and(|r| r.failure.is_none())
+            };
             let rank = |v: &Verified| {
-                // Within the re-plan's own time, as every other run here is: the plan may be long.
-                let runs =
-                    || v.scenarios.iter().all(|c| c.failure.is_none()) && refine::simulate(&sheet, &job.options, &v.schedule, &owed(left(1.0))).is_ok_and(|r| r.failure.is_none());
                 if v.score <= tol {
                     0
-                } else if !runs() {
+                } else if !runs(v) {
                     3
-                } else if holds_at_fit(v, job.judge, tol) {
+                } else if holds_at_fit(v, job.judge, tol) && v.scenarios.iter().all(|c| c.failure.is_none()) {
                     1
                 } else {
                     2
                 }
             };
-            let measure = |rank: u8, v: &Verified| if rank == 1 || rank == 2 { at_fit_mm(v, job.judge) } else { v.score };
+            let measure = |rank: u8, v: &Verified| if rank == 0 { v.score } else { at_fit_mm(v, job.judge) };
             let ranked = [kept.map(|k| (k, true)), fresh.map(|v| (v, false)), at_fit.map(|v| (v, false))].into_iter().flatten().map(|(v, k)| (rank(&v), v, k));
-            match ranked.reduce(|a, b| if b.0 < a.0 || (b.0 == a.0 && measure(b.0, &b.1) < measure(a.0, &a.1) - 0.01) { b } else { a }).map(|(_, v, k)| (v, k)) {
-                Some(best) => best,
-                // Nothing was checked in time: the plan in hand, judged in what time is left;
-                // else (or if nothing runs) standing still, which says how far off that is.
+            let best = ranked.reduce(|a, b| if b.0 < a.0 || (b.0 == a.0 && measure(b.0, &b.1) < measure(a.0, &a.1) - 0.01) { b } else { a });
+            let stand = || refine::judge(&cx, &fine, &sheet, stay.clone(), &owed(0.0)).map_err(no_answer);
+            match best {
+                Some((rank, v, k)) if rank < 3 => (v, k),
+                Some(_) => (stand()?, false),
+                // Nothing was checked in time: the plan in hand, judged in what time is left,
+                // if the sheet runs it; else standing still, which says how far off that is.
                 None => {
                     // At least FALLBACK_S each, past the cap and the job's evaluations if need
                     // be: an answer is owed. Standing still gets a meter of its own, since the
                     // plan in hand may have spent the first.
-                    match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &owed(left(1.0))).ok()) {
+                    match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &owed(left(1.0))).ok()).filter(|k| runs(k)) {
                         Some(k) => (k, true),
-                        None => (refine::judge(&cx, &fine, &sheet, stay, &owed(0.0)).map_err(no_answer)?, false),
+                        None => (stand()?, false),
                     }
                 }
             }
