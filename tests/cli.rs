@@ -83,6 +83,33 @@ fn analyze_prints_the_report() {
     assert_no_nulls_in_numbers(&doc, "");
 }
 
+/// Issue 33: a FOLD file of a design, or of a result document's design, at a β of the user's.
+#[test]
+fn fold_writes_the_pattern_folded_at_the_beta_asked() {
+    let doc = json(&bin().args(["fold", "--beta", "150", "--design"]).arg(example("design-iii.json")).output().unwrap());
+    assert_eq!((doc["file_spec"].as_f64(), doc["origami_crawl:beta_deg"].as_f64()), (Some(1.2), Some(150.0)));
+    assert_eq!(doc["file_title"], "origami crawler: the paper's Design III");
+    assert_eq!(doc["frame_title"], "folded at β = 150°");
+    let angles: Vec<(String, Option<f64>)> =
+        doc["edges_assignment"].as_array().unwrap().iter().zip(doc["edges_foldAngle"].as_array().unwrap()).map(|(a, x)| (a.as_str().unwrap().to_string(), x.as_f64())).collect();
+    assert!(angles.iter().all(|(a, x)| (a == "B") == x.is_none()), "{angles:?}");
+    // Folded less at 150° than at 120°: the valley's angle is 180° − β by the closed form.
+    let valley = angles.iter().find(|(a, _)| a == "V").unwrap().1.unwrap();
+    assert!((valley - 30.0).abs() < 1e-9, "{valley}");
+    // A result document's design, written to a file.
+    let result = temp_json(&format!(r#"{{"design":{},"schedule":{{"segments":[]}}}}"#, std::fs::read_to_string(example("design-i.json")).unwrap().trim()));
+    let dir = common::Scratch::new("fold");
+    let file = dir.path("d.fold");
+    let out = bin().args(["fold", "--beta", "120", "--design"]).arg(&result.0).arg("--out").arg(&file).output().unwrap();
+    assert!(out.status.success() && out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(written["file_title"], "origami crawler: the paper's Design I");
+    for beta in ["0", "181", "-5", "x", "NaN"] {
+        let line = rejected(&["fold", "--beta", beta], &[("--design", DESIGN)]);
+        assert!(line.starts_with("error: --beta: must be a number of degrees in (0, 180]"), "{beta}: {line}");
+    }
+}
+
 /// Runs a command expected to fail on input; returns its one stderr line.
 fn rejected(args: &[&str], files: &[(&str, &str)]) -> String {
     let temps: Vec<_> = files.iter().map(|(_, text)| temp_json(text)).collect();
@@ -361,7 +388,7 @@ fn long_inputs_are_never_repeated_in_messages() {
 
 #[test]
 fn help_describes_every_flag_and_names_files_example_and_exit_codes() {
-    let commands = ["simulate", "analyze", "bench", "calibrate", "sweep", "merge", "query", "optimise"];
+    let commands = ["simulate", "analyze", "fold", "bench", "calibrate", "sweep", "merge", "query", "optimise"];
     let top = bin().arg("--help").output().unwrap();
     assert!(top.status.success());
     let top = String::from_utf8(top.stdout).unwrap();

@@ -273,6 +273,24 @@ async fn a_request_slow_to_send_its_headers_is_closed_at_the_header_timeout() {
     s.server.stop().await;
 }
 
+/// A chunked body is refused at once (411), JSON as every error: one announcing 3 MiB and
+/// sending a byte was held till the 30 s body timeout.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_chunked_body_is_refused_at_once() {
+    let s = start("chunked", |_| {}).await;
+    let addr = s.addr.clone();
+    let t0 = Instant::now();
+    let answer = tokio::task::spawn_blocking(move || {
+        exchange(&addr, b"POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\n\r\n300000\r\n{")
+    })
+    .await
+    .unwrap();
+    assert_eq!(status_line(&answer), 411, "{answer}");
+    assert!(answer.contains("\"code\":\"length_required\""), "{answer}");
+    assert!(t0.elapsed() < wall(20), "held {:?}, as if till the body timeout", t0.elapsed());
+    s.server.stop().await;
+}
+
 /// Issue 32 §10: what hyper refuses itself (a bad or repeated Content-Length, HTTP/0.9, a URI
 /// or headers too long) is answered in the JSON error form too, and the connection closed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

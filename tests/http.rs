@@ -174,13 +174,13 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
         let (status, doc) = status_json(r).await;
         assert_eq!((status.as_u16(), error_of(&doc).0), (400, "bad_request"), "{}: {doc}", String::from_utf8_lossy(body));
     }
-    // 413: over 2 MiB, whether declared or streamed.
+    // 413 over 2 MiB declared; 411 for any body streamed in chunks, whose size is not known.
     let addr = s.url.trim_start_matches("http://").to_string();
     let declared = format!("POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n", 3 << 20);
     let streamed = "POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\nconnection: close\r\n\r\n";
     let chunk = [format!("{:x}\r\n", 3 << 20).into_bytes(), vec![b' '; 3 << 20], b"\r\n0\r\n\r\n".to_vec()].concat();
     let (a, b) = tokio::task::spawn_blocking(move || (raw_status(&addr, &declared, b"{}"), raw_status(&addr, streamed, &chunk))).await.unwrap();
-    assert_eq!((a, b), (413, 413));
+    assert_eq!((a, b), (413, 411));
     let padded = format!("{{\"design\":{},\"pad\":\"{}\"}}", design_iii(), "x".repeat((2 << 20) - 200));
     let (status, doc) = s.post("/v1/analyze", &serde_json::from_str(&padded).unwrap()).await;
     assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("pad"))), "just under 2 MiB is read");
@@ -337,9 +337,15 @@ async fn cancelling_ends_a_running_job_at_once_and_a_queued_one_without_running_
     let first = first["id"].as_str().unwrap().to_string();
     let (_, second) = s.post("/v1/jobs", &endless_job(10_000_000, 2)).await;
     let second = second["id"].as_str().unwrap().to_string();
-    s.until(&first, Duration::from_secs(30), |j| j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0)).await;
+    let running = s.until(&first, Duration::from_secs(30), |j| j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0)).await;
     let (_, queued) = s.get(&format!("/v1/jobs/{second}")).await;
     assert_eq!(queued["status"], "queued");
+    // Its clock moves at every look, between the search's own reports too (issue 33: it stood
+    // at 4.53 s for 7 s of a long check).
+    let elapsed = |j: &Value| j["progress"]["elapsed_s"].as_f64().unwrap();
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let (_, later) = s.get(&format!("/v1/jobs/{first}")).await;
+    assert!(elapsed(&later) >= elapsed(&running) + 1.0, "{} then {}", running["progress"], later["progress"]);
 
     let (status, cancelled) = s.delete(&format!("/v1/jobs/{second}")).await;
     assert_eq!((status, cancelled["status"].as_str(), cancelled["started_at"].is_null()), (StatusCode::OK, Some("cancelled"), true));
@@ -583,6 +589,13 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
         assert_eq!((r.status(), r.headers()["content-type"].to_str().unwrap()), (StatusCode::OK, kind), "{file}");
         let text = r.text().await.unwrap();
         assert!(text.starts_with(if kind == "application/json" { "{" } else { "<svg" }), "{file}");
+        if file == "design.fold" {
+            // Named by what it is and the β it is folded at, not by the row's id.
+            let fold: Value = serde_json::from_str(&text).unwrap();
+            let title = fold["file_title"].as_str().unwrap();
+            assert!(title.starts_with("origami crawler: ") && title.contains("θ_v") && !title.contains(&format!("design {best}")), "{title}");
+            assert!(fold["origami_crawl:beta_deg"].as_f64().is_some() && fold["frame_title"].as_str().unwrap().starts_with("folded at β = "), "{fold}");
+        }
     }
     let trajectory = s.http.get(format!("{}/v1/designs/{best}/trajectory.svg", s.url)).send().await.unwrap().text().await.unwrap();
     assert!(trajectory.contains("<line") && trajectory.contains(&format!("design {best}")));
@@ -795,6 +808,10 @@ async fn a_sweep_killed_resumes_at_a_quick_restart_stops_at_sigterm_and_is_delet
     // Deleted while it runs: gone, and another sweep may start.
     let mut third = spawn_server(db.path());
     let url = third.url.clone();
+    // Only by its own id: an alias would delete a sweep under a name a client cannot match.
+    for alias in ["latest".to_string(), format!("0{id}")] {
+        assert_eq!(http.delete(format!("{url}/v1/sweeps/{alias}")).send().await.unwrap().status(), StatusCode::NOT_FOUND, "{alias}");
+    }
     let r = http.delete(format!("{url}/v1/sweeps/{id}")).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::OK);
     let deleted: Value = r.json().await.unwrap();

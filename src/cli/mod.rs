@@ -65,7 +65,7 @@ pub enum Command {
         "The database is --db, else $ORIGAMI_CRAWL_DB, else ./origami-crawl.db (created if missing); jobs\n",
         "left queued or running by a stopped server run again, an unfinished sweep resumes. It listens on\n",
         "loopback unless --addr says otherwise, which then needs a token (--token or $ORIGAMI_CRAWL_TOKEN)\n",
-        "that every POST and DELETE must carry as `Authorization: Bearer <token>`. Prints one line,\n",
+        "that every request to /v1 and /metrics must carry as `Authorization: Bearer <token>`. Prints one line,\n",
         "`origami-crawl: listening on http://ADDR`, then logs one line per request on stderr.\n\n",
         "Example:\n  origami-crawl serve --db my.db --addr 127.0.0.1:8080 --workers 2 --queue 64\n\n",
         exit_status_help!()
@@ -110,6 +110,27 @@ pub enum Command {
         /// Model options JSON file (default: the model's documented defaults).
         #[arg(long)]
         options: Option<PathBuf>,
+    },
+    /// A design's crease pattern as a FOLD file, its creases folded as they are at --beta.
+    #[command(after_help = concat!(
+        "Reads:\n",
+        "  design  a design, or a result document (its design is read)\n",
+        "\nWrites the FOLD 1.2 file (for Origami Simulator or the FOLD library) to --out, else prints it:\n",
+        "the flat sheet in mm, the creases with their mountain or valley fold angles at --beta, the\n",
+        "outline with none (null), the β in frame_title and origami_crawl:beta_deg.\n\n",
+        "Example:\n  origami-crawl fold --design examples/design-iii.json --beta 150 --out design-iii.fold\n\n",
+        exit_status_help!()
+    ))]
+    Fold {
+        /// The design JSON file, or a result document.
+        #[arg(long)]
+        design: PathBuf,
+        /// The pouch's fold angle β to fold the creases as at, degrees, in (0, 180].
+        #[arg(long, allow_hyphen_values = true)]
+        beta: String,
+        /// Write the file here rather than to stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Time the forward model (per step, per analysed design) over many designs; `bench
     /// inverse` runs inverse design over example jobs.
@@ -351,6 +372,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     match cli.command {
         Command::Simulate { design, schedule, options, steps, points } => simulate(&design, &schedule, options.as_deref(), steps, points, out)?,
         Command::Analyze { design, options } => analyze(&design, options.as_deref(), out)?,
+        Command::Fold { design, beta, out: file } => return fold(&design, &beta, file.as_deref(), out),
         Command::Serve(args) => return serve::run(args, out),
         Command::Bench(args) => return bench::run(args, out),
         Command::Calibrate(args) => return calibrate::run(args, out),
@@ -385,6 +407,22 @@ fn analyze(design_path: &Path, options: Option<&Path>, out: &mut dyn std::io::Wr
     Ok(())
 }
 
+fn fold(design_path: &Path, beta: &str, file: Option<&Path>, out: &mut dyn std::io::Write) -> Result<(), CliError> {
+    let beta_deg: f64 = beta
+        .trim()
+        .parse()
+        .ok()
+        .filter(|b: &f64| b.is_finite() && *b > 0.0 && *b <= 180.0)
+        .ok_or_else(|| flag_error("--beta", format!("must be a number of degrees in (0, 180] (got {})", quote(beta))))?;
+    let design = replan::load_cut_design(design_path)?;
+    let sheet = FlatSheet::new(&design).map_err(|e| CliError::input(shown(design_path), e.into()))?;
+    let text = serde_json::to_string_pretty(&crate::io::fold::fold_file(&sheet, beta_deg))?;
+    match file {
+        Some(path) => replan::write_file(path, &(text + "\n")),
+        None => Ok(writeln!(out, "{text}")?),
+    }
+}
+
 /// Reports a command-line parse failure clap found, in the one error form, and returns the exit
 /// status: 0 after `--help` or `--version` (printed as clap renders them), 2 otherwise.
 pub fn report_usage(e: clap::Error) -> i32 {
@@ -397,6 +435,16 @@ pub fn report_usage(e: clap::Error) -> i32 {
     }
     let _ = writeln!(std::io::stderr(), "error: {}", usage_line(&e));
     2
+}
+
+/// The commands, as `a, b or c`, from clap's own list (so that a new one is never left out).
+fn command_names() -> String {
+    use clap::CommandFactory;
+    let names: Vec<String> = Cli::command().get_subcommands().map(|c| c.get_name().to_string()).filter(|n| n != "help").collect();
+    match names.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => names.join(""),
+    }
 }
 
 /// A clap error as `place: rule`, one line.
@@ -413,7 +461,7 @@ fn usage_line(e: &clap::Error) -> String {
     let arg = args.first().cloned();
     match (e.kind(), arg) {
         (ErrorKind::MissingSubcommand | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand, _) => {
-            "command: is required (serve, simulate, analyze, bench, calibrate, sweep, merge, query or optimise); see --help".into()
+            format!("command: is required ({}); see --help", command_names())
         }
         (ErrorKind::MissingRequiredArgument, Some(arg)) => {
             let others = if args.len() > 1 { format!(" (and {})", args[1..].join(", ")) } else { String::new() };

@@ -81,7 +81,7 @@ pub fn load_cut_design(path: &Path) -> Result<Design, CliError> {
     Ok(design)
 }
 
-fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
+pub(super) fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
     std::fs::write(path, text).map_err(|e| CliError::Failed(format!("{}: cannot write: {e}", path.display())))
 }
 

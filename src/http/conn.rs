@@ -22,6 +22,10 @@ use tokio::sync::{Semaphore, watch};
 use tokio::time::Instant;
 use tower::ServiceExt;
 
+/// Largest request head (start line and headers), bytes: more is 431. Above hyper's longest
+/// URI (64 KiB, 414), so that a start line too long is still told apart.
+pub const MAX_HEADER_BYTES: usize = 96 << 10;
+
 /// How long requests in flight may take to finish once the server stops.
 pub const DRAIN: Duration = Duration::from_secs(3);
 
@@ -261,6 +265,9 @@ async fn connection(tcp: TcpStream, app: Router, limits: ConnLimits, mut stopped
     let mut builder = hyper::server::conn::http1::Builder::new();
     // The header bound is kept here, where it can differ from the idle one.
     builder.timer(TokioTimer::new()).header_read_timeout(None);
+    // Checked as the headers arrive: bounded by the read buffer alone (400 KiB), a 500 KB
+    // header that came in one read was parsed and answered.
+    builder.max_header_size(MAX_HEADER_BYTES);
     let conn = builder.serve_connection(io, service);
     tokio::pin!(conn);
     let mut stopping = *stopped.borrow();

@@ -81,7 +81,7 @@ pub async fn fold(State(app): State<AppState>, Path(id): Path<String>) -> Result
     let d = find(&app, &id).await?;
     let sheet = sheet_of(&d)?;
     let options = options_of(&app, &d).await?;
-    let fold = fold_file(&sheet, options.analysis.beta_min_deg, &format!("origami crawler, design {}", d.id));
+    let fold = fold_file(&sheet, options.analysis.beta_min_deg);
     Ok(file("application/json", serde_json::to_string_pretty(&fold).unwrap_or_default()).into_response())
 }
 

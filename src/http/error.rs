@@ -83,6 +83,11 @@ impl ApiError {
         ApiError::new(StatusCode::CONFLICT, "conflict", message)
     }
 
+    /// 411: a body without a Content-Length (chunked), which could announce any size.
+    pub fn length_required(message: impl Into<String>) -> ApiError {
+        ApiError::new(StatusCode::LENGTH_REQUIRED, "length_required", message)
+    }
+
     pub fn too_large(message: impl Into<String>) -> ApiError {
         ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", message)
     }

@@ -18,7 +18,8 @@ pub const MAX_BODY_BYTES: usize = 2 << 20;
 /// object wherever the document says object). It must be declared JSON (`Content-Type:
 /// application/json` or a `+json` type), else 415: a page of another site can send a body
 /// without a Content-Type from a browser's `no-cors` fetch, never one declared JSON. It must
-/// arrive within the connection's [`BodyTimeout`], else 408.
+/// arrive within the connection's [`BodyTimeout`], else 408, and carry a Content-Length, else
+/// 411.
 pub struct Body<T>(pub T);
 
 impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for Body<T> {
@@ -36,6 +37,12 @@ impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for Body<T>
         let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<u64>().ok());
         if declared.is_some_and(|n| n > MAX_BODY_BYTES as u64) {
             return Err(too_large());
+        }
+        // A chunked body's size is known only as it trickles in: one announcing 3 MiB would
+        // be refused only when 2 MiB had come, or at the body timeout. Every JSON client sends
+        // the length of a body it holds.
+        if declared.is_none() && req.headers().contains_key(header::TRANSFER_ENCODING) {
+            return Err(ApiError::length_required("the body must be sent with a Content-Length (a chunked body is not read)"));
         }
         let limit = req.extensions().get::<BodyTimeout>().map_or(DEFAULT_BODY_TIMEOUT, |t| t.0);
         let mut body = req.into_body();

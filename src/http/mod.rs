@@ -150,7 +150,8 @@ not JSON or a query string that cannot be read, 401 a missing token, 404 nothing
 409 a conflict with the state (a sweep running, a job without a result), 413 a body over 2 MiB, 422 input that breaks a rule \
 (`field` names it: a JSON path or a query parameter), 429 busy (Retry-After says when to come back); 403 a Host that is not \
 this server's name (on loopback: a loopback name or one given with --allow-host) or an Origin of another site, 408 a body slower \
-than --body-timeout, 413 also an answer over --max-response-mb, 415 a body not declared JSON, 503 over --max-connections. On a \
+than --body-timeout, 411 a body sent chunked (without a Content-Length), 413 also an answer over --max-response-mb, 415 a body \
+not declared JSON, 503 over --max-connections. On a \
 loopback address the server needs no token; on any other it has one, and every request to /v1 and /metrics must carry it as \
 `Authorization: Bearer <token>`; /, /healthz and /openapi.json stay open.",
         license(name = "MIT")

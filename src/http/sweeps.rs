@@ -219,7 +219,7 @@ pub struct SweepDeleted {
 one never starts), so another sweep can start and it does not resume after a restart. The deletion is one transaction, about \
 7 s a million designs. A sweep another process is running (it stored a chunk in the last 30 s) is 409. The id may later be \
 given to a new sweep. Needs the server's token, when it has one (401).",
-    params(("id" = String, Path, description = "The sweep's id, or `latest` for the most recent sweep", pattern = "^([0-9]{1,18}|latest)$")),
+    params(("id" = String, Path, description = "The sweep's id as the sweep gives it (not `latest`, no leading zero)", pattern = "^[1-9][0-9]{0,17}$")),
     security((), ("bearer" = [])),
     responses(
         (status = 200, description = "Deleted", body = SweepDeleted),
@@ -229,6 +229,11 @@ given to a new sweep. Needs the server's token, when it has one (401).",
     )
 )]
 pub async fn delete(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
+    // By its id as the sweep gives it, only: `latest` or `06` would delete a sweep under a name a
+    // client (or Schemathesis) cannot match to the one it was given.
+    if id.starts_with('0') || id == "latest" {
+        return Err(ApiError::not_found(format!("no sweep {}; a sweep is deleted by its id as given", quote(&id))));
+    }
     let info = find(&app, &id).await?;
     let designs = app.sweeps.delete(info.id).await?;
     Ok(json(StatusCode::OK, &SweepDeleted { id: info.id, designs }))

@@ -837,14 +837,14 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                 nominal.start_beta_deg = start.beta_deg;
                 super::check(&nominal, &fine, design, None, &meter).ok().flatten().and_then(|v| refine::judge(&cx, &fine, &sheet, v.schedule, &meter).ok())
             };
-            // Robust first, the least worst case winning. Then the plans the sheet runs at the
-            // fit and under the job's own options (the next re-plan's check of `executed`):
-            // those that hold at the fit and run in every scenario, then the rest, the least
-            // error at the fit winning. The fit is the best estimate of the table there is: a
-            // worst case ruled by the box's far corner steered an S-curve's world at ×0.85 into
-            // plans of tiny steps that ran out of cycles 58 mm short. A plan the sheet cannot
-            // run so is never the answer: standing still is. A new plan replaces the one in
-            // hand only if it is better by a hundredth of a mm.
+            // Robust first, then the plans the sheet runs at the fit and under the job's own
+            // options (the next re-plan's check of `executed`) that hold at the fit and run in
+            // every scenario, the least worst case winning in both. Then the rest, the least
+            // error at the fit winning: the fit is the best estimate of the table there is, and
+            // a worst case ruled by the box's far corner steered an S-curve's world at ×0.85
+            // into plans of tiny steps that ran out of cycles 58 mm short. A plan the sheet
+            // cannot run so is never the answer: standing still is. A new plan replaces the one
+            // in hand only if it is better by a hundredth of a mm.
             // Within the re-plan's own time, as every other run here is: the plan may be long.
             let runs = |v: &Verified| {
                 v.scenarios.first().is_some_and(|c| c.failure.is_none())
@@ -862,7 +862,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                     2
                 }
             };
-            let measure = |rank: u8, v: &Verified| if rank == 0 { v.score } else { at_fit_mm(v, job.judge) };
+            let measure = |rank: u8, v: &Verified| if rank < 2 { v.score } else { at_fit_mm(v, job.judge) };
             let ranked = [kept.map(|k| (k, true)), fresh.map(|v| (v, false)), at_fit.map(|v| (v, false))].into_iter().flatten().map(|(v, k)| (rank(&v), v, k));
             let best = ranked.reduce(|a, b| if b.0 < a.0 || (b.0 == a.0 && measure(b.0, &b.1) < measure(a.0, &a.1) - 0.01) { b } else { a });
             let stand = || refine::judge(&cx, &fine, &sheet, stay.clone(), &owed(0.0)).map_err(no_answer);

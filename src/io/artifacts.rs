@@ -110,7 +110,7 @@ impl Answer {
     /// The FOLD file, its creases folded as at the schedule's lowest β.
     pub fn fold_json(&self) -> String {
         let lowest = self.schedule.segments.iter().map(|s| s.beta_min).fold(180.0, f64::min);
-        let fold = fold_file(&self.sheet, lowest, "origami crawler");
+        let fold = fold_file(&self.sheet, lowest);
         serde_json::to_string_pretty(&fold).expect("a FOLD file serialises")
     }
 }

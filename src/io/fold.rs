@@ -17,22 +17,29 @@ pub struct Fold {
     pub frame_classes: Vec<&'static str>,
     pub frame_attributes: Vec<&'static str>,
     pub frame_unit: &'static str,
+    /// What the frame shows: the β it is folded at.
+    pub frame_title: String,
+    /// The pouch's fold angle β the creases are folded as at, degrees.
+    #[serde(rename = "origami_crawl:beta_deg")]
+    pub beta_deg: f64,
     /// Flat positions, mm, the sheet's lower-left corner at the origin.
     pub vertices_coords: Vec<[f64; 2]>,
     pub edges_vertices: Vec<[usize; 2]>,
     /// B (boundary), M (mountain: creases A, B, D) or V (valley: crease C).
     pub edges_assignment: Vec<&'static str>,
-    /// Fold angles in degrees (valley positive, as FOLD has it) at `fold_beta_deg`; 0 on the
-    /// boundary.
+    /// Fold angles in degrees (valley positive, as FOLD has it) at `beta_deg`; null on the
+    /// boundary, which has none (Origami Simulator draws a line as faint as its angle is small:
+    /// a 0 hid the outline).
     #[serde(rename = "edges_foldAngle")]
-    pub edges_fold_angle: Vec<f64>,
+    pub edges_fold_angle: Vec<Option<f64>>,
     /// Each panel, counter-clockwise.
     pub faces_vertices: Vec<Vec<usize>>,
 }
 
 /// The FOLD file of a design, its creases folded as they are at `beta_deg` (say the schedule's
-/// lowest β), so that a simulator folds it to that shape.
-pub fn fold_file(sheet: &FlatSheet, beta_deg: f64, title: &str) -> Fold {
+/// lowest β), so that a simulator folds it to that shape. Titled by what the design is
+/// ([`Design::name`]).
+pub fn fold_file(sheet: &FlatSheet, beta_deg: f64) -> Fold {
     let d: &Design = sheet.design();
     let origin = nalgebra::Vector2::new(d.x_v, d.y_v);
     // Vertices: the nine points, a crease end that falls on a corner merged with it.
@@ -67,13 +74,13 @@ pub fn fold_file(sheet: &FlatSheet, beta_deg: f64, title: &str) -> Fold {
     for k in 0..boundary.len() {
         edges.push([boundary[k], boundary[(k + 1) % boundary.len()]]);
         assignment.push("B");
-        angle.push(0.0);
+        angle.push(None);
     }
     let rho = fold_angles(sheet, beta_deg.to_radians());
     for c in [Crease::A, Crease::B, Crease::C, Crease::D] {
         edges.push([index[PointId::V.index()], index[PointId::crease_end(c).index()]]);
         assignment.push(if c == Crease::C { "V" } else { "M" });
-        angle.push(rho.of(c).to_degrees());
+        angle.push(Some(rho.of(c).to_degrees()));
     }
     let mut faces: Vec<Vec<usize>> = sheet
         .panels()
@@ -91,11 +98,13 @@ pub fn fold_file(sheet: &FlatSheet, beta_deg: f64, title: &str) -> Fold {
     Fold {
         file_spec: 1.2,
         file_creator: format!("origami-crawl {}", env!("CARGO_PKG_VERSION")),
-        file_title: title.to_string(),
+        file_title: format!("origami crawler: {}", d.name()),
         file_classes: vec!["singleModel"],
         frame_classes: vec!["creasePattern"],
         frame_attributes: vec!["2D"],
         frame_unit: "mm",
+        frame_title: format!("folded at β = {}°", crate::error::num((beta_deg * 100.0).round() / 100.0)),
+        beta_deg,
         vertices_coords: coords,
         edges_vertices: edges,
         edges_assignment: assignment,
@@ -111,7 +120,7 @@ mod tests {
     #[test]
     fn the_pattern_is_a_planar_map_with_one_valley() {
         let d = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
-        let f = fold_file(&FlatSheet::new(&d).unwrap(), 120.0, "Design III");
+        let f = fold_file(&FlatSheet::new(&d).unwrap(), 120.0);
         let (v, e, faces) = (f.vertices_coords.len(), f.edges_vertices.len(), f.faces_vertices.len());
         // Euler: V − E + F = 1 for a disc.
         assert_eq!(v as i64 - e as i64 + faces as i64, 1, "{v} vertices, {e} edges, {faces} faces");
@@ -131,7 +140,12 @@ mod tests {
         assert!((f.faces_vertices.iter().map(area).sum::<f64>() - 90.0 * 135.0).abs() < 1e-6);
         // The valley folds positive, the mountains negative, by the closed forms at 120°.
         let valley = f.edges_assignment.iter().position(|a| *a == "V").unwrap();
-        assert!((f.edges_fold_angle[valley] - 60.0).abs() < 1e-9);
-        assert!(f.edges_assignment.iter().zip(&f.edges_fold_angle).all(|(a, x)| *a != "M" || *x < 0.0));
+        assert!((f.edges_fold_angle[valley].unwrap() - 60.0).abs() < 1e-9);
+        assert!(f.edges_assignment.iter().zip(&f.edges_fold_angle).all(|(a, x)| match *a {
+            "M" => x.is_some_and(|x| x < 0.0),
+            "V" => x.is_some_and(|x| x > 0.0),
+            _ => x.is_none(),
+        }));
+        assert_eq!((f.file_title.as_str(), f.frame_title.as_str(), f.beta_deg), ("origami crawler: the paper's Design III", "folded at β = 120°", 120.0));
     }
 }

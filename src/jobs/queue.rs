@@ -95,6 +95,14 @@ impl JobOut {
         {
             status = *live.status.borrow();
             progress = lock(&live.progress).or(progress);
+            // The search reports between rounds and checks, which can be seconds apart: its
+            // clock is read now, so that a running job's progress moves at every look.
+            if status == JobStatus::Running
+                && let Some(started) = lock(&live.started)
+            {
+                let elapsed_s = started.elapsed().as_secs_f64();
+                progress = Some(progress.map_or(Progress { evaluations: 0, best_error_mm: None, elapsed_s }, |p| Progress { elapsed_s: p.elapsed_s.max(elapsed_s), ..p }));
+            }
             error = guard(&live.error).clone().or(error);
         }
         JobOut {
@@ -210,6 +218,8 @@ struct Live {
     /// Cancelled by a user (else by the server stopping: the job runs again later).
     by_user: AtomicBool,
     progress: Mutex<Option<Progress>>,
+    /// When its search started.
+    started: Mutex<Option<std::time::Instant>>,
     status: watch::Sender<JobStatus>,
     /// Why it failed, while the store cannot be told yet.
     error: Mutex<Option<String>>,
@@ -217,7 +227,14 @@ struct Live {
 
 impl Live {
     fn new(status: JobStatus) -> Arc<Live> {
-        Arc::new(Live { cancel: AtomicBool::new(false), by_user: AtomicBool::new(false), progress: Mutex::new(None), status: watch::Sender::new(status), error: Mutex::new(None) })
+        Arc::new(Live {
+            cancel: AtomicBool::new(false),
+            by_user: AtomicBool::new(false),
+            progress: Mutex::new(None),
+            started: Mutex::new(None),
+            status: watch::Sender::new(status),
+            error: Mutex::new(None),
+        })
     }
 
     /// Failed, though the store still says otherwise (its write is pending).
@@ -651,6 +668,7 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
         job.budget.seconds = Some(job.budget.seconds_or(inner.config.max_job_seconds));
         let live = live.clone();
         tokio::task::spawn_blocking(move || {
+            *guard(&live.started) = Some(std::time::Instant::now());
             let progress = |p: &Progress| *guard(&live.progress) = Some(*p);
             inverse::solve(&job, &seeds, &progress, &live.cancel)
         })

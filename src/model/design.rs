@@ -150,6 +150,34 @@ impl Design {
         360.0 - self.theta1 - self.theta2 - self.theta3
     }
 
+    /// What the design is, for a title: the paper's name for one of its designs, else its
+    /// numbers.
+    ///
+    /// ```
+    /// use origami_crawl::model::design::Design;
+    /// assert_eq!(Design::PAPER_III.name(), "the paper's Design III");
+    /// let d = Design { theta_v: 65.0, ..Design::PAPER_III };
+    /// assert_eq!(d.name(), "b 90 × h 135 mm, θ1 140° θ2 100° θ3 60° θ_v 65°, V at (27, 36) mm");
+    /// ```
+    pub fn name(&self) -> String {
+        let paper = [("I", Design::PAPER_I), ("II", Design::PAPER_II), ("III", Design::PAPER_III)];
+        if let Some((n, _)) = paper.iter().find(|(_, d)| d == self) {
+            return format!("the paper's Design {n}");
+        }
+        let n = num;
+        format!(
+            "b {} × h {} mm, θ1 {}° θ2 {}° θ3 {}° θ_v {}°, V at ({}, {}) mm",
+            n(self.b),
+            n(self.h),
+            n(self.theta1),
+            n(self.theta2),
+            n(self.theta3),
+            n(self.theta_v),
+            n(self.x_v),
+            n(self.y_v)
+        )
+    }
+
     /// The design reflected in the vertical line through the vertex (x → −x). It must crawl as
     /// the mirror image of this one. A ray at φ maps to 180° − φ, which reverses the CCW order;
     /// C must stay the valley, so the images relabel as A' = A, B' = D, C' = C, D' = B, and

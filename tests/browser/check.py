@@ -122,6 +122,36 @@ def text(driver, id_):
     return driver.find_element(By.ID, id_).text.strip()
 
 
+# Every visible piece of text that reaches past the viewport's right edge (or its left), as
+# "tag#id.class 'text' at left-right px": a figure's value off a phone's screen.
+OVERFLOWING_TEXT = """
+const out = [];
+const width = document.documentElement.clientWidth;
+const walk = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+for (let node = walk.nextNode(); node; node = walk.nextNode()) {
+  if (!node.textContent.trim()) continue;
+  const el = node.parentElement;
+  if (!el || !el.getClientRects().length || getComputedStyle(el).visibility === 'hidden') continue;
+  // Text for screen readers only sits in a 1 px box: no one sees it.
+  const box = el.getBoundingClientRect();
+  if (box.width <= 1 && box.height <= 1) continue;
+  const range = document.createRange();
+  range.selectNodeContents(node);
+  for (const r of range.getClientRects()) {
+    if (r.width > 0 && (r.right > width + 1 || r.left < -1)) {
+      out.push(`${el.tagName.toLowerCase()}${el.id ? '#' + el.id : ''}${el.className ? '.' + el.className : ''} '${node.textContent.trim().slice(0, 30)}' at ${Math.round(r.left)}-${Math.round(r.right)} px`);
+      break;
+    }
+  }
+}
+return out;
+"""
+
+
+def overflowing_text(driver):
+    return driver.execute_script(OVERFLOWING_TEXT)
+
+
 def blue_pixels(driver, canvas_id):
     """Pixels of the predicted path's blue (#1f5fbf) on a canvas."""
     return driver.execute_script("""
@@ -262,11 +292,16 @@ def run(driver, url, shots):
     time.sleep(0.4)
     width = driver.execute_script("return document.documentElement.scrollWidth")
     check(width <= PHONE[0] + 1, f"nothing overflows at {PHONE[0]} px (page {width} px wide)")
+    # Nor does any text run off the screen inside a box that scrolls or clips it.
+    off = overflowing_text(driver)
+    check(not off, f"no text runs past the screen's edge at {PHONE[0]} px ({'; '.join(off[:8])})")
     shot(driver, shots, "6-phone.png", by_id("result"))
     by_id("tab-sweep").click()
     wait.until(lambda d: "plotted" in text(d, "sweep-info"))
     width = driver.execute_script("return document.documentElement.scrollWidth")
     check(width <= PHONE[0] + 1, f"nor in the sweep explorer (page {width} px wide)")
+    off = overflowing_text(driver)
+    check(not off, f"nor any text in the sweep explorer ({'; '.join(off[:8])})")
     by_id("tab-design").click()
     viewport(driver, WIDE)
     driver.execute_script("window.scrollTo(0, 0)")

@@ -27,6 +27,11 @@ for (const file of process.argv.slice(2)) {
     if (!theirs.has(canonical(face))) problems.push(`face ${face} is not among the library's ${[...theirs].join(' | ')}`);
   }
   if (fold.edges_foldAngle.length !== fold.edges_vertices.length) problems.push('edges_foldAngle length');
+  // The outline has no fold angle (null), the creases theirs: Origami Simulator draws a line as
+  // faint as its angle is small.
+  if (!FOLD.filter.boundaryEdges(fold).every((e) => fold.edges_foldAngle[e] === null)) problems.push('a boundary edge has a fold angle');
+  if (!FOLD.filter.mountainEdges(fold).concat(FOLD.filter.valleyEdges(fold)).every((e) => Number.isFinite(fold.edges_foldAngle[e]))) problems.push('a crease has no fold angle');
+  if (!Number.isFinite(fold['origami_crawl:beta_deg']) || !/^folded at β = /.test(fold.frame_title)) problems.push('no β recorded');
   console.log(`${file}: ${problems.length ? 'FAIL ' + problems.join('; ') : 'ok'} (${fold.vertices_coords.length} vertices, ${fold.edges_vertices.length} edges, ${fold.faces_vertices.length} faces)`);
   failures += problems.length ? 1 : 0;
 }
