@@ -85,7 +85,9 @@ pub fn pattern_svg(sheet: &FlatSheet, options: &ModelOptions, heading_deg: Optio
     let at = |p: PointId| sheet.point(p) + origin;
     let size = d.b.max(d.h);
     let font = size * 0.045;
-    let frame = Frame::around([Vector2::zeros(), Vector2::new(d.b, d.h)].into_iter(), size * 0.22);
+    // Room below the b dimension for the print check, as wide as its bar.
+    let check_y = -font * 5.2;
+    let frame = Frame::around([Vector2::new(0.0, check_y - font), Vector2::new(d.b.max(CHECK_BAR_MM), d.h)].into_iter(), size * 0.22);
     let frame = Frame { max: frame.max + Vector2::new(0.0, font * 3.8), ..frame };
     let mut s = String::new();
     frame.open(&mut s, "crease pattern");
@@ -128,7 +130,18 @@ pub fn pattern_svg(sheet: &FlatSheet, options: &ModelOptions, heading_deg: Optio
         frame.text(&mut s, label, font * 0.8, "middle", &format!("{c:?}"));
     }
     frame.dot(&mut s, origin, size * 0.01, r#"fill="black""#);
-    frame.text(&mut s, origin + Vector2::new(font * 0.6, -font * 1.2), font * 0.8, "start", "V");
+    // V's name in the widest sector about it, so that no crease runs through it.
+    let mut rays: Vec<f64> = [Crease::A, Crease::B, Crease::C, Crease::D].iter().map(|&c| at(PointId::crease_end(c)) - origin).map(|r| r.y.atan2(r.x)).collect();
+    rays.sort_by(f64::total_cmp);
+    let widest = (0..rays.len())
+        .map(|k| {
+            let (a, b) = (rays[k], if k + 1 < rays.len() { rays[k + 1] } else { rays[0] + std::f64::consts::TAU });
+            (b - a, 0.5 * (a + b))
+        })
+        .fold((0.0, 0.0), |best, g| if g.0 > best.0 { g } else { best });
+    let towards = Vector2::new(widest.1.cos(), widest.1.sin());
+    // The text's anchor is its baseline's middle: centred on the point, a third of its height down.
+    frame.text(&mut s, origin + towards * font * 1.3 - Vector2::new(0.0, font * 0.3), font * 0.8, "middle", "V");
     // Dimensions: b under the sheet, h to its left, the vertex's place from the lower-left corner.
     let gap = font * 1.5;
     frame.line(&mut s, Vector2::new(0.0, -gap), Vector2::new(d.b, -gap), r#"stroke="dimgray" stroke-width="0.3""#);
@@ -151,8 +164,34 @@ pub fn pattern_svg(sheet: &FlatSheet, options: &ModelOptions, heading_deg: Optio
     let angles = format!("θ1 = {:.1}°  θ2 = {:.1}°  θ3 = {:.1}°  θ4 = {:.1}°  θv = {:.1}°", d.theta1, d.theta2, d.theta3, d.theta4(), d.theta_v);
     frame.text(&mut s, Vector2::new(d.b / 2.0, d.h + font * 2.7), font * 0.75, "middle", &angles);
     frame.text(&mut s, Vector2::new(d.b / 2.0, d.h + font * 3.9), font * 0.7, "middle", "mountain A, B, D (blue)   valley C (red, dashed)");
+    // The print check: a printer's "fit to page" would scale the sheet, and this bar with it.
+    let bar = [Vector2::new(0.0, check_y), Vector2::new(CHECK_BAR_MM, check_y)];
+    frame.line(&mut s, bar[0], bar[1], r#"stroke="black" stroke-width="0.5""#);
+    for end in bar {
+        frame.line(&mut s, end - Vector2::new(0.0, font * 0.4), end + Vector2::new(0.0, font * 0.4), r#"stroke="black" stroke-width="0.5""#);
+    }
+    frame.text(&mut s, Vector2::new(CHECK_BAR_MM / 2.0, check_y + font * 0.35), font * 0.6, "middle", &format!("{CHECK_BAR_MM} mm: print at 100%, then measure"));
+    let paper = paper_for(frame.width(), frame.height());
+    frame.text(&mut s, Vector2::new(0.0, check_y - font * 1.2), font * 0.6, "start", &format!("{:.0} × {:.0} mm: {paper}", frame.width(), frame.height()));
     s.push_str("</svg>\n");
     s
+}
+
+/// The length of the crease pattern's print check, mm.
+pub const CHECK_BAR_MM: f64 = 50.0;
+
+/// The smallest common paper a picture of `w` × `h` mm fits, either way round, inside a
+/// printer's margins.
+fn paper_for(w: f64, h: f64) -> String {
+    let (short, long) = (w.min(h), w.max(h));
+    let turned = |pw: f64| if w <= pw - 10.0 { "portrait" } else { "landscape" };
+    for (name, pw, ph) in [("A4", 210.0, 297.0), ("US Letter", 215.9, 279.4), ("A3", 297.0, 420.0), ("A2", 420.0, 594.0), ("A1", 594.0, 841.0), ("A0", 841.0, 1189.0)] {
+        // A printer keeps about 5 mm of each edge blank.
+        if short <= pw - 10.0 && long <= ph - 10.0 {
+            return format!("fits {name} {}", turned(pw));
+        }
+    }
+    "larger than A0: print it in tiles at 100%".into()
 }
 
 /// A scale bar of a round length near a fifth of `span`, at the picture's lower left.
@@ -409,6 +448,36 @@ mod tests {
     }
 
     #[test]
+    fn the_vertex_name_sits_on_no_crease() {
+        let designs =
+            [Design::PAPER_I, Design::PAPER_II, Design::PAPER_III, Design { b: 90.0, h: 108.2, theta1: 117.4, theta2: 62.6, theta3: 62.6, theta_v: 270.0, x_v: 45.0, y_v: 34.7 }];
+        for d in designs {
+            let svg = pattern_svg(&FlatSheet::new(&d).unwrap(), &ModelOptions::default(), None);
+            let attr = |tag: &str, k: &str| tag.split(&format!(r#" {k}=""#)).nth(1).unwrap().split('"').next().unwrap().parse::<f64>().unwrap();
+            let label = svg.split("<text").find(|t| t.contains(">V</text>")).unwrap();
+            let size = attr(label, "font-size");
+            // The glyph's middle: a third of its height above the baseline.
+            let (x, y) = (attr(label, "x"), attr(label, "y") - size / 3.0);
+            for crease in svg.split("<line").filter(|l| l.contains(r#"stroke-width="0.8""#) && (l.contains(MOUNTAIN) || l.contains(VALLEY))) {
+                let (a, b) = (Vector2::new(attr(crease, "x1"), attr(crease, "y1")), Vector2::new(attr(crease, "x2"), attr(crease, "y2")));
+                let p = Vector2::new(x, y);
+                let t = ((p - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
+                let off = (p - (a + (b - a) * t)).norm();
+                assert!(off >= 0.6 * size, "{d:?}: V is {off:.2} from a crease (font {size:.2})");
+            }
+        }
+    }
+
+    #[test]
+    fn a_pattern_names_the_smallest_paper_it_fits() {
+        assert_eq!(paper_for(180.0, 250.0), "fits A4 portrait");
+        assert_eq!(paper_for(250.0, 180.0), "fits A4 landscape");
+        assert_eq!(paper_for(203.0, 265.0), "fits US Letter portrait");
+        assert_eq!(paper_for(300.0, 400.0), "fits A2 portrait");
+        assert!(paper_for(2000.0, 100.0).starts_with("larger than A0"));
+    }
+
+    #[test]
     fn pictures_are_well_formed_and_finite() {
         let d = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
         let pattern = pattern_svg(&FlatSheet::new(&d).unwrap(), &ModelOptions::default(), Some(30.0));
@@ -426,6 +495,12 @@ mod tests {
             assert!(!svg.contains("NaN") && !svg.contains("inf"), "{svg}");
             assert_eq!(svg.matches('<').count(), svg.matches('>').count());
         }
+        // The print check: a 50 mm bar at true scale (the viewBox is in mm), and the paper.
+        assert!(pattern.contains("fits A4 portrait"), "{pattern}");
+        let bar = pattern.split("<line").find(|l| l.contains(r#"stroke-width="0.5""#)).unwrap();
+        let coord = |k: &str| bar.split(&format!(r#"{k}=""#)).nth(1).unwrap().split('"').next().unwrap().parse::<f64>().unwrap();
+        assert!((coord("x2") - coord("x1") - CHECK_BAR_MM).abs() < 0.02 && coord("y1") == coord("y2"), "{bar}");
+        assert!(pattern.contains("50 mm: print at 100%"));
         // The valley crease, and the pouch on it.
         assert_eq!(pattern.matches(VALLEY).count(), 2);
         assert_eq!(pattern.matches(MOUNTAIN).count(), 3);

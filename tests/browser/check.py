@@ -5,7 +5,8 @@ own on a free loopback port over a fresh database.
 It stores a small sweep, loads the page, picks a preset and submits a job with a small budget,
 waits for the result, checks that the predicted path, the crease pattern and the downloads
 appear and that the crawl animation advances (its beta readout changes), shows an API error
-next to its field, opens the sweep explorer and a design in it and makes it a job's start. Any
+next to its field, opens the sweep explorer and a design in it and makes it a job's start, and
+runs a small sweep from the explorer. Any
 error in the browser's console fails it. It saves a screenshot of each stage (1280x800, and one
 at a phone's width) into --shots.
 
@@ -348,6 +349,20 @@ def run(driver, url, shots):
     by_id("use-design").click()
     check(by_id("view-design").is_displayed() and float(by_id("lo-theta1").get_attribute("value")) == design["design"]["theta1"],
           "the design becomes the job's bounds")
+    # A small sweep started from the explorer, its progress shown, then explored.
+    # One sweep (or atlas) runs at a time: the stored sweep's atlas is let finish first.
+    t0 = time.time()
+    while any(s["status"] == "running" or (s.get("atlas") or {}).get("status") == "building" for s in json.loads(request(f"{url}/v1/sweeps")[1])["sweeps"]):
+        if time.time() - t0 > 600:
+            raise Failed("the stored sweep's atlas was not built in 10 min")
+        time.sleep(1)
+    by_id("tab-sweep").click()
+    before = by_id("sweep-id").get_attribute("value")
+    by_id("sweep-run").click()
+    WebDriverWait(driver, 300).until(lambda d: " done: " in text(d, "sweep-run-info") or text(d, "err-sweep-run"))
+    check(" done: 2,916 of 2,916 designs stored" in text(driver, "sweep-run-info"), f"the explorer runs a small sweep ({text(driver, 'sweep-run-info')} {text(driver, 'err-sweep-run')})")
+    wait.until(lambda d: "plotted" in text(d, "sweep-info"))
+    check(by_id("sweep-id").get_attribute("value") != before, "and shows it")
     console_clean(driver, "sweep explorer")
 
 

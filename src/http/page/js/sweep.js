@@ -43,7 +43,7 @@
           select.appendChild(o);
         }
         if (!doc.sweeps.length) {
-          $('sweep-info').textContent = 'No sweep stored yet: run `origami-crawl sweep` (or POST /v1/sweeps) first.';
+          $('sweep-info').textContent = 'No sweep stored yet: run a small one below, or `origami-crawl sweep` (or POST /v1/sweeps).';
           this.plots.single.note = 'no sweep stored yet';
           this.plots.three.note = 'no sweep stored yet';
           this.draw();
@@ -309,6 +309,37 @@
     },
   };
 
+  // A small grid, for a database with no sweep yet: POST /v1/sweeps, then its progress.
+  const SMALL_GRID = {
+    b: [90], h: [90, 135], theta1: [60, 100, 140], theta2: [40, 80, 120], theta3: [40, 80],
+    theta_v: [10, 50, 90, 130, 170, 210, 250, 290, 330], x_v: [27, 45, 63], y_v: [36, 54, 72],
+  };
+
+  async function runSmallSweep() {
+    const button = $('sweep-run');
+    const info = $('sweep-run-info');
+    $('err-sweep-run').textContent = '';
+    button.disabled = true;
+    try {
+      let { doc } = await api('POST', '/v1/sweeps', { grid: SMALL_GRID });
+      const id = doc.id;
+      while (doc.status === 'running') {
+        info.textContent = `sweep #${id}: ${whole(doc.stored)} of ${whole(doc.designs)} designs stored…`;
+        await sleep(1000);
+        ({ doc } = await api('GET', `/v1/sweeps/${id}`));
+      }
+      info.textContent = `sweep #${id} ${doc.status}: ${whole(doc.stored)} of ${whole(doc.designs)} designs stored${doc.error ? ` (${doc.error})` : ''}`;
+      await sweep.loadSweeps();
+      $('sweep-id').value = String(id);
+      await sweep.show();
+    } catch (err) {
+      showError(err, {}, 'err-sweep-run');
+    } finally {
+      button.disabled = false;
+    }
+  }
+
+  $('sweep-run').addEventListener('click', runSmallSweep);
   $('sweep-form').addEventListener('submit', (e) => {
     e.preventDefault();
     sweep.show();

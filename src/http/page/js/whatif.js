@@ -104,7 +104,7 @@
         if (cyclesOf(executed.segments) >= cap) note += ` Stopped at ${cap} cycles (four times the answer's, and 50): the plans did not reach the end.`;
       }
       $('whatif-summary').textContent = `Open loop ${fmt(eo, 2)} mm from the target (${met(eo)}), ${closed}; tolerance ${fmt(tol, 2)} mm; ${whatif.replans.length} re-plans` +
-        (fit ? `, last fit μ90/μ0 ×${fmt(fit.friction_ratio, 3)} (world ×${fmt(ratio, 2)}), β offset ${fmt(fit.beta_offset_deg, 2)}° (world ${fmt(offset, 2)}°).` : '.') + note;
+        (fit ? `, last fit μ90/μ0 ${fitted(fit, 'friction_ratio', `×${fmt(fit.friction_ratio, 3)}`)} (world ×${fmt(ratio, 2)}), β offset ${fitted(fit, 'beta_offset_deg', `${fmt(fit.beta_offset_deg, 2)}°`)} (world ${fmt(offset, 2)}°).` : '.') + note;
     } catch (e) {
       showError(e, {}, 'err-whatif');
     } finally {
@@ -112,6 +112,13 @@
       $('whatif-run').textContent = 'Run';
       drawWhatIf();
     }
+  }
+
+  // A fitted value, or the job's own where the fit did not move it or the poses could not tell
+  // it apart.
+  function fitted(fit, name, value) {
+    const own = !(fit.fitted || []).includes(name) || (fit.undetermined || []).includes(name);
+    return own ? `${value} (the job's own: the poses did not determine it)` : value;
   }
 
   // The symmetric Hausdorff distance between two polylines, both resampled at 0.5 mm (as the
@@ -147,17 +154,18 @@
     const tgt = shown.out.job.target.points;
     const paths = [whatif.open, whatif.closed].filter(Boolean);
     const { ctx, v } = targetPlot(canvas, tgt, [].concat(...paths));
+    // The open loop's dashes over the closed loop's line: where the two paths are one, both show.
+    if (whatif.closed) {
+      ctx.strokeStyle = css('--predicted');
+      ctx.lineWidth = 3;
+      polyline(ctx, v, whatif.closed);
+    }
     if (whatif.open) {
       ctx.strokeStyle = css('--switch');
       ctx.lineWidth = 2;
       ctx.setLineDash([6, 4]);
       polyline(ctx, v, whatif.open);
       ctx.setLineDash([]);
-    }
-    if (whatif.closed) {
-      ctx.strokeStyle = css('--predicted');
-      ctx.lineWidth = 2;
-      polyline(ctx, v, whatif.closed);
     }
     for (const p of whatif.replans) {
       const [x, y] = toPx(v, p);
