@@ -77,7 +77,7 @@ pub fn fold_file(sheet: &FlatSheet, beta_deg: f64) -> Fold {
         angle.push(None);
     }
     let rho = fold_angles(sheet, beta_deg.to_radians());
-    for c in [Crease::A, Crease::B, Crease::C, Crease::D] {
+    for c in Crease::ALL {
         edges.push([index[PointId::V.index()], index[PointId::crease_end(c).index()]]);
         assignment.push(if c == Crease::C { "V" } else { "M" });
         angle.push(Some(rho.of(c).to_degrees()));

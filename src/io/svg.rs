@@ -121,7 +121,7 @@ pub fn pattern_svg(sheet: &FlatSheet, options: &ModelOptions, heading_deg: Optio
     frame.text(&mut s, Vector2::new(d.b / 2.0, d.h + font * 5.0), font * 0.7, "middle", "FACE UP: this side, as drawn, looks up from the table");
     let outline = [PointId::KBL, PointId::KBR, PointId::KTR, PointId::KTL, PointId::KBL].map(at);
     frame.polyline(&mut s, &outline, r#"stroke="black" stroke-width="0.6""#);
-    for c in [Crease::A, Crease::B, Crease::C, Crease::D] {
+    for c in Crease::ALL {
         let (colour, dash) = if c == Crease::C { (VALLEY, r#" stroke-dasharray="3 1.5""#) } else { (MOUNTAIN, "") };
         let end = at(PointId::crease_end(c));
         frame.line(&mut s, origin, end, &format!(r#"stroke="{colour}" stroke-width="0.8"{dash}"#));
@@ -131,7 +131,7 @@ pub fn pattern_svg(sheet: &FlatSheet, options: &ModelOptions, heading_deg: Optio
     }
     frame.dot(&mut s, origin, size * 0.01, r#"fill="black""#);
     // V's name in the widest sector about it, so that no crease runs through it.
-    let mut rays: Vec<f64> = [Crease::A, Crease::B, Crease::C, Crease::D].iter().map(|&c| at(PointId::crease_end(c)) - origin).map(|r| r.y.atan2(r.x)).collect();
+    let mut rays: Vec<f64> = Crease::ALL.iter().map(|&c| at(PointId::crease_end(c)) - origin).map(|r| r.y.atan2(r.x)).collect();
     rays.sort_by(f64::total_cmp);
     let widest = (0..rays.len())
         .map(|k| {
@@ -383,13 +383,15 @@ pub fn trajectory_svg(path: &[(f64, Vector2<f64>)], modes: &[Mode], caption: &st
 mod tests {
     use super::*;
 
+    /// A number attribute of an SVG element's tag.
+    fn attr(tag: &str, name: &str) -> Option<f64> {
+        let at = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+        tag[at..].split('"').next()?.parse().ok()
+    }
+
     /// A text's box (x0, y0, x1, y1) from its SVG attributes: 0.6 em a character, ascent 0.8 em,
     /// descent 0.25 em (generous for sans-serif).
     fn text_boxes(svg: &str) -> Vec<(f64, f64, f64, f64, String)> {
-        let attr = |tag: &str, name: &str| -> Option<f64> {
-            let at = tag.find(&format!(" {name}=\""))? + name.len() + 3;
-            tag[at..].split('"').next()?.parse().ok()
-        };
         svg.split("<text")
             .skip(1)
             .map(|t| {
@@ -413,8 +415,7 @@ mod tests {
             }
         }
         for part in svg.split("<circle").skip(1) {
-            let num = |k: &str| part.split(&format!("{k}=\"")).nth(1).unwrap().split('"').next().unwrap().parse::<f64>().unwrap();
-            out.push((num("cx"), num("cy")));
+            out.push((attr(part, "cx").unwrap(), attr(part, "cy").unwrap()));
         }
         out
     }
@@ -453,13 +454,12 @@ mod tests {
             [Design::PAPER_I, Design::PAPER_II, Design::PAPER_III, Design { b: 90.0, h: 108.2, theta1: 117.4, theta2: 62.6, theta3: 62.6, theta_v: 270.0, x_v: 45.0, y_v: 34.7 }];
         for d in designs {
             let svg = pattern_svg(&FlatSheet::new(&d).unwrap(), &ModelOptions::default(), None);
-            let attr = |tag: &str, k: &str| tag.split(&format!(r#" {k}=""#)).nth(1).unwrap().split('"').next().unwrap().parse::<f64>().unwrap();
             let label = svg.split("<text").find(|t| t.contains(">V</text>")).unwrap();
-            let size = attr(label, "font-size");
+            let size = attr(label, "font-size").unwrap();
             // The glyph's middle: a third of its height above the baseline.
-            let (x, y) = (attr(label, "x"), attr(label, "y") - size / 3.0);
+            let (x, y) = (attr(label, "x").unwrap(), attr(label, "y").unwrap() - size / 3.0);
             for crease in svg.split("<line").filter(|l| l.contains(r#"stroke-width="0.8""#) && (l.contains(MOUNTAIN) || l.contains(VALLEY))) {
-                let (a, b) = (Vector2::new(attr(crease, "x1"), attr(crease, "y1")), Vector2::new(attr(crease, "x2"), attr(crease, "y2")));
+                let (a, b) = (Vector2::new(attr(crease, "x1").unwrap(), attr(crease, "y1").unwrap()), Vector2::new(attr(crease, "x2").unwrap(), attr(crease, "y2").unwrap()));
                 let p = Vector2::new(x, y);
                 let t = ((p - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
                 let off = (p - (a + (b - a) * t)).norm();
@@ -498,7 +498,7 @@ mod tests {
         // The print check: a 50 mm bar at true scale (the viewBox is in mm), and the paper.
         assert!(pattern.contains("fits A4 portrait"), "{pattern}");
         let bar = pattern.split("<line").find(|l| l.contains(r#"stroke-width="0.5""#)).unwrap();
-        let coord = |k: &str| bar.split(&format!(r#"{k}=""#)).nth(1).unwrap().split('"').next().unwrap().parse::<f64>().unwrap();
+        let coord = |k: &str| attr(bar, k).unwrap();
         assert!((coord("x2") - coord("x1") - CHECK_BAR_MM).abs() < 0.02 && coord("y1") == coord("y2"), "{bar}");
         assert!(pattern.contains("50 mm: print at 100%"));
         // The valley crease, and the pouch on it.

@@ -113,6 +113,10 @@ pub enum Crease {
     D = 3,
 }
 
+impl Crease {
+    pub const ALL: [Crease; 4] = [Crease::A, Crease::B, Crease::C, Crease::D];
+}
+
 /// The four panels: P1 between A and B, P2 between B and C, P3 between C and D, P4 between D and A.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Panel {
@@ -164,17 +168,16 @@ impl Design {
         if let Some((n, _)) = paper.iter().find(|(_, d)| d == self) {
             return format!("the paper's Design {n}");
         }
-        let n = num;
         format!(
             "b {} × h {} mm, θ1 {}° θ2 {}° θ3 {}° θ_v {}°, V at ({}, {}) mm",
-            n(self.b),
-            n(self.h),
-            n(self.theta1),
-            n(self.theta2),
-            n(self.theta3),
-            n(self.theta_v),
-            n(self.x_v),
-            n(self.y_v)
+            num(self.b),
+            num(self.h),
+            num(self.theta1),
+            num(self.theta2),
+            num(self.theta3),
+            num(self.theta_v),
+            num(self.x_v),
+            num(self.y_v)
         )
     }
 
