@@ -399,9 +399,10 @@ fn help_describes_every_flag_and_names_files_example_and_exit_codes() {
         let out = bin().args([c, "--help"]).output().unwrap();
         assert_eq!(out.status.code(), Some(0), "{c} --help");
         let help = String::from_utf8(out.stdout).unwrap();
-        // optimise tells an answer that misses (1) from work that failed (3).
-        let failed = if c == "optimise" { "3 the work itself failed" } else { "1 the work failed" };
-        assert!(help.contains("Exit status: 0") && help.contains(failed) && help.contains("2 bad input"), "{c}:\n{help}");
+        // One table for every command: a miss (1) apart from work that failed (3).
+        for row in ["Exit status (the same for every command)", "0  done", "1  optimise, replan and track: answered, but not met", "2  bad input", "3  the work itself failed"] {
+            assert!(help.contains(row), "{c}: {row:?} in\n{help}");
+        }
         assert!(help.contains(&format!("Example:\n  origami-crawl {c} ")), "{c}:\n{help}");
         let bare = flags_without_description(&help);
         assert!(bare.is_empty(), "{c} --help: {bare:?} have no description:\n{help}");

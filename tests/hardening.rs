@@ -557,7 +557,7 @@ async fn smaller_ones() {
     let db = dir.join("s.db").display().to_string();
     let out = cli(&["serve", "--db", &db, "--addr", &s.addr]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.code() == Some(1) && stderr.contains("cannot listen") && !stderr.contains("os error"), "{stderr}");
+    assert!(out.status.code() == Some(3) && stderr.contains("cannot listen") && !stderr.contains("os error"), "{stderr}");
     s.server.stop().await;
 
     // --open where the opener fails: said, with the address.

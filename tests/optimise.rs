@@ -27,7 +27,7 @@ fn bad_jobs_exit_2_with_one_line_naming_the_field() {
         (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"seconds":1e9}}"#, "budget.seconds"),
         (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"bounds":{"theta1":[120,60]}}"#, "bounds.theta1"),
         (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"bounds":{"theta2":[0,60]}}"#, "bounds.theta2[0]"),
-        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"beta_range":[100,190]}"#, "beta_range[1]"),
+        (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"beta_range":[130,190]}"#, "beta_range[1]"),
         (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"beta_range":[-5,170]}"#, "beta_range[0]"),
         (r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"speed":3}"#, "speed"),
         (r#"{"target":{"points":[[0,0],[100,0]],"closed":true},"tolerance_mm":5}"#, "target.closed"),

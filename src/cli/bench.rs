@@ -84,7 +84,7 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
             let mut answered = Vec::new();
             for (name, job) in jobs {
                 // A job the search could not answer is left out, and said so.
-                match super::optimise::answer_of(&job, db.as_deref(), &name).and_then(|doc| crate::io::artifacts::Answer::of(&doc).map_err(CliError::WorkFailed)) {
+                match super::optimise::answer_of(&job, db.as_deref(), &name).and_then(|doc| crate::io::artifacts::Answer::of(&doc).map_err(CliError::Failed)) {
                     Ok(answer) => answered.push((name, job, answer.design, answer.schedule)),
                     Err(e) => {
                         let _ = writeln!(std::io::stderr(), "{name}: left out, no answer: {e}");

@@ -18,11 +18,14 @@ use crate::model::sheet::FlatSheet;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
-/// The exit status and error form, shared by every command's help.
+/// The exit status and error form: one table for every command, in each one's help.
 macro_rules! exit_status_help {
     () => {
-        "Exit status: 0 done; 1 the work failed; 2 bad input, with one line on stderr:\n  \
-         error: <file, --flag or database>: <field>: <rule>"
+        "Exit status (the same for every command):\n  \
+         0  done; optimise, replan and track: every job met\n  \
+         1  optimise, replan and track: answered, but not met\n  \
+         2  bad input, with one line on stderr: error: <file, --flag or database>: <field>: <rule>\n  \
+         3  the work itself failed: no answer found, the database or the address failed, a bug"
     };
 }
 
@@ -197,9 +200,7 @@ pub enum Command {
         "Example:\n  origami-crawl optimise --job examples/jobs/arc.json --out results --junit results/junit.xml\n\n",
         "Met means robust: every scenario of the job's uncertainty (nominal and the corners of the\n",
         "friction and β box) and the fine-step check within the tolerance, on a sheet that can be made.\n\n",
-        "Exit status: 0 every job met; 1 every job answered but one or more not met; 2 bad input,\n",
-        "with one line on stderr:\n  error: <file, --flag or database>: <field>: <rule>\n",
-        "3 the work itself failed (the search found no answer at all, or the database failed)."
+        exit_status_help!()
     ))]
     Optimise(optimise::OptimiseArgs),
     /// Closed loop: re-fit the model to a cut sheet's observed poses and plan the rest.
@@ -214,7 +215,7 @@ pub enum Command {
         "fit. Prints a result document like optimise's, with \"fitted\"; --out writes result.json,\n",
         "path.svg, pattern.svg and design.fold.\n\n",
         "Example:\n  origami-crawl replan --job examples/jobs/line.json --design result.json --run run.json --out next\n\n",
-        "Exit status: as optimise's (0 met, 1 not met, 2 bad input, 3 the work failed)."
+        exit_status_help!()
     ))]
     Replan(replan::ReplanArgs),
     /// A simulated closed-loop experiment: a world under --truth, observed every K cycles, re-planned.
@@ -225,7 +226,7 @@ pub enum Command {
         "the first K cycles of each plan. Prints open and closed loop side by side; writes track.json\n",
         "and path.svg to --out.\n\n",
         "Example:\n  origami-crawl track --job examples/jobs/arc.json --truth examples/options/world-0.8-offset-0.75.json --every 5\n\n",
-        "Exit status: as optimise's (0 the closed loop met, 1 it missed, 2 bad input, 3 the work failed)."
+        exit_status_help!()
     ))]
     Track(replan::TrackArgs),
 }
@@ -237,15 +238,12 @@ pub enum CliError {
     /// Bad input: exit status 2.
     #[error("{place}: {error}")]
     Input { place: String, error: FieldError },
-    /// The work could not be done: exit status 1.
+    /// The work could not be done (no answer, the store, a bug): exit status 3.
     #[error("{0}")]
     Failed(String),
     /// An inverse-design job ended without meeting its tolerance: exit status 1.
     #[error("{0}")]
     NotMet(String),
-    /// An inverse-design job's work failed (no answer, or the store): exit status 3.
-    #[error("{0}")]
-    WorkFailed(String),
     /// Writing the output failed (a closed pipe ends the program quietly).
     #[error("{0}")]
     Output(#[from] std::io::Error),
@@ -258,8 +256,8 @@ impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
             CliError::Input { .. } => 2,
-            CliError::Failed(_) | CliError::NotMet(_) | CliError::Output(_) => 1,
-            CliError::WorkFailed(_) => 3,
+            CliError::NotMet(_) => 1,
+            CliError::Failed(_) | CliError::Output(_) => 3,
         }
     }
     /// Output stopped because its reader went away (`… | head`): not an error to report.

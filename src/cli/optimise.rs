@@ -43,14 +43,6 @@ struct Done {
     doc: serde_json::Value,
 }
 
-/// The store failing mid-run is the work failing, not bad input.
-fn work(e: CliError) -> CliError {
-    match e {
-        CliError::Failed(m) => CliError::WorkFailed(m),
-        other => other,
-    }
-}
-
 pub(super) fn job_name(path: &Path) -> String {
     path.file_stem().map(|s| s.to_string_lossy().to_string()).filter(|s| !s.is_empty()).unwrap_or_else(|| "job".into())
 }
@@ -64,12 +56,12 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let jobs: Vec<(String, Job)> = args.jobs.iter().map(|p| Ok((job_name(p), load(p, Job::validate)?))).collect::<Result<_, CliError>>()?;
     let db = super::sweep::db_path(args.db.as_deref());
     let runtime = super::sweep::runtime()?;
-    let store = runtime.block_on(Store::open(&db)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
+    let store = runtime.block_on(Store::open(&db)).map_err(|e| super::sweep::store_error(&db, e))?;
     let mut done = Vec::new();
     for (name, job) in &jobs {
         let t0 = Instant::now();
         let doc = solved(&runtime, &store, &db, job, name)?;
-        let answer = Answer::of(&doc).map_err(CliError::WorkFailed)?;
+        let answer = Answer::of(&doc).map_err(CliError::Failed)?;
         serde_json::to_writer(&mut *out, &doc)?;
         writeln!(out)?;
         if let Some(dir) = &args.out {
@@ -124,20 +116,20 @@ pub(super) fn capability_lines(doc: &serde_json::Value) -> Vec<String> {
 pub(super) fn answer_of(job: &Job, db: Option<&Path>, name: &str) -> Result<serde_json::Value, CliError> {
     let db = super::sweep::db_path(db);
     let runtime = super::sweep::runtime()?;
-    let store = runtime.block_on(Store::open(&db)).map_err(|e| work(super::sweep::store_error(&db, e)))?;
+    let store = runtime.block_on(Store::open(&db)).map_err(|e| super::sweep::store_error(&db, e))?;
     let doc = solved(&runtime, &store, &db, job, name);
     runtime.block_on(store.close());
     doc
 }
 
 fn solved(runtime: &tokio::runtime::Runtime, store: &Store, db: &Path, job: &Job, name: &str) -> Result<serde_json::Value, CliError> {
-    if let Some(doc) = runtime.block_on(inverse::cached(store, job)).map_err(|e| work(super::sweep::store_error(db, e)))? {
+    if let Some(doc) = runtime.block_on(inverse::cached(store, job)).map_err(|e| super::sweep::store_error(db, e))? {
         return Ok(doc);
     }
-    let seeds = runtime.block_on(inverse::seeds(store, job)).map_err(|e| work(super::sweep::store_error(db, e)))?;
+    let seeds = runtime.block_on(inverse::seeds(store, job)).map_err(|e| super::sweep::store_error(db, e))?;
     let progress = progress_reporter(name);
-    let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false)).map_err(|e| CliError::WorkFailed(format!("{name}: {e}")))?;
-    runtime.block_on(inverse::keep(store, job, &doc)).map_err(|e| work(super::sweep::store_error(db, e)))?;
+    let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false)).map_err(|e| CliError::Failed(format!("{name}: {e}")))?;
+    runtime.block_on(inverse::keep(store, job, &doc)).map_err(|e| super::sweep::store_error(db, e))?;
     Ok(doc)
 }
 

@@ -99,9 +99,9 @@ pub fn run_replan(args: ReplanArgs, out: &mut dyn Write) -> Result<(), CliError>
     let doc = crate::jobs::inverse::replan(&job, &design, &log, in_hand, args.seconds, &AtomicBool::new(false)).map_err(|e| match e {
         crate::inverse::InverseError::Invalid(f) if f.path == "seconds" => super::flag_error("--seconds", f.rule),
         crate::inverse::InverseError::Invalid(f) => CliError::input(shown(&args.run), f),
-        other => CliError::WorkFailed(other.to_string()),
+        other => CliError::Failed(other.to_string()),
     })?;
-    let answer = Answer::of(&doc).map_err(CliError::WorkFailed)?;
+    let answer = Answer::of(&doc).map_err(CliError::Failed)?;
     serde_json::to_writer(&mut *out, &doc)?;
     writeln!(out)?;
     if let Some(dir) = &args.out {
@@ -147,7 +147,7 @@ pub fn run_track(args: TrackArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let answer = Answer::of(&doc).map_err(|e| CliError::input(args.answer.as_deref().map_or("answer".into(), shown), FieldError::new("", e)))?;
     let tracked = track(&job, &answer.design, &answer.schedule, &truth, &spec, &AtomicBool::new(false)).map_err(|e| match e {
         crate::inverse::InverseError::Invalid(f) => CliError::input(shown(&args.job), f),
-        other => CliError::WorkFailed(other.to_string()),
+        other => CliError::Failed(other.to_string()),
     })?;
     out_dir(&args.out)?;
     write_file(&args.out.join("track.json"), &serde_json::to_string_pretty(&tracked)?)?;

@@ -396,7 +396,7 @@ mod tests {
     fn store_errors_are_one_line_with_the_place_once() {
         let db = Path::new("/data/sweeps.db");
         let e = store_error(db, StoreError::Compute("designs 0..16384: internal error: boom (a bug; please report it)".into()));
-        assert_eq!((e.exit_code(), e.to_string().as_str()), (1, "sweep: designs 0..16384: internal error: boom (a bug; please report it)"));
+        assert_eq!((e.exit_code(), e.to_string().as_str()), (3, "sweep: designs 0..16384: internal error: boom (a bug; please report it)"));
         let e = store_error(db, StoreError::CannotOpen("cannot open or create the file".into()));
         assert_eq!((e.exit_code(), e.to_string().as_str()), (2, "/data/sweeps.db: cannot open or create the file"));
         let e = store_error(db, StoreError::BadInput("not an SQLite database".into()));

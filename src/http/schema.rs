@@ -13,7 +13,7 @@ use crate::inverse::replan::MAX_OBSERVATIONS;
 use crate::jobs::queue::MAX_REPLAN_SECONDS;
 use crate::model::design::{LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
 use crate::model::friction::{MAX_MU, MAX_TABLE_POINTS};
-use crate::model::options::{MAX_BETA_OFFSET_DEG, STEP_DEG_RANGE};
+use crate::model::options::{MAX_BETA_OFFSET_DEG, POUCH_BETA_RANGE_DEG, STEP_DEG_RANGE};
 use crate::model::schedule::{MAX_CYCLES, MAX_SEGMENTS, MAX_START_MM};
 use serde_json::{Value, json};
 
@@ -102,7 +102,7 @@ fn rules() -> Vec<(String, Value)> {
     add("/Target/properties/points/items/items", range(-MAX_TARGET_MM, MAX_TARGET_MM));
     add("/Job/properties/tolerance_mm", json!({"exclusiveMinimum": 0.0, "maximum": MAX_TARGET_MM}));
     add("/Job/properties/beta_range", pair());
-    add("/Job/properties/beta_range/items", beta);
+    add("/Job/properties/beta_range/items", range(POUCH_BETA_RANGE_DEG.0, POUCH_BETA_RANGE_DEG.1));
     add("/Job/properties/max_segments", json!({"minimum": 1, "maximum": MAX_JOB_SEGMENTS}));
     add("/Job/properties/max_cycles", json!({"minimum": 1, "maximum": MAX_CYCLES}));
     add("/Budget/properties/seconds", json!({"exclusiveMinimum": 0.0, "maximum": MAX_SECONDS}));

@@ -3,7 +3,7 @@
 use crate::error::{FieldError, in_range, num};
 use crate::model::design::PointId;
 use crate::model::design::{Design, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
-use crate::model::options::ModelOptions;
+use crate::model::options::{ModelOptions, POUCH_BETA_RANGE_DEG};
 use crate::model::schedule::MAX_CYCLES;
 use crate::model::sheet::FlatSheet;
 use serde::{Deserialize, Serialize};
@@ -28,10 +28,41 @@ pub const MAX_BETA_ERROR_DEG: f64 = 5.0;
 pub const MAX_MIN_SECTOR_DEG: f64 = 89.0;
 
 /// The path the centre of mass should follow, mm.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+// For the schema (no other fields); reading is by hand, below.
 #[serde(deny_unknown_fields)]
 pub struct Target {
     pub points: Vec<[f64; 2]>,
+}
+
+/// Read from an object only: serde would read a struct from a list of its fields too, and a
+/// bare list of points would then fail at its first number, far from the mistake.
+///
+/// ```
+/// use origami_crawl::{inverse::Target, io::parse};
+/// let e = parse::<Target>("[[0,0],[200,0]]").unwrap_err();
+/// assert!(e.rule.contains(r#"{"points": [[x, y], …]}"#), "{e}");
+/// ```
+impl<'de> Deserialize<'de> for Target {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Target, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Fields {
+            points: Vec<[f64; 2]>,
+        }
+        struct Object;
+        impl<'de> serde::de::Visitor<'de> for Object {
+            type Value = Target;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(r#"an object {"points": [[x, y], …]}, the points in mm"#)
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Target, A::Error> {
+                let Fields { points } = Fields::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(Target { points })
+            }
+        }
+        d.deserialize_map(Object)
+    }
 }
 
 /// A fixed start heading of the flat sheet, degrees CCW from world x.
@@ -298,7 +329,8 @@ pub struct Job {
     pub seed: u64,
     #[serde(default)]
     pub bounds: Bounds,
-    /// The β range the schedule may use, degrees (the pouch's range by default).
+    /// The β range the schedule may use, degrees: within the pouch's 120°–180°, which the model
+    /// is validated on (all of it by default).
     #[serde(default = "default_beta_range")]
     pub beta_range: [f64; 2],
     #[serde(default = "default_max_segments", deserialize_with = "crate::whole::u32")]
@@ -382,8 +414,13 @@ impl Job {
         }
         self.bounds.validate().map_err(|e| e.within("bounds"))?;
         let [lo, hi] = self.beta_range;
-        in_range("beta_range[0]", lo, 0.0, 180.0, "°")?;
-        in_range("beta_range[1]", hi, 0.0, 180.0, "°")?;
+        let (pouch_lo, pouch_hi) = POUCH_BETA_RANGE_DEG;
+        for (k, v) in [lo, hi].into_iter().enumerate() {
+            if !(v.is_finite() && (pouch_lo..=pouch_hi).contains(&v)) {
+                let why = format!("must lie in [{}, {}]°, the paper's pouch range, which the model is validated on (got {})", num(pouch_lo), num(pouch_hi), num(v));
+                return Err(FieldError::new(format!("beta_range[{k}]"), why));
+            }
+        }
         if hi - lo < 1.0 {
             return Err(FieldError::new("beta_range", format!("must span at least 1° (got [{}, {}])", num(lo), num(hi))));
         }
@@ -397,7 +434,13 @@ impl Job {
         }
         in_range("min_window_deg", self.min_window_deg, 0.0, 180.0, "°")?;
         if self.min_window_deg > hi - lo {
-            return Err(FieldError::new("min_window_deg", format!("must be no more than the width of beta_range ({}°)", num(hi - lo))));
+            // The rule is between the two: blame the one the job wrote (a default is unwritten).
+            let (w, range) = (num(self.min_window_deg), format!("[{}, {}]", num(lo), num(hi)));
+            return Err(if self.min_window_deg == default_min_window_deg() {
+                FieldError::new("beta_range", format!("must be at least min_window_deg ({w}°, the narrowest window a schedule may use) wide (got {range}, {}°)", num(hi - lo)))
+            } else {
+                FieldError::new("min_window_deg", format!("must be no more than the width of beta_range {range} ({}°) (got {w})", num(hi - lo)))
+            });
         }
         self.options.validate().map_err(|e| e.within("options"))?;
         if self.options.step_deg > hi - lo {
@@ -458,7 +501,29 @@ impl Job {
     pub fn target_length(&self) -> f64 {
         self.target.points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum()
     }
+
+    /// A tolerance over a tenth of the target's length lets a path pass that follows little of
+    /// the target: the verdict says so (the job is still answered).
+    ///
+    /// ```
+    /// use origami_crawl::inverse::Job;
+    /// assert!(Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 500.0).tolerance_warning().is_some());
+    /// assert!(Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0).tolerance_warning().is_none());
+    /// ```
+    pub fn tolerance_warning(&self) -> Option<String> {
+        let length = self.target_length();
+        (self.tolerance_mm > TOLERANCE_SHARE_WARNED * length).then(|| {
+            format!(
+                "warning: the tolerance, {} mm, is more than a tenth of the target's length ({} mm): a path that far off follows little of it",
+                num(self.tolerance_mm),
+                num((length * 10.0).round() / 10.0)
+            )
+        })
+    }
 }
+
+/// The share of the target's length above which a tolerance is warned of.
+const TOLERANCE_SHARE_WARNED: f64 = 0.1;
 
 #[cfg(test)]
 mod tests {
@@ -503,11 +568,16 @@ mod tests {
             (Job { bounds: Bounds { theta2: Some([0.0, 50.0]), ..Bounds::default() }, ..job() }, "bounds.theta2[0]"),
             (Job { bounds: Bounds { h: Some([90.0, 1e6]), ..Bounds::default() }, ..job() }, "bounds.h[1]"),
             (Job { beta_range: [-1.0, 180.0], ..job() }, "beta_range[0]"),
+            // Below the pouch's range the model was never checked: refused, not answered.
+            (Job { beta_range: [10.0, 60.0], ..job() }, "beta_range[0]"),
+            (Job { beta_range: [90.0, 170.0], ..job() }, "beta_range[0]"),
             (Job { beta_range: [120.0, 181.0], ..job() }, "beta_range[1]"),
             (Job { beta_range: [150.0, 150.0], ..job() }, "beta_range"),
             (Job { max_segments: 0, ..job() }, "max_segments"),
             (Job { max_cycles: Some(0), ..job() }, "max_cycles"),
             (Job { min_window_deg: 70.0, ..job() }, "min_window_deg"),
+            // A range narrower than the default window blames the range the job wrote.
+            (Job { beta_range: [150.0, 152.0], ..job() }, "beta_range"),
             (Job { uncertainty: Some(Uncertainty { friction_ratio: [1.1, 1.2], beta_error_deg: 0.5 }), ..job() }, "uncertainty.friction_ratio[0]"),
             (Job { uncertainty: Some(Uncertainty { friction_ratio: [0.9, 1.1], beta_error_deg: 2.0 }), ..job() }, "uncertainty.beta_error_deg"),
             (Job { fabrication: Fabrication { min_sector_deg: f64::NAN, ..Fabrication::default() }, ..job() }, "fabrication.min_sector_deg"),

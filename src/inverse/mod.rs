@@ -105,6 +105,14 @@ impl Outcome {
 /// Says plainly whether an answer holds: robust, met at nominal only (and by how much the worst
 /// scenario misses), or not met, and why.
 pub fn verdict(job: &Job, v: &Verified) -> String {
+    let said = judged(job, v);
+    match job.tolerance_warning() {
+        Some(w) => format!("{said}; {w}"),
+        None => said,
+    }
+}
+
+fn judged(job: &Job, v: &Verified) -> String {
     let tol = job.tolerance_mm;
     let nominal = v.scenarios.first().map_or(f64::INFINITY, |c| c.judged(job.judge));
     let worst = &v.scenarios[v.worst];
@@ -156,7 +164,8 @@ pub enum InverseError {
 /// 6: every answer carries its capability, out of a share of the budget.
 /// 7: the search starts from a matching atlas's designs, and windows are composed from cached
 /// rotations (the same turns, steps that may differ in the last bits, so other answers).
-pub const SEARCH_VERSION: u32 = 7;
+/// 8: the verdict warns of a tolerance over a tenth of the target's length.
+pub const SEARCH_VERSION: u32 = 8;
 
 /// Stored designs used to start the search, at most this many.
 pub const MAX_SEEDS: usize = 64;

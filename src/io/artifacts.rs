@@ -3,7 +3,7 @@
 //! `path.svg`, `pattern.svg` and `design.fold`.
 
 use super::fold::fold_file;
-use super::svg::{StartPose, path_svg, pattern_svg};
+use super::svg::{Placement, StartPose, path_svg, pattern_svg};
 use crate::inverse::{Job, PathError};
 use crate::model::design::Design;
 use crate::model::design::PointId;
@@ -91,20 +91,31 @@ impl Answer {
             caption.push(format!("Worst scenario: {} ({:.2} mm)", r.worst_label, r.worst_mm));
         }
         let start = self.start_pose(job);
+        caption.extend(self.placement(job).words());
         path_svg(&target, &predicted, worst.as_deref(), &switches, Some(&start), &caption)
     }
 
-    /// The sheet at the schedule's start (flat, or folded as a re-plan's starts), in world mm.
+    /// The sheet at the schedule's start (flat, or folded as a re-plan's starts), in world mm,
+    /// and the direction the first cycle of the predicted path moves its COM.
     pub fn start_pose(&self, job: &Job) -> StartPose {
         let runner = Runner::starting(&self.sheet, &job.options, &self.schedule, false);
         let crawler = runner.crawler();
         let corner = |p: PointId| crawler.world(p);
-        StartPose { outline: PointId::CORNERS.map(corner), com: crawler.com(), heading: crawler.pose().phi }
+        let com = crawler.com();
+        // Under a hundredth of a millimetre the direction is noise.
+        let travel = self.predicted.path.get(1).map(|p| Vector2::new(p[0], p[1]) - com).filter(|d| d.norm() > 0.01).map(|d| d.y.atan2(d.x));
+        StartPose { outline: PointId::CORNERS.map(corner), com, heading: crawler.pose().phi, travel }
+    }
+
+    /// Where the sheet goes on the table and which way it goes, in degrees.
+    pub fn placement(&self, job: &Job) -> Placement {
+        let start = self.start_pose(job);
+        Placement { com: [start.com.x, start.com.y], heading_deg: start.heading.to_degrees(), travel_deg: start.travel.map(f64::to_degrees) }
     }
 
     /// The crease pattern to cut, with its build marks.
     pub fn pattern_svg(&self, job: &Job) -> String {
-        pattern_svg(&self.sheet, &job.options, self.schedule.start.map(|s| s.heading_deg))
+        pattern_svg(&self.sheet, &job.options, Some(&self.placement(job)))
     }
 
     /// The FOLD file, its creases folded as at the schedule's lowest β.

@@ -194,6 +194,11 @@ impl ModelOptions {
     }
 }
 
+/// The paper's pouch folds crease C from flat down to 120° and no further ("limited the folding
+/// range from 180° to 120°"): the range every contact and friction rule here was checked in. A
+/// job's `beta_range` must lie in it.
+pub const POUCH_BETA_RANGE_DEG: (f64, f64) = (120.0, 180.0);
+
 /// The largest pouch calibration error [`ModelOptions::beta_offset_deg`] may state, degrees.
 pub const MAX_BETA_OFFSET_DEG: f64 = 10.0;
 

@@ -153,6 +153,14 @@ def overflowing_text(driver):
     return driver.execute_script(OVERFLOWING_TEXT)
 
 
+def smallest_text_px(img, svg):
+    """The smallest text of an SVG shown in `img`, in screen pixels: its font-size in the
+    picture's units times the picture's scale on the screen."""
+    view_w = float(re.search(r'viewBox="0 0 ([0-9.]+) ', svg).group(1))
+    smallest = min(float(f) for f in re.findall(r'font-size="([0-9.]+)"', svg))
+    return smallest * img.size["width"] / view_w
+
+
 def blue_pixels(driver, canvas_id):
     """Pixels of the predicted path's blue (#1f5fbf) on a canvas."""
     return driver.execute_script("""
@@ -211,6 +219,10 @@ def run(driver, url, shots):
     wait.until(lambda d: text(d, "progress-text").startswith("Running") and "evaluations" in text(d, "progress-text"))
     time.sleep(1.0)
     check(0 < float(by_id("progress").get_attribute("value")) < 1, f"the progress bar moves ({text(driver, 'progress-text')})")
+    before = text(driver, "progress-text")
+    time.sleep(2.5)
+    after = text(driver, "progress-text")
+    check(after != before, f"the progress text changes while the job runs ({before!r} -> {after!r})")
     shot(driver, shots, "1-running.png")
     by_id("cancel").click()
     wait.until(lambda d: d.find_element(By.ID, "submit").is_enabled())
@@ -239,9 +251,15 @@ def run(driver, url, shots):
     check(True, "the crease pattern loads")
     links = {a.text: a.get_attribute("href") for a in driver.find_elements(By.CSS_SELECTOR, "#downloads a")}
     check(sorted(links) == ["design.fold", "path.svg", "pattern.svg", "result.json"], f"the four downloads are offered ({sorted(links)})")
+    bodies = {}
     for name in ["design.fold", "path.svg", "pattern.svg"]:
-        status, body = request(links[name])
-        check(status == 200 and len(body) > 100, f"{name} downloads")
+        status, bodies[name] = request(links[name])
+        check(status == 200 and len(bodies[name]) > 100, f"{name} downloads")
+    pattern_svg, path_svg = bodies["pattern.svg"].decode(), bodies["path.svg"].decode()
+    check('class="travel"' in pattern_svg and "Direction of travel" in pattern_svg, "the crease pattern draws and says the direction of travel")
+    check('id="travel"' in path_svg, "the path draws the direction of travel")
+    shown_px = smallest_text_px(by_id("pattern"), pattern_svg)
+    check(shown_px >= 10, f"the crease pattern's smallest text shows at {shown_px:.1f} px (at least 10)")
     result = driver.execute_script("return fetch(arguments[0]).then(r => r.json())", links["result.json"])
     check("schedule" in result and "predicted" in result, "result.json holds the result")
     shot(driver, shots, "2-result.png", by_id("result"))
@@ -343,6 +361,9 @@ def run(driver, url, shots):
     wait.until(lambda d: d.execute_script(
         "return ['detail-pattern', 'detail-trajectory'].every(i => { const e = document.getElementById(i); return e.complete && e.naturalWidth > 0; })"))
     check(True, "the design's pattern and trajectory load")
+    _, detail_svg = request(by_id("detail-pattern").get_attribute("src"))
+    shown_px = smallest_text_px(by_id("detail-pattern"), detail_svg.decode())
+    check(shown_px >= 10, f"and the design's crease pattern's smallest text shows at {shown_px:.1f} px (at least 10)")
     shot(driver, shots, "4-sweep.png", by_id("sweep-form"))
     shot(driver, shots, "5-sweep-design.png", by_id("design-detail"))
     design = driver.execute_script("return fetch('/v1/designs/' + document.getElementById('detail-title').textContent.match(/\\d+/)[0]).then(r => r.json())")
