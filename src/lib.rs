@@ -17,8 +17,9 @@
 //! bench            timings of all of the above (`bench http` drives the service)
 //! ```
 //!
-//! [`math`] (small geometry), [`error`] ([`FieldError`], the one error for bad input) and
-//! `names` (the enums' API names, one macro) sit under everything. Every public entry point
+//! [`math`] (small geometry), [`error`] ([`FieldError`], the one error for bad input),
+//! `api_names` (the enums' API names, one macro) and `whole_number` (counts read from `5` or
+//! `5.0`) sit under everything. Every public entry point
 //! validates all it takes and caps the work it will do. Units at every interface: mm and degrees.
 //!
 //! ```
@@ -29,6 +30,7 @@
 //! assert!(run.failure.is_none() && run.cycles[2].step_mm > 1.0);
 //! ```
 
+mod api_names;
 pub mod bench;
 pub mod calibrate;
 pub mod cli;
@@ -39,11 +41,10 @@ pub mod io;
 pub mod jobs;
 pub mod math;
 pub mod model;
-mod names;
 pub mod reference;
 pub mod store;
 pub mod sweep;
-mod whole;
+mod whole_number;
 
 pub use error::FieldError;
 pub use math::Pose;

@@ -3,8 +3,9 @@
 //! would set them. Nothing here talks to any other address.
 
 mod common;
+use common::server::{self, Running};
 use common::{TempDb, wall};
-use origami_crawl::http::{Config, Server};
+use origami_crawl::http::Config;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use std::io::{Read, Write};
@@ -12,58 +13,13 @@ use std::net::TcpStream;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-struct Running {
-    server: Server,
-    url: String,
-    addr: String,
-    http: reqwest::Client,
-    db: TempDb,
-}
-
 async fn start(tag: &str, configure: impl FnOnce(&mut Config)) -> Running {
     start_on(TempDb::new(tag), configure).await
 }
 
-/// A server on an existing database (a restart).
+/// A server with one worker on an existing database (a restart).
 async fn start_on(db: TempDb, configure: impl FnOnce(&mut Config)) -> Running {
-    let mut config = Config::new(db.path().to_path_buf());
-    config.addr = "127.0.0.1:0".parse().unwrap();
-    config.workers = 1;
-    configure(&mut config);
-    let server = Server::start(config).await.expect("the server starts");
-    let addr = server.addr().to_string();
-    Running { server, url: format!("http://{addr}"), addr, http: reqwest::Client::new(), db }
-}
-
-impl Running {
-    async fn send(&self, req: reqwest::RequestBuilder) -> (StatusCode, Value) {
-        let r = req.send().await.unwrap();
-        let status = r.status();
-        let text = r.text().await.unwrap();
-        (status, serde_json::from_str(&text).unwrap_or(Value::String(text)))
-    }
-    async fn get(&self, path: &str) -> (StatusCode, Value) {
-        self.send(self.http.get(format!("{}{path}", self.url))).await
-    }
-    async fn post(&self, path: &str, body: &Value) -> (StatusCode, Value) {
-        self.send(self.http.post(format!("{}{path}", self.url)).json(body)).await
-    }
-    /// The job's document once its status is `status`, polled every 50 ms for at most `bound`.
-    async fn until_status(&self, id: &str, status: &str, bound: Duration) -> Value {
-        let t0 = Instant::now();
-        loop {
-            let (_, doc) = self.get(&format!("/v1/jobs/{id}")).await;
-            if doc["status"] == status {
-                return doc;
-            }
-            assert!(t0.elapsed() < bound, "never {status}: {doc}");
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    }
-    /// A body sent as given, declared JSON.
-    async fn post_raw(&self, path: &str, body: &str) -> (StatusCode, Value) {
-        self.send(self.http.post(format!("{}{path}", self.url)).header("content-type", "application/json").body(body.to_string())).await
-    }
+    server::start_on(db, 1, configure).await
 }
 
 /// A second connection to the server's database, on which progress can no longer be written:
@@ -128,7 +84,7 @@ async fn a_job_whose_store_write_fails_is_failed_and_frees_its_worker() {
     let (status, queued) = s.post("/v1/jobs", &job).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{queued}");
     let id = queued["id"].as_str().unwrap().to_string();
-    let failed = s.until_status(&id, "failed", Duration::from_secs(60)).await;
+    let failed = s.until(&id, Duration::from_secs(60), |d| d["status"] == "failed").await;
     assert!(failed["error"].as_str().is_some_and(|e| e.contains("database")), "{failed}");
     // Failed as everyone sees it: no busy worker, no running job, no cancel, a new job on resubmission.
     let metrics = s.http.get(format!("{}/metrics", s.url)).send().await.unwrap().text().await.unwrap();
@@ -167,7 +123,7 @@ async fn a_job_failed_by_the_store_runs_again_after_a_restart() {
     let (status, queued) = s.post("/v1/jobs", &job).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{queued}");
     let id = queued["id"].as_str().unwrap().to_string();
-    s.until_status(&id, "failed", wall(60)).await;
+    s.until(&id, wall(60), |d| d["status"] == "failed").await;
     s.server.stop().await;
     let stored: (String,) = sqlx::query_as("SELECT status FROM jobs WHERE id = ?").bind(&id).fetch_one(&side).await.unwrap();
     assert_eq!(stored.0, "running", "the store never took the job's failure");

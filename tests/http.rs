@@ -4,6 +4,7 @@
 //! recovery after the process is killed mid-job. Nothing here talks to any other address.
 
 mod common;
+use common::server::{self, Running, status_json};
 use common::{TempDb, wall};
 use origami_crawl::http::{Config, Server};
 use origami_crawl::inverse::Job;
@@ -14,63 +15,11 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// A server in this process, on 127.0.0.1 port 0, over its own database.
-struct Running {
-    server: Server,
-    url: String,
-    http: reqwest::Client,
-    _db: TempDb,
-}
-
+/// A server in this process with two workers.
 async fn start(tag: &str, configure: impl FnOnce(&mut Config)) -> Running {
-    let db = TempDb::new(tag);
-    let mut config = Config::new(db.path().to_path_buf());
-    config.addr = "127.0.0.1:0".parse().unwrap();
-    config.workers = 2;
-    configure(&mut config);
-    let server = Server::start(config).await.expect("the server starts");
-    let url = format!("http://{}", server.addr());
-    Running { server, url, http: reqwest::Client::new(), _db: db }
+    server::start_on(TempDb::new(tag), 2, configure).await
 }
 
-impl Running {
-    async fn get(&self, path: &str) -> (StatusCode, Value) {
-        let r = self.http.get(format!("{}{path}", self.url)).send().await.unwrap();
-        status_json(r).await
-    }
-    async fn post(&self, path: &str, body: &Value) -> (StatusCode, Value) {
-        let r = self.http.post(format!("{}{path}", self.url)).json(body).send().await.unwrap();
-        status_json(r).await
-    }
-    async fn delete(&self, path: &str) -> (StatusCode, Value) {
-        let r = self.http.delete(format!("{}{path}", self.url)).send().await.unwrap();
-        status_json(r).await
-    }
-    /// Polls a job until `done` says so (or panics after `within`).
-    async fn until(&self, id: &str, within: Duration, done: impl Fn(&Value) -> bool) -> Value {
-        let t0 = Instant::now();
-        loop {
-            let (status, job) = self.get(&format!("/v1/jobs/{id}")).await;
-            assert_eq!(status, StatusCode::OK, "{job}");
-            if done(&job) {
-                return job;
-            }
-            assert!(t0.elapsed() < within, "job {id} never got there: {job}");
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        }
-    }
-    async fn stop(self) {
-        self.server.stop().await;
-    }
-}
-
-async fn status_json(r: reqwest::Response) -> (StatusCode, Value) {
-    let status = r.status();
-    let text = r.text().await.unwrap();
-    (status, serde_json::from_str(&text).unwrap_or_else(|_| panic!("not JSON ({status}): {text}")))
-}
-
-/// The one error form: its code and field.
 fn error_of(body: &Value) -> (&str, Option<&str>) {
     let e = &body["error"];
     assert!(e["message"].as_str().is_some_and(|m| !m.is_empty()), "{body}");

@@ -4,6 +4,7 @@
 //! An observation is an experiment (design, schedule) and what was seen, each figure with its
 //! uncertainty σ; the residual of a figure is (model − seen)/σ and the cost is Σ residual².
 
+use crate::api_names::api_names;
 use crate::error::FieldError;
 use crate::model::analysis;
 use crate::model::crawl::beta_deg;
@@ -12,7 +13,6 @@ use crate::model::friction::{AnchorRule, FrictionLaw};
 use crate::model::options::{InflationRule, ModelOptions};
 use crate::model::schedule::{Run, Schedule, run_schedule};
 use crate::model::sheet::FlatSheet;
-use crate::names::api_names;
 pub mod cross;
 
 use argmin::core::{CostFunction, Executor, State};

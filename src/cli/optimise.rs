@@ -108,7 +108,9 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
 /// An answer's capability for a person: its summary, then each suggestion (none for an answer
 /// without one).
 pub(super) fn capability_lines(doc: &serde_json::Value) -> Vec<String> {
-    let Ok(Some(c)) = serde_json::from_value::<Option<crate::inverse::Capability>>(doc["capability"].clone()) else { return Vec::new() };
+    let Ok(Some(c)) = serde_json::from_value::<Option<crate::inverse::Capability>>(doc["capability"].clone()) else {
+        return Vec::new();
+    };
     std::iter::once(c.summary()).chain(c.suggestions).collect()
 }
 

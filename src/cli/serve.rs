@@ -165,7 +165,9 @@ fn open_page(url: &str) {
     let (program, url) = (program.to_string(), url.to_string());
     std::thread::spawn(move || match child.wait() {
         Ok(status) if status.success() => tracing::info!("--open: {program} opened {url}"),
-        Ok(status) => eprintln!("origami-crawl: --open: {program} failed ({status}: no browser or display?); open {url} by hand"),
+        Ok(status) => {
+            eprintln!("origami-crawl: --open: {program} failed ({status}: no browser or display?); open {url} by hand")
+        }
         Err(e) => eprintln!("origami-crawl: --open: {program}: {}; open {url} by hand", crate::error::io_message(&e)),
     });
 }

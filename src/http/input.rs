@@ -30,8 +30,12 @@ impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for Body<T>
         let essence = kind.as_deref().map(|k| k.split(';').next().unwrap_or_default().trim().to_string());
         match essence.as_deref() {
             Some(e) if e == "application/json" || e.ends_with("+json") => {}
-            Some(e) => return Err(ApiError::unsupported_media_type(format!("the body must be JSON (Content-Type: application/json), not {}", quote(e)))),
-            None => return Err(ApiError::unsupported_media_type("the body must be JSON, declared with Content-Type: application/json")),
+            Some(e) => {
+                return Err(ApiError::unsupported_media_type(format!("the body must be JSON (Content-Type: application/json), not {}", quote(e))));
+            }
+            None => {
+                return Err(ApiError::unsupported_media_type("the body must be JSON, declared with Content-Type: application/json"));
+            }
         }
         let too_large = || ApiError::too_large(format!("the body may be at most {} bytes ({} MiB)", MAX_BODY_BYTES, MAX_BODY_BYTES >> 20));
         let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<u64>().ok());

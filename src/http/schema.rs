@@ -10,7 +10,7 @@ use crate::inverse::job::{
     MAX_TARGET_POINTS,
 };
 use crate::inverse::replan::MAX_OBSERVATIONS;
-use crate::jobs::queue::MAX_REPLAN_SECONDS;
+use crate::jobs::queue::MAX_SERVICE_REPLAN_SECONDS;
 use crate::model::design::{LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
 use crate::model::friction::{MAX_MU, MAX_TABLE_POINTS};
 use crate::model::options::{MAX_BETA_OFFSET_DEG, POUCH_BETA_RANGE_DEG, STEP_DEG_RANGE};
@@ -119,7 +119,7 @@ fn rules() -> Vec<(String, Value)> {
     add("/Fabrication/properties/min_vertex_margin_mm", range(0.0, LENGTH_RANGE_MM.1));
     add("/Fabrication/properties/min_sector_deg", range(0.0, MAX_MIN_SECTOR_DEG));
     add("/ReplanRequest/properties/observed", json!({"minItems": 1, "maxItems": MAX_OBSERVATIONS}));
-    add("/ReplanRequest/properties/seconds", json!({"exclusiveMinimum": 0.0, "maximum": MAX_REPLAN_SECONDS}));
+    add("/ReplanRequest/properties/seconds", json!({"exclusiveMinimum": 0.0, "maximum": MAX_SERVICE_REPLAN_SECONDS}));
     add("/Observation/properties/com", pair());
     add("/Observation/properties/com/items", range(-MAX_START_MM, MAX_START_MM));
     add("/Observation/properties/heading_deg", range(-3600.0, 3600.0));

@@ -4,10 +4,11 @@
 //!
 //! The box is found on the answer itself, by bisection over exact runs: no new search.
 
+use super::budget::{Meter, Stop};
 use super::job::{Bounds, Job, PARAMETER_RANGES, PARAMETERS, Uncertainty, parameter_values};
 use super::refine::{Verified, judged_in};
 use super::robust::{Scenario, scenarios};
-use super::search::{Context, Meter, Stop};
+use super::search::Context;
 use super::target::Polyline;
 use crate::error::num;
 use crate::model::design::Design;

@@ -82,7 +82,7 @@ pub struct Budget {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seconds: Option<f64>,
     /// Runs of the forward model: analyses and exact simulations.
-    #[serde(deserialize_with = "crate::whole::u64")]
+    #[serde(deserialize_with = "crate::whole_number::u64")]
     pub evaluations: u64,
 }
 
@@ -325,7 +325,7 @@ pub struct Job {
     pub tolerance_mm: f64,
     #[serde(default)]
     pub budget: Budget,
-    #[serde(default, deserialize_with = "crate::whole::u64")]
+    #[serde(default, deserialize_with = "crate::whole_number::u64")]
     pub seed: u64,
     #[serde(default)]
     pub bounds: Bounds,
@@ -333,11 +333,11 @@ pub struct Job {
     /// is validated on (all of it by default).
     #[serde(default = "default_beta_range")]
     pub beta_range: [f64; 2],
-    #[serde(default = "default_max_segments", deserialize_with = "crate::whole::u32")]
+    #[serde(default = "default_max_segments", deserialize_with = "crate::whole_number::u32")]
     pub max_segments: u32,
     /// Most cycles in the whole schedule; None (the default): what the target's length needs
     /// ([`Job::cycle_cap`]).
-    #[serde(default, deserialize_with = "crate::whole::option_u32")]
+    #[serde(default, deserialize_with = "crate::whole_number::option_u32")]
     pub max_cycles: Option<u32>,
     /// The narrowest β window the schedule may use, degrees: in a narrower one a few β steps
     /// decide the motion, and a real pouch's error is a large share of it.

@@ -16,6 +16,7 @@
 //! ```
 
 pub mod atlas;
+pub mod budget;
 pub mod capability;
 pub mod job;
 pub mod planner;
@@ -34,11 +35,12 @@ pub use refine::Verified;
 pub use robust::Scenario;
 pub use target::PathError;
 
+use crate::api_names::api_names;
 use crate::error::FieldError;
 use crate::model::design::Design;
-use crate::names::api_names;
+use budget::{Meter, Stop};
 use refine::verify;
-use search::{Archive, Context, Effort, Meter, Pause, Stop};
+use search::{Archive, Context, Effort, Pause};
 use serde::Serialize;
 use std::collections::HashSet;
 use std::sync::atomic::AtomicBool;
@@ -73,10 +75,36 @@ api_names!(Ending(self) { Met => "met", Evaluations => "evaluations", Time => "t
 
 impl From<Stop> for Ending {
     fn from(s: Stop) -> Ending {
+        Unanswered::from(s).into()
+    }
+}
+
+/// Why a search ended before it checked any answer: every [`Ending`] but `Met`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unanswered {
+    Evaluations,
+    Time,
+    Cancelled,
+    Exhausted,
+}
+
+impl From<Stop> for Unanswered {
+    fn from(s: Stop) -> Unanswered {
         match s {
-            Stop::Evaluations => Ending::Evaluations,
-            Stop::Time => Ending::Time,
-            Stop::Cancelled => Ending::Cancelled,
+            Stop::Evaluations => Unanswered::Evaluations,
+            Stop::Time => Unanswered::Time,
+            Stop::Cancelled => Unanswered::Cancelled,
+        }
+    }
+}
+
+impl From<Unanswered> for Ending {
+    fn from(u: Unanswered) -> Ending {
+        match u {
+            Unanswered::Evaluations => Ending::Evaluations,
+            Unanswered::Time => Ending::Time,
+            Unanswered::Cancelled => Ending::Cancelled,
+            Unanswered::Exhausted => Ending::Exhausted,
         }
     }
 }
@@ -138,8 +166,12 @@ fn judged(job: &Job, v: &Verified) -> String {
                 c,
                 crate::error::num(100.0 * refine::CONVERGENCE_SHARE)
             ),
-            (Some(_), Some(t)) => format!("Not met at the fine step: {} at {}°", over(t), crate::error::num(conv.step_deg)),
-            _ => format!("Not met: the schedule does not run at the fine step of {}°", crate::error::num(conv.step_deg)),
+            (Some(_), Some(t)) => {
+                format!("Not met at the fine step: {} at {}°", over(t), crate::error::num(conv.step_deg))
+            }
+            _ => {
+                format!("Not met: the schedule does not run at the fine step of {}°", crate::error::num(conv.step_deg))
+            }
         }
     }
 }
@@ -151,7 +183,7 @@ pub enum InverseError {
     Invalid(#[from] FieldError),
     /// Cancelled, or out of budget, before any answer was checked.
     #[error("the search ended ({0:?}) before any schedule was checked")]
-    NoAnswer(Ending),
+    NoAnswer(Unanswered),
 }
 
 /// The search's version, part of the result cache's key beside the model's: raised when the
@@ -238,7 +270,16 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
         // The next round starts from the best so far, and new random designs.
         starts = archive.top(8).into_iter().map(|s| s.x).collect();
     }
-    let verified = best.ok_or(InverseError::NoAnswer(ending))?;
+    let Some(verified) = best else {
+        let why = match ending {
+            Ending::Evaluations => Unanswered::Evaluations,
+            Ending::Time => Unanswered::Time,
+            Ending::Cancelled => Unanswered::Cancelled,
+            // Met only ever follows an answer.
+            Ending::Exhausted | Ending::Met => Unanswered::Exhausted,
+        };
+        return Err(InverseError::NoAnswer(why));
+    };
     let capability = (ending != Ending::Cancelled).then(|| {
         let owed = Meter::new(owed, (seconds - meter.seconds()).max(0.0), cancel);
         let c = capability::assess(&cx, &fine, &verified, &owed);

@@ -4,11 +4,12 @@
 //! turning the start turns every path about it, exactly), the cycle counts are mended one at a
 //! time, segments that add nothing are merged, and the result is judged by its worst case.
 
+use super::budget::{Meter, Stop};
 use super::job::Judge;
 use super::planner::Plan;
 use super::primitives::Library;
 use super::robust::Scenario;
-use super::search::{Context, Meter, PLAN_STEP_MM, Stop};
+use super::search::{Context, PLAN_STEP_MM};
 use super::target::{HAUSDORFF_STEP_MM, PathError, Polyline, judged_of, path_error_until};
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;

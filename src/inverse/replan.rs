@@ -20,12 +20,13 @@
 //! println!("μ90/μ0 ×{:.3}, {} segments to go", answer.fit.friction_ratio, answer.verified.schedule.segments.len());
 //! ```
 
+use super::budget::{Meter, Stop};
 use super::job::{Job, Judge, StartHeading, Target};
 use super::refine::{self, Verified};
 use super::robust::scaled_friction;
-use super::search::{Context, Meter, Stop};
+use super::search::Context;
 use super::target::{HAUSDORFF_STEP_MM, Polyline};
-use super::{Ending, InverseError};
+use super::{Ending, InverseError, Unanswered};
 use crate::error::{FieldError, in_range, num};
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
@@ -43,7 +44,7 @@ use std::sync::atomic::AtomicBool;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Observation {
-    #[serde(deserialize_with = "crate::whole::u32")]
+    #[serde(deserialize_with = "crate::whole_number::u32")]
     pub cycles_done: u32,
     pub com: [f64; 2],
     pub heading_deg: f64,
@@ -55,7 +56,7 @@ pub struct Observation {
 #[serde(deny_unknown_fields)]
 pub struct Following {
     pub schedule: Schedule,
-    #[serde(deserialize_with = "crate::whole::u32")]
+    #[serde(deserialize_with = "crate::whole_number::u32")]
     pub from_cycle: u32,
 }
 
@@ -80,7 +81,8 @@ pub const BETA_OFFSET_RANGE_DEG: (f64, f64) = (-3.0, 3.0);
 pub const MAX_OBSERVATIONS: usize = 10_000;
 /// The longest `executed` a re-plan takes, in β steps: the fit simulates it many times.
 pub const MAX_EXECUTED_STEPS: u64 = 2_000_000;
-/// Most seconds one call may take.
+/// Most seconds one call may take (the CLI's `--seconds`; the service allows less,
+/// `jobs::queue::MAX_SERVICE_REPLAN_SECONDS`).
 pub const MAX_REPLAN_SECONDS: f64 = 60.0;
 
 /// A parameter the fit can move.
@@ -779,14 +781,14 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
     // the plan in hand or with standing still, so that a control loop always gets an answer.
     let evaluations = job.budget.evaluations;
     // What an answer is owed, past the cap and the job's evaluations if need be.
-    let owed = |seconds: f64| Meter::new(evaluations.max(OWED_EVALUATIONS), seconds.max(FALLBACK_S), cancel);
+    let fallback_meter = |seconds: f64| Meter::new(evaluations.max(OWED_EVALUATIONS), seconds.max(FALLBACK_S), cancel);
     let fit_meter = Meter::new(evaluations, left(FIT_SHARE), cancel);
     let mut fit = match fit(&sheet, &job.options, log, &fit_meter) {
         Ok(f) => f,
-        Err(Stop::Cancelled) => return Err(InverseError::NoAnswer(Ending::Cancelled)),
+        Err(Stop::Cancelled) => return Err(InverseError::NoAnswer(Unanswered::Cancelled)),
         Err(_) => {
             // Nothing fitted: the job's options, their residual measured (one run).
-            let mut f = fit_at_most(&sheet, &job.options, log, &owed(MAX_REPLAN_SECONDS), 0).map_err(|s| InverseError::NoAnswer(Ending::from(s)))?;
+            let mut f = fit_at_most(&sheet, &job.options, log, &fallback_meter(MAX_REPLAN_SECONDS), 0).map_err(|s| InverseError::NoAnswer(s.into()))?;
             f.note = Some("the fit ran out of its share of the time: the job's options are used".into());
             f
         }
@@ -799,7 +801,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         ));
     }
     let meter = Meter::new(evaluations, left(PLAN_SHARE), cancel);
-    let no_answer = |s: Stop| InverseError::NoAnswer(Ending::from(s));
+    let no_answer = |s: Stop| InverseError::NoAnswer(s.into());
     let last = *log.observed.last().expect("validated: at least one observation");
     let from = Vector2::new(last.com[0], last.com[1]);
     let points: Vec<_> = job.target.points.iter().map(|p| Vector2::new(p[0], p[1])).collect();
@@ -818,7 +820,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
     let reached_end = remaining <= 0.5 * tol;
     // At the end, standing still is judged, whatever the plan's meter has left.
     let (verified, kept) = if reached_end {
-        (refine::judge(&cx, &fine, &sheet, stay, &owed(left(1.0))).map_err(no_answer)?, false)
+        (refine::judge(&cx, &fine, &sheet, stay, &fallback_meter(left(1.0))).map_err(no_answer)?, false)
     } else {
         // The plan in hand, from here, kept as it is if it still holds.
         let in_hand = log.following.as_ref().map(|f| after_cycles(&f.schedule, u64::from(last.cycles_done.saturating_sub(f.from_cycle)), start)).filter(|s| !s.segments.is_empty());
@@ -849,7 +851,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             let runs = |v: &Verified| {
                 v.scenarios.first().is_some_and(|c| c.failure.is_none())
                     && at_fit_mm(v, job.judge).is_finite()
-                    && refine::simulate(&sheet, &job.options, &v.schedule, &owed(left(1.0))).is_ok_and(|r| r.failure.is_none())
+                    && refine::simulate(&sheet, &job.options, &v.schedule, &fallback_meter(left(1.0))).is_ok_and(|r| r.failure.is_none())
             };
             let rank = |v: &Verified| {
                 if v.score <= tol {
@@ -865,7 +867,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             let measure = |rank: u8, v: &Verified| if rank < 2 { v.score } else { at_fit_mm(v, job.judge) };
             let ranked = [kept.map(|k| (k, true)), fresh.map(|v| (v, false)), at_fit.map(|v| (v, false))].into_iter().flatten().map(|(v, k)| (rank(&v), v, k));
             let best = ranked.reduce(|a, b| if b.0 < a.0 || (b.0 == a.0 && measure(b.0, &b.1) < measure(a.0, &a.1) - 0.01) { b } else { a });
-            let stand = || refine::judge(&cx, &fine, &sheet, stay.clone(), &owed(0.0)).map_err(no_answer);
+            let stand = || refine::judge(&cx, &fine, &sheet, stay.clone(), &fallback_meter(0.0)).map_err(no_answer);
             match best {
                 Some((rank, v, k)) if rank < 3 => (v, k),
                 Some(_) => (stand()?, false),
@@ -875,7 +877,7 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                     // At least FALLBACK_S each, past the cap and the job's evaluations if need
                     // be: an answer is owed. Standing still gets a meter of its own, since the
                     // plan in hand may have spent the first.
-                    match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &owed(left(1.0))).ok()).filter(|k| runs(k)) {
+                    match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &fallback_meter(left(1.0))).ok()).filter(|k| runs(k)) {
                         Some(k) => (k, true),
                         None => (stand()?, false),
                     }

@@ -53,7 +53,9 @@ impl Scenario {
         if self.is_nominal() {
             return "nominal".into();
         }
-        let signed = |v: f64| if v < 0.0 { format!("−{}", crate::error::num(-v)) } else { format!("+{}", crate::error::num(v)) };
+        let signed = |v: f64| {
+            if v < 0.0 { format!("−{}", crate::error::num(-v)) } else { format!("+{}", crate::error::num(v)) }
+        };
         let mut parts = Vec::new();
         if self.friction_ratio != 1.0 {
             parts.push(format!("μ90/μ0 ×{}", crate::error::num(self.friction_ratio)));

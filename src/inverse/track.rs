@@ -168,7 +168,7 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
         // A re-plan that finds nothing in time leaves the controller with the plan in hand.
         let r = match replan(job, design, &log, spec.replan_seconds, cancel) {
             Ok(r) => r,
-            Err(InverseError::NoAnswer(super::Ending::Time)) => {
+            Err(InverseError::NoAnswer(super::Unanswered::Time)) => {
                 missed += 1;
                 continue;
             }

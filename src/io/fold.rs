@@ -119,7 +119,7 @@ mod tests {
 
     #[test]
     fn the_pattern_is_a_planar_map_with_one_valley() {
-        let d = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
+        let d = Design::PAPER_III;
         let f = fold_file(&FlatSheet::new(&d).unwrap(), 120.0);
         let (v, e, faces) = (f.vertices_coords.len(), f.edges_vertices.len(), f.faces_vertices.len());
         // Euler: V − E + F = 1 for a disc.

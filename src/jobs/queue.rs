@@ -12,7 +12,7 @@
 //! evaluation budget, give the same answer (a time budget may end a rerun elsewhere).
 
 use crate::error::FieldError;
-use crate::inverse::{Ending, InverseError, Job, Progress};
+use crate::inverse::{Ending, InverseError, Job, Progress, Unanswered};
 use crate::io::documents::PlanInHand;
 use crate::jobs::inverse;
 use crate::store::{JobRow, JobStatus, NewJob, Store, StoreError};
@@ -163,9 +163,10 @@ pub struct ReplanRequest {
     pub seconds: Option<f64>,
 }
 
-/// A re-plan's default time cap, and its largest, seconds.
-pub const REPLAN_SECONDS: f64 = 2.0;
-pub const MAX_REPLAN_SECONDS: f64 = 10.0;
+/// A re-plan's default time cap over HTTP, and its largest, seconds: a control loop waits on
+/// the answer (the library and the CLI allow [`crate::inverse::replan::MAX_REPLAN_SECONDS`]).
+pub const SERVICE_REPLAN_SECONDS: f64 = 2.0;
+pub const MAX_SERVICE_REPLAN_SECONDS: f64 = 10.0;
 
 /// How a submission was taken.
 #[derive(Clone, Debug)]
@@ -387,9 +388,9 @@ impl JobQueue {
     /// Re-plans the sheet of job `id` (or, for a re-plan's id, of its parent) from a run of it:
     /// fits, plans the rest and stores the answer as a done child job, which it returns.
     pub async fn replan(&self, id: &str, request: ReplanRequest) -> Result<Arc<JobOut>, QueueError> {
-        let seconds = request.seconds.unwrap_or(REPLAN_SECONDS);
-        if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_REPLAN_SECONDS) {
-            return Err(FieldError::new("seconds", format!("must lie in (0, {MAX_REPLAN_SECONDS}] s (got {})", crate::error::num(seconds))).into());
+        let seconds = request.seconds.unwrap_or(SERVICE_REPLAN_SECONDS);
+        if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_SERVICE_REPLAN_SECONDS) {
+            return Err(FieldError::new("seconds", format!("must lie in (0, {MAX_SERVICE_REPLAN_SECONDS}] s (got {})", crate::error::num(seconds))).into());
         }
         let store = &self.inner.store;
         let mut row = store.job(id).await?.ok_or_else(|| QueueError::NotFound(id.to_string()))?;
@@ -426,7 +427,9 @@ impl JobQueue {
         .map_err(|e| match e {
             InverseError::Invalid(f) => QueueError::Invalid(f),
             InverseError::NoAnswer(ending) => QueueError::OutOfTime(match ending {
-                crate::inverse::Ending::Evaluations => format!("the re-plan found no answer within the job's {} evaluations", job.budget.evaluations),
+                crate::inverse::Unanswered::Evaluations => {
+                    format!("the re-plan found no answer within the job's {} evaluations", job.budget.evaluations)
+                }
                 _ => format!("the re-plan found no answer within its {} s", crate::error::num(seconds)),
             }),
         })?;
@@ -516,7 +519,9 @@ impl JobQueue {
             (live, at.is_some())
         };
         match live {
-            Some(live) if live.failed() => return Err(QueueError::Finished { id: id.to_string(), status: JobStatus::Failed }),
+            Some(live) if live.failed() => {
+                return Err(QueueError::Finished { id: id.to_string(), status: JobStatus::Failed });
+            }
             Some(live) if was_queued => {
                 self.inner.store.finish_job(id, JobStatus::Cancelled, None, None, None).await?;
                 live.status.send_replace(JobStatus::Cancelled);
@@ -599,11 +604,11 @@ async fn work(inner: Arc<Inner>) {
 /// Why a search failed, in words (not the ending's Rust name).
 fn failure(e: &InverseError) -> String {
     let why = match e {
-        InverseError::NoAnswer(Ending::Time) => "its time budget (budget.seconds) was spent",
-        InverseError::NoAnswer(Ending::Evaluations) => "its evaluation budget (budget.evaluations) was spent",
-        InverseError::NoAnswer(Ending::Exhausted) => "every design the bounds allow was tried",
-        InverseError::NoAnswer(Ending::Cancelled) => "it was cancelled",
-        InverseError::NoAnswer(Ending::Met) | InverseError::Invalid(_) => return e.to_string(),
+        InverseError::NoAnswer(Unanswered::Time) => "its time budget (budget.seconds) was spent",
+        InverseError::NoAnswer(Unanswered::Evaluations) => "its evaluation budget (budget.evaluations) was spent",
+        InverseError::NoAnswer(Unanswered::Exhausted) => "every design the bounds allow was tried",
+        InverseError::NoAnswer(Unanswered::Cancelled) => "it was cancelled",
+        InverseError::Invalid(_) => return e.to_string(),
     };
     format!("the search ended before any schedule was checked: {why}")
 }
@@ -723,11 +728,11 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
             store.finish_job(id, JobStatus::Done, progress.as_deref(), Some(&doc.to_string()), None).await?;
             end(JobStatus::Done);
         }
-        Ok(Err(InverseError::NoAnswer(Ending::Cancelled))) if stopped => {
+        Ok(Err(InverseError::NoAnswer(Unanswered::Cancelled))) if stopped => {
             store.unstart_job(id).await?;
             end(JobStatus::Queued);
         }
-        Ok(Err(InverseError::NoAnswer(Ending::Cancelled))) => {
+        Ok(Err(InverseError::NoAnswer(Unanswered::Cancelled))) => {
             store.finish_job(id, JobStatus::Cancelled, progress.as_deref(), None, None).await?;
             end(JobStatus::Cancelled);
         }
@@ -737,7 +742,9 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
         }
         Err(e) => {
             let why = match e.try_into_panic() {
-                Ok(payload) => format!("internal error: {} (a bug; please report it)", crate::error::panic_message(&*payload)),
+                Ok(payload) => {
+                    format!("internal error: {} (a bug; please report it)", crate::error::panic_message(&*payload))
+                }
                 Err(_) => "the search was stopped".to_string(),
             };
             store.finish_job(id, JobStatus::Failed, progress.as_deref(), None, Some(&why)).await?;
@@ -753,8 +760,8 @@ mod tests {
 
     #[test]
     fn a_search_without_an_answer_says_why_in_words() {
-        let text = failure(&InverseError::NoAnswer(Ending::Time));
+        let text = failure(&InverseError::NoAnswer(Unanswered::Time));
         assert_eq!(text, "the search ended before any schedule was checked: its time budget (budget.seconds) was spent");
-        assert!(!failure(&InverseError::NoAnswer(Ending::Evaluations)).contains("Evaluations"));
+        assert!(!failure(&InverseError::NoAnswer(Unanswered::Evaluations)).contains("Evaluations"));
     }
 }

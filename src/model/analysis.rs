@@ -7,9 +7,9 @@ use super::crawl::{Anchor, Crawler, Failure, Phase, Step, beta_deg, ramp, ramp_l
 use super::design::Design;
 use super::options::ModelOptions;
 use super::sheet::FlatSheet;
+use crate::api_names::api_names;
 use crate::error::FieldError;
 use crate::math::{Pose, wrap};
-use crate::names::api_names;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;

@@ -9,8 +9,8 @@ use super::design::{PointId, PointSet};
 use super::friction::SolveStatus;
 use super::kinematics::FoldedShape;
 use super::sheet::FlatSheet;
+use crate::api_names::api_names;
 use crate::math::{fit_rotation_2d, kabsch, rodrigues};
-use crate::names::api_names;
 use nalgebra::{Matrix3, Vector2, Vector3};
 use std::cmp::Ordering;
 

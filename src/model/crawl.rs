@@ -10,6 +10,7 @@ use super::friction::{self, AnchorRule};
 use super::kinematics::{FoldedShape, MassModel};
 use super::options::{G_MN_PER_G, InflationRule, ModelOptions, StepRule};
 use super::sheet::FlatSheet;
+use crate::api_names::api_names;
 pub use crate::math::Pose;
 use crate::math::{fit_rotation_2d, rotation_2d, wrap};
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
@@ -80,14 +81,31 @@ pub enum Failure {
     Numerical,
 }
 
+/// A failure's kind, without its cause: its name in every document and schema.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
+#[schema(as = Failure)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    CannotStand,
+    FacetCollision,
+    NoAnchor,
+    Numerical,
+}
+
+api_names!(FailureKind(self) { CannotStand => "cannot_stand", FacetCollision => "facet_collision", NoAnchor => "no_anchor", Numerical => "numerical" });
+
 impl Failure {
-    pub fn name(&self) -> &'static str {
+    pub fn kind(&self) -> FailureKind {
         match self {
-            Failure::CannotStand(_) => "cannot_stand",
-            Failure::FacetCollision => "facet_collision",
-            Failure::NoAnchor => "no_anchor",
-            Failure::Numerical => "numerical",
+            Failure::CannotStand(_) => FailureKind::CannotStand,
+            Failure::FacetCollision => FailureKind::FacetCollision,
+            Failure::NoAnchor => FailureKind::NoAnchor,
+            Failure::Numerical => FailureKind::Numerical,
         }
+    }
+
+    pub fn name(&self) -> &'static str {
+        self.kind().name()
     }
 
     /// Why the sheet could not stand, for that failure.
@@ -107,25 +125,13 @@ impl From<StandError> for Failure {
 
 impl Serialize for Failure {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.name())
+        self.kind().serialize(s)
     }
-}
-
-/// The schema of what `Failure` serializes to: its name.
-#[derive(Serialize, utoipa::ToSchema)]
-#[schema(as = Failure)]
-#[serde(rename_all = "snake_case")]
-#[allow(dead_code)]
-enum FailureName {
-    CannotStand,
-    FacetCollision,
-    NoAnchor,
-    Numerical,
 }
 
 impl utoipa::PartialSchema for Failure {
     fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-        <FailureName as utoipa::PartialSchema>::schema()
+        <FailureKind as utoipa::PartialSchema>::schema()
     }
 }
 
@@ -134,13 +140,11 @@ impl utoipa::ToSchema for Failure {}
 impl<'de> Deserialize<'de> for Failure {
     /// From its name; a cannot-stand failure read back has no cause (it is kept apart).
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Failure, D::Error> {
-        let name = String::deserialize(d)?;
-        Ok(match name.as_str() {
-            "cannot_stand" => Failure::CannotStand(StandError::NoStableFacet),
-            "facet_collision" => Failure::FacetCollision,
-            "no_anchor" => Failure::NoAnchor,
-            "numerical" => Failure::Numerical,
-            other => return Err(serde::de::Error::unknown_variant(other, &["cannot_stand", "facet_collision", "no_anchor", "numerical"])),
+        Ok(match FailureKind::deserialize(d)? {
+            FailureKind::CannotStand => Failure::CannotStand(StandError::NoStableFacet),
+            FailureKind::FacetCollision => Failure::FacetCollision,
+            FailureKind::NoAnchor => Failure::NoAnchor,
+            FailureKind::Numerical => Failure::Numerical,
         })
     }
 }
@@ -335,7 +339,7 @@ impl<'a> Crawler<'a> {
     ///
     /// ```
     /// use origami_crawl::{Crawler, Design, FlatSheet, ModelOptions, Phase};
-    /// let design = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
+    /// let design = Design::PAPER_III;
     /// let (sheet, options) = (FlatSheet::new(&design).unwrap(), ModelOptions::default());
     /// let mut crawler = Crawler::new(&sheet, &options);
     /// for beta_deg in [179.5, 179.0, 178.5] {

@@ -5,8 +5,8 @@
 //! its height, z out of the top (pouch) side. Lengths in mm and angles in degrees in [`Design`]
 //! (the interface type); radians inside the model.
 
+use crate::api_names::api_names;
 use crate::error::{FieldError, num};
-use crate::names::api_names;
 use serde::{Deserialize, Serialize};
 
 /// One of the nine points of the folded sheet. The names are the API's.
@@ -278,7 +278,7 @@ impl Design {
     ///
     /// ```
     /// use origami_crawl::Design;
-    /// let d = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
+    /// let d = Design::PAPER_III;
     /// assert!(d.validate().is_ok());
     /// let e = Design { theta2: 120.0, ..d }.validate().unwrap_err();
     /// assert_eq!((e.field(), e.code()), ("theta2", "valley_not_odd"));
@@ -331,7 +331,7 @@ mod tests {
     use super::*;
 
     fn design_iii() -> Design {
-        Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 }
+        Design::PAPER_III
     }
 
     #[test]

@@ -6,8 +6,8 @@
 //! displacement the shape change alone would give it, and J the quarter turn. A contact with
 //! uᵢ = 0 sticks: it is the anchor.
 
+use crate::api_names::api_names;
 use crate::error::{FieldError, num};
-use crate::names::api_names;
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 

@@ -1,8 +1,8 @@
 //! Every choice the model leaves open (docs/model.md §9), in one place, with its documented default.
 
 use super::friction::{AnchorRule, FrictionLaw};
+use crate::api_names::api_names;
 use crate::error::{FieldError, in_range, num};
-use crate::names::api_names;
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever a default or a rule changes what the model predicts; stored beside results.

@@ -18,7 +18,7 @@ use std::f64::consts::PI;
 pub struct Segment {
     pub beta_min: f64,
     pub beta_max: f64,
-    #[serde(deserialize_with = "crate::whole::u32")]
+    #[serde(deserialize_with = "crate::whole_number::u32")]
     pub cycles: u32,
 }
 
@@ -366,7 +366,9 @@ impl<'a> Runner<'a> {
 
     /// The last cycle again, as a rigid motion: the sheet moved as that cycle moved it.
     fn repeat_cycle(&mut self, c: u32) -> bool {
-        let (Some(pose), Some(motion), Some(last)) = (self.last_pose, self.last_motion, self.run.cycles.last().cloned()) else { return false };
+        let (Some(pose), Some(motion), Some(last)) = (self.last_pose, self.last_motion, self.run.cycles.last().cloned()) else {
+            return false;
+        };
         let next = pose.compose(&motion);
         // The world motion from the last cycle's end to this one's.
         let by = next.compose(&pose.inverse());

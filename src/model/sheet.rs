@@ -216,7 +216,7 @@ mod tests {
     use crate::model::design::PointId;
 
     pub fn design_iii() -> Design {
-        Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 }
+        Design::PAPER_III
     }
 
     #[test]

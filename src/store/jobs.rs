@@ -3,7 +3,7 @@
 //! only writer; readers page through them by submission order.
 
 use super::{NOW, Store, StoreError, check_limit, not_a_cursor};
-use crate::names::api_names;
+use crate::api_names::api_names;
 
 /// Where a job is in its life.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]

@@ -4,11 +4,11 @@
 
 use super::atlas::parse_windows;
 use super::{DESIGN_COLUMNS, QueryParam, Store, StoreError, bad_query, check_limit, not_a_cursor};
+use crate::api_names::api_names;
 use crate::inverse::atlas::{AtlasEntry, AtlasSpec};
 use crate::model::analysis::{Class, ModeKind};
 use crate::model::contact::StandError;
 use crate::model::design::Design;
-use crate::names::api_names;
 use crate::sweep::{DesignRecord, FailureCode};
 use serde::Serialize;
 use sqlx::{QueryBuilder, Sqlite};

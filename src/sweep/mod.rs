@@ -2,15 +2,15 @@
 //! per-design record, chunks and shards, and the counts a sweep reports. No I/O here: the
 //! SQLite adapter is [`crate::store`], the pipeline that feeds it [`crate::jobs::sweep`].
 
+use crate::api_names::api_names;
 use crate::error::{FieldError, num};
 use crate::math::finite;
 use crate::model::analysis::{self, Class, Mode, ModeKind};
 use crate::model::contact::StandError;
-use crate::model::crawl::Failure;
+use crate::model::crawl::{Failure, FailureKind};
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
 use crate::model::sheet::FlatSheet;
-use crate::names::api_names;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -173,11 +173,11 @@ api_names!(FailureCode(self) {
 
 impl From<Failure> for FailureCode {
     fn from(f: Failure) -> FailureCode {
-        match f {
-            Failure::CannotStand(_) => FailureCode::CannotStand,
-            Failure::FacetCollision => FailureCode::FacetCollision,
-            Failure::NoAnchor => FailureCode::NoAnchor,
-            Failure::Numerical => FailureCode::Numerical,
+        match f.kind() {
+            FailureKind::CannotStand => FailureCode::CannotStand,
+            FailureKind::FacetCollision => FailureCode::FacetCollision,
+            FailureKind::NoAnchor => FailureCode::NoAnchor,
+            FailureKind::Numerical => FailureCode::Numerical,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Whole numbers as JSON clients write them: `5` or `5.0`. JSON has one number type, and JSON
 //! Schema's `integer` is any number with no fraction, so a client that computes a count in
 //! floating point (Python's `json.dumps(5.0)`) sends a valid document. Fields counted in whole
-//! units take these with `#[serde(deserialize_with = "crate::whole::u32")]`; a fraction, a
+//! units take these with `#[serde(deserialize_with = "crate::whole_number::u32")]`; a fraction, a
 //! negative or an out-of-range number is refused with the field named, as before.
 
 use serde::Deserializer;

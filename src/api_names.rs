@@ -21,7 +21,7 @@ macro_rules! api_names {
                 }
             }
         }
-        $crate::names::api_names!(@rest $ty { $($variant => $name),+ });
+        $crate::api_names::api_names!(@rest $ty { $($variant => $name),+ });
     };
     ($ty:ident(self) { $($variant:ident => $name:literal),+ $(,)? }) => {
         impl $ty {
@@ -32,7 +32,7 @@ macro_rules! api_names {
                 }
             }
         }
-        $crate::names::api_names!(@rest $ty { $($variant => $name),+ });
+        $crate::api_names::api_names!(@rest $ty { $($variant => $name),+ });
     };
     (@rest $ty:ident { $($variant:ident => $name:literal),+ }) => {
         impl $ty {
@@ -85,9 +85,9 @@ mod tests {
     fn api_names_are_the_serde_names_and_read_back() {
         use crate::calibrate::Reading;
         use crate::inverse::Ending;
-        use crate::model::{analysis::Class, analysis::ModeKind, contact::StandError, design::PointId, friction::AnchorRule, options::InflationRule};
+        use crate::model::{analysis::Class, analysis::ModeKind, contact::StandError, crawl::FailureKind, design::PointId, friction::AnchorRule, options::InflationRule};
         use crate::{store::JobStatus, store::Order, sweep::FailureCode};
-        check!(serde: ModeKind, Class, StandError, PointId, AnchorRule, InflationRule, Reading, Ending, FailureCode, JobStatus; plain: Order);
+        check!(serde: ModeKind, Class, StandError, FailureKind, PointId, AnchorRule, InflationRule, Reading, Ending, FailureCode, JobStatus; plain: Order);
     }
 
     #[test]
