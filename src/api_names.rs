@@ -85,7 +85,10 @@ mod tests {
     fn api_names_are_the_serde_names_and_read_back() {
         use crate::calibrate::Reading;
         use crate::inverse::Ending;
-        use crate::model::{analysis::Class, analysis::ModeKind, contact::StandError, crawl::FailureKind, design::PointId, friction::AnchorRule, options::InflationRule};
+        use crate::model::{
+            analysis::Class, analysis::ModeKind, contact::StandError, crawl::FailureKind, design::PointId,
+            friction::AnchorRule, options::InflationRule,
+        };
         use crate::{store::JobStatus, store::Order, sweep::FailureCode};
         check!(serde: ModeKind, Class, StandError, FailureKind, PointId, AnchorRule, InflationRule, Reading, Ending, FailureCode, JobStatus; plain: Order);
     }

@@ -94,7 +94,11 @@ pub fn num(v: f64) -> String {
 
 /// Checks `lo ≤ v ≤ hi` (and that `v` is finite); the rule names the range and the value.
 pub fn in_range(path: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), FieldError> {
-    if v.is_finite() && (lo..=hi).contains(&v) { Ok(()) } else { Err(FieldError::new(path, format!("must lie in [{}, {}]{unit} (got {})", num(lo), num(hi), num(v)))) }
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(FieldError::new(path, format!("must lie in [{}, {}]{unit} (got {})", num(lo), num(hi), num(v))))
+    }
 }
 
 /// The message a panic carried, for the one line that reports it.
@@ -104,7 +108,11 @@ pub fn in_range(path: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), 
 /// assert_eq!(origami_crawl::error::panic_message(&*payload), "boom 1");
 /// ```
 pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
-    let text = payload.downcast_ref::<&str>().copied().or_else(|| payload.downcast_ref::<String>().map(String::as_str)).unwrap_or("a panic without a message");
+    let text = payload
+        .downcast_ref::<&str>()
+        .copied()
+        .or_else(|| payload.downcast_ref::<String>().map(String::as_str))
+        .unwrap_or("a panic without a message");
     // One line, and short: the message may hold data.
     let line = text.lines().next().unwrap_or_default();
     match line.char_indices().nth(200) {

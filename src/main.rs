@@ -6,7 +6,10 @@ fn main() {
     quiet_panics();
     let code = match std::panic::catch_unwind(run) {
         Ok(code) => code,
-        Err(payload) => report(&CliError::Failed(format!("internal error: {} (a bug; please report it)", origami_crawl::error::panic_message(&*payload)))),
+        Err(payload) => report(&CliError::Failed(format!(
+            "internal error: {} (a bug; please report it)",
+            origami_crawl::error::panic_message(&*payload)
+        ))),
     };
     std::process::exit(code);
 }

@@ -24,7 +24,11 @@ impl Visitor<'_> for Whole {
     }
     fn visit_f64<E: Error>(self, v: f64) -> Result<u64, E> {
         // 2^64 is the first float past u64::MAX; below it every whole float converts exactly.
-        if v.fract() == 0.0 && (0.0..18_446_744_073_709_551_616.0).contains(&v) { self.visit_u64(v as u64) } else { Err(E::invalid_value(Unexpected::Float(v), &self)) }
+        if v.fract() == 0.0 && (0.0..18_446_744_073_709_551_616.0).contains(&v) {
+            self.visit_u64(v as u64)
+        } else {
+            Err(E::invalid_value(Unexpected::Float(v), &self))
+        }
     }
 }
 
@@ -78,7 +82,15 @@ mod tests {
         assert_eq!((c.n, c.cap, c.seed), (1025, Some(7), u64::MAX));
         let c = parse(r#"{"n": 3, "cap": null}"#).unwrap();
         assert_eq!((c.n, c.cap, c.seed), (3, None, 0));
-        for bad in [r#"{"n": 2.5}"#, r#"{"n": -1}"#, r#"{"n": -1.0}"#, r#"{"n": 4294967296}"#, r#"{"n": 1e300}"#, r#"{"n": "3"}"#, r#"{"n": 1, "cap": 0.5}"#] {
+        for bad in [
+            r#"{"n": 2.5}"#,
+            r#"{"n": -1}"#,
+            r#"{"n": -1.0}"#,
+            r#"{"n": 4294967296}"#,
+            r#"{"n": 1e300}"#,
+            r#"{"n": "3"}"#,
+            r#"{"n": 1, "cap": 0.5}"#,
+        ] {
             let e = parse(bad).unwrap_err();
             assert!(e.contains("whole number"), "{bad}: {e}");
         }

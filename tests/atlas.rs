@@ -56,13 +56,23 @@ fn sweep_and_atlas(path: &Path, plan: &Plan, stop_after: Option<u64>) -> (i64, b
 fn entries(path: &Path, sweep_id: i64) -> Vec<(u64, AtlasEntry)> {
     block_on(async {
         let store = Store::open(path).await.unwrap();
-        let q =
-            DesignQuery { sweep_id: Some(sweep_id), robust: RobustFilter { straight_step_min_mm: Some(0.0), ..RobustFilter::default() }, limit: 10_000, ..DesignQuery::default() };
+        let q = DesignQuery {
+            sweep_id: Some(sweep_id),
+            robust: RobustFilter { straight_step_min_mm: Some(0.0), ..RobustFilter::default() },
+            limit: 10_000,
+            ..DesignQuery::default()
+        };
         let straight = store.query(&q).await.unwrap().rows;
-        let q = DesignQuery { sweep_id: Some(sweep_id), order: Order::RobustRadius, limit: 10_000, ..DesignQuery::default() };
+        let q = DesignQuery {
+            sweep_id: Some(sweep_id),
+            order: Order::RobustRadius,
+            limit: 10_000,
+            ..DesignQuery::default()
+        };
         let turning = store.query(&q).await.unwrap().rows;
         store.close().await;
-        let mut all: Vec<(u64, AtlasEntry)> = straight.into_iter().chain(turning).map(|r| (r.record.index, r.atlas.expect("an atlas row"))).collect();
+        let mut all: Vec<(u64, AtlasEntry)> =
+            straight.into_iter().chain(turning).map(|r| (r.record.index, r.atlas.expect("an atlas row"))).collect();
         all.sort_by_key(|(i, _)| *i);
         all.dedup_by_key(|(i, _)| *i);
         all
@@ -83,16 +93,27 @@ fn an_atlas_resumed_after_a_stop_equals_one_built_at_once_and_each_entry_is_the_
     assert!(complete);
     let (a, b) = (entries(whole.path(), id), entries(db.path(), stopped_id));
     assert!(a.len() > 40, "{} entries", a.len());
-    let rounded = |e: &[(u64, AtlasEntry)]| e.iter().map(|(i, e)| (*i, e.left_radius_mm, e.right_radius_mm, e.straight_step_mm, e.windows.len())).collect::<Vec<_>>();
+    let rounded = |e: &[(u64, AtlasEntry)]| {
+        e.iter()
+            .map(|(i, e)| (*i, e.left_radius_mm, e.right_radius_mm, e.straight_step_mm, e.windows.len()))
+            .collect::<Vec<_>>()
+    };
     assert_eq!(rounded(&a), rounded(&b));
     // An entry as stored is the entry computed for that design, the windows to their rounding.
     let g = grid();
     for (index, stored) in a.iter().step_by(7) {
-        let fresh = AtlasEntry::of(&g.design(*index).unwrap(), &ModelOptions::default(), &AtlasSpec::default()).unwrap();
-        assert_eq!((stored.left_radius_mm, stored.right_radius_mm, stored.straight_step_mm), (fresh.left_radius_mm, fresh.right_radius_mm, fresh.straight_step_mm));
+        let fresh =
+            AtlasEntry::of(&g.design(*index).unwrap(), &ModelOptions::default(), &AtlasSpec::default()).unwrap();
+        assert_eq!(
+            (stored.left_radius_mm, stored.right_radius_mm, stored.straight_step_mm),
+            (fresh.left_radius_mm, fresh.right_radius_mm, fresh.straight_step_mm)
+        );
         assert_eq!(stored.windows.len(), fresh.windows.len());
         for (s, f) in stored.windows.iter().zip(&fresh.windows) {
-            assert!((s.step_min_mm - f.step_min_mm).abs() <= 5e-3 && (s.turn_deg - f.turn_deg).abs() <= 5e-4, "{s:?} {f:?}");
+            assert!(
+                (s.step_min_mm - f.step_min_mm).abs() <= 5e-3 && (s.turn_deg - f.turn_deg).abs() <= 5e-4,
+                "{s:?} {f:?}"
+            );
         }
     }
 }
@@ -106,17 +127,30 @@ fn capability_queries_filter_and_order_as_the_entries_say() {
     let filters = [
         RobustFilter { left_radius_max_mm: Some(80.0), straight_step_min_mm: Some(0.0), ..RobustFilter::default() },
         RobustFilter { right_radius_max_mm: Some(150.0), ..RobustFilter::default() },
-        RobustFilter { straight_step_min_mm: Some(10.0), left_radius_max_mm: Some(1e9), right_radius_max_mm: Some(1e9) },
+        RobustFilter {
+            straight_step_min_mm: Some(10.0),
+            left_radius_max_mm: Some(1e9),
+            right_radius_max_mm: Some(1e9),
+        },
     ];
     block_on(async {
         let store = Store::open(db.path()).await.unwrap();
         for robust in filters {
-            let mut want: Vec<&(u64, AtlasEntry)> = all.iter().filter(|(_, e)| robust.matches(e) && e.robust_radius_mm().is_some()).collect();
-            want.sort_by(|a, b| a.1.robust_radius_mm().unwrap().total_cmp(&b.1.robust_radius_mm().unwrap()).then(a.0.cmp(&b.0)));
+            let mut want: Vec<&(u64, AtlasEntry)> =
+                all.iter().filter(|(_, e)| robust.matches(e) && e.robust_radius_mm().is_some()).collect();
+            want.sort_by(|a, b| {
+                a.1.robust_radius_mm().unwrap().total_cmp(&b.1.robust_radius_mm().unwrap()).then(a.0.cmp(&b.0))
+            });
             let want: Vec<u64> = want.iter().map(|(i, _)| *i).collect();
             assert!(!want.is_empty(), "{robust:?} keeps something");
             // Pages of 3, through the cursor, in the order of the tightest robust turn.
-            let mut q = DesignQuery { sweep_id: Some(id), robust, order: Order::RobustRadius, limit: 3, ..DesignQuery::default() };
+            let mut q = DesignQuery {
+                sweep_id: Some(id),
+                robust,
+                order: Order::RobustRadius,
+                limit: 3,
+                ..DesignQuery::default()
+            };
             let mut got = Vec::new();
             loop {
                 let page = store.query(&q).await.unwrap();
@@ -129,7 +163,11 @@ fn capability_queries_filter_and_order_as_the_entries_say() {
             assert_eq!(got, want, "{robust:?}");
         }
         // A negative radius is refused, naming the filter.
-        let q = DesignQuery { sweep_id: Some(id), robust: RobustFilter { left_radius_max_mm: Some(-1.0), ..RobustFilter::default() }, ..DesignQuery::default() };
+        let q = DesignQuery {
+            sweep_id: Some(id),
+            robust: RobustFilter { left_radius_max_mm: Some(-1.0), ..RobustFilter::default() },
+            ..DesignQuery::default()
+        };
         assert!(matches!(store.query(&q).await, Err(StoreError::BadQuery { .. })));
         store.close().await;
     });
@@ -138,7 +176,11 @@ fn capability_queries_filter_and_order_as_the_entries_say() {
     block_on(async {
         let store = Store::open(bare.path()).await.unwrap();
         let outcome = run_sweep(&store, &plan, &ModelOptions::default(), pool(), None, |_, _| {}).await.unwrap();
-        let q = DesignQuery { sweep_id: Some(outcome.summary.sweep_id), order: Order::RobustRadius, ..DesignQuery::default() };
+        let q = DesignQuery {
+            sweep_id: Some(outcome.summary.sweep_id),
+            order: Order::RobustRadius,
+            ..DesignQuery::default()
+        };
         match store.query(&q).await {
             Err(StoreError::NotFound(m)) => assert!(m.contains("sweep --atlas"), "{m}"),
             other => panic!("{other:?}"),
@@ -153,7 +195,8 @@ fn a_search_starts_from_atlas_designs_inside_its_bounds_the_same_for_a_seed() {
     let db = TempDb::new("atlas-seeds");
     sweep_and_atlas(db.path(), &plan, None);
     // A left turn of about 150 mm.
-    let arc: Vec<[f64; 2]> = (0..=30).map(|k| (k as f64 / 30.0) * 1.2).map(|t: f64| [150.0 * t.sin(), 150.0 * (1.0 - t.cos())]).collect();
+    let arc: Vec<[f64; 2]> =
+        (0..=30).map(|k| (k as f64 / 30.0) * 1.2).map(|t: f64| [150.0 * t.sin(), 150.0 * (1.0 - t.cos())]).collect();
     let mut job = Job::new(arc, 8.0);
     job.bounds.theta1 = Some([60.0, 100.0]);
     block_on(async {
@@ -161,7 +204,11 @@ fn a_search_starts_from_atlas_designs_inside_its_bounds_the_same_for_a_seed() {
         let seeds = origami_crawl::jobs::inverse::seeds(&store, &job).await.unwrap();
         assert!(!seeds.is_empty() && seeds.len() <= 64);
         assert!(seeds.iter().all(|d| job.bounds.position(d).is_some()), "inside the bounds");
-        assert_eq!(origami_crawl::jobs::inverse::seeds(&store, &job).await.unwrap(), seeds, "the same for the same seed");
+        assert_eq!(
+            origami_crawl::jobs::inverse::seeds(&store, &job).await.unwrap(),
+            seeds,
+            "the same for the same seed"
+        );
         // The first turn left, as the target asks.
         let first = AtlasEntry::of(&seeds[0], &job.options, &AtlasSpec::default()).unwrap();
         assert!(first.left_radius_mm.is_some(), "{first:?}");
@@ -180,7 +227,11 @@ fn shards_merged_carry_their_atlases_and_equal_the_unsharded_atlas() {
     let (whole_id, _) = sweep_and_atlas(whole.path(), &whole_plan, None);
     let shards: Vec<TempDb> = (1..=2).map(|i| TempDb::new(&format!("atlas-shard-{i}"))).collect();
     for (i, db) in shards.iter().enumerate() {
-        let (_, complete) = sweep_and_atlas(db.path(), &Plan::new(grid(), Shard::new(i as u32 + 1, 2).unwrap()).with_chunk_size(50), None);
+        let (_, complete) = sweep_and_atlas(
+            db.path(),
+            &Plan::new(grid(), Shard::new(i as u32 + 1, 2).unwrap()).with_chunk_size(50),
+            None,
+        );
         assert!(complete, "a shard's atlas is done when its own chunks are");
     }
     let merged = TempDb::new("atlas-merged");
@@ -196,6 +247,8 @@ fn shards_merged_carry_their_atlases_and_equal_the_unsharded_atlas() {
         store.close().await;
         id
     });
-    let key = |e: Vec<(u64, AtlasEntry)>| e.into_iter().map(|(i, e)| (i, e.left_radius_mm, e.right_radius_mm, e.straight_step_mm)).collect::<Vec<_>>();
+    let key = |e: Vec<(u64, AtlasEntry)>| {
+        e.into_iter().map(|(i, e)| (i, e.left_radius_mm, e.right_radius_mm, e.straight_step_mm)).collect::<Vec<_>>()
+    };
     assert_eq!(key(entries(merged.path(), id)), key(entries(whole.path(), whole_id)));
 }

@@ -49,8 +49,11 @@ fn recovers_known_parameters_from_synthetic_observations() {
     };
     obs.validate().unwrap();
     let base = ModelOptions::model_1_2();
-    let start = calibrate::cost(&obs.observations.iter().flat_map(|o| calibrate::residuals(o, &base, Reading::LowerLeft)).collect::<Vec<_>>());
-    let fit = calibrate::fit(&obs, &base, &[Parameter::FrictionRatio, Parameter::PouchMass], Reading::LowerLeft, 3, 7).unwrap();
+    let start = calibrate::cost(
+        &obs.observations.iter().flat_map(|o| calibrate::residuals(o, &base, Reading::LowerLeft)).collect::<Vec<_>>(),
+    );
+    let fit = calibrate::fit(&obs, &base, &[Parameter::FrictionRatio, Parameter::PouchMass], Reading::LowerLeft, 3, 7)
+        .unwrap();
     let got: Vec<f64> = fit.parameters.iter().map(|p| p.value).collect();
     assert!(start > 100.0, "the defaults should not already fit (cost {start})");
     assert!(fit.cost < 1e-2, "cost {} at {got:?}", fit.cost);
@@ -68,15 +71,18 @@ fn the_same_seed_gives_the_same_fit() {
     // 1.7 g the anchor hands over within the cycle and the tangent change jumps.
     let truth = ModelOptions { pouch_mass_g: 0.5, ..ModelOptions::model_1_2() };
     let obs = Observations { observations: vec![synthetic("III low", common::design_iii(), 130.0, 135.0, &truth)] };
-    let a = calibrate::fit(&obs, &ModelOptions::model_1_2(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
-    let b = calibrate::fit(&obs, &ModelOptions::model_1_2(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
+    let a =
+        calibrate::fit(&obs, &ModelOptions::model_1_2(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
+    let b =
+        calibrate::fit(&obs, &ModelOptions::model_1_2(), &[Parameter::PouchMass], Reading::LowerLeft, 2, 3).unwrap();
     assert_eq!(a.parameters, b.parameters);
     assert!((a.parameters[0].value - 0.5).abs() < 0.01, "{:?} cost {}", a.parameters, a.cost);
 }
 
 #[test]
 fn the_public_measurements_parse_and_their_residuals_are_the_models_figures() {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/calibration/paper.json")).unwrap();
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/calibration/paper.json")).unwrap();
     let obs: Observations = origami_crawl::io::parse(&text).unwrap();
     obs.validate().unwrap();
     assert_eq!(obs.observations.len(), 4);
@@ -90,7 +96,11 @@ fn the_public_measurements_parse_and_their_residuals_are_the_models_figures() {
         let model = later.iter().map(|c| c.step_mm).sum::<f64>() / later.len() as f64;
         let r = calibrate::residuals(o, &options, Reading::LowerLeft);
         let step = r.iter().find(|r| r.quantity == "step_mm").expect("a step residual");
-        assert!((step.residual - (model - seen.value) / seen.sigma).abs() < 1e-12, "{}: {step:?} vs model {model}", o.name);
+        assert!(
+            (step.residual - (model - seen.value) / seen.sigma).abs() < 1e-12,
+            "{}: {step:?} vs model {model}",
+            o.name
+        );
     }
     // The specification's own options (model 1.2.0) misfit the paper; fitting the friction ratio
     // alone improves that by a clear margin, and every residual stays finite.
@@ -166,7 +176,12 @@ fn cross_validation_recovers_known_parameters_and_prefers_the_true_model() {
     }
     assert!(truth_fit.cross_validated_cost < 1.0, "{}", truth_fit.cross_validated_cost);
     for other in &assessed[1..] {
-        assert!(other.cross_validated_cost > 10.0 * truth_fit.cross_validated_cost.max(0.1), "{}: {}", other.candidate.name, other.cross_validated_cost);
+        assert!(
+            other.cross_validated_cost > 10.0 * truth_fit.cross_validated_cost.max(0.1),
+            "{}: {}",
+            other.candidate.name,
+            other.cross_validated_cost
+        );
     }
     assert_eq!(calibrate::cross::adopt(&assessed), 0);
 }

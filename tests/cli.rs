@@ -24,8 +24,12 @@ fn json(out: &Output) -> serde_json::Value {
 /// Every number in the document is finite (serde_json writes NaN as null: none may appear).
 fn assert_no_nulls_in_numbers(v: &serde_json::Value, path: &str) {
     match v {
-        serde_json::Value::Object(m) => m.iter().for_each(|(k, x)| assert_no_nulls_in_numbers(x, &format!("{path}.{k}"))),
-        serde_json::Value::Array(a) => a.iter().enumerate().for_each(|(i, x)| assert_no_nulls_in_numbers(x, &format!("{path}[{i}]"))),
+        serde_json::Value::Object(m) => {
+            m.iter().for_each(|(k, x)| assert_no_nulls_in_numbers(x, &format!("{path}.{k}")))
+        }
+        serde_json::Value::Array(a) => {
+            a.iter().enumerate().for_each(|(i, x)| assert_no_nulls_in_numbers(x, &format!("{path}[{i}]")))
+        }
         serde_json::Value::Number(n) => assert!(n.as_f64().unwrap().is_finite(), "{path}"),
         _ => {}
     }
@@ -33,7 +37,13 @@ fn assert_no_nulls_in_numbers(v: &serde_json::Value, path: &str) {
 
 #[test]
 fn simulate_prints_cycles_and_a_summary() {
-    let out = bin().args(["simulate", "--design"]).arg(example("design-iii.json")).arg("--schedule").arg(example("schedule-iii.json")).output().unwrap();
+    let out = bin()
+        .args(["simulate", "--design"])
+        .arg(example("design-iii.json"))
+        .arg("--schedule")
+        .arg(example("schedule-iii.json"))
+        .output()
+        .unwrap();
     let doc = json(&out);
     let cycles = doc["cycles"].as_array().unwrap();
     assert_eq!(cycles.len(), 14 + 55);
@@ -44,7 +54,9 @@ fn simulate_prints_cycles_and_a_summary() {
         assert_eq!(c["com"].as_array().unwrap().len(), 2);
         assert!(c["step_mm"].as_f64().unwrap() >= 0.0);
         for name in c["contacts"].as_array().unwrap() {
-            assert!(["V", "E_A", "E_B", "E_C", "E_D", "K_BL", "K_BR", "K_TR", "K_TL"].contains(&name.as_str().unwrap()));
+            assert!(
+                ["V", "E_A", "E_B", "E_C", "E_D", "K_BL", "K_BR", "K_TR", "K_TL"].contains(&name.as_str().unwrap())
+            );
         }
     }
     let turns: f64 = cycles.iter().map(|c| c["turn_deg"].as_f64().unwrap()).sum();
@@ -57,7 +69,14 @@ fn simulate_prints_cycles_and_a_summary() {
 #[test]
 fn simulate_with_steps_lists_every_half_degree() {
     let schedule = temp_json(r#"{"segments":[{"beta_min":170,"beta_max":175,"cycles":2}]}"#);
-    let out = bin().args(["simulate", "--design"]).arg(example("design-ii.json")).arg("--schedule").arg(&schedule.0).arg("--steps").output().unwrap();
+    let out = bin()
+        .args(["simulate", "--design"])
+        .arg(example("design-ii.json"))
+        .arg("--schedule")
+        .arg(&schedule.0)
+        .arg("--steps")
+        .output()
+        .unwrap();
     let doc = json(&out);
     let steps = doc["steps"].as_array().unwrap();
     // 10 steps to fold to 175°, then 2 × (10 fast + 10 slow).
@@ -86,21 +105,31 @@ fn analyze_prints_the_report() {
 /// Issue 33: a FOLD file of a design, or of a result document's design, at a β of the user's.
 #[test]
 fn fold_writes_the_pattern_folded_at_the_beta_asked() {
-    let doc = json(&bin().args(["fold", "--beta", "150", "--design"]).arg(example("design-iii.json")).output().unwrap());
+    let doc =
+        json(&bin().args(["fold", "--beta", "150", "--design"]).arg(example("design-iii.json")).output().unwrap());
     assert_eq!((doc["file_spec"].as_f64(), doc["origami_crawl:beta_deg"].as_f64()), (Some(1.2), Some(150.0)));
     assert_eq!(doc["file_title"], "origami crawler: the paper's Design III");
     assert_eq!(doc["frame_title"], "folded at β = 150°");
-    let angles: Vec<(String, Option<f64>)> =
-        doc["edges_assignment"].as_array().unwrap().iter().zip(doc["edges_foldAngle"].as_array().unwrap()).map(|(a, x)| (a.as_str().unwrap().to_string(), x.as_f64())).collect();
+    let angles: Vec<(String, Option<f64>)> = doc["edges_assignment"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(doc["edges_foldAngle"].as_array().unwrap())
+        .map(|(a, x)| (a.as_str().unwrap().to_string(), x.as_f64()))
+        .collect();
     assert!(angles.iter().all(|(a, x)| (a == "B") == x.is_none()), "{angles:?}");
     // Folded less at 150° than at 120°: the valley's angle is 180° − β by the closed form.
     let valley = angles.iter().find(|(a, _)| a == "V").unwrap().1.unwrap();
     assert!((valley - 30.0).abs() < 1e-9, "{valley}");
     // A result document's design, written to a file.
-    let result = temp_json(&format!(r#"{{"design":{},"schedule":{{"segments":[]}}}}"#, std::fs::read_to_string(example("design-i.json")).unwrap().trim()));
+    let result = temp_json(&format!(
+        r#"{{"design":{},"schedule":{{"segments":[]}}}}"#,
+        std::fs::read_to_string(example("design-i.json")).unwrap().trim()
+    ));
     let dir = common::Scratch::new("fold");
     let file = dir.path("d.fold");
-    let out = bin().args(["fold", "--beta", "120", "--design"]).arg(&result.0).arg("--out").arg(&file).output().unwrap();
+    let out =
+        bin().args(["fold", "--beta", "120", "--design"]).arg(&result.0).arg("--out").arg(&file).output().unwrap();
     assert!(out.status.success() && out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
     let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
     assert_eq!(written["file_title"], "origami crawler: the paper's Design I");
@@ -160,7 +189,10 @@ fn bad_schedules_are_rejected_naming_the_field() {
         (r#"{"segments":[{"beta_min":-1,"beta_max":163,"cycles":2}]}"#, "segments[0].beta_min"),
         (r#"{"segments":[{"beta_min":163,"beta_max":157,"cycles":2}]}"#, "segments[0].beta_min"),
         (r#"{"segments":[{"beta_min":157,"beta_max":163,"cycles":0}]}"#, "segments[0].cycles"),
-        (r#"{"segments":[{"beta_min":150,"beta_max":160,"cycles":1},{"beta_min":157,"beta_max":163,"cycles":100001}]}"#, "segments[1].cycles"),
+        (
+            r#"{"segments":[{"beta_min":150,"beta_max":160,"cycles":1},{"beta_min":157,"beta_max":163,"cycles":100001}]}"#,
+            "segments[1].cycles",
+        ),
         (r#"{"segments":[{"beta_min":157,"beta_max":163,"cycles":-3}]}"#, "segments[0].cycles"),
         (r#"{"segments":[{"beta_min":157,"beta_max":163}]}"#, "cycles"),
         (r#"{"segments":[{"beta_min":157,"beta_max":163,"cycles":2,"speed":1}]}"#, "speed"),
@@ -191,8 +223,15 @@ fn bad_options_are_rejected_naming_the_field() {
 #[test]
 fn options_change_the_model_and_are_echoed() {
     let options = temp_json(r#"{"anchor_rule":"max_friction","pouch_mass_g":0.5}"#);
-    let out =
-        bin().args(["simulate", "--design"]).arg(example("design-i.json")).arg("--schedule").arg(example("schedule-i.json")).arg("--options").arg(&options.0).output().unwrap();
+    let out = bin()
+        .args(["simulate", "--design"])
+        .arg(example("design-i.json"))
+        .arg("--schedule")
+        .arg(example("schedule-i.json"))
+        .arg("--options")
+        .arg(&options.0)
+        .output()
+        .unwrap();
     let doc = json(&out);
     assert_eq!(doc["options"]["anchor_rule"], "max_friction");
     assert_eq!(doc["options"]["pouch_mass_g"], 0.5);
@@ -239,7 +278,8 @@ fn assert_no_repeated_segment(line: &str) {
 
 fn output_with_stdin(args: &[&std::ffi::OsStr], stdin: &str) -> Output {
     use std::process::Stdio;
-    let mut child = bin().args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let mut child =
+        bin().args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     // The program may stop reading early (bad input): a closed pipe here is fine.
     let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
     child.wait_with_output().unwrap()
@@ -255,13 +295,19 @@ fn every_bad_invocation_is_one_line_in_one_form() {
     let design = temp_json(DESIGN);
     let schedule = temp_json(SCHEDULE);
     // A valid four-design grid, so that no case can start the paper's 2.2M-design sweep.
-    let grid = temp_json(r#"{"b":[90],"h":[135],"theta1":[140],"theta2":[100,80],"theta3":[60],"theta_v":[60,90],"x_v":[27],"y_v":[36]}"#);
+    let grid = temp_json(
+        r#"{"b":[90],"h":[135],"theta1":[140],"theta2":[100,80],"theta3":[60],"theta_v":[60,90],"x_v":[27],"y_v":[36]}"#,
+    );
     let calibration = example("calibration/paper.json");
     let f = |t: &TempFile| t.0.to_str().unwrap().to_string();
     let name = |t: &TempFile| t.0.file_name().unwrap().to_str().unwrap().to_string();
     let cal = calibration.to_str().unwrap().to_string();
     let missing_dir_db = "/nonexistent-origami-dir/sweep.db".to_string();
-    let missing_db = std::env::temp_dir().join(format!("origami-crawl-cli-missing-{}.db", std::process::id())).to_str().unwrap().to_string();
+    let missing_db = std::env::temp_dir()
+        .join(format!("origami-crawl-cli-missing-{}.db", std::process::id()))
+        .to_str()
+        .unwrap()
+        .to_string();
     let new_db = std::env::temp_dir().join(format!("origami-crawl-cli-new-{}.db", std::process::id()));
     let new_db_s = new_db.to_str().unwrap().to_string();
     // (arguments, files to write for `@k`, the place and the field or words the line must name)
@@ -280,50 +326,193 @@ fn every_bad_invocation_is_one_line_in_one_form() {
     let at = |k: usize| f(&files[k]);
     let placed = |k: usize| name(&files[k]);
     let cases: Vec<(Vec<String>, String, &str)> = vec![
-        (vec!["simulate".into(), "--design".into(), at(0), "--schedule".into(), f(&schedule)], placed(0), "z: is not a field here"),
-        (vec!["simulate".into(), "--design".into(), f(&design), "--schedule".into(), at(1)], placed(1), "segments[0].cycles"),
-        (vec!["simulate".into(), "--design".into(), f(&design), "--schedule".into(), f(&schedule), "--options".into(), at(2)], placed(2), "step_deg"),
-        (vec!["simulate".into(), "--design".into(), f(&design), "--schedule".into(), f(&schedule), "--points".into()], "--steps".into(), "is required"),
+        (
+            vec!["simulate".into(), "--design".into(), at(0), "--schedule".into(), f(&schedule)],
+            placed(0),
+            "z: is not a field here",
+        ),
+        (
+            vec!["simulate".into(), "--design".into(), f(&design), "--schedule".into(), at(1)],
+            placed(1),
+            "segments[0].cycles",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--design".into(),
+                f(&design),
+                "--schedule".into(),
+                f(&schedule),
+                "--options".into(),
+                at(2),
+            ],
+            placed(2),
+            "step_deg",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--design".into(),
+                f(&design),
+                "--schedule".into(),
+                f(&schedule),
+                "--points".into(),
+            ],
+            "--steps".into(),
+            "is required",
+        ),
         (vec!["simulate".into(), "--design".into(), f(&design)], "--schedule".into(), "is required"),
-        (vec!["simulate".into(), "--design".into(), "-".into(), "--schedule".into(), "-".into()], "--schedule".into(), "standard input"),
+        (
+            vec!["simulate".into(), "--design".into(), "-".into(), "--schedule".into(), "-".into()],
+            "--schedule".into(),
+            "standard input",
+        ),
         (vec!["analyze".into(), "--design".into(), f(&empty)], name(&empty), "empty document"),
         (vec!["analyze".into(), "--design".into(), at(3)], placed(3), "NaN"),
-        (vec!["analyze".into(), "--design".into(), f(&design), "--options".into(), at(7)], placed(7), "analysis.beta_min_deg"),
+        (
+            vec!["analyze".into(), "--design".into(), f(&design), "--options".into(), at(7)],
+            placed(7),
+            "analysis.beta_min_deg",
+        ),
         // An array where an object belongs, refused as the service refuses it.
         (vec!["analyze".into(), "--design".into(), at(8)], placed(8), "must be a JSON object, not an array"),
         (vec!["analyze".into(), "--design".into(), f(&design), "--x".into()], "--x".into(), "is not an option"),
         (vec!["analyze".into(), "--design".into()], "--design".into(), "needs a value"),
-        (vec!["analyze".into(), "--design".into(), f(&design), "--design".into(), f(&design)], "--design".into(), "more than once"),
-        (vec!["analyze".into(), "--design".into(), "/nonexistent/design.json".into()], "/nonexistent/design.json".into(), "cannot read"),
+        (
+            vec!["analyze".into(), "--design".into(), f(&design), "--design".into(), f(&design)],
+            "--design".into(),
+            "more than once",
+        ),
+        (
+            vec!["analyze".into(), "--design".into(), "/nonexistent/design.json".into()],
+            "/nonexistent/design.json".into(),
+            "cannot read",
+        ),
         (vec!["bench".into(), "--designs".into(), "0".into()], "--designs".into(), "1..="),
         (vec!["bench".into(), "--designs".into(), "abc".into()], "--designs".into(), "invalid value"),
         (vec!["bench".into(), "--designs".into(), "-1".into()], "--designs".into(), "invalid value"),
         (vec!["bench".into(), "inverse".into(), "--repeat".into(), "0".into()], "--repeat".into(), "1..=100"),
         (vec!["bench".into(), "inverse".into(), "--repeat".into(), "-1".into()], "--repeat".into(), "invalid value"),
-        (vec!["bench".into(), "inverse".into(), "--frontier".into(), "--repeat".into(), "2".into()], "--repeat".into(), "seed only"),
+        (
+            vec!["bench".into(), "inverse".into(), "--frontier".into(), "--repeat".into(), "2".into()],
+            "--repeat".into(),
+            "seed only",
+        ),
         (vec!["calibrate".into(), "--data".into(), at(4)], placed(4), "observations[0]: gives no figure"),
         (vec!["calibrate".into(), "--data".into(), at(5)], placed(5), "observations[0].design.theta2"),
-        (vec!["calibrate".into(), "--data".into(), cal.clone(), "--fit".into(), "friction,friction".into()], "--fit".into(), "twice"),
-        (vec!["calibrate".into(), "--data".into(), cal.clone(), "--fit".into(), "bogus".into()], "--fit".into(), "unknown parameter"),
-        (vec!["calibrate".into(), "--data".into(), cal.clone(), "--restarts".into(), "0".into()], "--restarts".into(), "1..=100"),
-        (vec!["sweep".into(), "--grid".into(), f(&grid), "--threads".into(), "0".into(), "--db".into(), missing_db.clone()], "--threads".into(), "1..=256"),
-        (vec!["sweep".into(), "--grid".into(), f(&grid), "--threads".into(), "100000".into(), "--db".into(), missing_db.clone()], "--threads".into(), "1..=256"),
-        (vec!["sweep".into(), "--grid".into(), f(&grid), "--threads".into(), "abc".into(), "--db".into(), missing_db.clone()], "--threads".into(), "1..=256"),
-        (vec!["sweep".into(), "--grid".into(), f(&grid), "--shard".into(), "0/2".into(), "--db".into(), missing_db.clone()], "--shard".into(), "I/N"),
+        (
+            vec!["calibrate".into(), "--data".into(), cal.clone(), "--fit".into(), "friction,friction".into()],
+            "--fit".into(),
+            "twice",
+        ),
+        (
+            vec!["calibrate".into(), "--data".into(), cal.clone(), "--fit".into(), "bogus".into()],
+            "--fit".into(),
+            "unknown parameter",
+        ),
+        (
+            vec!["calibrate".into(), "--data".into(), cal.clone(), "--restarts".into(), "0".into()],
+            "--restarts".into(),
+            "1..=100",
+        ),
+        (
+            vec![
+                "sweep".into(),
+                "--grid".into(),
+                f(&grid),
+                "--threads".into(),
+                "0".into(),
+                "--db".into(),
+                missing_db.clone(),
+            ],
+            "--threads".into(),
+            "1..=256",
+        ),
+        (
+            vec![
+                "sweep".into(),
+                "--grid".into(),
+                f(&grid),
+                "--threads".into(),
+                "100000".into(),
+                "--db".into(),
+                missing_db.clone(),
+            ],
+            "--threads".into(),
+            "1..=256",
+        ),
+        (
+            vec![
+                "sweep".into(),
+                "--grid".into(),
+                f(&grid),
+                "--threads".into(),
+                "abc".into(),
+                "--db".into(),
+                missing_db.clone(),
+            ],
+            "--threads".into(),
+            "1..=256",
+        ),
+        (
+            vec![
+                "sweep".into(),
+                "--grid".into(),
+                f(&grid),
+                "--shard".into(),
+                "0/2".into(),
+                "--db".into(),
+                missing_db.clone(),
+            ],
+            "--shard".into(),
+            "I/N",
+        ),
         (vec!["sweep".into(), "--grid".into(), at(6), "--db".into(), missing_db.clone()], placed(6), "h"),
         // The four-design grid past a cap of three: refused before anything runs.
-        (vec!["sweep".into(), "--grid".into(), f(&grid), "--max-designs".into(), "3".into(), "--db".into(), missing_db.clone()], "--grid".into(), "--max-designs lifts the cap"),
+        (
+            vec![
+                "sweep".into(),
+                "--grid".into(),
+                f(&grid),
+                "--max-designs".into(),
+                "3".into(),
+                "--db".into(),
+                missing_db.clone(),
+            ],
+            "--grid".into(),
+            "--max-designs lifts the cap",
+        ),
         (vec!["sweep".into(), "--grid".into(), at(6), "--db".into(), f(&text)], placed(6), "h"),
-        (vec!["sweep".into(), "--grid".into(), "-".into(), "--options".into(), "-".into()], "--options".into(), "standard input"),
-        (vec!["sweep".into(), "--grid".into(), f(&grid), "--db".into(), f(&text)], name(&text), "not an SQLite database"),
-        (vec!["sweep".into(), "--grid".into(), f(&grid), "--db".into(), missing_dir_db.clone()], missing_dir_db.clone(), "cannot open"),
+        (
+            vec!["sweep".into(), "--grid".into(), "-".into(), "--options".into(), "-".into()],
+            "--options".into(),
+            "standard input",
+        ),
+        (
+            vec!["sweep".into(), "--grid".into(), f(&grid), "--db".into(), f(&text)],
+            name(&text),
+            "not an SQLite database",
+        ),
+        (
+            vec!["sweep".into(), "--grid".into(), f(&grid), "--db".into(), missing_dir_db.clone()],
+            missing_dir_db.clone(),
+            "cannot open",
+        ),
         (vec!["merge".into(), f(&text), "--into".into(), new_db_s.clone()], name(&text), "not an SQLite database"),
         (vec!["merge".into(), "--into".into(), new_db_s.clone()], "DB".into(), "is required"),
         (vec!["query".into(), "--db".into(), f(&text)], name(&text), "not an SQLite database"),
         (vec!["query".into(), "--db".into(), f(&empty)], name(&empty), "not an origami-crawl database"),
         (vec!["query".into(), "--db".into(), missing_db.clone()], "--db".into(), "no database"),
-        (vec!["query".into(), "--db".into(), f(&text), "--class".into(), "flying".into()], "--class".into(), "must be one of"),
-        (vec!["query".into(), "--db".into(), f(&text), "--limit".into(), "-1".into()], "--limit".into(), "whole number"),
+        (
+            vec!["query".into(), "--db".into(), f(&text), "--class".into(), "flying".into()],
+            "--class".into(),
+            "must be one of",
+        ),
+        (
+            vec!["query".into(), "--db".into(), f(&text), "--limit".into(), "-1".into()],
+            "--limit".into(),
+            "whole number",
+        ),
         (vec![], "command".into(), "is required"),
         (vec!["frobnicate".into()], "frobnicate".into(), "is not a command"),
     ];
@@ -331,7 +520,10 @@ fn every_bad_invocation_is_one_line_in_one_form() {
     for (args, place, field) in &cases {
         let out = output_with_stdin(&args.iter().map(std::ffi::OsStr::new).collect::<Vec<_>>(), "");
         let line = one_error_line(&out);
-        assert!(line.starts_with(&format!("error: {place}: ")) || line.contains(&format!("{place}: ")), "place {place} in {line} ({args:?})");
+        assert!(
+            line.starts_with(&format!("error: {place}: ")) || line.contains(&format!("{place}: ")),
+            "place {place} in {line} ({args:?})"
+        );
         assert!(line.contains(field), "{field} in {line} ({args:?})");
     }
     // Bad input never left a database behind, nor changed the text file it refused.
@@ -360,7 +552,11 @@ fn long_inputs_are_never_repeated_in_messages() {
     ];
     for (flag, text) in cases {
         let file = temp_json(&text);
-        let others: Vec<_> = [("--design", DESIGN), ("--schedule", SCHEDULE)].into_iter().filter(|(f, _)| *f != flag).map(|(f, t)| (f, temp_json(t))).collect();
+        let others: Vec<_> = [("--design", DESIGN), ("--schedule", SCHEDULE)]
+            .into_iter()
+            .filter(|(f, _)| *f != flag)
+            .map(|(f, t)| (f, temp_json(t)))
+            .collect();
         let mut cmd = bin();
         cmd.arg("simulate");
         for (f, t) in &others {
@@ -400,7 +596,13 @@ fn help_describes_every_flag_and_names_files_example_and_exit_codes() {
         assert_eq!(out.status.code(), Some(0), "{c} --help");
         let help = String::from_utf8(out.stdout).unwrap();
         // One table for every command: a miss (1) apart from work that failed (3).
-        for row in ["Exit status (the same for every command)", "0  done", "1  optimise, replan and track: answered, but not met", "2  bad input", "3  the work itself failed"] {
+        for row in [
+            "Exit status (the same for every command)",
+            "0  done",
+            "1  optimise, replan and track: answered, but not met",
+            "2  bad input",
+            "3  the work itself failed",
+        ] {
             assert!(help.contains(row), "{c}: {row:?} in\n{help}");
         }
         assert!(help.contains(&format!("Example:\n  origami-crawl {c} ")), "{c}:\n{help}");
@@ -422,7 +624,11 @@ fn help_describes_every_flag_and_names_files_example_and_exit_codes() {
         assert!(h.contains("A file given as - is read from\nstandard input"), "{c}:\n{h}");
     }
     let q = help("query");
-    for words in ["--db, else $ORIGAMI_CRAWL_DB, else ./origami-crawl.db", "The latest sweep in it is read unless --sweep", "read-only"] {
+    for words in [
+        "--db, else $ORIGAMI_CRAWL_DB, else ./origami-crawl.db",
+        "The latest sweep in it is read unless --sweep",
+        "read-only",
+    ] {
         assert!(q.contains(words), "{words} in\n{q}");
     }
 }
@@ -458,14 +664,24 @@ fn flags_without_description(help: &str) -> Vec<String> {
 #[test]
 fn analyze_echoes_its_design_options_and_model_version() {
     let options = temp_json(r#"{"pouch_mass_g":0.5}"#);
-    let out = bin().args(["analyze", "--design"]).arg(example("design-ii.json")).arg("--options").arg(&options.0).output().unwrap();
+    let out = bin()
+        .args(["analyze", "--design"])
+        .arg(example("design-ii.json"))
+        .arg("--options")
+        .arg(&options.0)
+        .output()
+        .unwrap();
     let doc = json(&out);
-    let design: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(example("design-ii.json")).unwrap()).unwrap();
+    let design: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(example("design-ii.json")).unwrap()).unwrap();
     for (k, v) in design.as_object().unwrap() {
         assert_eq!(doc["design"][k].as_f64(), v.as_f64(), "design.{k}");
     }
     assert_eq!(doc["options"]["pouch_mass_g"], 0.5);
-    assert_eq!(doc["options"]["friction"], serde_json::to_value(origami_crawl::ModelOptions::default()).unwrap()["friction"]);
+    assert_eq!(
+        doc["options"]["friction"],
+        serde_json::to_value(origami_crawl::ModelOptions::default()).unwrap()["friction"]
+    );
     assert_eq!(doc["model_version"], origami_crawl::MODEL_VERSION);
     for key in ["valid", "class", "modes", "L_mm", "kappa_T_deg"] {
         assert!(doc.get(key).is_some(), "{key} in {doc}");
@@ -477,18 +693,33 @@ fn analyze_echoes_its_design_options_and_model_version() {
 fn a_dash_reads_standard_input_for_one_file() {
     use std::ffi::OsStr;
     let design = example("design-ii.json");
-    let out = output_with_stdin(&[OsStr::new("analyze"), OsStr::new("--design"), OsStr::new("-")], &std::fs::read_to_string(&design).unwrap());
+    let out = output_with_stdin(
+        &[OsStr::new("analyze"), OsStr::new("--design"), OsStr::new("-")],
+        &std::fs::read_to_string(&design).unwrap(),
+    );
     let from_stdin = json(&out);
     let from_file = json(&bin().args(["analyze", "--design"]).arg(&design).output().unwrap());
     assert_eq!(from_stdin, from_file);
     let schedule = temp_json(SCHEDULE);
-    let args = [OsStr::new("simulate"), OsStr::new("--design"), design.as_os_str(), OsStr::new("--schedule"), OsStr::new("-")];
+    let args =
+        [OsStr::new("simulate"), OsStr::new("--design"), design.as_os_str(), OsStr::new("--schedule"), OsStr::new("-")];
     let doc = json(&output_with_stdin(&args, SCHEDULE));
     assert_eq!(doc["summary"]["cycles"], 2);
-    let args = [OsStr::new("simulate"), OsStr::new("--design"), design.as_os_str(), OsStr::new("--schedule"), schedule.0.as_os_str(), OsStr::new("--options"), OsStr::new("-")];
+    let args = [
+        OsStr::new("simulate"),
+        OsStr::new("--design"),
+        design.as_os_str(),
+        OsStr::new("--schedule"),
+        schedule.0.as_os_str(),
+        OsStr::new("--options"),
+        OsStr::new("-"),
+    ];
     assert_eq!(json(&output_with_stdin(&args, r#"{"pouch_mass_g":1}"#))["options"]["pouch_mass_g"], 1.0);
     // Bad input from standard input is named so.
-    let line = one_error_line(&output_with_stdin(&[OsStr::new("analyze"), OsStr::new("--design"), OsStr::new("-")], r#"{"b":1}"#));
+    let line = one_error_line(&output_with_stdin(
+        &[OsStr::new("analyze"), OsStr::new("--design"), OsStr::new("-")],
+        r#"{"b":1}"#,
+    ));
     assert!(line.starts_with("error: standard input: "), "{line}");
     // Two files cannot both be standard input.
     for args in [
@@ -520,8 +751,14 @@ fn read_then_close(cmd: &mut Command, keep: usize) -> (std::process::ExitStatus,
 #[test]
 fn closed_pipes_end_quietly() {
     // Megabytes of steps: the writes after the reader left fail with EPIPE.
-    let (status, stderr) =
-        read_then_close(bin().args(["simulate", "--steps", "--points", "--design"]).arg(example("design-iii.json")).arg("--schedule").arg(example("schedule-iii.json")), 100);
+    let (status, stderr) = read_then_close(
+        bin()
+            .args(["simulate", "--steps", "--points", "--design"])
+            .arg(example("design-iii.json"))
+            .arg("--schedule")
+            .arg(example("schedule-iii.json")),
+        100,
+    );
     assert!(status.success() && stderr.is_empty(), "{status:?}: {stderr}");
     let (status, stderr) = read_then_close(bin().args(["analyze", "--design"]).arg(example("design-ii.json")), 10);
     assert!(status.success() && stderr.is_empty(), "{status:?}: {stderr}");
@@ -532,7 +769,10 @@ fn closed_pipes_end_quietly() {
     use std::io::Read;
     let (mut reader, writer) = std::io::pipe().unwrap();
     let mut cmd = bin();
-    cmd.args(["simulate", "--steps", "--design"]).arg(example("design-iii.json")).arg("--schedule").arg(example("schedule-iii.json"));
+    cmd.args(["simulate", "--steps", "--design"])
+        .arg(example("design-iii.json"))
+        .arg("--schedule")
+        .arg(example("schedule-iii.json"));
     let mut child = cmd.stdout(writer.try_clone().unwrap()).stderr(writer).spawn().unwrap();
     drop(cmd); // the parent's copies of the pipe's write end
     let mut head = [0u8; 10];
@@ -544,7 +784,13 @@ fn closed_pipes_end_quietly() {
 
 #[test]
 fn a_missing_database_is_named_by_where_its_path_came_from() {
-    let line = one_error_line(&bin().args(["query", "--db", "/nonexistent/a.db"]).env("ORIGAMI_CRAWL_DB", "/nonexistent/b.db").output().unwrap());
+    let line = one_error_line(
+        &bin()
+            .args(["query", "--db", "/nonexistent/a.db"])
+            .env("ORIGAMI_CRAWL_DB", "/nonexistent/b.db")
+            .output()
+            .unwrap(),
+    );
     assert_eq!(line, "error: --db: no database at /nonexistent/a.db");
     let line = one_error_line(&bin().arg("query").env("ORIGAMI_CRAWL_DB", "/nonexistent/b.db").output().unwrap());
     assert_eq!(line, "error: $ORIGAMI_CRAWL_DB: no database at /nonexistent/b.db");
@@ -579,7 +825,8 @@ fn the_held_out_jobs_are_valid_jobs() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|x| x == "json") {
-            let job: origami_crawl::inverse::Job = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            let job: origami_crawl::inverse::Job =
+                serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
             job.validate().unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
             n += 1;
         }

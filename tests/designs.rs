@@ -90,18 +90,27 @@ fn design_iii_changes_from_edge_and_corner_to_three_corners_near_155() {
         let options = ModelOptions { anchor_rule, ..ModelOptions::default() };
         let a = analyze(&design, &options).unwrap();
         let fold = &a.steps[..a.inflation_steps];
-        let at = |beta: f64| fold.iter().find(|s| (s.beta.to_degrees() - beta).abs() < 1e-6).expect("a step at β").facet;
+        let at =
+            |beta: f64| fold.iter().find(|s| (s.beta.to_degrees() - beta).abs() < 1e-6).expect("a step at β").facet;
         let edge_and_corner: PointSet = [PointId::EC, PointId::KBR, PointId::KTL].into_iter().collect();
         let three_corners: PointSet = [PointId::KBL, PointId::KBR, PointId::KTL].into_iter().collect();
         assert_eq!(at(160.0), edge_and_corner);
         assert_eq!(at(150.0), three_corners);
         assert!((sheet.point(PointId::EC).y - sheet.point(PointId::KBR).y).abs() < 1e-9, "E_C and K_BR on one edge");
-        let changes: Vec<f64> = fold.windows(2).filter(|w| w[0].beta < std::f64::consts::PI && w[0].facet != w[1].facet).map(|w| w[1].beta.to_degrees()).collect();
+        let changes: Vec<f64> = fold
+            .windows(2)
+            .filter(|w| w[0].beta < std::f64::consts::PI && w[0].facet != w[1].facet)
+            .map(|w| w[1].beta.to_degrees())
+            .collect();
         assert_eq!(changes.len(), 1, "{anchor_rule:?}: changes while folding at {changes:?}");
         assert!((154.5..=155.0).contains(&changes[0]), "{anchor_rule:?}: changes at {}°", changes[0]);
         // N_change counts the unfold's change alone.
         assert_eq!(a.report.contact_changes.len(), 1, "{anchor_rule:?}: {:?}", a.report.contact_changes);
-        assert!((154.5..=155.0).contains(&a.report.contact_changes[0]), "{anchor_rule:?}: {:?}", a.report.contact_changes);
+        assert!(
+            (154.5..=155.0).contains(&a.report.contact_changes[0]),
+            "{anchor_rule:?}: {:?}",
+            a.report.contact_changes
+        );
         assert!(a.report.valid && a.report.crawls, "{anchor_rule:?}: {:?}", a.report);
     }
 }
@@ -144,14 +153,22 @@ fn a_resting_edge_that_sticks_holds_place_and_heading() {
     }
     assert!(held > 20);
     // A cycle's anchors name the edge as one, as the steps do.
-    let run = origami_crawl::run_schedule(&sheet, &options, &origami_crawl::Schedule::single(157.0, 163.0, 2), false).unwrap();
-    assert!(run.cycles.iter().all(|c| c.anchors == vec![edge]), "{:?}", run.cycles.iter().map(|c| &c.anchors).collect::<Vec<_>>());
+    let run = origami_crawl::run_schedule(&sheet, &options, &origami_crawl::Schedule::single(157.0, 163.0, 2), false)
+        .unwrap();
+    assert!(
+        run.cycles.iter().all(|c| c.anchors == vec![edge]),
+        "{:?}",
+        run.cycles.iter().map(|c| &c.anchors).collect::<Vec<_>>()
+    );
     // With its ends as separate contacts (model 1.2) one end anchors alone at some step.
     let points = ModelOptions::model_1_2();
     let mut crawler = common::folded_fast(&sheet, &points, 155.5);
     let mut pivots = 0;
     for beta in origami_crawl::model::crawl::ramp(155.5, 170.0, points.step_deg) {
-        if matches!(crawler.step(beta, Phase::Deflate).unwrap().anchor, origami_crawl::Anchor::Point(PointId::EC | PointId::KBR)) {
+        if matches!(
+            crawler.step(beta, Phase::Deflate).unwrap().anchor,
+            origami_crawl::Anchor::Point(PointId::EC | PointId::KBR)
+        ) {
             pivots += 1;
         }
     }
@@ -200,16 +217,30 @@ fn close(a: &serde_json::Value, b: &serde_json::Value) -> bool {
 /// A mirrored design crawls as the mirror image: x ↦ b − x, turns change sign.
 fn assert_mirrored(design: &Design, lo: f64, hi: f64) -> Result<(), TestCaseError> {
     // The §7 analysis: every count alike, left and right swapped.
-    let (p, q) = (analyze(design, &ModelOptions::default()).unwrap().report, analyze(&design.mirrored(), &ModelOptions::default()).unwrap().report);
-    prop_assert_eq!((p.failure, p.n_change, p.n_anchor_change, p.crawls), (q.failure, q.n_change, q.n_anchor_change, q.crawls));
+    let (p, q) = (
+        analyze(design, &ModelOptions::default()).unwrap().report,
+        analyze(&design.mirrored(), &ModelOptions::default()).unwrap().report,
+    );
+    prop_assert_eq!(
+        (p.failure, p.n_change, p.n_anchor_change, p.crawls),
+        (q.failure, q.n_change, q.n_anchor_change, q.crawls)
+    );
     let swap = |k: ModeKind| match k {
         ModeKind::Left => ModeKind::Right,
         ModeKind::Right => ModeKind::Left,
         k => k,
     };
-    prop_assert_eq!(p.modes.iter().map(|m| swap(m.kind)).collect::<Vec<_>>(), q.modes.iter().map(|m| m.kind).collect::<Vec<_>>());
+    prop_assert_eq!(
+        p.modes.iter().map(|m| swap(m.kind)).collect::<Vec<_>>(),
+        q.modes.iter().map(|m| m.kind).collect::<Vec<_>>()
+    );
     prop_assert_eq!(p.class, q.class);
-    prop_assert!((p.kappa_t_deg - q.kappa_t_deg).abs() < 1e-6 * (1.0 + p.kappa_t_deg), "κ_T {} vs {}", p.kappa_t_deg, q.kappa_t_deg);
+    prop_assert!(
+        (p.kappa_t_deg - q.kappa_t_deg).abs() < 1e-6 * (1.0 + p.kappa_t_deg),
+        "κ_T {} vs {}",
+        p.kappa_t_deg,
+        q.kappa_t_deg
+    );
     let (a, b) = (run(design, lo, hi, 4), run(&design.mirrored(), lo, hi, 4));
     prop_assert_eq!(a.failure.map(|f| f.failure), b.failure.map(|f| f.failure));
     prop_assert_eq!(a.cycles.len(), b.cycles.len());
@@ -217,7 +248,12 @@ fn assert_mirrored(design: &Design, lo: f64, hi: f64) -> Result<(), TestCaseErro
         let tol = 1e-6 * (1.0 + p.step_mm);
         prop_assert!((p.step_mm - q.step_mm).abs() < tol, "steps {} vs {}", p.step_mm, q.step_mm);
         prop_assert!((p.turn + q.turn).abs() < 1e-8, "turns {} vs {}", p.turn, q.turn);
-        prop_assert!((design.b - p.com.x - q.com.x).abs() < tol && (p.com.y - q.com.y).abs() < tol, "COM {} vs mirrored {}", p.com, q.com);
+        prop_assert!(
+            (design.b - p.com.x - q.com.x).abs() < tol && (p.com.y - q.com.y).abs() < tol,
+            "COM {} vs mirrored {}",
+            p.com,
+            q.com
+        );
     }
     Ok(())
 }
@@ -254,13 +290,23 @@ proptest! {
 fn window_cycles_composed_from_the_analysis_match_simulation() {
     let options = ModelOptions::default();
     let mut compared = 0;
-    for (design, lo, hi) in [(common::design_iii(), 157.0, 163.0), (common::design_iii(), 130.0, 135.0), (common::design_ii(), 150.0, 170.0), (common::design_i(), 140.0, 170.0)] {
+    for (design, lo, hi) in [
+        (common::design_iii(), 157.0, 163.0),
+        (common::design_iii(), 130.0, 135.0),
+        (common::design_ii(), 150.0, 170.0),
+        (common::design_i(), 140.0, 170.0),
+    ] {
         let a = analyze(&design, &options).unwrap();
         let w = a.window_cycle(lo, hi).expect("window on the grid");
         let r = run(&design, lo, hi, 3);
         let c = &r.cycles[2];
         if w.consistent {
-            assert!((w.step_mm - c.step_mm).abs() < 1e-6, "{lo}–{hi}: composed {} vs simulated {}", w.step_mm, c.step_mm);
+            assert!(
+                (w.step_mm - c.step_mm).abs() < 1e-6,
+                "{lo}–{hi}: composed {} vs simulated {}",
+                w.step_mm,
+                c.step_mm
+            );
             assert!((w.turn - c.turn).abs() < 1e-8, "{lo}–{hi}: composed {} vs simulated {}", w.turn, c.turn);
             compared += 1;
         }

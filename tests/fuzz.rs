@@ -5,13 +5,18 @@
 mod common;
 
 use nalgebra::Vector2;
-use origami_crawl::calibrate::{self, ContactChanges, Measured, Observation, Observations, Parameter, Reading, Sense, TurnSense};
+use origami_crawl::calibrate::{
+    self, ContactChanges, Measured, Observation, Observations, Parameter, Reading, Sense, TurnSense,
+};
 use origami_crawl::io::documents::{AnalysisOut, SimulationOut};
 use origami_crawl::model::contact::{self, ForceError};
 use origami_crawl::model::friction::{self, AnchorRule, FrictionLaw};
 use origami_crawl::model::options::AnalysisOptions;
 use origami_crawl::sweep::{self, Grid};
-use origami_crawl::{Design, FlatSheet, InflationRule, ModelOptions, PointId, Schedule, Segment, Start, StepRule, analyze, analyze_sheet, run_schedule};
+use origami_crawl::{
+    Design, FlatSheet, InflationRule, ModelOptions, PointId, Schedule, Segment, Start, StepRule, analyze,
+    analyze_sheet, run_schedule,
+};
 use proptest::prelude::*;
 use serde_json::Value;
 use std::time::Instant;
@@ -30,7 +35,8 @@ fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
 
 /// Keys whose value may be null in a document: the optional fields. Anywhere else a null is
 /// a number that was not finite.
-const MAY_BE_NULL: [&str; 10] = ["failure", "failure_cause", "failure_beta", "class", "anchor", "segment", "cycle", "sigma", "model", "note"];
+const MAY_BE_NULL: [&str; 10] =
+    ["failure", "failure_cause", "failure_beta", "class", "anchor", "segment", "cycle", "sigma", "model", "note"];
 
 fn assert_no_stray_null(v: &Value, path: &str, may_be_null: &[&str]) {
     match v {
@@ -39,7 +45,9 @@ fn assert_no_stray_null(v: &Value, path: &str, may_be_null: &[&str]) {
             assert!(may_be_null.contains(&key), "null (a non-finite number?) at {path}");
         }
         Value::Number(n) => assert!(n.as_f64().is_some_and(f64::is_finite), "{path} = {n}"),
-        Value::Array(a) => a.iter().enumerate().for_each(|(i, x)| assert_no_stray_null(x, &format!("{path}[{i}]"), may_be_null)),
+        Value::Array(a) => {
+            a.iter().enumerate().for_each(|(i, x)| assert_no_stray_null(x, &format!("{path}[{i}]"), may_be_null))
+        }
         Value::Object(o) => o.iter().for_each(|(k, x)| assert_no_stray_null(x, &format!("{path}.{k}"), may_be_null)),
         _ => {}
     }
@@ -47,8 +55,20 @@ fn assert_no_stray_null(v: &Value, path: &str, may_be_null: &[&str]) {
 
 /// A sweep record's optional fields: absent for designs that failed or were not analysed
 /// (that a valid record has every figure is checked apart).
-const RECORD_MAY_BE_NULL: [&str; 12] =
-    ["failure", "failure_cause", "failure_beta", "error", "class", "n_change", "n_anchor_change", "L_mm", "kappa_T_deg", "L_min_mm", "L_T_mm", "alpha_deg"];
+const RECORD_MAY_BE_NULL: [&str; 12] = [
+    "failure",
+    "failure_cause",
+    "failure_beta",
+    "error",
+    "class",
+    "n_change",
+    "n_anchor_change",
+    "L_mm",
+    "kappa_T_deg",
+    "L_min_mm",
+    "L_T_mm",
+    "alpha_deg",
+];
 
 fn json_has_only_finite_numbers(doc: &impl serde::Serialize) {
     assert_no_stray_null(&serde_json::to_value(doc).expect("serialises"), "", &MAY_BE_NULL);
@@ -75,14 +95,48 @@ fn design() -> impl Strategy<Value = Design> {
     let edge = (
         prop::sample::select(vec![1.0, 90.0, 10_000.0]),
         prop::sample::select(vec![1.0, 135.0, 10_000.0]),
-        prop::sample::select(vec![(1.0, 1.0, 1.0), (179.0, 1.0, 1.0), (1.0, 178.0, 1.0), (100.0, 89.0, 90.0), (60.0, 60.0, 60.0), (1.0, 89.5, 89.5)]),
+        prop::sample::select(vec![
+            (1.0, 1.0, 1.0),
+            (179.0, 1.0, 1.0),
+            (1.0, 178.0, 1.0),
+            (100.0, 89.0, 90.0),
+            (60.0, 60.0, 60.0),
+            (1.0, 89.5, 89.5),
+        ]),
         prop::sample::select(vec![-360.0, 0.0, 45.0, 359.999, 360.0]),
         prop::sample::select(vec![1e-300, 1e-12, 0.5, 1.0 - 1e-12, 1.0 - 1e-16]),
         prop::sample::select(vec![1e-300, 1e-9, 0.3, 1.0 - 1e-9]),
     )
-        .prop_map(|(b, h, (t1, t2, t3), tv, fx, fy)| Design { b, h, theta1: t1, theta2: t2, theta3: t3, theta_v: tv, x_v: fx * b, y_v: fy * h });
-    let wild_design = (around(90.0), around(135.0), around(100.0), around(70.0), around(70.0), around(90.0), around(45.0), around(50.0))
-        .prop_map(|(b, h, theta1, theta2, theta3, theta_v, x_v, y_v)| Design { b, h, theta1, theta2, theta3, theta_v, x_v, y_v });
+        .prop_map(|(b, h, (t1, t2, t3), tv, fx, fy)| Design {
+            b,
+            h,
+            theta1: t1,
+            theta2: t2,
+            theta3: t3,
+            theta_v: tv,
+            x_v: fx * b,
+            y_v: fy * h,
+        });
+    let wild_design = (
+        around(90.0),
+        around(135.0),
+        around(100.0),
+        around(70.0),
+        around(70.0),
+        around(90.0),
+        around(45.0),
+        around(50.0),
+    )
+        .prop_map(|(b, h, theta1, theta2, theta3, theta_v, x_v, y_v)| Design {
+            b,
+            h,
+            theta1,
+            theta2,
+            theta3,
+            theta_v,
+            x_v,
+            y_v,
+        });
     prop_oneof![3 => common::valid_design(), 1 => edge, 2 => wild_design]
 }
 
@@ -109,18 +163,26 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
         Just(FrictionLaw::Table { points: vec![[0.0, 10.0], [1e-9, 1e-3], [90.0, 0.4]] }),
         Just(FrictionLaw::Table { points: vec![[45.0, 0.3]] }),
     ];
-    let analysis = (prop::sample::select(vec![120.0, 60.0, 179.5, 1e-300]), prop::sample::select(vec![5e-3, 0.0, 1e3]), prop::sample::select(vec![0.0, 1.0])).prop_map(
-        |(beta_min_deg, straight_kappa_per_mm, no_anchor_max_fraction)| AnalysisOptions {
+    let analysis = (
+        prop::sample::select(vec![120.0, 60.0, 179.5, 1e-300]),
+        prop::sample::select(vec![5e-3, 0.0, 1e3]),
+        prop::sample::select(vec![0.0, 1.0]),
+    )
+        .prop_map(|(beta_min_deg, straight_kappa_per_mm, no_anchor_max_fraction)| AnalysisOptions {
             beta_min_deg,
             straight_kappa_per_mm,
             no_anchor_max_fraction,
             ..AnalysisOptions::default()
-        },
-    );
+        });
     (
         friction,
         prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
-        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic]),
+        prop::sample::select(vec![
+            InflationRule::Inertial,
+            InflationRule::FixedHeading,
+            InflationRule::LeastFriction,
+            InflationRule::QuasiStatic,
+        ]),
         prop::sample::select(vec![0.01, 0.1, 0.5, 0.5, 0.7, 2.0, 10.0]),
         prop::sample::select(vec![3e-4, 1.0, 1e-300]),
         prop::sample::select(vec![0.0, 5.0, 10_000.0, 1e-300]),
@@ -169,7 +231,21 @@ fn options() -> impl Strategy<Value = ModelOptions> {
 
 /// The defaults with a few fields replaced, each by a typical or a wild value.
 fn wild_options() -> impl Strategy<Value = ModelOptions> {
-    let step = prop::sample::select(vec![1e-300, 0.001, 0.009_999, 0.01, 0.1, 0.5, 0.7, 2.0, 10.0, 10.000_1, f64::NAN, -0.5, f64::INFINITY]);
+    let step = prop::sample::select(vec![
+        1e-300,
+        0.001,
+        0.009_999,
+        0.01,
+        0.1,
+        0.5,
+        0.7,
+        2.0,
+        10.0,
+        10.000_1,
+        f64::NAN,
+        -0.5,
+        f64::INFINITY,
+    ]);
     let analysis = (
         prop_oneof![Just(120.0), Just(1e-300), Just(179.999), Just(0.0), Just(180.0), wild()],
         prop_oneof![Just(5e-3), Just(0.0), Just(1e3), wild()],
@@ -178,22 +254,39 @@ fn wild_options() -> impl Strategy<Value = ModelOptions> {
         prop_oneof![Just(1.0), Just(0.0), wild()],
         prop_oneof![Just(1.0), Just(0.0), Just(1e9), wild()],
     )
-        .prop_map(|(beta_min_deg, straight_kappa_per_mm, straight_direction_tol_deg, no_anchor_max_fraction, crawl_min_length_mm, min_mode_mm)| AnalysisOptions {
-            beta_min_deg,
-            straight_kappa_per_mm,
-            straight_direction_tol_deg,
-            no_anchor_max_fraction,
-            crawl_min_length_mm,
-            min_mode_mm,
-            ..AnalysisOptions::default()
-        });
+        .prop_map(
+            |(
+                beta_min_deg,
+                straight_kappa_per_mm,
+                straight_direction_tol_deg,
+                no_anchor_max_fraction,
+                crawl_min_length_mm,
+                min_mode_mm,
+            )| AnalysisOptions {
+                beta_min_deg,
+                straight_kappa_per_mm,
+                straight_direction_tol_deg,
+                no_anchor_max_fraction,
+                crawl_min_length_mm,
+                min_mode_mm,
+                ..AnalysisOptions::default()
+            },
+        );
     (
         prop::option::weighted(0.5, friction()),
         prop::sample::select(vec![AnchorRule::MinDissipation, AnchorRule::MaxFriction]),
-        prop::sample::select(vec![InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic]),
+        prop::sample::select(vec![
+            InflationRule::Inertial,
+            InflationRule::FixedHeading,
+            InflationRule::LeastFriction,
+            InflationRule::QuasiStatic,
+        ]),
         prop::option::weighted(0.5, step),
         prop::option::weighted(0.2, prop_oneof![Just(1.0), Just(1e-300), Just(0.0), wild()]),
-        prop::option::weighted(0.3, prop_oneof![Just(0.0), Just(5.0), Just(10_000.0), Just(10_000.5), Just(1e-300), wild()]),
+        prop::option::weighted(
+            0.3,
+            prop_oneof![Just(0.0), Just(5.0), Just(10_000.0), Just(10_000.5), Just(1e-300), wild()],
+        ),
         prop::option::weighted(0.3, prop_oneof![Just(0.0), Just(1.0), Just(1.1), wild()]),
         prop::option::weighted(0.2, analysis),
         prop::option::weighted(0.2, prop_oneof![Just(10.0), Just(-10.000_1), Just(f64::NAN), wild()]),
@@ -224,7 +317,12 @@ fn cycles() -> impl Strategy<Value = u32> {
 }
 
 fn start() -> impl Strategy<Value = Option<Start>> {
-    let at = (around(100.0), around(-50.0), prop_oneof![around(90.0), Just(3600.0), Just(3600.1)], prop::option::weighted(0.5, beta()));
+    let at = (
+        around(100.0),
+        around(-50.0),
+        prop_oneof![around(90.0), Just(3600.0), Just(3600.1)],
+        prop::option::weighted(0.5, beta()),
+    );
     prop::option::weighted(0.3, at.prop_map(|(x, y, h, beta_deg)| Start { com: [x, y], heading_deg: h, beta_deg }))
 }
 
@@ -236,7 +334,9 @@ fn schedule() -> impl Strategy<Value = Schedule> {
         Segment { beta_min, beta_max, cycles }
     });
     let few = prop::collection::vec(segment, 0..4);
-    let many = (995usize..=1001, 100.0f64..179.0).prop_map(|(n, b)| (0..n).map(|k| Segment { beta_min: b - 0.5 * (k % 3) as f64, beta_max: b + 1.0, cycles: 1 }).collect());
+    let many = (995usize..=1001, 100.0f64..179.0).prop_map(|(n, b)| {
+        (0..n).map(|k| Segment { beta_min: b - 0.5 * (k % 3) as f64, beta_max: b + 1.0, cycles: 1 }).collect()
+    });
     (prop_oneof![4 => few, 1 => many], start()).prop_map(|(segments, start)| Schedule { start, segments })
 }
 
@@ -254,7 +354,10 @@ fn check_design(d: &Design) -> Option<FlatSheet> {
     let sheet = sheet.ok()?;
     assert!(sheet.area().is_finite() && sheet.area() > 0.0, "{d:?}: area {}", sheet.area());
     assert!(sheet.points().iter().all(|p| p.iter().all(|x| x.is_finite())), "{d:?}");
-    assert!(sheet.panels().iter().all(|p| p.area.is_finite() && p.area >= 0.0 && p.centroid.iter().all(|x| x.is_finite())), "{d:?}");
+    assert!(
+        sheet.panels().iter().all(|p| p.area.is_finite() && p.area >= 0.0 && p.centroid.iter().all(|x| x.is_finite())),
+        "{d:?}"
+    );
     Some(sheet)
 }
 
@@ -264,7 +367,10 @@ fn check_analysis(d: &Design, o: &ModelOptions) {
     json_has_only_finite_numbers(&AnalysisOut::new(d, o, &a));
     for s in &a.steps {
         let numbers = [s.beta, s.pose.x, s.pose.y, s.pose.phi, s.motion.x, s.motion.y, s.motion.phi, s.com.x, s.com.y];
-        assert!(numbers.iter().chain(&s.normal).chain(&s.mu).chain(&s.cos_psi).all(|x| x.is_finite()), "{d:?} {o:?}: step {s:?}");
+        assert!(
+            numbers.iter().chain(&s.normal).chain(&s.mu).chain(&s.cos_psi).all(|x| x.is_finite()),
+            "{d:?} {o:?}: step {s:?}"
+        );
     }
     assert!(a.report.modes.iter().all(|m| m.length_mm >= 0.0));
 }
@@ -334,14 +440,25 @@ fn observation() -> impl Strategy<Value = Observation> {
             prop_oneof![2 => Just(170.0), 2 => Just(163.0), 1 => beta()],
             prop_oneof![3 => Just(2u32), 2 => Just(1), 1 => cycles()],
         ),
-        prop::option::weighted(0.8, (around(5.0), prop_oneof![6 => Just(0.5), 1 => Just(0.0), 1 => wild()]).prop_map(|(value, sigma)| Measured { value, sigma })),
-        prop::option::of((around(1.0), prop_oneof![6 => Just(0.5), 1 => wild()]).prop_map(|(value, sigma)| Measured { value, sigma })),
+        prop::option::weighted(
+            0.8,
+            (around(5.0), prop_oneof![6 => Just(0.5), 1 => Just(0.0), 1 => wild()])
+                .prop_map(|(value, sigma)| Measured { value, sigma }),
+        ),
         prop::option::of(
-            (prop::sample::select(vec![Sense::Left, Sense::Right]), prop_oneof![6 => Just(0.5), 1 => wild()]).prop_map(|(value, sigma_deg)| TurnSense { value, sigma_deg }),
+            (around(1.0), prop_oneof![6 => Just(0.5), 1 => wild()])
+                .prop_map(|(value, sigma)| Measured { value, sigma }),
+        ),
+        prop::option::of(
+            (prop::sample::select(vec![Sense::Left, Sense::Right]), prop_oneof![6 => Just(0.5), 1 => wild()])
+                .prop_map(|(value, sigma_deg)| TurnSense { value, sigma_deg }),
         ),
         prop::option::weighted(
             0.3,
-            (prop::collection::vec(prop_oneof![4 => 100.0f64..180.0, 1 => beta()], 0..3), prop_oneof![6 => Just(1.0), 1 => wild()])
+            (
+                prop::collection::vec(prop_oneof![4 => 100.0f64..180.0, 1 => beta()], 0..3),
+                prop_oneof![6 => Just(1.0), 1 => wild()],
+            )
                 .prop_map(|(beta, sigma)| ContactChanges { beta, sigma }),
         ),
         prop::option::weighted(0.2, prop::collection::vec(0u32..3, 0..3)),
@@ -365,7 +482,16 @@ fn observation() -> impl Strategy<Value = Observation> {
 
 /// Parameters to fit: mostly distinct, sometimes one twice (an error).
 fn parameters() -> impl Strategy<Value = Vec<Parameter>> {
-    prop::collection::vec(prop::sample::select(vec![Parameter::FrictionRatio, Parameter::PouchMass, Parameter::PouchPosition, Parameter::StepDeg]), 0..3).prop_map(|mut v| {
+    prop::collection::vec(
+        prop::sample::select(vec![
+            Parameter::FrictionRatio,
+            Parameter::PouchMass,
+            Parameter::PouchPosition,
+            Parameter::StepDeg,
+        ]),
+        0..3,
+    )
+    .prop_map(|mut v| {
         if v.len() == 2 && v[0] != v[1] {
             return v;
         }
@@ -481,9 +607,11 @@ fn near_json(valid: &'static str) -> impl Strategy<Value = String> {
 }
 
 const DESIGN: &str = r#"{"b":90,"h":135,"theta1":140,"theta2":100,"theta3":60,"theta_v":60,"x_v":27,"y_v":36}"#;
-const SCHEDULE: &str = r#"{"start":{"com":[1,2],"heading_deg":3},"segments":[{"beta_min":157,"beta_max":163,"cycles":2}]}"#;
+const SCHEDULE: &str =
+    r#"{"start":{"com":[1,2],"heading_deg":3},"segments":[{"beta_min":157,"beta_max":163,"cycles":2}]}"#;
 const OPTIONS: &str = r#"{"friction":{"kind":"table","points":[[0,0.4],[90,0.2]]},"step_deg":0.5,"pouch_mass_g":1,"analysis":{"beta_min_deg":120}}"#;
-const GRID: &str = r#"{"b":[90],"h":[135],"theta1":[140],"theta2":[100],"theta3":[60],"theta_v":[60],"x_v":[27],"y_v":[36]}"#;
+const GRID: &str =
+    r#"{"b":[90],"h":[135],"theta1":[140],"theta2":[100],"theta3":[60],"theta_v":[60],"x_v":[27],"y_v":[36]}"#;
 const OBSERVATIONS: &str = r#"{"observations":[{"name":"a","design":{"b":90,"h":135,"theta1":140,"theta2":100,"theta3":60,"theta_v":60,"x_v":27,"y_v":36},"schedule":{"segments":[{"beta_min":157,"beta_max":163,"cycles":2}]},"step_mm":{"value":7,"sigma":1}}]}"#;
 
 /// Parses as T; an error is one short line; what parses also validates without a panic.
@@ -537,7 +665,10 @@ fn huge_documents_are_refused_quickly() {
     // A long key, a long string, deep nesting, a long array: errors, each one short line.
     let long = "x".repeat(1 << 20);
     let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
-    let many = format!(r#"{{"b":[{}1],"h":[1],"theta1":[1],"theta2":[1],"theta3":[1],"theta_v":[1],"x_v":[1],"y_v":[1]}}"#, "1,".repeat(200_000));
+    let many = format!(
+        r#"{{"b":[{}1],"h":[1],"theta1":[1],"theta2":[1],"theta3":[1],"theta_v":[1],"x_v":[1],"y_v":[1]}}"#,
+        "1,".repeat(200_000)
+    );
     for text in [format!(r#"{{"{long}":1}}"#), format!(r#"{{"b":"{long}"}}"#), deep, many] {
         timed("parse", || parse_all(text.as_bytes()));
     }

@@ -62,7 +62,9 @@ fn status_line(answer: &str) -> u16 {
 async fn an_answer_over_the_cap_is_413_naming_steps_or_points() {
     let s = start("response-cap", |c| c.max_response_bytes = 1 << 20).await;
     let schedule = json!({"segments": [{"beta_min": 120, "beta_max": 180, "cycles": 40}]});
-    let (status, doc) = s.post("/v1/simulate", &json!({"design": design_iii(), "schedule": schedule, "steps": true, "points": true})).await;
+    let (status, doc) = s
+        .post("/v1/simulate", &json!({"design": design_iii(), "schedule": schedule, "steps": true, "points": true}))
+        .await;
     assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE, "{doc}");
     assert_eq!(error_field(&doc), Some("points"));
     let message = doc["error"]["message"].as_str().unwrap();
@@ -88,7 +90,11 @@ async fn a_job_whose_store_write_fails_is_failed_and_frees_its_worker() {
     assert!(failed["error"].as_str().is_some_and(|e| e.contains("database")), "{failed}");
     // Failed as everyone sees it: no busy worker, no running job, no cancel, a new job on resubmission.
     let metrics = s.http.get(format!("{}/metrics", s.url)).send().await.unwrap().text().await.unwrap();
-    for line in ["origami_crawl_workers_busy 0", "origami_crawl_jobs{status=\"running\"} 0", "origami_crawl_jobs{status=\"failed\"} 1"] {
+    for line in [
+        "origami_crawl_workers_busy 0",
+        "origami_crawl_jobs{status=\"running\"} 0",
+        "origami_crawl_jobs{status=\"failed\"} 1",
+    ] {
         assert!(metrics.contains(line), "{line} not in\n{metrics}");
     }
     let (status, _) = s.send(s.http.delete(format!("{}/v1/jobs/{id}", s.url))).await;
@@ -100,7 +106,8 @@ async fn a_job_whose_store_write_fails_is_failed_and_frees_its_worker() {
     sqlx::query("DROP TRIGGER disk_full").execute(&side).await.unwrap();
     let t0 = Instant::now();
     loop {
-        let row: (String, Option<String>) = sqlx::query_as("SELECT status, error FROM jobs WHERE id = ?").bind(&id).fetch_one(&side).await.unwrap();
+        let row: (String, Option<String>) =
+            sqlx::query_as("SELECT status, error FROM jobs WHERE id = ?").bind(&id).fetch_one(&side).await.unwrap();
         if row.0 == "failed" {
             assert!(row.1.is_some_and(|e| e.contains("database")));
             break;
@@ -125,7 +132,8 @@ async fn a_job_failed_by_the_store_runs_again_after_a_restart() {
     let id = queued["id"].as_str().unwrap().to_string();
     s.until(&id, wall(60), |d| d["status"] == "failed").await;
     s.server.stop().await;
-    let stored: (String,) = sqlx::query_as("SELECT status FROM jobs WHERE id = ?").bind(&id).fetch_one(&side).await.unwrap();
+    let stored: (String,) =
+        sqlx::query_as("SELECT status FROM jobs WHERE id = ?").bind(&id).fetch_one(&side).await.unwrap();
     assert_eq!(stored.0, "running", "the store never took the job's failure");
     sqlx::query("DROP TRIGGER disk_full").execute(&side).await.unwrap();
     side.close().await;
@@ -284,18 +292,43 @@ async fn cross_site_requests_cannot_start_work() {
     let s = start("cross-site", |c| c.allow_hosts = vec!["crawler.lan".into()]).await;
     // No other site may frame the page.
     let page = s.http.get(format!("{}/", s.url)).send().await.unwrap();
-    assert_eq!((page.headers()["x-frame-options"].to_str().unwrap(), page.headers()["content-security-policy"].to_str().unwrap()), ("DENY", "frame-ancestors 'none'"));
+    assert_eq!(
+        (
+            page.headers()["x-frame-options"].to_str().unwrap(),
+            page.headers()["content-security-policy"].to_str().unwrap()
+        ),
+        ("DENY", "frame-ancestors 'none'")
+    );
     let body = json!({"design": design_iii()}).to_string();
     let url = format!("{}/v1/analyze", s.url);
     let (status, doc) = s.send(s.http.post(&url).body(body.clone())).await;
-    assert_eq!((status, doc["error"]["code"].as_str()), (StatusCode::UNSUPPORTED_MEDIA_TYPE, Some("unsupported_media_type")));
+    assert_eq!(
+        (status, doc["error"]["code"].as_str()),
+        (StatusCode::UNSUPPORTED_MEDIA_TYPE, Some("unsupported_media_type"))
+    );
     let (status, _) = s.send(s.http.post(&url).header("content-type", "text/plain").body(body.clone())).await;
     assert_eq!(status, StatusCode::UNSUPPORTED_MEDIA_TYPE);
     for origin in ["https://evil.example", "null", "http://127.0.0.1:1"] {
-        let (status, doc) = s.send(s.http.post(&url).header("content-type", "application/json").header("origin", origin).body(body.clone())).await;
+        let (status, doc) = s
+            .send(
+                s.http
+                    .post(&url)
+                    .header("content-type", "application/json")
+                    .header("origin", origin)
+                    .body(body.clone()),
+            )
+            .await;
         assert_eq!((status, doc["error"]["code"].as_str()), (StatusCode::FORBIDDEN, Some("forbidden")), "{origin}");
     }
-    let (status, _) = s.send(s.http.post(&url).header("content-type", "application/json").header("origin", s.url.clone()).body(body.clone())).await;
+    let (status, _) = s
+        .send(
+            s.http
+                .post(&url)
+                .header("content-type", "application/json")
+                .header("origin", s.url.clone())
+                .body(body.clone()),
+        )
+        .await;
     assert_eq!(status, StatusCode::OK, "the page's own origin");
     // Another page's `<img>` or script, cross-site or of another port (same-site), may not
     // probe which ids exist; the page's own requests, and a link typed in, are answered.
@@ -308,8 +341,12 @@ async fn cross_site_requests_cannot_start_work() {
     assert_eq!(page.status(), StatusCode::OK, "a link from another site opens the page");
     let addr = s.addr.clone();
     let hosts = tokio::task::spawn_blocking(move || {
-        ["evil.example", "localhost:8080", "crawler.lan", "[::1]:1"]
-            .map(|h| status_line(&exchange(&addr, format!("GET /healthz HTTP/1.1\r\nhost: {h}\r\nconnection: close\r\n\r\n").as_bytes())))
+        ["evil.example", "localhost:8080", "crawler.lan", "[::1]:1"].map(|h| {
+            status_line(&exchange(
+                &addr,
+                format!("GET /healthz HTTP/1.1\r\nhost: {h}\r\nconnection: close\r\n\r\n").as_bytes(),
+            ))
+        })
     })
     .await
     .unwrap();
@@ -345,7 +382,8 @@ async fn the_token_guards_v1_and_metrics_and_sweeps_keep_their_counts() {
     }
     let auth = |r: reqwest::RequestBuilder| r.header("authorization", "BEARER tok");
     let grid = json!({"b": [90], "h": [90, 135], "theta1": [60, 140], "theta2": [40, 80], "theta3": [60], "theta_v": [10, 90, 170], "x_v": [27], "y_v": [36, 54]});
-    let (status, started) = s.send(auth(s.http.post(format!("{}/v1/sweeps", s.url))).json(&json!({"grid": grid}))).await;
+    let (status, started) =
+        s.send(auth(s.http.post(format!("{}/v1/sweeps", s.url))).json(&json!({"grid": grid}))).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{started}");
     let t0 = Instant::now();
     let done = loop {
@@ -357,12 +395,19 @@ async fn the_token_guards_v1_and_metrics_and_sweeps_keep_their_counts() {
         tokio::time::sleep(Duration::from_millis(100)).await;
     };
     assert_eq!(done["id"], started["id"]);
-    let (_, page) = s.send(auth(s.http.get(format!("{}/v1/sweeps/latest/designs?order=kappa_T&limit=1000", s.url)))).await;
-    let kappas: Vec<f64> = page["rows"].as_array().unwrap().iter().map(|r| r["kappa_T_deg"].as_f64().unwrap().abs()).collect();
+    let (_, page) =
+        s.send(auth(s.http.get(format!("{}/v1/sweeps/latest/designs?order=kappa_T&limit=1000", s.url)))).await;
+    let kappas: Vec<f64> =
+        page["rows"].as_array().unwrap().iter().map(|r| r["kappa_T_deg"].as_f64().unwrap().abs()).collect();
     assert!(!kappas.is_empty() && kappas.windows(2).all(|w| w[0] <= w[1]), "{kappas:?}");
-    let (_, page) = s.send(auth(s.http.get(format!("{}/v1/sweeps/latest/designs?classified=true&limit=1000", s.url)))).await;
+    let (_, page) =
+        s.send(auth(s.http.get(format!("{}/v1/sweeps/latest/designs?classified=true&limit=1000", s.url)))).await;
     let rows = page["rows"].as_array().unwrap();
-    assert!(rows.iter().all(|r| r["class"].is_string()) && rows.len() as u64 == done["counts"]["classified"].as_u64().unwrap(), "{page}");
+    assert!(
+        rows.iter().all(|r| r["class"].is_string())
+            && rows.len() as u64 == done["counts"]["classified"].as_u64().unwrap(),
+        "{page}"
+    );
     s.server.stop().await;
 
     // Counts kept with an unfinished sweep, chunk by chunk: what a recount finds.
@@ -371,7 +416,10 @@ async fn the_token_guards_v1_and_metrics_and_sweeps_keep_their_counts() {
         json!({"b": [90], "h": [90, 135], "theta1": [60, 100, 140], "theta2": [40, 80], "theta3": [60], "theta_v": [10, 90, 170], "x_v": [27], "y_v": [36, 54]}),
     )
     .unwrap();
-    let plan = origami_crawl::sweep::Plan { chunk_size: 16, ..origami_crawl::sweep::Plan::new(g, origami_crawl::sweep::Shard::WHOLE) };
+    let plan = origami_crawl::sweep::Plan {
+        chunk_size: 16,
+        ..origami_crawl::sweep::Plan::new(g, origami_crawl::sweep::Shard::WHOLE)
+    };
     let pool = std::sync::Arc::new(rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap());
     let options = origami_crawl::ModelOptions::default();
     let run = origami_crawl::jobs::sweep::run_sweep(&store, &plan, &options, pool, Some(2), |_, _| {}).await.unwrap();
@@ -429,11 +477,20 @@ async fn a_long_id_is_not_echoed_in_full() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn unknown_query_parameters_are_refused_everywhere() {
     let s = start("query", |_| {}).await;
-    for path in ["/healthz?x=1", "/openapi.json?x=1", "/?x=1", "/metrics?x=1", "/v1/sweeps?x=1", "/v1/jobs/0123456789abcdef?x=1", "/v1/designs/1?x=1"] {
+    for path in [
+        "/healthz?x=1",
+        "/openapi.json?x=1",
+        "/?x=1",
+        "/metrics?x=1",
+        "/v1/sweeps?x=1",
+        "/v1/jobs/0123456789abcdef?x=1",
+        "/v1/designs/1?x=1",
+    ] {
         let (status, doc) = s.get(path).await;
         assert_eq!((status, error_field(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, Some("x")), "{path}: {doc}");
     }
-    let (status, doc) = s.send(s.http.post(format!("{}/v1/analyze?speed=3", s.url)).json(&json!({"design": design_iii()}))).await;
+    let (status, doc) =
+        s.send(s.http.post(format!("{}/v1/analyze?speed=3", s.url)).json(&json!({"design": design_iii()}))).await;
     assert_eq!((status, error_field(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, Some("speed")));
     assert_eq!(s.get("/v1/jobs?limit=1").await.0, StatusCode::OK, "known ones are read");
     s.server.stop().await;
@@ -445,7 +502,11 @@ fn cli(args: &[&str]) -> std::process::Output {
 
 fn tiny_grid(dir: &std::path::Path) -> String {
     let path = dir.join("grid.json");
-    std::fs::write(&path, r#"{"b":[90],"h":[135],"theta1":[140],"theta2":[100],"theta3":[60],"theta_v":[60,90],"x_v":[27],"y_v":[36]}"#).unwrap();
+    std::fs::write(
+        &path,
+        r#"{"b":[90],"h":[135],"theta1":[140],"theta2":[100],"theta3":[60],"theta_v":[60,90],"x_v":[27],"y_v":[36]}"#,
+    )
+    .unwrap();
     path.display().to_string()
 }
 
@@ -465,7 +526,8 @@ async fn a_wal_database_on_read_only_storage_can_be_queried() {
     let db_s = db.display().to_string();
     let out = cli(&["sweep", "--grid", &tiny_grid(&dir), "--db", &db_s]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let pool = sqlx::sqlite::SqlitePoolOptions::new().max_connections(1).connect(&format!("sqlite://{db_s}")).await.unwrap();
+    let pool =
+        sqlx::sqlite::SqlitePoolOptions::new().max_connections(1).connect(&format!("sqlite://{db_s}")).await.unwrap();
     sqlx::query("PRAGMA journal_mode = WAL").execute(&pool).await.unwrap();
     pool.close().await;
     let _ = std::fs::remove_file(dir.join("archive.db-wal"));
@@ -505,7 +567,8 @@ async fn smaller_ones() {
     }
     let s = start("bearer", |c| c.token = Some("tok".into())).await;
     for scheme in ["Bearer", "bearer", "BEARER"] {
-        let (status, _) = s.send(s.http.get(format!("{}/v1/jobs", s.url)).header("authorization", format!("{scheme} tok"))).await;
+        let (status, _) =
+            s.send(s.http.get(format!("{}/v1/jobs", s.url)).header("authorization", format!("{scheme} tok"))).await;
         assert_eq!(status, StatusCode::OK, "{scheme}");
     }
     // The port is taken: the message has no OS error number.
@@ -513,7 +576,10 @@ async fn smaller_ones() {
     let db = dir.join("s.db").display().to_string();
     let out = cli(&["serve", "--db", &db, "--addr", &s.addr]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.code() == Some(3) && stderr.contains("cannot listen") && !stderr.contains("os error"), "{stderr}");
+    assert!(
+        out.status.code() == Some(3) && stderr.contains("cannot listen") && !stderr.contains("os error"),
+        "{stderr}"
+    );
     s.server.stop().await;
 
     // --open where the opener fails: said, with the address.

@@ -80,10 +80,14 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
     assert_eq!(panels.len(), 4);
     for panel in panels {
         let names: Vec<&str> = panel.as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
-        assert!(names.len() >= 3 && names[0] == "V" && names.iter().all(|n| doc["steps"][0]["points"].get(n).is_some()), "{panel}");
+        assert!(
+            names.len() >= 3 && names[0] == "V" && names.iter().all(|n| doc["steps"][0]["points"].get(n).is_some()),
+            "{panel}"
+        );
     }
 
-    let (status, doc) = s.post("/v1/analyze", &json!({"design": design_iii(), "options": {"anchor_rule": "max_friction"}})).await;
+    let (status, doc) =
+        s.post("/v1/analyze", &json!({"design": design_iii(), "options": {"anchor_rule": "max_friction"}})).await;
     assert_eq!(status, StatusCode::OK, "{doc}");
     assert_eq!(doc["options"]["anchor_rule"], "max_friction");
     assert!(doc["modes"].is_array() && doc["valid"].is_boolean());
@@ -95,10 +99,22 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
         (json!({"design": bad_design, "schedule": schedule}), "design.theta2"),
         (json!({"design": design_iii(), "schedule": schedule, "speed": 3}), "speed"),
         (json!({"design": design_iii()}), "schedule"),
-        (json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":163,"beta_max":157,"cycles":1}]}}), "schedule.segments[0].beta_min"),
-        (json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":157,"beta_max":163,"cycles":10001}]}}), "schedule.segments"),
-        (json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":0,"beta_max":180,"cycles":5000}]}}), "schedule.segments"),
-        (json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":120,"beta_max":180,"cycles":1000}]}, "steps": true}), "schedule.segments"),
+        (
+            json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":163,"beta_max":157,"cycles":1}]}}),
+            "schedule.segments[0].beta_min",
+        ),
+        (
+            json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":157,"beta_max":163,"cycles":10001}]}}),
+            "schedule.segments",
+        ),
+        (
+            json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":0,"beta_max":180,"cycles":5000}]}}),
+            "schedule.segments",
+        ),
+        (
+            json!({"design": design_iii(), "schedule": {"segments":[{"beta_min":120,"beta_max":180,"cycles":1000}]}, "steps": true}),
+            "schedule.segments",
+        ),
         (json!({"design": design_iii(), "schedule": schedule, "points": true}), "points"),
         (json!({"design": design_iii(), "schedule": schedule, "options": {"step_deg": 0}}), "options.step_deg"),
     ];
@@ -111,28 +127,60 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
     assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("design.h"))));
 
     // 400: not JSON; 415: not sent as JSON.
-    for (body, kind, code) in [("{\"design\":", "application/json", 400), ("", "application/json", 400), ("{}", "text/plain", 415), ("[1,2", "application/json", 400)] {
-        let r = s.http.post(format!("{}/v1/analyze", s.url)).header("content-type", kind).body(body).send().await.unwrap();
+    for (body, kind, code) in [
+        ("{\"design\":", "application/json", 400),
+        ("", "application/json", 400),
+        ("{}", "text/plain", 415),
+        ("[1,2", "application/json", 400),
+    ] {
+        let r =
+            s.http.post(format!("{}/v1/analyze", s.url)).header("content-type", kind).body(body).send().await.unwrap();
         let (status, doc) = status_json(r).await;
-        assert_eq!((status.as_u16(), error_of(&doc).0), (code, if code == 400 { "bad_request" } else { "unsupported_media_type" }), "{body:?} as {kind}");
+        assert_eq!(
+            (status.as_u16(), error_of(&doc).0),
+            (code, if code == 400 { "bad_request" } else { "unsupported_media_type" }),
+            "{body:?} as {kind}"
+        );
     }
     // 400 too for text that is not JSON's: a byte that is not UTF-8, a lone surrogate.
     let bad_text: [&[u8]; 2] = [b"{\"design\": {\"b\": \"\xff\"}}", br#"{"design": {"b": "\ud800"}}"#];
     for body in bad_text {
-        let r = s.http.post(format!("{}/v1/analyze", s.url)).header("content-type", "application/json").body(body.to_vec()).send().await.unwrap();
+        let r = s
+            .http
+            .post(format!("{}/v1/analyze", s.url))
+            .header("content-type", "application/json")
+            .body(body.to_vec())
+            .send()
+            .await
+            .unwrap();
         let (status, doc) = status_json(r).await;
-        assert_eq!((status.as_u16(), error_of(&doc).0), (400, "bad_request"), "{}: {doc}", String::from_utf8_lossy(body));
+        assert_eq!(
+            (status.as_u16(), error_of(&doc).0),
+            (400, "bad_request"),
+            "{}: {doc}",
+            String::from_utf8_lossy(body)
+        );
     }
     // 413 over 2 MiB declared; 411 for any body streamed in chunks, whose size is not known.
     let addr = s.url.trim_start_matches("http://").to_string();
-    let declared = format!("POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n", 3 << 20);
+    let declared = format!(
+        "POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n",
+        3 << 20
+    );
     let streamed = "POST /v1/analyze HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\nconnection: close\r\n\r\n";
     let chunk = [format!("{:x}\r\n", 3 << 20).into_bytes(), vec![b' '; 3 << 20], b"\r\n0\r\n\r\n".to_vec()].concat();
-    let (a, b) = tokio::task::spawn_blocking(move || (raw_status(&addr, &declared, b"{}"), raw_status(&addr, streamed, &chunk))).await.unwrap();
+    let (a, b) =
+        tokio::task::spawn_blocking(move || (raw_status(&addr, &declared, b"{}"), raw_status(&addr, streamed, &chunk)))
+            .await
+            .unwrap();
     assert_eq!((a, b), (413, 411));
     let padded = format!("{{\"design\":{},\"pad\":\"{}\"}}", design_iii(), "x".repeat((2 << 20) - 200));
     let (status, doc) = s.post("/v1/analyze", &serde_json::from_str(&padded).unwrap()).await;
-    assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("pad"))), "just under 2 MiB is read");
+    assert_eq!(
+        (status, error_of(&doc)),
+        (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some("pad"))),
+        "just under 2 MiB is read"
+    );
     // 404 and 405, in the same form; 405 with Allow.
     let (status, doc) = s.get("/v1/nothing").await;
     assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"));
@@ -171,7 +219,11 @@ fn page_calls_only_the_api(page: &str) {
     for quote in ['"', '\'', '`'] {
         for (at, _) in page.match_indices(&format!("{quote}/")) {
             let rest = &page[at + 1..];
-            assert!(rest.starts_with("/v1/") || rest.starts_with("/openapi.json"), "the page names {}", &rest[..40.min(rest.len())]);
+            assert!(
+                rest.starts_with("/v1/") || rest.starts_with("/openapi.json"),
+                "the page names {}",
+                &rest[..40.min(rest.len())]
+            );
             paths += 1;
         }
     }
@@ -189,7 +241,11 @@ async fn a_job_runs_shows_progress_keeps_its_files_and_is_answered_from_the_cach
     assert_eq!(status, StatusCode::ACCEPTED, "{queued}");
     let id = queued["id"].as_str().unwrap().to_string();
     assert!(["queued", "running"].contains(&queued["status"].as_str().unwrap()));
-    let running = s.until(&id, Duration::from_secs(30), |j| j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0)).await;
+    let running = s
+        .until(&id, Duration::from_secs(30), |j| {
+            j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0)
+        })
+        .await;
     assert!(running["result"].is_null() && running["started_at"].is_string());
     // No files before there is a result.
     let (status, doc) = s.get(&format!("/v1/jobs/{id}/path.svg")).await;
@@ -204,7 +260,9 @@ async fn a_job_runs_shows_progress_keeps_its_files_and_is_answered_from_the_cach
     assert_eq!(done["progress"]["evaluations"], result["evaluations"]);
     assert!(result["design"]["theta1"].is_number() && result["schedule"]["segments"].is_array());
     assert_eq!(done["job"]["seed"], 1);
-    for (file, kind) in [("path.svg", "image/svg+xml"), ("pattern.svg", "image/svg+xml"), ("design.fold", "application/json")] {
+    for (file, kind) in
+        [("path.svg", "image/svg+xml"), ("pattern.svg", "image/svg+xml"), ("design.fold", "application/json")]
+    {
         let r = s.http.get(format!("{}/v1/jobs/{id}/{file}", s.url)).send().await.unwrap();
         assert_eq!((r.status(), r.headers()["content-type"].to_str().unwrap()), (StatusCode::OK, kind), "{file}");
         let text = r.text().await.unwrap();
@@ -248,7 +306,13 @@ async fn a_job_runs_shows_progress_keeps_its_files_and_is_answered_from_the_cach
     assert_eq!(seen, [third["id"].as_str().unwrap(), waited["id"].as_str().unwrap(), id.as_str()]);
     let (_, page) = s.get("/v1/jobs?status=done&limit=2").await;
     assert_eq!(page["jobs"].as_array().unwrap().len(), 2);
-    for (query, field) in [("limit=0", "limit"), ("limit=1001", "limit"), ("status=finished", "status"), ("cursor=nope", "cursor"), ("colour=red", "colour")] {
+    for (query, field) in [
+        ("limit=0", "limit"),
+        ("limit=1001", "limit"),
+        ("status=finished", "status"),
+        ("cursor=nope", "cursor"),
+        ("colour=red", "colour"),
+    ] {
         let (status, doc) = s.get(&format!("/v1/jobs?{query}")).await;
         assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{query}");
     }
@@ -259,7 +323,10 @@ async fn a_job_runs_shows_progress_keeps_its_files_and_is_answered_from_the_cach
     for (body, field) in [
         (json!({"target":{"points":[[0,0]]},"tolerance_mm":5}), "target.points"),
         (json!({"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"seconds":601}}), "budget.seconds"),
-        (json!({"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":10000001}}), "budget.evaluations"),
+        (
+            json!({"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":10000001}}),
+            "budget.evaluations",
+        ),
         (json!({"target":{"points":[[0,0],[100,0]]}}), "tolerance_mm"),
     ] {
         let (status, doc) = s.post("/v1/jobs", &body).await;
@@ -286,7 +353,11 @@ async fn cancelling_ends_a_running_job_at_once_and_a_queued_one_without_running_
     let first = first["id"].as_str().unwrap().to_string();
     let (_, second) = s.post("/v1/jobs", &endless_job(10_000_000, 2)).await;
     let second = second["id"].as_str().unwrap().to_string();
-    let running = s.until(&first, Duration::from_secs(30), |j| j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0)).await;
+    let running = s
+        .until(&first, Duration::from_secs(30), |j| {
+            j["status"] == "running" && j["progress"]["evaluations"].as_u64().is_some_and(|n| n > 0)
+        })
+        .await;
     let (_, queued) = s.get(&format!("/v1/jobs/{second}")).await;
     assert_eq!(queued["status"], "queued");
     // Its clock moves at every look, between the search's own reports too (issue 33: it stood
@@ -297,7 +368,10 @@ async fn cancelling_ends_a_running_job_at_once_and_a_queued_one_without_running_
     assert!(elapsed(&later) >= elapsed(&running) + 1.0, "{} then {}", running["progress"], later["progress"]);
 
     let (status, cancelled) = s.delete(&format!("/v1/jobs/{second}")).await;
-    assert_eq!((status, cancelled["status"].as_str(), cancelled["started_at"].is_null()), (StatusCode::OK, Some("cancelled"), true));
+    assert_eq!(
+        (status, cancelled["status"].as_str(), cancelled["started_at"].is_null()),
+        (StatusCode::OK, Some("cancelled"), true)
+    );
     let t0 = Instant::now();
     let (status, cancelled) = s.delete(&format!("/v1/jobs/{first}")).await;
     assert!(t0.elapsed() < wall(5), "cancel took {:?}", t0.elapsed());
@@ -337,7 +411,10 @@ async fn a_full_queue_answers_429_while_health_and_lookups_stay_fast() {
     // The worker is busy (on an endless job); the runtime is not: a blocked runtime would not
     // answer until the job ended.
     let metrics = s.http.get(format!("{}/metrics", s.url)).send().await.unwrap().text().await.unwrap();
-    assert!(metrics.contains("origami_crawl_queue_depth 1") && metrics.contains("origami_crawl_workers_busy 1"), "{metrics}");
+    assert!(
+        metrics.contains("origami_crawl_queue_depth 1") && metrics.contains("origami_crawl_workers_busy 1"),
+        "{metrics}"
+    );
     let mut slowest = Duration::ZERO;
     for _ in 0..20 {
         let t0 = Instant::now();
@@ -372,7 +449,11 @@ async fn with_a_token_work_needs_it_and_lookups_do_not() {
     assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
     // Every /v1 path and /metrics need it, GETs too; the scheme's name in any case.
     for path in ["/v1/jobs", "/v1/sweeps", "/metrics"] {
-        assert_eq!(s.http.get(format!("{}{path}", s.url)).send().await.unwrap().status(), StatusCode::UNAUTHORIZED, "{path}");
+        assert_eq!(
+            s.http.get(format!("{}{path}", s.url)).send().await.unwrap().status(),
+            StatusCode::UNAUTHORIZED,
+            "{path}"
+        );
         let r = s.http.get(format!("{}{path}", s.url)).header("authorization", "bearer s3cret").send().await.unwrap();
         assert_eq!(r.status(), StatusCode::OK, "{path}");
     }
@@ -475,7 +556,8 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
     }
     assert_eq!(seen.len() as u64, done["counts"]["valid"].as_u64().unwrap());
     assert!(seen.windows(2).all(|w| w[0].0 >= w[1].0));
-    let (_, page) = s.get(&format!("/v1/sweeps/{id}/designs?mode=left&mode=right&min_L=1&max_n_change=4&limit=1000")).await;
+    let (_, page) =
+        s.get(&format!("/v1/sweeps/{id}/designs?mode=left&mode=right&min_L=1&max_n_change=4&limit=1000")).await;
     for row in page["rows"].as_array().unwrap() {
         let kinds: Vec<&str> = row["modes"].as_array().unwrap().iter().map(|m| m["kind"].as_str().unwrap()).collect();
         assert!(kinds.contains(&"left") && kinds.contains(&"right"));
@@ -483,7 +565,8 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
     }
     // Exactly one N_change, L in a range: every such design, none other.
     let valid = every_row(&s, &format!("/v1/sweeps/{id}/designs?order=L")).await;
-    let expected = valid.iter().filter(|r| r["n_change"] == 2 && (20.0..=40.0).contains(&r["L_mm"].as_f64().unwrap())).count();
+    let expected =
+        valid.iter().filter(|r| r["n_change"] == 2 && (20.0..=40.0).contains(&r["L_mm"].as_f64().unwrap())).count();
     let exact = every_row(&s, &format!("/v1/sweeps/{id}/designs?n_change=2&min_L=20&max_L=40")).await;
     assert!(expected > 0 && exact.iter().all(|r| r["n_change"] == 2));
     assert_eq!(exact.len(), expected);
@@ -506,7 +589,13 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
         let (status, doc) = s.get(&format!("/v1/sweeps/{id}/designs?{query}")).await;
         assert_eq!((status, error_of(&doc)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{query}");
     }
-    for path in ["/v1/sweeps/999", "/v1/sweeps/abc", "/v1/sweeps/999/designs", "/v1/designs/99999999", "/v1/designs/x/pattern.svg"] {
+    for path in [
+        "/v1/sweeps/999",
+        "/v1/sweeps/abc",
+        "/v1/sweeps/999/designs",
+        "/v1/designs/99999999",
+        "/v1/designs/x/pattern.svg",
+    ] {
         let (status, doc) = s.get(path).await;
         assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"), "{path}");
     }
@@ -526,14 +615,24 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
     assert!(!turners.is_empty());
     let radii: Vec<f64> = turners.iter().map(|r| r["atlas"]["right_radius_mm"].as_f64().unwrap()).collect();
     assert!(radii.iter().all(|r| *r <= 150.0), "{radii:?}");
-    let tightest: Vec<f64> = turners.iter().map(|r| r["atlas"]["left_radius_mm"].as_f64().unwrap_or(f64::INFINITY).min(r["atlas"]["right_radius_mm"].as_f64().unwrap())).collect();
+    let tightest: Vec<f64> = turners
+        .iter()
+        .map(|r| {
+            r["atlas"]["left_radius_mm"]
+                .as_f64()
+                .unwrap_or(f64::INFINITY)
+                .min(r["atlas"]["right_radius_mm"].as_f64().unwrap())
+        })
+        .collect();
     assert!(tightest.windows(2).all(|w| w[0] <= w[1]), "{tightest:?}");
 
     // One design, its pictures and FOLD file; an invalid design has none.
     let best = seen[0].1;
     let (status, design) = s.get(&format!("/v1/designs/{best}")).await;
     assert_eq!((status, design["sweep_id"].as_i64()), (StatusCode::OK, Some(id)));
-    for (file, kind) in [("pattern.svg", "image/svg+xml"), ("trajectory.svg", "image/svg+xml"), ("design.fold", "application/json")] {
+    for (file, kind) in
+        [("pattern.svg", "image/svg+xml"), ("trajectory.svg", "image/svg+xml"), ("design.fold", "application/json")]
+    {
         let r = s.http.get(format!("{}/v1/designs/{best}/{file}", s.url)).send().await.unwrap();
         assert_eq!((r.status(), r.headers()["content-type"].to_str().unwrap()), (StatusCode::OK, kind), "{file}");
         let text = r.text().await.unwrap();
@@ -542,14 +641,29 @@ async fn sweeps_run_in_the_background_one_at_a_time_and_page_their_designs() {
             // Named by what it is and the β it is folded at, not by the row's id.
             let fold: Value = serde_json::from_str(&text).unwrap();
             let title = fold["file_title"].as_str().unwrap();
-            assert!(title.starts_with("origami crawler: ") && title.contains("θ_v") && !title.contains(&format!("design {best}")), "{title}");
-            assert!(fold["origami_crawl:beta_deg"].as_f64().is_some() && fold["frame_title"].as_str().unwrap().starts_with("folded at β = "), "{fold}");
+            assert!(
+                title.starts_with("origami crawler: ")
+                    && title.contains("θ_v")
+                    && !title.contains(&format!("design {best}")),
+                "{title}"
+            );
+            assert!(
+                fold["origami_crawl:beta_deg"].as_f64().is_some()
+                    && fold["frame_title"].as_str().unwrap().starts_with("folded at β = "),
+                "{fold}"
+            );
         }
     }
-    let trajectory = s.http.get(format!("{}/v1/designs/{best}/trajectory.svg", s.url)).send().await.unwrap().text().await.unwrap();
+    let trajectory =
+        s.http.get(format!("{}/v1/designs/{best}/trajectory.svg", s.url)).send().await.unwrap().text().await.unwrap();
     assert!(trajectory.contains("<line") && trajectory.contains(&format!("design {best}")));
     let (_, all) = s.get(&format!("/v1/sweeps/{id}/designs?limit=1000")).await;
-    let invalid = all["rows"].as_array().unwrap().iter().find(|r| r["failure"] == "invalid").expect("the grid holds invalid designs");
+    let invalid = all["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["failure"] == "invalid")
+        .expect("the grid holds invalid designs");
     let (status, doc) = s.get(&format!("/v1/designs/{}/pattern.svg", invalid["id"])).await;
     assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"));
     s.stop().await;
@@ -570,9 +684,18 @@ async fn the_served_openapi_document_is_the_committed_one() {
         "api/openapi.json differs from the served document; regenerate it with\n  cargo run --release -- serve --print-openapi > api/openapi.json\n(or UPDATE_OPENAPI=1 cargo test --release --test http openapi)"
     );
     let doc: Value = serde_json::from_str(&served).unwrap();
-    for (path, method) in [("/v1/simulate", "post"), ("/v1/jobs", "post"), ("/v1/jobs/{id}", "delete"), ("/v1/sweeps", "post"), ("/v1/sweeps/{id}/designs", "get")] {
+    for (path, method) in [
+        ("/v1/simulate", "post"),
+        ("/v1/jobs", "post"),
+        ("/v1/jobs/{id}", "delete"),
+        ("/v1/sweeps", "post"),
+        ("/v1/sweeps/{id}/designs", "get"),
+    ] {
         let op = &doc["paths"][path][method];
-        assert!(op["responses"].as_object().is_some_and(|r| r.keys().any(|k| k.starts_with('4'))), "{method} {path} documents its errors");
+        assert!(
+            op["responses"].as_object().is_some_and(|r| r.keys().any(|k| k.starts_with('4'))),
+            "{method} {path} documents its errors"
+        );
     }
     assert!(doc["paths"]["/v1/simulate"]["post"]["description"].as_str().unwrap().contains("10,000 cycles"));
 }
@@ -626,7 +749,8 @@ async fn a_job_killed_mid_run_runs_again_after_a_restart_with_the_same_result() 
 
     // Killed (SIGKILL) while it runs.
     let mut first = spawn_server(db.path());
-    let posted: Value = http.post(format!("{}/v1/jobs", first.url)).json(&job_doc).send().await.unwrap().json().await.unwrap();
+    let posted: Value =
+        http.post(format!("{}/v1/jobs", first.url)).json(&job_doc).send().await.unwrap().json().await.unwrap();
     let id = posted["id"].as_str().unwrap().to_string();
     until_running(first.url.clone(), id.clone()).await;
     first.child.kill().unwrap();
@@ -659,7 +783,10 @@ async fn a_job_killed_mid_run_runs_again_after_a_restart_with_the_same_result() 
     // The same answer as a run that was never interrupted.
     let job: Job = serde_json::from_value(job_doc).unwrap();
     let never = std::sync::atomic::AtomicBool::new(false);
-    let uninterrupted = tokio::task::spawn_blocking(move || origami_crawl::jobs::inverse::solve(&job, &[], &|_| {}, &never).unwrap()).await.unwrap();
+    let uninterrupted =
+        tokio::task::spawn_blocking(move || origami_crawl::jobs::inverse::solve(&job, &[], &|_| {}, &never).unwrap())
+            .await
+            .unwrap();
     assert_eq!(done["result"]["design"], uninterrupted["design"]);
     assert_eq!(done["result"]["schedule"], uninterrupted["schedule"]);
     assert_eq!(done["result"]["evaluations"], uninterrupted["evaluations"]);
@@ -681,14 +808,19 @@ async fn a_sweep_stopped_with_the_server_resumes_when_it_starts_again() {
     grid["theta1"] = json!([20, 40, 60, 80, 100, 120, 140, 160]);
     let server = Server::start(config(&db)).await.unwrap();
     let url = format!("http://{}", server.addr());
-    let started: Value = http.post(format!("{url}/v1/sweeps")).json(&json!({"grid": grid})).send().await.unwrap().json().await.unwrap();
+    let started: Value =
+        http.post(format!("{url}/v1/sweeps")).json(&json!({"grid": grid})).send().await.unwrap().json().await.unwrap();
     let id = started["id"].as_i64().unwrap();
     server.stop().await;
 
     let server = Server::start(config(&db)).await.unwrap();
     let url = format!("http://{}", server.addr());
     let first: Value = http.get(format!("{url}/v1/sweeps/{id}")).send().await.unwrap().json().await.unwrap();
-    assert!(first["stored"].as_u64().unwrap() < first["designs"].as_u64().unwrap(), "stopped part way: {}", first["stored"]);
+    assert!(
+        first["stored"].as_u64().unwrap() < first["designs"].as_u64().unwrap(),
+        "stopped part way: {}",
+        first["stored"]
+    );
     let t0 = Instant::now();
     let done = loop {
         let sweep: Value = http.get(format!("{url}/v1/sweeps/{id}")).send().await.unwrap().json().await.unwrap();
@@ -703,7 +835,11 @@ async fn a_sweep_stopped_with_the_server_resumes_when_it_starts_again() {
     // Every design once: the counts are those of the grid analysed in one go.
     let grid: origami_crawl::sweep::Grid = serde_json::from_value(grid).unwrap();
     let options = origami_crawl::ModelOptions::default();
-    let records = tokio::task::spawn_blocking(move || origami_crawl::sweep::analyze_chunk(&grid, 0..grid.len(), &options).unwrap()).await.unwrap();
+    let records = tokio::task::spawn_blocking(move || {
+        origami_crawl::sweep::analyze_chunk(&grid, 0..grid.len(), &options).unwrap()
+    })
+    .await
+    .unwrap();
     let direct = origami_crawl::sweep::Counts::of(&records);
     assert_eq!(done["counts"], serde_json::to_value(direct).unwrap());
 }
@@ -737,7 +873,8 @@ async fn a_sweep_killed_resumes_at_a_quick_restart_stops_at_sigterm_and_is_delet
         }
     };
     let mut first = spawn_server(db.path());
-    let posted: Value = http.post(format!("{}/v1/sweeps", first.url)).json(&body).send().await.unwrap().json().await.unwrap();
+    let posted: Value =
+        http.post(format!("{}/v1/sweeps", first.url)).json(&body).send().await.unwrap().json().await.unwrap();
     let id = posted["id"].as_i64().unwrap();
     let stored = until_stored_over(&first.url, id, 0).await;
     first.child.kill().unwrap();
@@ -752,14 +889,22 @@ async fn a_sweep_killed_resumes_at_a_quick_restart_stops_at_sigterm_and_is_delet
     assert!(term.success());
     let t0 = Instant::now();
     let exit = second.child.wait().unwrap();
-    assert!(exit.success() && t0.elapsed() < Duration::from_secs(10), "{exit:?} after {:?} with a chunk in flight", t0.elapsed());
+    assert!(
+        exit.success() && t0.elapsed() < Duration::from_secs(10),
+        "{exit:?} after {:?} with a chunk in flight",
+        t0.elapsed()
+    );
 
     // Deleted while it runs: gone, and another sweep may start.
     let mut third = spawn_server(db.path());
     let url = third.url.clone();
     // Only by its own id: an alias would delete a sweep under a name a client cannot match.
     for alias in ["latest".to_string(), format!("0{id}")] {
-        assert_eq!(http.delete(format!("{url}/v1/sweeps/{alias}")).send().await.unwrap().status(), StatusCode::NOT_FOUND, "{alias}");
+        assert_eq!(
+            http.delete(format!("{url}/v1/sweeps/{alias}")).send().await.unwrap().status(),
+            StatusCode::NOT_FOUND,
+            "{alias}"
+        );
     }
     let r = http.delete(format!("{url}/v1/sweeps/{id}")).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::OK);
@@ -774,22 +919,37 @@ async fn a_sweep_killed_resumes_at_a_quick_restart_stops_at_sigterm_and_is_delet
     third.child.wait().unwrap();
     let mut fourth = spawn_server(db.path());
     let list: Value = http.get(format!("{}/v1/sweeps", fourth.url)).send().await.unwrap().json().await.unwrap();
-    assert!(list["sweeps"].as_array().unwrap().iter().all(|s| s["designs"] == 2880), "the deleted one is not back: {list}");
+    assert!(
+        list["sweeps"].as_array().unwrap().iter().all(|s| s["designs"] == 2880),
+        "the deleted one is not back: {list}"
+    );
     fourth.child.kill().unwrap();
     fourth.child.wait().unwrap();
 }
 
 #[test]
 fn bench_http_drives_the_service_and_reports_rates_and_latencies() {
-    let out = Command::new(env!("CARGO_BIN_EXE_origami-crawl")).args(["bench", "http", "--seconds", "0.3", "--connections", "2"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
+        .args(["bench", "http", "--seconds", "0.3", "--connections", "2"])
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     for phase in ["simulate", "simulate_one_connection", "cached_job_lookup"] {
         assert_eq!(report[phase]["errors"], 0, "{phase}");
-        assert!(report[phase]["requests"].as_u64().unwrap() > 0 && report[phase]["p99_ms"].as_f64().unwrap() >= report[phase]["p50_ms"].as_f64().unwrap());
+        assert!(
+            report[phase]["requests"].as_u64().unwrap() > 0
+                && report[phase]["p99_ms"].as_f64().unwrap() >= report[phase]["p50_ms"].as_f64().unwrap()
+        );
     }
-    assert!(report["in_process_simulate_ms"].as_f64().unwrap() > 0.0 && report["core_time_over_in_process"].as_f64().unwrap() > 0.0);
-    let bad = Command::new(env!("CARGO_BIN_EXE_origami-crawl")).args(["bench", "http", "--connections", "0"]).output().unwrap();
+    assert!(
+        report["in_process_simulate_ms"].as_f64().unwrap() > 0.0
+            && report["core_time_over_in_process"].as_f64().unwrap() > 0.0
+    );
+    let bad = Command::new(env!("CARGO_BIN_EXE_origami-crawl"))
+        .args(["bench", "http", "--connections", "0"])
+        .output()
+        .unwrap();
     assert_eq!(bad.status.code(), Some(2));
 }
 
@@ -819,9 +979,18 @@ async fn a_replan_answers_within_the_request_and_is_listed_under_its_job() {
 
     // Bad runs: 422 naming the field, never a 5xx.
     let bad = [
-        (json!({"executed": executed, "observed": [seen, {"cycles_done": 0, "com": [0, 0], "heading_deg": 0}]}), "observed[1].cycles_done"),
-        (json!({"executed": executed, "observed": [{"cycles_done": 3, "com": [0, 0], "heading_deg": 0}]}), "observed[0].cycles_done"),
-        (json!({"executed": {"segments": [{"beta_min": 170, "beta_max": 160, "cycles": 1}]}, "observed": [seen]}), "executed.segments[0].beta_min"),
+        (
+            json!({"executed": executed, "observed": [seen, {"cycles_done": 0, "com": [0, 0], "heading_deg": 0}]}),
+            "observed[1].cycles_done",
+        ),
+        (
+            json!({"executed": executed, "observed": [{"cycles_done": 3, "com": [0, 0], "heading_deg": 0}]}),
+            "observed[0].cycles_done",
+        ),
+        (
+            json!({"executed": {"segments": [{"beta_min": 170, "beta_max": 160, "cycles": 1}]}, "observed": [seen]}),
+            "executed.segments[0].beta_min",
+        ),
         (json!({"executed": executed, "observed": []}), "observed"),
         (json!({"executed": executed, "observed": [seen], "seconds": 11}), "seconds"),
     ];
@@ -830,7 +999,8 @@ async fn a_replan_answers_within_the_request_and_is_listed_under_its_job() {
         assert_eq!((status, error_of(&answer)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{body}");
     }
 
-    let (status, child) = s.post(&format!("/v1/jobs/{id}/replan"), &json!({"executed": executed, "observed": [seen]})).await;
+    let (status, child) =
+        s.post(&format!("/v1/jobs/{id}/replan"), &json!({"executed": executed, "observed": [seen]})).await;
     assert_eq!(status, StatusCode::CREATED, "{child}");
     assert_eq!(child["parent"], json!(id));
     let result = &child["result"];
@@ -839,10 +1009,14 @@ async fn a_replan_answers_within_the_request_and_is_listed_under_its_job() {
     assert!(result["verdict"].is_string() && result["fitted"]["friction_ratio"].is_number());
     let child_id = child["id"].as_str().unwrap().to_string();
     // A re-plan's id re-plans its parent's sheet; both are listed under the parent, in order.
-    let (status, second) = s.post(&format!("/v1/jobs/{child_id}/replan"), &json!({"executed": executed, "observed": [seen]})).await;
+    let (status, second) =
+        s.post(&format!("/v1/jobs/{child_id}/replan"), &json!({"executed": executed, "observed": [seen]})).await;
     assert_eq!((status, &second["parent"]), (StatusCode::CREATED, &json!(id)));
     // Without `following`, each compared against the job's answer, never the earlier re-plan.
-    assert_eq!((&child["result"]["fitted"]["plan_in_hand"], &second["result"]["fitted"]["plan_in_hand"]), (&json!("answer"), &json!("answer")));
+    assert_eq!(
+        (&child["result"]["fitted"]["plan_in_hand"], &second["result"]["fitted"]["plan_in_hand"]),
+        (&json!("answer"), &json!("answer"))
+    );
     let named = json!({"executed": executed, "observed": [seen], "following": {"from_cycle": 0, "schedule": answer["schedule"]}});
     let (status, third) = s.post(&format!("/v1/jobs/{id}/replan"), &named).await;
     assert_eq!((status, &third["result"]["fitted"]["plan_in_hand"]), (StatusCode::CREATED, &json!("following")));

@@ -42,12 +42,26 @@ fn known_job(design: &Design, schedule: &Schedule) -> Job {
     let length: f64 = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
     assert!(length > 100.0, "the known path is {length} mm");
     // The nominal search: this recovers the path the model predicts, not a robust one.
-    Job { budget: Budget { seconds: Some(120.0), evaluations: 4000 }, uncertainty: None, options, ..Job::new(points, 0.02 * length) }
+    Job {
+        budget: Budget { seconds: Some(120.0), evaluations: 4000 },
+        uncertainty: None,
+        options,
+        ..Job::new(points, 0.02 * length)
+    }
 }
 
 fn fixed(d: &Design) -> Bounds {
     let f = |v: f64| Some([v, v]);
-    Bounds { b: f(d.b), h: f(d.h), theta1: f(d.theta1), theta2: f(d.theta2), theta3: f(d.theta3), theta_v: f(d.theta_v), x_v: f(d.x_v), y_v: f(d.y_v) }
+    Bounds {
+        b: f(d.b),
+        h: f(d.h),
+        theta1: f(d.theta1),
+        theta2: f(d.theta2),
+        theta3: f(d.theta3),
+        theta_v: f(d.theta_v),
+        x_v: f(d.x_v),
+        y_v: f(d.y_v),
+    }
 }
 
 fn quiet() -> impl Fn(&origami_crawl::inverse::Progress) + Sync {
@@ -65,15 +79,30 @@ fn a_known_design_and_schedule_are_recovered_within_the_tolerance() {
     assert_eq!(out.verified.design, design);
     // Searched for, near the design: some design within the bounds follows it too.
     let near = |v: f64, r: f64| Some([v - r, v + r]);
-    let bounds = Bounds { theta1: near(design.theta1, 5.0), theta2: near(design.theta2, 5.0), theta_v: near(design.theta_v, 5.0), x_v: near(design.x_v, 3.0), ..fixed(&design) };
+    let bounds = Bounds {
+        theta1: near(design.theta1, 5.0),
+        theta2: near(design.theta2, 5.0),
+        theta_v: near(design.theta_v, 5.0),
+        x_v: near(design.x_v, 3.0),
+        ..fixed(&design)
+    };
     let searched = optimise(&Job { bounds, ..job.clone() }, &[], &quiet(), &AtomicBool::new(false)).unwrap();
-    assert!(searched.met, "{}: {:?} against tolerance {}", searched.verdict(&job), searched.verified.error, job.tolerance_mm);
+    assert!(
+        searched.met,
+        "{}: {:?} against tolerance {}",
+        searched.verdict(&job),
+        searched.verified.error,
+        job.tolerance_mm
+    );
     assert_eq!(searched.ending, Ending::Met);
 }
 
 #[test]
 fn the_reported_prediction_is_a_fresh_simulation_of_the_reported_schedule() {
-    let job = Job { budget: Budget { seconds: Some(120.0), evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [150.0, 0.0], [250.0, 60.0]], 5.0) };
+    let job = Job {
+        budget: Budget { seconds: Some(120.0), evaluations: 3000 },
+        ..Job::new(vec![[0.0, 0.0], [150.0, 0.0], [250.0, 60.0]], 5.0)
+    };
     let out = optimise(&job, &[crawler()], &quiet(), &AtomicBool::new(false)).unwrap();
     let v = &out.verified;
     let fresh = run_schedule(&FlatSheet::new(&v.design).unwrap(), &job.options, &v.schedule, false).unwrap();
@@ -113,7 +142,12 @@ fn the_reported_prediction_is_a_fresh_simulation_of_the_reported_schedule() {
     let worst = doc["robust"]["worst_mm"].as_f64().unwrap();
     // Each scenario's error is its Hausdorff distance, or its end's distance from the target's
     // end where that is larger.
-    let judged = |s: &serde_json::Value| s["error"]["hausdorff_mm"].as_f64().unwrap_or(f64::INFINITY).max(s["error"]["final_mm"].as_f64().unwrap_or(f64::INFINITY));
+    let judged = |s: &serde_json::Value| {
+        s["error"]["hausdorff_mm"]
+            .as_f64()
+            .unwrap_or(f64::INFINITY)
+            .max(s["error"]["final_mm"].as_f64().unwrap_or(f64::INFINITY))
+    };
     let most = scenarios.iter().map(judged).fold(0.0, f64::max);
     assert!((worst - most).abs() < 1e-9, "{worst} vs {most}");
     // The swept error is the nominal scenario's, over every step.
@@ -136,7 +170,11 @@ fn hausdorff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
         out
     };
     let (a, b) = (dense(a), dense(b));
-    let one = |x: &[[f64; 2]], y: &[[f64; 2]]| x.iter().map(|p| y.iter().map(|q| (p[0] - q[0]).hypot(p[1] - q[1])).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max);
+    let one = |x: &[[f64; 2]], y: &[[f64; 2]]| {
+        x.iter()
+            .map(|p| y.iter().map(|q| (p[0] - q[0]).hypot(p[1] - q[1])).fold(f64::INFINITY, f64::min))
+            .fold(0.0, f64::max)
+    };
     one(&a, &b).max(one(&b, &a))
 }
 
@@ -145,8 +183,13 @@ fn a_met_answer_holds_in_every_scenario_and_at_the_fine_step_when_simulated_agai
     let mut met = 0;
     // A circle of radius 90 too: a closed target, where only the end's distance sees a path
     // that runs on round it.
-    let circle: Vec<[f64; 2]> = (0..=48).map(|k| f64::from(k) * std::f64::consts::TAU / 48.0).map(|t| [90.0 * t.sin(), 90.0 * (1.0 - t.cos())]).collect();
-    for (points, tol) in [(vec![[0.0, 0.0], [200.0, 0.0]], 8.0), (vec![[0.0, 0.0], [150.0, 0.0], [220.0, 50.0]], 10.0), (circle, 12.0)] {
+    let circle: Vec<[f64; 2]> = (0..=48)
+        .map(|k| f64::from(k) * std::f64::consts::TAU / 48.0)
+        .map(|t| [90.0 * t.sin(), 90.0 * (1.0 - t.cos())])
+        .collect();
+    for (points, tol) in
+        [(vec![[0.0, 0.0], [200.0, 0.0]], 8.0), (vec![[0.0, 0.0], [150.0, 0.0], [220.0, 50.0]], 10.0), (circle, 12.0)]
+    {
         let job = Job { budget: Budget { seconds: Some(300.0), evaluations: 6000 }, ..Job::new(points.clone(), tol) };
         let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
         if !out.met {
@@ -158,7 +201,10 @@ fn a_met_answer_holds_in_every_scenario_and_at_the_fine_step_when_simulated_agai
         let scenarios = origami_crawl::inverse::robust::scenarios(job.uncertainty.as_ref());
         assert_eq!(v.scenarios.len(), scenarios.len());
         let fine = ModelOptions { step_deg: 0.05, ..job.options.clone() };
-        let runs = scenarios.iter().map(|s| (s.options(&job.options), s.schedule(&v.schedule))).chain([(fine, v.schedule.clone())]);
+        let runs = scenarios
+            .iter()
+            .map(|s| (s.options(&job.options), s.schedule(&v.schedule)))
+            .chain([(fine, v.schedule.clone())]);
         for (options, schedule) in runs {
             let run = run_schedule(&sheet, &options, &schedule, false).unwrap();
             assert!(run.failure.is_none(), "{:?}", run.failure);
@@ -168,7 +214,12 @@ fn a_met_answer_holds_in_every_scenario_and_at_the_fine_step_when_simulated_agai
             assert!(e <= tol + 0.05, "{e} mm > {tol} mm under {:?} {:?}", options.friction, schedule.segments);
             let (end, last) = (path[path.len() - 1], points[points.len() - 1]);
             let off = (end[0] - last[0]).hypot(end[1] - last[1]);
-            assert!(off <= tol + 1e-9, "ends {off} mm from the target's end under {:?} {:?}", options.friction, schedule.segments);
+            assert!(
+                off <= tol + 1e-9,
+                "ends {off} mm from the target's end under {:?} {:?}",
+                options.friction,
+                schedule.segments
+            );
         }
     }
     assert!(met > 0, "no job was met robustly: nothing was checked");
@@ -189,11 +240,19 @@ fn every_returned_design_can_be_made() {
             let d = out.verified.design;
             let sheet = FlatSheet::new(&d).unwrap();
             let v = sheet.point(origami_crawl::PointId::V);
-            for e in [origami_crawl::PointId::EA, origami_crawl::PointId::EB, origami_crawl::PointId::EC, origami_crawl::PointId::ED] {
+            for e in [
+                origami_crawl::PointId::EA,
+                origami_crawl::PointId::EB,
+                origami_crawl::PointId::EC,
+                origami_crawl::PointId::ED,
+            ] {
                 prop_assert!((sheet.point(e) - v).norm() >= 10.0 - 1e-9, "crease to {e:?} in {d:?}");
             }
             prop_assert!(d.x_v.min(d.b - d.x_v).min(d.y_v).min(d.h - d.y_v) >= 10.0 - 1e-9, "vertex margin of {d:?}");
-            prop_assert!([d.theta1, d.theta2, d.theta3, d.theta4()].iter().all(|t| *t >= 20.0 - 1e-9), "sectors of {d:?}");
+            prop_assert!(
+                [d.theta1, d.theta2, d.theta3, d.theta4()].iter().all(|t| *t >= 20.0 - 1e-9),
+                "sectors of {d:?}"
+            );
             Ok(())
         })
         .unwrap();
@@ -202,7 +261,10 @@ fn every_returned_design_can_be_made() {
 #[test]
 fn a_straight_line_is_one_or_two_segments() {
     // Robust by default: the merge keeps a segment only where the answer needs it to stay met.
-    let job = Job { budget: Budget { seconds: Some(300.0), evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0) };
+    let job = Job {
+        budget: Budget { seconds: Some(300.0), evaluations: 3000 },
+        ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0)
+    };
     let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
     assert!(out.met, "{}", out.verdict(&job));
     assert!(out.verified.schedule.segments.len() <= 2, "{:?}", out.verified.schedule.segments);
@@ -214,7 +276,11 @@ fn a_straight_line_is_crawled_by_a_symmetric_sheet() {
     // was three segments (18, 2 and 1 cycles) until a merge that ends the schedule had its count
     // chosen again.
     for seed in [1, 9] {
-        let job = Job { seed, budget: Budget { seconds: Some(300.0), evaluations: 3000 }, ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0) };
+        let job = Job {
+            seed,
+            budget: Budget { seconds: Some(300.0), evaluations: 3000 },
+            ..Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0)
+        };
         let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
         assert!(out.met, "seed {seed}: {}", out.verdict(&job));
         assert!(out.verified.design.is_symmetric(), "seed {seed}: {:?}", out.verified.design);
@@ -252,7 +318,11 @@ fn under_load<T>(f: impl FnOnce() -> T) -> T {
 fn the_same_job_and_seed_give_the_same_answer_on_any_number_of_threads() {
     // A tolerance no design meets, so that the evaluation budget ends the search: the default
     // kind of budget, with no time cap.
-    let job = Job { budget: Budget { seconds: None, evaluations: 900 }, seed: 5, ..Job::new(vec![[0.0, 0.0], [120.0, 30.0]], 1e-3) };
+    let job = Job {
+        budget: Budget { seconds: None, evaluations: 900 },
+        seed: 5,
+        ..Job::new(vec![[0.0, 0.0], [120.0, 30.0]], 1e-3)
+    };
     let pool = |n: usize| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
     let one = pool(1).install(|| answer(&job));
     let two = under_load(|| pool(2).install(|| answer(&job)));
@@ -287,7 +357,11 @@ fn box_runs(job: &Job, u: &Uncertainty, schedule: &Schedule) -> Vec<(ModelOption
         scenarios.push(Scenario { beta_min_deg: dmin, beta_max_deg: dmax, ..Scenario::NOMINAL });
     }
     let fine = ModelOptions { step_deg: 0.05, ..job.options.clone() };
-    scenarios.iter().map(|s| (s.options(&job.options), s.schedule(schedule))).chain([(fine, schedule.clone())]).collect()
+    scenarios
+        .iter()
+        .map(|s| (s.options(&job.options), s.schedule(schedule)))
+        .chain([(fine, schedule.clone())])
+        .collect()
 }
 
 #[test]
@@ -298,7 +372,13 @@ fn an_answer_says_what_it_would_take_and_its_figures_hold_when_simulated_again()
     let out = optimise(&job, &[], &quiet(), &AtomicBool::new(false)).unwrap();
     let c = out.capability.clone().unwrap();
     let bend = c.bend.unwrap();
-    assert!((c.needed_radius_mm.unwrap() - 46.63).abs() < 0.01 && bend.at == [200.0, 0.0] && bend.turn_deg == -90.0 && bend.rest_mm == 200.0, "{c:?}");
+    assert!(
+        (c.needed_radius_mm.unwrap() - 46.63).abs() < 0.01
+            && bend.at == [200.0, 0.0]
+            && bend.turn_deg == -90.0
+            && bend.rest_mm == 200.0,
+        "{c:?}"
+    );
     assert!(c.tightest_robust_radius_seen_mm.unwrap() <= c.tightest_robust_radius_mm.unwrap_or(f64::INFINITY), "{c:?}");
     let sheet = FlatSheet::new(&out.verified.design).unwrap();
     let v = &out.verified;
@@ -313,7 +393,12 @@ fn an_answer_says_what_it_would_take_and_its_figures_hold_when_simulated_again()
     if let Some(u) = c.holds_within {
         for (options, schedule) in box_runs(&job, &u, &v.schedule) {
             let e = outside_error(&sheet, &options, &schedule, &points);
-            assert!(e <= job.tolerance_mm + 0.05, "{e} mm under {:?} {:?} in {u:?}", options.friction, schedule.segments);
+            assert!(
+                e <= job.tolerance_mm + 0.05,
+                "{e} mm under {:?} {:?} in {u:?}",
+                options.friction,
+                schedule.segments
+            );
         }
     }
     assert!(c.holds_within.is_some() || !out.met, "{c:?}");
@@ -338,7 +423,10 @@ fn turning_the_start_turns_the_whole_path_about_it() {
 
 #[test]
 fn a_cancel_ends_the_search_soon_with_the_best_answer_so_far() {
-    let job = Job { budget: Budget { seconds: Some(300.0), evaluations: 10_000_000 }, ..Job::new(vec![[0.0, 0.0], [200.0, 0.0], [200.0, 200.0]], 1e-3) };
+    let job = Job {
+        budget: Budget { seconds: Some(300.0), evaluations: 10_000_000 },
+        ..Job::new(vec![[0.0, 0.0], [200.0, 0.0], [200.0, 200.0]], 1e-3)
+    };
     let cancel = AtomicBool::new(false);
     let answered = AtomicBool::new(false);
     let progress = |p: &origami_crawl::inverse::Progress| {

@@ -27,7 +27,8 @@ fn check_statics(crawler: &mut Crawler, options: &ModelOptions) -> (usize, Optio
             let com = support.com();
             let total: f64 = s.normal.iter().sum();
             assert!((total - weight).abs() < 1e-9 * weight, "ΣN = {total}, W = {weight}");
-            let moment: Vector2<f64> = PointId::ALL.iter().map(|&p| (support.ground(p) - com) * s.normal[p.index()]).sum();
+            let moment: Vector2<f64> =
+                PointId::ALL.iter().map(|&p| (support.ground(p) - com) * s.normal[p.index()]).sum();
             assert!(moment.norm() < 1e-8 * weight * 100.0, "moment {moment}");
             assert!(s.normal.iter().all(|&n| n >= 0.0));
             // Every contact carries friction; nothing off the facet carries a force.
@@ -111,10 +112,25 @@ fn anchors_stay_put_and_max_friction_rule_anchors_the_heaviest() {
                     }
                     if rule == origami_crawl::AnchorRule::MaxFriction {
                         // The contact (a point, or an edge's points together) with the largest μN.
-                        let friction = |first: usize| s.facet.iter().filter(|q| s.body[q.index()] as usize == first).map(|q| s.mu[q.index()] * s.normal[q.index()]).sum::<f64>();
-                        let heaviest = s.facet.iter().map(|q| s.body[q.index()] as usize).max_by(|a, b| friction(*a).total_cmp(&friction(*b))).unwrap();
+                        let friction = |first: usize| {
+                            s.facet
+                                .iter()
+                                .filter(|q| s.body[q.index()] as usize == first)
+                                .map(|q| s.mu[q.index()] * s.normal[q.index()])
+                                .sum::<f64>()
+                        };
+                        let heaviest = s
+                            .facet
+                            .iter()
+                            .map(|q| s.body[q.index()] as usize)
+                            .max_by(|a, b| friction(*a).total_cmp(&friction(*b)))
+                            .unwrap();
                         let first = s.anchor.points().iter().next().unwrap().index();
-                        assert!(friction(first) >= friction(heaviest) * (1.0 - 1e-9), "{rule:?}: anchor {:?} is not the heaviest", s.anchor);
+                        assert!(
+                            friction(first) >= friction(heaviest) * (1.0 - 1e-9),
+                            "{rule:?}: anchor {:?} is not the heaviest",
+                            s.anchor
+                        );
                     }
                     anchored += 1;
                 }
@@ -160,9 +176,11 @@ fn a_coarse_step_follows_the_fine_one() {
     // Design III's window across its change at 155° (212 mm in 10 cycles): measured 0.034 mm
     // against 8.7 mm under `end`. Design I's 130°–170° (159 mm in 5): 0.0004 against 0.048.
     let iii = Schedule::single(150.0, 165.0, 10);
-    let (midpoint, end) = (gap(&common::design_iii(), &iii, StepRule::Midpoint), gap(&common::design_iii(), &iii, StepRule::End));
+    let (midpoint, end) =
+        (gap(&common::design_iii(), &iii, StepRule::Midpoint), gap(&common::design_iii(), &iii, StepRule::End));
     assert!(midpoint < 0.1 && end > 1.0, "Design III: {midpoint} mm (midpoint), {end} mm (end)");
     let i = Schedule::single(130.0, 170.0, 5);
-    let (midpoint, end) = (gap(&common::design_i(), &i, StepRule::Midpoint), gap(&common::design_i(), &i, StepRule::End));
+    let (midpoint, end) =
+        (gap(&common::design_i(), &i, StepRule::Midpoint), gap(&common::design_i(), &i, StepRule::End));
     assert!(midpoint < 0.005 && end > 10.0 * midpoint, "Design I: {midpoint} mm (midpoint), {end} mm (end)");
 }

@@ -45,7 +45,16 @@ fn bad_jobs_exit_2_with_one_line_naming_the_field() {
     }
     // A bad second job stops everything before any work.
     let good = dir.file("good.json", r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5}"#);
-    let out = bin().arg("optimise").arg("--job").arg(&good).arg("--job").arg(dir.path("job0.json")).arg("--db").arg(dir.path("cache.db")).output().unwrap();
+    let out = bin()
+        .arg("optimise")
+        .arg("--job")
+        .arg(&good)
+        .arg("--job")
+        .arg(dir.path("job0.json"))
+        .arg("--db")
+        .arg(dir.path("cache.db"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(out.stdout.is_empty());
 }
@@ -55,7 +64,11 @@ fn a_job_writes_its_document_files_and_report_and_a_repeat_is_cached() {
     let dir = Scratch::new("run");
     // The nominal search, so that this tests the files and the cache, not robustness.
     let job = dir.file("bend.json", r#"{"target":{"points":[[0,0],[120,0],[200,40]]},"tolerance_mm":4,"uncertainty":null,"budget":{"evaluations":20000,"seconds":120}}"#);
-    let out = optimise(&dir, &job, &["--out", dir.path("out").to_str().unwrap(), "--junit", dir.path("junit.xml").to_str().unwrap()]);
+    let out = optimise(
+        &dir,
+        &job,
+        &["--out", dir.path("out").to_str().unwrap(), "--junit", dir.path("junit.xml").to_str().unwrap()],
+    );
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["met"], true);
@@ -65,12 +78,18 @@ fn a_job_writes_its_document_files_and_report_and_a_repeat_is_cached() {
     for f in ["result.json", "path.svg", "pattern.svg", "design.fold"] {
         assert!(files.join(f).is_file(), "{f}");
     }
-    let fold: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(files.join("design.fold")).unwrap()).unwrap();
+    let fold: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(files.join("design.fold")).unwrap()).unwrap();
     assert_eq!(fold["file_spec"], 1.2);
     assert_eq!(fold["faces_vertices"].as_array().unwrap().len(), 4);
     let junit = std::fs::read_to_string(dir.path("junit.xml")).unwrap();
     // The job, its one scenario (nominal), the fine step and the sheet.
-    assert!(junit.contains(r#"tests="4" failures="0""#) && junit.contains(r#"name="bend""#) && junit.contains(r#"name="bend / nominal""#), "{junit}");
+    assert!(
+        junit.contains(r#"tests="4" failures="0""#)
+            && junit.contains(r#"name="bend""#)
+            && junit.contains(r#"name="bend / nominal""#),
+        "{junit}"
+    );
     // The same job again: from the cache, at once, the same answer.
     let again = optimise(&dir, &job, &[]);
     assert_eq!(again.status.code(), Some(0));
@@ -84,7 +103,10 @@ fn a_job_writes_its_document_files_and_report_and_a_repeat_is_cached() {
 fn a_job_not_met_exits_1_and_fails_its_test_case() {
     let dir = Scratch::new("missed");
     // A hundredth of a millimetre over 100 mm, in 300 evaluations: not met.
-    let job = dir.file("tight.json", r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":0.01,"budget":{"evaluations":300}}"#);
+    let job = dir.file(
+        "tight.json",
+        r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":0.01,"budget":{"evaluations":300}}"#,
+    );
     let out = optimise(&dir, &job, &["--junit", dir.path("junit.xml").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -92,7 +114,12 @@ fn a_job_not_met_exits_1_and_fails_its_test_case() {
     assert_eq!(doc["ending"], "evaluations");
     let junit = std::fs::read_to_string(dir.path("junit.xml")).unwrap();
     // The job and the nine scenarios as test cases; the job itself fails.
-    assert!(junit.contains(r#"tests="12""#) && junit.contains(r#"<testcase classname="optimise" name="tight" time"#) && junit.contains("<failure"), "{junit}");
+    assert!(
+        junit.contains(r#"tests="12""#)
+            && junit.contains(r#"<testcase classname="optimise" name="tight" time"#)
+            && junit.contains("<failure"),
+        "{junit}"
+    );
     assert!(doc["verdict"].as_str().unwrap().starts_with("Not met"), "{}", doc["verdict"]);
     // What it would take, on stderr and in the failure message.
     let robust_at = doc["capability"]["robust_at_tolerance_mm"].as_f64().unwrap();
@@ -105,7 +132,8 @@ fn a_job_not_met_exits_1_and_fails_its_test_case() {
 fn a_search_with_no_answer_at_all_exits_3() {
     let dir = Scratch::new("noanswer");
     // One evaluation: the search ends before any schedule is checked.
-    let job = dir.file("none.json", r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":1}}"#);
+    let job =
+        dir.file("none.json", r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":1}}"#);
     let out = optimise(&dir, &job, &[]);
     assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("before any schedule was checked"));

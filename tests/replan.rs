@@ -47,7 +47,11 @@ fn truth(f: f64, offset: f64) -> ModelOptions {
 /// A job and its stored open-loop answer (the design and schedule of a result document).
 fn answered(job: &str, answer: &str) -> (Job, Design, Schedule) {
     let answer: serde_json::Value = serde_json::from_str(answer).unwrap();
-    (serde_json::from_str(job).unwrap(), serde_json::from_value(answer["design"].clone()).unwrap(), serde_json::from_value(answer["schedule"].clone()).unwrap())
+    (
+        serde_json::from_str(job).unwrap(),
+        serde_json::from_value(answer["design"].clone()).unwrap(),
+        serde_json::from_value(answer["schedule"].clone()).unwrap(),
+    )
 }
 
 /// The open-loop answer of examples/jobs/arc.json, as optimise found it.
@@ -110,7 +114,8 @@ fn fit_known(d: &Design, f: f64, b: f64) -> Option<(origami_crawl::inverse::repl
             .iter()
             .zip(&observed)
             .map(|(a, o)| {
-                (Vector2::new(a.com[0], a.com[1]) - Vector2::new(o.com[0], o.com[1])).norm_squared() + ((a.heading_deg - o.heading_deg).to_radians() * 0.5 * d.b.hypot(d.h)).powi(2)
+                (Vector2::new(a.com[0], a.com[1]) - Vector2::new(o.com[0], o.com[1])).norm_squared()
+                    + ((a.heading_deg - o.heading_deg).to_radians() * 0.5 * d.b.hypot(d.h)).powi(2)
             })
             .sum::<f64>()
             / 2.0)
@@ -153,9 +158,15 @@ proptest! {
 #[test]
 fn the_fit_finds_the_truth_in_most_runs() {
     let cases = sample((crawling_design(), 0.8f64..1.25, -1.0f64..1.0), 40, 23);
-    let found: Vec<bool> = cases.iter().filter_map(|(d, f, b)| fit_known(d, *f, *b)).map(|(fit, _)| fit.residual_mm <= 0.05).collect();
+    let found: Vec<bool> =
+        cases.iter().filter_map(|(d, f, b)| fit_known(d, *f, *b)).map(|(fit, _)| fit.residual_mm <= 0.05).collect();
     let share = found.iter().filter(|&&x| x).count() as f64 / found.len() as f64;
-    assert!(found.len() >= 30 && share >= 0.75, "{} of {} runs fitted to 0.05 mm", found.iter().filter(|&&x| x).count(), found.len());
+    assert!(
+        found.len() >= 30 && share >= 0.75,
+        "{} of {} runs fitted to 0.05 mm",
+        found.iter().filter(|&&x| x).count(),
+        found.len()
+    );
 }
 
 /// One observation fits one parameter, the one that explains it: a pouch that is off is not
@@ -166,10 +177,17 @@ fn fewer_observations_fit_fewer_parameters() {
     let cancel = AtomicBool::new(false);
     let sheet = FlatSheet::new(&design_ii()).unwrap();
     let meter = Meter::new(10_000_000, 60.0, &cancel);
-    let seen_once = |world: &ModelOptions| RunLog { executed: schedule.clone(), observed: observe(&run(&design_ii(), world, &schedule), &[5]), following: None };
+    let seen_once = |world: &ModelOptions| RunLog {
+        executed: schedule.clone(),
+        observed: observe(&run(&design_ii(), world, &schedule), &[5]),
+        following: None,
+    };
     let off = fit(&sheet, &ModelOptions::default(), &seen_once(&truth(1.0, 0.75)), &meter).unwrap();
     assert_eq!(off.fitted, vec![FitParameter::BetaOffsetDeg], "{off:?}");
-    assert!((off.beta_offset_deg - 0.75).abs() <= 0.05 && off.friction_ratio == 1.0 && off.residual_mm < 0.05, "{off:?}");
+    assert!(
+        (off.beta_offset_deg - 0.75).abs() <= 0.05 && off.friction_ratio == 1.0 && off.residual_mm < 0.05,
+        "{off:?}"
+    );
     let slick = fit(&sheet, &ModelOptions::default(), &seen_once(&truth(0.8, 0.0)), &meter).unwrap();
     assert_eq!(slick.fitted, vec![FitParameter::FrictionRatio], "{slick:?}");
     assert!(slick.beta_offset_deg == 0.0 && slick.residual_mm < 0.05, "{slick:?}");
@@ -205,12 +223,21 @@ fn what_the_poses_cannot_tell_is_the_jobs_own_value() {
     let world = run(&design, &truth(0.8, 0.75), &executed);
     // The ratio moves nothing here: ×1 runs the same poses.
     let same = run(&design, &truth(1.0, 0.75), &executed);
-    assert!(world.failure.is_none() && world.cycles.iter().zip(&same.cycles).all(|(a, b)| (a.com - b.com).norm() < 1e-9));
+    assert!(
+        world.failure.is_none() && world.cycles.iter().zip(&same.cycles).all(|(a, b)| (a.com - b.com).norm() < 1e-9)
+    );
     let log = RunLog { executed, observed: observe(&world, &[5, 10, 15, 20]), following: None };
     let cancel = AtomicBool::new(false);
-    let f = fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
+    let f =
+        fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel))
+            .unwrap();
     assert!(f.undetermined.contains(&FitParameter::FrictionRatio) && f.friction_ratio == 1.0, "{f:?}");
-    assert!(!f.undetermined.contains(&FitParameter::BetaOffsetDeg) && (f.beta_offset_deg - 0.75).abs() <= 0.05 && f.residual_mm < 0.05, "{f:?}");
+    assert!(
+        !f.undetermined.contains(&FitParameter::BetaOffsetDeg)
+            && (f.beta_offset_deg - 0.75).abs() <= 0.05
+            && f.residual_mm < 0.05,
+        "{f:?}"
+    );
 }
 
 /// A long run of many short segments (a closed loop's, re-planned every 5 cycles) is fitted by
@@ -247,7 +274,9 @@ fn a_run_of_many_segments_is_fitted_to_the_truth() {
     assert!(world.failure.is_none() && world.cycles.len() == 35);
     let log = RunLog { executed, observed: observe(&world, &[5, 10, 15, 20, 25, 30, 35]), following: None };
     let cancel = AtomicBool::new(false);
-    let f = fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
+    let f =
+        fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel))
+            .unwrap();
     assert!((f.beta_offset_deg - 0.75).abs() <= 0.05 && f.residual_mm < 0.05, "{f:?}");
 }
 
@@ -257,7 +286,8 @@ fn a_run_of_many_segments_is_fitted_to_the_truth() {
 fn a_long_run_is_fitted_on_its_latest_stretch() {
     // The arc's sheet and windows (ones the friction ratio moves), in 120 segments of 3 cycles.
     let (_, design, answer) = arc();
-    let segments: Vec<Segment> = answer.segments.iter().cycle().take(120).map(|s| Segment { cycles: 3, ..*s }).collect();
+    let segments: Vec<Segment> =
+        answer.segments.iter().cycle().take(120).map(|s| Segment { cycles: 3, ..*s }).collect();
     let executed = Schedule { start: answer.start, segments };
     let world = run(&design, &truth(0.85, 0.5), &executed);
     assert!(world.failure.is_none() && world.cycles.len() == 360);
@@ -285,7 +315,10 @@ fn at_nominal_a_replan_keeps_the_plan_in_hand() {
 
 fn keeps_the_plan_in_hand(beta_max: f64, held: Option<f64>) {
     let design = design_ii();
-    let plan = Schedule { start: Some(Start::flat([0.0, 0.0], 0.0)), segments: vec![Segment { beta_min: 150.0, beta_max, cycles: 20 }] };
+    let plan = Schedule {
+        start: Some(Start::flat([0.0, 0.0], 0.0)),
+        segments: vec![Segment { beta_min: 150.0, beta_max, cycles: 20 }],
+    };
     let nominal = run(&design, &ModelOptions::default(), &plan);
     let path = path_of(&nominal);
     let (start, end) = (path[0], path[path.len() - 1]);
@@ -301,13 +334,19 @@ fn keeps_the_plan_in_hand(beta_max: f64, held: Option<f64>) {
     assert!(r.kept, "a new plan replaced one that holds: {:?}", r.verified.schedule);
     assert!(r.met && !r.reached_end, "{}", origami_crawl::inverse::verdict(&job, &r.verified));
     let seen = log.observed[0];
-    assert_eq!(r.verified.schedule, after_cycles(&plan, k, Start { com: seen.com, heading_deg: seen.heading_deg, beta_deg: held }));
+    assert_eq!(
+        r.verified.schedule,
+        after_cycles(&plan, k, Start { com: seen.com, heading_deg: seen.heading_deg, beta_deg: held })
+    );
     assert_eq!(r.fit.friction_ratio, 1.0);
     assert_eq!(r.fit.beta_offset_deg, 0.0);
     let original = Polyline::new(path[k as usize..].to_vec()).resampled(HAUSDORFF_STEP_MM);
     let replanned = Polyline::new(path_of(&r.verified.run));
     let apart = hausdorff_of(&original, &replanned, HAUSDORFF_STEP_MM);
-    assert!(apart <= CONVERGENCE_SHARE * job.tolerance_mm, "the re-planned path lies {apart:.3} mm from the original's rest");
+    assert!(
+        apart <= CONVERGENCE_SHARE * job.tolerance_mm,
+        "the re-planned path lies {apart:.3} mm from the original's rest"
+    );
 }
 
 /// A control loop waits on the answer: with too little time and too few evaluations for any
@@ -324,7 +363,8 @@ fn a_replan_answers_however_little_it_may_spend() {
         following: Some(Following { schedule: plan.clone(), from_cycle: 0 }),
     };
     for seconds in [1e-6, 0.05] {
-        let r = replan(&job, &design, &log, seconds, &AtomicBool::new(false)).unwrap_or_else(|e| panic!("{seconds} s: {e}"));
+        let r = replan(&job, &design, &log, seconds, &AtomicBool::new(false))
+            .unwrap_or_else(|e| panic!("{seconds} s: {e}"));
         let start = r.verified.schedule.start.expect("the plan starts where the sheet was seen");
         assert_eq!(start.com, log.observed[0].com);
         assert!(r.verified.score.is_finite(), "{seconds} s: an answer judged: {}", r.verified.score);
@@ -347,12 +387,23 @@ fn bad_runs_name_their_field() {
     };
     let reversed = RunLog { executed: schedule.clone(), observed: vec![seen[1], seen[0]], following: None };
     assert_eq!(refused(reversed, &design).as_deref(), Some("observed[1].cycles_done"));
-    let beyond = RunLog { executed: origami_crawl::inverse::replan::first_cycles(&schedule, 4), observed: seen.clone(), following: None };
+    let beyond = RunLog {
+        executed: origami_crawl::inverse::replan::first_cycles(&schedule, 4),
+        observed: seen.clone(),
+        following: None,
+    };
     assert_eq!(refused(beyond, &design).as_deref(), Some("observed[1].cycles_done"));
     // A design and a deep window it cannot fold through (the first of a fixed sample).
     let deep = Schedule::single(5.0, 180.0, 3);
-    let broken = sample(valid_design(), 400, 5).into_iter().find(|d| run(d, &ModelOptions::default(), &deep).failure.is_some()).expect("a design that fails");
-    let cannot = RunLog { executed: deep, observed: vec![Observation { cycles_done: 3, com: [0.0, 0.0], heading_deg: 0.0 }], following: None };
+    let broken = sample(valid_design(), 400, 5)
+        .into_iter()
+        .find(|d| run(d, &ModelOptions::default(), &deep).failure.is_some())
+        .expect("a design that fails");
+    let cannot = RunLog {
+        executed: deep,
+        observed: vec![Observation { cycles_done: 3, com: [0.0, 0.0], heading_deg: 0.0 }],
+        following: None,
+    };
     assert_eq!(refused(cannot, &broken).as_deref(), Some("executed"));
     // A plan in hand longer than the job lets any of its plans run.
     let long = Following { schedule: Schedule::single(100.0, 180.0, job.cycle_cap() + 1), from_cycle: 0 };
@@ -393,7 +444,10 @@ fn tracking_is_deterministic_and_closes_the_loop() {
         }
         v
     };
-    let (a, b) = (track(&job, &design, &schedule, &world, &spec, &cancel).unwrap(), track(&job, &design, &schedule, &world, &spec, &cancel).unwrap());
+    let (a, b) = (
+        track(&job, &design, &schedule, &world, &spec, &cancel).unwrap(),
+        track(&job, &design, &schedule, &world, &spec, &cancel).unwrap(),
+    );
     assert_eq!(strip(&a), strip(&b));
     assert!(!a.replans.is_empty());
     let exact = track(&job, &design, &schedule, &world, &TrackSpec { noise_mm: 0.0, ..spec }, &cancel).unwrap();
@@ -434,7 +488,11 @@ fn poses_the_sheet_cannot_have_made_are_said_to_be_so() {
     let executed = origami_crawl::inverse::replan::first_cycles(&schedule, 4);
     let world = run(&design, &ModelOptions::default(), &schedule);
     let cancel = AtomicBool::new(false);
-    let elsewhere = RunLog { executed: executed.clone(), observed: vec![Observation { cycles_done: 4, com: [400.0, -300.0], heading_deg: 90.0 }], following: None };
+    let elsewhere = RunLog {
+        executed: executed.clone(),
+        observed: vec![Observation { cycles_done: 4, com: [400.0, -300.0], heading_deg: 90.0 }],
+        following: None,
+    };
     let r = replan(&job, &design, &elsewhere, 2.0, &cancel).unwrap();
     assert!(r.fit.residual_mm > job.tolerance_mm, "{}", r.fit.residual_mm);
     assert!(r.fit.warning.as_deref().is_some_and(|w| w.contains("may not be this sheet's run")), "{:?}", r.fit.warning);
@@ -453,12 +511,21 @@ fn the_tracking_sample_fits_the_answer_it_was_recorded_against() {
     let answer: serde_json::Value = serde_json::from_str(&read("answer.json")).unwrap();
     let design: Design = serde_json::from_value(answer["design"].clone()).unwrap();
     let log: RunLog = serde_json::from_str(&read("run.json")).unwrap();
-    let rows: Vec<Vec<f64>> = read("sample.csv").lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
-    let observed: Vec<Vec<f64>> = log.observed.iter().map(|o| vec![o.cycles_done as f64, o.com[0], o.com[1], o.heading_deg]).collect();
+    let rows: Vec<Vec<f64>> =
+        read("sample.csv").lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let observed: Vec<Vec<f64>> =
+        log.observed.iter().map(|o| vec![o.cycles_done as f64, o.com[0], o.com[1], o.heading_deg]).collect();
     assert_eq!(rows, observed, "sample.csv is run.json's poses");
     let cancel = AtomicBool::new(false);
-    let fitted = fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
-    assert!((fitted.beta_offset_deg - 0.5).abs() < 0.1 && fitted.residual_mm < 0.1, "offset {}°, residual {} mm", fitted.beta_offset_deg, fitted.residual_mm);
+    let fitted =
+        fit(&FlatSheet::new(&design).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel))
+            .unwrap();
+    assert!(
+        (fitted.beta_offset_deg - 0.5).abs() < 0.1 && fitted.residual_mm < 0.1,
+        "offset {}°, residual {} mm",
+        fitted.beta_offset_deg,
+        fitted.residual_mm
+    );
     assert_eq!(fitted.warning, None);
 }
 
@@ -477,11 +544,22 @@ fn a_fit_of_both_that_misses_a_narrow_basin_falls_back_to_one() {
         x_v: 75.04875503839317,
         y_v: 68.84743337304553,
     };
-    let segments = vec![Segment { beta_min: 151.0, beta_max: 166.0, cycles: 5 }, Segment { beta_min: 152.0, beta_max: 159.0, cycles: 5 }];
+    let segments = vec![
+        Segment { beta_min: 151.0, beta_max: 166.0, cycles: 5 },
+        Segment { beta_min: 152.0, beta_max: 159.0, cycles: 5 },
+    ];
     let executed = Schedule { start: Some(Start::flat([0.0, 0.0], 137.63957868471977)), segments };
     let observed = observe(&run(&d, &truth(0.85, 0.0), &executed), &[5, 10]);
     let log = RunLog { executed, observed, following: None };
     let cancel = AtomicBool::new(false);
-    let fitted = fit(&FlatSheet::new(&d).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel)).unwrap();
-    assert!(fitted.residual_mm <= 0.1 && (fitted.friction_ratio - 0.85).abs() <= 0.02, "×{} and {}°, {} mm off", fitted.friction_ratio, fitted.beta_offset_deg, fitted.residual_mm);
+    let fitted =
+        fit(&FlatSheet::new(&d).unwrap(), &ModelOptions::default(), &log, &Meter::new(10_000_000, 60.0, &cancel))
+            .unwrap();
+    assert!(
+        fitted.residual_mm <= 0.1 && (fitted.friction_ratio - 0.85).abs() <= 0.02,
+        "×{} and {}°, {} mm off",
+        fitted.friction_ratio,
+        fitted.beta_offset_deg,
+        fitted.residual_mm
+    );
 }

@@ -22,8 +22,11 @@ fn compare(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> (f64, bool, Str
     let tol = 1e-6 * dnorm;
     let reference = min_dissipation_clarabel(r, d, w, tol).expect("clarabel solves");
     let floor = 1e-12 * (0..r.len()).map(|i| w[i] * d[i].norm()).sum::<f64>();
-    let rel = (fast.dissipation - reference.dissipation) / fast.dissipation.max(reference.dissipation).max(floor).max(1e-300);
-    let still: Vec<usize> = (0..r.len()).filter(|&i| (reference.dt + Vector2::new(-r[i].y, r[i].x) * reference.dphi + d[i]).norm() <= tol).collect();
+    let rel =
+        (fast.dissipation - reference.dissipation) / fast.dissipation.max(reference.dissipation).max(floor).max(1e-300);
+    let still: Vec<usize> = (0..r.len())
+        .filter(|&i| (reference.dt + Vector2::new(-r[i].y, r[i].x) * reference.dphi + d[i]).norm() <= tol)
+        .collect();
     let same = match fast.anchor {
         Some(k) => still.contains(&k),
         None => still.is_empty(),
@@ -184,7 +187,10 @@ fn min_norm_forces_reduce_to_barycentric() {
     assert!((four[0] - 0.5).abs() < 1e-9 && (four[1] - 0.2).abs() < 1e-9);
     assert!((four[2] - 0.15).abs() < 1e-9 && (four[3] - 0.15).abs() < 1e-9);
     // Outside the hull there is no solution.
-    assert_eq!(contact::normal_forces(&q4, Vector2::new(20.0, 20.0), 1.0, &mut four), Err(contact::ForceError::Outside));
+    assert_eq!(
+        contact::normal_forces(&q4, Vector2::new(20.0, 20.0), 1.0, &mut four),
+        Err(contact::ForceError::Outside)
+    );
 }
 
 #[test]

@@ -67,9 +67,15 @@ fn grid_numbering_is_mixed_radix_over_every_combination() {
     assert_eq!(paper.len(), 2_211_840);
     paper.validate().unwrap();
     let first = paper.design(0).unwrap();
-    assert_eq!((first.b, first.h, first.theta1, first.theta_v, first.x_v, first.y_v), (90.0, 90.0, 20.0, 10.0, 27.0, 36.0));
+    assert_eq!(
+        (first.b, first.h, first.theta1, first.theta_v, first.x_v, first.y_v),
+        (90.0, 90.0, 20.0, 10.0, 27.0, 36.0)
+    );
     let last = paper.design(paper.len() - 1).unwrap();
-    assert_eq!((last.h, last.theta1, last.theta2, last.theta3, last.theta_v, last.x_v, last.y_v), (135.0, 170.0, 170.0, 170.0, 350.0, 63.0, 108.0));
+    assert_eq!(
+        (last.h, last.theta1, last.theta2, last.theta3, last.theta_v, last.x_v, last.y_v),
+        (135.0, 170.0, 170.0, 170.0, 350.0, 63.0, 108.0)
+    );
     // y_v varies fastest.
     assert_eq!(paper.design(1).unwrap().y_v, 54.0);
     assert_eq!(paper.design(5).unwrap().x_v, 45.0);
@@ -91,10 +97,19 @@ fn grid_files_are_validated_with_field_names() {
     assert_eq!(grid_json(ok).unwrap().len(), 1);
     let cases = [
         (r#"{"b":[],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "b"),
-        (r#"{"b":[90],"h":[135,135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "h[1]"),
+        (
+            r#"{"b":[90],"h":[135,135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#,
+            "h[1]",
+        ),
         (r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27]}"#, "y_v"),
-        (r#"{"b":[90],"h":[135],"theta1":["a"],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#, "theta1[0]"),
-        (r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36],"z":[1]}"#, "z"),
+        (
+            r#"{"b":[90],"h":[135],"theta1":["a"],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#,
+            "theta1[0]",
+        ),
+        (
+            r#"{"b":[90],"h":[135],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36],"z":[1]}"#,
+            "z",
+        ),
     ];
     for (text, field) in cases {
         let e = grid_json(text).unwrap_err();
@@ -102,7 +117,16 @@ fn grid_files_are_validated_with_field_names() {
     }
     // Too many designs.
     let axis: Vec<f64> = (0..300).map(f64::from).collect();
-    let huge = Grid { b: axis.clone(), h: axis.clone(), theta1: axis.clone(), theta2: axis.clone(), theta3: axis.clone(), theta_v: axis.clone(), x_v: axis.clone(), y_v: axis };
+    let huge = Grid {
+        b: axis.clone(),
+        h: axis.clone(),
+        theta1: axis.clone(),
+        theta2: axis.clone(),
+        theta3: axis.clone(),
+        theta_v: axis.clone(),
+        x_v: axis.clone(),
+        y_v: axis,
+    };
     assert!(huge.validate().is_err());
 }
 
@@ -114,10 +138,13 @@ fn shards_parse_one_based_and_partition_the_chunks() {
     }
     let g = small_grid();
     let whole = Plan::new(g.clone(), Shard::WHOLE).with_chunk_size(10);
-    let mut all: Vec<u64> = (1..=3).flat_map(|i| Plan::new(g.clone(), Shard::new(i, 3).unwrap()).with_chunk_size(10).chunks().collect::<Vec<_>>()).collect();
+    let mut all: Vec<u64> = (1..=3)
+        .flat_map(|i| Plan::new(g.clone(), Shard::new(i, 3).unwrap()).with_chunk_size(10).chunks().collect::<Vec<_>>())
+        .collect();
     all.sort_unstable();
     assert_eq!(all, whole.chunks().collect::<Vec<_>>());
-    let designs: u64 = (1..=3).map(|i| Plan::new(g.clone(), Shard::new(i, 3).unwrap()).with_chunk_size(10).designs()).sum();
+    let designs: u64 =
+        (1..=3).map(|i| Plan::new(g.clone(), Shard::new(i, 3).unwrap()).with_chunk_size(10).designs()).sum();
     assert_eq!(designs, g.len());
     // The last chunk is short, and the chunks tile the grid.
     assert_eq!(whole.chunk_range(whole.n_chunks() - 1).end, g.len());
@@ -152,9 +179,16 @@ fn small_grid_counts_equal_a_direct_loop_over_analyze() {
         }
     }
     assert!(direct.failures.invalid > 0 && direct.valid > 0 && direct.crawl > 0, "{direct:?}");
-    assert!(direct.failures.cannot_stand + direct.failures.facet_collision + direct.failures.no_anchor > 0, "{direct:?}");
+    assert!(
+        direct.failures.cannot_stand + direct.failures.facet_collision + direct.failures.no_anchor > 0,
+        "{direct:?}"
+    );
     let c = direct.cannot_stand_causes;
-    assert_eq!(c.no_stable_facet + c.vertex_down + c.pouch_side_down, direct.failures.cannot_stand, "every cannot-stand has a cause");
+    assert_eq!(
+        c.no_stable_facet + c.vertex_down + c.pouch_side_down,
+        direct.failures.cannot_stand,
+        "every cannot-stand has a cause"
+    );
     assert!(direct.classified < direct.crawl, "some crawlers change contact more than twice: {direct:?}");
 
     let db = TempDb::new("direct");
@@ -208,7 +242,10 @@ fn small_grid_counts_equal_a_direct_loop_over_analyze() {
     }
     // Re-running the finished sweep computes nothing and reports the same counts.
     let (again, rows_again) = sweep_to_end(db.path(), &plan);
-    assert_eq!((again.summary.sweep_id, again.summary.counts, again.summary.computed), (outcome.summary.sweep_id, direct, 0));
+    assert_eq!(
+        (again.summary.sweep_id, again.summary.counts, again.summary.computed),
+        (outcome.summary.sweep_id, direct, 0)
+    );
     assert_eq!(rows_again, rows);
 }
 
@@ -360,16 +397,37 @@ fn queries_filter_and_order_like_an_in_memory_filter() {
     for order in Order::ALL.into_iter().filter(|o| *o != Order::RobustRadius) {
         for descending in [false, true] {
             queries.push(DesignQuery { order, descending, ..DesignQuery::default() });
-            queries.push(DesignQuery { order, descending, min_l_mm: Some(l_median), max_n_change: Some(1), ..DesignQuery::default() });
+            queries.push(DesignQuery {
+                order,
+                descending,
+                min_l_mm: Some(l_median),
+                max_n_change: Some(1),
+                ..DesignQuery::default()
+            });
         }
     }
     for class in &present {
-        queries.push(DesignQuery { class: Some(*class), order: Order::LMin, descending: true, ..DesignQuery::default() });
+        queries.push(DesignQuery {
+            class: Some(*class),
+            order: Order::LMin,
+            descending: true,
+            ..DesignQuery::default()
+        });
         queries.push(DesignQuery { class: Some(*class), ..DesignQuery::default() });
     }
-    for modes in [vec![ModeKind::Straight], vec![ModeKind::Left, ModeKind::Right], vec![ModeKind::Straight, ModeKind::Left, ModeKind::Right]] {
+    for modes in [
+        vec![ModeKind::Straight],
+        vec![ModeKind::Left, ModeKind::Right],
+        vec![ModeKind::Straight, ModeKind::Left, ModeKind::Right],
+    ] {
         queries.push(DesignQuery { modes: modes.clone(), order: Order::Alpha, ..DesignQuery::default() });
-        queries.push(DesignQuery { modes, max_n_change: Some(0), order: Order::LT, descending: true, ..DesignQuery::default() });
+        queries.push(DesignQuery {
+            modes,
+            max_n_change: Some(0),
+            order: Order::LT,
+            descending: true,
+            ..DesignQuery::default()
+        });
     }
     queries.push(DesignQuery { min_l_mm: Some(1e9), ..DesignQuery::default() });
 
@@ -392,10 +450,22 @@ fn queries_filter_and_order_like_an_in_memory_filter() {
             }
         }
         // Filters checked directly on the rows too, not only against the twin.
-        let q = DesignQuery { class: Some(present[0]), min_l_mm: Some(l_median), max_n_change: Some(2), modes: vec![ModeKind::Left], limit: 10_000, ..DesignQuery::default() };
+        let q = DesignQuery {
+            class: Some(present[0]),
+            min_l_mm: Some(l_median),
+            max_n_change: Some(2),
+            modes: vec![ModeKind::Left],
+            limit: 10_000,
+            ..DesignQuery::default()
+        };
         for row in store.query(&q).await.unwrap().rows {
             let r = row.record;
-            assert!(r.class == Some(present[0]) && r.l_mm.unwrap() >= l_median && r.n_change.unwrap() <= 2 && r.has_mode(ModeKind::Left));
+            assert!(
+                r.class == Some(present[0])
+                    && r.l_mm.unwrap() >= l_median
+                    && r.n_change.unwrap() <= 2
+                    && r.has_mode(ModeKind::Left)
+            );
         }
         store.close().await;
     });
@@ -419,13 +489,22 @@ fn queries_reject_bad_parameters() {
             }
         };
         assert_eq!(field(DesignQuery { limit: 0, ..base.clone() }).await, QueryParam::Limit);
-        assert_eq!(field(DesignQuery { limit: origami_crawl::store::MAX_PAGE + 1, ..base.clone() }).await, QueryParam::Limit);
+        assert_eq!(
+            field(DesignQuery { limit: origami_crawl::store::MAX_PAGE + 1, ..base.clone() }).await,
+            QueryParam::Limit
+        );
         assert_eq!(field(DesignQuery { min_l_mm: Some(f64::NAN), ..base.clone() }).await, QueryParam::MinL);
         let missing = store.query(&DesignQuery { sweep_id: Some(outcome.summary.sweep_id + 7), ..base.clone() }).await;
         assert!(matches!(missing, Err(origami_crawl::store::StoreError::NotFound(_))), "{missing:?}");
         assert_eq!(field(DesignQuery { cursor: Some("garbage".into()), ..base.clone() }).await, QueryParam::Cursor);
-        assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), order: Order::Alpha, ..base.clone() }).await, QueryParam::Cursor);
-        assert_eq!(field(DesignQuery { cursor: Some(cursor.clone()), descending: true, ..base.clone() }).await, QueryParam::Cursor);
+        assert_eq!(
+            field(DesignQuery { cursor: Some(cursor.clone()), order: Order::Alpha, ..base.clone() }).await,
+            QueryParam::Cursor
+        );
+        assert_eq!(
+            field(DesignQuery { cursor: Some(cursor.clone()), descending: true, ..base.clone() }).await,
+            QueryParam::Cursor
+        );
         let next = store.query(&DesignQuery { cursor: Some(cursor), ..base.clone() }).await.unwrap();
         assert!(next.rows.iter().all(|r| !page.rows.iter().any(|p| p.id == r.id)));
         store.clone().close().await;
@@ -459,21 +538,26 @@ fn cli_sweep_query_and_merge() {
     let db = TempDb::new("cli");
     let grid = small_grid();
     let grid_path = write_grid(&db, &grid);
-    let out = bin().args(["sweep", "--threads", "2", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap();
+    let out =
+        bin().args(["sweep", "--threads", "2", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap();
     let summary = stdout_json(&out);
     assert!(out.stderr.is_empty(), "no progress bar when stderr is not a terminal");
     for key in ["sweep_id", "designs", "valid", "crawl", "failures", "classes", "seconds"] {
         assert!(summary.get(key).is_some(), "{key} in {summary}");
     }
     assert_eq!(summary["designs"], grid.len());
-    let failures: u64 = ["cannot_stand", "facet_collision", "no_anchor", "numerical", "model_error", "invalid"].iter().map(|k| summary["failures"][k].as_u64().unwrap()).sum();
+    let failures: u64 = ["cannot_stand", "facet_collision", "no_anchor", "numerical", "model_error", "invalid"]
+        .iter()
+        .map(|k| summary["failures"][k].as_u64().unwrap())
+        .sum();
     assert_eq!(failures + summary["valid"].as_u64().unwrap(), grid.len());
     let classes: u64 = Class::ALL.iter().map(|c| summary["classes"][c.name()].as_u64().unwrap()).sum();
     assert_eq!(classes, summary["classified"].as_u64().unwrap());
     assert!(summary["classified"].as_u64().unwrap() <= summary["crawl"].as_u64().unwrap());
 
     // The same command again resumes (here: finds it done) with the same counts.
-    let again = stdout_json(&bin().args(["sweep", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap());
+    let again =
+        stdout_json(&bin().args(["sweep", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap());
     assert_eq!(
         (&again["sweep_id"], &again["classes"], &again["failures"], &again["computed"]),
         (&summary["sweep_id"], &summary["classes"], &summary["failures"], &serde_json::json!(0))
@@ -481,12 +565,26 @@ fn cli_sweep_query_and_merge() {
 
     // Query: JSON lines with ids, filtered and ordered; the DB from the environment variable.
     let out = bin()
-        .args(["query", "--order", "L_min", "--desc", "--mode", "left", "--min-L", "5", "--max-n-change", "3", "--limit", "4"])
+        .args([
+            "query",
+            "--order",
+            "L_min",
+            "--desc",
+            "--mode",
+            "left",
+            "--min-L",
+            "5",
+            "--max-n-change",
+            "3",
+            "--limit",
+            "4",
+        ])
         .env("ORIGAMI_CRAWL_DB", db.path())
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert!(!lines.is_empty() && lines.len() <= 4);
     let mut last = f64::INFINITY;
     for l in &lines {
@@ -497,9 +595,15 @@ fn cli_sweep_query_and_merge() {
         last = l_min;
     }
     // --n-change and --max-L keep exactly what they say, and together with the rest no fewer.
-    let out = bin().args(["query", "--n-change", "2", "--max-L", "30", "--quiet"]).arg("--db").arg(db.path()).output().unwrap();
+    let out = bin()
+        .args(["query", "--n-change", "2", "--max-L", "30", "--quiet"])
+        .arg("--db")
+        .arg(db.path())
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let kept: Vec<serde_json::Value> = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let kept: Vec<serde_json::Value> =
+        String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert!(!kept.is_empty());
     assert!(kept.iter().all(|l| l["n_change"] == 2 && l["L_mm"].as_f64().unwrap() <= 30.0));
     let out = bin().args(["query", "--class", "turn_only"]).arg("--db").arg(db.path()).output().unwrap();
@@ -521,8 +625,15 @@ fn cli_sweep_query_and_merge() {
     assert_input_error(&run(&["query", "--n-change", "1.5"]), "--n-change");
     assert_input_error(&run(&["query", "--sweep", "999"]), "--sweep");
     let bad_grid = PathBuf::from(format!("{}.bad.json", db.path().display()));
-    std::fs::write(&bad_grid, r#"{"b":[90],"h":[],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#).unwrap();
-    assert_input_error(&bin().args(["sweep", "--grid"]).arg(&bad_grid).arg("--db").arg(db.path()).output().unwrap(), "h");
+    std::fs::write(
+        &bad_grid,
+        r#"{"b":[90],"h":[],"theta1":[60],"theta2":[40],"theta3":[40],"theta_v":[10],"x_v":[27],"y_v":[36]}"#,
+    )
+    .unwrap();
+    assert_input_error(
+        &bin().args(["sweep", "--grid"]).arg(&bad_grid).arg("--db").arg(db.path()).output().unwrap(),
+        "h",
+    );
     let missing = TempDb::new("missing");
     assert_input_error(&bin().args(["query", "--db"]).arg(missing.path()).output().unwrap(), "--db");
     assert!(!missing.path().exists(), "a query does not create a database");
@@ -530,19 +641,38 @@ fn cli_sweep_query_and_merge() {
     // Shards on "several machines", merged: the same counts as the one run.
     let shards: Vec<TempDb> = (1..=2).map(|i| TempDb::new(&format!("cli-shard{i}"))).collect();
     for (i, s) in shards.iter().enumerate() {
-        let out = bin().args(["sweep", "--shard", &format!("{}/2", i + 1), "--grid"]).arg(&grid_path).arg("--db").arg(s.path()).output().unwrap();
+        let out = bin()
+            .args(["sweep", "--shard", &format!("{}/2", i + 1), "--grid"])
+            .arg(&grid_path)
+            .arg("--db")
+            .arg(s.path())
+            .output()
+            .unwrap();
         stdout_json(&out);
     }
     let merged = TempDb::new("cli-merged");
-    let out = bin().arg("merge").arg(shards[0].path()).arg(shards[1].path()).arg("--into").arg(merged.path()).output().unwrap();
+    let out = bin()
+        .arg("merge")
+        .arg(shards[0].path())
+        .arg(shards[1].path())
+        .arg("--into")
+        .arg(merged.path())
+        .output()
+        .unwrap();
     let doc = stdout_json(&out);
     let sweep = &doc["sweeps"][0];
     assert_eq!(sweep["status"], "done");
     assert_eq!(sweep["counts"]["classes"], summary["classes"]);
     assert_eq!(sweep["counts"]["failures"], summary["failures"]);
     assert_eq!(sweep["added"], grid.len());
-    assert_input_error(&bin().arg("merge").arg(missing.path()).arg("--into").arg(merged.path()).output().unwrap(), "missing");
-    assert_input_error(&bin().arg("merge").arg(merged.path()).arg("--into").arg(merged.path()).output().unwrap(), "cli-merged");
+    assert_input_error(
+        &bin().arg("merge").arg(missing.path()).arg("--into").arg(merged.path()).output().unwrap(),
+        "missing",
+    );
+    assert_input_error(
+        &bin().arg("merge").arg(merged.path()).arg("--into").arg(merged.path()).output().unwrap(),
+        "cli-merged",
+    );
     for p in [grid_path, bad_grid] {
         let _ = std::fs::remove_file(p);
     }
@@ -550,13 +680,23 @@ fn cli_sweep_query_and_merge() {
 
 /// A four-design grid: a sweep of it takes milliseconds.
 fn tiny_grid(theta_v: f64) -> Grid {
-    Grid { b: vec![90.0], h: vec![135.0], theta1: vec![140.0], theta2: vec![100.0, 80.0], theta3: vec![60.0], theta_v: vec![theta_v, 90.0], x_v: vec![27.0], y_v: vec![36.0] }
+    Grid {
+        b: vec![90.0],
+        h: vec![135.0],
+        theta1: vec![140.0],
+        theta2: vec![100.0, 80.0],
+        theta3: vec![60.0],
+        theta_v: vec![theta_v, 90.0],
+        x_v: vec![27.0],
+        y_v: vec![36.0],
+    }
 }
 
 /// `sweep` of `grid` into `db` through the command line; returns the summary.
 fn cli_sweep(db: &TempDb, grid: &Grid) -> serde_json::Value {
     let grid_path = write_grid(db, grid);
-    let out = bin().args(["sweep", "--threads", "1", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap();
+    let out =
+        bin().args(["sweep", "--threads", "1", "--grid"]).arg(&grid_path).arg("--db").arg(db.path()).output().unwrap();
     let _ = std::fs::remove_file(grid_path);
     stdout_json(&out)
 }
@@ -598,8 +738,14 @@ fn cli_query_never_writes_its_database() {
     // Writers refuse another program's database too, before writing a byte of it.
     let before = snapshot(other.path());
     let grid_path = write_grid(&other, &tiny_grid(60.0));
-    assert_input_error(&bin().args(["sweep", "--grid"]).arg(&grid_path).arg("--db").arg(other.path()).output().unwrap(), "other");
-    assert_input_error(&bin().arg("merge").arg(empty.path()).arg("--into").arg(other.path()).output().unwrap(), "q-empty");
+    assert_input_error(
+        &bin().args(["sweep", "--grid"]).arg(&grid_path).arg("--db").arg(other.path()).output().unwrap(),
+        "other",
+    );
+    assert_input_error(
+        &bin().arg("merge").arg(empty.path()).arg("--into").arg(other.path()).output().unwrap(),
+        "q-empty",
+    );
     assert_eq!(snapshot(other.path()), before);
     let _ = std::fs::remove_file(grid_path);
 }
@@ -621,16 +767,28 @@ fn cli_a_file_that_is_not_sqlite_is_bad_input_everywhere() {
     let _ = std::fs::remove_file(grid_path);
     for out in &runs {
         assert_input_error(out, name);
-        assert!(String::from_utf8_lossy(&out.stderr).contains("not an SQLite database"), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("not an SQLite database"),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
     assert_eq!(std::fs::read_to_string(text.path()).unwrap(), "just text\n");
 }
 
 /// A database with only the first migration applied, as the first release wrote it.
 fn old_schema_db(db: &TempDb) {
-    let dir = std::env::temp_dir().join(format!("origami-crawl-old-migrations-{}-{}", std::process::id(), db.path().file_name().unwrap().to_str().unwrap()));
+    let dir = std::env::temp_dir().join(format!(
+        "origami-crawl-old-migrations-{}-{}",
+        std::process::id(),
+        db.path().file_name().unwrap().to_str().unwrap()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations/0001_sweeps.sql"), dir.join("0001_sweeps.sql")).unwrap();
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations/0001_sweeps.sql"),
+        dir.join("0001_sweeps.sql"),
+    )
+    .unwrap();
     block_on(async {
         let migrator = sqlx::migrate::Migrator::new(dir.as_path()).await.unwrap();
         let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db.path()).create_if_missing(true);
@@ -663,7 +821,10 @@ fn cli_an_older_schema_is_to_be_migrated_and_a_newer_refused() {
         sqlx::Connection::close(conn).await.unwrap();
     });
     let grid_path = write_grid(&db, &tiny_grid(30.0));
-    let runs = [bin().arg("query").arg("--db").arg(db.path()).output().unwrap(), bin().arg("sweep").arg("--grid").arg(&grid_path).arg("--db").arg(db.path()).output().unwrap()];
+    let runs = [
+        bin().arg("query").arg("--db").arg(db.path()).output().unwrap(),
+        bin().arg("sweep").arg("--grid").arg(&grid_path).arg("--db").arg(db.path()).output().unwrap(),
+    ];
     let _ = std::fs::remove_file(grid_path);
     for out in runs {
         assert_input_error(&out, "old-schema");
@@ -688,7 +849,9 @@ fn cli_a_read_only_archive_is_queried_without_a_write() {
     // A WAL-mode file whose writer closed (no -wal file) opens read-only too.
     std::fs::set_permissions(db.path(), std::fs::Permissions::from_mode(0o644)).unwrap();
     block_on(async {
-        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db.path()).journal_mode(sqlx::sqlite::SqliteJournalMode::Wal);
+        let options = sqlx::sqlite::SqliteConnectOptions::new()
+            .filename(db.path())
+            .journal_mode(sqlx::sqlite::SqliteJournalMode::Wal);
         sqlx::Connection::close(sqlx::ConnectOptions::connect(&options).await.unwrap()).await.unwrap();
     });
     std::fs::set_permissions(db.path(), std::fs::Permissions::from_mode(0o444)).unwrap();
@@ -707,7 +870,10 @@ fn cli_a_read_only_archive_is_queried_without_a_write() {
 fn assert_note(out: &std::process::Output, id: &serde_json::Value, db: &TempDb, how: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     let name = db.path().file_name().unwrap().to_str().unwrap();
-    assert!(stderr.starts_with(&format!("query: sweep {id} of ")) && stderr.ends_with(&format!("{name} {how}")), "{stderr}");
+    assert!(
+        stderr.starts_with(&format!("query: sweep {id} of ")) && stderr.ends_with(&format!("{name} {how}")),
+        "{stderr}"
+    );
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
 }
 
@@ -720,9 +886,21 @@ fn cli_query_says_which_sweep_it_read() {
     let out = bin().arg("query").arg("--db").arg(db.path()).output().unwrap();
     assert!(lines(&out).iter().all(|r| r["sweep_id"] == second["sweep_id"]));
     assert_note(&out, &second["sweep_id"], &db, "(the latest of 2 sweeps; done, 4 designs)\n");
-    let out = bin().arg("query").arg("--db").arg(db.path()).arg("--sweep").arg(first["sweep_id"].to_string()).output().unwrap();
+    let out = bin()
+        .arg("query")
+        .arg("--db")
+        .arg(db.path())
+        .arg("--sweep")
+        .arg(first["sweep_id"].to_string())
+        .output()
+        .unwrap();
     assert!(lines(&out).iter().all(|r| r["sweep_id"] == first["sweep_id"]));
-    assert_note(&out, &first["sweep_id"], &db, &format!("(one of 2 sweeps; the latest is {}; done, 4 designs)\n", second["sweep_id"]));
+    assert_note(
+        &out,
+        &first["sweep_id"],
+        &db,
+        &format!("(one of 2 sweeps; the latest is {}; done, 4 designs)\n", second["sweep_id"]),
+    );
     let out = bin().args(["query", "--quiet"]).arg("--db").arg(db.path()).output().unwrap();
     assert_eq!(lines(&out).len(), 4);
     assert!(out.stderr.is_empty());
@@ -765,7 +943,14 @@ fn cli_sweep_reads_its_grid_from_standard_input() {
     use std::io::Write;
     use std::process::Stdio;
     let db = TempDb::new("grid-stdin");
-    let mut child = bin().args(["sweep", "--grid", "-", "--db"]).arg(db.path()).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let mut child = bin()
+        .args(["sweep", "--grid", "-", "--db"])
+        .arg(db.path())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     child.stdin.take().unwrap().write_all(serde_json::to_string(&tiny_grid(60.0)).unwrap().as_bytes()).unwrap();
     let summary = stdout_json(&child.wait_with_output().unwrap());
     assert_eq!(summary["designs"], 4);
@@ -810,7 +995,8 @@ fn a_panic_in_one_designs_model_is_recorded_and_the_sweep_goes_on() {
         assert_eq!(counts.failures.model_error, hit);
         assert_eq!(counts, Counts::of(&records));
         let stored = store.designs(info.id).await.unwrap();
-        assert!(stored.iter().any(|d| d.record.failure == Some(FailureCode::ModelError) && d.record.error.as_deref() == Some("injected fault at θv = 170")));
+        assert!(stored.iter().any(|d| d.record.failure == Some(FailureCode::ModelError)
+            && d.record.error.as_deref() == Some("injected fault at θv = 170")));
         store.close().await;
     });
 }

@@ -14,8 +14,7 @@ use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::TcpStream;
 
 /// Design III, 157°–163°, ten cycles: the request every simulate client sends.
-const SIMULATE_BODY: &str =
-    r#"{"design":{"b":90,"h":135,"theta1":140,"theta2":100,"theta3":60,"theta_v":60,"x_v":27,"y_v":36},"schedule":{"segments":[{"beta_min":157,"beta_max":163,"cycles":10}]}}"#;
+const SIMULATE_BODY: &str = r#"{"design":{"b":90,"h":135,"theta1":140,"theta2":100,"theta3":60,"theta_v":60,"x_v":27,"y_v":36},"schedule":{"segments":[{"beta_min":157,"beta_max":163,"cycles":10}]}}"#;
 /// A small job, run once to have a finished job to look up.
 const JOB_BODY: &str = r#"{"target":{"points":[[0,0],[100,0]]},"tolerance_mm":5,"budget":{"evaluations":300}}"#;
 
@@ -70,7 +69,12 @@ impl Conn {
         self.io.get_mut().write_all(request).await?;
         self.line.clear();
         self.io.read_line(&mut self.line).await?;
-        let status = self.line.split(' ').nth(1).and_then(|s| s.parse().ok()).ok_or_else(|| std::io::Error::other("no status line"))?;
+        let status = self
+            .line
+            .split(' ')
+            .nth(1)
+            .and_then(|s| s.parse().ok())
+            .ok_or_else(|| std::io::Error::other("no status line"))?;
         let mut length = None;
         loop {
             self.line.clear();
@@ -94,7 +98,11 @@ impl Conn {
 }
 
 fn post(path: &str, body: &str) -> Vec<u8> {
-    format!("POST {path} HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).into_bytes()
+    format!(
+        "POST {path} HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .into_bytes()
 }
 
 fn get(path: &str) -> Vec<u8> {
@@ -111,7 +119,13 @@ fn percentile(sorted: &[u64], p: f64) -> f64 {
 
 /// `connections` clients send `request` back to back for `seconds` (after a warm-up of a
 /// second, not counted).
-async fn load(addr: std::net::SocketAddr, request: Vec<u8>, expect: u16, connections: usize, seconds: f64) -> Result<Load, String> {
+async fn load(
+    addr: std::net::SocketAddr,
+    request: Vec<u8>,
+    expect: u16,
+    connections: usize,
+    seconds: f64,
+) -> Result<Load, String> {
     let warm_up = Duration::from_secs(1);
     let t0 = Instant::now();
     let (from, until) = (t0 + warm_up, t0 + warm_up + Duration::from_secs_f64(seconds));
@@ -161,10 +175,13 @@ fn in_process(runs: usize) -> f64 {
     let mut times: Vec<f64> = (0..runs)
         .map(|_| {
             let t0 = Instant::now();
-            let req: crate::http::simulate::SimulateRequest = crate::io::parse(SIMULATE_BODY).expect("the bench's request parses");
+            let req: crate::http::simulate::SimulateRequest =
+                crate::io::parse(SIMULATE_BODY).expect("the bench's request parses");
             let sheet = FlatSheet::new(&req.design).expect("Design III is valid");
-            let run = crate::model::schedule::run_schedule(&sheet, &req.options, &req.schedule, false).expect("the schedule is valid");
-            let bytes = serde_json::to_vec(&SimulationOut::new(&req.design, &req.options, &run, false, false)).unwrap_or_default();
+            let run = crate::model::schedule::run_schedule(&sheet, &req.options, &req.schedule, false)
+                .expect("the schedule is valid");
+            let bytes = serde_json::to_vec(&SimulationOut::new(&req.design, &req.options, &run, false, false))
+                .unwrap_or_default();
             std::hint::black_box(bytes);
             t0.elapsed().as_secs_f64() * 1000.0
         })
@@ -177,7 +194,8 @@ fn in_process(runs: usize) -> f64 {
 pub fn run(seconds: f64, connections: usize) -> Result<HttpReport, String> {
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| e.to_string())?;
     let db = std::env::temp_dir().join(format!("origami-crawl-bench-http-{}.db", std::process::id()));
-    let remove = || ["", "-wal", "-shm"].iter().for_each(|s| drop(std::fs::remove_file(format!("{}{s}", db.display()))));
+    let remove =
+        || ["", "-wal", "-shm"].iter().for_each(|s| drop(std::fs::remove_file(format!("{}{s}", db.display()))));
     remove();
     let mut config = Config::new(db.clone());
     config.addr = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
@@ -218,7 +236,9 @@ pub fn run(seconds: f64, connections: usize) -> Result<HttpReport, String> {
 /// The id of the newest job, read with a one-off request.
 async fn job_id(addr: std::net::SocketAddr) -> Result<String, String> {
     let mut tcp = TcpStream::connect(addr).await.map_err(|e| e.to_string())?;
-    tcp.write_all(b"GET /v1/jobs?limit=1 HTTP/1.1\r\nhost: 127.0.0.1\r\nconnection: close\r\n\r\n").await.map_err(|e| e.to_string())?;
+    tcp.write_all(b"GET /v1/jobs?limit=1 HTTP/1.1\r\nhost: 127.0.0.1\r\nconnection: close\r\n\r\n")
+        .await
+        .map_err(|e| e.to_string())?;
     let mut answer = String::new();
     tcp.read_to_string(&mut answer).await.map_err(|e| e.to_string())?;
     let body = answer.split("\r\n\r\n").nth(1).unwrap_or_default();

@@ -72,7 +72,9 @@ pub fn summaries(report: &[JobBench]) -> Vec<Summary> {
     }
     let of = |search_seed: Option<u64>| {
         let runs: Vec<&JobBench> = report.iter().filter(|r| search_seed.is_none_or(|s| r.search_seed == s)).collect();
-        let needed = |r: &JobBench| r.cold.as_ref().map_or(NEEDED_CAP, |c| (c.tolerance_needed_mm / c.tolerance_mm).min(NEEDED_CAP));
+        let needed = |r: &JobBench| {
+            r.cold.as_ref().map_or(NEEDED_CAP, |c| (c.tolerance_needed_mm / c.tolerance_mm).min(NEEDED_CAP))
+        };
         let total: f64 = runs.iter().map(|r| needed(r)).sum();
         Summary {
             search_seed,
@@ -109,7 +111,11 @@ fn run_once(job: &Job, seeds: &[Design]) -> Option<JobRun> {
 /// choice early changes every later one), so a change to it is judged over several seeds.
 pub fn run(jobs: &[(String, Job)], seeds: Option<&[Vec<Design>]>, repeat: u64) -> Vec<JobBench> {
     (0..repeat.max(1))
-        .flat_map(|k| jobs.iter().enumerate().map(move |(i, (name, job))| (name, Job { seed: job.seed.wrapping_add(k), ..job.clone() }, seeds.map(|s| s[i].as_slice()))))
+        .flat_map(|k| {
+            jobs.iter().enumerate().map(move |(i, (name, job))| {
+                (name, Job { seed: job.seed.wrapping_add(k), ..job.clone() }, seeds.map(|s| s[i].as_slice()))
+            })
+        })
         .map(|(name, job, seeds)| {
             let job = &job;
             let cold = run_once(job, &[]);
@@ -148,7 +154,8 @@ pub fn frontier(jobs: &[(String, Job)]) -> Vec<FrontierPoint> {
     for (name, job) in jobs {
         for friction_share in [0.0, 0.025, 0.05, 0.1] {
             for beta_error_deg in [0.0, 0.25, 0.5] {
-                let uncertainty = Some(Uncertainty { friction_ratio: [1.0 - friction_share, 1.0 + friction_share], beta_error_deg });
+                let uncertainty =
+                    Some(Uncertainty { friction_ratio: [1.0 - friction_share, 1.0 + friction_share], beta_error_deg });
                 let t0 = Instant::now();
                 let found = optimise(&Job { uncertainty, ..job.clone() }, &[], &|_| {}, &AtomicBool::new(false)).ok();
                 out.push(FrontierPoint {
@@ -184,14 +191,26 @@ mod tests {
             cycles: 1,
             ending: "met".into(),
         });
-        JobBench { job: "j".into(), length_mm: 100.0, cold, nominal: None, time_ratio: None, warm: None, seeds: 0, search_seed }
+        JobBench {
+            job: "j".into(),
+            length_mm: 100.0,
+            cold,
+            nominal: None,
+            time_ratio: None,
+            warm: None,
+            seeds: 0,
+            search_seed,
+        }
     }
 
     #[test]
     fn summaries_count_each_seed_then_all_and_cap_a_far_miss() {
         let report = [bench(4, Some(0.5)), bench(5, Some(12.0)), bench(4, Some(1.5)), bench(5, None)];
         let s = summaries(&report);
-        assert_eq!(s.iter().map(|s| (s.search_seed, s.runs, s.met)).collect::<Vec<_>>(), vec![(Some(4), 2, 1), (Some(5), 2, 0), (None, 4, 1)]);
+        assert_eq!(
+            s.iter().map(|s| (s.search_seed, s.runs, s.met)).collect::<Vec<_>>(),
+            vec![(Some(4), 2, 1), (Some(5), 2, 0), (None, 4, 1)]
+        );
         assert!((s[0].mean_needed - 1.0).abs() < 1e-12);
         assert!((s[1].mean_needed - NEEDED_CAP).abs() < 1e-12);
         assert!((s[2].mean_needed - (0.5 + 1.5 + 2.0 * NEEDED_CAP) / 4.0).abs() < 1e-12);

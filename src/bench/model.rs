@@ -21,7 +21,16 @@ fn random_grid_design(rng: &mut StdRng) -> Design {
     let grid = Grid::paper();
     let ax = grid.axes();
     let mut pick = |i: usize| ax[i].1[rng.random_range(0..ax[i].1.len())];
-    Design { b: pick(0), h: pick(1), theta1: pick(2), theta2: pick(3), theta3: pick(4), theta_v: pick(5), x_v: pick(6), y_v: pick(7) }
+    Design {
+        b: pick(0),
+        h: pick(1),
+        theta1: pick(2),
+        theta2: pick(3),
+        theta3: pick(4),
+        theta_v: pick(5),
+        x_v: pick(6),
+        y_v: pick(7),
+    }
 }
 
 /// What `bench` prints. A median is null when no sampled design gave a sample for it.
@@ -77,7 +86,8 @@ pub fn run(designs: usize, seed: u64) -> Result<BenchReport, FieldError> {
     let end_rule = ModelOptions { step_rule: StepRule::End, ..options.clone() };
     let (mut end_rule_us, mut rule_ratio, mut end_rule_total_us, mut rule_total_us) = (vec![], vec![], 0.0, 0.0);
     let mut rng = StdRng::seed_from_u64(seed);
-    let (mut analysis_us, mut all_us, mut qs_us, mut fold_us, mut inflation_us) = (vec![], vec![], vec![], vec![], vec![]);
+    let (mut analysis_us, mut all_us, mut qs_us, mut fold_us, mut inflation_us) =
+        (vec![], vec![], vec![], vec![], vec![]);
     let mut problems: Vec<ContactProblem> = vec![];
     let mut valid_shape = 0;
     for _ in 0..designs {

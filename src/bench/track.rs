@@ -95,12 +95,19 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn Fn(&TrackRow)) -> TrackReport {
     let mut rows = Vec::new();
     let mut times = Vec::new();
-    let worlds = TRUTH_RATIOS.map(|r| (r, TRUTH_BETA_OFFSET_DEG, false)).into_iter().chain(OUTSIDE_WORLDS.map(|(r, b)| (r, b, true)));
+    let worlds = TRUTH_RATIOS
+        .map(|r| (r, TRUTH_BETA_OFFSET_DEG, false))
+        .into_iter()
+        .chain(OUTSIDE_WORLDS.map(|(r, b)| (r, b, true)));
     let worlds: Vec<(f64, f64, bool)> = worlds.collect();
     for (name, job, design, schedule) in jobs {
         for &(ratio, offset, outside) in &worlds {
             for noise in NOISES_MM {
-                let truth = ModelOptions { friction: scaled_friction(&job.options.friction, ratio), beta_offset_deg: offset, ..job.options.clone() };
+                let truth = ModelOptions {
+                    friction: scaled_friction(&job.options.friction, ratio),
+                    beta_offset_deg: offset,
+                    ..job.options.clone()
+                };
                 let spec = TrackSpec { every, noise_mm: noise, seed: 1, replan_seconds: 2.0 };
                 let mut row = TrackRow {
                     job: name.clone(),
@@ -149,7 +156,8 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
     };
     let (inside, out): (Vec<&TrackRow>, Vec<&TrackRow>) = rows.iter().partition(|r| !r.outside);
     let within = |r: &&TrackRow| r.fitted_ratio_at_10.is_some_and(|f| (f - r.truth_friction_ratio).abs() <= 0.05);
-    let at10: Vec<&TrackRow> = inside.iter().copied().filter(|r| r.noise_mm == 0.0 && r.fitted_ratio_at_10.is_some()).collect();
+    let at10: Vec<&TrackRow> =
+        inside.iter().copied().filter(|r| r.noise_mm == 0.0 && r.fitted_ratio_at_10.is_some()).collect();
     TrackReport {
         every,
         runs: inside.len(),
@@ -162,7 +170,10 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
             open_met: out.iter().filter(|r| r.open_met).count(),
             closed_worse_than_open: out.iter().filter(worse).count(),
         },
-        off_before_first_look: inside.iter().filter(|r| r.before_first_look_mm.is_some_and(|d| d > r.tolerance_mm)).count(),
+        off_before_first_look: inside
+            .iter()
+            .filter(|r| r.before_first_look_mm.is_some_and(|d| d > r.tolerance_mm))
+            .count(),
         fit_within_0_05: at10.iter().filter(|r| within(r)).count(),
         fit_determined_at_10: at10.iter().filter(|r| r.ratio_determined_at_10 == Some(true)).count(),
         fit_determined_within_0_05: at10.iter().filter(|r| r.ratio_determined_at_10 == Some(true) && within(r)).count(),

@@ -54,14 +54,29 @@ pub const SPECIFICATION: &str = "model defaults";
 /// subset of `params` fitted (none included); each other reading with all of `params` fitted.
 pub fn candidates(base: &ModelOptions, params: &[Parameter]) -> Vec<Candidate> {
     let names = |ps: &[Parameter]| ps.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ");
-    let mut out = vec![Candidate { name: SPECIFICATION.into(), options: ModelOptions::specification(), reading: Reading::LowerLeft, fitted: vec![] }];
+    let mut out = vec![Candidate {
+        name: SPECIFICATION.into(),
+        options: ModelOptions::specification(),
+        reading: Reading::LowerLeft,
+        fitted: vec![],
+    }];
     for anchor_rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
-        for inflation in [InflationRule::Inertial, InflationRule::FixedHeading, InflationRule::LeastFriction, InflationRule::QuasiStatic] {
+        for inflation in [
+            InflationRule::Inertial,
+            InflationRule::FixedHeading,
+            InflationRule::LeastFriction,
+            InflationRule::QuasiStatic,
+        ] {
             let base_rules = (anchor_rule, inflation) == (base.anchor_rule, base.inflation);
-            let rules = if base_rules { String::new() } else { format!("{} anchor, {} inflation", anchor_rule.name(), inflation.name()) };
+            let rules = if base_rules {
+                String::new()
+            } else {
+                format!("{} anchor, {} inflation", anchor_rule.name(), inflation.name())
+            };
             let options = ModelOptions { anchor_rule, inflation, ..base.clone() };
             for mask in 0..(1u32 << params.len()) {
-                let subset: Vec<Parameter> = params.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0).map(|(_, p)| *p).collect();
+                let subset: Vec<Parameter> =
+                    params.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0).map(|(_, p)| *p).collect();
                 if base_rules && subset.is_empty() && options == ModelOptions::specification() {
                     continue; // the model's defaults, already first
                 }
@@ -80,7 +95,12 @@ pub fn candidates(base: &ModelOptions, params: &[Parameter]) -> Vec<Candidate> {
         return out;
     }
     for reading in &Reading::ALL[1..] {
-        out.push(Candidate { name: format!("{} reading; fit {}", reading.name(), names(params)), options: base.clone(), reading: *reading, fitted: params.to_vec() });
+        out.push(Candidate {
+            name: format!("{} reading; fit {}", reading.name(), names(params)),
+            options: base.clone(),
+            reading: *reading,
+            fitted: params.to_vec(),
+        });
     }
     out
 }
@@ -98,7 +118,9 @@ pub fn folds(obs: &Observations) -> Vec<Vec<usize>> {
 }
 
 fn subset(obs: &Observations, keep: impl Fn(usize) -> bool) -> Observations {
-    Observations { observations: obs.observations.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, o)| o.clone()).collect() }
+    Observations {
+        observations: obs.observations.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, o)| o.clone()).collect(),
+    }
 }
 
 /// Within a hundredth of its range of a bound: the fit pressed against it (Nelder–Mead against
@@ -113,7 +135,13 @@ fn at_bound(parameters: &[Fitted], fitted: &[Parameter]) -> bool {
 
 /// Judges one candidate: its fit on everything, and on every fold. `progress` is called once
 /// per fit.
-pub fn assess(obs: &Observations, candidate: &Candidate, restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Assessment {
+pub fn assess(
+    obs: &Observations,
+    candidate: &Candidate,
+    restarts: usize,
+    seed: u64,
+    progress: &(dyn Fn() + Sync),
+) -> Assessment {
     let full = fit_checked(obs, &candidate.options, &candidate.fitted, candidate.reading, restarts, seed);
     progress();
     let groups = folds(obs);
@@ -126,8 +154,17 @@ pub fn assess(obs: &Observations, candidate: &Candidate, restarts: usize, seed: 
                 let train = subset(obs, |i| !left.contains(&i));
                 let fit = fit_checked(&train, &candidate.options, &candidate.fitted, candidate.reading, restarts, seed);
                 progress();
-                let cost = cost(&left.iter().flat_map(|&i| residuals(&obs.observations[i], &fit.options, candidate.reading)).collect::<Vec<_>>());
-                Fold { left_out: left.iter().map(|&i| obs.observations[i].name.clone()).collect(), cost, parameters: fit.parameters }
+                let cost = cost(
+                    &left
+                        .iter()
+                        .flat_map(|&i| residuals(&obs.observations[i], &fit.options, candidate.reading))
+                        .collect::<Vec<_>>(),
+                );
+                Fold {
+                    left_out: left.iter().map(|&i| obs.observations[i].name.clone()).collect(),
+                    cost,
+                    parameters: fit.parameters,
+                }
             })
             .collect()
     };
@@ -144,11 +181,20 @@ pub fn assess(obs: &Observations, candidate: &Candidate, restarts: usize, seed: 
 
 /// Whether docs/model.md allows a candidate as the model's defaults (see [`adopt`]).
 pub fn adoptable(c: &Candidate) -> bool {
-    c.reading == Reading::LowerLeft && c.options.inflation != InflationRule::QuasiStatic && c.options.anchor_rule == AnchorRule::MaxFriction
+    c.reading == Reading::LowerLeft
+        && c.options.inflation != InflationRule::QuasiStatic
+        && c.options.anchor_rule == AnchorRule::MaxFriction
 }
 
 /// Every candidate judged (in parallel, in the candidates' order).
-pub fn cross_validate(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Vec<Assessment> {
+pub fn cross_validate(
+    obs: &Observations,
+    base: &ModelOptions,
+    params: &[Parameter],
+    restarts: usize,
+    seed: u64,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<Assessment> {
     candidates(base, params).par_iter().map(|c| assess(obs, c, restarts, seed, progress)).collect()
 }
 

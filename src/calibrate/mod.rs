@@ -122,7 +122,15 @@ pub const MAX_OBSERVATION_CYCLES: u64 = 1000;
 impl Observation {
     /// The number of figures this observation gives (a fit needs at least one).
     pub fn figures(&self) -> usize {
-        [self.step_mm.is_some(), self.heading_change_deg.is_some(), self.tangent_change_deg.is_some(), self.turn_sense.is_some()].iter().filter(|&&b| b).count()
+        [
+            self.step_mm.is_some(),
+            self.heading_change_deg.is_some(),
+            self.tangent_change_deg.is_some(),
+            self.turn_sense.is_some(),
+        ]
+        .iter()
+        .filter(|&&b| b)
+        .count()
             + self.com_path.as_ref().map_or(0, Vec::len)
             + self.contact_changes.as_ref().map_or(0, |c| c.beta.len())
             + usize::from(self.contacts.is_some())
@@ -133,7 +141,10 @@ impl Observations {
     pub fn validate(&self) -> Result<(), FieldError> {
         let err = |field: String, rule: String| Err(FieldError::new(field, rule));
         if self.observations.is_empty() || self.observations.len() > MAX_OBSERVATIONS {
-            return err("observations".into(), format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", self.observations.len()));
+            return err(
+                "observations".into(),
+                format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", self.observations.len()),
+            );
         }
         for (i, o) in self.observations.iter().enumerate() {
             let at = |f: &str| format!("observations[{i}].{f}");
@@ -180,7 +191,10 @@ impl Observations {
             }
             let total: u32 = o.schedule.segments.iter().map(|s| s.cycles).sum();
             for (k, p) in o.com_path.iter().flatten().enumerate() {
-                if p.cycle >= total as usize || !(p.sigma.is_finite() && p.sigma > 0.0) || !p.com.iter().all(|x| x.is_finite()) {
+                if p.cycle >= total as usize
+                    || !(p.sigma.is_finite() && p.sigma > 0.0)
+                    || !p.com.iter().all(|x| x.is_finite())
+                {
                     return err(at(&format!("com_path[{k}]")), format!("cycle below {total}, finite com, sigma > 0"));
                 }
             }
@@ -321,7 +335,12 @@ pub fn residuals(o: &Observation, options: &ModelOptions, reading: Reading) -> V
     let cycles: Vec<_> = run
         .iter()
         .flat_map(|r| r.cycles.iter())
-        .filter(|c| c.segment == o.segment && o.cycles.as_ref().map_or(c.cycle > 0 || o.schedule.segments[o.segment].cycles == 1, |k| k.contains(&c.cycle)))
+        .filter(|c| {
+            c.segment == o.segment
+                && o.cycles
+                    .as_ref()
+                    .map_or(c.cycle > 0 || o.schedule.segments[o.segment].cycles == 1, |k| k.contains(&c.cycle))
+        })
         .collect();
     let complete = run.as_ref().is_some_and(|r| r.failure.is_none());
     let mut out = Vec::new();
@@ -375,7 +394,9 @@ pub fn residuals(o: &Observation, options: &ModelOptions, reading: Reading) -> V
         }
         if let Some(c) = &o.contacts {
             let seen: PointSet = c.points.iter().copied().collect();
-            let at = report.as_ref().and_then(|a| a.steps[..a.inflation_steps].iter().find(|s| beta_deg(s.beta) <= c.beta + 1e-9).map(|s| s.facet));
+            let at = report.as_ref().and_then(|a| {
+                a.steps[..a.inflation_steps].iter().find(|s| beta_deg(s.beta) <= c.beta + 1e-9).map(|s| s.facet)
+            });
             let miss = at.map(|m| m.differences(seen) as f64);
             push("contacts_mismatched", miss, 0.0, c.sigma, Some(miss.map_or(FAILED, |m| m / c.sigma)));
         }
@@ -453,7 +474,14 @@ pub struct Fit {
 
 /// Nelder–Mead with seeded restarts over the bounded parameters; uncertainties from the
 /// residuals' Jacobian at the optimum, cov = σ̂²(JᵀJ)⁻¹ with σ̂² = cost/(m − n) when m > n.
-pub fn fit(obs: &Observations, base: &ModelOptions, params: &[Parameter], reading: Reading, restarts: usize, seed: u64) -> Result<Fit, FieldError> {
+pub fn fit(
+    obs: &Observations,
+    base: &ModelOptions,
+    params: &[Parameter],
+    reading: Reading,
+    restarts: usize,
+    seed: u64,
+) -> Result<Fit, FieldError> {
     check(obs, base, params, restarts)?;
     Ok(fit_checked(obs, base, params, reading, restarts, seed))
 }
@@ -477,14 +505,25 @@ fn check(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts
     Ok(())
 }
 
-fn fit_checked(obs: &Observations, base: &ModelOptions, params: &[Parameter], reading: Reading, restarts: usize, seed: u64) -> Fit {
+fn fit_checked(
+    obs: &Observations,
+    base: &ModelOptions,
+    params: &[Parameter],
+    reading: Reading,
+    restarts: usize,
+    seed: u64,
+) -> Fit {
     let problem = Problem { obs, base, params, reading };
     let mut best_x: Vec<f64> = params.iter().map(|p| p.get(base)).collect();
     let mut best_cost = problem.cost(&best_x).unwrap_or(f64::INFINITY);
     if !params.is_empty() {
         let mut rng = StdRng::seed_from_u64(seed);
         for k in 0..restarts.max(1) {
-            let start: Vec<f64> = if k == 0 { best_x.clone() } else { params.iter().map(|p| rng.random_range(p.bounds().0..p.bounds().1)).collect() };
+            let start: Vec<f64> = if k == 0 {
+                best_x.clone()
+            } else {
+                params.iter().map(|p| rng.random_range(p.bounds().0..p.bounds().1)).collect()
+            };
             let mut simplex = vec![start.clone()];
             for (i, p) in params.iter().enumerate() {
                 let (lo, hi) = p.bounds();
@@ -508,8 +547,21 @@ fn fit_checked(obs: &Observations, base: &ModelOptions, params: &[Parameter], re
     let residuals = all_residuals(obs, &options, reading);
     let best_x: Vec<f64> = params.iter().map(|p| p.get(&options)).collect();
     let sigmas = uncertainties(&problem, &best_x, residuals.len());
-    let parameters = params.iter().zip(&best_x).zip(sigmas).map(|((p, v), s)| Fitted { name: p.name().to_string(), value: *v, sigma: s }).collect();
-    Fit { anchor_rule: options.anchor_rule, inflation: options.inflation, reading, cost: cost(&residuals), parameters, options, residuals }
+    let parameters = params
+        .iter()
+        .zip(&best_x)
+        .zip(sigmas)
+        .map(|((p, v), s)| Fitted { name: p.name().to_string(), value: *v, sigma: s })
+        .collect();
+    Fit {
+        anchor_rule: options.anchor_rule,
+        inflation: options.inflation,
+        reading,
+        cost: cost(&residuals),
+        parameters,
+        options,
+        residuals,
+    }
 }
 
 fn uncertainties(problem: &Problem, x: &[f64], m: usize) -> Vec<Option<f64>> {
@@ -557,13 +609,28 @@ pub struct Calibration {
 
 /// Cost per observation, in the order of the file.
 pub fn cost_per_observation(obs: &Observations, fit: &Fit) -> Vec<f64> {
-    obs.observations.iter().map(|o| fit.residuals.iter().filter(|r| r.observation == o.name).map(|r| r.residual * r.residual).sum()).collect()
+    obs.observations
+        .iter()
+        .map(|o| fit.residuals.iter().filter(|r| r.observation == o.name).map(|r| r.residual * r.residual).sum())
+        .collect()
 }
 
 /// `progress` is called once per fit (from rayon's threads); [`cross::fits`] says how many.
-pub fn calibrate(obs: &Observations, base: &ModelOptions, params: &[Parameter], restarts: usize, seed: u64, progress: &(dyn Fn() + Sync)) -> Result<Calibration, FieldError> {
+pub fn calibrate(
+    obs: &Observations,
+    base: &ModelOptions,
+    params: &[Parameter],
+    restarts: usize,
+    seed: u64,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Calibration, FieldError> {
     check(obs, base, params, restarts)?;
     let candidates = cross::cross_validate(obs, base, params, restarts, seed, progress);
     let adopted = cross::adopt(&candidates);
-    Ok(Calibration { adopted: candidates[adopted].candidate.name.clone(), recommended: candidates[adopted].fit.options.clone(), candidates, seed })
+    Ok(Calibration {
+        adopted: candidates[adopted].candidate.name.clone(),
+        recommended: candidates[adopted].fit.options.clone(),
+        candidates,
+        seed,
+    })
 }

@@ -84,7 +84,9 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
             let mut answered = Vec::new();
             for (name, job) in jobs {
                 // A job the search could not answer is left out, and said so.
-                match super::optimise::answer_of(&job, db.as_deref(), &name).and_then(|doc| crate::io::artifacts::Answer::of(&doc).map_err(CliError::Failed)) {
+                match super::optimise::answer_of(&job, db.as_deref(), &name)
+                    .and_then(|doc| crate::io::artifacts::Answer::of(&doc).map_err(CliError::Failed))
+                {
                     Ok(answer) => answered.push((name, job, answer.design, answer.schedule)),
                     Err(e) => {
                         let _ = writeln!(std::io::stderr(), "{name}: left out, no answer: {e}");
@@ -142,7 +144,13 @@ pub fn run(args: BenchArgs, out: &mut dyn Write) -> Result<(), CliError> {
             let report = crate::bench::inverse::run(&jobs, stored.as_deref(), repeat);
             for s in crate::bench::inverse::summaries(&report) {
                 let seed = s.search_seed.map_or("all seeds".into(), |v| format!("seed {v}"));
-                let _ = writeln!(std::io::stderr(), "{seed}: robust-met {} of {}, mean tolerance needed ÷ tolerance {:.3}", s.met, s.runs, s.mean_needed);
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "{seed}: robust-met {} of {}, mean tolerance needed ÷ tolerance {:.3}",
+                    s.met,
+                    s.runs,
+                    s.mean_needed
+                );
             }
             serde_json::to_writer_pretty(&mut *out, &report)?;
         }

@@ -49,7 +49,12 @@ pub fn run(args: CalibrateArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
 fn parameters(names: &[String]) -> Result<Vec<Parameter>, CliError> {
     let mut params: Vec<Parameter> = Vec::new();
     for name in names.iter().filter(|s| !s.is_empty()) {
-        let p = Parameter::parse(name).ok_or_else(|| flag_error("--fit", format!("unknown parameter {} (friction, pouch_mass, pouch_position, step)", quote(name))))?;
+        let p = Parameter::parse(name).ok_or_else(|| {
+            flag_error(
+                "--fit",
+                format!("unknown parameter {} (friction, pouch_mass, pouch_position, step)", quote(name)),
+            )
+        })?;
         if params.contains(&p) {
             return Err(flag_error("--fit", format!("names {} twice", quote(name))));
         }

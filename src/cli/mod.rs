@@ -302,7 +302,9 @@ pub(crate) fn shown(path: &Path) -> String {
 pub(crate) fn one_standard_input(files: &[(&str, Option<&Path>)]) -> Result<(), CliError> {
     let mut readers = files.iter().filter(|(_, p)| *p == Some(Path::new("-"))).map(|(flag, _)| *flag);
     match (readers.next(), readers.next()) {
-        (Some(first), Some(second)) => Err(flag_error(second, format!("standard input is already read by {first}; give a file"))),
+        (Some(first), Some(second)) => {
+            Err(flag_error(second, format!("standard input is already read by {first}; give a file")))
+        }
         _ => Ok(()),
     }
 }
@@ -322,7 +324,10 @@ fn read(path: &Path) -> Result<String, CliError> {
         Box::new(std::fs::File::open(path).map_err(|e| fail(format!("cannot read: {}", crate::error::io_message(&e))))?)
     };
     let mut bytes = Vec::new();
-    source.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(|e| fail(format!("cannot read: {}", crate::error::io_message(&e))))?;
+    source
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| fail(format!("cannot read: {}", crate::error::io_message(&e))))?;
     if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(fail(format!("is larger than {} MiB", MAX_INPUT_BYTES >> 20)));
     }
@@ -330,7 +335,10 @@ fn read(path: &Path) -> Result<String, CliError> {
 }
 
 /// Reads and parses a JSON file, then checks it; errors name the file and the field.
-fn load<T: serde::de::DeserializeOwned + serde::Serialize>(path: &Path, check: impl FnOnce(&T) -> Result<(), FieldError>) -> Result<T, CliError> {
+fn load<T: serde::de::DeserializeOwned + serde::Serialize>(
+    path: &Path,
+    check: impl FnOnce(&T) -> Result<(), FieldError>,
+) -> Result<T, CliError> {
     // As the service reads a body: an array where an object belongs is refused.
     let value: T = crate::io::parse_strict(read(path)?.as_bytes()).map_err(|e| CliError::input(shown(path), e))?;
     check(&value).map_err(|e| CliError::input(shown(path), e))?;
@@ -368,7 +376,9 @@ pub fn progress_bar(len: u64, message: &'static str) -> indicatif::ProgressBar {
 /// Runs one command, writing its JSON to `out`.
 pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     match cli.command {
-        Command::Simulate { design, schedule, options, steps, points } => simulate(&design, &schedule, options.as_deref(), steps, points, out)?,
+        Command::Simulate { design, schedule, options, steps, points } => {
+            simulate(&design, &schedule, options.as_deref(), steps, points, out)?
+        }
         Command::Analyze { design, options } => analyze(&design, options.as_deref(), out)?,
         Command::Fold { design, beta, out: file } => return fold(&design, &beta, file.as_deref(), out),
         Command::Serve(args) => return serve::run(args, out),
@@ -385,13 +395,25 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     Ok(())
 }
 
-fn simulate(design_path: &Path, schedule_path: &Path, options: Option<&Path>, steps: bool, points: bool, out: &mut dyn std::io::Write) -> Result<(), CliError> {
-    one_standard_input(&[("--design", Some(design_path)), ("--schedule", Some(schedule_path)), ("--options", options)])?;
+fn simulate(
+    design_path: &Path,
+    schedule_path: &Path,
+    options: Option<&Path>,
+    steps: bool,
+    points: bool,
+    out: &mut dyn std::io::Write,
+) -> Result<(), CliError> {
+    one_standard_input(&[
+        ("--design", Some(design_path)),
+        ("--schedule", Some(schedule_path)),
+        ("--options", options),
+    ])?;
     let design = load_design(design_path)?;
     let schedule = load_schedule(schedule_path)?;
     let options = load_options(options)?;
     let sheet = FlatSheet::new(&design).map_err(|e| CliError::input(shown(design_path), e.into()))?;
-    let run = schedule::run_schedule(&sheet, &options, &schedule, steps).map_err(|e| CliError::input(shown(schedule_path), e))?;
+    let run = schedule::run_schedule(&sheet, &options, &schedule, steps)
+        .map_err(|e| CliError::input(shown(schedule_path), e))?;
     serde_json::to_writer(&mut *out, &SimulationOut::new(&design, &options, &run, steps, points))?;
     Ok(())
 }
@@ -406,12 +428,10 @@ fn analyze(design_path: &Path, options: Option<&Path>, out: &mut dyn std::io::Wr
 }
 
 fn fold(design_path: &Path, beta: &str, file: Option<&Path>, out: &mut dyn std::io::Write) -> Result<(), CliError> {
-    let beta_deg: f64 = beta
-        .trim()
-        .parse()
-        .ok()
-        .filter(|b: &f64| b.is_finite() && *b > 0.0 && *b <= 180.0)
-        .ok_or_else(|| flag_error("--beta", format!("must be a number of degrees in (0, 180] (got {})", quote(beta))))?;
+    let beta_deg: f64 =
+        beta.trim().parse().ok().filter(|b: &f64| b.is_finite() && *b > 0.0 && *b <= 180.0).ok_or_else(|| {
+            flag_error("--beta", format!("must be a number of degrees in (0, 180] (got {})", quote(beta)))
+        })?;
     let design = replan::load_cut_design(design_path)?;
     let sheet = FlatSheet::new(&design).map_err(|e| CliError::input(shown(design_path), e.into()))?;
     let text = serde_json::to_string_pretty(&crate::io::fold::fold_file(&sheet, beta_deg))?;
@@ -438,7 +458,8 @@ pub fn report_usage(e: clap::Error) -> i32 {
 /// The commands, as `a, b or c`, from clap's own list (so that a new one is never left out).
 fn command_names() -> String {
     use clap::CommandFactory;
-    let names: Vec<String> = Cli::command().get_subcommands().map(|c| c.get_name().to_string()).filter(|n| n != "help").collect();
+    let names: Vec<String> =
+        Cli::command().get_subcommands().map(|c| c.get_name().to_string()).filter(|n| n != "help").collect();
     match names.split_last() {
         Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
         _ => names.join(""),
@@ -466,21 +487,25 @@ fn usage_line(e: &clap::Error) -> String {
             format!("{arg}: is required{others}; see --help")
         }
         (ErrorKind::UnknownArgument, Some(arg)) => {
-            let hint = first(ContextKind::SuggestedArg).map(|s| format!(" (did you mean {}?)", arg_name(&s))).unwrap_or_default();
+            let hint = first(ContextKind::SuggestedArg)
+                .map(|s| format!(" (did you mean {}?)", arg_name(&s)))
+                .unwrap_or_default();
             let what = if arg.starts_with('-') { "an option" } else { "an argument" };
             format!("{arg}: is not {what} of this command{hint}; see --help")
         }
         (ErrorKind::InvalidValue | ErrorKind::ValueValidation, Some(arg)) => match first(ContextKind::InvalidValue) {
             Some(v) if v.is_empty() => format!("{arg}: needs a value"),
             Some(v) => {
-                let reason = std::error::Error::source(e).map(|r| format!(" ({})", shorten(&r.to_string()))).unwrap_or_default();
+                let reason =
+                    std::error::Error::source(e).map(|r| format!(" ({})", shorten(&r.to_string()))).unwrap_or_default();
                 format!("{arg}: invalid value {}{reason}", quote(&v))
             }
             None => format!("{arg}: needs a value"),
         },
         (ErrorKind::InvalidSubcommand, _) => {
             let sub = first(ContextKind::InvalidSubcommand).unwrap_or_default();
-            let hint = first(ContextKind::SuggestedSubcommand).map(|s| format!(" (did you mean {s}?)")).unwrap_or_default();
+            let hint =
+                first(ContextKind::SuggestedSubcommand).map(|s| format!(" (did you mean {s}?)")).unwrap_or_default();
             format!("{}: is not a command{hint}; see --help", unquoted(&sub))
         }
         (ErrorKind::ArgumentConflict, Some(arg)) => match first(ContextKind::PriorArg).map(|p| arg_name(&p)) {
@@ -491,7 +516,8 @@ fn usage_line(e: &clap::Error) -> String {
         (_, arg) => {
             // Anything else: clap's own first line, kept short.
             let rendered = e.render().to_string();
-            let line = rendered.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ").replace('\'', "");
+            let line =
+                rendered.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ").replace('\'', "");
             match arg {
                 Some(arg) => format!("{arg}: {}", shorten(&line)),
                 None => format!("command line: {}", shorten(&line)),
@@ -503,7 +529,11 @@ fn usage_line(e: &clap::Error) -> String {
 /// `--design <DESIGN>` → `--design`; a positional `<DB>...` → `DB`; long names cut short.
 fn arg_name(arg: &str) -> String {
     let name = arg.split(' ').next().unwrap_or_default();
-    let name = if name.starts_with('<') { name.trim_start_matches('<').trim_end_matches('.').trim_end_matches('>') } else { name };
+    let name = if name.starts_with('<') {
+        name.trim_start_matches('<').trim_end_matches('.').trim_end_matches('>')
+    } else {
+        name
+    };
     unquoted(name)
 }
 

@@ -53,7 +53,8 @@ fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
 
 pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
     // Every job is checked before any runs: bad input stops everything with status 2.
-    let jobs: Vec<(String, Job)> = args.jobs.iter().map(|p| Ok((job_name(p), load(p, Job::validate)?))).collect::<Result<_, CliError>>()?;
+    let jobs: Vec<(String, Job)> =
+        args.jobs.iter().map(|p| Ok((job_name(p), load(p, Job::validate)?))).collect::<Result<_, CliError>>()?;
     let db = super::sweep::db_path(args.db.as_deref());
     let runtime = super::sweep::runtime()?;
     let store = runtime.block_on(Store::open(&db)).map_err(|e| super::sweep::store_error(&db, e))?;
@@ -66,7 +67,8 @@ pub fn run(args: OptimiseArgs, out: &mut dyn Write) -> Result<(), CliError> {
         writeln!(out)?;
         if let Some(dir) = &args.out {
             let dir = dir.join(name);
-            std::fs::create_dir_all(&dir).map_err(|e| CliError::Failed(format!("{}: cannot create: {e}", dir.display())))?;
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| CliError::Failed(format!("{}: cannot create: {e}", dir.display())))?;
             write_file(&dir.join("result.json"), &serde_json::to_string_pretty(&doc)?)?;
             write_file(&dir.join("path.svg"), &answer.path_svg(job))?;
             write_file(&dir.join("pattern.svg"), &answer.pattern_svg(job))?;
@@ -124,20 +126,34 @@ pub(super) fn answer_of(job: &Job, db: Option<&Path>, name: &str) -> Result<serd
     doc
 }
 
-fn solved(runtime: &tokio::runtime::Runtime, store: &Store, db: &Path, job: &Job, name: &str) -> Result<serde_json::Value, CliError> {
+fn solved(
+    runtime: &tokio::runtime::Runtime,
+    store: &Store,
+    db: &Path,
+    job: &Job,
+    name: &str,
+) -> Result<serde_json::Value, CliError> {
     if let Some(doc) = runtime.block_on(inverse::cached(store, job)).map_err(|e| super::sweep::store_error(db, e))? {
         return Ok(doc);
     }
     let seeds = runtime.block_on(inverse::seeds(store, job)).map_err(|e| super::sweep::store_error(db, e))?;
     let progress = progress_reporter(name);
-    let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false)).map_err(|e| CliError::Failed(format!("{name}: {e}")))?;
+    let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false))
+        .map_err(|e| CliError::Failed(format!("{name}: {e}")))?;
     runtime.block_on(inverse::keep(store, job, &doc)).map_err(|e| super::sweep::store_error(db, e))?;
     Ok(doc)
 }
 
 /// The JUnit report of one answer document.
 pub(super) fn junit_of(name: &str, met: bool, verdict: &str, tolerance_mm: f64, doc: &serde_json::Value) -> String {
-    junit(&[Done { name: name.into(), met, seconds: doc["seconds"].as_f64().unwrap_or(0.0), summary: verdict.into(), tolerance_mm, doc: doc.clone() }])
+    junit(&[Done {
+        name: name.into(),
+        met,
+        seconds: doc["seconds"].as_f64().unwrap_or(0.0),
+        summary: verdict.into(),
+        tolerance_mm,
+        doc: doc.clone(),
+    }])
 }
 
 /// Progress on stderr: a line at most every two seconds (a terminal or a CI log alike).
@@ -174,7 +190,11 @@ fn cases(d: &Done) -> Vec<Case> {
         let label = s["label"].as_str().unwrap_or("scenario");
         let text = match s["failure"]["failure"].as_str() {
             Some(f) => format!("cannot run the schedule: {f}"),
-            None => format!("Hausdorff {} at cycle ends, {} swept", mm(&s["error"]["hausdorff_mm"]), mm(&s["swept_hausdorff_mm"])),
+            None => format!(
+                "Hausdorff {} at cycle ends, {} swept",
+                mm(&s["error"]["hausdorff_mm"]),
+                mm(&s["swept_hausdorff_mm"])
+            ),
         };
         out.push(Case { name: format!("{} / {label}", d.name), passed: s["met"].as_bool() == Some(true), text });
     }
@@ -202,7 +222,10 @@ fn cases(d: &Done) -> Vec<Case> {
 /// A JUnit XML report: one suite; for each job a test case for the whole job, one for each
 /// scenario, one for the fine step and one for the sheet, a failure where one does not hold.
 fn junit(done: &[Done]) -> String {
-    let all: Vec<(f64, Case)> = done.iter().flat_map(|d| cases(d).into_iter().enumerate().map(|(i, c)| (if i == 0 { d.seconds } else { 0.0 }, c))).collect();
+    let all: Vec<(f64, Case)> = done
+        .iter()
+        .flat_map(|d| cases(d).into_iter().enumerate().map(|(i, c)| (if i == 0 { d.seconds } else { 0.0 }, c)))
+        .collect();
     let failures = all.iter().filter(|(_, c)| !c.passed).count();
     let total: f64 = done.iter().map(|d| d.seconds).sum();
     let mut s = format!(

@@ -76,8 +76,11 @@ pub fn load_cut_design(path: &Path) -> Result<Design, CliError> {
         Some(d) if doc.get("schedule").is_some() => ("design.", d.clone()),
         _ => ("", doc),
     };
-    let design: Design = serde_json::from_value(value).map_err(|e| CliError::input(shown(path), FieldError::new(at.trim_end_matches('.'), e.to_string())))?;
-    design.validate().map_err(|e| CliError::input(shown(path), FieldError::from(e).within(at.trim_end_matches('.'))))?;
+    let design: Design = serde_json::from_value(value)
+        .map_err(|e| CliError::input(shown(path), FieldError::new(at.trim_end_matches('.'), e.to_string())))?;
+    design
+        .validate()
+        .map_err(|e| CliError::input(shown(path), FieldError::from(e).within(at.trim_end_matches('.'))))?;
     Ok(design)
 }
 
@@ -90,17 +93,22 @@ fn out_dir(dir: &Path) -> Result<(), CliError> {
 }
 
 pub fn run_replan(args: ReplanArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    super::one_standard_input(&[("--job", Some(&args.job)), ("--design", Some(&args.design)), ("--run", Some(&args.run))])?;
+    super::one_standard_input(&[
+        ("--job", Some(&args.job)),
+        ("--design", Some(&args.design)),
+        ("--run", Some(&args.run)),
+    ])?;
     let job: Job = load(&args.job, Job::validate)?;
     let design = load_cut_design(&args.design)?;
     let log: RunLog = load(&args.run, |_: &RunLog| Ok(()))?;
     crate::inverse::replan::validate(&log, &design, &job.options).map_err(|e| CliError::input(shown(&args.run), e))?;
     let in_hand = log.following.as_ref().map(|_| crate::io::documents::PlanInHand::Following);
-    let doc = crate::jobs::inverse::replan(&job, &design, &log, in_hand, args.seconds, &AtomicBool::new(false)).map_err(|e| match e {
-        crate::inverse::InverseError::Invalid(f) if f.path == "seconds" => super::flag_error("--seconds", f.rule),
-        crate::inverse::InverseError::Invalid(f) => CliError::input(shown(&args.run), f),
-        other => CliError::Failed(other.to_string()),
-    })?;
+    let doc = crate::jobs::inverse::replan(&job, &design, &log, in_hand, args.seconds, &AtomicBool::new(false))
+        .map_err(|e| match e {
+            crate::inverse::InverseError::Invalid(f) if f.path == "seconds" => super::flag_error("--seconds", f.rule),
+            crate::inverse::InverseError::Invalid(f) => CliError::input(shown(&args.run), f),
+            other => CliError::Failed(other.to_string()),
+        })?;
     let answer = Answer::of(&doc).map_err(CliError::Failed)?;
     serde_json::to_writer(&mut *out, &doc)?;
     writeln!(out)?;
@@ -138,23 +146,33 @@ pub fn run_replan(args: ReplanArgs, out: &mut dyn Write) -> Result<(), CliError>
 pub fn run_track(args: TrackArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let job: Job = load(&args.job, Job::validate)?;
     let truth: ModelOptions = load(&args.truth, ModelOptions::validate)?;
-    let spec = TrackSpec { every: args.every, noise_mm: args.noise_mm, seed: args.seed, replan_seconds: args.replan_seconds };
+    let spec =
+        TrackSpec { every: args.every, noise_mm: args.noise_mm, seed: args.seed, replan_seconds: args.replan_seconds };
     spec.validate().map_err(|e| super::flag_error(&format!("--{}", e.path.replace('_', "-")), e.rule))?;
     let doc = match &args.answer {
         Some(path) => load(path, |_: &serde_json::Value| Ok(()))?,
         None => super::optimise::answer_of(&job, args.db.as_deref(), &super::optimise::job_name(&args.job))?,
     };
-    let answer = Answer::of(&doc).map_err(|e| CliError::input(args.answer.as_deref().map_or("answer".into(), shown), FieldError::new("", e)))?;
-    let tracked = track(&job, &answer.design, &answer.schedule, &truth, &spec, &AtomicBool::new(false)).map_err(|e| match e {
-        crate::inverse::InverseError::Invalid(f) => CliError::input(shown(&args.job), f),
-        other => CliError::Failed(other.to_string()),
-    })?;
+    let answer = Answer::of(&doc)
+        .map_err(|e| CliError::input(args.answer.as_deref().map_or("answer".into(), shown), FieldError::new("", e)))?;
+    let tracked =
+        track(&job, &answer.design, &answer.schedule, &truth, &spec, &AtomicBool::new(false)).map_err(|e| match e {
+            crate::inverse::InverseError::Invalid(f) => CliError::input(shown(&args.job), f),
+            other => CliError::Failed(other.to_string()),
+        })?;
     out_dir(&args.out)?;
     write_file(&args.out.join("track.json"), &serde_json::to_string_pretty(&tracked)?)?;
     write_file(&args.out.join("path.svg"), &track_svg(&job, &answer, &tracked))?;
     write!(out, "{}", table(&job, &truth, &tracked))?;
     // As optimise does for an answer that is not met: 1.
-    if tracked.closed_met { Ok(()) } else { Err(CliError::NotMet(format!("not met: the closed loop misses the tolerance of {} mm", crate::error::num(job.tolerance_mm)))) }
+    if tracked.closed_met {
+        Ok(())
+    } else {
+        Err(CliError::NotMet(format!(
+            "not met: the closed loop misses the tolerance of {} mm",
+            crate::error::num(job.tolerance_mm)
+        )))
+    }
 }
 
 /// One of a path's errors, or why there is none.
@@ -164,21 +182,37 @@ fn mm(e: &Option<PathError>, of: fn(&PathError) -> f64) -> String {
 
 /// Open and closed loop side by side, the fit against the truth.
 pub fn table(job: &Job, truth: &ModelOptions, t: &Tracked) -> String {
-    let row = |name: &str, of: fn(&PathError) -> f64| format!("{name:<26}{:>16}{:>16}\n", mm(&t.open_loop_error, of), mm(&t.closed_loop_error, of));
+    let row = |name: &str, of: fn(&PathError) -> f64| {
+        format!("{name:<26}{:>16}{:>16}\n", mm(&t.open_loop_error, of), mm(&t.closed_loop_error, of))
+    };
     let verdict = |met: bool| if met { "within" } else { "misses" };
     let ratio = |o: &ModelOptions| o.friction.mu(std::f64::consts::FRAC_PI_2) / o.friction.mu(0.0);
     let mut s = format!("{:<26}{:>16}{:>16}\n", "", "open loop", "closed loop");
     s += &row("Hausdorff to the target", |e| e.hausdorff_mm);
     s += &row("end to the target's end", |e| e.final_mm);
-    s += &format!("{:<26}{:>16}{:>16}\n", format!("tolerance {} mm", crate::error::num(job.tolerance_mm)), verdict(t.open_met), verdict(t.closed_met));
-    s += &format!("{:<26}{:>16}{:>16}\n", "cycles", t.open_loop.len().saturating_sub(1), t.closed_loop.len().saturating_sub(1));
+    s += &format!(
+        "{:<26}{:>16}{:>16}\n",
+        format!("tolerance {} mm", crate::error::num(job.tolerance_mm)),
+        verdict(t.open_met),
+        verdict(t.closed_met)
+    );
+    s += &format!(
+        "{:<26}{:>16}{:>16}\n",
+        "cycles",
+        t.open_loop.len().saturating_sub(1),
+        t.closed_loop.len().saturating_sub(1)
+    );
     if let Some(d) = t.before_first_look_mm {
         let sealed = if d > job.tolerance_mm { ": no re-plan can meet the tolerance" } else { "" };
         s += &format!("off the target before the first look: {d:.2} mm{sealed}\n");
     }
     let last = t.replans.last();
     let truth_ratio = ratio(truth) / ratio(&job.options);
-    s += &format!("re-plans: {} ({} kept the plan in hand)\n", t.replans.len(), t.replans.iter().filter(|r| r.kept).count());
+    s += &format!(
+        "re-plans: {} ({} kept the plan in hand)\n",
+        t.replans.len(),
+        t.replans.iter().filter(|r| r.kept).count()
+    );
     s += &format!(
         "fit at the last re-plan: μ90/μ0 ×{} (truth ×{:.3}), β offset {}° (truth {}°), residual {}\n",
         last.map_or("—".into(), |r| format!("{:.3}", r.friction_ratio)),
@@ -204,5 +238,12 @@ fn track_svg(job: &Job, answer: &Answer, t: &Tracked) -> String {
         crate::error::num(job.tolerance_mm),
         t.replans.len()
     )];
-    crate::io::svg::track_svg(&v(&job.target.points), &v(&t.closed_loop), &v(&t.open_loop), &replans, Some(&answer.start_pose(job)), &caption)
+    crate::io::svg::track_svg(
+        &v(&job.target.points),
+        &v(&t.closed_loop),
+        &v(&t.open_loop),
+        &replans,
+        Some(&answer.start_pose(job)),
+        &caption,
+    )
 }

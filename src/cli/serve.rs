@@ -72,11 +72,18 @@ fn whole(flag: &str, text: &str, lo: u64, hi: u64) -> Result<u64, CliError> {
 
 fn config(args: &ServeArgs) -> Result<Config, CliError> {
     let mut config = Config::new(super::sweep::db_path(args.db.as_deref()));
-    let bad_addr = || flag_error("--addr", format!("must be HOST:PORT, e.g. 127.0.0.1:8080 (got {})", crate::error::quote(&args.addr)));
+    let bad_addr = || {
+        flag_error(
+            "--addr",
+            format!("must be HOST:PORT, e.g. 127.0.0.1:8080 (got {})", crate::error::quote(&args.addr)),
+        )
+    };
     // A name (localhost) is looked up where it is given; the first address it has is used.
     config.addr = match args.addr.parse::<SocketAddr>() {
         Ok(addr) => addr,
-        Err(_) => std::net::ToSocketAddrs::to_socket_addrs(&args.addr).ok().and_then(|mut a| a.next()).ok_or_else(bad_addr)?,
+        Err(_) => {
+            std::net::ToSocketAddrs::to_socket_addrs(&args.addr).ok().and_then(|mut a| a.next()).ok_or_else(bad_addr)?
+        }
     };
     if let Some(w) = &args.workers {
         config.workers = whole("--workers", w, 1, MAX_WORKERS as u64)? as usize;
@@ -95,7 +102,10 @@ fn config(args: &ServeArgs) -> Result<Config, CliError> {
     for host in &args.allow_host {
         let name = host.trim();
         if name.is_empty() || name.contains(|c: char| c.is_whitespace() || c == '/' || c == ',') {
-            return Err(flag_error("--allow-host", format!("must be a host name such as crawler.lan (got {})", crate::error::quote(host))));
+            return Err(flag_error(
+                "--allow-host",
+                format!("must be a host name such as crawler.lan (got {})", crate::error::quote(host)),
+            ));
         }
         config.allow_hosts.push(name.to_string());
     }
@@ -115,12 +125,17 @@ pub fn run(args: ServeArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     let config = config(&args)?;
     init_logging();
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| CliError::Failed(e.to_string()))?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Failed(e.to_string()))?;
     let served = runtime.block_on(async {
         let db = config.db.clone();
         let server = Server::start(config).await.map_err(|e| match e {
             ServeError::Store(e) => super::sweep::store_error(&db, e),
-            e @ ServeError::NeedsToken(_) => flag_error("--addr", e.to_string().trim_start_matches("--addr: ").to_string()),
+            e @ ServeError::NeedsToken(_) => {
+                flag_error("--addr", e.to_string().trim_start_matches("--addr: ").to_string())
+            }
             ServeError::BadToken(problem) => flag_error("--token", problem),
             e @ ServeError::Bind(..) => CliError::Failed(e.to_string()),
         })?;
@@ -153,12 +168,20 @@ fn open_page(url: &str) {
     } else {
         ("xdg-open", &[])
     };
-    let opened =
-        std::process::Command::new(program).args(lead).arg(url).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn();
+    let opened = std::process::Command::new(program)
+        .args(lead)
+        .arg(url)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn();
     let mut child = match opened {
         Ok(child) => child,
         Err(e) => {
-            eprintln!("origami-crawl: --open: cannot run {program} ({}); open {url} by hand", crate::error::io_message(&e));
+            eprintln!(
+                "origami-crawl: --open: cannot run {program} ({}); open {url} by hand",
+                crate::error::io_message(&e)
+            );
             return;
         }
     };
@@ -174,7 +197,8 @@ fn open_page(url: &str) {
 
 /// One line per request on stderr; RUST_LOG overrides the level (default info).
 fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

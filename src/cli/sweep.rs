@@ -113,7 +113,9 @@ fn parse_number<T: std::str::FromStr>(flag: &str, text: &str, what: &str) -> Res
 
 /// `--db` > $ORIGAMI_CRAWL_DB > origami-crawl.db.
 pub fn db_path(flag: Option<&Path>) -> PathBuf {
-    flag.map(Path::to_path_buf).or_else(|| std::env::var_os(DB_ENV).filter(|v| !v.is_empty()).map(PathBuf::from)).unwrap_or_else(|| PathBuf::from("origami-crawl.db"))
+    flag.map(Path::to_path_buf)
+        .or_else(|| std::env::var_os(DB_ENV).filter(|v| !v.is_empty()).map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("origami-crawl.db"))
 }
 
 /// No file where the query looks: named by where the path came from, so that a user who gave
@@ -123,7 +125,10 @@ fn missing_database(flag_given: bool, path: &Path) -> CliError {
     match (flag_given, from_env) {
         (true, _) => flag_error("--db", format!("no database at {}", shown(path))),
         (false, true) => flag_error(&format!("${DB_ENV}"), format!("no database at {}", shown(path))),
-        (false, false) => CliError::input(shown(path), FieldError::new("", format!("no database here (the default without --db or ${DB_ENV})"))),
+        (false, false) => CliError::input(
+            shown(path),
+            FieldError::new("", format!("no database here (the default without --db or ${DB_ENV})")),
+        ),
     }
 }
 
@@ -149,7 +154,10 @@ pub(super) fn store_error(db: &Path, e: StoreError) -> CliError {
     let db = shown(db);
     match e {
         StoreError::BadQuery { param, rule } => flag_error(query_flag(param), rule),
-        StoreError::BadInput(rule) | StoreError::NotAStore(rule) | StoreError::NotFound(rule) | StoreError::CannotOpen(rule) => CliError::input(db, FieldError::new("", rule)),
+        StoreError::BadInput(rule)
+        | StoreError::NotAStore(rule)
+        | StoreError::NotFound(rule)
+        | StoreError::CannotOpen(rule) => CliError::input(db, FieldError::new("", rule)),
         StoreError::Compute(rule) => CliError::Failed(format!("sweep: {rule}")),
         e => CliError::Failed(format!("{db}: {e}")),
     }
@@ -192,7 +200,11 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
     };
     let options = load_options(args.options.as_deref())?;
     let plan = Plan::new(grid, shard);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(|i| format!("sweep-{i}")).build().map_err(|e| CliError::Failed(e.to_string()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("sweep-{i}"))
+        .build()
+        .map_err(|e| CliError::Failed(e.to_string()))?;
     let path = db_path(args.db.as_deref());
 
     let bar = super::progress_bar(plan.designs(), "designs");
@@ -225,7 +237,11 @@ pub fn run_sweep(args: SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 /// Builds the default atlas of a stored sweep, with its own progress bar.
-async fn build_atlas(store: &Store, sweep_id: i64, pool: Arc<rayon::ThreadPool>) -> Result<jobs::atlas::AtlasSummary, StoreError> {
+async fn build_atlas(
+    store: &Store,
+    sweep_id: i64,
+    pool: Arc<rayon::ThreadPool>,
+) -> Result<jobs::atlas::AtlasSummary, StoreError> {
     let sweep = store.sweep(sweep_id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {sweep_id}")))?;
     let bar = super::progress_bar(sweep.designs, "designs in the atlas");
     let never = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -290,7 +306,10 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
     }
     if let Some(c) = &args.class {
         let names: Vec<&str> = Class::ALL.iter().map(|c| c.name()).collect();
-        q.class = Some(Class::from_name(c).ok_or_else(|| flag_error("--class", format!("must be one of {} (got {})", names.join(", "), quote(c))))?);
+        q.class =
+            Some(Class::from_name(c).ok_or_else(|| {
+                flag_error("--class", format!("must be one of {} (got {})", names.join(", "), quote(c)))
+            })?);
     }
     let length = |flag: &str, m: &Option<String>| -> Result<Option<f64>, CliError> {
         let Some(m) = m else { return Ok(None) };
@@ -305,17 +324,25 @@ fn design_query(args: &QueryArgs) -> Result<(DesignQuery, Option<u64>), CliError
     q.robust.left_radius_max_mm = length("--turns-left-within", &args.turns_left_within)?;
     q.robust.right_radius_max_mm = length("--turns-right-within", &args.turns_right_within)?;
     q.robust.straight_step_min_mm = length("--straight-step-at-least", &args.straight_step_at_least)?;
-    let count = |flag: &str, k: &Option<String>| k.as_ref().map(|k| parse_number::<u32>(flag, k, "a whole number ≥ 0")).transpose();
+    let count = |flag: &str, k: &Option<String>| {
+        k.as_ref().map(|k| parse_number::<u32>(flag, k, "a whole number ≥ 0")).transpose()
+    };
     q.max_n_change = count("--max-n-change", &args.max_n_change)?;
     q.n_change = count("--n-change", &args.n_change)?;
     for m in &args.mode {
-        let kind: ModeKind = ModeKind::from_name(m).ok_or_else(|| flag_error("--mode", format!("must be straight, left or right (got {})", quote(m))))?;
+        let kind: ModeKind = ModeKind::from_name(m)
+            .ok_or_else(|| flag_error("--mode", format!("must be straight, left or right (got {})", quote(m))))?;
         if !q.modes.contains(&kind) {
             q.modes.push(kind);
         }
     }
     if let Some(o) = &args.order {
-        q.order = Order::from_name(o).ok_or_else(|| flag_error("--order", format!("must be L_min, L_T, L, alpha, kappa_T, robust_radius or index (got {})", quote(o))))?;
+        q.order = Order::from_name(o).ok_or_else(|| {
+            flag_error(
+                "--order",
+                format!("must be L_min, L_T, L, alpha, kappa_T, robust_radius or index (got {})", quote(o)),
+            )
+        })?;
     }
     q.descending = args.desc;
     let limit = match &args.limit {
@@ -352,7 +379,11 @@ pub fn run_query(args: QueryArgs, out: &mut dyn Write) -> Result<(), CliError> {
 /// even if a sweep starts meanwhile; returns the line that tells the user which it is.
 async fn choose_sweep(store: &Store, path: &Path, q: &mut DesignQuery) -> Result<String, CliError> {
     let sweeps = store.sweeps().await.map_err(|e| store_error(path, e))?;
-    let latest = sweeps.iter().map(|s| s.id).max().ok_or_else(|| CliError::input(shown(path), FieldError::new("", "holds no sweep yet (run sweep first)")))?;
+    let latest = sweeps
+        .iter()
+        .map(|s| s.id)
+        .max()
+        .ok_or_else(|| CliError::input(shown(path), FieldError::new("", "holds no sweep yet (run sweep first)")))?;
     let id = q.sweep_id.unwrap_or(latest);
     let Some(info) = sweeps.iter().find(|s| s.id == id) else {
         return Err(flag_error("--sweep", format!("no sweep {id} in {}; the latest is {latest}", shown(path))));
@@ -371,7 +402,13 @@ async fn choose_sweep(store: &Store, path: &Path, q: &mut DesignQuery) -> Result
 }
 
 /// Pages through with the library's cursor, so memory stays bounded for any result size.
-async fn write_rows(store: &Store, path: &Path, mut q: DesignQuery, limit: Option<u64>, out: &mut dyn Write) -> Result<(), CliError> {
+async fn write_rows(
+    store: &Store,
+    path: &Path,
+    mut q: DesignQuery,
+    limit: Option<u64>,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
     let mut left = limit.unwrap_or(u64::MAX);
     while left > 0 {
         q.limit = left.min(1000) as u32;
@@ -395,13 +432,20 @@ mod tests {
     #[test]
     fn store_errors_are_one_line_with_the_place_once() {
         let db = Path::new("/data/sweeps.db");
-        let e = store_error(db, StoreError::Compute("designs 0..16384: internal error: boom (a bug; please report it)".into()));
-        assert_eq!((e.exit_code(), e.to_string().as_str()), (3, "sweep: designs 0..16384: internal error: boom (a bug; please report it)"));
+        let e = store_error(
+            db,
+            StoreError::Compute("designs 0..16384: internal error: boom (a bug; please report it)".into()),
+        );
+        assert_eq!(
+            (e.exit_code(), e.to_string().as_str()),
+            (3, "sweep: designs 0..16384: internal error: boom (a bug; please report it)")
+        );
         let e = store_error(db, StoreError::CannotOpen("cannot open or create the file".into()));
         assert_eq!((e.exit_code(), e.to_string().as_str()), (2, "/data/sweeps.db: cannot open or create the file"));
         let e = store_error(db, StoreError::BadInput("not an SQLite database".into()));
         assert_eq!(e.to_string(), "/data/sweeps.db: not an SQLite database");
-        let e = store_error(db, StoreError::BadQuery { param: QueryParam::MinL, rule: "must be a finite number".into() });
+        let e =
+            store_error(db, StoreError::BadQuery { param: QueryParam::MinL, rule: "must be a finite number".into() });
         assert_eq!((e.exit_code(), e.to_string().as_str()), (2, "--min-L: must be a finite number"));
         let long = PathBuf::from(format!("/{}/x.db", "d".repeat(500)));
         let e = store_error(&long, StoreError::NotAStore("not an SQLite database".into()));

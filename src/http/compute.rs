@@ -58,7 +58,10 @@ impl Compute {
         .await;
         running.fetch_sub(1, Ordering::Relaxed);
         outcome.map_err(|e| match e.try_into_panic() {
-            Ok(payload) => ApiError::internal(format!("internal error: {} (a bug; please report it)", crate::error::panic_message(&*payload))),
+            Ok(payload) => ApiError::internal(format!(
+                "internal error: {} (a bug; please report it)",
+                crate::error::panic_message(&*payload)
+            )),
             Err(_) => ApiError::internal("the computation was stopped"),
         })
     }

@@ -99,14 +99,20 @@ fn own_error_answer(written: &[u8]) -> Option<Vec<u8>> {
     let head = std::str::from_utf8(written).ok()?;
     let status: u16 = head.strip_prefix("HTTP/1.1 ")?.get(..3)?.parse().ok()?;
     let lower = head.to_ascii_lowercase();
-    if !(400..600).contains(&status) || !lower.ends_with("\r\n\r\n") || !lower.contains("\r\ncontent-length: 0\r\n") || lower.contains("\r\nx-request-id:") {
+    if !(400..600).contains(&status)
+        || !lower.ends_with("\r\n\r\n")
+        || !lower.contains("\r\ncontent-length: 0\r\n")
+        || lower.contains("\r\nx-request-id:")
+    {
         return None;
     }
     let (code, message) = match status {
         414 => ("too_large", "the request's URI is too long"),
         431 => ("too_large", "the request's headers are too large"),
         505 => ("bad_request", "only HTTP/1.0 and HTTP/1.1 are served"),
-        _ => ("bad_request", "the request cannot be read as HTTP/1.1 (its request line, a header or its Content-Length)"),
+        _ => {
+            ("bad_request", "the request cannot be read as HTTP/1.1 (its request line, a header or its Content-Length)")
+        }
     };
     let reason = head.lines().next()?.get(13..).unwrap_or_default();
     Some(error_answer(&format!("{status} {reason}"), code, message, ""))
@@ -114,8 +120,14 @@ fn own_error_answer(written: &[u8]) -> Option<Vec<u8>> {
 
 /// A whole HTTP/1.1 answer in the JSON error form, that closes the connection.
 fn error_answer(status_line: &str, code: &'static str, message: &str, headers: &str) -> Vec<u8> {
-    let body = serde_json::to_vec(&super::error::ErrorBody { error: super::error::ErrorDetail { code, message: message.to_string(), field: None } }).unwrap_or_default();
-    let head = format!("HTTP/1.1 {status_line}\r\ncontent-type: application/json\r\ncontent-length: {}\r\n{headers}connection: close\r\n\r\n", body.len());
+    let body = serde_json::to_vec(&super::error::ErrorBody {
+        error: super::error::ErrorDetail { code, message: message.to_string(), field: None },
+    })
+    .unwrap_or_default();
+    let head = format!(
+        "HTTP/1.1 {status_line}\r\ncontent-type: application/json\r\ncontent-length: {}\r\n{headers}connection: close\r\n\r\n",
+        body.len()
+    );
     [head.into_bytes(), body].concat()
 }
 
@@ -240,7 +252,12 @@ async fn until(stopped: &mut watch::Receiver<bool>) {
 
 /// 503 at once to a connection over the cap.
 async fn refuse(mut tcp: TcpStream, cap: usize) {
-    let answer = error_answer("503 Service Unavailable", "busy", &format!("the server has {cap} connections open, its most; try again shortly"), "retry-after: 1\r\n");
+    let answer = error_answer(
+        "503 Service Unavailable",
+        "busy",
+        &format!("the server has {cap} connections open, its most; try again shortly"),
+        "retry-after: 1\r\n",
+    );
     let _ = tokio::time::timeout(Duration::from_secs(1), async {
         tcp.write_all(&answer).await?;
         tcp.shutdown().await
@@ -250,7 +267,8 @@ async fn refuse(mut tcp: TcpStream, cap: usize) {
 
 async fn connection(tcp: TcpStream, app: Router, limits: ConnLimits, mut stopped: watch::Receiver<bool>) {
     // A new connection owes its first request's headers: the header bound holds from the start.
-    let shared: Shared = Arc::new(Watch { phase: Mutex::new(Phase::Head(Instant::now())), begun: tokio::sync::Notify::new() });
+    let shared: Shared =
+        Arc::new(Watch { phase: Mutex::new(Phase::Head(Instant::now())), begun: tokio::sync::Notify::new() });
     let io = TokioIo::new(Watched { tcp, phase: shared.clone(), pending: None });
     let in_service = shared.clone();
     let service = hyper::service::service_fn(move |mut req: hyper::Request<Incoming>| {

@@ -23,12 +23,17 @@ async fn find(app: &AppState, id: &str) -> Result<StoredDesign, ApiError> {
 
 /// The design's sheet; an invalid design (the grid holds them) has none to draw.
 fn sheet_of(d: &StoredDesign) -> Result<FlatSheet, ApiError> {
-    FlatSheet::new(&d.record.design).map_err(|e| ApiError::not_found(format!("design {} is invalid ({e}): it has no crease pattern", d.id)))
+    FlatSheet::new(&d.record.design)
+        .map_err(|e| ApiError::not_found(format!("design {} is invalid ({e}): it has no crease pattern", d.id)))
 }
 
 /// The options the design's sweep analysed it with.
 async fn options_of(app: &AppState, d: &StoredDesign) -> Result<ModelOptions, ApiError> {
-    let info = app.store.sweep(d.sweep_id).await?.ok_or_else(|| ApiError::internal(format!("design {}: its sweep {} is missing", d.id, d.sweep_id)))?;
+    let info = app
+        .store
+        .sweep(d.sweep_id)
+        .await?
+        .ok_or_else(|| ApiError::internal(format!("design {}: its sweep {} is missing", d.id, d.sweep_id)))?;
     serde_json::from_str(&info.options).map_err(|e| ApiError::internal(format!("sweep {} options: {e}", d.sweep_id)))
 }
 
@@ -62,7 +67,8 @@ pub async fn get(State(app): State<AppState>, Path(id): Path<String>) -> Result<
 )]
 pub async fn pattern(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
     let d = find(&app, &id).await?;
-    Ok(file("image/svg+xml", pattern_svg(&sheet_of(&d)?, &crate::model::options::ModelOptions::default(), None)).into_response())
+    Ok(file("image/svg+xml", pattern_svg(&sheet_of(&d)?, &crate::model::options::ModelOptions::default(), None))
+        .into_response())
 }
 
 #[utoipa::path(
@@ -111,9 +117,10 @@ pub async fn trajectory(State(app): State<AppState>, Path(id): Path<String>) -> 
             // As the analysis measures it: from the last fast step, along the slow ones short of
             // flat. A design that failed while folding has no deflation path to draw.
             let path: Vec<_> = match a.inflation_steps.checked_sub(1).and_then(|k| a.steps.get(k)) {
-                Some(start) => {
-                    std::iter::once(start).chain(a.steps.iter().skip(a.inflation_steps).filter(|s| s.beta < std::f64::consts::PI)).map(|s| (beta_deg(s.beta), s.com)).collect()
-                }
+                Some(start) => std::iter::once(start)
+                    .chain(a.steps.iter().skip(a.inflation_steps).filter(|s| s.beta < std::f64::consts::PI))
+                    .map(|s| (beta_deg(s.beta), s.com))
+                    .collect(),
                 None => Vec::new(),
             };
             let r = &a.report;

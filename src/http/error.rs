@@ -52,7 +52,11 @@ impl ApiError {
     }
 
     pub fn unauthorized() -> ApiError {
-        ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", "this server has a token: requests to /v1 and /metrics need the header Authorization: Bearer <the server's token>")
+        ApiError::new(
+            StatusCode::UNAUTHORIZED,
+            "unauthorized",
+            "this server has a token: requests to /v1 and /metrics need the header Authorization: Bearer <the server's token>",
+        )
     }
 
     /// 403: the request names a host this server does not answer to, or comes from another
@@ -76,7 +80,11 @@ impl ApiError {
     }
 
     pub fn method_not_allowed() -> ApiError {
-        ApiError::new(StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed", "this path does not take that method (the Allow header lists those it takes)")
+        ApiError::new(
+            StatusCode::METHOD_NOT_ALLOWED,
+            "method_not_allowed",
+            "this path does not take that method (the Allow header lists those it takes)",
+        )
     }
 
     pub fn conflict(message: impl Into<String>) -> ApiError {
@@ -99,7 +107,10 @@ impl ApiError {
 
     /// 503: the work did not finish within its time cap; trying again may.
     pub fn unavailable(message: impl Into<String>, retry_after_s: u64) -> ApiError {
-        ApiError { retry_after_s: Some(retry_after_s), ..ApiError::new(StatusCode::SERVICE_UNAVAILABLE, "busy", message) }
+        ApiError {
+            retry_after_s: Some(retry_after_s),
+            ..ApiError::new(StatusCode::SERVICE_UNAVAILABLE, "busy", message)
+        }
     }
 
     /// 500: the server's own failure (its database), never the input's.
@@ -123,7 +134,8 @@ impl ApiError {
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let body = serde_json::to_vec(&ErrorBody { error: self.detail }).unwrap_or_default();
-        let mut response = (self.status, [(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], body).into_response();
+        let mut response =
+            (self.status, [(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], body).into_response();
         if let Some(s) = self.retry_after_s {
             response.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(s));
         }

@@ -31,14 +31,26 @@ impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for Body<T>
         match essence.as_deref() {
             Some(e) if e == "application/json" || e.ends_with("+json") => {}
             Some(e) => {
-                return Err(ApiError::unsupported_media_type(format!("the body must be JSON (Content-Type: application/json), not {}", quote(e))));
+                return Err(ApiError::unsupported_media_type(format!(
+                    "the body must be JSON (Content-Type: application/json), not {}",
+                    quote(e)
+                )));
             }
             None => {
-                return Err(ApiError::unsupported_media_type("the body must be JSON, declared with Content-Type: application/json"));
+                return Err(ApiError::unsupported_media_type(
+                    "the body must be JSON, declared with Content-Type: application/json",
+                ));
             }
         }
-        let too_large = || ApiError::too_large(format!("the body may be at most {} bytes ({} MiB)", MAX_BODY_BYTES, MAX_BODY_BYTES >> 20));
-        let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<u64>().ok());
+        let too_large = || {
+            ApiError::too_large(format!(
+                "the body may be at most {} bytes ({} MiB)",
+                MAX_BODY_BYTES,
+                MAX_BODY_BYTES >> 20
+            ))
+        };
+        let declared =
+            req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<u64>().ok());
         if declared.is_some_and(|n| n > MAX_BODY_BYTES as u64) {
             return Err(too_large());
         }
@@ -46,7 +58,9 @@ impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for Body<T>
         // be refused only when 2 MiB had come, or at the body timeout. Every JSON client sends
         // the length of a body it holds.
         if declared.is_none() && req.headers().contains_key(header::TRANSFER_ENCODING) {
-            return Err(ApiError::length_required("the body must be sent with a Content-Length (a chunked body is not read)"));
+            return Err(ApiError::length_required(
+                "the body must be sent with a Content-Length (a chunked body is not read)",
+            ));
         }
         let limit = req.extensions().get::<BodyTimeout>().map_or(DEFAULT_BODY_TIMEOUT, |t| t.0);
         let mut body = req.into_body();
@@ -63,7 +77,9 @@ impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for Body<T>
             }
             Ok(())
         };
-        tokio::time::timeout(limit, reading).await.map_err(|_| ApiError::timeout(format!("the body did not arrive within {} s", limit.as_secs())))??;
+        tokio::time::timeout(limit, reading)
+            .await
+            .map_err(|_| ApiError::timeout(format!("the body did not arrive within {} s", limit.as_secs())))??;
         parse_json(&bytes).map(Body)
     }
 }
@@ -79,7 +95,8 @@ pub fn parse_json<T: DeserializeOwned + Serialize>(bytes: &[u8]) -> Result<T, Ap
     }
     // Syntax first, apart from any type: `{"a":1,}` is a stray comma, not a field.
     if let Err(e) = serde_json::from_slice::<serde::de::IgnoredAny>(bytes) {
-        let rule = crate::io::parse_bytes::<serde::de::IgnoredAny>(bytes).err().map_or_else(|| e.to_string(), |f| f.rule);
+        let rule =
+            crate::io::parse_bytes::<serde::de::IgnoredAny>(bytes).err().map_or_else(|| e.to_string(), |f| f.rule);
         return Err(ApiError::bad_request(rule));
     }
     if let Err(e) = std::str::from_utf8(bytes) {
@@ -87,7 +104,9 @@ pub fn parse_json<T: DeserializeOwned + Serialize>(bytes: &[u8]) -> Result<T, Ap
     }
     // A lone surrogate (`"\ud800"`) passes the syntax pass above, which skips strings: it is
     // still broken JSON text, not a broken rule.
-    crate::io::parse_strict(bytes).map_err(|e| if e.rule.starts_with(crate::io::NOT_JSON) { ApiError::bad_request(e.rule) } else { ApiError::invalid(e) })
+    crate::io::parse_strict(bytes).map_err(|e| {
+        if e.rule.starts_with(crate::io::NOT_JSON) { ApiError::bad_request(e.rule) } else { ApiError::invalid(e) }
+    })
 }
 
 /// 422 for a query parameter the path does not take.
@@ -106,7 +125,8 @@ impl<S: Send + Sync> FromRequestParts<S> for Query {
 
     async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, ApiError> {
         let text = parts.uri.query().unwrap_or_default();
-        let pairs: Vec<(String, String)> = serde_urlencoded::from_str(text).map_err(|_| ApiError::bad_request("the query string cannot be read"))?;
+        let pairs: Vec<(String, String)> =
+            serde_urlencoded::from_str(text).map_err(|_| ApiError::bad_request("the query string cannot be read"))?;
         Ok(Query { pairs })
     }
 }

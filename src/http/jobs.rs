@@ -112,10 +112,12 @@ pub async fn submit(State(app): State<AppState>, mut query: Query, Body(job): Bo
 pub async fn list(State(app): State<AppState>, mut query: Query) -> Result<Response, ApiError> {
     let status = match query.text("status")? {
         None => None,
-        Some(s) => Some(
-            JobStatus::from_name(&s)
-                .ok_or_else(|| crate::error::FieldError::new("status", format!("must be queued, running, done, failed or cancelled (got {})", crate::error::quote(&s))))?,
-        ),
+        Some(s) => Some(JobStatus::from_name(&s).ok_or_else(|| {
+            crate::error::FieldError::new(
+                "status",
+                format!("must be queued, running, done, failed or cancelled (got {})", crate::error::quote(&s)),
+            )
+        })?),
     };
     let limit = query.whole("limit", 1, MAX_LIST)?.unwrap_or(100) as u32;
     let cursor = query.text("cursor")?;
@@ -174,14 +176,17 @@ pub async fn cancel(State(app): State<AppState>, Path(id): Path<String>) -> Resu
 async fn answer_of(app: &AppState, id: &str) -> Result<(Job, Answer), ApiError> {
     let out = find(app, id).await?;
     let Some(result) = &out.result else {
-        return Err(ApiError::conflict(format!("job {} is {} and has no result", crate::error::quote(id), out.status.name())));
+        return Err(ApiError::conflict(format!(
+            "job {} is {} and has no result",
+            crate::error::quote(id),
+            out.status.name()
+        )));
     };
     let answer = Answer::of(result).map_err(ApiError::internal)?;
-    let job: Job = out
-        .job
-        .as_ref()
-        .and_then(|j| serde_json::from_value(j.clone()).ok())
-        .ok_or_else(|| ApiError::internal(format!("job {}: the stored job cannot be read", crate::error::quote(id))))?;
+    let job: Job =
+        out.job.as_ref().and_then(|j| serde_json::from_value(j.clone()).ok()).ok_or_else(|| {
+            ApiError::internal(format!("job {}: the stored job cannot be read", crate::error::quote(id)))
+        })?;
     Ok((job, answer))
 }
 
@@ -272,7 +277,11 @@ the job has no answer. Needs the server's token, when it has one (401).",
         (status = 503, description = "Nothing was found within `seconds`", body = ErrorBody, headers(("Retry-After" = u64, description = "Seconds to wait"))),
     )
 )]
-pub async fn replan(State(app): State<AppState>, Path(id): Path<String>, Body(request): Body<crate::jobs::queue::ReplanRequest>) -> Result<Response, ApiError> {
+pub async fn replan(
+    State(app): State<AppState>,
+    Path(id): Path<String>,
+    Body(request): Body<crate::jobs::queue::ReplanRequest>,
+) -> Result<Response, ApiError> {
     let out = app.jobs.replan(&id, request).await?;
     Ok(answer(StatusCode::CREATED, &out))
 }

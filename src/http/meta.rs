@@ -46,7 +46,12 @@ pub async fn metrics(State(app): State<AppState>) -> Response {
     gauge(&mut out, "origami_crawl_queue_depth", "Jobs waiting for a worker.", app.jobs.depth());
     gauge(&mut out, "origami_crawl_workers", "Job workers.", app.jobs.config().workers);
     gauge(&mut out, "origami_crawl_workers_busy", "Job workers running a job.", app.jobs.busy());
-    gauge(&mut out, "origami_crawl_compute_slots", "Slots for simulate, analyze and trajectory requests.", app.compute.size());
+    gauge(
+        &mut out,
+        "origami_crawl_compute_slots",
+        "Slots for simulate, analyze and trajectory requests.",
+        app.compute.size(),
+    );
     gauge(&mut out, "origami_crawl_compute_slots_busy", "Slots computing now.", app.compute.running());
     out.push_str("# HELP origami_crawl_jobs Stored jobs by status.\n# TYPE origami_crawl_jobs gauge\n");
     match app.jobs.counts().await {
@@ -58,7 +63,12 @@ pub async fn metrics(State(app): State<AppState>) -> Response {
         Err(e) => tracing::warn!("metrics: jobs by status: {e}"),
     }
     let (stored, total) = app.sweeps.current().map_or((0, 0), |(_, p)| (p.stored, p.total));
-    gauge(&mut out, "origami_crawl_sweep_designs_stored", "Designs stored by the running sweep (0 when none runs).", stored as usize);
+    gauge(
+        &mut out,
+        "origami_crawl_sweep_designs_stored",
+        "Designs stored by the running sweep (0 when none runs).",
+        stored as usize,
+    );
     gauge(&mut out, "origami_crawl_sweep_designs", "Designs of the running sweep (0 when none runs).", total as usize);
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4; charset=utf-8")], out).into_response()
 }

@@ -47,21 +47,42 @@ impl Metrics {
         out.push_str("# TYPE origami_crawl_http_requests_total counter\n");
         for ((method, route), s) in routes.iter() {
             for (status, n) in &s.by_status {
-                let _ = writeln!(out, "origami_crawl_http_requests_total{{method=\"{method}\",route=\"{}\",status=\"{status}\"}} {n}", label(route));
+                let _ = writeln!(
+                    out,
+                    "origami_crawl_http_requests_total{{method=\"{method}\",route=\"{}\",status=\"{status}\"}} {n}",
+                    label(route)
+                );
             }
         }
-        out.push_str("# HELP origami_crawl_http_request_duration_seconds Time to answer HTTP requests, by method and route.\n");
+        out.push_str(
+            "# HELP origami_crawl_http_request_duration_seconds Time to answer HTTP requests, by method and route.\n",
+        );
         out.push_str("# TYPE origami_crawl_http_request_duration_seconds histogram\n");
         for ((method, route), s) in routes.iter() {
             let route = label(route);
             let mut cumulative = 0;
             for (le, n) in BUCKETS.iter().zip(s.buckets) {
                 cumulative += n;
-                let _ = writeln!(out, "origami_crawl_http_request_duration_seconds_bucket{{method=\"{method}\",route=\"{route}\",le=\"{le}\"}} {cumulative}");
+                let _ = writeln!(
+                    out,
+                    "origami_crawl_http_request_duration_seconds_bucket{{method=\"{method}\",route=\"{route}\",le=\"{le}\"}} {cumulative}"
+                );
             }
-            let _ = writeln!(out, "origami_crawl_http_request_duration_seconds_bucket{{method=\"{method}\",route=\"{route}\",le=\"+Inf\"}} {}", s.count);
-            let _ = writeln!(out, "origami_crawl_http_request_duration_seconds_sum{{method=\"{method}\",route=\"{route}\"}} {}", s.sum_s);
-            let _ = writeln!(out, "origami_crawl_http_request_duration_seconds_count{{method=\"{method}\",route=\"{route}\"}} {}", s.count);
+            let _ = writeln!(
+                out,
+                "origami_crawl_http_request_duration_seconds_bucket{{method=\"{method}\",route=\"{route}\",le=\"+Inf\"}} {}",
+                s.count
+            );
+            let _ = writeln!(
+                out,
+                "origami_crawl_http_request_duration_seconds_sum{{method=\"{method}\",route=\"{route}\"}} {}",
+                s.sum_s
+            );
+            let _ = writeln!(
+                out,
+                "origami_crawl_http_request_duration_seconds_count{{method=\"{method}\",route=\"{route}\"}} {}",
+                s.count
+            );
         }
     }
 }

@@ -124,7 +124,9 @@ pub struct AppState {
 /// A JSON answer.
 pub(crate) fn json<T: Serialize + ?Sized>(status: StatusCode, value: &T) -> Response {
     match serde_json::to_vec(value) {
-        Ok(bytes) => (status, [(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], bytes).into_response(),
+        Ok(bytes) => {
+            (status, [(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))], bytes).into_response()
+        }
         Err(e) => ApiError::internal(format!("the answer cannot be written: {e}")).into_response(),
     }
 }
@@ -175,7 +177,9 @@ impl utoipa::Modify for BearerScheme {
         let components = openapi.components.get_or_insert_with(Default::default);
         let scheme = HttpBuilder::new()
             .scheme(HttpAuthScheme::Bearer)
-            .description(Some("The server's token (--token or $ORIGAMI_CRAWL_TOKEN); needed only when the server has one"))
+            .description(Some(
+                "The server's token (--token or $ORIGAMI_CRAWL_TOKEN); needed only when the server has one",
+            ))
             .build();
         components.add_security_scheme("bearer", SecurityScheme::Http(scheme));
     }
@@ -274,11 +278,15 @@ fn host_name(authority: &str) -> String {
     if let Some(rest) = a.strip_prefix('[') {
         return rest.split(']').next().unwrap_or_default().to_string();
     }
-    a.rsplit_once(':').filter(|(_, port)| port.bytes().all(|b| b.is_ascii_digit())).map_or(a.clone(), |(h, _)| h.to_string())
+    a.rsplit_once(':')
+        .filter(|(_, port)| port.bytes().all(|b| b.is_ascii_digit()))
+        .map_or(a.clone(), |(h, _)| h.to_string())
 }
 
 fn is_loopback_name(name: &str) -> bool {
-    name == "localhost" || name.ends_with(".localhost") || name.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+    name == "localhost"
+        || name.ends_with(".localhost")
+        || name.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
 }
 
 /// The paths the token guards: everything but the page, the health check and the document.
@@ -292,13 +300,17 @@ async fn gate(State(gate): State<Gate>, req: Request, next: Next) -> Response {
     if let Some(h) = host
         && !gate.site.host_ok(h)
     {
-        return ApiError::forbidden(format!("this server does not answer to the name {} (give it with --allow-host to allow it)", crate::error::quote(&host_name(h))))
-            .into_response();
+        return ApiError::forbidden(format!(
+            "this server does not answer to the name {} (give it with --allow-host to allow it)",
+            crate::error::quote(&host_name(h))
+        ))
+        .into_response();
     }
     if let Some(origin) = headers.get(header::ORIGIN)
         && !gate.site.origin_ok(origin.to_str().unwrap_or_default(), host)
     {
-        return ApiError::forbidden("a request from another site's page is refused (its Origin is not this server)").into_response();
+        return ApiError::forbidden("a request from another site's page is refused (its Origin is not this server)")
+            .into_response();
     }
     // A browser names who made the request: an `<img>` or a script of another page (even a
     // page of another port of this host, "same-site") may not probe which ids exist. Clients
@@ -307,7 +319,11 @@ async fn gate(State(gate): State<Gate>, req: Request, next: Next) -> Response {
         && guarded(req.uri().path())
         && !matches!(made_by, "same-origin" | "none")
     {
-        return ApiError::forbidden(format!("a request made by another page ({}) is refused: only this server's page may ask", crate::error::quote(made_by))).into_response();
+        return ApiError::forbidden(format!(
+            "a request made by another page ({}) is refused: only this server's page may ask",
+            crate::error::quote(made_by)
+        ))
+        .into_response();
     }
     if let Some(token) = &gate.token
         && guarded(req.uri().path())
@@ -345,7 +361,13 @@ fn parameters(doc: &utoipa::openapi::OpenApi) -> Parameters {
     let mut out = Parameters::new();
     for (path, item) in &doc.paths.paths {
         let by_method = out.entry(path.clone()).or_default();
-        let ops = [("GET", &item.get), ("POST", &item.post), ("DELETE", &item.delete), ("PUT", &item.put), ("PATCH", &item.patch)];
+        let ops = [
+            ("GET", &item.get),
+            ("POST", &item.post),
+            ("DELETE", &item.delete),
+            ("PUT", &item.put),
+            ("PATCH", &item.patch),
+        ];
         for (method, op) in ops {
             if let Some(op) = op {
                 let names = op
@@ -353,7 +375,9 @@ fn parameters(doc: &utoipa::openapi::OpenApi) -> Parameters {
                     .iter()
                     .flatten()
                     .filter_map(|p| match p {
-                        utoipa::openapi::RefOr::T(p) if matches!(p.parameter_in, ParameterIn::Query) => Some(p.name.clone()),
+                        utoipa::openapi::RefOr::T(p) if matches!(p.parameter_in, ParameterIn::Query) => {
+                            Some(p.name.clone())
+                        }
                         _ => None,
                     })
                     .collect();
@@ -397,18 +421,30 @@ fn same(a: &[u8], b: &[u8]) -> bool {
 async fn json_errors(req: Request, next: Next) -> Response {
     let response = next.run(req).await;
     let status = response.status();
-    let is_json = response.headers().get(header::CONTENT_TYPE).is_some_and(|v| v.as_bytes().starts_with(b"application/json"));
+    let is_json =
+        response.headers().get(header::CONTENT_TYPE).is_some_and(|v| v.as_bytes().starts_with(b"application/json"));
     if !(status.is_client_error() || status.is_server_error()) || is_json {
         return response;
     }
     let (parts, body) = response.into_parts();
-    let text = axum::body::to_bytes(body, 4096).await.map(|b| String::from_utf8_lossy(&b).trim().to_string()).unwrap_or_default();
+    let text = axum::body::to_bytes(body, 4096)
+        .await
+        .map(|b| String::from_utf8_lossy(&b).trim().to_string())
+        .unwrap_or_default();
     let error = match status {
         StatusCode::NOT_FOUND => ApiError::not_found("nothing here: see /openapi.json for the paths"),
         StatusCode::METHOD_NOT_ALLOWED => ApiError::method_not_allowed(),
         StatusCode::PAYLOAD_TOO_LARGE => ApiError::too_large(text),
-        s if s.is_server_error() => ApiError::internal(if text.is_empty() { "internal error (a bug; please report it)".to_string() } else { text }),
-        _ => ApiError::bad_request(if text.is_empty() { status.canonical_reason().unwrap_or("bad request").to_string() } else { text }),
+        s if s.is_server_error() => ApiError::internal(if text.is_empty() {
+            "internal error (a bug; please report it)".to_string()
+        } else {
+            text
+        }),
+        _ => ApiError::bad_request(if text.is_empty() {
+            status.canonical_reason().unwrap_or("bad request").to_string()
+        } else {
+            text
+        }),
     };
     let mut fixed = error.into_response();
     *fixed.status_mut() = status;
@@ -442,7 +478,9 @@ fn router(api: axum::Router<AppState>, state: AppState, who: Gate, known: Parame
                     tracing::info_span!("request", id = %id, method = %req.method(), uri = %req.uri())
                 })
                 .on_request(())
-                .on_response(DefaultOnResponse::new().level(tracing::Level::INFO).latency_unit(tower_http::LatencyUnit::Micros))
+                .on_response(
+                    DefaultOnResponse::new().level(tracing::Level::INFO).latency_unit(tower_http::LatencyUnit::Micros),
+                )
                 .on_failure(()),
         )
         .layer(SetRequestIdLayer::x_request_id(ids))
@@ -451,7 +489,9 @@ fn router(api: axum::Router<AppState>, state: AppState, who: Gate, known: Parame
 /// Why the server could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum ServeError {
-    #[error("--addr: {0} is not a loopback address: give a token (--token or ${TOKEN_ENV}), which every request to /v1 and /metrics must then carry")]
+    #[error(
+        "--addr: {0} is not a loopback address: give a token (--token or ${TOKEN_ENV}), which every request to /v1 and /metrics must then carry"
+    )]
     NeedsToken(SocketAddr),
     #[error("--addr: cannot listen on {0}: {1}")]
     Bind(SocketAddr, String),
@@ -484,7 +524,11 @@ impl Server {
         let listener = tokio::net::TcpListener::bind(config.addr).await.map_err(bind_error)?;
         let addr = listener.local_addr().map_err(bind_error)?;
         let store = Store::open(&config.db).await?;
-        let queue_config = QueueConfig { workers, capacity: config.queue.max(1), max_job_seconds: config.max_job_seconds.min(crate::inverse::job::MAX_SECONDS) };
+        let queue_config = QueueConfig {
+            workers,
+            capacity: config.queue.max(1),
+            max_job_seconds: config.max_job_seconds.min(crate::inverse::job::MAX_SECONDS),
+        };
         let jobs = JobQueue::start(store.clone(), queue_config).await?;
         let sweeps = SweepRunner::new(store.clone(), workers)?;
         match sweeps.resume_unfinished().await {
@@ -500,13 +544,24 @@ impl Server {
             sweeps: sweeps.clone(),
             compute: compute::Compute::new(workers),
             metrics: metrics::Metrics::default(),
-            limits: Arc::new(Limits { max_sweep_designs: config.max_sweep_designs, max_response_bytes: config.max_response_bytes }),
+            limits: Arc::new(Limits {
+                max_sweep_designs: config.max_sweep_designs,
+                max_response_bytes: config.max_response_bytes,
+            }),
             openapi: axum::body::Bytes::from(pretty_json(&doc)),
         };
-        let site = Site { loopback: config.addr.ip().is_loopback(), allowed: config.allow_hosts.iter().map(|h| h.trim().to_ascii_lowercase()).collect() };
+        let site = Site {
+            loopback: config.addr.ip().is_loopback(),
+            allowed: config.allow_hosts.iter().map(|h| h.trim().to_ascii_lowercase()).collect(),
+        };
         let gate = Gate { token: token.map(Arc::from), site: Arc::new(site) };
         let app = router(api, state, gate, parameters(&doc));
-        let limits = conn::ConnLimits { header: config.header_timeout, body: config.body_timeout, idle: config.idle_timeout, max_connections: config.max_connections };
+        let limits = conn::ConnLimits {
+            header: config.header_timeout,
+            body: config.body_timeout,
+            idle: config.idle_timeout,
+            max_connections: config.max_connections,
+        };
         let (stop, stopped) = watch::channel(false);
         let task = tokio::spawn(async move {
             let until_stopped = |mut rx: watch::Receiver<bool>| async move {
@@ -517,7 +572,8 @@ impl Server {
                 until_stopped(stopped.clone()).await;
                 // Long work sees the stop at once; bounded all the same, so that a stop ends the
                 // server (work cut off here runs again after a restart, as after a kill).
-                let _ = tokio::time::timeout(conn::DRAIN, async { tokio::join!(jobs.shutdown(), sweeps.shutdown()) }).await;
+                let _ =
+                    tokio::time::timeout(conn::DRAIN, async { tokio::join!(jobs.shutdown(), sweeps.shutdown()) }).await;
             };
             tokio::join!(serving, background);
             store.close().await;

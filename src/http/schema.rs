@@ -6,8 +6,8 @@
 //! [`CROSS_FIELD_RULES`] and in the document's description.
 
 use crate::inverse::job::{
-    FRICTION_RATIO_HI_RANGE, FRICTION_RATIO_LO_RANGE, MAX_BETA_ERROR_DEG, MAX_EVALUATIONS, MAX_MIN_SECTOR_DEG, MAX_SECONDS, MAX_SEGMENTS as MAX_JOB_SEGMENTS, MAX_TARGET_MM,
-    MAX_TARGET_POINTS,
+    FRICTION_RATIO_HI_RANGE, FRICTION_RATIO_LO_RANGE, MAX_BETA_ERROR_DEG, MAX_EVALUATIONS, MAX_MIN_SECTOR_DEG,
+    MAX_SECONDS, MAX_SEGMENTS as MAX_JOB_SEGMENTS, MAX_TARGET_MM, MAX_TARGET_POINTS,
 };
 use crate::inverse::replan::MAX_OBSERVATIONS;
 use crate::jobs::queue::MAX_SERVICE_REPLAN_SECONDS;
@@ -27,7 +27,8 @@ within the server's --max-sweep-designs; a job's min_window_deg no wider than it
 of min_window_deg; a re-plan's observations in increasing order of cycles_done and within executed, which the job's design must be able to run.";
 
 const JOB_CURSOR: &str = "^j[1-9][0-9]{0,17}$";
-const DESIGN_CURSOR: &str = "^[0-9]{1,18}[.](index[.](asc|desc)[.]-|(L|L_min|L_T|alpha|kappa_T)[.](asc|desc)[.][0-9a-f]{16})[.][0-9]{1,18}$";
+const DESIGN_CURSOR: &str =
+    "^[0-9]{1,18}[.](index[.](asc|desc)[.]-|(L|L_min|L_T|alpha|kappa_T)[.](asc|desc)[.][0-9a-f]{16})[.][0-9]{1,18}$";
 
 fn range(lo: f64, hi: f64) -> Value {
     json!({"minimum": lo, "maximum": hi})
@@ -53,12 +54,21 @@ fn rules() -> Vec<(String, Value)> {
     let sector = range(SECTOR_RANGE_DEG.0, SECTOR_RANGE_DEG.1);
     let theta_v = range(THETA_V_RANGE_DEG.0, THETA_V_RANGE_DEG.1);
     let vertex = json!({"exclusiveMinimum": 0.0, "maximum": LENGTH_RANGE_MM.1});
-    let design: [(&str, &Value); 8] =
-        [("b", &length), ("h", &length), ("theta1", &sector), ("theta2", &sector), ("theta3", &sector), ("theta_v", &theta_v), ("x_v", &vertex), ("y_v", &vertex)];
+    let design: [(&str, &Value); 8] = [
+        ("b", &length),
+        ("h", &length),
+        ("theta1", &sector),
+        ("theta2", &sector),
+        ("theta3", &sector),
+        ("theta_v", &theta_v),
+        ("x_v", &vertex),
+        ("y_v", &vertex),
+    ];
     for (field, rule) in design {
         add(&format!("/Design/properties/{field}"), rule.clone());
         // A job's bound on the field: [lo, hi] within the field's valid range.
-        let bound_item = if field.ends_with("_v") && field != "theta_v" { range(0.0, LENGTH_RANGE_MM.1) } else { rule.clone() };
+        let bound_item =
+            if field.ends_with("_v") && field != "theta_v" { range(0.0, LENGTH_RANGE_MM.1) } else { rule.clone() };
         add(&format!("/Bounds/properties/{field}"), pair());
         add(&format!("/Bounds/properties/{field}/items"), bound_item);
         add(&format!("/Grid/properties/{field}"), json!({"minItems": 1, "maxItems": crate::sweep::MAX_AXIS_VALUES}));
@@ -167,7 +177,9 @@ pub fn tighten(doc: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
 /// gets the design's shape without the ranges an input must keep.
 fn grid_point(v: &mut Value) {
     let Some(mut point) = v.pointer("/components/schemas/Design").cloned() else { return };
-    point["description"] = json!("A grid point as swept, in mm and degrees. Unlike a Design sent in, it may break docs/model.md §1; the row's `valid` and `error` say so.");
+    point["description"] = json!(
+        "A grid point as swept, in mm and degrees. Unlike a Design sent in, it may break docs/model.md §1; the row's `valid` and `error` say so."
+    );
     if let Some(record) = v.pointer_mut("/components/schemas/DesignRecord/properties/design") {
         *record = json!({"$ref": "#/components/schemas/GridPoint"});
     }
@@ -180,7 +192,9 @@ fn grid_point(v: &mut Value) {
 /// which a schedule sent in may not: answers get the schedule's shape without that minimum.
 fn planned_schedule(v: &mut Value, schedule: Option<Value>) {
     let Some(mut planned) = schedule else { return };
-    planned["description"] = json!("A schedule as planned: like a Schedule sent in, but with no segments when there is nothing left to run.");
+    planned["description"] = json!(
+        "A schedule as planned: like a Schedule sent in, but with no segments when there is nothing left to run."
+    );
     merge(&mut planned["properties"]["segments"], &json!({"maxItems": MAX_SEGMENTS}));
     if let Some(out) = v.pointer_mut("/components/schemas/InverseOut/properties/schedule") {
         *out = json!({"$ref": "#/components/schemas/PlannedSchedule"});
@@ -200,13 +214,19 @@ fn answers_of_the_gate(op: &mut Value, guarded: bool) {
     }
     let Some(responses) = op.get_mut("responses").and_then(Value::as_object_mut) else { return };
     let error = |description: &str| json!({"description": description, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorBody"}}}});
-    let mut gate = vec![("403", "The Host is not this server's name, or the Origin another site's"), ("422", "A query parameter this path does not take; `field` names it")];
+    let mut gate = vec![
+        ("403", "The Host is not this server's name, or the Origin another site's"),
+        ("422", "A query parameter this path does not take; `field` names it"),
+    ];
     if guarded {
         gate.push(("401", "The server has a token and the request did not carry it"));
     }
     for (status, description) in gate.into_iter().chain(
         has_body
-            .then_some([("408", "The body did not arrive within --body-timeout"), ("415", "The body is not declared JSON (Content-Type: application/json)")])
+            .then_some([
+                ("408", "The body did not arrive within --body-timeout"),
+                ("415", "The body is not declared JSON (Content-Type: application/json)"),
+            ])
             .into_iter()
             .flatten(),
     ) {
@@ -246,7 +266,10 @@ mod tests {
     fn an_answer_may_plan_nothing_a_request_may_not() {
         let v = serde_json::to_value(crate::http::openapi()).unwrap();
         let schemas = &v["components"]["schemas"];
-        assert_eq!(schemas["InverseOut"]["properties"]["schedule"]["$ref"], json!("#/components/schemas/PlannedSchedule"));
+        assert_eq!(
+            schemas["InverseOut"]["properties"]["schedule"]["$ref"],
+            json!("#/components/schemas/PlannedSchedule")
+        );
         assert_eq!(schemas["Schedule"]["properties"]["segments"]["minItems"], json!(1));
         assert!(schemas["PlannedSchedule"]["properties"]["segments"].get("minItems").is_none());
         assert_eq!(schemas["PlannedSchedule"]["properties"]["segments"]["maxItems"], json!(MAX_SEGMENTS));

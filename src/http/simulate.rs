@@ -55,13 +55,19 @@ fn check(req: &SimulateRequest) -> Result<FlatSheet, FieldError> {
     req.schedule.validate().map_err(|e| e.within("schedule"))?;
     let cycles = req.schedule.cycles();
     if cycles > u64::from(MAX_CYCLES) {
-        return Err(FieldError::new("schedule.segments", format!("a request may run at most {MAX_CYCLES} cycles (this one runs {cycles})")));
+        return Err(FieldError::new(
+            "schedule.segments",
+            format!("a request may run at most {MAX_CYCLES} cycles (this one runs {cycles})"),
+        ));
     }
     let steps = req.schedule.steps(&req.options);
     let cap = if req.steps { MAX_RECORDED_STEPS.min(MAX_STEPS) } else { MAX_STEPS };
     if steps > cap {
         let what = if req.steps { "with steps, a request" } else { "a request" };
-        return Err(FieldError::new("schedule.segments", format!("{what} may take at most {cap} steps of step_deg (this one takes {steps})")));
+        return Err(FieldError::new(
+            "schedule.segments",
+            format!("{what} may take at most {cap} steps of step_deg (this one takes {steps})"),
+        ));
     }
     if req.points && !req.steps {
         return Err(FieldError::new("points", "needs steps: true"));
@@ -110,7 +116,13 @@ pub async fn simulate(State(app): State<AppState>, Body(req): Body<SimulateReque
         .compute
         .run(move || {
             let run = run_schedule(&sheet, &req.options, &req.schedule, req.steps).map_err(|e| e.within("schedule"))?;
-            Ok::<_, FieldError>(serde_json::to_vec(&SimulationOut::new(&req.design, &req.options, &run, req.steps, req.points)))
+            Ok::<_, FieldError>(serde_json::to_vec(&SimulationOut::new(
+                &req.design,
+                &req.options,
+                &run,
+                req.steps,
+                req.points,
+            )))
         })
         .await??;
     let max = app.limits.max_response_bytes;

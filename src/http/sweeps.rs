@@ -276,17 +276,24 @@ keeps only designs that have it (the valid ones); ties go by grid index. Limits:
         (status = 422, description = "Invalid parameter; `field` names it", body = ErrorBody),
     )
 )]
-pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut query: Query) -> Result<Response, ApiError> {
+pub async fn designs(
+    State(app): State<AppState>,
+    Path(id): Path<String>,
+    mut query: Query,
+) -> Result<Response, ApiError> {
     let info = find(&app, &id).await?;
     let mut q = DesignQuery { sweep_id: Some(info.id), ..DesignQuery::default() };
     if let Some(c) = query.text("class")? {
         let names: Vec<&str> = Class::ALL.iter().map(|c| c.name()).collect();
-        q.class = Some(Class::from_name(&c).ok_or_else(|| FieldError::new("class", format!("must be one of {} (got {})", names.join(", "), quote(&c))))?);
+        q.class = Some(Class::from_name(&c).ok_or_else(|| {
+            FieldError::new("class", format!("must be one of {} (got {})", names.join(", "), quote(&c)))
+        })?);
     }
     q.classified = query.flag("classified")?.unwrap_or(false);
     q.distinct = query.flag("distinct")?.unwrap_or(false);
     for m in query.all("mode") {
-        let kind = ModeKind::from_name(&m).ok_or_else(|| FieldError::new("mode", format!("must be straight, left or right (got {})", quote(&m))))?;
+        let kind = ModeKind::from_name(&m)
+            .ok_or_else(|| FieldError::new("mode", format!("must be straight, left or right (got {})", quote(&m))))?;
         if !q.modes.contains(&kind) {
             q.modes.push(kind);
         }
@@ -299,7 +306,12 @@ pub async fn designs(State(app): State<AppState>, Path(id): Path<String>, mut qu
     q.max_n_change = query.whole("max_n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
     q.n_change = query.whole("n_change", 0, i32::MAX as u64)?.map(|n| n as u32);
     if let Some(o) = query.text("order")? {
-        q.order = Order::from_name(&o).ok_or_else(|| FieldError::new("order", format!("must be index, L, L_min, L_T, alpha, kappa_T or robust_radius (got {})", quote(&o))))?;
+        q.order = Order::from_name(&o).ok_or_else(|| {
+            FieldError::new(
+                "order",
+                format!("must be index, L, L_min, L_T, alpha, kappa_T or robust_radius (got {})", quote(&o)),
+            )
+        })?;
     }
     q.descending = query.flag("desc")?.unwrap_or(false);
     q.limit = query.whole("limit", 1, MAX_LIST)?.unwrap_or(100) as u32;

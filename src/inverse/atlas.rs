@@ -37,7 +37,11 @@ impl Default for AtlasSpec {
 impl AtlasSpec {
     /// The spec a job's search would see its designs under (None: a nominal job, no box).
     pub fn of(job: &Job) -> Option<AtlasSpec> {
-        Some(AtlasSpec { uncertainty: job.uncertainty?, beta_range: job.beta_range, min_window_deg: job.min_window_deg })
+        Some(AtlasSpec {
+            uncertainty: job.uncertainty?,
+            beta_range: job.beta_range,
+            min_window_deg: job.min_window_deg,
+        })
     }
 
     /// The key an atlas is stored under with its sweep's options and model version.
@@ -128,9 +132,17 @@ impl AtlasEntry {
                 turn_spread_deg: all.iter().map(|(_, t)| (t - window.turn).abs()).fold(0.0, f64::max).to_degrees(),
             });
         }
-        let tightest = |left: bool| robust.iter().filter(|w| (w.turn_deg > 0.0) == left).filter_map(|w| w.radius_mm).min_by(f64::total_cmp);
-        let straight_step_mm = robust.iter().filter(|w| w.radius_mm.is_none()).map(|w| w.step_min_mm).max_by(f64::total_cmp);
-        AtlasEntry { left_radius_mm: tightest(true), right_radius_mm: tightest(false), straight_step_mm, windows: keep_per_bin(robust) }
+        let tightest = |left: bool| {
+            robust.iter().filter(|w| (w.turn_deg > 0.0) == left).filter_map(|w| w.radius_mm).min_by(f64::total_cmp)
+        };
+        let straight_step_mm =
+            robust.iter().filter(|w| w.radius_mm.is_none()).map(|w| w.step_min_mm).max_by(f64::total_cmp);
+        AtlasEntry {
+            left_radius_mm: tightest(true),
+            right_radius_mm: tightest(false),
+            straight_step_mm,
+            windows: keep_per_bin(robust),
+        }
     }
 
     /// The tightest robust radius either way, mm: what a listing orders by.
@@ -145,13 +157,19 @@ impl AtlasEntry {
         let kappa = |w: &AtlasWindow| w.radius_mm.map_or(0.0, |r| w.turn_deg.signum() / r);
         let range = |left: bool| {
             let side = self.windows.iter().filter(|w| w.radius_mm.is_some() && (w.turn_deg > 0.0) == left).map(kappa);
-            side.fold(None, |acc: Option<(f64, f64)>, k| Some(acc.map_or((k.abs(), k.abs()), |(lo, hi)| (lo.min(k.abs()), hi.max(k.abs())))))
+            side.fold(None, |acc: Option<(f64, f64)>, k| {
+                Some(acc.map_or((k.abs(), k.abs()), |(lo, hi)| (lo.min(k.abs()), hi.max(k.abs()))))
+            })
         };
         let (left, right) = (range(true), range(false));
         needs
             .iter()
             .filter(|&&k| {
-                if k.abs() < straight_kappa { self.straight_step_mm.is_some() } else { (if k > 0.0 { left } else { right }).is_some_and(|(lo, hi)| (lo..=hi).contains(&k.abs())) }
+                if k.abs() < straight_kappa {
+                    self.straight_step_mm.is_some()
+                } else {
+                    (if k > 0.0 { left } else { right }).is_some_and(|(lo, hi)| (lo..=hi).contains(&k.abs()))
+                }
             })
             .count()
     }
@@ -179,14 +197,27 @@ impl AtlasWants {
     pub fn of(job: &Job) -> AtlasWants {
         let needs = Context::new(job).needs;
         let straight = job.options.analysis.straight_kappa_per_mm;
-        let radius = |left: bool| needs.iter().filter(|k| k.abs() >= straight && (**k > 0.0) == left).map(|k| 1.0 / k.abs()).min_by(f64::total_cmp);
-        AtlasWants { ranges: job.bounds.ranges(), left_radius_mm: radius(true), right_radius_mm: radius(false), needs, seed: job.seed }
+        let radius = |left: bool| {
+            needs
+                .iter()
+                .filter(|k| k.abs() >= straight && (**k > 0.0) == left)
+                .map(|k| 1.0 / k.abs())
+                .min_by(f64::total_cmp)
+        };
+        AtlasWants {
+            ranges: job.bounds.ranges(),
+            left_radius_mm: radius(true),
+            right_radius_mm: radius(false),
+            needs,
+            seed: job.seed,
+        }
     }
 
     /// The designs to start from among an atlas's `candidates` (in the store's order): those
     /// whose windows cover most of the target's curvatures first, ties in the given order.
     pub fn draw(&self, candidates: Vec<(Design, AtlasEntry)>, straight_kappa: f64) -> Vec<Design> {
-        let mut ranked: Vec<(usize, Design)> = candidates.into_iter().map(|(d, e)| (e.covers(&self.needs, straight_kappa), d)).collect();
+        let mut ranked: Vec<(usize, Design)> =
+            candidates.into_iter().map(|(d, e)| (e.covers(&self.needs, straight_kappa), d)).collect();
         ranked.sort_by_key(|(covered, _)| std::cmp::Reverse(*covered));
         ranked.into_iter().take(MAX_ATLAS_SEEDS).map(|(_, d)| d).collect()
     }
@@ -196,11 +227,17 @@ impl AtlasWants {
 /// window when they are the same), ties to the lower β.
 fn keep_per_bin(mut robust: Vec<AtlasWindow>) -> Vec<AtlasWindow> {
     let bin = |w: &AtlasWindow| (w.turn_deg / BIN_DEG).floor() as i64;
-    robust.sort_by(|a, b| bin(a).cmp(&bin(b)).then(a.beta_min.total_cmp(&b.beta_min)).then(a.beta_max.total_cmp(&b.beta_max)));
+    robust.sort_by(|a, b| {
+        bin(a).cmp(&bin(b)).then(a.beta_min.total_cmp(&b.beta_min)).then(a.beta_max.total_cmp(&b.beta_max))
+    });
     let mut kept = Vec::new();
     for group in robust.chunk_by(|a, b| bin(a) == bin(b)) {
-        let longest = group.iter().max_by(|a, b| a.step_min_mm.total_cmp(&b.step_min_mm).then(b.beta_min.total_cmp(&a.beta_min))).expect("a group is not empty");
-        let steadiest = group.iter().min_by(|a, b| a.turn_spread_deg.total_cmp(&b.turn_spread_deg)).expect("a group is not empty");
+        let longest = group
+            .iter()
+            .max_by(|a, b| a.step_min_mm.total_cmp(&b.step_min_mm).then(b.beta_min.total_cmp(&a.beta_min)))
+            .expect("a group is not empty");
+        let steadiest =
+            group.iter().min_by(|a, b| a.turn_spread_deg.total_cmp(&b.turn_spread_deg)).expect("a group is not empty");
         kept.push(*longest);
         if steadiest != longest {
             kept.push(*steadiest);
@@ -231,7 +268,10 @@ mod tests {
         for entry in [&i, &ii] {
             // Every window is robust one way or the other, and the summary is the windows'.
             assert!(entry.windows.iter().all(|w| w.step_min_mm <= w.step_mm + 1e-12 && w.turn_spread_deg >= 0.0));
-            assert_eq!(entry.left_radius_mm, entry.windows.iter().filter(|w| w.turn_deg > 0.0).filter_map(|w| w.radius_mm).min_by(f64::total_cmp));
+            assert_eq!(
+                entry.left_radius_mm,
+                entry.windows.iter().filter(|w| w.turn_deg > 0.0).filter_map(|w| w.radius_mm).min_by(f64::total_cmp)
+            );
         }
     }
 
@@ -253,7 +293,12 @@ mod tests {
             step_min_mm: step_min,
             turn_spread_deg: spread,
         };
-        let kept = keep_per_bin(vec![w(130.0, 0.2, 5.0, 0.1), w(140.0, 0.5, 9.0, 0.3), w(150.0, 0.7, 7.0, 0.05), w(120.0, 2.5, 3.0, 0.2)]);
+        let kept = keep_per_bin(vec![
+            w(130.0, 0.2, 5.0, 0.1),
+            w(140.0, 0.5, 9.0, 0.3),
+            w(150.0, 0.7, 7.0, 0.05),
+            w(120.0, 2.5, 3.0, 0.2),
+        ]);
         assert_eq!(kept.iter().map(|k| k.beta_min).collect::<Vec<_>>(), [140.0, 150.0, 120.0]);
     }
 }

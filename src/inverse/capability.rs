@@ -98,7 +98,12 @@ pub fn bends(points: &[[f64; 2]], tol: f64) -> [Option<Bend>; 2] {
             let side = &mut best[usize::from(phi < 0.0)];
             if side.is_none_or(|b| radius < b.needed_radius_mm) {
                 let at = line.at(0.5 * (s_i + s_j));
-                *side = Some(Bend { needed_radius_mm: radius, at: [at.x, at.y], turn_deg: theta.to_degrees(), rest_mm: length - s_j });
+                *side = Some(Bend {
+                    needed_radius_mm: radius,
+                    at: [at.x, at.y],
+                    turn_deg: theta.to_degrees(),
+                    rest_mm: length - s_j,
+                });
             }
         }
     }
@@ -163,7 +168,12 @@ impl Capability {
             parts.push(format!("Robust at a tolerance of {} mm", num(t)));
         }
         parts.push(match &self.holds_within {
-            Some(u) => format!("holds within μ90/μ0 ×{}–×{} and β ±{}°", num(u.friction_ratio[0]), num(u.friction_ratio[1]), num(u.beta_error_deg)),
+            Some(u) => format!(
+                "holds within μ90/μ0 ×{}–×{} and β ±{}°",
+                num(u.friction_ratio[0]),
+                num(u.friction_ratio[1]),
+                num(u.beta_error_deg)
+            ),
             None => "holds in no box (it misses at nominal or at the fine step)".into(),
         });
         parts.join("; ")
@@ -199,7 +209,10 @@ pub fn assess(cx: &Context, fine: &Polyline, v: &Verified, meter: &Meter) -> Cap
     let seen_turn = |b: &Bend| cx.seen.tightest(b.turn_deg, b.allowed_spread(tol));
     // The bend the sheet is furthest from: the largest ratio of its radius to the one needed.
     let shortfall = |b: &Bend| sheet_turn(b).map_or(f64::INFINITY, |r| r / b.needed_radius_mm);
-    let bend = [left, right].into_iter().flatten().max_by(|a, b| shortfall(a).total_cmp(&shortfall(b)).then(b.needed_radius_mm.total_cmp(&a.needed_radius_mm)));
+    let bend = [left, right]
+        .into_iter()
+        .flatten()
+        .max_by(|a, b| shortfall(a).total_cmp(&shortfall(b)).then(b.needed_radius_mm.total_cmp(&a.needed_radius_mm)));
     let sheet_mm = bend.as_ref().and_then(sheet_turn);
     let seen = bend.as_ref().and_then(seen_turn);
     let sheet = FlatSheet::new(&v.design).ok();
@@ -207,7 +220,12 @@ pub fn assess(cx: &Context, fine: &Polyline, v: &Verified, meter: &Meter) -> Cap
     let unit = job.uncertainty.unwrap_or_default();
     // The tolerance it is robust at: the job's box, each factor alone included.
     let robust_at = match &boxes {
-        Some(b) => b.worst(&unit, f64::INFINITY).ok().map(|w| w.max(v.score)).filter(|w| w.is_finite()).map(|w| ((w + 1e-3) * 100.0).ceil() / 100.0),
+        Some(b) => b
+            .worst(&unit, f64::INFINITY)
+            .ok()
+            .map(|w| w.max(v.score))
+            .filter(|w| w.is_finite())
+            .map(|w| ((w + 1e-3) * 100.0).ceil() / 100.0),
         None => None,
     };
     let holds_within = boxes.as_ref().and_then(|b| b.largest(|k| unit_scaled(job, &unit, k, k)));
@@ -246,11 +264,24 @@ pub fn assess(cx: &Context, fine: &Polyline, v: &Verified, meter: &Meter) -> Cap
             suggestions.push(format!("A tolerance of {} mm is met robustly", num(r)));
         }
         if let Some(b) = &boxes {
-            if let Some(f) = b.largest(|k| unit_scaled(job, &unit, k, STEPS_PER_BOX)).filter(|u| u.friction_ratio != [1.0, 1.0]) {
-                suggestions.push(format!("Met if the table's μ90/μ0 is known to ×{}–×{} (β to ±{}°)", num(f.friction_ratio[0]), num(f.friction_ratio[1]), num(f.beta_error_deg)));
+            if let Some(f) =
+                b.largest(|k| unit_scaled(job, &unit, k, STEPS_PER_BOX)).filter(|u| u.friction_ratio != [1.0, 1.0])
+            {
+                suggestions.push(format!(
+                    "Met if the table's μ90/μ0 is known to ×{}–×{} (β to ±{}°)",
+                    num(f.friction_ratio[0]),
+                    num(f.friction_ratio[1]),
+                    num(f.beta_error_deg)
+                ));
             }
-            if let Some(e) = b.largest(|k| unit_scaled(job, &unit, STEPS_PER_BOX, k)).filter(|u| u.beta_error_deg > 0.0) {
-                suggestions.push(format!("Met if the pouch's β is known to ±{}° (μ90/μ0 to ×{}–×{})", num(e.beta_error_deg), num(e.friction_ratio[0]), num(e.friction_ratio[1])));
+            if let Some(e) = b.largest(|k| unit_scaled(job, &unit, STEPS_PER_BOX, k)).filter(|u| u.beta_error_deg > 0.0)
+            {
+                suggestions.push(format!(
+                    "Met if the pouch's β is known to ±{}° (μ90/μ0 to ×{}–×{})",
+                    num(e.beta_error_deg),
+                    num(e.friction_ratio[0]),
+                    num(e.friction_ratio[1])
+                ));
             }
         }
     }
@@ -292,7 +323,11 @@ fn box_scenarios(u: &Uncertainty) -> [Vec<Scenario>; 2] {
     let corners: Vec<Scenario> = scenarios(Some(u)).into_iter().filter(|s| !s.is_nominal()).collect();
     let e = u.beta_error_deg;
     let friction = u.friction_ratio.map(|f| Scenario { friction_ratio: f, ..Scenario::NOMINAL });
-    let beta = [(-e, -e), (-e, e), (e, -e), (e, e)].map(|(dmin, dmax)| Scenario { beta_min_deg: dmin + 0.0, beta_max_deg: dmax + 0.0, ..Scenario::NOMINAL });
+    let beta = [(-e, -e), (-e, e), (e, -e), (e, e)].map(|(dmin, dmax)| Scenario {
+        beta_min_deg: dmin + 0.0,
+        beta_max_deg: dmax + 0.0,
+        ..Scenario::NOMINAL
+    });
     let mut alone: Vec<Scenario> = Vec::new();
     for s in friction.into_iter().chain(beta) {
         if !s.is_nominal() && !corners.contains(&s) && !alone.contains(&s) {
@@ -314,7 +349,13 @@ struct Boxes<'a> {
 }
 
 impl<'a> Boxes<'a> {
-    fn new(cx: &'a Context, fine: &'a Polyline, sheet: &'a FlatSheet, v: &'a Verified, meter: &'a Meter<'a>) -> Boxes<'a> {
+    fn new(
+        cx: &'a Context,
+        fine: &'a Polyline,
+        sheet: &'a FlatSheet,
+        v: &'a Verified,
+        meter: &'a Meter<'a>,
+    ) -> Boxes<'a> {
         let known = v.scenarios.iter().map(|c| (c.scenario, c.judged(cx.job.judge))).collect();
         Boxes { cx, fine, sheet, v, meter, known: std::cell::RefCell::new(known) }
     }
@@ -324,8 +365,10 @@ impl<'a> Boxes<'a> {
     fn worst(&self, u: &Uncertainty, give_up_mm: f64) -> Result<f64, Stop> {
         let mut worst = 0.0f64;
         for batch in box_scenarios(u) {
-            let (known, new): (Vec<(Scenario, Option<f64>)>, _) =
-                batch.into_iter().map(|s| (s, self.known.borrow().iter().find(|(k, _)| *k == s).map(|(_, e)| *e))).partition(|(_, e)| e.is_some());
+            let (known, new): (Vec<(Scenario, Option<f64>)>, _) = batch
+                .into_iter()
+                .map(|s| (s, self.known.borrow().iter().find(|(k, _)| *k == s).map(|(_, e)| *e)))
+                .partition(|(_, e)| e.is_some());
             worst = known.iter().filter_map(|(_, e)| *e).fold(worst, f64::max);
             if worst > give_up_mm {
                 return Ok(worst);
@@ -333,9 +376,16 @@ impl<'a> Boxes<'a> {
             let new: Vec<Scenario> = new.into_iter().map(|(s, _)| s).collect();
             // Reserved here, from one thread, so that what the budget allows does not depend on threads.
             self.meter.reserve_final(new.len() as u64)?;
-            let errors = new.par_iter().map(|s| judged_in(self.cx, self.fine, self.sheet, s, &self.v.schedule, give_up_mm, self.meter)).collect::<Result<Vec<f64>, Stop>>()?;
+            let errors = new
+                .par_iter()
+                .map(|s| judged_in(self.cx, self.fine, self.sheet, s, &self.v.schedule, give_up_mm, self.meter))
+                .collect::<Result<Vec<f64>, Stop>>()?;
             // A run given up is known only to be over `give_up_mm`.
-            self.known.borrow_mut().extend(new.into_iter().zip(errors.iter().copied()).filter(|(_, e)| *e <= give_up_mm || give_up_mm == f64::INFINITY));
+            self.known.borrow_mut().extend(
+                new.into_iter()
+                    .zip(errors.iter().copied())
+                    .filter(|(_, e)| *e <= give_up_mm || give_up_mm == f64::INFINITY),
+            );
             worst = errors.into_iter().fold(worst, f64::max);
             if worst > give_up_mm {
                 return Ok(worst);
@@ -446,8 +496,14 @@ mod tests {
         let job = Job::new(vec![[0.0, 0.0], [100.0, 0.0]], 5.0);
         let unit = Uncertainty::default();
         assert_eq!(unit_scaled(&job, &unit, 10, 10), Some(unit));
-        assert_eq!(unit_scaled(&job, &unit, 0, 0), Some(Uncertainty { friction_ratio: [1.0, 1.0], beta_error_deg: 0.0 }));
-        assert_eq!(unit_scaled(&job, &unit, 15, 20), Some(Uncertainty { friction_ratio: [0.85, 1.15], beta_error_deg: 1.0 }));
+        assert_eq!(
+            unit_scaled(&job, &unit, 0, 0),
+            Some(Uncertainty { friction_ratio: [1.0, 1.0], beta_error_deg: 0.0 })
+        );
+        assert_eq!(
+            unit_scaled(&job, &unit, 15, 20),
+            Some(Uncertainty { friction_ratio: [0.85, 1.15], beta_error_deg: 1.0 })
+        );
         // A β error of half min_window_deg would close the window.
         assert_eq!(unit_scaled(&job, &unit, 10, 40), None);
         let [corners, alone] = box_scenarios(&unit);

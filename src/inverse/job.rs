@@ -130,8 +130,16 @@ pub struct Bounds {
 pub const PARAMETERS: [&str; 8] = ["b", "h", "theta1", "theta2", "theta3", "theta_v", "x_v", "y_v"];
 
 /// Each parameter's valid range, in [`PARAMETERS`] order (the vertex's up to the largest sheet).
-pub const PARAMETER_RANGES: [(f64, f64); 8] =
-    [LENGTH_RANGE_MM, LENGTH_RANGE_MM, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG, (0.0, LENGTH_RANGE_MM.1), (0.0, LENGTH_RANGE_MM.1)];
+pub const PARAMETER_RANGES: [(f64, f64); 8] = [
+    LENGTH_RANGE_MM,
+    LENGTH_RANGE_MM,
+    SECTOR_RANGE_DEG,
+    SECTOR_RANGE_DEG,
+    SECTOR_RANGE_DEG,
+    THETA_V_RANGE_DEG,
+    (0.0, LENGTH_RANGE_MM.1),
+    (0.0, LENGTH_RANGE_MM.1),
+];
 
 /// A design's parameters in [`PARAMETERS`] order.
 pub fn parameter_values(design: &Design) -> [f64; 8] {
@@ -147,7 +155,16 @@ impl Bounds {
         // The vertex inside the sheet: a margin of 1 mm from every edge of the smallest sheet.
         let x_v = self.x_v.unwrap_or([1.0, b[0] - 1.0]);
         let y_v = self.y_v.unwrap_or([1.0, h[1] - 1.0]);
-        [b, h, self.theta1.unwrap_or(s), self.theta2.unwrap_or(s), self.theta3.unwrap_or(s), self.theta_v.unwrap_or([0.0, 360.0]), x_v, y_v]
+        [
+            b,
+            h,
+            self.theta1.unwrap_or(s),
+            self.theta2.unwrap_or(s),
+            self.theta3.unwrap_or(s),
+            self.theta_v.unwrap_or([0.0, 360.0]),
+            x_v,
+            y_v,
+        ]
     }
 
     fn given(&self) -> [Option<[f64; 2]>; 8] {
@@ -179,7 +196,15 @@ impl Bounds {
     /// The design at `x`, the free parameters' positions in [0, 1] (fixed ones skipped).
     pub fn design(&self, x: &[f64]) -> Design {
         let mut free = x.iter();
-        let v: Vec<f64> = self.ranges().iter().map(|[lo, hi]| if hi > lo { lo + (hi - lo) * free.next().copied().unwrap_or(0.5).clamp(0.0, 1.0) } else { *lo }).collect();
+        let v: Vec<f64> = self
+            .ranges()
+            .iter()
+            .map(
+                |[lo, hi]| {
+                    if hi > lo { lo + (hi - lo) * free.next().copied().unwrap_or(0.5).clamp(0.0, 1.0) } else { *lo }
+                },
+            )
+            .collect();
         Design { b: v[0], h: v[1], theta1: v[2], theta2: v[3], theta3: v[4], theta_v: v[5], x_v: v[6], y_v: v[7] }
     }
 
@@ -245,7 +270,10 @@ impl Uncertainty {
         in_range("friction_ratio[1]", hi, FRICTION_RATIO_HI_RANGE.0, FRICTION_RATIO_HI_RANGE.1, "")?;
         in_range("beta_error_deg", self.beta_error_deg, 0.0, MAX_BETA_ERROR_DEG, "°")?;
         if 2.0 * self.beta_error_deg >= min_window_deg.max(step_deg) {
-            return Err(FieldError::new("beta_error_deg", format!("must be under half of min_window_deg ({}°): the window must stay open", num(min_window_deg))));
+            return Err(FieldError::new(
+                "beta_error_deg",
+                format!("must be under half of min_window_deg ({}°): the window must stay open", num(min_window_deg)),
+            ));
         }
         Ok(())
     }
@@ -294,7 +322,9 @@ impl SheetMeasures {
 impl Fabrication {
     /// How far a sheet falls short of the limits, mm and degrees added (0 when it meets them).
     pub fn shortfall(&self, m: &SheetMeasures) -> f64 {
-        (self.min_crease_mm - m.shortest_crease_mm).max(0.0) + (self.min_vertex_margin_mm - m.vertex_margin_mm).max(0.0) + (self.min_sector_deg - m.smallest_sector_deg).max(0.0)
+        (self.min_crease_mm - m.shortest_crease_mm).max(0.0)
+            + (self.min_vertex_margin_mm - m.vertex_margin_mm).max(0.0)
+            + (self.min_sector_deg - m.smallest_sector_deg).max(0.0)
     }
 
     /// Whether the design can be made; an invalid design cannot.
@@ -387,7 +417,10 @@ impl Job {
     pub fn validate(&self) -> Result<(), FieldError> {
         let points = &self.target.points;
         if points.len() < 2 || points.len() > MAX_TARGET_POINTS {
-            return Err(FieldError::new("target.points", format!("needs 2 to {MAX_TARGET_POINTS} points (got {})", points.len())));
+            return Err(FieldError::new(
+                "target.points",
+                format!("needs 2 to {MAX_TARGET_POINTS} points (got {})", points.len()),
+            ));
         }
         for (i, p) in points.iter().enumerate() {
             for (k, v) in p.iter().enumerate() {
@@ -396,36 +429,64 @@ impl Job {
         }
         let length: f64 = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
         if !(MIN_TARGET_LENGTH_MM..=MAX_TARGET_MM).contains(&length) {
-            return Err(FieldError::new("target.points", format!("the path must be {} to {} mm long (got {})", num(MIN_TARGET_LENGTH_MM), num(MAX_TARGET_MM), num(length))));
+            return Err(FieldError::new(
+                "target.points",
+                format!(
+                    "the path must be {} to {} mm long (got {})",
+                    num(MIN_TARGET_LENGTH_MM),
+                    num(MAX_TARGET_MM),
+                    num(length)
+                ),
+            ));
         }
         if let Some(s) = &self.start {
             in_range("start.heading_deg", s.heading_deg, -3600.0, 3600.0, "°")?;
         }
         if !(self.tolerance_mm.is_finite() && self.tolerance_mm > 0.0 && self.tolerance_mm <= MAX_TARGET_MM) {
-            return Err(FieldError::new("tolerance_mm", format!("must be a finite number in (0, {}] mm (got {})", num(MAX_TARGET_MM), num(self.tolerance_mm))));
+            return Err(FieldError::new(
+                "tolerance_mm",
+                format!("must be a finite number in (0, {}] mm (got {})", num(MAX_TARGET_MM), num(self.tolerance_mm)),
+            ));
         }
         if let Some(seconds) = self.budget.seconds
             && !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_SECONDS)
         {
-            return Err(FieldError::new("budget.seconds", format!("must lie in (0, {}] s (got {})", num(MAX_SECONDS), num(seconds))));
+            return Err(FieldError::new(
+                "budget.seconds",
+                format!("must lie in (0, {}] s (got {})", num(MAX_SECONDS), num(seconds)),
+            ));
         }
         if self.budget.evaluations == 0 || self.budget.evaluations > MAX_EVALUATIONS {
-            return Err(FieldError::new("budget.evaluations", format!("must lie in 1..={MAX_EVALUATIONS} (got {})", self.budget.evaluations)));
+            return Err(FieldError::new(
+                "budget.evaluations",
+                format!("must lie in 1..={MAX_EVALUATIONS} (got {})", self.budget.evaluations),
+            ));
         }
         self.bounds.validate().map_err(|e| e.within("bounds"))?;
         let [lo, hi] = self.beta_range;
         let (pouch_lo, pouch_hi) = POUCH_BETA_RANGE_DEG;
         for (k, v) in [lo, hi].into_iter().enumerate() {
             if !(v.is_finite() && (pouch_lo..=pouch_hi).contains(&v)) {
-                let why = format!("must lie in [{}, {}]°, the paper's pouch range, which the model is validated on (got {})", num(pouch_lo), num(pouch_hi), num(v));
+                let why = format!(
+                    "must lie in [{}, {}]°, the paper's pouch range, which the model is validated on (got {})",
+                    num(pouch_lo),
+                    num(pouch_hi),
+                    num(v)
+                );
                 return Err(FieldError::new(format!("beta_range[{k}]"), why));
             }
         }
         if hi - lo < 1.0 {
-            return Err(FieldError::new("beta_range", format!("must span at least 1° (got [{}, {}])", num(lo), num(hi))));
+            return Err(FieldError::new(
+                "beta_range",
+                format!("must span at least 1° (got [{}, {}])", num(lo), num(hi)),
+            ));
         }
         if self.max_segments == 0 || self.max_segments > MAX_SEGMENTS {
-            return Err(FieldError::new("max_segments", format!("must lie in 1..={MAX_SEGMENTS} (got {})", self.max_segments)));
+            return Err(FieldError::new(
+                "max_segments",
+                format!("must lie in 1..={MAX_SEGMENTS} (got {})", self.max_segments),
+            ));
         }
         if let Some(m) = self.max_cycles
             && (m == 0 || m > MAX_CYCLES)
@@ -437,9 +498,18 @@ impl Job {
             // The rule is between the two: blame the one the job wrote (a default is unwritten).
             let (w, range) = (num(self.min_window_deg), format!("[{}, {}]", num(lo), num(hi)));
             return Err(if self.min_window_deg == default_min_window_deg() {
-                FieldError::new("beta_range", format!("must be at least min_window_deg ({w}°, the narrowest window a schedule may use) wide (got {range}, {}°)", num(hi - lo)))
+                FieldError::new(
+                    "beta_range",
+                    format!(
+                        "must be at least min_window_deg ({w}°, the narrowest window a schedule may use) wide (got {range}, {}°)",
+                        num(hi - lo)
+                    ),
+                )
             } else {
-                FieldError::new("min_window_deg", format!("must be no more than the width of beta_range {range} ({}°) (got {w})", num(hi - lo)))
+                FieldError::new(
+                    "min_window_deg",
+                    format!("must be no more than the width of beta_range {range} ({}°) (got {w})", num(hi - lo)),
+                )
             });
         }
         self.options.validate().map_err(|e| e.within("options"))?;
@@ -473,7 +543,10 @@ impl Job {
         let narrow = |name: &str, r: [f64; 2], lo: f64, hi: f64, why: &str| -> Result<Option<[f64; 2]>, FieldError> {
             let out = [r[0].max(lo), r[1].min(hi)];
             if out[0] > out[1] {
-                return Err(FieldError::new(format!("bounds.{name}"), format!("[{}, {}] leaves nothing that meets fabrication: {why}", num(r[0]), num(r[1]))));
+                return Err(FieldError::new(
+                    format!("bounds.{name}"),
+                    format!("[{}, {}] leaves nothing that meets fabrication: {why}", num(r[0]), num(r[1])),
+                ));
             }
             Ok(Some(out))
         };
@@ -544,7 +617,8 @@ mod tests {
         assert_eq!(short.canonical(), long.canonical());
         assert_ne!(short.canonical(), Job { seed: 1, ..job() }.canonical());
         // `null` asks for the nominal search; leaving it out, for the default box.
-        let nominal: Job = crate::io::parse(r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6,"uncertainty":null}"#).unwrap();
+        let nominal: Job =
+            crate::io::parse(r#"{"target":{"points":[[0,0],[300,0]]},"tolerance_mm":6,"uncertainty":null}"#).unwrap();
         assert_eq!(nominal, Job { uncertainty: None, ..job() });
         assert_eq!(job().cycle_cap(), 600);
     }
@@ -578,16 +652,26 @@ mod tests {
             (Job { min_window_deg: 70.0, ..job() }, "min_window_deg"),
             // A range narrower than the default window blames the range the job wrote.
             (Job { beta_range: [150.0, 152.0], ..job() }, "beta_range"),
-            (Job { uncertainty: Some(Uncertainty { friction_ratio: [1.1, 1.2], beta_error_deg: 0.5 }), ..job() }, "uncertainty.friction_ratio[0]"),
-            (Job { uncertainty: Some(Uncertainty { friction_ratio: [0.9, 1.1], beta_error_deg: 2.0 }), ..job() }, "uncertainty.beta_error_deg"),
-            (Job { fabrication: Fabrication { min_sector_deg: f64::NAN, ..Fabrication::default() }, ..job() }, "fabrication.min_sector_deg"),
+            (
+                Job { uncertainty: Some(Uncertainty { friction_ratio: [1.1, 1.2], beta_error_deg: 0.5 }), ..job() },
+                "uncertainty.friction_ratio[0]",
+            ),
+            (
+                Job { uncertainty: Some(Uncertainty { friction_ratio: [0.9, 1.1], beta_error_deg: 2.0 }), ..job() },
+                "uncertainty.beta_error_deg",
+            ),
+            (
+                Job { fabrication: Fabrication { min_sector_deg: f64::NAN, ..Fabrication::default() }, ..job() },
+                "fabrication.min_sector_deg",
+            ),
             (Job { bounds: Bounds { x_v: Some([2.0, 5.0]), ..Bounds::default() }, ..job() }, "bounds.x_v"),
         ];
         for (j, path) in cases {
             let e = j.validate().unwrap_err();
             assert_eq!(e.path, path, "{e}");
         }
-        let e = crate::io::parse::<Job>(r#"{"target":{"points":[[0,0],[1,1]]},"tolerance_mm":1,"colour":"red"}"#).unwrap_err();
+        let e = crate::io::parse::<Job>(r#"{"target":{"points":[[0,0],[1,1]]},"tolerance_mm":1,"colour":"red"}"#)
+            .unwrap_err();
         assert_eq!(e.path, "colour");
     }
 

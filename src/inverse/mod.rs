@@ -146,13 +146,26 @@ fn judged(job: &Job, v: &Verified) -> String {
     let worst = &v.scenarios[v.worst];
     let conv = v.convergence;
     let over = |e: f64| {
-        if e.is_finite() { format!("misses by {:.2} mm ({:.2} mm against a tolerance of {} mm)", e - tol, e, crate::error::num(tol)) } else { "cannot run the schedule".into() }
+        if e.is_finite() {
+            format!("misses by {:.2} mm ({:.2} mm against a tolerance of {} mm)", e - tol, e, crate::error::num(tol))
+        } else {
+            "cannot run the schedule".into()
+        }
     };
     if v.score <= tol {
         if v.scenarios.len() > 1 {
-            format!("Robust within tolerance: worst {:.2} mm of {} mm over {} scenarios, fine step checked", v.worst_mm, crate::error::num(tol), v.scenarios.len())
+            format!(
+                "Robust within tolerance: worst {:.2} mm of {} mm over {} scenarios, fine step checked",
+                v.worst_mm,
+                crate::error::num(tol),
+                v.scenarios.len()
+            )
         } else {
-            format!("Within tolerance at nominal ({:.2} mm of {} mm; no uncertainty asked), fine step checked", v.worst_mm, crate::error::num(tol))
+            format!(
+                "Within tolerance at nominal ({:.2} mm of {} mm; no uncertainty asked), fine step checked",
+                v.worst_mm,
+                crate::error::num(tol)
+            )
         }
     } else if nominal > tol {
         format!("Not met: {} at nominal", over(nominal))
@@ -208,7 +221,12 @@ const CHECKED_PER_ROUND: usize = 3;
 /// `seeds` are designs to start from (a stored sweep's, say; those outside the bounds are
 /// ignored). `progress` hears after every round and check; setting `cancel` ends the search
 /// within 100 ms with the best answer so far.
-pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Sync), cancel: &AtomicBool) -> Result<Outcome, InverseError> {
+pub fn optimise(
+    job: &Job,
+    seeds: &[Design],
+    progress: &(dyn Fn(&Progress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Outcome, InverseError> {
     job.validate()?;
     let cx = Context::new(job);
     let tol = job.tolerance_mm;
@@ -223,11 +241,22 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
     let mut starts: Vec<Vec<f64>> = seeds.iter().filter_map(|d| cx.bounds.position(d)).take(MAX_SEEDS).collect();
     let mut checked: HashSet<Vec<u64>> = HashSet::new();
     let mut best: Option<Verified> = None;
-    let report = |best: &Option<Verified>| progress(&Progress { evaluations: meter.used(), best_error_mm: best.as_ref().map(|b| b.score), elapsed_s: meter.seconds() });
+    let report = |best: &Option<Verified>| {
+        progress(&Progress {
+            evaluations: meter.used(),
+            best_error_mm: best.as_ref().map(|b| b.score),
+            elapsed_s: meter.seconds(),
+        })
+    };
     let mut ending = Ending::Evaluations;
     // After each stage: the best few plans not yet checked, checked exactly.
     let mut checkpoint = || {
-        let candidates: Vec<_> = archive.top(4 * CHECKED_PER_ROUND).into_iter().filter(|s| s.plan.is_some() && !checked.contains(&key(&s.x))).take(CHECKED_PER_ROUND).collect();
+        let candidates: Vec<_> = archive
+            .top(4 * CHECKED_PER_ROUND)
+            .into_iter()
+            .filter(|s| s.plan.is_some() && !checked.contains(&key(&s.x)))
+            .take(CHECKED_PER_ROUND)
+            .collect();
         for cand in candidates {
             checked.insert(key(&cand.x));
             match check(&cx, &fine, &cand.design, cand.plan.as_ref(), &meter) {
@@ -287,7 +316,15 @@ pub fn optimise(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Syn
         c
     });
     let met = verified.score <= tol;
-    Ok(Outcome { met, ending, evaluations: meter.used(), seconds: meter.seconds(), seed: job.seed, verified, capability })
+    Ok(Outcome {
+        met,
+        ending,
+        evaluations: meter.used(),
+        seconds: meter.seconds(),
+        seed: job.seed,
+        verified,
+        capability,
+    })
 }
 
 /// Whether answer `a` beats `b`: the lower score (worst case, fine step), then at equal score
@@ -304,14 +341,21 @@ fn key(x: &[f64]) -> Vec<u64> {
 
 /// Plans a candidate again with a wider beam and checks the better plan exactly (with `quick`
 /// None: a re-plan's new plan for its sheet).
-fn check(cx: &Context, fine: &Polyline, design: &Design, quick: Option<&planner::Plan>, meter: &Meter) -> Result<Option<Verified>, Stop> {
+fn check(
+    cx: &Context,
+    fine: &Polyline,
+    design: &Design,
+    quick: Option<&planner::Plan>,
+    meter: &Meter,
+) -> Result<Option<Verified>, Stop> {
     let most = cx.max_analyses();
     meter.reserve_final(most)?;
     let (libraries, runs) = cx.libraries(design);
     meter.refund(most - runs.min(most));
     let Some(libraries) = libraries else { return Ok(None) };
     let library = &libraries.nominal;
-    let wide = planner::plans(library, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some());
+    let wide =
+        planner::plans(library, &cx.coarse, &cx.spec(&libraries, 16, 24, true), &|| meter.interrupted().is_some());
     // Of both plannings' plans, the one judged best in the scenarios.
     let Some((_, plan)) = cx.plan_to_run(&libraries, wide.into_iter().chain(quick.cloned())) else { return Ok(None) };
     verify(cx, fine, design, library, &plan, meter)

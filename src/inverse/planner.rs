@@ -195,7 +195,11 @@ impl Finished {
         let same_shape = |n: &Node| {
             let last = node.segments.len().saturating_sub(1);
             n.segments.len() == node.segments.len()
-                && n.segments.iter().zip(&node.segments).enumerate().all(|(i, (a, b))| a.window == b.window && (i == last || a.cycles == b.cycles))
+                && n.segments
+                    .iter()
+                    .zip(&node.segments)
+                    .enumerate()
+                    .all(|(i, (a, b))| a.window == b.window && (i == last || a.cycles == b.cycles))
         };
         if let Some(i) = self.nodes.iter().position(|(_, n)| same_shape(n)) {
             if e >= self.nodes[i].0 {
@@ -242,7 +246,13 @@ pub fn plans(library: &Library, target: &Polyline, spec: &PlanSpec, stop: &dyn F
     best
 }
 
-fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64, stop: &dyn Fn() -> bool) -> Vec<Plan> {
+fn plan_within(
+    library: &Library,
+    target: &Polyline,
+    spec: &PlanSpec,
+    prune: f64,
+    stop: &dyn Fn() -> bool,
+) -> Vec<Plan> {
     let length = target.length();
     let tol = spec.tolerance_mm;
     let cx = Context { library, target, spec, prune, work: std::cell::Cell::new(0), stop };
@@ -307,7 +317,8 @@ fn plan_within(library: &Library, target: &Polyline, spec: &PlanSpec, prune: f64
                     states.push(count_cycles(n.clone()));
                 }
                 let spread = states.len().div_ceil(SWITCH_POINTS).max(1);
-                on_the_way.extend(states.into_iter().enumerate().filter(|(i, _)| (i + 1) % spread == 0).map(|(_, s)| s));
+                on_the_way
+                    .extend(states.into_iter().enumerate().filter(|(i, _)| (i + 1) % spread == 0).map(|(_, s)| s));
                 if let Some(n) = cx.run_to(node.clone(), w, until, &mut finished) {
                     next.push(count_cycles(n));
                 }
@@ -366,7 +377,11 @@ fn count_cycles(mut node: Node) -> Node {
 fn select(nodes: &mut Vec<Node>, width: usize, tol: f64) {
     nodes.sort_by(|a, b| a.score(tol).total_cmp(&b.score(tol)).then_with(|| a.cycles.cmp(&b.cycles)));
     let mut kept: Vec<Node> = Vec::with_capacity(width);
-    let duplicate = |kept: &[Node], n: &Node| kept.iter().any(|k| (k.last - n.last).norm() < 0.1 * tol && (k.turtle.pose.phi - n.turtle.pose.phi).abs() < 1f64.to_radians());
+    let duplicate = |kept: &[Node], n: &Node| {
+        kept.iter().any(|k| {
+            (k.last - n.last).norm() < 0.1 * tol && (k.turtle.pose.phi - n.turtle.pose.phi).abs() < 1f64.to_radians()
+        })
+    };
     let last = |n: &Node| n.segments.last().map(|s| s.window);
     let mut taken = vec![false; nodes.len()];
     // Only nodes not much worse than the best earn a place for their window.
@@ -430,11 +445,26 @@ mod tests {
             let (s, c) = (turn / 2.0).sin_cos();
             Pose { x: 5.0 * c, y: 5.0 * s, phi: turn }
         };
-        Library::from_parts(vec![top], vec![(150.0, 0, step(0.0)), (140.0, 0, step(9f64.to_radians())), (145.0, 0, step(-9f64.to_radians()))], 0)
+        Library::from_parts(
+            vec![top],
+            vec![(150.0, 0, step(0.0)), (140.0, 0, step(9f64.to_radians())), (145.0, 0, step(-9f64.to_radians()))],
+            0,
+        )
     }
 
     fn spec(windows: Vec<usize>) -> PlanSpec {
-        PlanSpec { max_segments: 4, max_cycles: 500, heading: None, beam: 16, stations: 20, windows, tolerance_mm: 2.0, relax: true, work: 1_000_000, keep: 1 }
+        PlanSpec {
+            max_segments: 4,
+            max_cycles: 500,
+            heading: None,
+            beam: 16,
+            stations: 20,
+            windows,
+            tolerance_mm: 2.0,
+            relax: true,
+            work: 1_000_000,
+            keep: 1,
+        }
     }
 
     #[test]
@@ -466,7 +496,11 @@ mod tests {
         let lib = library();
         let target = target_of(&lib, &[(0, 10), (1, 10), (0, 10)]);
         let plan = plan(&lib, &target, &spec(vec![0, 1, 2]), &|| false).unwrap();
-        let want = vec![PlannedSegment { window: 0, cycles: 10 }, PlannedSegment { window: 1, cycles: 10 }, PlannedSegment { window: 0, cycles: 10 }];
+        let want = vec![
+            PlannedSegment { window: 0, cycles: 10 },
+            PlannedSegment { window: 1, cycles: 10 },
+            PlannedSegment { window: 0, cycles: 10 },
+        ];
         assert_eq!(plan.segments, want, "error {}", plan.error_mm);
         assert!(plan.error_mm < 1e-6 && plan.heading.abs() < 1e-9);
     }

@@ -71,14 +71,18 @@ impl Track {
             if step > 0.0 && (0.0..n as f64).contains(&k) {
                 let i = n - 1 - k as usize;
                 let d = (self.beta[i] - beta).abs();
-                if (i == 0 || (self.beta[i - 1] - beta).abs() > d) && (i + 1 == n || (self.beta[i + 1] - beta).abs() > d) {
+                if (i == 0 || (self.beta[i - 1] - beta).abs() > d)
+                    && (i + 1 == n || (self.beta[i + 1] - beta).abs() > d)
+                {
                     return (d <= half).then_some(i);
                 }
             }
         }
         let k = self.beta.partition_point(|b| *b < beta);
-        let near =
-            [k.checked_sub(1), (k < self.beta.len()).then_some(k)].into_iter().flatten().min_by(|&a, &b| (self.beta[a] - beta).abs().total_cmp(&(self.beta[b] - beta).abs()))?;
+        let near = [k.checked_sub(1), (k < self.beta.len()).then_some(k)]
+            .into_iter()
+            .flatten()
+            .min_by(|&a, &b| (self.beta[a] - beta).abs().total_cmp(&(self.beta[b] - beta).abs()))?;
         ((self.beta[near] - beta).abs() <= half).then_some(near)
     }
 
@@ -166,7 +170,8 @@ impl Library {
         let [lo, hi] = grid.beta_range;
         // The grid counts from flat, so that windows end at 180° and at whole degrees below it
         // wherever the analysis starts.
-        let on_grid = |i: usize| (n - i).is_multiple_of(grid.stride.max(1)) && (lo - 1e-9..=hi + 1e-9).contains(&beta(i));
+        let on_grid =
+            |i: usize| (n - i).is_multiple_of(grid.stride.max(1)) && (lo - 1e-9..=hi + 1e-9).contains(&beta(i));
         let mut tops = Vec::new();
         let mut top_of = vec![usize::MAX; n + 1];
         for i in (0..=n).filter(|&i| on_grid(i) || i == n) {
@@ -175,7 +180,14 @@ impl Library {
         }
         let back = |poses: &[Pose]| poses.iter().map(|p| rotation_2d(-p.phi)).collect();
         let (fast_back, slow_back) = (back(&fast_prefix), back(&slow_prefix));
-        let track = Track { beta: (0..=n).map(beta).collect(), fast: fast_prefix, slow: slow_prefix, q: q_slow, fast_back, slow_back };
+        let track = Track {
+            beta: (0..=n).map(beta).collect(),
+            fast: fast_prefix,
+            slow: slow_prefix,
+            q: q_slow,
+            fast_back,
+            slow_back,
+        };
         let mut windows = Vec::new();
         for b in (1..=n).filter(|&b| on_grid(b)) {
             for a in (0..b).filter(|&a| on_grid(a) && beta(b) - beta(a) >= grid.min_width - 1e-9) {
@@ -342,7 +354,11 @@ pub fn representatives(library: &Library, needs: &[f64], scale_mm: f64, depth: u
         for side in [-1.0, 1.0] {
             // The windows within a band beside the wanted curvature (a wider one if it is empty).
             let band = |lo: f64, hi: f64| -> Vec<(f64, usize)> {
-                usable.iter().filter(|(_, ui, _)| (*ui - want) * side >= lo && (*ui - want) * side < hi).map(|&(i, _, rank)| (rank, i)).collect()
+                usable
+                    .iter()
+                    .filter(|(_, ui, _)| (*ui - want) * side >= lo && (*ui - want) * side < hi)
+                    .map(|&(i, _, rank)| (rank, i))
+                    .collect()
             };
             let mut near = band(0.0, 0.03);
             if near.is_empty() {

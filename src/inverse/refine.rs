@@ -99,14 +99,28 @@ pub fn path_of(run: &Run) -> Vec<Vector2<f64>> {
 /// The schedule a plan stands for, starting from the target's first point (folded at
 /// `start_beta_deg`, if given). The library's windows are the β the sheet reaches; the
 /// schedule asks for them less the pouch's calibration error (`options.beta_offset_deg`).
-pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, start_beta_deg: Option<f64>, beta_offset_deg: f64) -> Schedule {
+pub fn schedule_of(
+    library: &Library,
+    plan: &Plan,
+    start: Vector2<f64>,
+    start_beta_deg: Option<f64>,
+    beta_offset_deg: f64,
+) -> Schedule {
     let asked = |beta: f64| (beta - beta_offset_deg).clamp(0.0, 180.0);
     Schedule {
-        start: Some(Start { com: [start.x, start.y], heading_deg: plan.heading.to_degrees(), beta_deg: start_beta_deg }),
+        start: Some(Start {
+            com: [start.x, start.y],
+            heading_deg: plan.heading.to_degrees(),
+            beta_deg: start_beta_deg,
+        }),
         segments: plan
             .segments
             .iter()
-            .map(|s| Segment { beta_min: asked(library.windows()[s.window].beta_min), beta_max: asked(library.beta_max(s.window)), cycles: s.cycles })
+            .map(|s| Segment {
+                beta_min: asked(library.windows()[s.window].beta_min),
+                beta_max: asked(library.beta_max(s.window)),
+                cycles: s.cycles,
+            })
             .collect(),
     }
 }
@@ -114,12 +128,25 @@ pub fn schedule_of(library: &Library, plan: &Plan, start: Vector2<f64>, start_be
 /// Runs a schedule exactly, checking the cancel flag and the clock every cycle (the budget's
 /// evaluations are reserved by the caller). `trace` keeps every step's COM. Err when the time
 /// is up or the job was cancelled.
-fn execute(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool) -> Result<Run, Stop> {
+fn execute(
+    sheet: &FlatSheet,
+    options: &ModelOptions,
+    schedule: &Schedule,
+    meter: &Meter,
+    trace: bool,
+) -> Result<Run, Stop> {
     execute_while(sheet, options, schedule, meter, trace, &|_| true)
 }
 
 /// [`execute`], ended early where `keep_on`, asked after every cycle, says no.
-fn execute_while(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, meter: &Meter, trace: bool, keep_on: &dyn Fn(&Runner) -> bool) -> Result<Run, Stop> {
+fn execute_while(
+    sheet: &FlatSheet,
+    options: &ModelOptions,
+    schedule: &Schedule,
+    meter: &Meter,
+    trace: bool,
+    keep_on: &dyn Fn(&Runner) -> bool,
+) -> Result<Run, Stop> {
     let runner = Runner::starting(sheet, options, schedule, false).repeating_cycles();
     let runner = if trace { runner.tracing_com() } else { runner };
     Ok(go_on(runner, &schedule.segments, 0, meter, None, keep_on)?.into_run())
@@ -182,7 +209,13 @@ fn shared_segments(a: &Schedule, b: &Schedule) -> usize {
 
 /// The schedule in every scenario, in parallel (one evaluation each), going on from `from`'s
 /// runners where the two schedules begin alike; with the new schedule's starts.
-fn resumed<'a>(cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, from: Option<(&Schedule, &Starts<'a>)>, meter: &Meter) -> Result<(Vec<Run>, Starts<'a>), Stop> {
+fn resumed<'a>(
+    cx: &'a Context,
+    sheet: &'a FlatSheet,
+    schedule: &Schedule,
+    from: Option<(&Schedule, &Starts<'a>)>,
+    meter: &Meter,
+) -> Result<(Vec<Run>, Starts<'a>), Stop> {
     meter.reserve_final(cx.scenarios.len() as u64)?;
     let shared = from.map_or(0, |(base, _)| shared_segments(base, schedule));
     let done: Vec<(Run, Vec<Arc<Runner<'a>>>)> = cx
@@ -273,7 +306,13 @@ impl<'a> Trial<'a> {
     /// Tries `schedule`, going on from this trial's runs where the two begin alike. The runs
     /// are made once for their starts (one evaluation a scenario) if the trial has none: the
     /// mending tries many schedules against one.
-    fn then(&mut self, cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, meter: &Meter) -> Result<Option<Trial<'a>>, Stop> {
+    fn then(
+        &mut self,
+        cx: &'a Context,
+        sheet: &'a FlatSheet,
+        schedule: &Schedule,
+        meter: &Meter,
+    ) -> Result<Option<Trial<'a>>, Stop> {
         let alike = shared_segments(&self.schedule, schedule) > 0;
         if alike && self.starts.is_none() {
             self.starts = Some(resumed(cx, sheet, &self.schedule, None, meter)?.1);
@@ -288,7 +327,14 @@ fn worst_of(errors: &[f64]) -> f64 {
 
 /// Tries a schedule, going on from `from`'s runs where they begin alike and turning its start
 /// heading to fit when `fit` (and the job leaves it free); None when it cannot run at nominal.
-fn trial<'a>(cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, meter: &Meter, fit: bool, from: Option<(&Schedule, &Starts<'a>)>) -> Result<Option<Trial<'a>>, Stop> {
+fn trial<'a>(
+    cx: &'a Context,
+    sheet: &'a FlatSheet,
+    schedule: &Schedule,
+    meter: &Meter,
+    fit: bool,
+    from: Option<(&Schedule, &Starts<'a>)>,
+) -> Result<Option<Trial<'a>>, Stop> {
     let (runs, starts) = resumed(cx, sheet, schedule, from, meter)?;
     if runs[0].failure.is_some() {
         return Ok(None);
@@ -304,8 +350,14 @@ fn trial<'a>(cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, meter: 
         }
     }
     // Against the coarse target: trials only rank schedules; the final judgement is fine.
-    let errors: Vec<f64> =
-        paths.par_iter().map(|p| p.as_ref().map_or(f64::INFINITY, |p| judged_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM))).collect();
+    let errors: Vec<f64> = paths
+        .par_iter()
+        .map(|p| {
+            p.as_ref().map_or(f64::INFINITY, |p| {
+                judged_of(&cx.coarse, &Polyline::new(turned(p, runs[0].start_com, turn)), PLAN_STEP_MM)
+            })
+        })
+        .collect();
     Ok(Some(Trial { worst: worst_of(&errors), schedule, errors, starts: (turn == 0.0).then_some(starts) }))
 }
 
@@ -314,7 +366,12 @@ fn trial<'a>(cx: &'a Context, sheet: &'a FlatSheet, schedule: &Schedule, meter: 
 /// cycle or two each way does not reach a stop a loop's worth of cycles off. One run in each
 /// scenario of the longest count gives every shorter one (its cycle ends are theirs). None
 /// when no count is better.
-fn last_count<'a>(cx: &'a Context, sheet: &'a FlatSheet, best: &Trial<'a>, meter: &Meter) -> Result<Option<Trial<'a>>, Stop> {
+fn last_count<'a>(
+    cx: &'a Context,
+    sheet: &'a FlatSheet,
+    best: &Trial<'a>,
+    meter: &Meter,
+) -> Result<Option<Trial<'a>>, Stop> {
     let Some(last) = best.schedule.segments.last() else { return Ok(None) };
     let before = (best.schedule.cycles() - u64::from(last.cycles)) as usize;
     let room = u64::from(cx.job.cycle_cap()).saturating_sub(best.schedule.cycles()).min(u64::from(last.cycles)) as u32;
@@ -332,11 +389,17 @@ fn last_count<'a>(cx: &'a Context, sheet: &'a FlatSheet, best: &Trial<'a>, meter
         let to_beat = found.as_ref().map_or(best.worst - 1e-9, |f| f.worst);
         // The end's distance is a floor under each error: a count whose ends are already as far
         // off as the best needs no Hausdorff distance.
-        let floor = paths.iter().map(|p| p.get(end).map_or(f64::INFINITY, |e| (e - target_end).norm())).fold(0.0, f64::max);
+        let floor =
+            paths.iter().map(|p| p.get(end).map_or(f64::INFINITY, |e| (e - target_end).norm())).fold(0.0, f64::max);
         if floor >= to_beat {
             continue;
         }
-        let errors: Vec<f64> = paths.iter().map(|p| p.get(..=end).map_or(f64::INFINITY, |q| judged_of(&cx.coarse, &Polyline::new(q.to_vec()), PLAN_STEP_MM))).collect();
+        let errors: Vec<f64> = paths
+            .iter()
+            .map(|p| {
+                p.get(..=end).map_or(f64::INFINITY, |q| judged_of(&cx.coarse, &Polyline::new(q.to_vec()), PLAN_STEP_MM))
+            })
+            .collect();
         let worst = worst_of(&errors);
         if worst < to_beat {
             let mut schedule = best.schedule.clone();
@@ -350,11 +413,26 @@ fn last_count<'a>(cx: &'a Context, sheet: &'a FlatSheet, best: &Trial<'a>, meter
 }
 
 /// Checks a plan exactly and mends it. `fine` is the target at 0.5 mm.
-pub fn verify(cx: &Context, fine: &Polyline, design: &Design, library: &Library, plan: &Plan, meter: &Meter) -> Result<Option<Verified>, Stop> {
+pub fn verify(
+    cx: &Context,
+    fine: &Polyline,
+    design: &Design,
+    library: &Library,
+    plan: &Plan,
+    meter: &Meter,
+) -> Result<Option<Verified>, Stop> {
     let Ok(sheet) = FlatSheet::new(design) else { return Ok(None) };
     let tol = cx.job.tolerance_mm;
     let cap = cx.job.cycle_cap() as i64;
-    let Some(mut best) = trial(cx, &sheet, &schedule_of(library, plan, fine.start(), cx.start_beta_deg, cx.job.options.beta_offset_deg), meter, true, None)? else {
+    let Some(mut best) = trial(
+        cx,
+        &sheet,
+        &schedule_of(library, plan, fine.start(), cx.start_beta_deg, cx.job.options.beta_offset_deg),
+        meter,
+        true,
+        None,
+    )?
+    else {
         return Ok(None);
     };
     // Mend the cycle counts: each segment one more or one fewer, kept when the worst case is
@@ -458,7 +536,8 @@ fn checked(fine: &Polyline, scenario: Scenario, run: &Run, traced: bool, meter: 
 /// [`super::target::path_error`] on the meter's clock: Err when the time is up or the job was
 /// cancelled part way (a path of millions of steps takes seconds to measure).
 fn measured(target: &Polyline, path: &[Vector2<f64>], meter: &Meter) -> Result<PathError, Stop> {
-    path_error_until(target, path, &|| meter.interrupted().is_some()).ok_or_else(|| meter.interrupted().unwrap_or(Stop::Time))
+    path_error_until(target, path, &|| meter.interrupted().is_some())
+        .ok_or_else(|| meter.interrupted().unwrap_or(Stop::Time))
 }
 
 /// The most β steps of a run whose COM at every step is kept to judge it, when the job's judge
@@ -469,7 +548,15 @@ pub const MAX_TRACED_STEPS: u64 = 250_000;
 /// A schedule's error in one scenario under the job's judge, mm, from an exact run (the
 /// evaluation reserved by the caller): infinite where it cannot run, or once a cycle ends
 /// farther than `give_up_mm` from the target (the error can only be larger).
-pub fn judged_in(cx: &Context, fine: &Polyline, sheet: &FlatSheet, scenario: &Scenario, schedule: &Schedule, give_up_mm: f64, meter: &Meter) -> Result<f64, Stop> {
+pub fn judged_in(
+    cx: &Context,
+    fine: &Polyline,
+    sheet: &FlatSheet,
+    scenario: &Scenario,
+    schedule: &Schedule,
+    give_up_mm: f64,
+    meter: &Meter,
+) -> Result<f64, Stop> {
     let swept = cx.job.judge == Judge::Swept;
     let strayed = std::cell::Cell::new(false);
     let keep_on = |r: &Runner| {
@@ -477,16 +564,24 @@ pub fn judged_in(cx: &Context, fine: &Polyline, sheet: &FlatSheet, scenario: &Sc
         strayed.set(far);
         !far
     };
-    let run = execute_while(sheet, &scenario.options(&cx.job.options), &scenario.schedule(schedule), meter, swept, &keep_on)?;
+    let run =
+        execute_while(sheet, &scenario.options(&cx.job.options), &scenario.schedule(schedule), meter, swept, &keep_on)?;
     Ok(if strayed.get() { f64::INFINITY } else { checked(fine, *scenario, &run, swept, meter)?.judged(cx.job.judge) })
 }
 
 /// The final check of a schedule: every scenario with the COM traced at every step, and the
 /// nominal schedule again at the fine step.
-pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedule, meter: &Meter) -> Result<Verified, Stop> {
+pub fn judge(
+    cx: &Context,
+    fine: &Polyline,
+    sheet: &FlatSheet,
+    schedule: Schedule,
+    meter: &Meter,
+) -> Result<Verified, Stop> {
     let judge = cx.job.judge;
     let step = cx.job.options.step_deg;
-    let fine_step = if step > FINE_STEP_DEG { FINE_STEP_DEG } else { (step / 2.0).max(crate::model::options::STEP_DEG_RANGE.0) };
+    let fine_step =
+        if step > FINE_STEP_DEG { FINE_STEP_DEG } else { (step / 2.0).max(crate::model::options::STEP_DEG_RANGE.0) };
     let options = ModelOptions { step_deg: fine_step, ..cx.job.options.clone() };
     let fine_runs = schedule.steps(&options) <= MAX_STEPS;
     meter.reserve_final(cx.scenarios.len() as u64)?;
@@ -498,12 +593,26 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
     let traced = swept || schedule.steps(&cx.job.options) <= MAX_TRACED_STEPS;
     // The fine-step run is the longest: it runs beside the scenarios.
     let (runs, fine_run) = rayon::join(
-        || cx.scenarios.par_iter().map(|(s, options)| execute(sheet, options, &s.schedule(&schedule), meter, traced)).collect::<Result<Vec<Run>, Stop>>(),
+        || {
+            cx.scenarios
+                .par_iter()
+                .map(|(s, options)| execute(sheet, options, &s.schedule(&schedule), meter, traced))
+                .collect::<Result<Vec<Run>, Stop>>()
+        },
         || fine_runs.then(|| execute(sheet, &options, &schedule, meter, swept)).transpose(),
     );
     let (runs, fine_run) = (runs?, fine_run?);
-    let scenarios: Vec<Checked> = cx.scenarios.par_iter().zip(&runs).map(|((scenario, _), run)| checked(fine, *scenario, run, traced, meter)).collect::<Result<_, Stop>>()?;
-    let (worst, worst_mm) = scenarios.iter().map(|c| c.judged(judge)).enumerate().fold((0, 0.0), |(bi, be), (i, e)| if e > be { (i, e) } else { (bi, be) });
+    let scenarios: Vec<Checked> = cx
+        .scenarios
+        .par_iter()
+        .zip(&runs)
+        .map(|((scenario, _), run)| checked(fine, *scenario, run, traced, meter))
+        .collect::<Result<_, Stop>>()?;
+    let (worst, worst_mm) = scenarios
+        .iter()
+        .map(|c| c.judged(judge))
+        .enumerate()
+        .fold((0, 0.0), |(bi, be), (i, e)| if e > be { (i, e) } else { (bi, be) });
     // The fine step: the nominal schedule again, compared with the path reported.
     let nominal = &runs[0];
     let pick = |run: &Run| if judge == Judge::Swept { run.swept.clone() } else { path_of(run) };
@@ -511,14 +620,33 @@ pub fn judge(cx: &Context, fine: &Polyline, sheet: &FlatSheet, schedule: Schedul
         Some(run) if run.failure.is_none() && nominal.failure.is_none() => {
             let reported = Polyline::new(pick(nominal)).resampled(HAUSDORFF_STEP_MM);
             let there = pick(&run);
-            Convergence { step_deg: fine_step, error_mm: Some(measured(&reported, &there, meter)?.hausdorff_mm), target_mm: Some(measured(fine, &there, meter)?.judged_mm()) }
+            Convergence {
+                step_deg: fine_step,
+                error_mm: Some(measured(&reported, &there, meter)?.hausdorff_mm),
+                target_mm: Some(measured(fine, &there, meter)?.judged_mm()),
+            }
         }
         _ => Convergence { step_deg: fine_step, error_mm: None, target_mm: None },
     };
     let score = worst_mm.max(convergence.score_mm());
-    let error = scenarios[0].error.unwrap_or(PathError { hausdorff_mm: f64::INFINITY, mean_mm: f64::INFINITY, final_mm: f64::INFINITY });
+    let error = scenarios[0].error.unwrap_or(PathError {
+        hausdorff_mm: f64::INFINITY,
+        mean_mm: f64::INFINITY,
+        final_mm: f64::INFINITY,
+    });
     let swept_mm = scenarios[0].swept_mm.unwrap_or(f64::INFINITY);
-    Ok(Verified { design: *sheet.design(), schedule, run: runs.into_iter().next().unwrap_or_default(), error, swept_mm, scenarios, worst, worst_mm, convergence, score })
+    Ok(Verified {
+        design: *sheet.design(),
+        schedule,
+        run: runs.into_iter().next().unwrap_or_default(),
+        error,
+        swept_mm,
+        scenarios,
+        worst,
+        worst_mm,
+        convergence,
+        score,
+    })
 }
 
 #[cfg(test)]
@@ -532,7 +660,16 @@ mod tests {
     /// longer last segment, the same schedule, and from a base that failed part way.
     #[test]
     fn going_on_from_a_base_run_is_the_run_from_the_start() {
-        let design = Design { b: 90.0, h: 135.0, theta1: 50.0, theta2: 40.0, theta3: 120.0, theta_v: 110.0, x_v: 27.0, y_v: 108.0 };
+        let design = Design {
+            b: 90.0,
+            h: 135.0,
+            theta1: 50.0,
+            theta2: 40.0,
+            theta3: 120.0,
+            theta_v: 110.0,
+            x_v: 27.0,
+            y_v: 108.0,
+        };
         let sheet = FlatSheet::new(&design).unwrap();
         let cx = Context::new(&Job::new(vec![[0.0, 0.0], [300.0, 0.0]], 8.0));
         let cancel = AtomicBool::new(false);
@@ -540,7 +677,12 @@ mod tests {
         let segment = |beta_min: f64, beta_max: f64, cycles: u32| Segment { beta_min, beta_max, cycles };
         let base = Schedule {
             start: Some(Start::flat([0.0, 0.0], 0.0)),
-            segments: vec![segment(130.0, 160.0, 4), segment(140.0, 170.0, 3), segment(150.0, 180.0, 3), segment(135.0, 165.0, 2)],
+            segments: vec![
+                segment(130.0, 160.0, 4),
+                segment(140.0, 170.0, 3),
+                segment(150.0, 180.0, 3),
+                segment(135.0, 165.0, 2),
+            ],
         };
         let (_, starts) = resumed(&cx, &sheet, &base, None, &meter).unwrap();
         assert!(starts.iter().all(|s| s.len() == base.segments.len()));
@@ -571,6 +713,9 @@ mod tests {
         assert!(failed.iter().all(|r| r.failure.is_some()));
         let mut after = failing.clone();
         after.segments[2].cycles += 1;
-        assert_eq!(paths(&resumed(&cx, &sheet, &after, Some((&failing, &failed_starts)), &meter).unwrap().0), paths(&resumed(&cx, &sheet, &after, None, &meter).unwrap().0));
+        assert_eq!(
+            paths(&resumed(&cx, &sheet, &after, Some((&failing, &failed_starts)), &meter).unwrap().0),
+            paths(&resumed(&cx, &sheet, &after, None, &meter).unwrap().0)
+        );
     }
 }

@@ -103,7 +103,9 @@ impl FitParameter {
         match self {
             FitParameter::FrictionRatio if wide => vec![1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5, 0.55, 1.8],
             FitParameter::FrictionRatio => vec![1.0, 0.9, 1.1, 0.8, 1.25, 0.67, 1.5],
-            FitParameter::BetaOffsetDeg if wide => (0..=12).map(|k| own + if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect(),
+            FitParameter::BetaOffsetDeg if wide => {
+                (0..=12).map(|k| own + if k % 2 == 0 { -0.25 * k as f64 } else { 0.25 * (k + 1) as f64 }).collect()
+            }
             FitParameter::BetaOffsetDeg => [0.0, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0].iter().map(|b| own + b).collect(),
         }
     }
@@ -207,7 +209,14 @@ impl Replan {
 
 /// The job re-planned from the rest of the target, with the fitted options and the heading
 /// fixed to the one seen: the derived job of a re-plan.
-fn rest_job(job: &Job, target: Vec<[f64; 2]>, heading_deg: f64, options: ModelOptions, cycles_done: u32, seconds: f64) -> Job {
+fn rest_job(
+    job: &Job,
+    target: Vec<[f64; 2]>,
+    heading_deg: f64,
+    options: ModelOptions,
+    cycles_done: u32,
+    seconds: f64,
+) -> Job {
     let cap = job.cycle_cap().saturating_sub(cycles_done).max(1);
     Job {
         target: Target { points: target },
@@ -227,32 +236,57 @@ pub fn validate(log: &RunLog, design: &Design, options: &ModelOptions) -> Result
     if log.executed.steps(options) > MAX_EXECUTED_STEPS {
         return Err(FieldError::new(
             "executed.segments",
-            format!("a re-plan takes runs of at most {MAX_EXECUTED_STEPS} steps of step_deg (this one takes {})", log.executed.steps(options)),
+            format!(
+                "a re-plan takes runs of at most {MAX_EXECUTED_STEPS} steps of step_deg (this one takes {})",
+                log.executed.steps(options)
+            ),
         ));
     }
     if log.observed.is_empty() || log.observed.len() > MAX_OBSERVATIONS {
-        return Err(FieldError::new("observed", format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", log.observed.len())));
+        return Err(FieldError::new(
+            "observed",
+            format!("needs 1 to {MAX_OBSERVATIONS} observations (got {})", log.observed.len()),
+        ));
     }
     let total = log.executed.cycles();
     let mut last: Option<u32> = None;
     for (i, o) in log.observed.iter().enumerate() {
         let at = |f: &str| format!("observed[{i}].{f}");
         if u64::from(o.cycles_done) > total {
-            return Err(FieldError::new(at("cycles_done"), format!("is beyond executed, which runs {total} cycles (got {})", o.cycles_done)));
+            return Err(FieldError::new(
+                at("cycles_done"),
+                format!("is beyond executed, which runs {total} cycles (got {})", o.cycles_done),
+            ));
         }
         if last.is_some_and(|l| o.cycles_done <= l) {
-            return Err(FieldError::new(at("cycles_done"), format!("observations must be in increasing order of cycles_done (got {} after {})", o.cycles_done, last.unwrap_or(0))));
+            return Err(FieldError::new(
+                at("cycles_done"),
+                format!(
+                    "observations must be in increasing order of cycles_done (got {} after {})",
+                    o.cycles_done,
+                    last.unwrap_or(0)
+                ),
+            ));
         }
         last = Some(o.cycles_done);
         for (k, v) in o.com.iter().enumerate() {
-            in_range(&format!("observed[{i}].com[{k}]"), *v, -crate::model::schedule::MAX_START_MM, crate::model::schedule::MAX_START_MM, " mm")?;
+            in_range(
+                &format!("observed[{i}].com[{k}]"),
+                *v,
+                -crate::model::schedule::MAX_START_MM,
+                crate::model::schedule::MAX_START_MM,
+                " mm",
+            )?;
         }
         in_range(&at("heading_deg"), o.heading_deg, -3600.0, 3600.0, "°")?;
     }
     if let Some(f) = &log.following {
         f.schedule.validate().map_err(|e| e.within("following.schedule"))?;
         if u64::from(f.from_cycle) > total {
-            return Err(FieldError::new("following.from_cycle", format!("is beyond executed, which runs {total} cycles (got {})", f.from_cycle)));
+            return Err(FieldError::new(
+                "following.from_cycle",
+                format!("is beyond executed, which runs {total} cycles (got {})", f.from_cycle),
+            ));
         }
     }
     // The design must run what was executed, up to the last pose seen.
@@ -316,7 +350,12 @@ fn seen_start(executed: &Schedule, o: &Observation) -> Start {
     Start { com: o.com, heading_deg: o.heading_deg, beta_deg }
 }
 
-fn run_upto(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, cycles: u32) -> crate::model::schedule::Run {
+fn run_upto(
+    sheet: &FlatSheet,
+    options: &ModelOptions,
+    schedule: &Schedule,
+    cycles: u32,
+) -> crate::model::schedule::Run {
     let cut = first_cycles(schedule, u64::from(cycles));
     Runner::starting(sheet, options, &cut, false).repeating_cycles().run_segments(&cut.segments)
 }
@@ -462,7 +501,10 @@ const FIT_STEPS: u64 = 250_000;
 /// The β steps one simulation of `schedule` takes with its repeating cycles composed: each
 /// segment's move to its β_max and its first three cycles.
 fn steps_per_run(schedule: &Schedule, options: &ModelOptions) -> u64 {
-    let short = Schedule { start: schedule.start, segments: schedule.segments.iter().map(|s| Segment { cycles: s.cycles.min(3), ..*s }).collect() };
+    let short = Schedule {
+        start: schedule.start,
+        segments: schedule.segments.iter().map(|s| Segment { cycles: s.cycles.min(3), ..*s }).collect(),
+    };
     short.steps(options)
 }
 
@@ -512,7 +554,11 @@ fn window(executed: &Schedule, informative: &[Observation], base: &ModelOptions)
     let starts = &informative[..informative.len() - 1];
     let i = starts.partition_point(|o| steps_per_run(&from(o), base) > budget).min(starts.len() - 1);
     let o = starts[i];
-    let seen = informative[i + 1..].iter().filter(|p| p.cycles_done > o.cycles_done).map(|p| Observation { cycles_done: p.cycles_done - o.cycles_done, ..*p }).collect();
+    let seen = informative[i + 1..]
+        .iter()
+        .filter(|p| p.cycles_done > o.cycles_done)
+        .map(|p| Observation { cycles_done: p.cycles_done - o.cycles_done, ..*p })
+        .collect();
     (from(&o), seen, o.cycles_done)
 }
 
@@ -562,9 +608,25 @@ fn fit_at_most(sheet: &FlatSheet, base: &ModelOptions, log: &RunLog, meter: &Met
 
 /// The fit of `params` to the observations `seen` of `executed` (a stretch of the run that
 /// starts at cycle `from_cycle`).
-fn fit_of(sheet: &FlatSheet, base: &ModelOptions, executed: Schedule, seen: &[Observation], from_cycle: u32, params: Vec<FitParameter>, meter: &Meter) -> Result<Fit, Stop> {
+fn fit_of(
+    sheet: &FlatSheet,
+    base: &ModelOptions,
+    executed: Schedule,
+    seen: &[Observation],
+    from_cycle: u32,
+    params: Vec<FitParameter>,
+    meter: &Meter,
+) -> Result<Fit, Stop> {
     let d = sheet.design();
-    let mut problem = Problem { sheet, base, executed, observed: seen.to_vec(), params: params.clone(), radius: 0.5 * d.b.hypot(d.h), meter };
+    let mut problem = Problem {
+        sheet,
+        base,
+        executed,
+        observed: seen.to_vec(),
+        params: params.clone(),
+        radius: 0.5 * d.b.hypot(d.h),
+        meter,
+    };
     let n = seen.len().max(1) as f64;
     let mut notes = Vec::new();
     if from_cycle > 0 {
@@ -581,7 +643,9 @@ fn fit_of(sheet: &FlatSheet, base: &ModelOptions, executed: Schedule, seen: &[Ob
             Ok(()) => {}
             Err(Stop::Cancelled) => return Err(Stop::Cancelled),
             Err(stop) => match &best {
-                Some(_) => notes.push("the fit ran out of its share of the time: the best point it had tried is used".into()),
+                Some(_) => {
+                    notes.push("the fit ran out of its share of the time: the best point it had tried is used".into())
+                }
                 None => return Err(stop),
             },
         }
@@ -649,11 +713,16 @@ fn fit_of(sheet: &FlatSheet, base: &ModelOptions, executed: Schedule, seen: &[Ob
 fn search(problem: &Problem, best: &mut Option<(f64, Vec<f64>)>) -> Result<(), Stop> {
     let (base, meter) = (problem.base, problem.meter);
     let affordable = FIT_STEPS / steps_per_run(&problem.executed, base).max(1);
-    let Thinned { wide, lined, polished: polished_starts, iters } = THINNED.into_iter().find(|t| t.runs(&problem.params, base) <= affordable).unwrap_or(LEAST);
+    let Thinned { wide, lined, polished: polished_starts, iters } =
+        THINNED.into_iter().find(|t| t.runs(&problem.params, base) <= affordable).unwrap_or(LEAST);
     // Every combination of the parameters' grids, the first parameter changing fastest.
     let mut points: Vec<Vec<f64>> = vec![vec![]];
     for p in &problem.params {
-        points = p.grid(wide, base).into_iter().flat_map(|v| points.iter().map(move |e| [e.as_slice(), &[v]].concat())).collect();
+        points = p
+            .grid(wide, base)
+            .into_iter()
+            .flat_map(|v| points.iter().map(move |e| [e.as_slice(), &[v]].concat()))
+            .collect();
     }
     let mut costs = evaluate(problem, &points, meter)?;
     let least = |costs: &[f64], points: &[Vec<f64>]| {
@@ -752,10 +821,20 @@ fn rest_of(target: &Polyline, s: f64, from: Vector2<f64>) -> Vec<[f64; 2]> {
 
 /// Re-fits, re-plans and checks: see the module. `seconds` caps the whole call (fit and plan);
 /// setting `cancel` ends it. Errors name the field of `log` that is wrong.
-pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &AtomicBool) -> Result<Replan, InverseError> {
+pub fn replan(
+    job: &Job,
+    design: &Design,
+    log: &RunLog,
+    seconds: f64,
+    cancel: &AtomicBool,
+) -> Result<Replan, InverseError> {
     job.validate()?;
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_REPLAN_SECONDS) {
-        return Err(FieldError::new("seconds", format!("must lie in (0, {}] s (got {})", num(MAX_REPLAN_SECONDS), num(seconds))).into());
+        return Err(FieldError::new(
+            "seconds",
+            format!("must lie in (0, {}] s (got {})", num(MAX_REPLAN_SECONDS), num(seconds)),
+        )
+        .into());
     }
     let sheet = validate(log, design, &job.options)?;
     if let Some(f) = &log.following {
@@ -788,7 +867,8 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         Err(Stop::Cancelled) => return Err(InverseError::NoAnswer(Unanswered::Cancelled)),
         Err(_) => {
             // Nothing fitted: the job's options, their residual measured (one run).
-            let mut f = fit_at_most(&sheet, &job.options, log, &fallback_meter(MAX_REPLAN_SECONDS), 0).map_err(|s| InverseError::NoAnswer(s.into()))?;
+            let mut f = fit_at_most(&sheet, &job.options, log, &fallback_meter(MAX_REPLAN_SECONDS), 0)
+                .map_err(|s| InverseError::NoAnswer(s.into()))?;
             f.note = Some("the fit ran out of its share of the time: the job's options are used".into());
             f
         }
@@ -823,7 +903,11 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
         (refine::judge(&cx, &fine, &sheet, stay, &fallback_meter(left(1.0))).map_err(no_answer)?, false)
     } else {
         // The plan in hand, from here, kept as it is if it still holds.
-        let in_hand = log.following.as_ref().map(|f| after_cycles(&f.schedule, u64::from(last.cycles_done.saturating_sub(f.from_cycle)), start)).filter(|s| !s.segments.is_empty());
+        let in_hand = log
+            .following
+            .as_ref()
+            .map(|f| after_cycles(&f.schedule, u64::from(last.cycles_done.saturating_sub(f.from_cycle)), start))
+            .filter(|s| !s.segments.is_empty());
         let kept = in_hand.clone().and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &meter).ok());
         if let Some(k) = kept.as_ref().filter(|k| k.score <= tol) {
             (k.clone(), true)
@@ -837,7 +921,10 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             } else {
                 let mut nominal = Context::new(&Job { uncertainty: None, ..derived.clone() });
                 nominal.start_beta_deg = start.beta_deg;
-                super::check(&nominal, &fine, design, None, &meter).ok().flatten().and_then(|v| refine::judge(&cx, &fine, &sheet, v.schedule, &meter).ok())
+                super::check(&nominal, &fine, design, None, &meter)
+                    .ok()
+                    .flatten()
+                    .and_then(|v| refine::judge(&cx, &fine, &sheet, v.schedule, &meter).ok())
             };
             // Robust first, then the plans the sheet runs at the fit and under the job's own
             // options (the next re-plan's check of `executed`) that hold at the fit and run in
@@ -851,7 +938,8 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
             let runs = |v: &Verified| {
                 v.scenarios.first().is_some_and(|c| c.failure.is_none())
                     && at_fit_mm(v, job.judge).is_finite()
-                    && refine::simulate(&sheet, &job.options, &v.schedule, &fallback_meter(left(1.0))).is_ok_and(|r| r.failure.is_none())
+                    && refine::simulate(&sheet, &job.options, &v.schedule, &fallback_meter(left(1.0)))
+                        .is_ok_and(|r| r.failure.is_none())
             };
             let rank = |v: &Verified| {
                 if v.score <= tol {
@@ -865,8 +953,13 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                 }
             };
             let measure = |rank: u8, v: &Verified| if rank < 2 { v.score } else { at_fit_mm(v, job.judge) };
-            let ranked = [kept.map(|k| (k, true)), fresh.map(|v| (v, false)), at_fit.map(|v| (v, false))].into_iter().flatten().map(|(v, k)| (rank(&v), v, k));
-            let best = ranked.reduce(|a, b| if b.0 < a.0 || (b.0 == a.0 && measure(b.0, &b.1) < measure(a.0, &a.1) - 0.01) { b } else { a });
+            let ranked = [kept.map(|k| (k, true)), fresh.map(|v| (v, false)), at_fit.map(|v| (v, false))]
+                .into_iter()
+                .flatten()
+                .map(|(v, k)| (rank(&v), v, k));
+            let best = ranked.reduce(|a, b| {
+                if b.0 < a.0 || (b.0 == a.0 && measure(b.0, &b.1) < measure(a.0, &a.1) - 0.01) { b } else { a }
+            });
             let stand = || refine::judge(&cx, &fine, &sheet, stay.clone(), &fallback_meter(0.0)).map_err(no_answer);
             match best {
                 Some((rank, v, k)) if rank < 3 => (v, k),
@@ -877,7 +970,10 @@ pub fn replan(job: &Job, design: &Design, log: &RunLog, seconds: f64, cancel: &A
                     // At least FALLBACK_S each, past the cap and the job's evaluations if need
                     // be: an answer is owed. Standing still gets a meter of its own, since the
                     // plan in hand may have spent the first.
-                    match in_hand.and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &fallback_meter(left(1.0))).ok()).filter(|k| runs(k)) {
+                    match in_hand
+                        .and_then(|rest| refine::judge(&cx, &fine, &sheet, rest, &fallback_meter(left(1.0))).ok())
+                        .filter(|k| runs(k))
+                    {
                         Some(k) => (k, true),
                         None => (stand()?, false),
                     }
@@ -932,7 +1028,13 @@ mod tests {
 
     #[test]
     fn cycles_are_cut_and_skipped_across_segments() {
-        let s = Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 170.0, cycles: 3 }, Segment { beta_min: 140.0, beta_max: 175.0, cycles: 4 }] };
+        let s = Schedule {
+            start: None,
+            segments: vec![
+                Segment { beta_min: 150.0, beta_max: 170.0, cycles: 3 },
+                Segment { beta_min: 140.0, beta_max: 175.0, cycles: 4 },
+            ],
+        };
         let head = first_cycles(&s, 5);
         assert_eq!(head.segments.iter().map(|s| s.cycles).collect::<Vec<_>>(), vec![3, 2]);
         let start = Start::flat([1.0, 2.0], 3.0);

@@ -114,7 +114,12 @@ pub fn scaled_friction(law: &FrictionLaw, factor: f64) -> FrictionLaw {
     match law {
         FrictionLaw::Constant { mu } => FrictionLaw::Sine { mu0: *mu, mu90: mu * factor },
         FrictionLaw::Sine { mu0, mu90 } => FrictionLaw::Sine { mu0: *mu0, mu90: mu90 * factor },
-        FrictionLaw::Table { points } => FrictionLaw::Table { points: points.iter().map(|&[psi, mu]| [psi, mu * (1.0 + (factor - 1.0) * psi.to_radians().sin())]).collect() },
+        FrictionLaw::Table { points } => FrictionLaw::Table {
+            points: points
+                .iter()
+                .map(|&[psi, mu]| [psi, mu * (1.0 + (factor - 1.0) * psi.to_radians().sin())])
+                .collect(),
+        },
     }
 }
 
@@ -127,8 +132,13 @@ mod tests {
     fn corners_move_both_edges_and_stay_in_range() {
         let list = scenarios(Some(&Uncertainty::default()));
         assert!(list[0].is_nominal());
-        assert!(list[1..].iter().all(|s| s.friction_ratio != 1.0 && s.beta_min_deg.abs() == 0.5 && s.beta_max_deg.abs() == 0.5));
-        let schedule = Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 179.8, cycles: 3 }] };
+        assert!(
+            list[1..]
+                .iter()
+                .all(|s| s.friction_ratio != 1.0 && s.beta_min_deg.abs() == 0.5 && s.beta_max_deg.abs() == 0.5)
+        );
+        let schedule =
+            Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 179.8, cycles: 3 }] };
         let moved = Scenario { friction_ratio: 1.1, beta_min_deg: -0.5, beta_max_deg: 0.5 }.schedule(&schedule);
         assert_eq!((moved.segments[0].beta_min, moved.segments[0].beta_max), (149.5, 180.0));
     }

@@ -62,7 +62,16 @@ impl Context {
         options.analysis.beta_min_deg = job.beta_range[0].max(options.step_deg).min(179.0);
         let scenarios = scenarios(job.uncertainty.as_ref()).into_iter().map(|s| (s, s.options(&job.options))).collect();
         let bounds = job.search_bounds().unwrap_or(job.bounds);
-        Context { job: job.clone(), bounds, scenarios, coarse, needs, options, start_beta_deg: None, seen: Seen::default() }
+        Context {
+            job: job.clone(),
+            bounds,
+            scenarios,
+            coarse,
+            needs,
+            options,
+            start_beta_deg: None,
+            seen: Seen::default(),
+        }
     }
 
     /// The planner's settings: `beam` nodes kept at each of `stations`, `relax` to keep
@@ -101,7 +110,10 @@ impl Context {
             }
             match analysis.report.failure {
                 None | Some(Failure::NoAnchor) => {
-                    return (self.library_of(&sheet, &analysis, &options).map(|l| (l, options.analysis.beta_min_deg)), run);
+                    return (
+                        self.library_of(&sheet, &analysis, &options).map(|l| (l, options.analysis.beta_min_deg)),
+                        run,
+                    );
                 }
                 Some(_) => {
                     let Some(at) = analysis.report.failure_beta else { return (None, run) };
@@ -116,13 +128,22 @@ impl Context {
         (None, 2)
     }
 
-    fn library_of(&self, sheet: &FlatSheet, analysis: &crate::model::analysis::Analysis, options: &ModelOptions) -> Option<Library> {
+    fn library_of(
+        &self,
+        sheet: &FlatSheet,
+        analysis: &crate::model::analysis::Analysis,
+        options: &ModelOptions,
+    ) -> Option<Library> {
         let flat = Crawler::new(sheet, options).support().com();
         let step = options.step_deg;
         // Windows lie in the job's β range; the analysis reaches a little below it, where a
         // pouch that overshoots takes them.
         let lo = self.job.beta_range[0].max(options.analysis.beta_min_deg);
-        let grid = Grid { stride: (1.0 / step).round().max(1.0) as usize, beta_range: [lo, self.job.beta_range[1]], min_width: self.job.min_window_deg };
+        let grid = Grid {
+            stride: (1.0 / step).round().max(1.0) as usize,
+            beta_range: [lo, self.job.beta_range[1]],
+            min_width: self.job.min_window_deg,
+        };
         Library::from_analysis(analysis, flat, grid)
     }
 
@@ -150,7 +171,8 @@ impl Context {
                 let mut options = options.clone();
                 options.analysis.beta_min_deg = bottom;
                 let analysis = analyze_validated(&sheet, &options);
-                let ok = matches!(analysis.report.failure, None | Some(Failure::NoAnchor)) && !breaks_symmetry(design, &analysis);
+                let ok = matches!(analysis.report.failure, None | Some(Failure::NoAnchor))
+                    && !breaks_symmetry(design, &analysis);
                 (ratio, if ok { self.library_of(&sheet, &analysis, &options) } else { None })
             })
             .collect();
@@ -176,12 +198,15 @@ impl Context {
                 let mut worst = 0.0f64;
                 let mut robust = Some(Turn { radius_mm: radius_of(window.step, window.turn), spread: 0.0 });
                 for moved in self.moved(libraries, w) {
-                    worst = worst.max(moved.map_or(f64::INFINITY, |(step, turn)| (step - window.step).norm() + (turn - window.turn).abs() * 0.5 * length));
+                    worst = worst.max(moved.map_or(f64::INFINITY, |(step, turn)| {
+                        (step - window.step).norm() + (turn - window.turn).abs() * 0.5 * length
+                    }));
                     // A turn is robust while it keeps its sense in every scenario.
                     robust = match (robust, moved) {
-                        (Some(t), Some((step, turn))) if turn * window.turn > 0.0 => {
-                            Some(Turn { radius_mm: t.radius_mm.max(radius_of(step, turn)), spread: t.spread.max((turn / window.turn - 1.0).abs()) })
-                        }
+                        (Some(t), Some((step, turn))) if turn * window.turn > 0.0 => Some(Turn {
+                            radius_mm: t.radius_mm.max(radius_of(step, turn)),
+                            spread: t.spread.max((turn / window.turn - 1.0).abs()),
+                        }),
                         _ => None,
                     };
                 }
@@ -196,9 +221,17 @@ impl Context {
 
     /// Nominal window `w`'s cycle, step and turn, in each scenario but the nominal: on its
     /// friction's library with its β shifts (None where that scenario cannot run it).
-    pub fn moved<'s>(&'s self, libraries: &'s Libraries, w: usize) -> impl Iterator<Item = Option<(Vector2<f64>, f64)>> + 's {
+    pub fn moved<'s>(
+        &'s self,
+        libraries: &'s Libraries,
+        w: usize,
+    ) -> impl Iterator<Item = Option<(Vector2<f64>, f64)>> + 's {
         let (lo, hi) = (libraries.nominal.windows()[w].beta_min, libraries.nominal.beta_max(w));
-        self.scenarios[1..].iter().map(move |(s, _)| libraries.get(s.friction_ratio).and_then(|l| l.cycle_between(lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0))))
+        self.scenarios[1..].iter().map(move |(s, _)| {
+            libraries
+                .get(s.friction_ratio)
+                .and_then(|l| l.cycle_between(lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0)))
+        })
     }
 
     /// Whether a straight path from the target's start to its end is within the tolerance: the
@@ -241,14 +274,22 @@ impl Context {
     /// A plan's worst error over the scenarios, each replayed on its friction's library with
     /// its β shifts (mm, against the coarse target; infinite where a scenario cannot run).
     pub fn robust_error(&self, libraries: &Libraries, plan: &Plan) -> f64 {
-        let segments: Vec<(f64, f64, u32)> =
-            plan.segments.iter().map(|s| (libraries.nominal.windows()[s.window].beta_min, libraries.nominal.beta_max(s.window), s.cycles)).collect();
+        let segments: Vec<(f64, f64, u32)> = plan
+            .segments
+            .iter()
+            .map(|s| (libraries.nominal.windows()[s.window].beta_min, libraries.nominal.beta_max(s.window), s.cycles))
+            .collect();
         let start = self.coarse.start();
         let mut worst = plan.error_mm;
         for (s, _) in self.scenarios.iter().filter(|(s, _)| !s.is_nominal()) {
             let library = libraries.get(s.friction_ratio);
-            let moved: Vec<(f64, f64, u32)> = segments.iter().map(|&(lo, hi, n)| (lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0), n)).collect();
-            let e = library.and_then(|l| l.replay(&moved, start, plan.heading)).map_or(f64::INFINITY, |path| hausdorff_of(&self.coarse, &Polyline::new(path), PLAN_STEP_MM));
+            let moved: Vec<(f64, f64, u32)> = segments
+                .iter()
+                .map(|&(lo, hi, n)| (lo + s.beta_min_deg, (hi + s.beta_max_deg).min(180.0), n))
+                .collect();
+            let e = library
+                .and_then(|l| l.replay(&moved, start, plan.heading))
+                .map_or(f64::INFINITY, |path| hausdorff_of(&self.coarse, &Polyline::new(path), PLAN_STEP_MM));
             worst = worst.max(e);
         }
         worst
@@ -258,7 +299,8 @@ impl Context {
 /// Whether a symmetric design's analysis leaves its mirror line: the model broke a tie between
 /// mirror-image contacts, which a real sheet, never cut exactly, breaks either way.
 fn breaks_symmetry(design: &Design, analysis: &crate::model::analysis::Analysis) -> bool {
-    design.is_symmetric() && analysis.steps.iter().any(|s| s.pose.phi.abs() > 1e-9 || (s.com.x - 0.5 * design.b).abs() > 1e-6)
+    design.is_symmetric()
+        && analysis.steps.iter().any(|s| s.pose.phi.abs() > 1e-9 || (s.com.x - 0.5 * design.b).abs() > 1e-6)
 }
 
 /// A design's primitives: the nominal library the planner plans on, and the libraries of the
@@ -275,7 +317,11 @@ pub struct Libraries {
 impl Libraries {
     /// The library of a friction ratio's factor (1: nominal); None where its analysis failed.
     pub fn get(&self, friction_ratio: f64) -> Option<&Library> {
-        if friction_ratio == 1.0 { Some(&self.nominal) } else { self.tables.iter().find(|(f, _)| *f == friction_ratio).and_then(|(_, l)| l.as_ref()) }
+        if friction_ratio == 1.0 {
+            Some(&self.nominal)
+        } else {
+            self.tables.iter().find(|(f, _)| *f == friction_ratio).and_then(|(_, l)| l.as_ref())
+        }
     }
 }
 
@@ -294,7 +340,10 @@ pub struct Scored {
 fn invalidity(d: &Design, fabrication: &Fabrication) -> f64 {
     let t4 = d.theta4();
     let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
-    let invalid = over(t4, 1.0, 179.0) + (d.theta2 + d.theta3 - 179.0).max(0.0) + over(d.y_v, 0.5, d.h - 0.5) + over(d.x_v, 0.5, d.b - 0.5);
+    let invalid = over(t4, 1.0, 179.0)
+        + (d.theta2 + d.theta3 - 179.0).max(0.0)
+        + over(d.y_v, 0.5, d.h - 0.5)
+        + over(d.x_v, 0.5, d.b - 0.5);
     if invalid > 0.0 {
         return invalid + 100.0;
     }
@@ -319,7 +368,9 @@ pub fn score(cx: &Context, x: &[f64], beam: usize, stations: usize, stop: &dyn F
     if let Some(libs) = &libraries {
         cx.seen.offer(x, &design, &libs.turns);
     }
-    let best = libraries.as_ref().and_then(|libs| cx.plan_to_run(libs, plans(&libs.nominal, &cx.coarse, &cx.spec(libs, beam, stations, false), stop)));
+    let best = libraries.as_ref().and_then(|libs| {
+        cx.plan_to_run(libs, plans(&libs.nominal, &cx.coarse, &cx.spec(libs, beam, stations, false), stop))
+    });
     let cost = match (&libraries, &best) {
         (None, _) => CANNOT_CRAWL,
         (Some(_), None) => CANNOT_FOLLOW,
@@ -346,7 +397,9 @@ impl Archive {
             return;
         }
         best.push(s);
-        best.sort_by(|a, b| a.cost.total_cmp(&b.cost).then_with(|| a.x.partial_cmp(&b.x).unwrap_or(std::cmp::Ordering::Equal)));
+        best.sort_by(|a, b| {
+            a.cost.total_cmp(&b.cost).then_with(|| a.x.partial_cmp(&b.x).unwrap_or(std::cmp::Ordering::Equal))
+        });
         best.truncate(self.size);
     }
 
@@ -379,8 +432,15 @@ impl Objective<'_> {
         };
         self.meter.reserve(reserved).map_err(refuse)?;
         // A cancel or the deadline stops the batch within one design's work.
-        let scored: Vec<Option<(Scored, u64)>> =
-            xs.par_iter().map(|x| self.meter.interrupted().is_none().then(|| score(self.cx, x, self.beam, self.stations, &|| self.meter.interrupted().is_some()))).collect();
+        let scored: Vec<Option<(Scored, u64)>> = xs
+            .par_iter()
+            .map(|x| {
+                self.meter
+                    .interrupted()
+                    .is_none()
+                    .then(|| score(self.cx, x, self.beam, self.stations, &|| self.meter.interrupted().is_some()))
+            })
+            .collect();
         self.meter.refund(reserved - scored.iter().flatten().map(|s| s.1).sum::<u64>());
         if let Some(stop) = self.meter.interrupted() {
             return Err(refuse(stop));
@@ -456,7 +516,15 @@ pub fn stream(seed: u64, round: u64) -> u64 {
 /// best. Everything scored goes into `archive`; `checkpoint` runs after the screen and after
 /// the swarm (to check the best answers exactly) and may halt the round. `stream` seeds its
 /// random stream ([`stream`]).
-pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>], effort: Effort, stream: u64, checkpoint: &mut dyn FnMut() -> Pause) -> Result<Pause, Stop> {
+pub fn round(
+    cx: &Context,
+    meter: &Meter,
+    archive: &Archive,
+    starts: &[Vec<f64>],
+    effort: Effort,
+    stream: u64,
+    checkpoint: &mut dyn FnMut() -> Pause,
+) -> Result<Pause, Stop> {
     let dims = cx.bounds.dimensions();
     let stop = Mutex::new(None);
     let objective = Objective { cx, meter, archive, beam: effort.beam, stations: effort.stations, stop: &stop };
@@ -476,7 +544,11 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
     let twins = cx.straight();
     while screen.len() < size {
         let x: Vec<f64> = (0..dims).map(|_| rng.random::<f64>()).collect();
-        let twin = if twins && screen.len().is_multiple_of(SYMMETRIC_EVERY) { cx.bounds.position(&cx.bounds.design(&x).symmetrized()) } else { None };
+        let twin = if twins && screen.len().is_multiple_of(SYMMETRIC_EVERY) {
+            cx.bounds.position(&cx.bounds.design(&x).symmetrized())
+        } else {
+            None
+        };
         screen.push(twin.unwrap_or(x));
     }
     let refs: Vec<&Vec<f64>> = screen.iter().collect();
@@ -488,11 +560,19 @@ pub fn round(cx: &Context, meter: &Meter, archive: &Archive, starts: &[Vec<f64>]
     }
 
     // The swarm starts from the best of the screen, with random velocities.
-    let population: Vec<Particle<Vec<f64>, f64>> =
-        ranked.iter().take(effort.particles).map(|(c, x)| Particle::new(x.clone(), *c, (0..dims).map(|_| rng.random_range(-0.1..0.1)).collect())).collect();
+    let population: Vec<Particle<Vec<f64>, f64>> = ranked
+        .iter()
+        .take(effort.particles)
+        .map(|(c, x)| Particle::new(x.clone(), *c, (0..dims).map(|_| rng.random_range(-0.1..0.1)).collect()))
+        .collect();
     let particles = population.len();
-    let swarm = ParticleSwarm::new((vec![0.0; dims], vec![1.0; dims]), particles).with_rng_generator(StdRng::seed_from_u64(rng.random()));
-    let result = Executor::new(objective, swarm).configure(|state: PopulationState<Particle<Vec<f64>, f64>, f64>| state.population(population).max_iters(effort.iterations)).run();
+    let swarm = ParticleSwarm::new((vec![0.0; dims], vec![1.0; dims]), particles)
+        .with_rng_generator(StdRng::seed_from_u64(rng.random()));
+    let result = Executor::new(objective, swarm)
+        .configure(|state: PopulationState<Particle<Vec<f64>, f64>, f64>| {
+            state.population(population).max_iters(effort.iterations)
+        })
+        .run();
     result.map_err(fail)?;
     if checkpoint() == Pause::Halt {
         return Ok(Pause::Halt);
@@ -526,7 +606,16 @@ mod tests {
     #[test]
     fn a_symmetric_sheet_is_offered_only_when_its_motion_is_symmetric() {
         let cx = Context::new(&Job::new(vec![[0.0, 0.0], [400.0, 0.0]], 8.0));
-        let sheet = |theta1: f64, h: f64, y_v: f64| Design { b: 90.0, h, theta1, theta2: 180.0 - theta1, theta3: 180.0 - theta1, theta_v: 270.0, x_v: 45.0, y_v };
+        let sheet = |theta1: f64, h: f64, y_v: f64| Design {
+            b: 90.0,
+            h,
+            theta1,
+            theta2: 180.0 - theta1,
+            theta3: 180.0 - theta1,
+            theta_v: 270.0,
+            x_v: 45.0,
+            y_v,
+        };
         let along = sheet(117.41264789019966, 108.19440296287675, 34.71059465874287);
         let off = sheet(119.37360905298499, 109.34731983305215, 93.81568277797297);
         assert!(along.is_symmetric() && off.is_symmetric());
@@ -555,9 +644,16 @@ mod tests {
                 refused += 1;
                 continue;
             };
-            for library in std::iter::once(&libraries.nominal).chain(libraries.tables.iter().filter_map(|(_, l)| l.as_ref())) {
+            for library in
+                std::iter::once(&libraries.nominal).chain(libraries.tables.iter().filter_map(|(_, l)| l.as_ref()))
+            {
                 for w in library.windows() {
-                    assert!(w.turn.abs() < 1e-9 && w.step.x.abs() < 1e-6, "{design:?}: a window turns {} and steps {}", w.turn, w.step);
+                    assert!(
+                        w.turn.abs() < 1e-9 && w.step.x.abs() < 1e-6,
+                        "{design:?}: a window turns {} and steps {}",
+                        w.turn,
+                        w.step
+                    );
                 }
             }
             offered += 1;
@@ -593,7 +689,12 @@ mod tests {
             let alone = cx.robust_error(&libraries, &first);
             let tol = job.tolerance_mm;
             if alone <= tol {
-                assert!(e <= tol && chosen.segments.len() <= first.segments.len(), "{e} in {} segments against {alone} in {}", chosen.segments.len(), first.segments.len());
+                assert!(
+                    e <= tol && chosen.segments.len() <= first.segments.len(),
+                    "{e} in {} segments against {alone} in {}",
+                    chosen.segments.len(),
+                    first.segments.len()
+                );
             } else {
                 assert!(e <= alone, "{e} against {alone}");
             }

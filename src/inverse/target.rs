@@ -181,7 +181,8 @@ impl Polyline {
     /// Every segment that can be nearer than `best`: the chunks nearest first, until a chunk's
     /// box lies farther than the best so far.
     fn by_chunks(&self, p: Vector2<f64>, best: &mut Nearest) {
-        let mut order: Vec<(f64, usize)> = self.chunks.iter().enumerate().map(|(c, (lo, hi))| ((p - p.sup(lo).inf(hi)).norm(), c)).collect();
+        let mut order: Vec<(f64, usize)> =
+            self.chunks.iter().enumerate().map(|(c, (lo, hi))| ((p - p.sup(lo).inf(hi)).norm(), c)).collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0));
         let segments = self.points.len() - 1;
         for (d, c) in order {
@@ -214,7 +215,8 @@ impl Polyline {
 /// The cells at Chebyshev distance `ring` from (cx, cy): the ring's top and bottom rows, then
 /// its sides between them.
 fn ring_cells(cx: i64, cy: i64, ring: i64) -> impl Iterator<Item = (i64, i64)> {
-    let rows = (-ring..=ring).flat_map(move |dx| [(dx, -ring), (dx, ring)].into_iter().take(if ring == 0 { 1 } else { 2 }));
+    let rows =
+        (-ring..=ring).flat_map(move |dx| [(dx, -ring), (dx, ring)].into_iter().take(if ring == 0 { 1 } else { 2 }));
     let sides = (1 - ring..ring).flat_map(move |dy| [(-ring, dy), (ring, dy)]);
     rows.chain(sides).map(move |(dx, dy)| (cx + dx, cy + dy))
 }
@@ -266,7 +268,8 @@ impl Grid {
     }
 
     fn list(&self, x: i64, y: i64) -> Option<&Vec<u32>> {
-        (x >= 0 && y >= 0 && (x as usize) < self.nx && (y as usize) < self.ny).then(|| &self.cells[y as usize * self.nx + x as usize])
+        (x >= 0 && y >= 0 && (x as usize) < self.nx && (y as usize) < self.ny)
+            .then(|| &self.cells[y as usize * self.nx + x as usize])
     }
 }
 
@@ -315,7 +318,11 @@ pub fn path_error_until(target: &Polyline, predicted: &[Vector2<f64>], stop: &dy
         }
         back = chunk.iter().map(|q| pred.nearest(*q).distance).fold(back, f64::max);
     }
-    Some(PathError { hausdorff_mm: there.max(back), mean_mm: sum / predicted.len().max(1) as f64, final_mm: (pred.end() - target.end()).norm() })
+    Some(PathError {
+        hausdorff_mm: there.max(back),
+        mean_mm: sum / predicted.len().max(1) as f64,
+        final_mm: (pred.end() - target.end()).norm(),
+    })
 }
 
 /// Points measured between two questions to a `stop`.
@@ -395,7 +402,9 @@ mod tests {
     fn hausdorff_of_a_shifted_line_is_the_shift_and_sees_a_short_path() {
         let target = Polyline::new(vec![v(0.0, 0.0), v(100.0, 0.0)]).resampled(HAUSDORFF_STEP_MM);
         let e = path_error(&target, &[v(0.0, 2.0), v(50.0, 2.0), v(100.0, 2.0)]);
-        assert!((e.hausdorff_mm - 2.0).abs() < 1e-9 && (e.mean_mm - 2.0).abs() < 1e-9 && (e.final_mm - 2.0).abs() < 1e-9);
+        assert!(
+            (e.hausdorff_mm - 2.0).abs() < 1e-9 && (e.mean_mm - 2.0).abs() < 1e-9 && (e.final_mm - 2.0).abs() < 1e-9
+        );
         // Stopping half way is 50 mm off: the target's far end is not covered.
         let e = path_error(&target, &[v(0.0, 0.0), v(50.0, 0.0)]);
         assert!((e.hausdorff_mm - 50.0).abs() < 1e-9 && e.mean_mm == 0.0);

@@ -105,7 +105,14 @@ fn xy(p: &[Vector2<f64>]) -> Vec<[f64; 2]> {
 
 /// Runs the experiment: `answer` is the open-loop schedule (its start the job's), `truth` the
 /// world's options.
-pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions, spec: &TrackSpec, cancel: &AtomicBool) -> Result<Tracked, InverseError> {
+pub fn track(
+    job: &Job,
+    design: &Design,
+    answer: &Schedule,
+    truth: &ModelOptions,
+    spec: &TrackSpec,
+    cancel: &AtomicBool,
+) -> Result<Tracked, InverseError> {
     job.validate()?;
     spec.validate()?;
     truth.validate().map_err(|e| e.within("truth"))?;
@@ -198,7 +205,9 @@ pub fn track(job: &Job, design: &Design, answer: &Schedule, truth: &ModelOptions
     let closed = world.into_run();
     let (open_loop_error, closed_loop_error) = (judged(&open), judged(&closed));
     let closed_path = path_of(&closed);
-    let before_first_look_mm = observed.first().map(|o| farthest_from(&fine, &closed_path[..=(o.cycles_done as usize).min(closed_path.len() - 1)]));
+    let before_first_look_mm = observed
+        .first()
+        .map(|o| farthest_from(&fine, &closed_path[..=(o.cycles_done as usize).min(closed_path.len() - 1)]));
     Ok(Tracked {
         open_loop: xy(&path_of(&open)),
         open_met: open_loop_error.is_some_and(|e| e.judged_mm() <= tol),

@@ -34,7 +34,9 @@ pub struct Turn {
 impl Turn {
     /// Whether `self` is as tight and as steady as `other`, and better in one.
     fn beats(&self, other: &Turn) -> bool {
-        self.radius_mm <= other.radius_mm && self.spread <= other.spread && (self.radius_mm < other.radius_mm || self.spread < other.spread)
+        self.radius_mm <= other.radius_mm
+            && self.spread <= other.spread
+            && (self.radius_mm < other.radius_mm || self.spread < other.spread)
     }
 }
 
@@ -100,7 +102,9 @@ impl Seen {
         fronts[usize::from(turn <= 0.0)]
             .iter()
             .filter(|(t, _, _)| t.spread <= spread)
-            .min_by(|a, b| a.0.radius_mm.total_cmp(&b.0.radius_mm).then(a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal)))
+            .min_by(|a, b| {
+                a.0.radius_mm.total_cmp(&b.0.radius_mm).then(a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal))
+            })
             .map(|(t, _, d)| (t.radius_mm, *d))
     }
 }

@@ -59,7 +59,16 @@ impl Answer {
     pub fn of(doc: &serde_json::Value) -> Result<Answer, String> {
         let d: Document = serde_json::from_value(doc.clone()).map_err(|e| format!("not a result document: {e}"))?;
         let sheet = FlatSheet::new(&d.design).map_err(|e| format!("result design: {e}"))?;
-        Ok(Answer { design: d.design, schedule: d.schedule, predicted: d.predicted, error: d.error, met: d.met, verdict: d.verdict, robust: d.robust, sheet })
+        Ok(Answer {
+            design: d.design,
+            schedule: d.schedule,
+            predicted: d.predicted,
+            error: d.error,
+            met: d.met,
+            verdict: d.verdict,
+            robust: d.robust,
+            sheet,
+        })
     }
 
     /// The target, the predicted path (segment switches marked), the worst scenario's path and
@@ -103,14 +112,24 @@ impl Answer {
         let corner = |p: PointId| crawler.world(p);
         let com = crawler.com();
         // Under a hundredth of a millimetre the direction is noise.
-        let travel = self.predicted.path.get(1).map(|p| Vector2::new(p[0], p[1]) - com).filter(|d| d.norm() > 0.01).map(|d| d.y.atan2(d.x));
+        let travel = self
+            .predicted
+            .path
+            .get(1)
+            .map(|p| Vector2::new(p[0], p[1]) - com)
+            .filter(|d| d.norm() > 0.01)
+            .map(|d| d.y.atan2(d.x));
         StartPose { outline: PointId::CORNERS.map(corner), com, heading: crawler.pose().phi, travel }
     }
 
     /// Where the sheet goes on the table and which way it goes, in degrees.
     pub fn placement(&self, job: &Job) -> Placement {
         let start = self.start_pose(job);
-        Placement { com: [start.com.x, start.com.y], heading_deg: start.heading.to_degrees(), travel_deg: start.travel.map(f64::to_degrees) }
+        Placement {
+            com: [start.com.x, start.com.y],
+            heading_deg: start.heading.to_degrees(),
+            travel_deg: start.travel.map(f64::to_degrees),
+        }
     }
 
     /// The crease pattern to cut, with its build marks.

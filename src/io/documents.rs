@@ -199,7 +199,13 @@ impl<'a> SimulationOut<'a> {
                 net_turn_deg: deg(run.cycles.iter().fold(0.0, |acc, c| acc + c.turn)),
             },
             failure: run.failure.as_ref().map(FailureOut::from),
-            steps: with_steps.then(|| run.steps.iter().enumerate().map(|(i, s)| StepOut::new(s, if with_points { run.points.get(i) } else { None })).collect()),
+            steps: with_steps.then(|| {
+                run.steps
+                    .iter()
+                    .enumerate()
+                    .map(|(i, s)| StepOut::new(s, if with_points { run.points.get(i) } else { None }))
+                    .collect()
+            }),
             panels: (with_steps && with_points)
                 .then(|| FlatSheet::new(design).ok())
                 .flatten()
@@ -324,17 +330,28 @@ impl<'a> InverseOut<'a> {
             })
             .collect();
         let worst = &v.scenarios[v.worst];
-        let measures = crate::model::sheet::FlatSheet::new(&v.design).map(|s| crate::inverse::SheetMeasures::of(&s)).expect("answers are valid designs");
+        let measures = crate::model::sheet::FlatSheet::new(&v.design)
+            .map(|s| crate::inverse::SheetMeasures::of(&s))
+            .expect("answers are valid designs");
         InverseOut {
             design: &v.design,
             schedule: &v.schedule,
-            predicted: PredictedOut { path: xy(&crate::inverse::refine::path_of(run)), cycles: run.cycles.iter().map(CycleOut::from).collect() },
+            predicted: PredictedOut {
+                path: xy(&crate::inverse::refine::path_of(run)),
+                cycles: run.cycles.iter().map(CycleOut::from).collect(),
+            },
             error: v.error,
             swept_hausdorff_mm: crate::math::finite(v.swept_mm),
             met: o.met,
             verdict: o.verdict(job),
             judge: job.judge,
-            robust: RobustOut { worst_mm: crate::math::finite(v.worst_mm), worst_scenario: v.worst, worst_label: worst.scenario.label(), worst_path: xy(&worst.path), scenarios },
+            robust: RobustOut {
+                worst_mm: crate::math::finite(v.worst_mm),
+                worst_scenario: v.worst,
+                worst_label: worst.scenario.label(),
+                worst_path: xy(&worst.path),
+                scenarios,
+            },
             convergence: v.convergence,
             fabrication: FabricationOut { met: job.fabrication.shortfall(&measures) <= 1e-9, measures },
             capability: o.capability.clone(),
@@ -391,16 +408,25 @@ pub struct ReplanOut<'a> {
 impl<'a> ReplanOut<'a> {
     /// `outcome` wraps the re-plan's checked plan ([`crate::inverse::replan::Replan::outcome`]);
     /// `plan_in_hand` says where the run log's `following` came from.
-    pub fn new(job: &crate::inverse::Job, r: &crate::inverse::replan::Replan, outcome: &'a crate::inverse::Outcome, plan_in_hand: Option<PlanInHand>) -> ReplanOut<'a> {
+    pub fn new(
+        job: &crate::inverse::Job,
+        r: &crate::inverse::replan::Replan,
+        outcome: &'a crate::inverse::Outcome,
+        plan_in_hand: Option<PlanInHand>,
+    ) -> ReplanOut<'a> {
         let mut answer = InverseOut::new(job, outcome);
         if r.reached_end {
             let end = job.target.points.last().map_or([0.0, 0.0], |p| *p);
             let at = outcome.verified.run.start_com;
-            answer.verdict = format!("The target's end is reached: no cycles to go, {:.2} mm from its end", (at - nalgebra::Vector2::new(end[0], end[1])).norm());
+            answer.verdict = format!(
+                "The target's end is reached: no cycles to go, {:.2} mm from its end",
+                (at - nalgebra::Vector2::new(end[0], end[1])).norm()
+            );
         } else if r.kept && r.met {
             answer.verdict = format!("The plan in hand still holds and is kept. {}", answer.verdict);
         } else if r.kept {
-            answer.verdict = format!("No new plan does better than the plan in hand, which is kept. {}", answer.verdict);
+            answer.verdict =
+                format!("No new plan does better than the plan in hand, which is kept. {}", answer.verdict);
         }
         if let Some(w) = &r.fit.warning {
             answer.verdict = format!("Warning: {w}. {}", answer.verdict);

@@ -146,6 +146,9 @@ mod tests {
             "V" => x.is_some_and(|x| x > 0.0),
             _ => x.is_none(),
         }));
-        assert_eq!((f.file_title.as_str(), f.frame_title.as_str(), f.beta_deg), ("origami crawler: the paper's Design III", "folded at β = 120°", 120.0));
+        assert_eq!(
+            (f.file_title.as_str(), f.frame_title.as_str(), f.beta_deg),
+            ("origami crawler: the paper's Design III", "folded at β = 120°", 120.0)
+        );
     }
 }

@@ -46,11 +46,15 @@ fn objects_stay_objects(given: &serde_json::Value, read: &serde_json::Value, pat
     use serde_json::Value;
     match (given, read) {
         (Value::Array(_), Value::Object(_)) => Err(FieldError::new(path, "must be a JSON object, not an array")),
-        (Value::Object(g), Value::Object(r)) => g.iter().filter_map(|(k, v)| r.get(k).map(|w| (k, v, w))).try_for_each(|(k, v, w)| {
-            let at = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
-            objects_stay_objects(v, w, &at)
-        }),
-        (Value::Array(g), Value::Array(r)) if g.len() == r.len() => g.iter().zip(r).enumerate().try_for_each(|(i, (v, w))| objects_stay_objects(v, w, &format!("{path}[{i}]"))),
+        (Value::Object(g), Value::Object(r)) => {
+            g.iter().filter_map(|(k, v)| r.get(k).map(|w| (k, v, w))).try_for_each(|(k, v, w)| {
+                let at = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                objects_stay_objects(v, w, &at)
+            })
+        }
+        (Value::Array(g), Value::Array(r)) if g.len() == r.len() => {
+            g.iter().zip(r).enumerate().try_for_each(|(i, (v, w))| objects_stay_objects(v, w, &format!("{path}[{i}]")))
+        }
         _ => Ok(()),
     }
 }
@@ -90,7 +94,9 @@ pub fn parse_bytes<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, FieldError> {
         }
         field_error(path, &msg)
     })?;
-    de.end().map_err(|e| FieldError::new("", format!("trailing characters after the document (line {} column {})", e.line(), e.column())))?;
+    de.end().map_err(|e| {
+        FieldError::new("", format!("trailing characters after the document (line {} column {})", e.line(), e.column()))
+    })?;
     Ok(value)
 }
 
@@ -100,13 +106,20 @@ fn field_error(path: String, msg: &str) -> FieldError {
     // serde_path_to_error's path may end with the offending key already.
     let at = |field: &str| {
         let field = shorten_text(field);
-        if path == field || path.ends_with(&format!(".{field}")) { path.clone() } else { FieldError::new(field, "").within(&path).path }
+        if path == field || path.ends_with(&format!(".{field}")) {
+            path.clone()
+        } else {
+            FieldError::new(field, "").within(&path).path
+        }
     };
     if let Some(field) = named("missing field `") {
         return FieldError::new(at(&field), "is required");
     }
     if let Some(field) = named("unknown field `") {
-        let expected = msg.split_once(", expected ").map(|(_, e)| format!(" (expected {})", shorten_to(&shorten(e), MAX_EXPECTED))).unwrap_or_default();
+        let expected = msg
+            .split_once(", expected ")
+            .map(|(_, e)| format!(" (expected {})", shorten_to(&shorten(e), MAX_EXPECTED)))
+            .unwrap_or_default();
         return FieldError::new(at(&field), format!("is not a field here{expected}"));
     }
     FieldError::new(path, shorten(msg))
@@ -194,7 +207,10 @@ mod tests {
         assert!(e.rule.contains("NaN and Infinity"), "{e}");
         let e = parse::<Design>(r#"{"b": 90,"#).unwrap_err();
         assert!(e.rule.starts_with("not valid JSON at line 1") && !e.rule.contains("NaN"), "{e}");
-        let e = parse::<Design>(r#"{"b":90,"h":135,"theta1":140,"theta2":100,"theta3":60,"theta_v":60,"x_v":27,"y_v":36} x"#).unwrap_err();
+        let e = parse::<Design>(
+            r#"{"b":90,"h":135,"theta1":140,"theta2":100,"theta3":60,"theta_v":60,"x_v":27,"y_v":36} x"#,
+        )
+        .unwrap_err();
         assert!(e.rule.starts_with("trailing characters"), "{e}");
         assert!(parse_bytes::<Design>(&[0xff, 0xfe]).is_err());
     }

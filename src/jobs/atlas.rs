@@ -38,8 +38,11 @@ pub async fn run_atlas(
     mut progress: impl FnMut(u64, u64),
 ) -> Result<AtlasSummary, StoreError> {
     let t0 = Instant::now();
-    spec.uncertainty.check(spec.min_window_deg, 0.0).map_err(|e| StoreError::BadInput(e.within("uncertainty").to_string()))?;
-    let options: ModelOptions = serde_json::from_str(&sweep.options).map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", sweep.id)))?;
+    spec.uncertainty
+        .check(spec.min_window_deg, 0.0)
+        .map_err(|e| StoreError::BadInput(e.within("uncertainty").to_string()))?;
+    let options: ModelOptions = serde_json::from_str(&sweep.options)
+        .map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", sweep.id)))?;
     let plan = sweep.plan()?;
     let atlas_id = store.begin_atlas(sweep.id, spec).await?;
     let done = store.done_atlas_chunks(atlas_id, plan.n_chunks()).await?;
@@ -55,7 +58,16 @@ pub async fn run_atlas(
     let work = |designs: Vec<(u64, crate::model::design::Design)>| -> Work<Vec<(u64, AtlasEntry)>> {
         let (options, spec) = (options.clone(), spec.clone());
         Box::new(move |halt: &AtomicBool| {
-            designs.into_par_iter().filter_map(|(i, d)| if halt.load(Ordering::Relaxed) { None } else { AtlasEntry::of(&d, &options, &spec).map(|e| (i, e)) }).collect()
+            designs
+                .into_par_iter()
+                .filter_map(|(i, d)| {
+                    if halt.load(Ordering::Relaxed) {
+                        None
+                    } else {
+                        AtlasEntry::of(&d, &options, &spec).map(|e| (i, e))
+                    }
+                })
+                .collect()
         })
     };
     let ranges = plan.clone();

@@ -22,7 +22,8 @@ pub fn key(job: &Job) -> String {
 /// The cached answer to `job`, marked `"cached": true`.
 pub async fn cached(store: &Store, job: &Job) -> Result<Option<serde_json::Value>, StoreError> {
     let Some(text) = store.cached_result(&key(job)).await? else { return Ok(None) };
-    let mut doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| StoreError::Corrupt(format!("cached result: {e}")))?;
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| StoreError::Corrupt(format!("cached result: {e}")))?;
     doc["cached"] = serde_json::Value::Bool(true);
     Ok(Some(doc))
 }
@@ -34,9 +35,17 @@ pub async fn seeds(store: &Store, job: &Job) -> Result<Vec<Design>, StoreError> 
     if let Some(designs) = atlas_seeds(store, job).await? {
         return Ok(designs);
     }
-    let query = DesignQuery { modes: vec![ModeKind::Left, ModeKind::Right], order: Order::L, descending: true, limit: SEED_QUERY, ..DesignQuery::default() };
+    let query = DesignQuery {
+        modes: vec![ModeKind::Left, ModeKind::Right],
+        order: Order::L,
+        descending: true,
+        limit: SEED_QUERY,
+        ..DesignQuery::default()
+    };
     match store.query(&query).await {
-        Ok(page) => Ok(page.rows.into_iter().map(|r| r.record.design).filter(|d| job.bounds.position(d).is_some()).collect()),
+        Ok(page) => {
+            Ok(page.rows.into_iter().map(|r| r.record.design).filter(|d| job.bounds.position(d).is_some()).collect())
+        }
         Err(StoreError::NotFound(_)) => Ok(Vec::new()),
         Err(e) => Err(e),
     }
@@ -57,7 +66,12 @@ async fn atlas_seeds(store: &Store, job: &Job) -> Result<Option<Vec<Design>>, St
 const ATLAS_CANDIDATES: u32 = 512;
 
 /// Runs the search (CPU-bound: call from a blocking thread) and returns the answer's document.
-pub fn solve(job: &Job, seeds: &[Design], progress: &(dyn Fn(&Progress) + Sync), cancel: &AtomicBool) -> Result<serde_json::Value, InverseError> {
+pub fn solve(
+    job: &Job,
+    seeds: &[Design],
+    progress: &(dyn Fn(&Progress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<serde_json::Value, InverseError> {
     let outcome = optimise(job, seeds, progress, cancel)?;
     Ok(serde_json::to_value(InverseOut::new(job, &outcome)).expect("the result document serialises"))
 }
@@ -75,7 +89,8 @@ pub fn replan(
 ) -> Result<serde_json::Value, InverseError> {
     let r = crate::inverse::replan::replan(job, design, log, seconds, cancel)?;
     let outcome = r.outcome(job.seed);
-    Ok(serde_json::to_value(crate::io::documents::ReplanOut::new(job, &r, &outcome, plan_in_hand)).expect("the result document serialises"))
+    Ok(serde_json::to_value(crate::io::documents::ReplanOut::new(job, &r, &outcome, plan_in_hand))
+        .expect("the result document serialises"))
 }
 
 /// Keeps an answer in the cache. A cancelled search's answer is not kept, nor one that a time

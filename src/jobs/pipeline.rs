@@ -32,7 +32,11 @@ pub(super) struct Pipeline<T> {
 
 impl<T: Send + 'static> Pipeline<T> {
     /// `range(c)` names chunk c's designs in an error.
-    pub fn new(pool: &Arc<rayon::ThreadPool>, halt: &Arc<AtomicBool>, range: impl Fn(u64) -> Range<u64> + Send + Sync + 'static) -> Pipeline<T> {
+    pub fn new(
+        pool: &Arc<rayon::ThreadPool>,
+        halt: &Arc<AtomicBool>,
+        range: impl Fn(u64) -> Range<u64> + Send + Sync + 'static,
+    ) -> Pipeline<T> {
         Pipeline { pool: pool.clone(), halt: halt.clone(), range: Box::new(range), in_flight: None }
     }
 
@@ -70,7 +74,8 @@ mod tests {
 
     #[test]
     fn a_panicking_chunk_is_one_plain_line() {
-        let e = runtime().block_on(async { tokio::task::spawn_blocking(|| panic!("boom at step 3")).await.unwrap_err() });
+        let e =
+            runtime().block_on(async { tokio::task::spawn_blocking(|| panic!("boom at step 3")).await.unwrap_err() });
         let text = chunk_failed(0..16384, e).to_string();
         assert_eq!(text, "designs 0..16384: internal error: boom at step 3 (a bug; please report it)");
         assert!(!text.contains("panicked") && !text.contains("chunk"), "{text}");

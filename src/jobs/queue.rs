@@ -87,8 +87,10 @@ impl JobOut {
     }
 
     fn build(row: &JobRow, live: Option<&Live>, documents: bool) -> JobOut {
-        let parse = |text: &Option<String>| text.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
-        let (mut status, mut progress) = (row.status, row.progress.as_deref().and_then(|p| serde_json::from_str::<Progress>(p).ok()));
+        let parse =
+            |text: &Option<String>| text.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
+        let (mut status, mut progress) =
+            (row.status, row.progress.as_deref().and_then(|p| serde_json::from_str::<Progress>(p).ok()));
         let mut error = row.error.clone();
         if let Some(live) = live
             && !row.status.is_final()
@@ -101,7 +103,9 @@ impl JobOut {
                 && let Some(started) = lock(&live.started)
             {
                 let elapsed_s = started.elapsed().as_secs_f64();
-                progress = Some(progress.map_or(Progress { evaluations: 0, best_error_mm: None, elapsed_s }, |p| Progress { elapsed_s: p.elapsed_s.max(elapsed_s), ..p }));
+                progress = Some(progress.map_or(Progress { evaluations: 0, best_error_mm: None, elapsed_s }, |p| {
+                    Progress { elapsed_s: p.elapsed_s.max(elapsed_s), ..p }
+                }));
             }
             error = guard(&live.error).clone().or(error);
         }
@@ -135,7 +139,8 @@ pub struct ReplanSummary {
 
 impl ReplanSummary {
     fn of(row: &JobRow) -> ReplanSummary {
-        let doc = row.result.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok()).unwrap_or_default();
+        let doc =
+            row.result.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok()).unwrap_or_default();
         ReplanSummary {
             id: row.id.clone(),
             created_at: row.created_at.clone(),
@@ -347,7 +352,15 @@ impl JobQueue {
         if let Some(seconds) = job.budget.seconds
             && seconds > max
         {
-            return Err(FieldError::new("budget.seconds", format!("this server runs jobs of at most {} s (got {})", crate::error::num(max), crate::error::num(seconds))).into());
+            return Err(FieldError::new(
+                "budget.seconds",
+                format!(
+                    "this server runs jobs of at most {} s (got {})",
+                    crate::error::num(max),
+                    crate::error::num(seconds)
+                ),
+            )
+            .into());
         }
         if *self.inner.stopping.borrow() {
             return Err(QueueError::Stopping);
@@ -358,7 +371,16 @@ impl JobQueue {
         if let Some(doc) = inverse::cached(store, &job).await? {
             let row = match store.job_by_key(&key, &[JobStatus::Done]).await? {
                 Some(row) => row,
-                None => store.insert_job(&NewJob { id: &new_id(), key: &key, job: &job.canonical(), cached_result: Some(&doc.to_string()) }).await?,
+                None => {
+                    store
+                        .insert_job(&NewJob {
+                            id: &new_id(),
+                            key: &key,
+                            job: &job.canonical(),
+                            cached_result: Some(&doc.to_string()),
+                        })
+                        .await?
+                }
             };
             let mut out = JobOut::of(&row, None);
             out.cached = true;
@@ -375,7 +397,8 @@ impl JobQueue {
         if queued >= self.inner.config.capacity {
             return Err(QueueError::Full { queued, retry_after_s: RETRY_AFTER_S });
         }
-        let row = store.insert_job(&NewJob { id: &new_id(), key: &key, job: &job.canonical(), cached_result: None }).await?;
+        let row =
+            store.insert_job(&NewJob { id: &new_id(), key: &key, job: &job.canonical(), cached_result: None }).await?;
         {
             let mut state = guard(&self.inner.state);
             state.live.insert(row.id.clone(), Live::new(JobStatus::Queued));
@@ -390,7 +413,11 @@ impl JobQueue {
     pub async fn replan(&self, id: &str, request: ReplanRequest) -> Result<Arc<JobOut>, QueueError> {
         let seconds = request.seconds.unwrap_or(SERVICE_REPLAN_SECONDS);
         if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_SERVICE_REPLAN_SECONDS) {
-            return Err(FieldError::new("seconds", format!("must lie in (0, {MAX_SERVICE_REPLAN_SECONDS}] s (got {})", crate::error::num(seconds))).into());
+            return Err(FieldError::new(
+                "seconds",
+                format!("must lie in (0, {MAX_SERVICE_REPLAN_SECONDS}] s (got {})", crate::error::num(seconds)),
+            )
+            .into());
         }
         let store = &self.inner.store;
         let mut row = store.job(id).await?.ok_or_else(|| QueueError::NotFound(id.to_string()))?;
@@ -401,19 +428,31 @@ impl JobQueue {
         let (Some(answer), JobStatus::Done | JobStatus::Cancelled) = (answer, row.status) else {
             return Err(QueueError::Unanswered { id: row.id.clone(), status: row.status });
         };
-        let job: Job = serde_json::from_str(&row.job).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
-        let parsed = crate::io::artifacts::Answer::of(&answer).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
+        let job: Job =
+            serde_json::from_str(&row.job).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
+        let parsed = crate::io::artifacts::Answer::of(&answer)
+            .map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
         // The plan in hand: the request's, else the job's answer (never an earlier re-plan that
         // the request does not name: its user may not have followed it).
         let (following, in_hand) = match request.following.clone() {
             Some(f) => (Some(f), Some(PlanInHand::Following)),
-            None if !parsed.schedule.segments.is_empty() => {
-                (Some(crate::inverse::replan::Following { schedule: parsed.schedule.clone(), from_cycle: 0 }), Some(PlanInHand::Answer))
-            }
+            None if !parsed.schedule.segments.is_empty() => (
+                Some(crate::inverse::replan::Following { schedule: parsed.schedule.clone(), from_cycle: 0 }),
+                Some(PlanInHand::Answer),
+            ),
             None => (None, None),
         };
-        let log = crate::inverse::replan::RunLog { executed: request.executed.clone(), observed: request.observed.clone(), following };
-        let permit = self.inner.replanning.clone().try_acquire_owned().map_err(|_| QueueError::Replanning(self.inner.config.workers))?;
+        let log = crate::inverse::replan::RunLog {
+            executed: request.executed.clone(),
+            observed: request.observed.clone(),
+            following,
+        };
+        let permit = self
+            .inner
+            .replanning
+            .clone()
+            .try_acquire_owned()
+            .map_err(|_| QueueError::Replanning(self.inner.config.workers))?;
         let (design, for_job) = (parsed.design, job.clone());
         // A client gone (the request's future dropped) or a server stopping ends the work.
         let cancel = CancelOnDrop(Arc::new(AtomicBool::new(false)));
@@ -481,7 +520,12 @@ impl JobQueue {
     }
 
     /// Jobs newest first, as summaries.
-    pub async fn list(&self, status: Option<JobStatus>, limit: u32, cursor: Option<&str>) -> Result<(Vec<JobOut>, Option<String>), StoreError> {
+    pub async fn list(
+        &self,
+        status: Option<JobStatus>,
+        limit: u32,
+        cursor: Option<&str>,
+    ) -> Result<(Vec<JobOut>, Option<String>), StoreError> {
         let page = self.inner.store.jobs(status, limit, cursor).await?;
         let state = guard(&self.inner.state);
         let jobs = page.rows.iter().map(|r| JobOut::summary_of(r, state.live.get(&r.id).map(|l| &**l))).collect();
@@ -656,7 +700,9 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
     let job: Job = match crate::io::parse(&row.job) {
         Ok(job) => job,
         Err(e) => {
-            store.finish_job(id, JobStatus::Failed, None, None, Some(&format!("the stored job cannot be read: {e}"))).await?;
+            store
+                .finish_job(id, JobStatus::Failed, None, None, Some(&format!("the stored job cannot be read: {e}")))
+                .await?;
             live.status.send_replace(JobStatus::Failed);
             return Ok(());
         }
@@ -761,7 +807,10 @@ mod tests {
     #[test]
     fn a_search_without_an_answer_says_why_in_words() {
         let text = failure(&InverseError::NoAnswer(Unanswered::Time));
-        assert_eq!(text, "the search ended before any schedule was checked: its time budget (budget.seconds) was spent");
+        assert_eq!(
+            text,
+            "the search ended before any schedule was checked: its time budget (budget.seconds) was spent"
+        );
         assert!(!failure(&InverseError::NoAnswer(Unanswered::Evaluations)).contains("Evaluations"));
     }
 }

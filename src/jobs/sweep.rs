@@ -76,7 +76,9 @@ pub async fn run_sweep_observed(
     let mut computed = 0;
     let work = |c: u64| -> Work<Vec<sweep::DesignRecord>> {
         let (grid, options, range) = (grid.clone(), options_arc.clone(), plan.chunk_range(c));
-        Box::new(move |halt| sweep::analyze_checked(&grid, range, &options, &crate::model::analysis::analyze_validated, halt))
+        Box::new(move |halt| {
+            sweep::analyze_checked(&grid, range, &options, &crate::model::analysis::analyze_validated, halt)
+        })
     };
     let ranges = plan.clone();
     let mut line = Pipeline::new(&pool, stop, move |c| ranges.chunk_range(c));
@@ -162,7 +164,12 @@ impl SweepRunner {
             .thread_name(|i| format!("sweep-{i}"))
             .build()
             .map_err(|e| StoreError::Compute(format!("cannot start the sweep's threads: {e}")))?;
-        let inner = RunnerInner { store, pool: Arc::new(pool), state: std::sync::Mutex::new(RunnerState::default()), stop: AtomicBool::new(false) };
+        let inner = RunnerInner {
+            store,
+            pool: Arc::new(pool),
+            state: std::sync::Mutex::new(RunnerState::default()),
+            stop: AtomicBool::new(false),
+        };
         Ok(SweepRunner { inner: Arc::new(inner) })
     }
 
@@ -173,7 +180,11 @@ impl SweepRunner {
     /// Starts sweeping `plan` in the background, unless a sweep runs already. Returns the sweep
     /// (new, or the stored one of the same plan and options, which then resumes) and whether it
     /// was started: a sweep already done is only returned. Check the grid and options first.
-    pub async fn start(&self, plan: Plan, options: ModelOptions) -> Result<(crate::store::SweepInfo, bool), StartError> {
+    pub async fn start(
+        &self,
+        plan: Plan,
+        options: ModelOptions,
+    ) -> Result<(crate::store::SweepInfo, bool), StartError> {
         let current = self.state().current;
         if let Some((id, _)) = current {
             // A sweep already done is answered even while another runs or an atlas is built.
@@ -201,12 +212,19 @@ impl SweepRunner {
                 continue;
             }
             let queued = || -> Result<Queued, StoreError> {
-                let options = serde_json::from_str(&info.options).map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", info.id)))?;
+                let options = serde_json::from_str(&info.options)
+                    .map_err(|e| StoreError::Corrupt(format!("sweep {} options: {e}", info.id)))?;
                 Ok(Queued { id: info.id, plan: info.plan()?, options, when_lapsed: info.beating })
             };
             if info.status != "done" {
                 if info.beating { beating.push(queued()?) } else { todo.push(queued()?) }
-            } else if self.inner.store.atlas_of(info.id, &AtlasSpec::default()).await?.is_none_or(|a| a.status != "done") {
+            } else if self
+                .inner
+                .store
+                .atlas_of(info.id, &AtlasSpec::default())
+                .await?
+                .is_none_or(|a| a.status != "done")
+            {
                 // Its chunks are all stored: the run goes straight to the atlas.
                 atlases.push(queued()?);
             }
@@ -227,7 +245,10 @@ impl SweepRunner {
         loop {
             match self.inner.store.sweep(id).await? {
                 Some(info) if info.status != "done" && !info.beating => return Ok(true),
-                Some(info) if info.status != "done" && since.elapsed().as_secs() <= HEARTBEAT_S + 2 && !self.inner.stop.load(Ordering::Relaxed) => {}
+                Some(info)
+                    if info.status != "done"
+                        && since.elapsed().as_secs() <= HEARTBEAT_S + 2
+                        && !self.inner.stop.load(Ordering::Relaxed) => {}
                 _ => return Ok(false),
             }
             tokio::time::sleep(std::time::Duration::from_millis(500)).await;
@@ -242,7 +263,8 @@ impl SweepRunner {
         if let Some((id, _)) = state.current {
             return Err(StartError::Busy(id));
         }
-        let first = sweeps.first().map(|s| (s.id, SweepProgress { total: s.plan.designs(), ..SweepProgress::default() }));
+        let first =
+            sweeps.first().map(|s| (s.id, SweepProgress { total: s.plan.designs(), ..SweepProgress::default() }));
         state.current = first;
         // A list made now holds no deleted sweep (an id may be given again).
         state.deleting.clear();
@@ -253,7 +275,8 @@ impl SweepRunner {
                     break;
                 }
                 if when_lapsed {
-                    runner.state().current = Some((id, SweepProgress { total: plan.designs(), ..SweepProgress::default() }));
+                    runner.state().current =
+                        Some((id, SweepProgress { total: plan.designs(), ..SweepProgress::default() }));
                     match runner.lapsed(id).await {
                         Ok(true) => {}
                         Ok(false) => continue,

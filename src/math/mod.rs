@@ -59,7 +59,9 @@ pub fn angle_about(k: Vector3<f64>, u: Vector3<f64>, v: Vector3<f64>) -> f64 {
 
 /// The planar rotation that best fits `from` onto `to` about their centroids (least squares):
 /// returns (sin, cos) of its angle and the two centroids. With no spread it is the identity.
-pub fn fit_rotation_2d(pairs: impl Iterator<Item = (Vector2<f64>, Vector2<f64>)> + Clone) -> ((f64, f64), Vector2<f64>, Vector2<f64>) {
+pub fn fit_rotation_2d(
+    pairs: impl Iterator<Item = (Vector2<f64>, Vector2<f64>)> + Clone,
+) -> ((f64, f64), Vector2<f64>, Vector2<f64>) {
     let (mut cf, mut ct, mut m) = (Vector2::zeros(), Vector2::zeros(), 0.0);
     for (f, t) in pairs.clone() {
         cf += f;
@@ -108,7 +110,8 @@ mod tests {
     fn planar_fit_recovers_a_rigid_motion() {
         let pts = [Vector2::new(0.0, 0.0), Vector2::new(3.0, 1.0), Vector2::new(-1.0, 2.0)];
         let (s, c) = 0.7f64.sin_cos();
-        let moved: Vec<_> = pts.iter().map(|p| Vector2::new(c * p.x - s * p.y + 5.0, s * p.x + c * p.y - 2.0)).collect();
+        let moved: Vec<_> =
+            pts.iter().map(|p| Vector2::new(c * p.x - s * p.y + 5.0, s * p.x + c * p.y - 2.0)).collect();
         let ((fs, fc), _, _) = fit_rotation_2d(pts.iter().copied().zip(moved.iter().copied()));
         assert!((fs.atan2(fc) - 0.7).abs() < 1e-12);
         // One point has no spread: the identity.
@@ -118,7 +121,12 @@ mod tests {
     #[test]
     fn kabsch_recovers_a_rotation_and_never_reflects() {
         let r = rotation(Vector3::new(1.0, 2.0, 2.0) / 3.0, 1.1);
-        let a = [Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 2.0, 0.0), Vector3::new(0.0, 0.0, 3.0), Vector3::new(1.0, 1.0, 1.0)];
+        let a = [
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, 2.0, 0.0),
+            Vector3::new(0.0, 0.0, 3.0),
+            Vector3::new(1.0, 1.0, 1.0),
+        ];
         let b: Vec<_> = a.iter().map(|p| r * p + Vector3::new(4.0, 5.0, 6.0)).collect();
         assert!((kabsch(&a, &b) - r).norm() < 1e-12);
         // A mirror image gets the best proper rotation, not the reflection.

@@ -287,8 +287,13 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
         failure = Some((Failure::NoAnchor, first));
     }
     // The unfold starts where the fast fold ended: a change on its first step counts.
-    let counted = if a.n_change_on_deflation { &steps[inflation_steps.saturating_sub(1).min(steps.len())..] } else { &steps[..] };
-    let contact_changes: Vec<f64> = counted.windows(2).filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet).map(|w| beta_deg(w[1].beta)).collect();
+    let counted =
+        if a.n_change_on_deflation { &steps[inflation_steps.saturating_sub(1).min(steps.len())..] } else { &steps[..] };
+    let contact_changes: Vec<f64> = counted
+        .windows(2)
+        .filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet)
+        .map(|w| beta_deg(w[1].beta))
+        .collect();
     let mut report = Report::before_modes(failure, contact_changes, anchor_changes(deflation));
     if failure.is_none() && inflation_steps > 0 {
         // The last step lays the sheet flat on all its points: a degenerate contact whose
@@ -353,7 +358,8 @@ pub(crate) fn describe_path(path: &[PathPoint], options: &ModelOptions, report: 
     };
     // κ at segment i from the turn between i − 1 and i over their mean length; the first
     // segment after a jump takes the next one's label.
-    let mut label: Vec<Option<ModeKind>> = (0..n).map(|i| (!transition[i]).then(|| if smooth(i) { kind(i) } else { ModeKind::Straight })).collect();
+    let mut label: Vec<Option<ModeKind>> =
+        (0..n).map(|i| (!transition[i]).then(|| if smooth(i) { kind(i) } else { ModeKind::Straight })).collect();
     for i in (0..n).rev() {
         if label[i].is_some() && !smooth(i) && i + 1 < n && smooth(i + 1) {
             label[i] = label[i + 1];
@@ -391,7 +397,10 @@ pub(crate) fn describe_path(path: &[PathPoint], options: &ModelOptions, report: 
                 beta_max: b0.max(b1),
                 length_mm: len[r.start..r.end].iter().fold(0.0, |acc, l| acc + l),
                 direction_deg: chord.y.atan2(chord.x).to_degrees(),
-                tangent_change_deg: (r.start + 1..r.end).filter(|&i| smooth(i)).fold(0.0, |acc, i| acc + turn[i]).to_degrees(),
+                tangent_change_deg: (r.start + 1..r.end)
+                    .filter(|&i| smooth(i))
+                    .fold(0.0, |acc, i| acc + turn[i])
+                    .to_degrees(),
             }
         })
         .collect();
@@ -401,7 +410,10 @@ pub(crate) fn describe_path(path: &[PathPoint], options: &ModelOptions, report: 
     }
     report.l_t_mm = modes.iter().filter(|m| m.kind != ModeKind::Straight).fold(0.0, |acc, m| acc + m.length_mm);
     let straight: Vec<f64> = modes.iter().filter(|m| m.kind == ModeKind::Straight).map(|m| m.direction_deg).collect();
-    report.alpha_deg = straight.iter().flat_map(|x| straight.iter().map(move |y| wrap((x - y).to_radians()).abs().to_degrees())).fold(0.0, f64::max);
+    report.alpha_deg = straight
+        .iter()
+        .flat_map(|x| straight.iter().map(move |y| wrap((x - y).to_radians()).abs().to_degrees()))
+        .fold(0.0, f64::max);
     // Designs that change contact more than twice keep their modes but get no class: the
     // paper leaves them out as inefficient crawlers.
     if report.crawls && report.n_change <= MAX_CLASSIFIED_CHANGES && !modes.is_empty() {
@@ -458,7 +470,12 @@ fn runs_of(label: &[Option<ModeKind>]) -> Vec<Run> {
 fn absorb_short_runs(mut runs: Vec<Run>, len: &[f64], min_mm: f64) -> Vec<Run> {
     let length = |r: &Run| len[r.start..r.end].iter().sum::<f64>();
     loop {
-        let short = runs.iter().enumerate().filter(|(_, r)| length(r) < min_mm).min_by(|a, b| length(a.1).total_cmp(&length(b.1)).then(a.0.cmp(&b.0))).map(|(i, _)| i);
+        let short = runs
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| length(r) < min_mm)
+            .min_by(|a, b| length(a.1).total_cmp(&length(b.1)).then(a.0.cmp(&b.0)))
+            .map(|(i, _)| i);
         let Some(i) = short else { break };
         let block = runs[i].block;
         let prev = (i > 0 && runs[i - 1].block == block).then(|| i - 1);
@@ -513,8 +530,15 @@ mod tests {
     }
 
     fn report_with(points: &[Vector2<f64>], changes: &[usize], n_change: usize, options: &ModelOptions) -> Report {
-        let path: Vec<PathPoint> =
-            points.iter().enumerate().map(|(i, p)| PathPoint { beta: (120.0 + 0.5 * i as f64).to_radians(), com: *p, transition: changes.contains(&i) }).collect();
+        let path: Vec<PathPoint> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| PathPoint {
+                beta: (120.0 + 0.5 * i as f64).to_radians(),
+                com: *p,
+                transition: changes.contains(&i),
+            })
+            .collect();
         let mut report = Report { n_change, ..Report::before_modes(None, Vec::new(), 0) };
         describe_path(&path, options, &mut report);
         report
@@ -604,7 +628,10 @@ mod tests {
         let mut points = line(Vector2::zeros(), 0.0, 0.5, 21);
         let end = *points.last().unwrap();
         points.extend(line(end, 45.0, 0.5, 21).into_iter().skip(1));
-        let every_run = ModelOptions { analysis: AnalysisOptions { min_mode_mm: 0.0, ..AnalysisOptions::default() }, ..ModelOptions::default() };
+        let every_run = ModelOptions {
+            analysis: AnalysisOptions { min_mode_mm: 0.0, ..AnalysisOptions::default() },
+            ..ModelOptions::default()
+        };
         let r = report_with(&points, &[], 0, &every_run);
         assert!((r.alpha_deg - 45.0).abs() < 1e-9, "{:?}", r.modes);
         assert!(r.modes.iter().filter(|m| m.kind == ModeKind::Straight).count() == 2);
@@ -647,8 +674,15 @@ mod tests {
         assert_eq!(r.class, Some(Class::TwoStraightDirections));
         // The jump's own chord is no tangent, but the change across it is: κ_T 45°. Model 1.2
         // dropped that change too.
-        assert!((r.kappa_t_deg - 45.0).abs() < 1e-9 && (r.net_tangent_change_deg - 45.0).abs() < 1e-9, "{}", r.kappa_t_deg);
-        let old = ModelOptions { analysis: AnalysisOptions { kappa_t_across_changes: false, ..AnalysisOptions::default() }, ..ModelOptions::default() };
+        assert!(
+            (r.kappa_t_deg - 45.0).abs() < 1e-9 && (r.net_tangent_change_deg - 45.0).abs() < 1e-9,
+            "{}",
+            r.kappa_t_deg
+        );
+        let old = ModelOptions {
+            analysis: AnalysisOptions { kappa_t_across_changes: false, ..AnalysisOptions::default() },
+            ..ModelOptions::default()
+        };
         assert!(report_with(&points, &[21], 1, &old).kappa_t_deg.abs() < 1e-9);
         // Closer than the tolerance (5°): one straight direction.
         let mut points = line(Vector2::zeros(), 0.0, 0.5, 21);

@@ -222,7 +222,9 @@ fn monotone_chain<T: Copy>(sorted: &[T], at: impl Fn(&T) -> Vector2<f64>, hull: 
         for k in 0..n {
             let p = if pass == 0 { sorted[k] } else { sorted[n - 1 - k] };
             // Not a left turn (a NaN is none either): drop the middle point.
-            while len >= start + 2 && cross(&hull[len - 2], &hull[len - 1], &p).partial_cmp(&0.0) != Some(Ordering::Greater) {
+            while len >= start + 2
+                && cross(&hull[len - 2], &hull[len - 1], &p).partial_cmp(&0.0) != Some(Ordering::Greater)
+            {
                 len -= 1;
             }
             hull[len] = p;
@@ -289,7 +291,14 @@ pub fn balance(support: &Support, margin: f64) -> Balance {
 /// Returns the resting facet in its ground frame.
 /// A facet containing the vertex fails only if `vertex_down_fails` (docs/model.md §3: model 1.2's
 /// rule, not the paper's).
-pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previous: &Facet, tol: f64, vertex_down_fails: bool) -> Result<Support, StandError> {
+pub fn settle(
+    sheet: &FlatSheet,
+    old: &FoldedShape,
+    shape: &FoldedShape,
+    previous: &Facet,
+    tol: f64,
+    vertex_down_fails: bool,
+) -> Result<Support, StandError> {
     let margin = tol;
     let mut facet = match track(&shape.points, previous, tol) {
         Some(f) => f,
@@ -333,7 +342,8 @@ pub fn settle(sheet: &FlatSheet, old: &FoldedShape, shape: &FoldedShape, previou
 /// found without the hull, which only a change needs (the bisection that locates a change asks
 /// this at every halving).
 pub fn still_rests(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64) -> bool {
-    track(&shape.points, previous, tol).is_some_and(|facet| matches!(balance(&Support::new(sheet, shape, facet), tol), Balance::Stable))
+    track(&shape.points, previous, tol)
+        .is_some_and(|facet| matches!(balance(&Support::new(sheet, shape, facet), tol), Balance::Stable))
 }
 
 fn closest(all: &[Facet], normal: &Vector3<f64>) -> Option<Facet> {
@@ -381,7 +391,12 @@ pub enum ForceError {
 /// normal_forces(&q, Vector2::new(2.0, 3.0), 1.0, &mut n).unwrap();
 /// assert!((n[0] - 0.5).abs() < 1e-12 && (n[1] - 0.2).abs() < 1e-12 && (n[2] - 0.3).abs() < 1e-12);
 /// ```
-pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Result<SolveStatus, ForceError> {
+pub fn normal_forces(
+    contacts: &[Vector2<f64>],
+    com: Vector2<f64>,
+    weight: f64,
+    out: &mut [f64],
+) -> Result<SolveStatus, ForceError> {
     let n = contacts.len().min(out.len());
     let (contacts, out) = (&contacts[..n], &mut out[..n]);
     // Products of two coordinate differences must stay finite.
@@ -395,7 +410,11 @@ pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, 
         // A sliver triangle makes the barycentric weights cancel: it is nearly a line contact,
         // which the minimum-norm solve handles.
         if area.abs() > 1e-9 * size {
-            let bary = [(b - com).perp(&(c - com)) / area, (c - com).perp(&(a - com)) / area, (a - com).perp(&(b - com)) / area];
+            let bary = [
+                (b - com).perp(&(c - com)) / area,
+                (c - com).perp(&(a - com)) / area,
+                (a - com).perp(&(b - com)) / area,
+            ];
             if bary.iter().all(|&x| x >= 0.0) {
                 out.iter_mut().zip(bary).for_each(|(o, x)| *o = weight * x);
                 return Ok(SolveStatus::EXACT);
@@ -420,7 +439,13 @@ pub fn normal_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, 
 /// nothing, the rest hold the COM's nearest point on their edge (or their one corner). The
 /// forces sum to the weight; the residual is the moment the shift leaves, relative to the
 /// weight and the triangle's size.
-fn on_a_triangle_edge(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, bary: [f64; 3], out: &mut [f64]) -> SolveStatus {
+fn on_a_triangle_edge(
+    contacts: &[Vector2<f64>],
+    com: Vector2<f64>,
+    weight: f64,
+    bary: [f64; 3],
+    out: &mut [f64],
+) -> SolveStatus {
     let keep: Vec<usize> = (0..3).filter(|&i| bary[i] >= 0.0).collect();
     out.iter_mut().for_each(|o| *o = 0.0);
     let held = match keep[..] {
@@ -450,7 +475,12 @@ fn on_a_triangle_edge(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64,
 /// min ½|N|² s.t. ΣN = W, Σ N (q − c) = 0, N ≥ 0, through its dual: N = max(0, Gᵀλ), solved
 /// for λ ∈ R³ by semismooth Newton with backtracking on the (convex, C¹) dual objective. Its
 /// gradient is the primal residual, so the solve has converged when that vanishes.
-fn min_norm_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, out: &mut [f64]) -> Result<SolveStatus, ForceError> {
+fn min_norm_forces(
+    contacts: &[Vector2<f64>],
+    com: Vector2<f64>,
+    weight: f64,
+    out: &mut [f64],
+) -> Result<SolveStatus, ForceError> {
     let n = contacts.len();
     if n == 0 {
         return Err(ForceError::Outside);
@@ -493,7 +523,12 @@ fn min_norm_forces(contacts: &[Vector2<f64>], com: Vector2<f64>, weight: f64, ou
 /// convex hull: the contacts on the nearest hull edge hold the COM's nearest point on it,
 /// shared as the minimum-norm split along the edge. None if the COM is farther inside or
 /// outside. The residual is the imbalance, relative to the weight and the contacts' extent.
-fn on_the_hull_boundary(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64, out: &mut [f64]) -> Option<SolveStatus> {
+fn on_the_hull_boundary(
+    contacts: &[Vector2<f64>],
+    com: Vector2<f64>,
+    tol: f64,
+    out: &mut [f64],
+) -> Option<SolveStatus> {
     let hull = hull_indices(contacts);
     let scale = contacts.iter().map(|q| (q - com).norm()).fold(0.0, f64::max).max(1e-300);
     // The edge the COM lies farthest beyond (inside: the nearest), outward normal to the
@@ -519,7 +554,9 @@ fn on_the_hull_boundary(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64, 
             (contacts[i], e, e.dot(&(com - contacts[i])).clamp(0.0, len))
         }
         // One point (or several at one place): it holds the COM if the COM is there.
-        None if !hull.is_empty() && (contacts[hull[0]] - com).norm() <= tol => (contacts[hull[0]], Vector2::new(1.0, 0.0), 0.0),
+        None if !hull.is_empty() && (contacts[hull[0]] - com).norm() <= tol => {
+            (contacts[hull[0]], Vector2::new(1.0, 0.0), 0.0)
+        }
         _ => return None,
     };
     let held = a + e * along;
@@ -532,7 +569,8 @@ fn on_the_hull_boundary(contacts: &[Vector2<f64>], com: Vector2<f64>, tol: f64, 
     let on: Vec<usize> = (0..contacts.len()).filter(|&i| e.perp(&(contacts[i] - a)).abs() <= rounding).collect();
     let spread = on.iter().map(|&i| e.dot(&(contacts[i] - held)).abs()).fold(0.0, f64::max);
     let inv = if spread > 0.0 { 1.0 / spread } else { 0.0 };
-    let problem = MinNorm { n: on.len(), col: |k: usize| Vector3::new(1.0, e.dot(&(contacts[on[k]] - held)) * inv, 0.0) };
+    let problem =
+        MinNorm { n: on.len(), col: |k: usize| Vector3::new(1.0, e.dot(&(contacts[on[k]] - held)) * inv, 0.0) };
     let mut share = vec![0.0; on.len()];
     let mut status = problem.solve(&mut share);
     if !status.converged {
@@ -574,10 +612,13 @@ impl<F: Fn(usize) -> Vector3<f64>> MinNorm<F> {
                 *o = col(i).dot(lambda).max(0.0);
             }
         };
-        let dual = |lambda: &Vector3<f64>| (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda);
+        let dual = |lambda: &Vector3<f64>| {
+            (0..n).map(|i| 0.5 * col(i).dot(lambda).max(0.0).powi(2)).sum::<f64>() - g.dot(lambda)
+        };
         // The residual: the force and moment imbalance, each moment relative to the contacts'
         // spread along its axis, so that a sliver balances across its width too.
-        let imbalance = |lambda: &Vector3<f64>| (0..n).fold(-g, |acc, i| acc + col(i) * col(i).dot(lambda).max(0.0)).norm();
+        let imbalance =
+            |lambda: &Vector3<f64>| (0..n).fold(-g, |acc, i| acc + col(i) * col(i).dot(lambda).max(0.0)).norm();
         // What rounding leaves in the dual's value: each ½Nᵢ² carries Nᵢ times the error of
         // Nᵢ = colᵢ·λ (about ε|colᵢ||λ|), and the sum adds ε per term.
         let rounding = |lambda: &Vector3<f64>| {
@@ -851,7 +892,10 @@ mod tests {
         let mut out = [0.0; 3];
         assert_eq!(normal_forces(&q, v(f64::NAN, 1.0), 1.0, &mut out), Err(ForceError::NotFinite));
         assert_eq!(normal_forces(&q, v(1.0, 1.0), f64::INFINITY, &mut out), Err(ForceError::NotFinite));
-        assert_eq!(normal_forces(&[q[0], v(f64::NAN, 0.0), q[2]], v(1.0, 1.0), 1.0, &mut out), Err(ForceError::NotFinite));
+        assert_eq!(
+            normal_forces(&[q[0], v(f64::NAN, 0.0), q[2]], v(1.0, 1.0), 1.0, &mut out),
+            Err(ForceError::NotFinite)
+        );
         // Found by tests/fuzz.rs: a COM at 1e308 mm overflowed the barycentric weights into a
         // "converged" answer with an infinite residual.
         assert_eq!(normal_forces(&q, v(-3.9e230, 1e308), 1.0, &mut out), Err(ForceError::NotFinite));
@@ -885,7 +929,10 @@ mod tests {
         assert_eq!(normal_forces(&[v(0.0, 0.0), v(40.0, 0.0)], v(50.0, 0.0), 1.0, &mut out), Err(ForceError::Outside));
         // The output's length limits the contacts used.
         let mut one = [0.0; 1];
-        assert_eq!(normal_forces(&[v(0.0, 0.0), v(40.0, 0.0)], v(0.0, 0.0), 1.0, &mut one).map(|s| s.converged), Ok(true));
+        assert_eq!(
+            normal_forces(&[v(0.0, 0.0), v(40.0, 0.0)], v(0.0, 0.0), 1.0, &mut one).map(|s| s.converged),
+            Ok(true)
+        );
         assert!((one[0] - 1.0).abs() < 1e-9);
     }
 
@@ -896,7 +943,15 @@ mod tests {
     #[test]
     fn the_hull_is_counter_clockwise_without_interior_or_collinear_points() {
         use PointId::*;
-        let mut pts = [(KTR, v(10.0, 10.0)), (V, v(5.0, 5.0)), (KBL, v(0.0, 0.0)), (EA, v(5.0, 0.0)), (KBR, v(10.0, 0.0)), (KTL, v(0.0, 10.0)), (EB, v(10.0, 10.0))];
+        let mut pts = [
+            (KTR, v(10.0, 10.0)),
+            (V, v(5.0, 5.0)),
+            (KBL, v(0.0, 0.0)),
+            (EA, v(5.0, 0.0)),
+            (KBR, v(10.0, 0.0)),
+            (KTL, v(0.0, 10.0)),
+            (EB, v(10.0, 10.0)),
+        ];
         let (hull, len) = convex_hull_2d(&mut pts);
         let hull = &hull[..len];
         assert_eq!(len, 4, "{hull:?}");
@@ -908,7 +963,8 @@ mod tests {
         let mut two = [(EC, v(1.0, 0.0)), (ED, v(0.0, 0.0))];
         let (hull, len) = convex_hull_2d(&mut two);
         assert_eq!(ids(&hull[..len]), vec![ED, EC]);
-        let mut many: Vec<_> = (0..20).map(|k| (V, v((k as f64).cos() * (k as f64), (k as f64).sin() * (k as f64)))).collect();
+        let mut many: Vec<_> =
+            (0..20).map(|k| (V, v((k as f64).cos() * (k as f64), (k as f64).sin() * (k as f64)))).collect();
         let (_, len) = convex_hull_2d(&mut many);
         assert!(len <= 9);
         // All on one line: the two ends.

@@ -248,7 +248,20 @@ impl<'a> Crawler<'a> {
         let weight = mass.total * G_MN_PER_G;
         let tol = COPLANAR_TOL * sheet.scale();
         let pose_rotation = pose.rotation();
-        Crawler { sheet, options, mass, shape, support, pose, pose_rotation, weight, tol, last_hold: Anchor::Transition, last_turn: 0.0, last_w: [0.0; 9] }
+        Crawler {
+            sheet,
+            options,
+            mass,
+            shape,
+            support,
+            pose,
+            pose_rotation,
+            weight,
+            tol,
+            last_hold: Anchor::Transition,
+            last_turn: 0.0,
+            last_w: [0.0; 9],
+        }
     }
 
     /// Moves the sheet rigidly on the table: its pose becomes `by ∘ pose`, its shape, β and
@@ -298,7 +311,12 @@ impl<'a> Crawler<'a> {
 
     /// The lower-left corner's pose for [`Crawler::at`] that puts the flat sheet's COM at `com`
     /// (world, mm) with heading `heading_deg` (degrees CCW from world x).
-    pub fn corner_pose_for(sheet: &'a FlatSheet, options: &'a ModelOptions, com: Vector2<f64>, heading_deg: f64) -> Pose {
+    pub fn corner_pose_for(
+        sheet: &'a FlatSheet,
+        options: &'a ModelOptions,
+        com: Vector2<f64>,
+        heading_deg: f64,
+    ) -> Pose {
         let origin = Crawler::new(sheet, options);
         Pose::with_rotation_fixing(heading_deg.to_radians(), origin.support.com, com).compose(&origin.pose.inverse())
     }
@@ -365,7 +383,15 @@ impl<'a> Crawler<'a> {
     /// sliver, and the new facet's motion to `beta`. Without it the whole step moves as the
     /// change does, and where in the step the change falls decides the path: an error of the
     /// order of the step. The step is reported as one, a transition, as before.
-    fn located(&mut self, beta: f64, phase: Phase, shape: FoldedShape, support: Support, step: Step, depth: u32) -> Result<Step, Failure> {
+    fn located(
+        &mut self,
+        beta: f64,
+        phase: Phase,
+        shape: FoldedShape,
+        support: Support,
+        step: Step,
+        depth: u32,
+    ) -> Result<Step, Failure> {
         let from = self.shape.beta;
         let (mut lo, mut hi) = (from, beta);
         while (hi - lo).abs() > EVENT_TOL {
@@ -437,7 +463,11 @@ impl<'a> Crawler<'a> {
         let shape = FoldedShape::new(self.sheet, &self.mass, beta);
         if !shape.is_finite() {
             // Past lock-up the closed forms have no real root: a collision, not a numerical fault.
-            return Err(if crate::model::kinematics::reachable(self.sheet, beta) { Failure::Numerical } else { Failure::FacetCollision });
+            return Err(if crate::model::kinematics::reachable(self.sheet, beta) {
+                Failure::Numerical
+            } else {
+                Failure::FacetCollision
+            });
         }
         if beta < PI && collides(self.sheet, &shape) {
             return Err(Failure::FacetCollision);
@@ -445,7 +475,14 @@ impl<'a> Crawler<'a> {
         let support = if beta >= PI {
             Support::new(self.sheet, &shape, contact::flat_facet(&shape))
         } else {
-            contact::settle(self.sheet, &self.shape, &shape, &self.support.facet, self.tol, self.options.vertex_down_fails)?
+            contact::settle(
+                self.sheet,
+                &self.shape,
+                &shape,
+                &self.support.facet,
+                self.tol,
+                self.options.vertex_down_fails,
+            )?
         };
         let facet = support.facet;
         let mut step = Step {
@@ -666,7 +703,13 @@ impl<'a> Crawler<'a> {
         let (com0, com1) = (self.shape.com, shape.com);
         let rel0: [Vector3<f64>; 5] = std::array::from_fn(|i| r0 * (self.mass_point(&self.shape, i) - com0));
         let rel1: [Vector3<f64>; 5] = std::array::from_fn(|i| r1 * (self.mass_point(shape, i) - com1));
-        let masses = [self.mass.panel_mass[0], self.mass.panel_mass[1], self.mass.panel_mass[2], self.mass.panel_mass[3], self.mass.pouch_mass];
+        let masses = [
+            self.mass.panel_mass[0],
+            self.mass.panel_mass[1],
+            self.mass.panel_mass[2],
+            self.mass.panel_mass[3],
+            self.mass.pouch_mass,
+        ];
         // What does not depend on Δφ. Turning the new shape by R(Δφ) turns each panel's
         // rotation over the step, w₁w₀ᵀ, into R(Δφ)·w₁w₀ᵀ, and its inertia tensor T₁ into
         // R T₁ Rᵀ, whose vertical row is T₁'s turned: the spin's z is all that is asked, so
@@ -690,7 +733,8 @@ impl<'a> Crawler<'a> {
             for i in 0..4 {
                 let m = &over_step[i];
                 let (row_x, row_y) = (m.row(0), m.row(1));
-                let turned_step = Matrix3::from_rows(&[row_x * cos - row_y * sin, row_x * sin + row_y * cos, m.row(2).into_owned()]);
+                let turned_step =
+                    Matrix3::from_rows(&[row_x * cos - row_y * sin, row_x * sin + row_y * cos, m.row(2).into_owned()]);
                 let spin = rotation_vector(&turned_step);
                 let r = row1[i];
                 let turned = turn_xy(&r).push(r.z);
@@ -768,7 +812,9 @@ fn small_turn_sin_cos(x: f64) -> (f64, f64) {
 /// Written so that a NaN angle collides: it is not inside the open range.
 pub fn collides(sheet: &FlatSheet, shape: &FoldedShape) -> bool {
     let rho = shape.rho.rho;
-    !super::kinematics::reachable(sheet, shape.beta) || [rho[0], rho[1], rho[3]].iter().any(|&r| !(r <= 0.0 && r > -PI + 1e-9)) || shape.panels_intersect(sheet)
+    !super::kinematics::reachable(sheet, shape.beta)
+        || [rho[0], rho[1], rho[3]].iter().any(|&r| !(r <= 0.0 && r > -PI + 1e-9))
+        || shape.panels_intersect(sheet)
 }
 
 /// Re-posings of one slow step before it counts as not converging. It usually takes two or
@@ -814,10 +860,23 @@ mod tests {
     /// the step counted as numerical (as did 43 other designs).
     #[test]
     fn a_large_turn_in_one_step_converges() {
-        let design = crate::model::design::Design { b: 90.0, h: 90.0, theta1: 80.0, theta2: 80.0, theta3: 30.0, theta_v: 50.0, x_v: 63.0, y_v: 54.0 };
+        let design = crate::model::design::Design {
+            b: 90.0,
+            h: 90.0,
+            theta1: 80.0,
+            theta2: 80.0,
+            theta3: 30.0,
+            theta_v: 50.0,
+            x_v: 63.0,
+            y_v: 54.0,
+        };
         // Found under model 1.1.0's options (a sine friction law, a 5 g pouch).
-        let options =
-            ModelOptions { friction: crate::model::friction::FrictionLaw::Sine { mu0: 0.4, mu90: 0.2564 }, pouch_mass_g: 5.0, pouch_position: 0.65, ..ModelOptions::default() };
+        let options = ModelOptions {
+            friction: crate::model::friction::FrictionLaw::Sine { mu0: 0.4, mu90: 0.2564 },
+            pouch_mass_g: 5.0,
+            pouch_position: 0.65,
+            ..ModelOptions::default()
+        };
         let report = crate::model::analysis::analyze(&design, &options).unwrap().report;
         assert_eq!(report.failure, None, "{report:?}");
         assert!(report.crawls);

@@ -146,9 +146,12 @@ pub struct Design {
 
 impl Design {
     /// The paper's Designs I, II and III (`examples/design-i.json` … `design-iii.json`).
-    pub const PAPER_I: Design = Design { b: 90.0, h: 130.0, theta1: 109.0, theta2: 79.0, theta3: 80.0, theta_v: 45.0, x_v: 45.0, y_v: 80.0 };
-    pub const PAPER_II: Design = Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 };
-    pub const PAPER_III: Design = Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
+    pub const PAPER_I: Design =
+        Design { b: 90.0, h: 130.0, theta1: 109.0, theta2: 79.0, theta3: 80.0, theta_v: 45.0, x_v: 45.0, y_v: 80.0 };
+    pub const PAPER_II: Design =
+        Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 };
+    pub const PAPER_III: Design =
+        Design { b: 90.0, h: 135.0, theta1: 140.0, theta2: 100.0, theta3: 60.0, theta_v: 60.0, x_v: 27.0, y_v: 36.0 };
 
     pub fn theta4(&self) -> f64 {
         360.0 - self.theta1 - self.theta2 - self.theta3
@@ -186,7 +189,14 @@ impl Design {
     /// C must stay the valley, so the images relabel as A' = A, B' = D, C' = C, D' = B, and
     /// the sectors become (θ4, θ3, θ2, θ1).
     pub fn mirrored(&self) -> Design {
-        Design { theta_v: (180.0 - self.theta_v).rem_euclid(360.0), theta1: self.theta4(), theta2: self.theta3, theta3: self.theta2, x_v: self.b - self.x_v, ..*self }
+        Design {
+            theta_v: (180.0 - self.theta_v).rem_euclid(360.0),
+            theta1: self.theta4(),
+            theta2: self.theta3,
+            theta3: self.theta2,
+            x_v: self.b - self.x_v,
+            ..*self
+        }
     }
 
     /// The design halfway between this one and its mirror image: θ1 = θ4, θ2 = θ3, the vertex
@@ -248,7 +258,10 @@ pub enum DesignError {
 impl DesignError {
     pub fn field(&self) -> &'static str {
         match self {
-            DesignError::NotFinite { field } | DesignError::Length { field, .. } | DesignError::VertexOutside { field, .. } | DesignError::SectorRange { field, .. } => field,
+            DesignError::NotFinite { field }
+            | DesignError::Length { field, .. }
+            | DesignError::VertexOutside { field, .. }
+            | DesignError::SectorRange { field, .. } => field,
             DesignError::ThetaV { .. } => "theta_v",
             DesignError::ValleyNotOdd { .. } => "theta2",
         }
@@ -310,7 +323,9 @@ impl Design {
             }
         }
         let theta4 = self.theta4();
-        for (field, value) in [("theta1", self.theta1), ("theta2", self.theta2), ("theta3", self.theta3), ("theta4", theta4)] {
+        for (field, value) in
+            [("theta1", self.theta1), ("theta2", self.theta2), ("theta3", self.theta3), ("theta4", theta4)]
+        {
             if !(SECTOR_RANGE_DEG.0..=SECTOR_RANGE_DEG.1).contains(&value) {
                 return Err(DesignError::SectorRange { field, value });
             }

@@ -90,14 +90,21 @@ impl FrictionLaw {
     /// strictly in [0°, 90°]. Paths are relative to the law (`mu`, `points[2]`).
     pub fn validate(&self) -> Result<(), FieldError> {
         let positive = |path: &str, v: f64| {
-            if v.is_finite() && v > 0.0 && v <= MAX_MU { Ok(()) } else { Err(FieldError::new(path, format!("must be a finite number in (0, {MAX_MU}] (got {})", num(v)))) }
+            if v.is_finite() && v > 0.0 && v <= MAX_MU {
+                Ok(())
+            } else {
+                Err(FieldError::new(path, format!("must be a finite number in (0, {MAX_MU}] (got {})", num(v))))
+            }
         };
         match self {
             FrictionLaw::Constant { mu } => positive("mu", *mu),
             FrictionLaw::Sine { mu0, mu90 } => positive("mu0", *mu0).and(positive("mu90", *mu90)),
             FrictionLaw::Table { points } => {
                 if points.is_empty() || points.len() > MAX_TABLE_POINTS {
-                    return Err(FieldError::new("points", format!("needs 1 to {MAX_TABLE_POINTS} [psi_deg, mu] rows (got {})", points.len())));
+                    return Err(FieldError::new(
+                        "points",
+                        format!("needs 1 to {MAX_TABLE_POINTS} [psi_deg, mu] rows (got {})", points.len()),
+                    ));
                 }
                 for (i, p) in points.iter().enumerate() {
                     let at = format!("points[{i}]");
@@ -159,9 +166,11 @@ pub struct Slip {
 
 impl Slip {
     /// No contacts: nothing moves.
-    pub const NONE: Slip = Slip { dt: Vector2::new(0.0, 0.0), dphi: 0.0, anchor: None, dissipation: 0.0, status: SolveStatus::EXACT };
+    pub const NONE: Slip =
+        Slip { dt: Vector2::new(0.0, 0.0), dphi: 0.0, anchor: None, dissipation: 0.0, status: SolveStatus::EXACT };
     /// No answer: the problem was not finite (or its answer overflowed). Not converged.
-    pub const UNSOLVED: Slip = Slip { status: SolveStatus { converged: false, iterations: 0, residual: f64::INFINITY }, ..Slip::NONE };
+    pub const UNSOLVED: Slip =
+        Slip { status: SolveStatus { converged: false, iterations: 0, residual: f64::INFINITY }, ..Slip::NONE };
 }
 
 fn perp(v: Vector2<f64>) -> Vector2<f64> {
@@ -186,12 +195,21 @@ pub fn dissipation(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], dt: Vector
 /// be negative. `hint`: the likely outcome (Some(anchor index) or None for no-stick), checked
 /// first. Input that is not finite, or overflows, gives [`Slip::UNSOLVED`]. An anchor is the
 /// index of its contact's first member.
-pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], body: &[u8], hint: Option<Option<usize>>) -> Slip {
+pub fn solve_step(
+    rule: AnchorRule,
+    r: &[Vector2<f64>],
+    d: &[Vector2<f64>],
+    w: &[f64],
+    body: &[u8],
+    hint: Option<Option<usize>>,
+) -> Slip {
     let n = r.len().min(d.len()).min(w.len()).min(body.len());
     let (r, d, w, body) = (&r[..n], &d[..n], &w[..n], &body[..n]);
     // Bodies need at most nine contacts, each naming an earlier (or its own) first member;
     // anything else is read as points, each its own contact.
-    let grouped = n <= 9 && body.iter().enumerate().any(|(i, &b)| b as usize != i) && body.iter().enumerate().all(|(i, &b)| b as usize <= i && body[b as usize] == b);
+    let grouped = n <= 9
+        && body.iter().enumerate().any(|(i, &b)| b as usize != i)
+        && body.iter().enumerate().all(|(i, &b)| b as usize <= i && body[b as usize] == b);
     let contacts = Contacts { r, d, w, body };
     match rule {
         AnchorRule::MinDissipation if grouped => finite_or_unsolved(contacts.min_dissipation(hint)),
@@ -203,7 +221,8 @@ pub fn solve_step(rule: AnchorRule, r: &[Vector2<f64>], d: &[Vector2<f64>], w: &
             // Two contacts of equal friction (to rounding, as on a mirror-symmetric sheet): the
             // rule does not say which sticks, and picking one by rounding makes the sheet
             // alternate between them from step to step. Minimum dissipation decides.
-            let tied = heaviest.is_some_and(|k| (0..n).any(|j| j != k && first(j) && friction(j) >= friction(k) * (1.0 - TIE)));
+            let tied = heaviest
+                .is_some_and(|k| (0..n).any(|j| j != k && first(j) && friction(j) >= friction(k) * (1.0 - TIE)));
             if tied {
                 return solve_step(AnchorRule::MinDissipation, r, d, w, body, hint);
             }
@@ -287,7 +306,8 @@ impl Contacts<'_> {
         }
         let dphi = if den > 0.0 { num / den } else { 0.0 };
         let dt = -dc - perp(rc) * dphi;
-        let slip = Slip { dt, dphi, anchor: Some(k), dissipation: dissipation(r, d, w, dt, dphi), status: SolveStatus::EXACT };
+        let slip =
+            Slip { dt, dphi, anchor: Some(k), dissipation: dissipation(r, d, w, dt, dphi), status: SolveStatus::EXACT };
         let still_tol = 1e-9 * d.iter().map(|v| v.norm()).fold(0.0, f64::max) + 1e-300;
         let mut force = Vector2::zeros();
         let mut held = members;
@@ -366,7 +386,11 @@ pub fn least_dissipation_turn(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64])
 /// dissipation (0·NaN and 0·∞ are NaN), so a NaN or infinite input, or one that overflows,
 /// shows there; checking the answer costs less than checking the input.
 fn finite_or_unsolved(slip: Slip) -> Slip {
-    if slip.dt.x.is_finite() && slip.dt.y.is_finite() && slip.dphi.is_finite() && slip.dissipation.is_finite() { slip } else { Slip::UNSOLVED }
+    if slip.dt.x.is_finite() && slip.dt.y.is_finite() && slip.dphi.is_finite() && slip.dissipation.is_finite() {
+        slip
+    } else {
+        Slip::UNSOLVED
+    }
 }
 
 /// The exact minimum-dissipation motion: for each candidate anchor k (uₖ = 0) a 1-D convex
@@ -567,7 +591,10 @@ fn no_stick(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64], best_anchor: Slip
     // motion. Above the best of them beyond rounding, the no-stick solve fell short.
     let gap = (slip.dissipation - best_anchor.dissipation) / best_anchor.dissipation.max(1e-300);
     let converged = slip.status.converged && gap <= 1e-9;
-    Slip { status: SolveStatus { converged, iterations: slip.status.iterations, residual: gap.max(slip.status.residual) }, ..best_anchor }
+    Slip {
+        status: SolveStatus { converged, iterations: slip.status.iterations, residual: gap.max(slip.status.residual) },
+        ..best_anchor
+    }
 }
 
 /// The relative duality gap of the motion (`dt`, `dphi`), an upper bound on how far its
@@ -627,7 +654,8 @@ fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<S
             let (st, ct) = theta.sin_cos();
             // Across each ûᵢ the motion has no component: nᵢ·(Δt + Δφ J rᵢ) = −nᵢ·δᵢ with
             // nᵢ = J ûᵢ, three equations for (Δt, Δφ); then λᵢ = ûᵢ·uᵢ must be positive.
-            let u: [Vector2<f64>; 3] = std::array::from_fn(|i| Vector2::new(ct * e[i].x - st * e[i].y, st * e[i].x + ct * e[i].y));
+            let u: [Vector2<f64>; 3] =
+                std::array::from_fn(|i| Vector2::new(ct * e[i].x - st * e[i].y, st * e[i].x + ct * e[i].y));
             let m = Matrix3::from_fn(|i, k| {
                 let nrm = perp(u[i]);
                 [nrm.x, nrm.y, nrm.dot(&perp(r[i]))][k]
@@ -636,7 +664,13 @@ fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<S
             let Some(x) = m.try_inverse().map(|inv| inv * rhs) else { continue };
             let (dt, dphi) = (x.xy(), x.z);
             if (0..3).all(|i| u[i].dot(&motion(r[i], d[i], dt, dphi)) > 0.0) {
-                let slip = Slip { dt, dphi, anchor: None, dissipation: dissipation(r, d, w, dt, dphi), status: SolveStatus::EXACT };
+                let slip = Slip {
+                    dt,
+                    dphi,
+                    anchor: None,
+                    dissipation: dissipation(r, d, w, dt, dphi),
+                    status: SolveStatus::EXACT,
+                };
                 if best.as_ref().is_none_or(|s| slip.dissipation < s.dissipation) {
                     best = Some(slip);
                 }
@@ -650,7 +684,9 @@ fn force_triangle(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Option<S
 fn smoothed(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64]) -> Slip {
     let n = r.len();
     let scale = d.iter().map(|v| v.norm()).fold(0.0, f64::max).max(1e-300);
-    let smooth = |x: &Vector3<f64>, eps: f64| (0..n).map(|i| w[i] * (motion(r[i], d[i], x.xy(), x.z).norm_squared() + eps * eps).sqrt()).sum::<f64>();
+    let smooth = |x: &Vector3<f64>, eps: f64| {
+        (0..n).map(|i| w[i] * (motion(r[i], d[i], x.xy(), x.z).norm_squared() + eps * eps).sqrt()).sum::<f64>()
+    };
     let lever = r.iter().map(|v| v.norm()).fold(1.0, f64::max);
     let mut x = Vector3::zeros();
     let mut eps = scale;
@@ -712,7 +748,11 @@ mod regression {
     /// contact: a plain Newton start there stalls at the kink. Found by the mirror test.
     #[test]
     fn no_stick_beside_a_heavy_kink() {
-        let r = [Vector2::new(-28.9166520872813, -85.79808338212733), Vector2::new(40.19649422878024, 80.73558199683089), Vector2::new(-43.50085514142364, 80.82402748179882)];
+        let r = [
+            Vector2::new(-28.9166520872813, -85.79808338212733),
+            Vector2::new(40.19649422878024, 80.73558199683089),
+            Vector2::new(-43.50085514142364, 80.82402748179882),
+        ];
         let d = [
             Vector2::new(-0.015714772048546877, -0.04072422583200819),
             Vector2::new(0.05435696306503246, 0.22835501886493148),
@@ -755,7 +795,10 @@ mod regression {
         let reference = min_dissipation_clarabel(&r, &d, &w, 1e-7).unwrap();
         let fast = min_dissipation(&r, &d, &w);
         assert!(fast.status.converged, "{fast:?}");
-        assert!((fast.dissipation - reference.dissipation).abs() < 1e-12 * reference.dissipation, "{fast:?} vs {reference:?}");
+        assert!(
+            (fast.dissipation - reference.dissipation).abs() < 1e-12 * reference.dissipation,
+            "{fast:?} vs {reference:?}"
+        );
         // The motion stays within the tie (the sideways slip is at most the corners' spread).
         assert!(fast.dt.norm() < 0.2 && fast.dphi.abs() < 1e-9, "{fast:?}");
         // The smoothed solve alone does not converge by its step (the minimiser is a segment),
@@ -851,9 +894,24 @@ mod regression {
         let w = [1.0, 1.0, 1.0];
         for rule in [AnchorRule::MinDissipation, AnchorRule::MaxFriction] {
             assert!(!solve_step(rule, &r, &d, &w, &[0, 1, 2], None).status.converged);
-            assert!(!solve_step(rule, &r, &[v(1e300, 0.0), v(-1e300, 0.0), v(0.0, 1e300)], &w, &[0, 1, 2], None).status.converged);
+            assert!(
+                !solve_step(rule, &r, &[v(1e300, 0.0), v(-1e300, 0.0), v(0.0, 1e300)], &w, &[0, 1, 2], None)
+                    .status
+                    .converged
+            );
             assert!(!solve_step(rule, &r, &[v(0.1, 0.0); 3], &[1.0, f64::NAN, 1.0], &[0, 1, 2], None).status.converged);
-            assert!(!solve_step(rule, &[v(f64::NAN, 0.0), r[1], r[2]], &[v(0.1, 0.0); 3], &[0.0, 1.0, 1.0], &[0, 1, 2], None).status.converged);
+            assert!(
+                !solve_step(
+                    rule,
+                    &[v(f64::NAN, 0.0), r[1], r[2]],
+                    &[v(0.1, 0.0); 3],
+                    &[0.0, 1.0, 1.0],
+                    &[0, 1, 2],
+                    None
+                )
+                .status
+                .converged
+            );
         }
         // Finite and ordinary: solved as before.
         assert!(min_dissipation(&r, &[v(0.1, 0.0), v(0.0, 0.2), v(-0.1, 0.1)], &w).status.converged);

@@ -173,7 +173,13 @@ impl FoldedShape {
     }
 
     #[inline(always)]
-    fn turned(sheet: &FlatSheet, mass: &MassModel, beta: f64, rho: FoldAngles, panel_rot: [Matrix3<f64>; 4]) -> FoldedShape {
+    fn turned(
+        sheet: &FlatSheet,
+        mass: &MassModel,
+        beta: f64,
+        rho: FoldAngles,
+        panel_rot: [Matrix3<f64>; 4],
+    ) -> FoldedShape {
         let points = std::array::from_fn(|i| panel_rot[sheet.home_panel[i] as usize] * sheet.points[i].push(0.0));
         let panel_centroid = std::array::from_fn(|i| panel_rot[i] * sheet.panels[i].centroid.push(0.0));
         let mut com = mass.pouch_point * mass.pouch_mass;
@@ -307,8 +313,32 @@ mod tests {
     #[test]
     fn reference_values_at_120() {
         let cases = [
-            (Design { b: 90.0, h: 130.0, theta1: 109.0, theta2: 79.0, theta3: 80.0, theta_v: 45.0, x_v: 45.0, y_v: 80.0 }, [-60.8, -150.4, -139.7]),
-            (Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 }, [-60.0, -118.7, -118.7]),
+            (
+                Design {
+                    b: 90.0,
+                    h: 130.0,
+                    theta1: 109.0,
+                    theta2: 79.0,
+                    theta3: 80.0,
+                    theta_v: 45.0,
+                    x_v: 45.0,
+                    y_v: 80.0,
+                },
+                [-60.8, -150.4, -139.7],
+            ),
+            (
+                Design {
+                    b: 90.0,
+                    h: 130.0,
+                    theta1: 110.0,
+                    theta2: 70.0,
+                    theta3: 70.0,
+                    theta_v: 90.0,
+                    x_v: 45.0,
+                    y_v: 50.0,
+                },
+                [-60.0, -118.7, -118.7],
+            ),
             (Design::PAPER_III, [-76.5, -162.1, -130.3]),
         ];
         for (d, want) in cases {

@@ -188,7 +188,11 @@ impl ModelOptions {
             edge_contacts: false,
             vertex_down_fails: true,
             step_rule: StepRule::End,
-            analysis: AnalysisOptions { n_change_on_deflation: false, kappa_t_across_changes: false, ..AnalysisOptions::default() },
+            analysis: AnalysisOptions {
+                n_change_on_deflation: false,
+                kappa_t_across_changes: false,
+                ..AnalysisOptions::default()
+            },
             ..ModelOptions::specification()
         }
     }
@@ -218,14 +222,20 @@ impl ModelOptions {
         self.friction.validate().map_err(|e| e.within("friction"))?;
         in_range("step_deg", self.step_deg, STEP_DEG_RANGE.0, STEP_DEG_RANGE.1, "°")?;
         if !(self.areal_density_g_per_mm2 > 0.0 && self.areal_density_g_per_mm2 <= 1.0) {
-            return Err(FieldError::new("areal_density_g_per_mm2", format!("must lie in (0, 1] g/mm² (got {})", num(self.areal_density_g_per_mm2))));
+            return Err(FieldError::new(
+                "areal_density_g_per_mm2",
+                format!("must lie in (0, 1] g/mm² (got {})", num(self.areal_density_g_per_mm2)),
+            ));
         }
         in_range("pouch_mass_g", self.pouch_mass_g, 0.0, 10_000.0, " g")?;
         in_range("pouch_position", self.pouch_position, 0.0, 1.0, "")?;
         in_range("beta_offset_deg", self.beta_offset_deg, -MAX_BETA_OFFSET_DEG, MAX_BETA_OFFSET_DEG, "°")?;
         let a = &self.analysis;
         if !(a.beta_min_deg > 0.0 && a.beta_min_deg < 180.0) {
-            return Err(FieldError::new("analysis.beta_min_deg", format!("must lie in (0, 180) degrees (got {})", num(a.beta_min_deg))));
+            return Err(FieldError::new(
+                "analysis.beta_min_deg",
+                format!("must lie in (0, 180) degrees (got {})", num(a.beta_min_deg)),
+            ));
         }
         in_range("analysis.straight_kappa_per_mm", a.straight_kappa_per_mm, 0.0, 1e3, " 1/mm")?;
         in_range("analysis.straight_direction_tol_deg", a.straight_direction_tol_deg, 0.0, 180.0, "°")?;
@@ -263,14 +273,26 @@ mod tests {
             (ModelOptions { friction: FrictionLaw::Constant { mu: f64::NAN }, ..ok.clone() }, "friction.mu"),
             (ModelOptions { friction: FrictionLaw::Sine { mu0: 0.4, mu90: 0.0 }, ..ok.clone() }, "friction.mu90"),
             (ModelOptions { friction: FrictionLaw::Table { points: vec![] }, ..ok.clone() }, "friction.points"),
-            (ModelOptions { friction: FrictionLaw::Table { points: vec![[0.0, 0.4], [0.0, 0.3]] }, ..ok.clone() }, "friction.points[1]"),
+            (
+                ModelOptions { friction: FrictionLaw::Table { points: vec![[0.0, 0.4], [0.0, 0.3]] }, ..ok.clone() },
+                "friction.points[1]",
+            ),
             (ModelOptions { step_deg: 0.0, ..ok.clone() }, "step_deg"),
             (ModelOptions { step_deg: 11.0, ..ok.clone() }, "step_deg"),
             (ModelOptions { areal_density_g_per_mm2: f64::INFINITY, ..ok.clone() }, "areal_density_g_per_mm2"),
             (ModelOptions { pouch_mass_g: -1.0, ..ok.clone() }, "pouch_mass_g"),
             (ModelOptions { pouch_position: 1.5, ..ok.clone() }, "pouch_position"),
-            (ModelOptions { analysis: AnalysisOptions { beta_min_deg: 180.0, ..ok.analysis.clone() }, ..ok.clone() }, "analysis.beta_min_deg"),
-            (ModelOptions { analysis: AnalysisOptions { no_anchor_max_fraction: 2.0, ..ok.analysis.clone() }, ..ok.clone() }, "analysis.no_anchor_max_fraction"),
+            (
+                ModelOptions { analysis: AnalysisOptions { beta_min_deg: 180.0, ..ok.analysis.clone() }, ..ok.clone() },
+                "analysis.beta_min_deg",
+            ),
+            (
+                ModelOptions {
+                    analysis: AnalysisOptions { no_anchor_max_fraction: 2.0, ..ok.analysis.clone() },
+                    ..ok.clone()
+                },
+                "analysis.no_anchor_max_fraction",
+            ),
         ];
         for (o, path) in cases {
             let e = o.validate().unwrap_err();

@@ -80,7 +80,10 @@ impl Schedule {
     /// ```
     pub fn validate(&self) -> Result<(), FieldError> {
         if self.segments.is_empty() || self.segments.len() > MAX_SEGMENTS {
-            return Err(FieldError::new("segments", format!("needs 1 to {MAX_SEGMENTS} segments (got {})", self.segments.len())));
+            return Err(FieldError::new(
+                "segments",
+                format!("needs 1 to {MAX_SEGMENTS} segments (got {})", self.segments.len()),
+            ));
         }
         if let Some(start) = &self.start {
             for (i, v) in start.com.iter().enumerate() {
@@ -98,14 +101,20 @@ impl Schedule {
                 crate::error::in_range(&at(f), v, 0.0, 180.0, "°")?;
             }
             if s.beta_min >= s.beta_max {
-                return Err(FieldError::new(at("beta_min"), format!("must be < beta_max (got {} ≥ {})", num(s.beta_min), num(s.beta_max))));
+                return Err(FieldError::new(
+                    at("beta_min"),
+                    format!("must be < beta_max (got {} ≥ {})", num(s.beta_min), num(s.beta_max)),
+                ));
             }
             if s.cycles == 0 {
                 return Err(FieldError::new(at("cycles"), "must be at least 1"));
             }
             total += u64::from(s.cycles);
             if total > u64::from(MAX_CYCLES) {
-                return Err(FieldError::new(at("cycles"), format!("the schedule may have at most {MAX_CYCLES} cycles in all")));
+                return Err(FieldError::new(
+                    at("cycles"),
+                    format!("the schedule may have at most {MAX_CYCLES} cycles in all"),
+                ));
             }
         }
         Ok(())
@@ -129,7 +138,9 @@ impl Schedule {
         for s in &self.segments {
             let (lo, hi) = (reached(options, s.beta_min), reached(options, s.beta_max));
             let cycle = ramp_len(hi, lo, step) as u64 + ramp_len(lo, hi, step) as u64;
-            total = total.saturating_add(ramp_len(beta, hi, step) as u64).saturating_add(cycle.saturating_mul(u64::from(s.cycles)));
+            total = total
+                .saturating_add(ramp_len(beta, hi, step) as u64)
+                .saturating_add(cycle.saturating_mul(u64::from(s.cycles)));
             beta = hi;
         }
         total
@@ -211,14 +222,22 @@ pub struct Run {
 /// assert_eq!(run.cycles.len(), 3);
 /// assert!(run.cycles[2].step_mm > 1.0 && run.cycles[2].turn.abs() < 1e-6); // Design II goes straight
 /// ```
-pub fn run_schedule(sheet: &FlatSheet, options: &ModelOptions, schedule: &Schedule, record_steps: bool) -> Result<Run, FieldError> {
+pub fn run_schedule(
+    sheet: &FlatSheet,
+    options: &ModelOptions,
+    schedule: &Schedule,
+    record_steps: bool,
+) -> Result<Run, FieldError> {
     options.validate().map_err(|e| e.within("options"))?;
     schedule.validate()?;
     let steps = schedule.steps(options);
     let cap = if record_steps { MAX_RECORDED_STEPS } else { MAX_STEPS };
     if steps > cap {
         let what = if record_steps { "with every step recorded, a run" } else { "a run" };
-        return Err(FieldError::new("segments", format!("{what} may take at most {cap} steps of step_deg (this one takes {steps})")));
+        return Err(FieldError::new(
+            "segments",
+            format!("{what} may take at most {cap} steps of step_deg (this one takes {steps})"),
+        ));
     }
     Ok(run_validated(sheet, options, schedule, record_steps))
 }
@@ -261,12 +280,29 @@ impl<'a> Runner<'a> {
     fn new(sheet: &'a FlatSheet, options: &'a ModelOptions, start: Pose, record_steps: bool) -> Runner<'a> {
         let crawler = Crawler::at(sheet, options, start);
         let run = Run { start_com: crawler.com(), start_heading: crawler.pose().phi, ..Run::default() };
-        Runner { crawler, run, record_steps, trace_com: false, segments: 0, cycle: 0, repeat: false, last_pose: None, last_motion: None, periodic: false, swept_from: 0 }
+        Runner {
+            crawler,
+            run,
+            record_steps,
+            trace_com: false,
+            segments: 0,
+            cycle: 0,
+            repeat: false,
+            last_pose: None,
+            last_motion: None,
+            periodic: false,
+            swept_from: 0,
+        }
     }
 
     /// A run of `schedule` from its start, flat or folded ([`Start::beta_deg`]), before its
     /// first segment. A folded start that cannot be reached is the run's failure.
-    pub fn starting(sheet: &'a FlatSheet, options: &'a ModelOptions, schedule: &Schedule, record_steps: bool) -> Runner<'a> {
+    pub fn starting(
+        sheet: &'a FlatSheet,
+        options: &'a ModelOptions,
+        schedule: &Schedule,
+        record_steps: bool,
+    ) -> Runner<'a> {
         let mut runner = Runner::new(sheet, options, schedule.start_pose(sheet, options), record_steps);
         if let Some(start) = schedule.start
             && let Some(held) = start.beta_deg
@@ -282,7 +318,11 @@ impl<'a> Runner<'a> {
         let folded = self.go(self.reached(held), Phase::Fold, None, None, None);
         self.record_steps = record;
         if folded {
-            let at = Pose::with_rotation_fixing(start.heading_deg.to_radians(), self.crawler.support().com, Vector2::new(start.com[0], start.com[1]));
+            let at = Pose::with_rotation_fixing(
+                start.heading_deg.to_radians(),
+                self.crawler.support().com,
+                Vector2::new(start.com[0], start.com[1]),
+            );
             self.crawler.moved(&at.compose(&self.crawler.pose().inverse()));
         }
         (self.run.start_com, self.run.start_heading) = (self.crawler.com(), self.crawler.pose().phi);
@@ -356,7 +396,9 @@ impl<'a> Runner<'a> {
             let pose = *self.crawler.pose();
             let motion = self.last_pose.map(|p| p.motion_to(&pose));
             self.periodic = match (self.last_motion, motion) {
-                (Some(a), Some(b)) => (a.x - b.x).abs().max((a.y - b.y).abs()).max((a.phi - b.phi).abs() * 1e3) < REPEAT_TOL,
+                (Some(a), Some(b)) => {
+                    (a.x - b.x).abs().max((a.y - b.y).abs()).max((a.phi - b.phi).abs() * 1e3) < REPEAT_TOL
+                }
                 _ => false,
             };
             (self.last_pose, self.last_motion) = (Some(pose), motion);
@@ -366,7 +408,9 @@ impl<'a> Runner<'a> {
 
     /// The last cycle again, as a rigid motion: the sheet moved as that cycle moved it.
     fn repeat_cycle(&mut self, c: u32) -> bool {
-        let (Some(pose), Some(motion), Some(last)) = (self.last_pose, self.last_motion, self.run.cycles.last().cloned()) else {
+        let (Some(pose), Some(motion), Some(last)) =
+            (self.last_pose, self.last_motion, self.run.cycles.last().cloned())
+        else {
             return false;
         };
         let next = pose.compose(&motion);
@@ -382,7 +426,12 @@ impl<'a> Runner<'a> {
                 self.run.swept.push(p);
             }
         }
-        self.run.cycles.push(CycleResult { cycle: c, com: by.apply(last.com), heading: last.heading + motion.phi, ..last });
+        self.run.cycles.push(CycleResult {
+            cycle: c,
+            com: by.apply(last.com),
+            heading: last.heading + motion.phi,
+            ..last
+        });
         self.last_pose = Some(next);
         self.cycle += 1;
         true
@@ -416,7 +465,14 @@ impl<'a> Runner<'a> {
     }
 
     /// Steps β to `to` in one phase. `trace` collects the unfold's anchors and COM path.
-    fn go(&mut self, to: f64, phase: Phase, seg: Option<usize>, cyc: Option<u32>, mut trace: Option<&mut Trace>) -> bool {
+    fn go(
+        &mut self,
+        to: f64,
+        phase: Phase,
+        seg: Option<usize>,
+        cyc: Option<u32>,
+        mut trace: Option<&mut Trace>,
+    ) -> bool {
         if self.run.failure.is_some() {
             return false;
         }
@@ -458,14 +514,30 @@ mod tests {
     use crate::model::design::Design;
 
     fn design_ii() -> FlatSheet {
-        FlatSheet::new(&Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 }).unwrap()
+        FlatSheet::new(&Design {
+            b: 90.0,
+            h: 130.0,
+            theta1: 110.0,
+            theta2: 70.0,
+            theta3: 70.0,
+            theta_v: 90.0,
+            x_v: 45.0,
+            y_v: 50.0,
+        })
+        .unwrap()
     }
 
     #[test]
     fn step_count_is_what_a_run_takes() {
         let sheet = design_ii();
         let options = ModelOptions::default();
-        let schedule = Schedule { start: None, segments: vec![Segment { beta_min: 170.0, beta_max: 175.0, cycles: 2 }, Segment { beta_min: 150.5, beta_max: 160.2, cycles: 1 }] };
+        let schedule = Schedule {
+            start: None,
+            segments: vec![
+                Segment { beta_min: 170.0, beta_max: 175.0, cycles: 2 },
+                Segment { beta_min: 150.5, beta_max: 160.2, cycles: 1 },
+            ],
+        };
         let run = run_schedule(&sheet, &options, &schedule, true).unwrap();
         assert!(run.failure.is_none());
         assert_eq!(run.steps.len() as u64, schedule.steps(&options));
@@ -482,20 +554,32 @@ mod tests {
         let e = run_schedule(&sheet, &options, &long, true).unwrap_err();
         assert_eq!(e.path, "segments");
         // Too many segments, too many cycles in all.
-        let many = Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 160.0, cycles: 1 }; MAX_SEGMENTS + 1] };
+        let many = Schedule {
+            start: None,
+            segments: vec![Segment { beta_min: 150.0, beta_max: 160.0, cycles: 1 }; MAX_SEGMENTS + 1],
+        };
         assert_eq!(many.validate().unwrap_err().path, "segments");
-        let over = Schedule { start: None, segments: vec![Segment { beta_min: 150.0, beta_max: 160.0, cycles: MAX_CYCLES / 2 + 1 }; 2] };
+        let over = Schedule {
+            start: None,
+            segments: vec![Segment { beta_min: 150.0, beta_max: 160.0, cycles: MAX_CYCLES / 2 + 1 }; 2],
+        };
         assert_eq!(over.validate().unwrap_err().path, "segments[1].cycles");
         // A tiny β step makes even one cycle too long.
         let fine = ModelOptions { step_deg: 1e-6, ..options.clone() };
-        assert_eq!(run_schedule(&sheet, &fine, &Schedule::single(0.0, 180.0, 1), false).unwrap_err().path, "options.step_deg");
+        assert_eq!(
+            run_schedule(&sheet, &fine, &Schedule::single(0.0, 180.0, 1), false).unwrap_err().path,
+            "options.step_deg"
+        );
     }
 
     #[test]
     fn the_start_places_the_flat_com_and_heading() {
         let sheet = design_ii();
         let options = ModelOptions::default();
-        let schedule = Schedule { start: Some(Start::flat([100.0, -50.0], 90.0)), segments: vec![Segment { beta_min: 150.0, beta_max: 180.0, cycles: 3 }] };
+        let schedule = Schedule {
+            start: Some(Start::flat([100.0, -50.0], 90.0)),
+            segments: vec![Segment { beta_min: 150.0, beta_max: 180.0, cycles: 3 }],
+        };
         let moved = run_schedule(&sheet, &options, &schedule, false).unwrap();
         assert!((moved.start_com - Vector2::new(100.0, -50.0)).norm() < 1e-9);
         assert!((moved.start_heading - PI / 2.0).abs() < 1e-12);

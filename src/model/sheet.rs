@@ -56,7 +56,12 @@ impl FlatSheet {
 
         let mut points = [Vector2::zeros(); 9];
         // Corners relative to V.
-        let corners = [Vector2::new(-d.x_v, -d.y_v), Vector2::new(d.b - d.x_v, -d.y_v), Vector2::new(d.b - d.x_v, d.h - d.y_v), Vector2::new(-d.x_v, d.h - d.y_v)];
+        let corners = [
+            Vector2::new(-d.x_v, -d.y_v),
+            Vector2::new(d.b - d.x_v, -d.y_v),
+            Vector2::new(d.b - d.x_v, d.h - d.y_v),
+            Vector2::new(-d.x_v, d.h - d.y_v),
+        ];
         for (k, c) in PointId::CORNERS.iter().zip(corners) {
             points[k.index()] = c;
         }
@@ -106,7 +111,18 @@ impl FlatSheet {
         }
         let area = panels.iter().map(|p| p.area).sum();
         let theta_sin_cos = theta.map(f64::sin_cos);
-        Ok(FlatSheet { design: *design, theta, theta_sin_cos, crease_dir, points, panels, point_panels, home_panel, edge_panels, area })
+        Ok(FlatSheet {
+            design: *design,
+            theta,
+            theta_sin_cos,
+            crease_dir,
+            points,
+            panels,
+            point_panels,
+            home_panel,
+            edge_panels,
+            area,
+        })
     }
 
     pub fn design(&self) -> &Design {

@@ -69,7 +69,14 @@ pub fn min_dissipation_clarabel(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64
     }
     let a = CscMatrix::from(rows.iter().map(|r| r.iter()));
     let cones: Vec<SupportedConeT<f64>> = (0..n).map(|_| SupportedConeT::SecondOrderConeT(3)).collect();
-    let settings = DefaultSettings { verbose: false, tol_gap_abs: 1e-14, tol_gap_rel: 1e-13, tol_feas: 1e-13, max_iter: 500, ..Default::default() };
+    let settings = DefaultSettings {
+        verbose: false,
+        tol_gap_abs: 1e-14,
+        tol_gap_rel: 1e-13,
+        tol_feas: 1e-13,
+        max_iter: 500,
+        ..Default::default()
+    };
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
     if !matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
@@ -104,8 +111,16 @@ pub fn normal_forces_clarabel(contacts: &[Vector2<f64>], com: Vector2<f64>, weig
     let mut b = vec![weight, 0.0, 0.0];
     b.extend(std::iter::repeat_n(0.0, n));
     let cones = [SupportedConeT::ZeroConeT(3), SupportedConeT::NonnegativeConeT(n)];
-    let settings = DefaultSettings { verbose: false, tol_gap_abs: 1e-10, tol_gap_rel: 1e-10, tol_feas: 1e-10, max_iter: 500, ..Default::default() };
+    let settings = DefaultSettings {
+        verbose: false,
+        tol_gap_abs: 1e-10,
+        tol_gap_rel: 1e-10,
+        tol_feas: 1e-10,
+        max_iter: 500,
+        ..Default::default()
+    };
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
-    matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved).then(|| solver.solution.x.clone())
+    matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+        .then(|| solver.solution.x.clone())
 }

@@ -43,7 +43,8 @@ async fn leave_wal(path: &Path) {
     let options = SqliteConnectOptions::new().filename(path).busy_timeout(Duration::from_millis(100));
     for _ in 0..10 {
         let Ok(mut conn) = sqlx::ConnectOptions::connect(&options).await else { return };
-        let mode: Result<String, sqlx::Error> = sqlx::query_scalar("PRAGMA journal_mode = DELETE").fetch_one(&mut conn).await;
+        let mode: Result<String, sqlx::Error> =
+            sqlx::query_scalar("PRAGMA journal_mode = DELETE").fetch_one(&mut conn).await;
         let _ = sqlx::Connection::close(conn).await;
         match mode {
             Ok(m) if m.eq_ignore_ascii_case("delete") => return,
@@ -59,7 +60,10 @@ pub(super) fn schema_version() -> i64 {
 }
 
 fn newer_schema(applied: i64) -> StoreError {
-    StoreError::NotAStore(format!("written by a newer origami-crawl (schema {applied}, this version's is {})", schema_version()))
+    StoreError::NotAStore(format!(
+        "written by a newer origami-crawl (schema {applied}, this version's is {})",
+        schema_version()
+    ))
 }
 
 /// Counts [`STORE_TABLES`] in `schema` (`main`, or a database attached under that name): all
@@ -83,7 +87,9 @@ fn sibling(path: &Path, suffix: &str) -> PathBuf {
 /// Does the file's header say WAL mode (format versions 2 at bytes 18 and 19)?
 fn in_wal_mode(path: &Path) -> bool {
     let mut header = [0u8; 20];
-    std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut header)).is_ok() && header[18] == 2 && header[19] == 2
+    std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut header)).is_ok()
+        && header[18] == 2
+        && header[19] == 2
 }
 
 /// Refuses a path that is there but is no file: a directory, a device (`/dev/zero`), a pipe.
@@ -91,7 +97,9 @@ fn in_wal_mode(path: &Path) -> bool {
 fn not_a_file(path: &Path) -> Result<(), StoreError> {
     match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => Err(StoreError::NotAStore("is a directory, not a database file".into())),
-        Ok(m) if !m.is_file() => Err(StoreError::NotAStore("is not a regular file (a device or a pipe?), not a database file".into())),
+        Ok(m) if !m.is_file() => {
+            Err(StoreError::NotAStore("is not a regular file (a device or a pipe?), not a database file".into()))
+        }
         _ => Ok(()),
     }
 }
@@ -114,10 +122,14 @@ impl Store {
         }
         let pool = connect_for_writing(options).await?;
         // Made lazily: the file is in WAL mode by now, and the migrations come first.
-        let reads = SqlitePoolOptions::new()
-            .max_connections(READ_CONNECTIONS)
-            .acquire_timeout(READ_WAIT)
-            .connect_lazy_with(SqliteConnectOptions::new().filename(path).read_only(true).busy_timeout(Duration::from_secs(10)).pragma("cache_size", "-16384"));
+        let reads =
+            SqlitePoolOptions::new().max_connections(READ_CONNECTIONS).acquire_timeout(READ_WAIT).connect_lazy_with(
+                SqliteConnectOptions::new()
+                    .filename(path)
+                    .read_only(true)
+                    .busy_timeout(Duration::from_secs(10))
+                    .pragma("cache_size", "-16384"),
+            );
         let store = Store { pool, reads, path: path.to_path_buf(), writer: true };
         if let Err(e) = store.migrate().await {
             store.pool.close().await;
@@ -131,7 +143,8 @@ impl Store {
     async fn refuse_foreign(path: &Path) -> Result<(), StoreError> {
         let options = SqliteConnectOptions::new().filename(path).read_only(true).busy_timeout(Duration::from_secs(10));
         let mut conn = sqlx::ConnectOptions::connect(&options).await?;
-        let tables: Result<Vec<String>, sqlx::Error> = sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(&mut conn).await;
+        let tables: Result<Vec<String>, sqlx::Error> =
+            sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(&mut conn).await;
         let _ = sqlx::Connection::close(conn).await;
         let tables = tables?;
         if !tables.is_empty() && !tables.iter().any(|t| t == "_sqlx_migrations") {
@@ -148,7 +161,9 @@ impl Store {
         loop {
             return match MIGRATOR.run(&self.pool).await {
                 Ok(()) => Ok(()),
-                Err(sqlx::migrate::MigrateError::Execute(_) | sqlx::migrate::MigrateError::ExecuteMigration(..)) if attempt < MIGRATE_ATTEMPTS => {
+                Err(sqlx::migrate::MigrateError::Execute(_) | sqlx::migrate::MigrateError::ExecuteMigration(..))
+                    if attempt < MIGRATE_ATTEMPTS =>
+                {
                     tokio::time::sleep(Duration::from_millis(50 * attempt)).await;
                     attempt += 1;
                     continue;
@@ -173,7 +188,9 @@ impl Store {
             // A WAL-mode file needs a -shm beside it; on read-only media none can be made (the
             // first read says so, not the connect). With no -wal file no writer has it open, so
             // it can be read as immutable.
-            Err(StoreError::CannotOpen(_)) if in_wal_mode(path) && !sibling(path, "-wal").exists() => Store::connect_checked(path, options.immutable(true)).await,
+            Err(StoreError::CannotOpen(_)) if in_wal_mode(path) && !sibling(path, "-wal").exists() => {
+                Store::connect_checked(path, options.immutable(true)).await
+            }
             other => other,
         }
     }
@@ -195,11 +212,13 @@ impl Store {
 
     /// The schema is the one this program's migrations make, all of them applied.
     async fn check_schema(&self) -> Result<(), StoreError> {
-        let tables: i64 = sqlx::query_scalar(sqlx::AssertSqlSafe(store_tables_sql("main"))).fetch_one(&self.pool).await?;
+        let tables: i64 =
+            sqlx::query_scalar(sqlx::AssertSqlSafe(store_tables_sql("main"))).fetch_one(&self.pool).await?;
         if tables != 4 {
             return Err(StoreError::NotAStore("not an origami-crawl database (no sweep tables)".into()));
         }
-        let applied: i64 = sqlx::query_scalar(sqlx::AssertSqlSafe(applied_schema_sql("main"))).fetch_one(&self.pool).await?;
+        let applied: i64 =
+            sqlx::query_scalar(sqlx::AssertSqlSafe(applied_schema_sql("main"))).fetch_one(&self.pool).await?;
         let ours = schema_version();
         if applied > ours {
             return Err(newer_schema(applied));
@@ -243,7 +262,9 @@ mod tests {
         fn new(tag: &str) -> TempPath {
             static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
             let k = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-            let p = TempPath(std::env::temp_dir().join(format!("origami-crawl-store-unit-{}-{tag}-{k}.db", std::process::id())));
+            let p = TempPath(
+                std::env::temp_dir().join(format!("origami-crawl-store-unit-{}-{tag}-{k}.db", std::process::id())),
+            );
             p.remove();
             p
         }
@@ -273,7 +294,11 @@ mod tests {
             sqlx::query("CREATE TABLE t (x)").execute(&mut conn).await.unwrap();
             sqlx::Connection::close(conn).await.unwrap();
         });
-        for (file, word) in [(&text, "not an SQLite database"), (&empty, "not an origami-crawl database"), (&other, "not an origami-crawl database")] {
+        for (file, word) in [
+            (&text, "not an SQLite database"),
+            (&empty, "not an origami-crawl database"),
+            (&other, "not an origami-crawl database"),
+        ] {
             let before = std::fs::read(&file.0).unwrap();
             match block_on(Store::open_read_only(&file.0)) {
                 Err(StoreError::NotAStore(rule)) => assert!(rule.contains(word), "{rule}"),

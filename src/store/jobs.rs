@@ -45,7 +45,8 @@ pub struct JobRow {
     pub parent: Option<String>,
 }
 
-const JOB_COLUMNS: &str = "seq, id, key, job, status, cached, progress, result, error, created_at, started_at, finished_at, parent";
+const JOB_COLUMNS: &str =
+    "seq, id, key, job, status, cached, progress, result, error, created_at, started_at, finished_at, parent";
 
 /// A row of `SELECT {JOB_COLUMNS}` as SQLite holds it.
 #[derive(sqlx::FromRow)]
@@ -69,7 +70,8 @@ impl TryFrom<JobRecord> for JobRow {
     type Error = StoreError;
 
     fn try_from(r: JobRecord) -> Result<JobRow, StoreError> {
-        let status = JobStatus::from_name(&r.status).ok_or_else(|| StoreError::Corrupt(format!("job {}: unknown status", r.seq)))?;
+        let status = JobStatus::from_name(&r.status)
+            .ok_or_else(|| StoreError::Corrupt(format!("job {}: unknown status", r.seq)))?;
         Ok(JobRow {
             seq: r.seq,
             id: r.id,
@@ -116,51 +118,99 @@ impl Store {
             "INSERT INTO jobs (id, key, job, status, cached, result, created_at, finished_at)
              VALUES (?, ?, ?, ?, ?, ?, {NOW}, CASE WHEN ? THEN {NOW} END)"
         );
-        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(new.id).bind(new.key).bind(new.job).bind(status).bind(cached).bind(new.cached_result).bind(cached).execute(&self.pool).await?;
+        sqlx::query(sqlx::AssertSqlSafe(sql))
+            .bind(new.id)
+            .bind(new.key)
+            .bind(new.job)
+            .bind(status)
+            .bind(cached)
+            .bind(new.cached_result)
+            .bind(cached)
+            .execute(&self.pool)
+            .await?;
         self.job(new.id).await?.ok_or_else(|| StoreError::NotFound(format!("job {}", new.id)))
     }
 
     /// Records a re-plan of `parent`: a done job holding the original job, the run it was
     /// asked about and its result.
-    pub async fn insert_replan(&self, id: &str, parent: &str, job: &str, run: &str, result: &str) -> Result<JobRow, StoreError> {
+    pub async fn insert_replan(
+        &self,
+        id: &str,
+        parent: &str,
+        job: &str,
+        run: &str,
+        result: &str,
+    ) -> Result<JobRow, StoreError> {
         let sql = format!(
             "INSERT INTO jobs (id, key, job, status, cached, result, created_at, started_at, finished_at, parent, run)
              VALUES (?, ?, ?, 'done', 0, ?, {NOW}, {NOW}, {NOW}, ?, ?)"
         );
-        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(id).bind(format!("replan:{parent}")).bind(job).bind(result).bind(parent).bind(run).execute(&self.pool).await?;
+        sqlx::query(sqlx::AssertSqlSafe(sql))
+            .bind(id)
+            .bind(format!("replan:{parent}"))
+            .bind(job)
+            .bind(result)
+            .bind(parent)
+            .bind(run)
+            .execute(&self.pool)
+            .await?;
         self.job(id).await?.ok_or_else(|| StoreError::NotFound(format!("job {id}")))
     }
 
     /// A job's re-plans in the order they were made, at most [`super::MAX_PAGE`] (the latest).
     pub async fn replans(&self, parent: &str) -> Result<Vec<JobRow>, StoreError> {
-        let sql = format!("SELECT {JOB_COLUMNS} FROM (SELECT {JOB_COLUMNS} FROM jobs WHERE parent = ? ORDER BY seq DESC LIMIT ?) ORDER BY seq");
-        job_rows(sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(parent).bind(i64::from(super::MAX_PAGE)).fetch_all(&self.pool).await?)
+        let sql = format!(
+            "SELECT {JOB_COLUMNS} FROM (SELECT {JOB_COLUMNS} FROM jobs WHERE parent = ? ORDER BY seq DESC LIMIT ?) ORDER BY seq"
+        );
+        job_rows(
+            sqlx::query_as(sqlx::AssertSqlSafe(sql))
+                .bind(parent)
+                .bind(i64::from(super::MAX_PAGE))
+                .fetch_all(&self.pool)
+                .await?,
+        )
     }
 
     pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
         let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = ?");
-        let row: Option<JobRecord> = sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
+        let row: Option<JobRecord> =
+            sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
         row.map(JobRow::try_from).transpose()
     }
 
     /// The most recent job of this key with one of these statuses.
     pub async fn job_by_key(&self, key: &str, statuses: &[JobStatus]) -> Result<Option<JobRow>, StoreError> {
         let list = statuses.iter().map(|s| format!("'{}'", s.name())).collect::<Vec<_>>().join(", ");
-        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE key = ? AND status IN ({list}) ORDER BY seq DESC LIMIT 1");
-        let row: Option<JobRecord> = sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(key).fetch_optional(&self.pool).await?;
+        let sql =
+            format!("SELECT {JOB_COLUMNS} FROM jobs WHERE key = ? AND status IN ({list}) ORDER BY seq DESC LIMIT 1");
+        let row: Option<JobRecord> =
+            sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(key).fetch_optional(&self.pool).await?;
         row.map(JobRow::try_from).transpose()
     }
 
     /// Jobs newest first, optionally of one status; `limit` 1..=[`super::MAX_PAGE`].
-    pub async fn jobs(&self, status: Option<JobStatus>, limit: u32, cursor: Option<&str>) -> Result<JobPage, StoreError> {
+    pub async fn jobs(
+        &self,
+        status: Option<JobStatus>,
+        limit: u32,
+        cursor: Option<&str>,
+    ) -> Result<JobPage, StoreError> {
         check_limit(limit)?;
         let before = match cursor {
             None => i64::MAX,
-            Some(c) => c.strip_prefix('j').and_then(|n| n.parse::<i64>().ok()).filter(|n| *n > 0).ok_or_else(not_a_cursor)?,
+            Some(c) => {
+                c.strip_prefix('j').and_then(|n| n.parse::<i64>().ok()).filter(|n| *n > 0).ok_or_else(not_a_cursor)?
+            }
         };
         let filter = status.map_or(String::new(), |s| format!(" AND status = '{}'", s.name()));
         let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE seq < ?{filter} ORDER BY seq DESC LIMIT ?");
-        let mut rows = job_rows(sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(before).bind(i64::from(limit) + 1).fetch_all(&self.pool).await?)?;
+        let mut rows = job_rows(
+            sqlx::query_as(sqlx::AssertSqlSafe(sql))
+                .bind(before)
+                .bind(i64::from(limit) + 1)
+                .fetch_all(&self.pool)
+                .await?,
+        )?;
         let more = rows.len() > limit as usize;
         rows.truncate(limit as usize);
         let next_cursor = if more { rows.last().map(|r| format!("j{}", r.seq)) } else { None };
@@ -170,34 +220,63 @@ impl Store {
     /// Jobs left queued or running (by a server that stopped) go back to the queue; returns
     /// the queued jobs' ids in submission order.
     pub async fn requeue_jobs(&self) -> Result<Vec<String>, StoreError> {
-        sqlx::query("UPDATE jobs SET status = 'queued', progress = NULL, started_at = NULL WHERE status = 'running'").execute(&self.pool).await?;
+        sqlx::query("UPDATE jobs SET status = 'queued', progress = NULL, started_at = NULL WHERE status = 'running'")
+            .execute(&self.pool)
+            .await?;
         Ok(sqlx::query_scalar("SELECT id FROM jobs WHERE status = 'queued' ORDER BY seq").fetch_all(&self.pool).await?)
     }
 
     pub async fn start_job(&self, id: &str) -> Result<(), StoreError> {
-        let sql = format!("UPDATE jobs SET status = 'running', started_at = {NOW}, progress = NULL WHERE id = ? AND status = 'queued'");
+        let sql = format!(
+            "UPDATE jobs SET status = 'running', started_at = {NOW}, progress = NULL WHERE id = ? AND status = 'queued'"
+        );
         sqlx::query(sqlx::AssertSqlSafe(sql)).bind(id).execute(&self.pool).await?;
         Ok(())
     }
 
     pub async fn job_progress(&self, id: &str, progress_json: &str) -> Result<(), StoreError> {
-        sqlx::query("UPDATE jobs SET progress = ? WHERE id = ? AND status = 'running'").bind(progress_json).bind(id).execute(&self.pool).await?;
+        sqlx::query("UPDATE jobs SET progress = ? WHERE id = ? AND status = 'running'")
+            .bind(progress_json)
+            .bind(id)
+            .execute(&self.pool)
+            .await?;
         Ok(())
     }
 
     /// Ends a job: done, failed or cancelled, with its last progress and its result or error.
-    pub async fn finish_job(&self, id: &str, status: JobStatus, progress: Option<&str>, result: Option<&str>, error: Option<&str>) -> Result<(), StoreError> {
+    pub async fn finish_job(
+        &self,
+        id: &str,
+        status: JobStatus,
+        progress: Option<&str>,
+        result: Option<&str>,
+        error: Option<&str>,
+    ) -> Result<(), StoreError> {
         if !status.is_final() {
             return Err(StoreError::BadInput("a job ends done, failed or cancelled".into()));
         }
-        let sql = format!("UPDATE jobs SET status = ?, progress = coalesce(?, progress), result = ?, error = ?, finished_at = {NOW} WHERE id = ?");
-        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(status.name()).bind(progress).bind(result).bind(error).bind(id).execute(&self.pool).await?;
+        let sql = format!(
+            "UPDATE jobs SET status = ?, progress = coalesce(?, progress), result = ?, error = ?, finished_at = {NOW} WHERE id = ?"
+        );
+        sqlx::query(sqlx::AssertSqlSafe(sql))
+            .bind(status.name())
+            .bind(progress)
+            .bind(result)
+            .bind(error)
+            .bind(id)
+            .execute(&self.pool)
+            .await?;
         Ok(())
     }
 
     /// A running job goes back to the queue (the server is stopping: it runs again later).
     pub async fn unstart_job(&self, id: &str) -> Result<(), StoreError> {
-        sqlx::query("UPDATE jobs SET status = 'queued', progress = NULL, started_at = NULL WHERE id = ? AND status = 'running'").bind(id).execute(&self.pool).await?;
+        sqlx::query(
+            "UPDATE jobs SET status = 'queued', progress = NULL, started_at = NULL WHERE id = ? AND status = 'running'",
+        )
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
         Ok(())
     }
 
@@ -208,7 +287,8 @@ impl Store {
             status: String,
             n: i64,
         }
-        let rows: Vec<StatusCount> = sqlx::query_as("SELECT status, count(*) AS n FROM jobs GROUP BY status").fetch_all(&self.pool).await?;
+        let rows: Vec<StatusCount> =
+            sqlx::query_as("SELECT status, count(*) AS n FROM jobs GROUP BY status").fetch_all(&self.pool).await?;
         let mut counts: Vec<(JobStatus, u64)> = JobStatus::ALL.iter().map(|s| (*s, 0)).collect();
         for r in rows {
             if let Some(slot) = counts.iter_mut().find(|(s, _)| s.name() == r.status) {

@@ -33,12 +33,15 @@ impl Store {
         if !input.is_file() {
             return Err(StoreError::NotFound(format!("no database at {}", input.display())));
         }
-        let name = input.to_str().ok_or_else(|| StoreError::BadInput("the path must be valid UTF-8".into()))?.to_string();
+        let name =
+            input.to_str().ok_or_else(|| StoreError::BadInput("the path must be valid UTF-8".into()))?.to_string();
         let mut conn = self.pool.acquire().await?;
-        sqlx::query("ATTACH DATABASE ? AS merge_src").bind(&name).persistent(false).execute(&mut *conn).await.map_err(|e| match StoreError::from(e) {
-            StoreError::NotAStore(rule) | StoreError::CannotOpen(rule) => StoreError::BadInput(rule),
-            e => StoreError::BadInput(format!("cannot open as a database: {e}")),
-        })?;
+        sqlx::query("ATTACH DATABASE ? AS merge_src").bind(&name).persistent(false).execute(&mut *conn).await.map_err(
+            |e| match StoreError::from(e) {
+                StoreError::NotAStore(rule) | StoreError::CannotOpen(rule) => StoreError::BadInput(rule),
+                e => StoreError::BadInput(format!("cannot open as a database: {e}")),
+            },
+        )?;
         let result = merge_attached(&mut conn).await;
         // Detach whatever happened, so the pooled connection is clean again.
         let detached = sqlx::query("DETACH DATABASE merge_src").persistent(false).execute(&mut *conn).await;
@@ -47,7 +50,8 @@ impl Store {
         drop(conn);
         for m in &merged {
             self.finish_sweep(m.sweep_id).await?;
-            let n_chunks = self.sweep(m.sweep_id).await?.map(|s| s.plan()).transpose()?.map_or(0, |p| p.chunks().count() as u64);
+            let n_chunks =
+                self.sweep(m.sweep_id).await?.map(|s| s.plan()).transpose()?.map_or(0, |p| p.chunks().count() as u64);
             for atlas in self.atlases(m.sweep_id).await? {
                 self.finish_atlas(atlas.id, n_chunks).await?;
             }
@@ -65,32 +69,59 @@ impl Store {
 /// column) bound to the target sweep.
 fn merge_designs_sql() -> String {
     let rest = DESIGN_COLUMNS.strip_prefix("sweep_id, ").expect("DESIGN_COLUMNS starts with sweep_id");
-    format!("INSERT INTO designs ({DESIGN_COLUMNS}) SELECT ?, {rest} FROM merge_src.designs WHERE sweep_id = ? ON CONFLICT (sweep_id, design_index) DO NOTHING")
+    format!(
+        "INSERT INTO designs ({DESIGN_COLUMNS}) SELECT ?, {rest} FROM merge_src.designs WHERE sweep_id = ? ON CONFLICT (sweep_id, design_index) DO NOTHING"
+    )
 }
 
 async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedSweep>, StoreError> {
-    let is_store: i64 =
-        sqlx::query_scalar(sqlx::AssertSqlSafe(store_tables_sql("merge_src"))).persistent(false).fetch_one(&mut *conn).await.map_err(|e| match StoreError::from(e) {
+    let is_store: i64 = sqlx::query_scalar(sqlx::AssertSqlSafe(store_tables_sql("merge_src")))
+        .persistent(false)
+        .fetch_one(&mut *conn)
+        .await
+        .map_err(|e| match StoreError::from(e) {
             StoreError::NotAStore(rule) => StoreError::BadInput(rule),
             e => StoreError::BadInput(format!("not a sweep database: {e}")),
         })?;
     if is_store != 4 {
         return Err(StoreError::BadInput("not an origami-crawl database (no sweep tables)".into()));
     }
-    let theirs: i64 = sqlx::query_scalar(sqlx::AssertSqlSafe(applied_schema_sql("merge_src"))).persistent(false).fetch_one(&mut *conn).await?;
+    let theirs: i64 = sqlx::query_scalar(sqlx::AssertSqlSafe(applied_schema_sql("merge_src")))
+        .persistent(false)
+        .fetch_one(&mut *conn)
+        .await?;
     let ours = schema_version();
     if theirs != ours {
         let age = if theirs < ours { "an older" } else { "a newer" };
-        return Err(StoreError::BadInput(format!("written by {age} origami-crawl (schema {theirs}, this version's is {ours}); open it with this version first")));
+        return Err(StoreError::BadInput(format!(
+            "written by {age} origami-crawl (schema {theirs}, this version's is {ours}); open it with this version first"
+        )));
     }
     let sql = format!("SELECT {SWEEP_COLUMNS} FROM merge_src.sweeps ORDER BY id");
-    let sources: Vec<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql)).persistent(false).fetch_all(&mut *conn).await?;
+    let sources: Vec<SweepRow> =
+        sqlx::query_as(sqlx::AssertSqlSafe(sql)).persistent(false).fetch_all(&mut *conn).await?;
     let mut merged = Vec::with_capacity(sources.len());
     for src in &sources {
-        let parsed: Grid = serde_json::from_str(&src.grid).map_err(|e| StoreError::Corrupt(format!("input sweep {} grid: {e}", src.id)))?;
+        let parsed: Grid = serde_json::from_str(&src.grid)
+            .map_err(|e| StoreError::Corrupt(format!("input sweep {} grid: {e}", src.id)))?;
         let mut tx = conn.begin().await?;
-        let target = find_or_create_sweep(&mut tx, &src.grid, &src.options, &src.model_version, Shard::WHOLE, src.chunk_size as u64, parsed.len()).await?;
-        let added = sqlx::query(sqlx::AssertSqlSafe(merge_designs_sql())).bind(target).bind(src.id).persistent(false).execute(&mut *tx).await?.rows_affected();
+        let target = find_or_create_sweep(
+            &mut tx,
+            &src.grid,
+            &src.options,
+            &src.model_version,
+            Shard::WHOLE,
+            src.chunk_size as u64,
+            parsed.len(),
+        )
+        .await?;
+        let added = sqlx::query(sqlx::AssertSqlSafe(merge_designs_sql()))
+            .bind(target)
+            .bind(src.id)
+            .persistent(false)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
         sqlx::query(
             "INSERT INTO sweep_chunks (sweep_id, chunk, designs, finished_at)
              SELECT ?, chunk, designs, finished_at FROM merge_src.sweep_chunks WHERE sweep_id = ? ON CONFLICT DO NOTHING",
@@ -108,7 +139,13 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
             .await?;
         merge_atlases(&mut tx, src.id, target).await?;
         tx.commit().await?;
-        merged.push(MergedSweep { from_sweep: src.id, from_shard: src.shard(), sweep_id: target, added, status: String::new() });
+        merged.push(MergedSweep {
+            from_sweep: src.id,
+            from_shard: src.shard(),
+            sweep_id: target,
+            added,
+            status: String::new(),
+        });
     }
     Ok(merged)
 }
@@ -118,7 +155,11 @@ async fn merge_attached(conn: &mut sqlx::SqliteConnection) -> Result<Vec<MergedS
 /// when the merged sweep is ([`Store::merge_from`]).
 async fn merge_atlases(conn: &mut sqlx::SqliteConnection, from: i64, into: i64) -> Result<(), StoreError> {
     let atlases: Vec<(i64, String, String)> =
-        sqlx::query_as("SELECT id, spec, model_version FROM merge_src.atlases WHERE sweep_id = ? ORDER BY id").bind(from).persistent(false).fetch_all(&mut *conn).await?;
+        sqlx::query_as("SELECT id, spec, model_version FROM merge_src.atlases WHERE sweep_id = ? ORDER BY id")
+            .bind(from)
+            .persistent(false)
+            .fetch_all(&mut *conn)
+            .await?;
     for (id, spec, model_version) in atlases {
         let target = find_or_create_atlas(&mut *conn, into, &spec, &model_version).await?;
         sqlx::query(
@@ -130,7 +171,13 @@ async fn merge_atlases(conn: &mut sqlx::SqliteConnection, from: i64, into: i64) 
         .persistent(false)
         .execute(&mut *conn)
         .await?;
-        sqlx::query("UPDATE atlases SET entries = (SELECT count(*) FROM atlas_designs WHERE atlas_id = ?) WHERE id = ?").bind(target).bind(target).execute(&mut *conn).await?;
+        sqlx::query(
+            "UPDATE atlases SET entries = (SELECT count(*) FROM atlas_designs WHERE atlas_id = ?) WHERE id = ?",
+        )
+        .bind(target)
+        .bind(target)
+        .execute(&mut *conn)
+        .await?;
         sqlx::query("INSERT INTO atlas_chunks (atlas_id, chunk, finished_at) SELECT ?, chunk, finished_at FROM merge_src.atlas_chunks WHERE atlas_id = ? ON CONFLICT DO NOTHING")
             .bind(target)
             .bind(id)

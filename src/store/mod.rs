@@ -145,8 +145,12 @@ impl From<sqlx::Error> for StoreError {
     fn from(e: sqlx::Error) -> StoreError {
         match sqlite_code(&e) {
             Some(SQLITE_NOTADB) => StoreError::NotAStore("not an SQLite database".into()),
-            Some(SQLITE_CANTOPEN) => StoreError::CannotOpen("cannot open or create the file (is its directory there, and may it be written?)".into()),
-            Some(SQLITE_READONLY) => StoreError::CannotOpen("the file is read-only (sweep and merge write to it; query only reads)".into()),
+            Some(SQLITE_CANTOPEN) => StoreError::CannotOpen(
+                "cannot open or create the file (is its directory there, and may it be written?)".into(),
+            ),
+            Some(SQLITE_READONLY) => {
+                StoreError::CannotOpen("the file is read-only (sweep and merge write to it; query only reads)".into())
+            }
             _ if matches!(e, sqlx::Error::PoolTimedOut) => StoreError::Busy,
             _ => StoreError::Db(e),
         }

@@ -276,9 +276,13 @@ impl TryFrom<DesignRow> for StoredDesign {
     fn try_from(r: DesignRow) -> Result<StoredDesign, StoreError> {
         let id = r.id;
         let corrupt = |what: &str| StoreError::Corrupt(format!("design {id}: {what}"));
-        let failure = r.failure.map(|f| FailureCode::from_name(&f).ok_or_else(|| corrupt("unknown failure"))).transpose()?;
+        let failure =
+            r.failure.map(|f| FailureCode::from_name(&f).ok_or_else(|| corrupt("unknown failure"))).transpose()?;
         let class = r.class.map(|c| Class::from_name(&c).ok_or_else(|| corrupt("unknown class"))).transpose()?;
-        let failure_cause = r.failure_cause.map(|c| StandError::from_name(&c).ok_or_else(|| corrupt("unknown cannot-stand cause"))).transpose()?;
+        let failure_cause = r
+            .failure_cause
+            .map(|c| StandError::from_name(&c).ok_or_else(|| corrupt("unknown cannot-stand cause")))
+            .transpose()?;
         let modes = match r.modes {
             None => Vec::new(),
             Some(m) => serde_json::from_str(&m).map_err(|e| corrupt(&format!("modes: {e}")))?,
@@ -286,14 +290,28 @@ impl TryFrom<DesignRow> for StoredDesign {
         let count = |n: Option<i64>| n.map(|n| n.clamp(0, u32::MAX as i64) as u32);
         let atlas = match &r.windows {
             None => None,
-            Some(w) => Some(AtlasEntry { left_radius_mm: r.left_radius_mm, right_radius_mm: r.right_radius_mm, straight_step_mm: r.straight_step_mm, windows: parse_windows(w)? }),
+            Some(w) => Some(AtlasEntry {
+                left_radius_mm: r.left_radius_mm,
+                right_radius_mm: r.right_radius_mm,
+                straight_step_mm: r.straight_step_mm,
+                windows: parse_windows(w)?,
+            }),
         };
         Ok(StoredDesign {
             id,
             sweep_id: r.sweep_id,
             record: DesignRecord {
                 index: r.design_index.max(0) as u64,
-                design: Design { b: r.b, h: r.h, theta1: r.theta1, theta2: r.theta2, theta3: r.theta3, theta_v: r.theta_v, x_v: r.x_v, y_v: r.y_v },
+                design: Design {
+                    b: r.b,
+                    h: r.h,
+                    theta1: r.theta1,
+                    theta2: r.theta2,
+                    theta3: r.theta3,
+                    theta_v: r.theta_v,
+                    x_v: r.x_v,
+                    y_v: r.y_v,
+                },
                 valid: r.valid,
                 crawls: r.crawls,
                 failure,
@@ -330,7 +348,8 @@ impl Store {
     /// One stored design by its row id.
     pub async fn design(&self, id: i64) -> Result<Option<StoredDesign>, StoreError> {
         let sql = format!("SELECT id, {DESIGN_COLUMNS} FROM designs WHERE id = ?");
-        let row: Option<DesignRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
+        let row: Option<DesignRow> =
+            sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
         row.map(StoredDesign::try_from).transpose()
     }
 
@@ -349,7 +368,10 @@ impl Store {
                 }
                 id
             }
-            None => self.latest_sweep().await?.ok_or_else(|| StoreError::NotFound(format!("no sweep in {}", self.path.display())))?,
+            None => self
+                .latest_sweep()
+                .await?
+                .ok_or_else(|| StoreError::NotFound(format!("no sweep in {}", self.path.display())))?,
         };
         let cursor = match &q.cursor {
             None => None,
@@ -363,9 +385,11 @@ impl Store {
         };
 
         let robust = &q.robust;
-        for (param, value) in
-            [(QueryParam::LeftRadius, robust.left_radius_max_mm), (QueryParam::RightRadius, robust.right_radius_max_mm), (QueryParam::StraightStep, robust.straight_step_min_mm)]
-        {
+        for (param, value) in [
+            (QueryParam::LeftRadius, robust.left_radius_max_mm),
+            (QueryParam::RightRadius, robust.right_radius_max_mm),
+            (QueryParam::StraightStep, robust.straight_step_min_mm),
+        ] {
             if value.is_some_and(|m| !(m.is_finite() && m >= 0.0)) {
                 return Err(bad_query(param, "must be a finite number ≥ 0"));
             }
@@ -374,13 +398,16 @@ impl Store {
             None
         } else {
             let spec = AtlasSpec::default();
-            let atlas = self
-                .atlas_of(sweep_id, &spec)
-                .await?
-                .ok_or_else(|| StoreError::NotFound(format!("sweep {sweep_id} has no atlas yet: build it with `origami-crawl sweep --atlas`")))?;
+            let atlas = self.atlas_of(sweep_id, &spec).await?.ok_or_else(|| {
+                StoreError::NotFound(format!(
+                    "sweep {sweep_id} has no atlas yet: build it with `origami-crawl sweep --atlas`"
+                ))
+            })?;
             Some(atlas.id)
         };
-        let mut qb = QueryBuilder::<Sqlite>::new(format!("SELECT id, {DESIGN_COLUMNS}, (SELECT m.id FROM designs m WHERE {MIRROR} LIMIT 1) AS mirror_id"));
+        let mut qb = QueryBuilder::<Sqlite>::new(format!(
+            "SELECT id, {DESIGN_COLUMNS}, (SELECT m.id FROM designs m WHERE {MIRROR} LIMIT 1) AS mirror_id"
+        ));
         match atlas {
             None => qb.push(" FROM designs"),
             Some(id) => qb
@@ -389,9 +416,11 @@ impl Store {
                 .push(" AND atlas_index = design_index"),
         };
         qb.push(" WHERE sweep_id = ").push_bind(sweep_id);
-        for (column, cmp, value) in
-            [("left_radius_mm", "<=", robust.left_radius_max_mm), ("right_radius_mm", "<=", robust.right_radius_max_mm), ("straight_step_mm", ">=", robust.straight_step_min_mm)]
-        {
+        for (column, cmp, value) in [
+            ("left_radius_mm", "<=", robust.left_radius_max_mm),
+            ("right_radius_mm", "<=", robust.right_radius_max_mm),
+            ("straight_step_mm", ">=", robust.straight_step_min_mm),
+        ] {
             if let Some(v) = value {
                 qb.push(format!(" AND {column} {cmp} ")).push_bind(v);
             }
@@ -403,7 +432,9 @@ impl Store {
             qb.push(" AND class IS NOT NULL");
         }
         if q.distinct {
-            qb.push(format!(" AND NOT EXISTS (SELECT 1 FROM designs m WHERE {MIRROR} AND m.design_index < designs.design_index)"));
+            qb.push(format!(
+                " AND NOT EXISTS (SELECT 1 FROM designs m WHERE {MIRROR} AND m.design_index < designs.design_index)"
+            ));
         }
         if let Some(m) = q.min_l_mm {
             qb.push(" AND l_mm >= ").push_bind(m);
@@ -450,7 +481,16 @@ impl Store {
         let more = rows.len() > q.limit as usize;
         rows.truncate(q.limit as usize);
         let next_cursor = match rows.last() {
-            Some(last) if more => Some(Cursor { sweep_id, order: q.order, descending: q.descending, value: q.order.value_of(last), index: last.record.index }.encode()),
+            Some(last) if more => Some(
+                Cursor {
+                    sweep_id,
+                    order: q.order,
+                    descending: q.descending,
+                    value: q.order.value_of(last),
+                    index: last.record.index,
+                }
+                .encode(),
+            ),
             _ => None,
         };
         Ok(Page { sweep_id, rows, next_cursor })

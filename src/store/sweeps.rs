@@ -43,7 +43,8 @@ pub struct SweepInfo {
 
 impl SweepInfo {
     pub fn plan(&self) -> Result<Plan, StoreError> {
-        let grid: Grid = serde_json::from_str(&self.grid).map_err(|e| StoreError::Corrupt(format!("sweep {} grid: {e}", self.id)))?;
+        let grid: Grid = serde_json::from_str(&self.grid)
+            .map_err(|e| StoreError::Corrupt(format!("sweep {} grid: {e}", self.id)))?;
         if self.chunk_size == 0 {
             return Err(StoreError::Corrupt(format!("sweep {} has chunk size 0", self.id)));
         }
@@ -80,7 +81,11 @@ impl TryFrom<SweepRow> for SweepInfo {
 
     fn try_from(r: SweepRow) -> Result<SweepInfo, StoreError> {
         let id = r.id;
-        let counts = r.counts.as_deref().map(|c| serde_json::from_str(c).map_err(|e| StoreError::Corrupt(format!("sweep {id} counts: {e}")))).transpose()?;
+        let counts = r
+            .counts
+            .as_deref()
+            .map(|c| serde_json::from_str(c).map_err(|e| StoreError::Corrupt(format!("sweep {id} counts: {e}"))))
+            .transpose()?;
         Ok(SweepInfo {
             id,
             shard: r.shard(),
@@ -138,7 +143,16 @@ impl Store {
     pub async fn begin_sweep(&self, plan: &Plan, options: &ModelOptions) -> Result<SweepInfo, StoreError> {
         let options_json = serde_json::to_string(options).map_err(|e| StoreError::BadInput(format!("options: {e}")))?;
         let mut conn = self.pool.acquire().await?;
-        let id = find_or_create_sweep(&mut conn, &plan.grid.spec_json(), &options_json, MODEL_VERSION, plan.shard, plan.chunk_size, plan.designs()).await?;
+        let id = find_or_create_sweep(
+            &mut conn,
+            &plan.grid.spec_json(),
+            &options_json,
+            MODEL_VERSION,
+            plan.shard,
+            plan.chunk_size,
+            plan.designs(),
+        )
+        .await?;
         drop(conn);
         self.sweep(id).await?.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))
     }
@@ -146,7 +160,9 @@ impl Store {
     /// The stored sweep of this plan and these options, if there is one (nothing is created).
     pub async fn find_sweep(&self, plan: &Plan, options: &ModelOptions) -> Result<Option<SweepInfo>, StoreError> {
         let options_json = serde_json::to_string(options).map_err(|e| StoreError::BadInput(format!("options: {e}")))?;
-        let sql = format!("SELECT {SWEEP_COLUMNS} FROM sweeps WHERE grid = ? AND options = ? AND model_version = ? AND shard_index = ? AND shard_count = ? AND chunk_size = ?");
+        let sql = format!(
+            "SELECT {SWEEP_COLUMNS} FROM sweeps WHERE grid = ? AND options = ? AND model_version = ? AND shard_index = ? AND shard_count = ? AND chunk_size = ?"
+        );
         let row: Option<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
             .bind(plan.grid.spec_json())
             .bind(options_json)
@@ -161,7 +177,8 @@ impl Store {
 
     pub async fn sweep(&self, id: i64) -> Result<Option<SweepInfo>, StoreError> {
         let sql = format!("SELECT {SWEEP_COLUMNS} FROM sweeps WHERE id = ?");
-        let row: Option<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
+        let row: Option<SweepRow> =
+            sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(id).fetch_optional(&self.pool).await?;
         row.map(SweepInfo::try_from).transpose()
     }
 
@@ -186,7 +203,8 @@ impl Store {
         ] {
             sqlx::query(sqlx::AssertSqlSafe(sql)).bind(id).execute(&mut *tx).await?;
         }
-        let designs = sqlx::query("DELETE FROM designs WHERE sweep_id = ?").bind(id).execute(&mut *tx).await?.rows_affected();
+        let designs =
+            sqlx::query("DELETE FROM designs WHERE sweep_id = ?").bind(id).execute(&mut *tx).await?.rows_affected();
         let gone = sqlx::query("DELETE FROM sweeps WHERE id = ?").bind(id).execute(&mut *tx).await?.rows_affected();
         tx.commit().await?;
         Ok((gone > 0).then_some(designs))
@@ -199,7 +217,12 @@ impl Store {
 
     /// The chunks of a sweep already stored.
     pub async fn done_chunks(&self, sweep_id: i64, n_chunks: u64) -> Result<ChunkSet, StoreError> {
-        self.chunk_marks("SELECT chunk FROM sweep_chunks WHERE sweep_id = ? AND chunk > ? ORDER BY chunk LIMIT 65536", sweep_id, n_chunks).await
+        self.chunk_marks(
+            "SELECT chunk FROM sweep_chunks WHERE sweep_id = ? AND chunk > ? ORDER BY chunk LIMIT 65536",
+            sweep_id,
+            n_chunks,
+        )
+        .await
     }
 
     /// The chunk marks `sql` pages through (binding the owner's id and the last chunk seen).
@@ -224,7 +247,11 @@ impl Store {
             let mut qb = QueryBuilder::<Sqlite>::new(format!("INSERT INTO designs ({DESIGN_COLUMNS}) "));
             let mut bad_modes = None;
             qb.push_values(batch, |mut b, r| {
-                let modes = if r.modes.is_empty() { None } else { serde_json::to_string(&r.modes).map_err(|e| bad_modes = Some(e.to_string())).ok() };
+                let modes = if r.modes.is_empty() {
+                    None
+                } else {
+                    serde_json::to_string(&r.modes).map_err(|e| bad_modes = Some(e.to_string())).ok()
+                };
                 let d = &r.design;
                 b.push_bind(sweep_id)
                     .push_bind(r.index as i64)
@@ -261,12 +288,21 @@ impl Store {
             qb.push(" ON CONFLICT (sweep_id, design_index) DO NOTHING");
             qb.build().execute(&mut *tx).await?;
         }
-        let sql = format!("INSERT INTO sweep_chunks (sweep_id, chunk, designs, finished_at) VALUES (?, ?, ?, {NOW}) ON CONFLICT DO NOTHING");
-        let new_chunk = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(sweep_id).bind(chunk as i64).bind(records.len() as i64).execute(&mut *tx).await?.rows_affected();
+        let sql = format!(
+            "INSERT INTO sweep_chunks (sweep_id, chunk, designs, finished_at) VALUES (?, ?, ?, {NOW}) ON CONFLICT DO NOTHING"
+        );
+        let new_chunk = sqlx::query(sqlx::AssertSqlSafe(sql))
+            .bind(sweep_id)
+            .bind(chunk as i64)
+            .bind(records.len() as i64)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
         // The counts so far, kept with the sweep: a chunk stored by another run is not
         // counted twice, and a sweep not counted yet is counted once, this chunk with it.
         if new_chunk == 1 {
-            let stored: Option<String> = sqlx::query_scalar("SELECT counts FROM sweeps WHERE id = ?").bind(sweep_id).fetch_one(&mut *tx).await?;
+            let stored: Option<String> =
+                sqlx::query_scalar("SELECT counts FROM sweeps WHERE id = ?").bind(sweep_id).fetch_one(&mut *tx).await?;
             let counts = match stored.map(|c| serde_json::from_str::<Counts>(&c)) {
                 Some(Ok(mut c)) => {
                     records.iter().for_each(|r| c.add(r));
@@ -276,7 +312,10 @@ impl Store {
             };
             keep_running_counts(&mut *tx, sweep_id, &counts).await?;
         }
-        sqlx::query(sqlx::AssertSqlSafe(format!("UPDATE sweeps SET heartbeat_at = {NOW} WHERE id = ?"))).bind(sweep_id).execute(&mut *tx).await?;
+        sqlx::query(sqlx::AssertSqlSafe(format!("UPDATE sweeps SET heartbeat_at = {NOW} WHERE id = ?")))
+            .bind(sweep_id)
+            .execute(&mut *tx)
+            .await?;
         tx.commit().await?;
         Ok(())
     }
@@ -309,7 +348,10 @@ impl Store {
             return Ok(Some(counts));
         }
         let expected = info.plan()?.chunks().count() as i64;
-        let stored: i64 = sqlx::query_scalar("SELECT count(*) FROM sweep_chunks WHERE sweep_id = ?").bind(sweep_id).fetch_one(&self.pool).await?;
+        let stored: i64 = sqlx::query_scalar("SELECT count(*) FROM sweep_chunks WHERE sweep_id = ?")
+            .bind(sweep_id)
+            .fetch_one(&self.pool)
+            .await?;
         if stored < expected {
             return Ok(None);
         }
@@ -354,8 +396,16 @@ fn counts_json(counts: &Counts) -> String {
 }
 
 /// Keeps the counts so far of a sweep still running (a done sweep's are final).
-async fn keep_running_counts<'e>(db: impl sqlx::Executor<'e, Database = Sqlite>, sweep_id: i64, counts: &Counts) -> Result<(), StoreError> {
-    sqlx::query("UPDATE sweeps SET counts = ? WHERE id = ? AND status = 'running'").bind(counts_json(counts)).bind(sweep_id).execute(db).await?;
+async fn keep_running_counts<'e>(
+    db: impl sqlx::Executor<'e, Database = Sqlite>,
+    sweep_id: i64,
+    counts: &Counts,
+) -> Result<(), StoreError> {
+    sqlx::query("UPDATE sweeps SET counts = ? WHERE id = ? AND status = 'running'")
+        .bind(counts_json(counts))
+        .bind(sweep_id)
+        .execute(db)
+        .await?;
     Ok(())
 }
 
@@ -365,8 +415,13 @@ fn count_name(column: &str, value: &str) -> String {
 }
 
 /// [`Store::counts`] on any connection (a transaction's too).
-async fn count_designs<'e>(db: impl sqlx::Executor<'e, Database = Sqlite>, sweep_id: i64) -> Result<Counts, StoreError> {
-    let sum = |column: &str, value: &str| format!("coalesce(sum({column} = '{value}'), 0) AS \"{}\"", count_name(column, value));
+async fn count_designs<'e>(
+    db: impl sqlx::Executor<'e, Database = Sqlite>,
+    sweep_id: i64,
+) -> Result<Counts, StoreError> {
+    let sum = |column: &str, value: &str| {
+        format!("coalesce(sum({column} = '{value}'), 0) AS \"{}\"", count_name(column, value))
+    };
     let mut terms = vec![
         "count(*) AS designs".to_string(),
         "coalesce(sum(valid), 0) AS valid".into(),
@@ -379,7 +434,13 @@ async fn count_designs<'e>(db: impl sqlx::Executor<'e, Database = Sqlite>, sweep
     let sql = format!("SELECT {} FROM designs WHERE sweep_id = ?", terms.join(", "));
     let row = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(sweep_id).fetch_one(db).await?;
     let n = |name: &str| -> Result<u64, StoreError> { Ok(row.try_get::<i64, _>(name)?.max(0) as u64) };
-    let mut c = Counts { designs: n("designs")?, valid: n("valid")?, crawl: n("crawl")?, classified: n("classified")?, ..Counts::default() };
+    let mut c = Counts {
+        designs: n("designs")?,
+        valid: n("valid")?,
+        crawl: n("crawl")?,
+        classified: n("classified")?,
+        ..Counts::default()
+    };
     for f in FailureCode::ALL {
         *c.failure_mut(f) = n(&count_name("failure", f.name()))?;
     }

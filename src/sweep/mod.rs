@@ -120,7 +120,10 @@ impl Grid {
         let designs = self.axes().iter().fold(1u64, |n, (_, a)| n.saturating_mul(a.len() as u64));
         if designs > max {
             let held = if designs == u64::MAX { "more than 2^64".to_string() } else { designs.to_string() };
-            return Err(FieldError::new("grid", format!("at most {max} designs are swept at a time (the grid holds {held})")));
+            return Err(FieldError::new(
+                "grid",
+                format!("at most {max} designs are swept at a time (the grid holds {held})"),
+            ));
         }
         Ok(())
     }
@@ -304,7 +307,12 @@ pub fn analyze_chunk(grid: &Grid, range: Range<u64>, options: &ModelOptions) -> 
 }
 
 /// [`analyze_chunk`] with another analysis (for fault injection).
-pub fn analyze_chunk_with(grid: &Grid, range: Range<u64>, options: &ModelOptions, analyze: &Analyzer) -> Result<Vec<DesignRecord>, FieldError> {
+pub fn analyze_chunk_with(
+    grid: &Grid,
+    range: Range<u64>,
+    options: &ModelOptions,
+    analyze: &Analyzer,
+) -> Result<Vec<DesignRecord>, FieldError> {
     grid.validate().map_err(|e| e.within("grid"))?;
     options.validate().map_err(|e| e.within("options"))?;
     let end = range.end.min(grid.len());
@@ -316,10 +324,22 @@ pub fn analyze_chunk_with(grid: &Grid, range: Range<u64>, options: &ModelOptions
 
 /// [`analyze_chunk_with`] for a grid and options already checked, a range inside the grid.
 /// Once `halt` is set the designs left are skipped: the records are then not the chunk's.
-pub(crate) fn analyze_checked(grid: &Grid, range: Range<u64>, options: &ModelOptions, analyze: &Analyzer, halt: &AtomicBool) -> Vec<DesignRecord> {
+pub(crate) fn analyze_checked(
+    grid: &Grid,
+    range: Range<u64>,
+    options: &ModelOptions,
+    analyze: &Analyzer,
+    halt: &AtomicBool,
+) -> Vec<DesignRecord> {
     (range.start..range.end.max(range.start))
         .into_par_iter()
-        .filter_map(|i| if halt.load(Ordering::Relaxed) { None } else { grid.design(i).map(|d| DesignRecord::of_checked(i, d, options, analyze)) })
+        .filter_map(|i| {
+            if halt.load(Ordering::Relaxed) {
+                None
+            } else {
+                grid.design(i).map(|d| DesignRecord::of_checked(i, d, options, analyze))
+            }
+        })
         .collect()
 }
 
@@ -536,7 +556,12 @@ mod tests {
 
     #[test]
     fn a_model_failure_keeps_its_name_as_a_code() {
-        for f in [Failure::CannotStand(StandError::VertexDown), Failure::FacetCollision, Failure::NoAnchor, Failure::Numerical] {
+        for f in [
+            Failure::CannotStand(StandError::VertexDown),
+            Failure::FacetCollision,
+            Failure::NoAnchor,
+            Failure::Numerical,
+        ] {
             assert_eq!(FailureCode::from(f).name(), f.name(), "{f:?}");
         }
     }

@@ -21,13 +21,35 @@ use proptest::strategy::ValueTree;
 
 /// Random valid designs over a wide range (not only the paper's grid).
 pub fn valid_design() -> impl Strategy<Value = Design> {
-    (60.0f64..150.0, 60.0f64..200.0, 15.0f64..170.0, 15.0f64..165.0, 15.0f64..165.0, 0.0f64..360.0, 0.1f64..0.9, 0.1f64..0.9)
-        .prop_map(|(b, h, t1, t2, t3, tv, fx, fy)| Design { b, h, theta1: t1, theta2: t2, theta3: t3, theta_v: tv, x_v: fx * b, y_v: fy * h })
+    (
+        60.0f64..150.0,
+        60.0f64..200.0,
+        15.0f64..170.0,
+        15.0f64..165.0,
+        15.0f64..165.0,
+        0.0f64..360.0,
+        0.1f64..0.9,
+        0.1f64..0.9,
+    )
+        .prop_map(|(b, h, t1, t2, t3, tv, fx, fy)| Design {
+            b,
+            h,
+            theta1: t1,
+            theta2: t2,
+            theta3: t3,
+            theta_v: tv,
+            x_v: fx * b,
+            y_v: fy * h,
+        })
         .prop_filter("valid design", |d| d.validate().is_ok() && d.theta4() > 10.0)
 }
 
 /// A crawler on `sheet`, folded fast from flat to `beta_deg` (the first half of the §7 cycle).
-pub fn folded_fast<'a>(sheet: &'a origami_crawl::FlatSheet, options: &'a origami_crawl::ModelOptions, beta_deg: f64) -> origami_crawl::Crawler<'a> {
+pub fn folded_fast<'a>(
+    sheet: &'a origami_crawl::FlatSheet,
+    options: &'a origami_crawl::ModelOptions,
+    beta_deg: f64,
+) -> origami_crawl::Crawler<'a> {
     use origami_crawl::model::crawl::{Crawler, Phase, ramp};
     let mut crawler = Crawler::new(sheet, options);
     for b in ramp(180.0, beta_deg, options.step_deg) {
@@ -57,7 +79,11 @@ pub fn bin() -> std::process::Command {
 /// a runtime that stays responsive): `seconds` (at least 5) times `$ORIGAMI_CRAWL_TEST_SLACK`
 /// (default 1), so that a slow machine can allow more.
 pub fn wall(seconds: u64) -> std::time::Duration {
-    let slack = std::env::var("ORIGAMI_CRAWL_TEST_SLACK").ok().and_then(|s| s.parse::<f64>().ok()).filter(|s| s.is_finite() && *s >= 1.0).unwrap_or(1.0);
+    let slack = std::env::var("ORIGAMI_CRAWL_TEST_SLACK")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s >= 1.0)
+        .unwrap_or(1.0);
     std::time::Duration::from_secs_f64(seconds.max(5) as f64 * slack)
 }
 

@@ -49,7 +49,13 @@ impl Running {
     }
     /// A body sent as given, declared JSON.
     pub async fn post_raw(&self, path: &str, body: &str) -> (StatusCode, Value) {
-        self.send(self.http.post(format!("{}{path}", self.url)).header("content-type", "application/json").body(body.to_string())).await
+        self.send(
+            self.http
+                .post(format!("{}{path}", self.url))
+                .header("content-type", "application/json")
+                .body(body.to_string()),
+        )
+        .await
     }
     /// Polls a job every 20 ms until `done` says so (or panics after `within`).
     pub async fn until(&self, id: &str, within: Duration, done: impl Fn(&Value) -> bool) -> Value {

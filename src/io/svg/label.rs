@@ -20,7 +20,10 @@ impl Rect {
     /// descent 0.25 em.
     pub(super) fn of_text(at: Vector2<f64>, size: f64, text: &str) -> Rect {
         let w = text_width(text, size);
-        Rect { min: Vector2::new(at.x - w / 2.0, at.y - 0.25 * size), max: Vector2::new(at.x + w / 2.0, at.y + 0.8 * size) }
+        Rect {
+            min: Vector2::new(at.x - w / 2.0, at.y - 0.25 * size),
+            max: Vector2::new(at.x + w / 2.0, at.y + 0.8 * size),
+        }
     }
 
     fn overlaps(&self, o: &Rect) -> bool {
@@ -31,7 +34,9 @@ impl Rect {
     fn crossed_by(&self, a: Vector2<f64>, b: Vector2<f64>) -> bool {
         let d = b - a;
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        for (p, q) in [(-d.x, a.x - self.min.x), (d.x, self.max.x - a.x), (-d.y, a.y - self.min.y), (d.y, self.max.y - a.y)] {
+        for (p, q) in
+            [(-d.x, a.x - self.min.x), (d.x, self.max.x - a.x), (-d.y, a.y - self.min.y), (d.y, self.max.y - a.y)]
+        {
             if p == 0.0 {
                 if q < 0.0 {
                     return false;
@@ -76,7 +81,8 @@ impl Labels {
 
     /// How much `r` covers: the boxes it overlaps and the lines it crosses.
     fn covers(&self, r: &Rect) -> usize {
-        self.placed.iter().filter(|p| p.overlaps(r)).count() + self.segments.iter().filter(|(a, b)| r.crossed_by(*a, *b)).count()
+        self.placed.iter().filter(|p| p.overlaps(r)).count()
+            + self.segments.iter().filter(|(a, b)| r.crossed_by(*a, *b)).count()
     }
 
     /// The first of `candidates` (baseline middles) where the text covers nothing, else the
@@ -135,7 +141,10 @@ mod tests {
         assert_eq!(next, Vector2::new(0.0, 6.0));
         // With its own places taken, a label looks further out.
         let crowded = labels.place(&[Vector2::new(0.0, -0.5)], 2.0, "X");
-        assert!(crowded != Vector2::new(0.0, -0.5) && labels.covers(&Rect::of_text(crowded, 2.0, "X")) == 1, "{crowded:?}");
+        assert!(
+            crowded != Vector2::new(0.0, -0.5) && labels.covers(&Rect::of_text(crowded, 2.0, "X")) == 1,
+            "{crowded:?}"
+        );
     }
 
     #[test]

@@ -74,10 +74,23 @@ impl Frame {
         self.max.y - self.min.y + 2.0 * self.margin
     }
     fn line(&self, out: &mut String, a: Vector2<f64>, b: Vector2<f64>, style: &str) {
-        let _ = write!(out, r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" {style}/>"#, self.x(a), self.y(a), self.x(b), self.y(b));
+        let _ = write!(
+            out,
+            r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" {style}/>"#,
+            self.x(a),
+            self.y(a),
+            self.x(b),
+            self.y(b)
+        );
     }
     fn text(&self, out: &mut String, p: Vector2<f64>, size: f64, anchor: &str, text: &str) {
-        let _ = write!(out, r#"<text x="{:.2}" y="{:.2}" font-size="{size:.2}" text-anchor="{anchor}">{}</text>"#, self.x(p), self.y(p), escape(text));
+        let _ = write!(
+            out,
+            r#"<text x="{:.2}" y="{:.2}" font-size="{size:.2}" text-anchor="{anchor}">{}</text>"#,
+            self.x(p),
+            self.y(p),
+            escape(text)
+        );
     }
 }
 
@@ -92,15 +105,21 @@ pub fn trajectory_svg(path: &[(f64, Vector2<f64>)], modes: &[Mode], caption: &st
     let data = Frame::around(path.iter().map(|p| p.1), 0.0);
     let span = (data.max - data.min).max();
     let font = span * 0.04;
-    let ends: Vec<(Vector2<f64>, String)> =
-        [path.first(), path.last()].into_iter().flatten().map(|(beta, p)| (*p + Vector2::new(font * 0.4, -font * 0.25), format!("{beta:.0}°"))).collect();
+    let ends: Vec<(Vector2<f64>, String)> = [path.first(), path.last()]
+        .into_iter()
+        .flatten()
+        .map(|(beta, p)| (*p + Vector2::new(font * 0.4, -font * 0.25), format!("{beta:.0}°")))
+        .collect();
     // The frame holds the end labels too, so that none runs off the picture.
     let reach = ends.iter().map(|(p, t)| p.x + label::text_width(t, font * 0.7)).fold(data.max.x, f64::max);
     let frame = Frame { max: Vector2::new(reach, data.max.y), margin: font * 1.5, ..data };
     let legend = "straight black, left green, right orange, transitions grey";
     let inner = frame.width() - 2.0 * font;
-    let lines: Vec<(String, f64)> =
-        wrap(caption, font, inner).into_iter().map(|l| (l, font)).chain(wrap(legend, font * 0.75, inner).into_iter().map(|l| (l, font * 0.75))).collect();
+    let lines: Vec<(String, f64)> = wrap(caption, font, inner)
+        .into_iter()
+        .map(|l| (l, font))
+        .chain(wrap(legend, font * 0.75, inner).into_iter().map(|l| (l, font * 0.75)))
+        .collect();
     let band = lines.iter().map(|(_, f)| f * 1.4).sum::<f64>() + font * 2.5;
     let (w, plot_h) = (frame.width(), frame.height());
     let h = plot_h + band;
@@ -111,15 +130,22 @@ pub fn trajectory_svg(path: &[(f64, Vector2<f64>)], modes: &[Mode], caption: &st
     );
     let stroke = span * 0.006;
     let colour = |beta: f64| {
-        modes.iter().find(|m| beta >= m.beta_min - 1e-9 && beta <= m.beta_max + 1e-9).map_or("silver", |m| match m.kind {
-            ModeKind::Straight => "black",
-            ModeKind::Left => "forestgreen",
-            ModeKind::Right => "darkorange",
+        modes.iter().find(|m| beta >= m.beta_min - 1e-9 && beta <= m.beta_max + 1e-9).map_or("silver", |m| {
+            match m.kind {
+                ModeKind::Straight => "black",
+                ModeKind::Left => "forestgreen",
+                ModeKind::Right => "darkorange",
+            }
         })
     };
     for pair in path.windows(2) {
         let beta = 0.5 * (pair[0].0 + pair[1].0);
-        frame.line(&mut s, pair[0].1, pair[1].1, &format!(r#"stroke="{}" stroke-width="{stroke:.2}" stroke-linecap="round""#, colour(beta)));
+        frame.line(
+            &mut s,
+            pair[0].1,
+            pair[1].1,
+            &format!(r#"stroke="{}" stroke-width="{stroke:.2}" stroke-linecap="round""#, colour(beta)),
+        );
     }
     for (p, text) in &ends {
         frame.text(&mut s, *p, font * 0.7, "start", text);
@@ -165,7 +191,14 @@ mod testing {
             .filter(|t| !t.split_once('>').unwrap().0.contains("rotate("))
             .map(|t| {
                 let (tag, rest) = t.split_once('>').unwrap();
-                let body = rest.split("</text>").next().unwrap().replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", "\"").replace("&amp;", "&");
+                let body = rest
+                    .split("</text>")
+                    .next()
+                    .unwrap()
+                    .replace("&lt;", "<")
+                    .replace("&gt;", ">")
+                    .replace("&quot;", "\"")
+                    .replace("&amp;", "&");
                 let (x, y, f) = (attr(tag, "x").unwrap(), attr(tag, "y").unwrap(), attr(tag, "font-size").unwrap());
                 let w = 0.6 * f * body.chars().count() as f64;
                 let x0 = if tag.contains("text-anchor=\"middle\"") { x - w / 2.0 } else { x };
@@ -176,7 +209,16 @@ mod testing {
 
     /// The picture's viewBox width and height.
     pub(super) fn view_box(svg: &str) -> (f64, f64) {
-        let v: Vec<f64> = svg.split("viewBox=\"").nth(1).unwrap().split('"').next().unwrap().split(' ').map(|x| x.parse().unwrap()).collect();
+        let v: Vec<f64> = svg
+            .split("viewBox=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .split(' ')
+            .map(|x| x.parse().unwrap())
+            .collect();
         (v[2], v[3])
     }
 
@@ -184,7 +226,10 @@ mod testing {
     pub(super) fn assert_text_inside(svg: &str) {
         let (w, h) = view_box(svg);
         for (x0, y0, x1, y1, body) in text_boxes(svg) {
-            assert!(x0 >= -0.01 && y0 >= -0.01 && x1 <= w + 0.01 && y1 <= h + 0.01, "{body:?} ({x0:.1}, {y0:.1})-({x1:.1}, {y1:.1}) leaves the {w:.1} × {h:.1} picture");
+            assert!(
+                x0 >= -0.01 && y0 >= -0.01 && x1 <= w + 0.01 && y1 <= h + 0.01,
+                "{body:?} ({x0:.1}, {y0:.1})-({x1:.1}, {y1:.1}) leaves the {w:.1} × {h:.1} picture"
+            );
         }
     }
 
@@ -203,8 +248,13 @@ mod tests {
 
     #[test]
     fn a_deflation_path_keeps_its_text_inside() {
-        let path: Vec<(f64, Vector2<f64>)> = (0..=60).map(|k| (120.0 + k as f64, Vector2::new(k as f64 * 0.2, (k as f64 * 0.05).sin()))).collect();
-        let svg = trajectory_svg(&path, &[], "design 12345: straight then left, L = 12.3 mm, n_change = 2, a long caption that runs on");
+        let path: Vec<(f64, Vector2<f64>)> =
+            (0..=60).map(|k| (120.0 + k as f64, Vector2::new(k as f64 * 0.2, (k as f64 * 0.05).sin()))).collect();
+        let svg = trajectory_svg(
+            &path,
+            &[],
+            "design 12345: straight then left, L = 12.3 mm, n_change = 2, a long caption that runs on",
+        );
         assert_well_formed(&svg);
         assert_text_inside(&svg);
         let flat = trajectory_svg(&[(120.0, Vector2::zeros()), (120.5, Vector2::zeros())], &[], "");

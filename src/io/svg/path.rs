@@ -51,13 +51,23 @@ fn travel_style() -> String {
 /// switches ringed red, the worst scenario's path dashed orange, the sheet at its start with
 /// its x axis (black) and its direction of travel (green); below the drawing, in a band of its
 /// own (text never lies over it), the caption lines, the legend a line an entry, a scale bar.
-pub fn path_svg(target: &[Vector2<f64>], predicted: &[Vector2<f64>], worst: Option<&[Vector2<f64>]>, switches: &[usize], start: Option<&StartPose>, caption: &[String]) -> String {
+pub fn path_svg(
+    target: &[Vector2<f64>],
+    predicted: &[Vector2<f64>],
+    worst: Option<&[Vector2<f64>]>,
+    switches: &[usize],
+    start: Option<&StartPose>,
+    caption: &[String],
+) -> String {
     let legend = [
         (Swatch::Stroke(TARGET_STYLE.into()), "the target"),
         (Swatch::Stroke(path_style()), "predicted (nominal), dots at cycle ends"),
         (Swatch::Ring(SWITCH_R, switch_style()), "segment switches"),
         (Swatch::Stroke(OTHER_STYLE.into()), "the worst scenario"),
-        (Swatch::Stroke(SHEET_STYLE.into()), "the sheet at its start; its black arrow: the sheet's x axis, to place it by"),
+        (
+            Swatch::Stroke(SHEET_STYLE.into()),
+            "the sheet at its start; its black arrow: the sheet's x axis, to place it by",
+        ),
         (Swatch::Stroke(travel_style()), "the direction of travel: where the first cycle moves the COM"),
     ];
     drawing(target, predicted, worst, switches, start, caption, &legend)
@@ -65,7 +75,14 @@ pub fn path_svg(target: &[Vector2<f64>], predicted: &[Vector2<f64>], worst: Opti
 
 /// A tracking experiment: the target, the closed loop in the world (blue, rings where the
 /// controller re-planned) and the open loop (orange dashes).
-pub fn track_svg(target: &[Vector2<f64>], closed: &[Vector2<f64>], open: &[Vector2<f64>], replans: &[usize], start: Option<&StartPose>, caption: &[String]) -> String {
+pub fn track_svg(
+    target: &[Vector2<f64>],
+    closed: &[Vector2<f64>],
+    open: &[Vector2<f64>],
+    replans: &[usize],
+    start: Option<&StartPose>,
+    caption: &[String],
+) -> String {
     let legend = [
         (Swatch::Stroke(TARGET_STYLE.into()), "the target"),
         (Swatch::Stroke(path_style()), "the closed loop in the world, dots at cycle ends"),
@@ -87,7 +104,8 @@ fn drawing(
     legend: &[(Swatch, &str)],
 ) -> String {
     let sheet = start.map(|p| p.outline.to_vec()).unwrap_or_default();
-    let data = super::Frame::around(target.iter().chain(predicted).chain(worst.unwrap_or(&[])).chain(&sheet).copied(), 0.0);
+    let data =
+        super::Frame::around(target.iter().chain(predicted).chain(worst.unwrap_or(&[])).chain(&sheet).copied(), 0.0);
     let (w_mm, h_mm) = ((data.max.x - data.min.x).max(1e-9), (data.max.y - data.min.y).max(1e-9));
     // The drawing fills the width; a very flat target still gets a fifth of it in height.
     let inner = PATH_W - 2.0 * PATH_PAD;
@@ -100,9 +118,15 @@ fn drawing(
     let legend_font = PATH_FONT * 0.8;
     let legend_lines: Vec<(Option<Swatch>, String)> = legend
         .iter()
-        .flat_map(|(swatch, text)| wrap(text, legend_font, inner - swatch_w).into_iter().enumerate().map(move |(i, l)| ((i == 0).then(|| swatch.clone()), l)))
+        .flat_map(|(swatch, text)| {
+            wrap(text, legend_font, inner - swatch_w)
+                .into_iter()
+                .enumerate()
+                .map(move |(i, l)| ((i == 0).then(|| swatch.clone()), l))
+        })
         .collect();
-    let band = caption_lines.len() as f64 * PATH_FONT * 1.4 + legend_lines.len() as f64 * legend_font * 1.5 + PATH_FONT * 3.5;
+    let band =
+        caption_lines.len() as f64 * PATH_FONT * 1.4 + legend_lines.len() as f64 * legend_font * 1.5 + PATH_FONT * 3.5;
     let height = plot_h + band;
     let mut s = String::new();
     let _ = write!(
@@ -155,7 +179,10 @@ fn drawing(
         dot(&mut s, *p, 8.0, r#"fill="none" stroke="black" stroke-width="2""#);
     }
     // The band: a rule, the caption, the legend a line an entry, the scale bar.
-    let _ = write!(s, r#"<line x1="0" y1="{plot_h:.1}" x2="{PATH_W}" y2="{plot_h:.1}" stroke="gainsboro" stroke-width="1"/>"#);
+    let _ = write!(
+        s,
+        r#"<line x1="0" y1="{plot_h:.1}" x2="{PATH_W}" y2="{plot_h:.1}" stroke="gainsboro" stroke-width="1"/>"#
+    );
     let mut y = plot_h + PATH_FONT * 0.5;
     for line in &caption_lines {
         y += PATH_FONT * 1.4;
@@ -167,14 +194,24 @@ fn drawing(
         let mid = y - legend_font * 0.35;
         match swatch {
             Some(Swatch::Stroke(style)) => {
-                let _ = write!(s, r#"<line x1="{PATH_PAD}" y1="{mid:.1}" x2="{:.1}" y2="{mid:.1}" {style}/>"#, PATH_PAD + swatch_w * 0.75);
+                let _ = write!(
+                    s,
+                    r#"<line x1="{PATH_PAD}" y1="{mid:.1}" x2="{:.1}" y2="{mid:.1}" {style}/>"#,
+                    PATH_PAD + swatch_w * 0.75
+                );
             }
             Some(Swatch::Ring(r, style)) => {
-                let _ = write!(s, r#"<circle cx="{:.1}" cy="{mid:.1}" r="{r:.1}" {style}/>"#, PATH_PAD + swatch_w * 0.35);
+                let _ =
+                    write!(s, r#"<circle cx="{:.1}" cy="{mid:.1}" r="{r:.1}" {style}/>"#, PATH_PAD + swatch_w * 0.35);
             }
             None => {}
         }
-        let _ = write!(s, r#"<text x="{:.1}" y="{y:.1}" font-size="{legend_font:.1}">{}</text>"#, PATH_PAD + swatch_w, escape(line));
+        let _ = write!(
+            s,
+            r#"<text x="{:.1}" y="{y:.1}" font-size="{legend_font:.1}">{}</text>"#,
+            PATH_PAD + swatch_w,
+            escape(line)
+        );
     }
     // A round length near a fifth of the width, drawn under the text.
     let raw = inner / scale / 5.0;
@@ -217,10 +254,17 @@ mod tests {
     #[test]
     fn no_text_overlaps_text_or_the_drawing_on_a_tiny_or_a_huge_path() {
         for length in [10.0, 3000.0] {
-            let target: Vec<Vector2<f64>> = (0..=20).map(|k| Vector2::new(length * k as f64 / 20.0, length * 0.1 * (k as f64 * 0.3).sin())).collect();
+            let target: Vec<Vector2<f64>> = (0..=20)
+                .map(|k| Vector2::new(length * k as f64 / 20.0, length * 0.1 * (k as f64 * 0.3).sin()))
+                .collect();
             let predicted: Vec<Vector2<f64>> = target.iter().map(|p| p + Vector2::new(0.0, length * 0.01)).collect();
             let worst: Vec<Vector2<f64>> = target.iter().map(|p| p - Vector2::new(0.0, length * 0.02)).collect();
-            let outline = [Vector2::new(-45.0, -60.0), Vector2::new(45.0, -60.0), Vector2::new(45.0, 60.0), Vector2::new(-45.0, 60.0)];
+            let outline = [
+                Vector2::new(-45.0, -60.0),
+                Vector2::new(45.0, -60.0),
+                Vector2::new(45.0, 60.0),
+                Vector2::new(-45.0, 60.0),
+            ];
             let start = StartPose { outline, com: Vector2::zeros(), heading: 0.5, travel: Some(-1.0) };
             let caption = vec![
                 "Met at nominal only: misses by 12.34 mm (20.34 mm against a tolerance of 8 mm) at μ90/μ0 ×0.9, β_min −0.5°, β_max +0.5°".to_string(),
@@ -238,7 +282,11 @@ mod tests {
                     assert!(apart, "{length} mm: {:?} overlaps {:?}", a.4, b.4);
                 }
                 for (x, y) in drawn_points(&svg) {
-                    assert!(!(x > a.0 && x < a.2 && y > a.1 && y < a.3), "{length} mm: {:?} covers a drawn point ({x}, {y})", a.4);
+                    assert!(
+                        !(x > a.0 && x < a.2 && y > a.1 && y < a.3),
+                        "{length} mm: {:?} covers a drawn point ({x}, {y})",
+                        a.4
+                    );
                 }
             }
         }
@@ -246,15 +294,31 @@ mod tests {
 
     #[test]
     fn the_legend_names_each_mark_on_a_line_of_its_own_and_the_travel_arrow_is_drawn() {
-        let outline = [Vector2::new(-45.0, -60.0), Vector2::new(45.0, -60.0), Vector2::new(45.0, 60.0), Vector2::new(-45.0, 60.0)];
+        let outline = [
+            Vector2::new(-45.0, -60.0),
+            Vector2::new(45.0, -60.0),
+            Vector2::new(45.0, 60.0),
+            Vector2::new(-45.0, 60.0),
+        ];
         let start = StartPose { outline, com: Vector2::zeros(), heading: -1.5, travel: Some(0.0) };
-        let svg = path_svg(&[Vector2::zeros(), Vector2::new(300.0, 0.0)], &[Vector2::zeros(), Vector2::new(290.0, 2.0)], None, &[], Some(&start), &[]);
+        let svg = path_svg(
+            &[Vector2::zeros(), Vector2::new(300.0, 0.0)],
+            &[Vector2::zeros(), Vector2::new(290.0, 2.0)],
+            None,
+            &[],
+            Some(&start),
+            &[],
+        );
         let texts: Vec<String> = text_boxes(&svg).into_iter().map(|b| b.4).collect();
-        for entry in ["the target", "predicted (nominal), dots at cycle ends", "segment switches", "the worst scenario"] {
+        for entry in ["the target", "predicted (nominal), dots at cycle ends", "segment switches", "the worst scenario"]
+        {
             assert!(texts.iter().any(|t| t == entry), "{entry:?} in {texts:?}");
         }
         assert!(svg.contains(r#"<g id="travel">"#), "{svg}");
         let still = StartPose { travel: None, ..start };
-        assert!(!path_svg(&[Vector2::zeros(), Vector2::new(300.0, 0.0)], &[Vector2::zeros()], None, &[], Some(&still), &[]).contains("id=\"travel\""));
+        assert!(
+            !path_svg(&[Vector2::zeros(), Vector2::new(300.0, 0.0)], &[Vector2::zeros()], None, &[], Some(&still), &[])
+                .contains("id=\"travel\"")
+        );
     }
 }

@@ -103,8 +103,14 @@ impl Pouch {
         // Room from creases B and D at the pouch's near end: a sector of over 90° leaves V nearest.
         let narrowest = d.theta2.min(d.theta3).min(90.0).to_radians();
         let mut half_w = (half_l / 2.0).min(0.8 * (t - half_l) * narrowest.sin());
-        let corners =
-            |l: f64, w: f64| [origin + dir * (t - l) - across * w, origin + dir * (t + l) - across * w, origin + dir * (t + l) + across * w, origin + dir * (t - l) + across * w];
+        let corners = |l: f64, w: f64| {
+            [
+                origin + dir * (t - l) - across * w,
+                origin + dir * (t + l) - across * w,
+                origin + dir * (t + l) + across * w,
+                origin + dir * (t - l) + across * w,
+            ]
+        };
         let inside = |p: &Vector2<f64>| p.x > 0.0 && p.y > 0.0 && p.x < d.b && p.y < d.h;
         for _ in 0..60 {
             if corners(half_l, half_w).iter().all(inside) {
@@ -177,7 +183,10 @@ impl Sketch {
     /// A text read from below the page's left edge (turned a quarter CCW), centred on `at`'s y.
     fn text_up(&mut self, at: Vector2<f64>, size: f64, text: &str) {
         let w = text_width(text, size);
-        self.labels.keep_clear(Rect { min: Vector2::new(at.x - 0.8 * size, at.y - w / 2.0), max: Vector2::new(at.x + 0.25 * size, at.y + w / 2.0) });
+        self.labels.keep_clear(Rect {
+            min: Vector2::new(at.x - 0.8 * size, at.y - w / 2.0),
+            max: Vector2::new(at.x + 0.25 * size, at.y + w / 2.0),
+        });
         self.shapes.push(Shape::Text { at, size, text: text.into(), upright: false });
     }
 
@@ -192,7 +201,9 @@ impl Sketch {
             match s {
                 Shape::Line(a, b, _) => [*a, *b].into_iter().for_each(&mut take),
                 Shape::Poly(pts, _) => pts.iter().copied().for_each(&mut take),
-                Shape::Dot(p, r, _) => [p - Vector2::repeat(*r), p + Vector2::repeat(*r)].into_iter().for_each(&mut take),
+                Shape::Dot(p, r, _) => {
+                    [p - Vector2::repeat(*r), p + Vector2::repeat(*r)].into_iter().for_each(&mut take)
+                }
                 Shape::Text { .. } => {}
             }
         }
@@ -219,7 +230,9 @@ pub fn pattern_svg(sheet: &FlatSheet, options: &ModelOptions, placement: Option<
     let mut k = Sketch::default();
     // The dimensions first: they stay where they are, and the labels keep off them.
     let gap = font * 2.8;
-    let tick = |k: &mut Sketch, p: Vector2<f64>, along: Vector2<f64>| k.line(p - along * font * 0.4, p + along * font * 0.4, r#"stroke="dimgray" stroke-width="0.3""#);
+    let tick = |k: &mut Sketch, p: Vector2<f64>, along: Vector2<f64>| {
+        k.line(p - along * font * 0.4, p + along * font * 0.4, r#"stroke="dimgray" stroke-width="0.3""#)
+    };
     k.line(Vector2::new(0.0, -gap), Vector2::new(d.b, -gap), r#"stroke="dimgray" stroke-width="0.3""#);
     tick(&mut k, Vector2::new(0.0, -gap), Vector2::y());
     tick(&mut k, Vector2::new(d.b, -gap), Vector2::y());
@@ -251,19 +264,34 @@ pub fn pattern_svg(sheet: &FlatSheet, options: &ModelOptions, placement: Option<
     for (i, width) in sectors.iter().map(|w| w.to_radians()).enumerate() {
         // A small gap at either end keeps each sector's arc apart from its neighbours'.
         let gap = (4f64.to_radians()).min(width / 4.0);
-        let arc: Vec<Vector2<f64>> = (0..=24).map(|s| rays[i] + gap + (width - 2.0 * gap) * s as f64 / 24.0).map(|a| v + Vector2::new(a.cos(), a.sin()) * arc_r).collect();
+        let arc: Vec<Vector2<f64>> = (0..=24)
+            .map(|s| rays[i] + gap + (width - 2.0 * gap) * s as f64 / 24.0)
+            .map(|a| v + Vector2::new(a.cos(), a.sin()) * arc_r)
+            .collect();
         k.poly(arc, r#"stroke="dimgray" stroke-width="0.25""#);
     }
     // The COM, its x axis, and the direction of travel.
     let com = Crawler::at(sheet, options, Pose::default()).com();
     k.shapes.push(Shape::Dot(com, font * 0.35, r#"fill="none" stroke="black" stroke-width="0.4""#.into()));
-    k.line(com - Vector2::new(font * 0.5, 0.0), com + Vector2::new(font * 0.5, 0.0), r#"stroke="black" stroke-width="0.3""#);
-    k.line(com - Vector2::new(0.0, font * 0.5), com + Vector2::new(0.0, font * 0.5), r#"stroke="black" stroke-width="0.3""#);
+    k.line(
+        com - Vector2::new(font * 0.5, 0.0),
+        com + Vector2::new(font * 0.5, 0.0),
+        r#"stroke="black" stroke-width="0.3""#,
+    );
+    k.line(
+        com - Vector2::new(0.0, font * 0.5),
+        com + Vector2::new(0.0, font * 0.5),
+        r#"stroke="black" stroke-width="0.3""#,
+    );
     k.labels.keep_clear(Rect { min: com - Vector2::repeat(font * 0.5), max: com + Vector2::repeat(font * 0.5) });
     let reach = size * 0.2;
     let x_tip = k.arrow(com, Vector2::x(), reach, font * 0.8, r#"stroke="black" stroke-width="0.5""#);
-    let travel = placement.and_then(Placement::travel_in_sheet_deg).map(|a| Vector2::new(a.to_radians().cos(), a.to_radians().sin()));
-    let travel_tip = travel.map(|dir| k.arrow(com, dir, reach * 1.15, font * 1.0, &format!(r#"stroke="{TRAVEL}" stroke-width="0.9" class="travel""#)));
+    let travel = placement
+        .and_then(Placement::travel_in_sheet_deg)
+        .map(|a| Vector2::new(a.to_radians().cos(), a.to_radians().sin()));
+    let travel_tip = travel.map(|dir| {
+        k.arrow(com, dir, reach * 1.15, font * 1.0, &format!(r#"stroke="{TRAVEL}" stroke-width="0.9" class="travel""#))
+    });
     // V's name in its widest sector, then each sector's name inside its own.
     let widest = (0..4).max_by(|&a, &b| sectors[a].total_cmp(&sectors[b])).unwrap_or(0);
     let middle = |i: usize| rays[i] + sectors[i].to_radians() / 2.0;
@@ -285,20 +313,33 @@ pub fn pattern_svg(sheet: &FlatSheet, options: &ModelOptions, placement: Option<
         let out = end - v;
         k.label(&around(end, out.y.atan2(out.x), &[font * 1.0, font * 1.6], font * 0.8), font * 0.8, &format!("{c:?}"));
     }
-    for (corner, towards) in [(PointId::KBL, 225.0f64), (PointId::KBR, 315.0), (PointId::KTR, 45.0), (PointId::KTL, 135.0)] {
-        k.label(&around(at(corner), towards.to_radians(), &[font * 1.2, font * 1.8, font * 2.5], font * 0.7), font * 0.7, corner.name());
+    for (corner, towards) in
+        [(PointId::KBL, 225.0f64), (PointId::KBR, 315.0), (PointId::KTR, 45.0), (PointId::KTL, 135.0)]
+    {
+        k.label(
+            &around(at(corner), towards.to_radians(), &[font * 1.2, font * 1.8, font * 2.5], font * 0.7),
+            font * 0.7,
+            corner.name(),
+        );
     }
     // The pouch's name beside it, on either side.
     let c_dir = (at(PointId::EC) - v).normalize();
     let centre = v + c_dir * pouch.from_v_mm;
     let side = Vector2::new(-c_dir.y, c_dir.x);
     let room = pouch.width_mm / 2.0 + font * 0.9;
-    let places: Vec<Vector2<f64>> = [1.0, -1.0, 1.6, -1.6].iter().flat_map(|s| [0.0, 0.3, -0.3].map(|f| centre + side * room * *s + c_dir * pouch.length_mm * f)).collect();
+    let places: Vec<Vector2<f64>> = [1.0, -1.0, 1.6, -1.6]
+        .iter()
+        .flat_map(|s| [0.0, 0.3, -0.3].map(|f| centre + side * room * *s + c_dir * pouch.length_mm * f))
+        .collect();
     k.label(&places, font * 0.7, "pouch");
     k.label(&around(com, -PI / 4.0, &[font * 1.3, font * 2.0], font * 0.7), font * 0.7, "COM");
     k.label(&around(x_tip, 0.0, &[font * 1.6, font * 2.4], font * 0.7), font * 0.7, "sheet x");
     if let (Some(tip), Some(dir)) = (travel_tip, travel) {
-        k.label(&around(tip, dir.y.atan2(dir.x), &[font * 1.6, font * 2.4, font * 3.2], font * 0.7), font * 0.7, "travel");
+        k.label(
+            &around(tip, dir.y.atan2(dir.x), &[font * 1.6, font * 2.4, font * 3.2], font * 0.7),
+            font * 0.7,
+            "travel",
+        );
     }
     k.into_svg(&notes(sheet, &pouch, placement), font)
 }
@@ -308,7 +349,8 @@ fn notes(sheet: &FlatSheet, pouch: &Pouch, placement: Option<&Placement>) -> Vec
     let d = sheet.design();
     let v = Vector2::new(d.x_v, d.y_v);
     let mut notes = vec![
-        "Cut the outline (black). Fold A, B and D as mountains (blue, solid) and C as the valley (red, dashed).".to_string(),
+        "Cut the outline (black). Fold A, B and D as mountains (blue, solid) and C as the valley (red, dashed)."
+            .to_string(),
         "FACE UP: the side drawn here looks up from the table; the pouch goes on it, across crease C.".to_string(),
     ];
     for c in Crease::ALL {
@@ -333,7 +375,10 @@ fn notes(sheet: &FlatSheet, pouch: &Pouch, placement: Option<&Placement>) -> Vec
     ));
     match placement {
         Some(p) => notes.extend(p.words()),
-        None => notes.push("No schedule: which way it goes depends on the β window it runs; the black arrow is the sheet's x axis.".into()),
+        None => notes.push(
+            "No schedule: which way it goes depends on the β window it runs; the black arrow is the sheet's x axis."
+                .into(),
+        ),
     }
     notes
 }
@@ -356,13 +401,21 @@ impl Sketch {
                 let mut first = wrap(n, NOTE_MM, inner).into_iter();
                 let head = first.next().map(|l| (0.0, l));
                 let rest: String = first.collect::<Vec<_>>().join(" ");
-                head.into_iter().chain(wrap(&rest, NOTE_MM, inner - indent).into_iter().filter(|l| !l.is_empty()).map(move |l| (indent, l)))
+                head.into_iter().chain(
+                    wrap(&rest, NOTE_MM, inner - indent)
+                        .into_iter()
+                        .filter(|l| !l.is_empty())
+                        .map(move |l| (indent, l)),
+                )
             })
             .collect();
         let line_h = NOTE_MM * 1.35;
         let bar_y = drawn_h + line_h * (lines.len() as f64 + 1.0);
         let height = bar_y + line_h * 1.2 + NOTE_MM;
-        let check = format!("{CHECK_BAR_MM} mm: print at 100%, then measure. {width:.0} × {height:.0} mm: {}.", paper_for(width, height));
+        let check = format!(
+            "{CHECK_BAR_MM} mm: print at 100%, then measure. {width:.0} × {height:.0} mm: {}.",
+            paper_for(width, height)
+        );
         let mut s = String::new();
         let _ = write!(
             s,
@@ -375,7 +428,8 @@ impl Sketch {
                     let _ = write!(s, r#"<line x1="{x1:.2}" y1="{y1:.2}" x2="{x2:.2}" y2="{y2:.2}" {style}/>"#);
                 }
                 Shape::Poly(pts, style) => {
-                    let coords: Vec<String> = pts.iter().map(|p| to(*p)).map(|(x, y)| format!("{x:.2},{y:.2}")).collect();
+                    let coords: Vec<String> =
+                        pts.iter().map(|p| to(*p)).map(|(x, y)| format!("{x:.2},{y:.2}")).collect();
                     let fill = if style.contains("fill=") { "" } else { r#"fill="none" "# };
                     let _ = write!(s, r#"<polyline {fill}{style} points="{}"/>"#, coords.join(" "));
                 }
@@ -385,15 +439,21 @@ impl Sketch {
                 }
                 Shape::Text { at, size, text, upright } => {
                     let (x, y) = to(*at);
-                    let turn = if *upright { String::new() } else { format!(r#" transform="rotate(-90 {x:.2} {y:.2})""#) };
-                    let _ = write!(s, r#"<text x="{x:.2}" y="{y:.2}" font-size="{size:.2}" text-anchor="middle"{turn}>{}</text>"#, escape(text));
+                    let turn =
+                        if *upright { String::new() } else { format!(r#" transform="rotate(-90 {x:.2} {y:.2})""#) };
+                    let _ = write!(
+                        s,
+                        r#"<text x="{x:.2}" y="{y:.2}" font-size="{size:.2}" text-anchor="middle"{turn}>{}</text>"#,
+                        escape(text)
+                    );
                 }
             }
         }
         let mut y = drawn_h;
         for (indent, line) in &lines {
             y += line_h;
-            let _ = write!(s, r#"<text x="{:.2}" y="{y:.2}" font-size="{NOTE_MM}">{}</text>"#, pad + indent, escape(line));
+            let _ =
+                write!(s, r#"<text x="{:.2}" y="{y:.2}" font-size="{NOTE_MM}">{}</text>"#, pad + indent, escape(line));
         }
         // The print check: a printer's "fit to page" would scale the sheet, and this bar with it.
         let (x0, x1) = (pad, pad + CHECK_BAR_MM);
@@ -402,7 +462,12 @@ impl Sketch {
             s,
             r#"<g id="print-check" stroke="black" stroke-width="0.5"><line x1="{x0:.2}" y1="{bar_y:.2}" x2="{x1:.2}" y2="{bar_y:.2}"/><line x1="{x0:.2}" y1="{up:.2}" x2="{x0:.2}" y2="{down:.2}"/><line x1="{x1:.2}" y1="{up:.2}" x2="{x1:.2}" y2="{down:.2}"/></g>"#
         );
-        let _ = write!(s, r#"<text x="{pad:.2}" y="{:.2}" font-size="{NOTE_MM}">{}</text>"#, bar_y + line_h * 1.2, escape(&check));
+        let _ = write!(
+            s,
+            r#"<text x="{pad:.2}" y="{:.2}" font-size="{NOTE_MM}">{}</text>"#,
+            bar_y + line_h * 1.2,
+            escape(&check)
+        );
         s.push_str("</svg>\n");
         s
     }
@@ -413,7 +478,14 @@ impl Sketch {
 fn paper_for(w: f64, h: f64) -> String {
     let (short, long) = (w.min(h), w.max(h));
     let turned = |pw: f64| if w <= pw - 10.0 { "portrait" } else { "landscape" };
-    for (name, pw, ph) in [("A4", 210.0, 297.0), ("US Letter", 215.9, 279.4), ("A3", 297.0, 420.0), ("A2", 420.0, 594.0), ("A1", 594.0, 841.0), ("A0", 841.0, 1189.0)] {
+    for (name, pw, ph) in [
+        ("A4", 210.0, 297.0),
+        ("US Letter", 215.9, 279.4),
+        ("A3", 297.0, 420.0),
+        ("A2", 420.0, 594.0),
+        ("A1", 594.0, 841.0),
+        ("A0", 841.0, 1189.0),
+    ] {
         // A printer keeps about 5 mm of each edge blank.
         if short <= pw - 10.0 && long <= ph - 10.0 {
             return format!("fits {name} {}", turned(pw));
@@ -434,8 +506,26 @@ mod tests {
             Design::PAPER_I,
             Design::PAPER_II,
             Design::PAPER_III,
-            Design { b: 90.0, h: 108.2, theta1: 117.4, theta2: 62.6, theta3: 62.6, theta_v: 270.0, x_v: 45.0, y_v: 34.7 },
-            Design { b: 90.0, h: 104.7, theta1: 94.29, theta2: 41.6, theta3: 94.97, theta_v: 234.95, x_v: 75.05, y_v: 68.85 },
+            Design {
+                b: 90.0,
+                h: 108.2,
+                theta1: 117.4,
+                theta2: 62.6,
+                theta3: 62.6,
+                theta_v: 270.0,
+                x_v: 45.0,
+                y_v: 34.7,
+            },
+            Design {
+                b: 90.0,
+                h: 104.7,
+                theta1: 94.29,
+                theta2: 41.6,
+                theta3: 94.97,
+                theta_v: 234.95,
+                x_v: 75.05,
+                y_v: 68.85,
+            },
         ]
     }
 
@@ -454,7 +544,10 @@ mod tests {
                 // The print check: a 50 mm bar at true scale (the viewBox is in mm), and the paper.
                 let bar = svg.split("id=\"print-check\"").nth(1).unwrap().split("<line").nth(1).unwrap();
                 assert!((attr(bar, "x2").unwrap() - attr(bar, "x1").unwrap() - CHECK_BAR_MM).abs() < 0.02, "{bar}");
-                assert!(svg.contains("50 mm: print at 100%, then measure") && svg.contains(": fits A4 portrait."), "{svg}");
+                assert!(
+                    svg.contains("50 mm: print at 100%, then measure") && svg.contains(": fits A4 portrait."),
+                    "{svg}"
+                );
                 // The notes, read as one text (a note may wrap onto the next line).
                 let said: Vec<String> = text_boxes(&svg).into_iter().map(|b| b.4).collect();
                 let said = said.join(" ");
@@ -484,9 +577,18 @@ mod tests {
         let d = Design::PAPER_III;
         let s = sheet(&d);
         let v = Vector2::new(d.x_v, d.y_v);
-        let words: Vec<String> = Crease::ALL.iter().map(|&c| crease_end_words(&d, s.point(PointId::crease_end(c)) + v)).collect();
+        let words: Vec<String> =
+            Crease::ALL.iter().map(|&c| crease_end_words(&d, s.point(PointId::crease_end(c)) + v)).collect();
         // A at 60° from (27, 36) meets the top at x = 27 + 99/tan 60°; D runs along +x.
-        assert_eq!(words, ["top edge, 5.8 mm from K_TR", "left edge, 26.2 mm from K_BL", "bottom edge, 42.2 mm from K_BR", "right edge, 36.0 mm from K_BR"]);
+        assert_eq!(
+            words,
+            [
+                "top edge, 5.8 mm from K_TR",
+                "left edge, 26.2 mm from K_BL",
+                "bottom edge, 42.2 mm from K_BR",
+                "right edge, 36.0 mm from K_BR"
+            ]
+        );
     }
 
     #[test]
@@ -497,7 +599,12 @@ mod tests {
                 let pouch = Pouch::on(&s, &ModelOptions { pouch_position: position, ..ModelOptions::default() });
                 let v = Vector2::new(d.x_v, d.y_v);
                 let c = s.point(PointId::EC);
-                assert!(pouch.length_mm > 0.05 * c.norm() && pouch.width_mm > 0.0 && pouch.width_mm <= pouch.length_mm / 2.0 + 1e-9, "{pouch:?}");
+                assert!(
+                    pouch.length_mm > 0.05 * c.norm()
+                        && pouch.width_mm > 0.0
+                        && pouch.width_mm <= pouch.length_mm / 2.0 + 1e-9,
+                    "{pouch:?}"
+                );
                 for p in pouch.corners {
                     assert!(p.x > 0.0 && p.y > 0.0 && p.x < d.b && p.y < d.h, "{d:?}: {p:?} off the sheet");
                     // Within sectors θ2 and θ3: its angle from C between −θ2 and θ3.
@@ -517,8 +624,14 @@ mod tests {
             let size = attr(label, "font-size").unwrap();
             // The glyph's middle: a third of its height above the baseline.
             let p = Vector2::new(attr(label, "x").unwrap(), attr(label, "y").unwrap() - size / 3.0);
-            for crease in svg.split("<line").filter(|l| l.contains(r#"stroke-width="0.8""#) && (l.contains(MOUNTAIN) || l.contains(VALLEY))) {
-                let (a, b) = (Vector2::new(attr(crease, "x1").unwrap(), attr(crease, "y1").unwrap()), Vector2::new(attr(crease, "x2").unwrap(), attr(crease, "y2").unwrap()));
+            for crease in svg
+                .split("<line")
+                .filter(|l| l.contains(r#"stroke-width="0.8""#) && (l.contains(MOUNTAIN) || l.contains(VALLEY)))
+            {
+                let (a, b) = (
+                    Vector2::new(attr(crease, "x1").unwrap(), attr(crease, "y1").unwrap()),
+                    Vector2::new(attr(crease, "x2").unwrap(), attr(crease, "y2").unwrap()),
+                );
                 let t = ((p - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
                 let off = (p - (a + (b - a) * t)).norm();
                 assert!(off >= 0.6 * size, "{d:?}: V is {off:.2} from a crease (font {size:.2})");
@@ -532,7 +645,10 @@ mod tests {
         let [place, travel] = p.words();
         assert!(place.contains("(1.0, 2.0) mm") && place.contains("faces -10.0°"), "{place}");
         // −100° on the table is −90° in a sheet turned to −10°: the bottom edge leads.
-        assert!(travel.contains("towards -90.0° in the sheet's frame, -100.0° on the table; the bottom edge leads"), "{travel}");
+        assert!(
+            travel.contains("towards -90.0° in the sheet's frame, -100.0° on the table; the bottom edge leads"),
+            "{travel}"
+        );
         let still = Placement { travel_deg: None, ..p };
         assert!(still.words()[1].contains("none is drawn"));
     }
