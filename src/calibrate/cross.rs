@@ -6,7 +6,8 @@
 //! defaults and none of its fitted parameters sits at a bound (a parameter pinned at a bound is
 //! standing in for a missing effect, not measuring one).
 
-use super::{Fit, Fitted, Observations, Parameter, Reading, cost, fit_checked, residuals};
+use super::fit::fit_checked;
+use super::{Fit, Fitted, Observations, Parameter, Reading, cost, residuals};
 use crate::model::friction::AnchorRule;
 use crate::model::options::{InflationRule, ModelOptions};
 use rayon::prelude::*;
