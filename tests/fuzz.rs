@@ -684,7 +684,7 @@ proptest! {
         let n = q.len().min(n_out);
         match r {
             Ok(status) => {
-                prop_assert!(status.converged && status.residual.is_finite());
+                prop_assert!(status.converged() && status.residual().is_finite());
                 prop_assert!(out[..n].iter().all(|x| x.is_finite()), "{out:?}");
                 // Shares of the weight, which sum to one (for a weight that is not subnormal:
                 // its forces may round to nothing).
@@ -693,7 +693,7 @@ proptest! {
                     prop_assert!(out[..n].iter().all(|x| *x >= 0.0) && (total - 1.0).abs() <= 1e-6, "{out:?} for W {weight}");
                 }
             }
-            Err(ForceError::NotConverged(s)) => prop_assert!(!s.converged),
+            Err(ForceError::NotConverged(s)) => prop_assert!(!s.converged()),
             Err(_) => {}
         }
     }
@@ -710,7 +710,7 @@ proptest! {
         for slip in [timed("solve_step", || friction::solve_step(rule, &r, &d, &w, &body, hint)), timed("min_dissipation", || friction::min_dissipation(&r, &d, &w))] {
             let n = r.len().min(d.len()).min(w.len());
             prop_assert!(slip.anchor.is_none_or(|k| k < n), "{slip:?}");
-            if slip.status.converged {
+            if slip.status.converged() {
                 prop_assert!(slip.dt.iter().all(|x| x.is_finite()) && slip.dphi.is_finite() && slip.dissipation.is_finite(), "{slip:?}");
             }
         }

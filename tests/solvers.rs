@@ -140,7 +140,7 @@ proptest! {
         let com = com_local + Vector2::new(x0, 0.0);
         let mut fast = [0.0; 3];
         let status = contact::normal_forces(&q, com, 1.0, &mut fast).expect("COM inside");
-        prop_assert!(status.converged, "{status:?}");
+        prop_assert!(status.converged(), "{status:?}");
         // The balance equations hold under any linear map of the plane about the COM, so the
         // forces are those of the sliver stretched across its edge into a proper triangle,
         // which Clarabel solves well (on the sliver itself its tolerances, relative to the

@@ -88,7 +88,7 @@ pub fn min_dissipation_clarabel(r: &[Vector2<f64>], d: &[Vector2<f64>], w: &[f64
     let k = (0..n).min_by(|&a, &b| residual(a).total_cmp(&residual(b)))?;
     let anchor = (residual(k) <= stick_tol).then_some(k);
     let sol = &solver.solution;
-    let status = SolveStatus { converged: true, iterations: sol.iterations, residual: sol.r_prim.max(sol.r_dual) };
+    let status = SolveStatus::Solved { iterations: sol.iterations, residual: sol.r_prim.max(sol.r_dual) };
     Some(Slip { dt, dphi, anchor, dissipation: dissipation(r, d, w, dt, dphi), status })
 }
 

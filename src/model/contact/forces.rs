@@ -1,371 +1,10 @@
-//! Resting on the substrate (docs/model.md §3): the convex hull's facets, quasi-static facet
-//! tracking with tipping, and the normal forces.
-//!
-//! Frames: facets live in the body frame. The *ground frame* of a facet turns the body so that
-//! the facet's outward normal points along −z (the minimal rotation that does so); the world
-//! frame is the ground frame turned about z and shifted (see [`crate::math::Pose`]).
+//! The normal forces (docs/model.md §3): how the contacts share the weight, a barycentric
+//! closed form on a proper triangle and otherwise the minimum-norm QP.
 
-use super::design::{PointId, PointSet};
-use super::friction::SolveStatus;
-use super::kinematics::FoldedShape;
-use super::sheet::FlatSheet;
-use crate::api_names::api_names;
-use crate::math::{fit_rotation_2d, kabsch, rodrigues};
+use super::hull::monotone_chain;
+use crate::model::friction::SolveStatus;
 use nalgebra::{Matrix3, Vector2, Vector3};
 use std::cmp::Ordering;
-
-/// A face of the folded sheet's convex hull: the points on it and its outward normal.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Facet {
-    pub points: PointSet,
-    /// Outward unit normal, body frame. When the sheet rests on this facet it is "down".
-    pub normal: Vector3<f64>,
-    /// Three points of the facet spanning the largest triangle; they define its plane.
-    pub triple: [PointId; 3],
-}
-
-/// Why the sheet cannot rest (docs/model.md §3's three causes of "cannot stand").
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum StandError {
-    /// No stable facet: tipping did not settle, or no forces balance the weight.
-    NoStableFacet,
-    /// The resting facet contains the vertex.
-    VertexDown,
-    /// The resting facet puts the pouch side down.
-    PouchSideDown,
-}
-
-api_names!(StandError(&self) { NoStableFacet => "no_stable_facet", VertexDown => "vertex_down", PouchSideDown => "pouch_side_down" });
-
-/// Absolute tolerance for coplanarity, as a fraction of the sheet's size.
-pub const COPLANAR_TOL: f64 = 1e-9;
-
-fn plane_of(points: &[Vector3<f64>; 9], t: [PointId; 3]) -> Option<Vector3<f64>> {
-    let [a, b, c] = t.map(|p| points[p.index()]);
-    let n = (b - a).cross(&(c - a));
-    let len = n.norm();
-    (len > 0.0).then(|| n / len)
-}
-
-/// Signed distances of all points from the plane through `origin` with normal `n`, and the set
-/// of points within `tol` of it. Returns None if some point lies above the plane by more
-/// than `tol` (so the plane does not support the hull on that side).
-fn support(points: &[Vector3<f64>; 9], origin: Vector3<f64>, n: Vector3<f64>, tol: f64) -> Option<PointSet> {
-    let mut on = PointSet::EMPTY;
-    for (i, p) in points.iter().enumerate() {
-        let d = n.dot(&(p - origin));
-        if d > tol {
-            return None;
-        }
-        if d >= -tol {
-            on = on.with(PointId::from_index(i));
-        }
-    }
-    Some(on)
-}
-
-/// The triple of `set` that spans the largest triangle (the best-conditioned plane). A set of
-/// fewer than three points (no facet has one) repeats its last point.
-fn best_triple(points: &[Vector3<f64>; 9], set: PointSet) -> [PointId; 3] {
-    let mut ids = [PointId::V; 9];
-    let mut n = 0;
-    for p in set.iter() {
-        ids[n] = p;
-        n += 1;
-    }
-    if n < 3 {
-        let last = ids[n.saturating_sub(1)];
-        return [ids[0], if n > 1 { ids[1] } else { last }, last];
-    }
-    let ids = &ids[..n];
-    let mut best = ([ids[0], ids[1], ids[2]], -1.0);
-    for i in 0..ids.len() {
-        for j in i + 1..ids.len() {
-            for k in j + 1..ids.len() {
-                let [a, b, c] = [ids[i], ids[j], ids[k]].map(|p| points[p.index()]);
-                let area = (b - a).cross(&(c - a)).norm_squared();
-                if area > best.1 {
-                    best = ([ids[i], ids[j], ids[k]], area);
-                }
-            }
-        }
-    }
-    best.0
-}
-
-/// All facets of the convex hull of the nine points, coplanar triangles merged.
-pub fn hull_facets(points: &[Vector3<f64>; 9], tol: f64) -> Vec<Facet> {
-    let mut facets: Vec<Facet> = Vec::new();
-    let area_tol = tol * tol;
-    for i in 0..9 {
-        for j in i + 1..9 {
-            for k in j + 1..9 {
-                let (a, b, c) = (points[i], points[j], points[k]);
-                let cross = (b - a).cross(&(c - a));
-                if cross.norm() <= area_tol.max(1e-300) {
-                    continue;
-                }
-                let n = cross.normalize();
-                for n in [n, -n] {
-                    if let Some(on) = support(points, a, n, tol)
-                        && !facets.iter().any(|f| f.points == on)
-                    {
-                        let triple = best_triple(points, on);
-                        let mut normal = plane_of(points, triple).unwrap_or(n);
-                        if normal.dot(&n) < 0.0 {
-                            normal = -normal;
-                        }
-                        facets.push(Facet { points: on, normal, triple });
-                    }
-                }
-            }
-        }
-    }
-    facets
-}
-
-/// The minimal rotation taking the body frame's unit `normal` to −z (Rodrigues, no trig).
-fn tilt(normal: &Vector3<f64>) -> Matrix3<f64> {
-    let down = -Vector3::z();
-    let axis = normal.cross(&down);
-    let (sin, cos) = (axis.norm(), normal.dot(&down));
-    if sin < 1e-12 {
-        return if cos > 0.0 { Matrix3::identity() } else { Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)) };
-    }
-    rodrigues(axis / sin, sin, cos)
-}
-
-/// The rotation taking the body frame to the ground frame of a facet with outward `normal`:
-/// tilt the normal to −z, then turn about z so that the four corners' ground projection best
-/// fits the flat sheet's (least squares). The heading of a pose is then the heading of the
-/// sheet as a whole, not of the fixed panel P2, which tilts and twists as the sheet folds.
-pub fn ground_rotation(sheet: &FlatSheet, shape: &FoldedShape, normal: &Vector3<f64>) -> Matrix3<f64> {
-    let t = tilt(normal);
-    let corners = PointId::CORNERS.map(|k| ((t * shape.point(k)).xy(), sheet.point(k)));
-    let ((s, c), _, _) = fit_rotation_2d(corners.iter().copied());
-    let turn = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
-    turn * t
-}
-
-/// A facet in its ground frame: its contacts' planar coordinates and the COM's.
-#[derive(Clone, Copy, Debug)]
-pub struct Support {
-    pub(crate) facet: Facet,
-    pub(crate) rotation: Matrix3<f64>,
-    /// Ground-frame (x, y) of each of the nine points.
-    pub(crate) q: [Vector2<f64>; 9],
-    pub(crate) com: Vector2<f64>,
-}
-
-impl Support {
-    pub fn new(sheet: &FlatSheet, shape: &FoldedShape, facet: Facet) -> Support {
-        let rotation = ground_rotation(sheet, shape, &facet.normal);
-        let q = shape.points.map(|p| (rotation * p).xy());
-        let com = (rotation * shape.com).xy();
-        Support { facet, rotation, q, com }
-    }
-
-    pub fn facet(&self) -> &Facet {
-        &self.facet
-    }
-    /// The body-to-ground rotation.
-    pub fn rotation(&self) -> &Matrix3<f64> {
-        &self.rotation
-    }
-    /// Ground-frame (x, y) of a point, mm.
-    pub fn ground(&self, p: PointId) -> Vector2<f64> {
-        self.q[p.index()]
-    }
-    /// Ground-frame (x, y) of the COM, mm.
-    pub fn com(&self) -> Vector2<f64> {
-        self.com
-    }
-
-    /// The contact points and their ground coordinates, at most nine.
-    pub fn contacts(&self) -> impl Iterator<Item = (PointId, Vector2<f64>)> + '_ {
-        self.facet.points.iter().map(|p| (p, self.q[p.index()]))
-    }
-}
-
-/// Convex hull (CCW, collinear points dropped) of at most nine planar points (the rest are
-/// ignored), by the monotone chain; sorts `pts` in place. Returns the hull's vertices and their
-/// count (fewer than three points come back as they are).
-pub fn convex_hull_2d(pts: &mut [(PointId, Vector2<f64>)]) -> ([(PointId, Vector2<f64>); 18], usize) {
-    let mut hull = [(PointId::V, Vector2::zeros()); 18];
-    let len = convex_hull_into(pts, &mut hull);
-    (hull, len)
-}
-
-/// [`convex_hull_2d`] into the caller's `hull`: the step's hot path keeps the hull on its own
-/// stack rather than copying it back.
-fn convex_hull_into(pts: &mut [(PointId, Vector2<f64>)], hull: &mut [(PointId, Vector2<f64>); 18]) -> usize {
-    let n = pts.len().min(9);
-    let pts = &mut pts[..n];
-    pts.sort_unstable_by(|a, b| a.1.x.total_cmp(&b.1.x).then(a.1.y.total_cmp(&b.1.y)));
-    monotone_chain(pts, |p| p.1, hull)
-}
-
-/// The monotone chain over `sorted` (by x, then y), `at` giving each item's place: the hull's
-/// items CCW, collinear ones dropped, written to `hull` (room for twice the items); returns
-/// their count. Fewer than three items are the hull as they are.
-fn monotone_chain<T: Copy>(sorted: &[T], at: impl Fn(&T) -> Vector2<f64>, hull: &mut [T]) -> usize {
-    let n = sorted.len();
-    if n < 3 {
-        hull[..n].copy_from_slice(sorted);
-        return n;
-    }
-    let cross = |o: &T, a: &T, b: &T| (at(a) - at(o)).perp(&(at(b) - at(o)));
-    let mut len = 0;
-    for pass in 0..2 {
-        let start = len;
-        for k in 0..n {
-            let p = if pass == 0 { sorted[k] } else { sorted[n - 1 - k] };
-            // Not a left turn (a NaN is none either): drop the middle point.
-            while len >= start + 2
-                && cross(&hull[len - 2], &hull[len - 1], &p).partial_cmp(&0.0) != Some(Ordering::Greater)
-            {
-                len -= 1;
-            }
-            hull[len] = p;
-            len += 1;
-        }
-        len -= 1;
-    }
-    len
-}
-
-/// Where the COM stands relative to the contact polygon.
-pub enum Balance {
-    Stable,
-    /// The COM's projection has left the polygon over the edge between these two points.
-    TipsOver(PointId, PointId),
-}
-
-/// Checks the COM against the contact polygon; `margin` (mm) counts the boundary as inside.
-/// Over which edge it tips: the one the ray from the polygon's centre to the COM leaves by.
-pub fn balance(support: &Support, margin: f64) -> Balance {
-    let mut pts = [(PointId::V, Vector2::zeros()); 9];
-    let mut n = 0;
-    for c in support.contacts() {
-        pts[n] = c;
-        n += 1;
-    }
-    let mut hull = [(PointId::V, Vector2::zeros()); 18];
-    let len = convex_hull_into(&mut pts[..n], &mut hull);
-    if len == 0 {
-        return Balance::Stable;
-    }
-    let hull = &hull[..len];
-    let c = support.com;
-    let m = hull.iter().map(|p| p.1).sum::<Vector2<f64>>() / len as f64;
-    let dir = c - m;
-    let mut exit: Option<(f64, PointId, PointId)> = None;
-    let mut outside = false;
-    for k in 0..len {
-        let (a, b) = (hull[k], hull[(k + 1) % len]);
-        let e = b.1 - a.1;
-        let outward = Vector2::new(e.y, -e.x).normalize();
-        if outward.dot(&(c - a.1)) > margin {
-            outside = true;
-        }
-        let rate = outward.dot(&dir);
-        if rate > 0.0 {
-            let t = outward.dot(&(a.1 - m)) / rate;
-            if exit.is_none_or(|x| t < x.0) {
-                exit = Some((t, a.0, b.0));
-            }
-        }
-    }
-    match (outside, exit) {
-        (true, Some((_, a, b))) => Balance::TipsOver(a, b),
-        _ => Balance::Stable,
-    }
-}
-
-/// Finds the facet the sheet rests on at this shape, starting from the previous one: keep
-/// the facet whose normal is closest to the previous down direction, then tip until stable.
-/// "Previous down" is carried from the old shape to the new by the rotation that best fits
-/// the one's points to the other's, so that the choice belongs to the sheet as a whole and not
-/// to the frame of P2 (a mirrored design, whose fixed panel is another, chooses the mirror).
-/// Returns the resting facet in its ground frame.
-/// A facet containing the vertex fails only if `vertex_down_fails` (docs/model.md §3: model 1.2's
-/// rule, not the paper's).
-pub fn settle(
-    sheet: &FlatSheet,
-    old: &FoldedShape,
-    shape: &FoldedShape,
-    previous: &Facet,
-    tol: f64,
-    vertex_down_fails: bool,
-) -> Result<Support, StandError> {
-    let margin = tol;
-    let mut facet = match track(&shape.points, previous, tol) {
-        Some(f) => f,
-        None => {
-            let all = hull_facets(&shape.points, tol);
-            let down = kabsch(&old.points, &shape.points) * previous.normal;
-            closest(&all, &down).ok_or(StandError::NoStableFacet)?
-        }
-    };
-    let mut hull: Option<Vec<Facet>> = None;
-    let mut tips = 0;
-    let support = loop {
-        let support = Support::new(sheet, shape, facet);
-        match balance(&support, margin) {
-            Balance::Stable => break support,
-            Balance::TipsOver(a, b) => {
-                tips += 1;
-                if tips > 16 {
-                    return Err(StandError::NoStableFacet);
-                }
-                let all = hull.get_or_insert_with(|| hull_facets(&shape.points, tol));
-                facet = all
-                    .iter()
-                    .filter(|f| f.points != facet.points && f.points.contains(a) && f.points.contains(b))
-                    .max_by(|x, y| x.normal.dot(&facet.normal).total_cmp(&y.normal.dot(&facet.normal)))
-                    .copied()
-                    .ok_or(StandError::NoStableFacet)?;
-            }
-        }
-    };
-    if vertex_down_fails && facet.points.contains(PointId::V) {
-        return Err(StandError::VertexDown);
-    }
-    if shape.top_normal.dot(&facet.normal) > 0.0 {
-        return Err(StandError::PouchSideDown);
-    }
-    Ok(support)
-}
-
-/// Whether the sheet at `shape` still rests on `previous`'s points: what [`settle`] would keep,
-/// found without the hull, which only a change needs (the bisection that locates a change asks
-/// this at every halving).
-pub fn still_rests(sheet: &FlatSheet, shape: &FoldedShape, previous: &Facet, tol: f64) -> bool {
-    track(&shape.points, previous, tol)
-        .is_some_and(|facet| matches!(balance(&Support::new(sheet, shape, facet), tol), Balance::Stable))
-}
-
-fn closest(all: &[Facet], normal: &Vector3<f64>) -> Option<Facet> {
-    all.iter().max_by(|x, y| x.normal.dot(normal).total_cmp(&y.normal.dot(normal))).copied()
-}
-
-/// The previous facet at the new shape, if it is still exactly a facet (same point set, no
-/// point above it). The fast path of tracking: most steps change no contact.
-fn track(points: &[Vector3<f64>; 9], previous: &Facet, tol: f64) -> Option<Facet> {
-    let mut n = plane_of(points, previous.triple)?;
-    if n.dot(&previous.normal) < 0.0 {
-        n = -n;
-    }
-    let on = support(points, points[previous.triple[0].index()], n, tol)?;
-    (on == previous.points).then_some(Facet { normal: n, ..*previous })
-}
-
-/// The facet of the flat sheet at β = 180°: every point, normal −z (bottom side down).
-pub fn flat_facet(shape: &FoldedShape) -> Facet {
-    let all: PointSet = PointId::ALL.into_iter().collect();
-    Facet { points: all, normal: -Vector3::z(), triple: best_triple(&shape.points, all) }
-}
 
 /// Why no normal forces balance the weight.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -469,7 +108,7 @@ fn on_a_triangle_edge(
         }
     };
     let size = (0..3).map(|i| (contacts[i] - contacts[(i + 1) % 3]).norm()).fold(0.0, f64::max).max(1e-300);
-    SolveStatus { converged: true, iterations: 1, residual: (held - com).norm() / size }
+    SolveStatus::Solved { iterations: 1, residual: (held - com).norm() / size }
 }
 
 /// min ½|N|² s.t. ΣN = W, Σ N (q − c) = 0, N ≥ 0, through its dual: N = max(0, Gᵀλ), solved
@@ -507,12 +146,12 @@ fn min_norm_forces(
     // Outside the contacts' hull the primal is infeasible and the dual unbounded: that is
     // physics. Outside it by rounding (a COM on the edge of a sliver, 1e-14 mm beyond it),
     // the dual runs off just the same: there the contacts on that edge carry the COM.
-    if !status.converged
+    if !status.converged()
         && let Some(edge) = on_the_hull_boundary(contacts, com, 1e-9 * scale, out)
     {
         status = edge;
     }
-    if status.converged {
+    if status.converged() {
         out.iter_mut().for_each(|x| *x *= weight);
         return Ok(status);
     }
@@ -572,16 +211,12 @@ fn on_the_hull_boundary(
     let problem =
         MinNorm { n: on.len(), col: |k: usize| Vector3::new(1.0, e.dot(&(contacts[on[k]] - held)) * inv, 0.0) };
     let mut share = vec![0.0; on.len()];
-    let mut status = problem.solve(&mut share);
-    if !status.converged {
-        return None;
-    }
+    let SolveStatus::Solved { iterations, residual } = problem.solve(&mut share) else { return None };
     out.iter_mut().for_each(|x| *x = 0.0);
     for (k, &i) in on.iter().enumerate() {
         out[i] = share[k];
     }
-    status.residual = status.residual.max((held - com).norm() / scale);
-    Some(status)
+    Some(SolveStatus::Solved { iterations, residual: residual.max((held - com).norm() / scale) })
 }
 
 /// The convex hull of the points, CCW, collinear points dropped (monotone chain), as indices.
@@ -625,17 +260,17 @@ impl<F: Fn(usize) -> Vector3<f64>> MinNorm<F> {
             let size: f64 = (0..n).map(|i| col(i).dot(lambda).max(0.0) * (col(i).norm() * lambda.norm() + 1.0)).sum();
             16.0 * f64::EPSILON * (n as f64 * size + lambda.x.abs())
         };
-        let mut status = SolveStatus { converged: false, iterations: 0, residual: f64::INFINITY };
         // Start from the unconstrained minimum-norm solution, λ = (GGᵀ)⁻¹ g; collinear
         // contacts make GGᵀ singular along a direction the dual is flat in, hence the ridge.
         let mut ggt = Matrix3::identity() * 1e-12;
         for i in 0..n {
             ggt += col(i) * col(i).transpose();
         }
-        let Some(inverse) = ggt.try_inverse() else { return status };
+        let Some(inverse) = ggt.try_inverse() else { return SolveStatus::NumericalError };
         let mut lambda = inverse * g;
+        let (mut iterations, mut residual) = (0, f64::INFINITY);
         for it in 1..=100 {
-            status.iterations = it;
+            iterations = it;
             forces(&lambda, out);
             let mut grad = -g;
             let mut hess = Matrix3::identity() * 1e-14;
@@ -645,21 +280,21 @@ impl<F: Fn(usize) -> Vector3<f64>> MinNorm<F> {
                     hess += col(i) * col(i).transpose();
                 }
             }
-            status.residual = imbalance(&lambda);
+            residual = imbalance(&lambda);
             // Rounding leaves about 1e-13 of the residual.
-            if status.residual < 1e-11 {
-                status.converged = true;
-                return status;
+            if residual < 1e-11 {
+                return SolveStatus::Solved { iterations, residual };
             }
-            let Some(step) = hess.try_inverse().map(|h| h * -grad) else { return status };
+            let stalled = SolveStatus::InsufficientProgress { iterations, residual };
+            let Some(step) = hess.try_inverse().map(|h| h * -grad) else { return stalled };
             // Near the solution the decrease a step promises (−grad·step, about residual²)
             // falls below the rounding of the dual's value long before the residual reaches
             // its own floor: backtracking on the dual then sees only noise. There the full
             // step is exact on the current active set; it is taken if it shrinks the residual.
             if -grad.dot(&step) <= rounding(&lambda) {
                 let trial = lambda + step;
-                if imbalance(&trial) >= status.residual {
-                    break;
+                if imbalance(&trial) >= residual {
+                    return stalled;
                 }
                 lambda = trial;
                 continue;
@@ -670,11 +305,11 @@ impl<F: Fn(usize) -> Vector3<f64>> MinNorm<F> {
                 t *= 0.5;
             }
             if t <= 1e-12 {
-                break;
+                return stalled;
             }
             lambda += step * t;
         }
-        status
+        SolveStatus::MaxIterations { iterations, residual }
     }
 }
 
@@ -727,7 +362,7 @@ mod tests {
     fn balanced(q: &[Vector2<f64>], com: Vector2<f64>, weight: f64) -> Vec<f64> {
         let mut n = vec![0.0; q.len()];
         let status = normal_forces(q, com, weight, &mut n).unwrap_or_else(|e| panic!("{e:?} for {q:?}, COM {com}"));
-        assert!(status.converged);
+        assert!(status.converged());
         assert!(n.iter().all(|f| f.is_finite() && *f >= 0.0), "{n:?}");
         let total: f64 = n.iter().sum();
         assert!((total - weight).abs() <= 1e-9 * weight, "ΣN = {total}, W = {weight}");
@@ -850,7 +485,7 @@ mod tests {
         for (q, com) in cases {
             let mut out = [0.0; 4];
             let status = normal_forces(&q, com, 1.0, &mut out).unwrap();
-            assert!(status.converged && status.iterations <= 3, "{status:?}");
+            assert!(status.converged() && status.iterations() <= 3, "{status:?}");
             let n = balanced(&q, com, 1.0);
             close_to_clarabel(&q, com, &n, 1e-8);
         }
@@ -902,19 +537,6 @@ mod tests {
     }
 
     #[test]
-    fn a_hull_of_nan_points_is_no_longer_than_its_input() {
-        // Found by tests/fuzz.rs: NaN never turned right, so nothing was popped and three
-        // points made a hull of four.
-        use PointId::*;
-        let nan = v(f64::NAN, f64::NAN);
-        let mut pts = [(V, nan), (EA, nan), (EB, v(1.0, 2.0))];
-        let (_, len) = convex_hull_2d(&mut pts);
-        assert!(len <= 3, "{len}");
-        let mut all_nan = [(V, nan); 9];
-        assert!(convex_hull_2d(&mut all_nan).1 <= 9);
-    }
-
-    #[test]
     fn no_one_or_two_contacts() {
         let mut out = [0.0; 2];
         assert_eq!(normal_forces(&[], v(0.0, 0.0), 1.0, &mut out), Err(ForceError::Outside));
@@ -930,79 +552,9 @@ mod tests {
         // The output's length limits the contacts used.
         let mut one = [0.0; 1];
         assert_eq!(
-            normal_forces(&[v(0.0, 0.0), v(40.0, 0.0)], v(0.0, 0.0), 1.0, &mut one).map(|s| s.converged),
+            normal_forces(&[v(0.0, 0.0), v(40.0, 0.0)], v(0.0, 0.0), 1.0, &mut one).map(|s| s.converged()),
             Ok(true)
         );
         assert!((one[0] - 1.0).abs() < 1e-9);
-    }
-
-    fn ids(hull: &[(PointId, Vector2<f64>)]) -> Vec<PointId> {
-        hull.iter().map(|p| p.0).collect()
-    }
-
-    #[test]
-    fn the_hull_is_counter_clockwise_without_interior_or_collinear_points() {
-        use PointId::*;
-        let mut pts = [
-            (KTR, v(10.0, 10.0)),
-            (V, v(5.0, 5.0)),
-            (KBL, v(0.0, 0.0)),
-            (EA, v(5.0, 0.0)),
-            (KBR, v(10.0, 0.0)),
-            (KTL, v(0.0, 10.0)),
-            (EB, v(10.0, 10.0)),
-        ];
-        let (hull, len) = convex_hull_2d(&mut pts);
-        let hull = &hull[..len];
-        assert_eq!(len, 4, "{hull:?}");
-        // Twice the signed area is positive going CCW.
-        let area: f64 = (0..len).map(|k| hull[k].1.perp(&hull[(k + 1) % len].1)).sum();
-        assert!((area - 200.0).abs() < 1e-12);
-        assert!(!ids(hull).contains(&V) && !ids(hull).contains(&EA));
-        // Fewer than three points come back as they are (sorted); at most nine are read.
-        let mut two = [(EC, v(1.0, 0.0)), (ED, v(0.0, 0.0))];
-        let (hull, len) = convex_hull_2d(&mut two);
-        assert_eq!(ids(&hull[..len]), vec![ED, EC]);
-        let mut many: Vec<_> =
-            (0..20).map(|k| (V, v((k as f64).cos() * (k as f64), (k as f64).sin() * (k as f64)))).collect();
-        let (_, len) = convex_hull_2d(&mut many);
-        assert!(len <= 9);
-        // All on one line: the two ends.
-        let mut line = [(KBL, v(0.0, 0.0)), (EA, v(1.0, 1.0)), (KTR, v(2.0, 2.0))];
-        let (hull, len) = convex_hull_2d(&mut line);
-        assert_eq!(ids(&hull[..len]), vec![KBL, KTR]);
-    }
-
-    fn support_on(points: &[(PointId, Vector2<f64>)], com: Vector2<f64>) -> Support {
-        let mut q = [Vector2::zeros(); 9];
-        let mut set = PointSet::EMPTY;
-        for &(p, x) in points {
-            q[p.index()] = x;
-            set = set.with(p);
-        }
-        let facet = Facet { points: set, normal: -Vector3::z(), triple: [points[0].0, points[1].0, points[2].0] };
-        Support { facet, rotation: Matrix3::identity(), q, com }
-    }
-
-    #[test]
-    fn balance_tips_over_the_edge_the_com_crosses() {
-        use PointId::*;
-        let square = [(KBL, v(0.0, 0.0)), (KBR, v(10.0, 0.0)), (KTR, v(10.0, 10.0)), (KTL, v(0.0, 10.0))];
-        assert!(matches!(balance(&support_on(&square, v(5.0, 5.0)), 1e-9), Balance::Stable));
-        // On the edge, within the margin, it stands.
-        assert!(matches!(balance(&support_on(&square, v(10.0, 5.0)), 1e-9), Balance::Stable));
-        let edge = |com| match balance(&support_on(&square, com), 1e-9) {
-            Balance::TipsOver(a, b) => {
-                let mut e = [a, b];
-                e.sort();
-                e
-            }
-            Balance::Stable => panic!("{com} stands"),
-        };
-        assert_eq!(edge(v(10.5, 5.0)), [KBR, KTR]);
-        assert_eq!(edge(v(5.0, -1.0)), [KBL, KBR]);
-        assert_eq!(edge(v(-3.0, 6.0)), [KBL, KTL]);
-        // Beyond a corner, over the edge the ray from the centre leaves by.
-        assert_eq!(edge(v(12.0, 20.0)), [KTR, KTL]);
     }
 }
