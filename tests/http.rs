@@ -1025,5 +1025,39 @@ async fn a_replan_answers_within_the_request_and_is_listed_under_its_job() {
     assert_eq!(listed, vec![child_id.as_str(), second["id"].as_str().unwrap(), third["id"].as_str().unwrap()]);
     let r = s.http.get(format!("{}/v1/jobs/{child_id}/path.svg", s.url)).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::OK);
+
+    // A closed-loop run of the answer in a world off the model: a job of its own, under the job.
+    let (status, body) = s.post(&format!("/v1/jobs/{busy}/track"), &json!({})).await;
+    assert_eq!((status, error_of(&body).0), (StatusCode::CONFLICT, "conflict"), "{body}");
+    for (body, field) in [
+        (json!({"every": 0}), "every"),
+        (json!({"every": 1, "replan_seconds": 10}), "every"),
+        (json!({"friction_ratio": 3}), "friction_ratio"),
+        (json!({"beta_offset_deg": -3.5}), "beta_offset_deg"),
+        (json!({"replan_seconds": 0}), "replan_seconds"),
+    ] {
+        let (status, answer) = s.post(&format!("/v1/jobs/{id}/track"), &body).await;
+        assert_eq!((status, error_of(&answer)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{body}");
+    }
+    let asked = json!({"friction_ratio": 0.9, "beta_offset_deg": 0.5, "every": 5, "replan_seconds": 0.5});
+    let (status, run) = s.post(&format!("/v1/jobs/{child_id}/track"), &asked).await;
+    assert_eq!(
+        (status, &run["parent"], &run["track"]["friction_ratio"]),
+        (StatusCode::ACCEPTED, &json!(id), &json!(0.9)),
+        "{run}"
+    );
+    let run_id = run["id"].as_str().unwrap().to_string();
+    let ran = s.until(&run_id, Duration::from_secs(120), |d| d["status"] == "done").await;
+    let result = &ran["result"];
+    let cycles =
+        result["executed"]["segments"].as_array().unwrap().iter().map(|s| s["cycles"].as_u64().unwrap()).sum::<u64>();
+    assert!(cycles > 0 && result["closed_loop"].as_array().unwrap().len() as u64 == cycles + 1, "{result}");
+    assert!(result["open_loop"].as_array().unwrap().len() > 1 && result["closed_met"].is_boolean());
+    assert_eq!(ran["progress"]["cycles_done"].as_u64(), Some(cycles), "{ran}");
+    // Its drawing is the closed and open loops; it is no re-plan of its parent.
+    let svg = s.http.get(format!("{}/v1/jobs/{run_id}/path.svg", s.url)).send().await.unwrap().text().await.unwrap();
+    assert!(svg.contains("the closed loop in the world") && svg.contains("re-plans"), "{svg}");
+    let (_, parent) = s.get(&format!("/v1/jobs/{id}")).await;
+    assert_eq!(parent["replans"].as_array().unwrap().len(), 3);
     s.stop().await;
 }

@@ -444,13 +444,17 @@ fn tracking_is_deterministic_and_closes_the_loop() {
         }
         v
     };
-    let (a, b) = (
-        track(&job, &design, &schedule, &world, &spec, &cancel).unwrap(),
-        track(&job, &design, &schedule, &world, &spec, &cancel).unwrap(),
-    );
+    let heard = std::sync::Mutex::new(Vec::new());
+    let a = track(&job, &design, &schedule, &world, &spec, &|p| heard.lock().unwrap().push(p), &cancel).unwrap();
+    let b = track(&job, &design, &schedule, &world, &spec, &|_| {}, &cancel).unwrap();
     assert_eq!(strip(&a), strip(&b));
     assert!(!a.replans.is_empty());
-    let exact = track(&job, &design, &schedule, &world, &TrackSpec { noise_mm: 0.0, ..spec }, &cancel).unwrap();
+    // Every look is reported, the last at the cycles the world ran.
+    let heard = heard.into_inner().unwrap();
+    assert!(heard.windows(2).all(|w| w[0].cycles_done < w[1].cycles_done), "{heard:?}");
+    assert_eq!(heard.last().map(|p| p.cycles_done), Some(a.executed.cycles()));
+    let exact =
+        track(&job, &design, &schedule, &world, &TrackSpec { noise_mm: 0.0, ..spec }, &|_| {}, &cancel).unwrap();
     let (open, closed) = (exact.open_loop_error.unwrap().hausdorff_mm, exact.closed_loop_error.unwrap().hausdorff_mm);
     assert!(!exact.open_met && open > job.tolerance_mm, "the open loop already meets it: {open:.2} mm");
     assert!(exact.closed_met && closed <= job.tolerance_mm, "closed loop {closed:.2} mm, open {open:.2} mm");
@@ -474,7 +478,7 @@ fn tracking_is_deterministic_and_closes_the_loop() {
 fn with_no_robust_plan_a_replan_runs_what_holds_at_the_fit() {
     let (job, design, schedule) = spiral();
     let spec = TrackSpec { every: 5, noise_mm: 0.0, seed: 1, replan_seconds: 60.0 };
-    let t = track(&job, &design, &schedule, &truth(0.9, 0.75), &spec, &AtomicBool::new(false)).unwrap();
+    let t = track(&job, &design, &schedule, &truth(0.9, 0.75), &spec, &|_| {}, &AtomicBool::new(false)).unwrap();
     assert!(t.replans.iter().any(|r| r.score_mm > job.tolerance_mm), "every look found a robust plan");
     let closed = t.closed_loop_error.unwrap().judged_mm();
     assert!(t.closed_met && closed <= job.tolerance_mm, "closed loop {closed:.2} mm of {}", job.tolerance_mm);

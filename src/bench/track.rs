@@ -127,7 +127,7 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
                     replan_median_s: None,
                     error: None,
                 };
-                match track(job, design, schedule, &truth, &spec, &AtomicBool::new(false)) {
+                match track(job, design, schedule, &truth, &spec, &|_| {}, &AtomicBool::new(false)) {
                     Ok(t) => {
                         let mut own: Vec<f64> = t.replans.iter().map(|r| r.seconds).collect();
                         times.extend(own.iter().copied());

@@ -10,7 +10,6 @@ use crate::io::artifacts::Answer;
 use crate::model::design::Design;
 use crate::model::options::ModelOptions;
 use clap::Args;
-use nalgebra::Vector2;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -155,14 +154,14 @@ pub fn run_track(args: TrackArgs, out: &mut dyn Write) -> Result<(), CliError> {
     };
     let answer = Answer::of(&doc)
         .map_err(|e| CliError::input(args.answer.as_deref().map_or("answer".into(), shown), FieldError::new("", e)))?;
-    let tracked =
-        track(&job, &answer.design, &answer.schedule, &truth, &spec, &AtomicBool::new(false)).map_err(|e| match e {
+    let tracked = track(&job, &answer.design, &answer.schedule, &truth, &spec, &|_| {}, &AtomicBool::new(false))
+        .map_err(|e| match e {
             crate::inverse::InverseError::Invalid(f) => CliError::input(shown(&args.job), f),
             other => CliError::Failed(other.to_string()),
         })?;
     out_dir(&args.out)?;
     write_file(&args.out.join("track.json"), &serde_json::to_string_pretty(&tracked)?)?;
-    write_file(&args.out.join("path.svg"), &track_svg(&job, &answer, &tracked))?;
+    write_file(&args.out.join("path.svg"), &answer.track_svg(&job, &tracked))?;
     write!(out, "{}", table(&job, &truth, &tracked))?;
     // As optimise does for an answer that is not met: 1.
     if tracked.closed_met {
@@ -225,25 +224,4 @@ pub fn table(job: &Job, truth: &ModelOptions, t: &Tracked) -> String {
         s += &format!("the world could not run the schedule: {f}\n");
     }
     s
-}
-
-fn track_svg(job: &Job, answer: &Answer, t: &Tracked) -> String {
-    let v = |p: &[[f64; 2]]| -> Vec<Vector2<f64>> { p.iter().map(|p| Vector2::new(p[0], p[1])).collect() };
-    let replans: Vec<usize> = t.replans.iter().map(|r| r.cycles_done as usize).collect();
-    let judged = |e: &Option<PathError>| mm(e, PathError::judged_mm);
-    let caption = vec![format!(
-        "Closed loop {} against open loop {} (tolerance {} mm), {} re-plans",
-        judged(&t.closed_loop_error),
-        judged(&t.open_loop_error),
-        crate::error::num(job.tolerance_mm),
-        t.replans.len()
-    )];
-    crate::io::svg::track_svg(
-        &v(&job.target.points),
-        &v(&t.closed_loop),
-        &v(&t.open_loop),
-        &replans,
-        Some(&answer.start_pose(job)),
-        &caption,
-    )
 }

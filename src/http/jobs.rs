@@ -4,8 +4,10 @@ use super::error::{ApiError, ErrorBody};
 use super::input::{Body, Query};
 use super::{AppState, MAX_LIST, file, json};
 use crate::inverse::Job;
+use crate::inverse::track::Tracked;
 use crate::io::artifacts::Answer;
 use crate::jobs::queue::{JobOut, Submitted};
+use crate::jobs::track::TrackRequest;
 use crate::store::JobStatus;
 use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
@@ -173,8 +175,20 @@ pub async fn cancel(State(app): State<AppState>, Path(id): Path<String>) -> Resu
 }
 
 /// The job's result, read as the files are drawn from it; 409 while there is none.
-async fn answer_of(app: &AppState, id: &str) -> Result<(Job, Answer), ApiError> {
+/// The job, answer and (a closed-loop run's) paths that `id`'s files draw: a closed-loop run
+/// draws its parent's sheet.
+async fn answer_of(app: &AppState, id: &str) -> Result<(Job, Answer, Option<Tracked>), ApiError> {
     let out = find(app, id).await?;
+    if out.track.is_some()
+        && let Some(parent) = &out.parent
+    {
+        let tracked = match &out.result {
+            Some(doc) => Some(serde_json::from_value(doc.clone()).map_err(|e| ApiError::internal(e.to_string()))?),
+            None => None,
+        };
+        let (job, answer, _) = Box::pin(answer_of(app, parent)).await?;
+        return Ok((job, answer, tracked));
+    }
     let Some(result) = &out.result else {
         return Err(ApiError::conflict(format!(
             "job {} is {} and has no result",
@@ -187,7 +201,7 @@ async fn answer_of(app: &AppState, id: &str) -> Result<(Job, Answer), ApiError> 
         out.job.as_ref().and_then(|j| serde_json::from_value(j.clone()).ok()).ok_or_else(|| {
             ApiError::internal(format!("job {}: the stored job cannot be read", crate::error::quote(id)))
         })?;
-    Ok((job, answer))
+    Ok((job, answer, None))
 }
 
 #[utoipa::path(
@@ -204,8 +218,11 @@ async fn answer_of(app: &AppState, id: &str) -> Result<(Job, Answer), ApiError> 
     )
 )]
 pub async fn path_svg(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
-    let (job, answer) = answer_of(&app, &id).await?;
-    Ok(file("image/svg+xml", answer.path_svg(&job)).into_response())
+    let svg = match answer_of(&app, &id).await? {
+        (job, answer, Some(tracked)) => answer.track_svg(&job, &tracked),
+        (job, answer, None) => answer.path_svg(&job),
+    };
+    Ok(file("image/svg+xml", svg).into_response())
 }
 
 #[utoipa::path(
@@ -222,7 +239,7 @@ pub async fn path_svg(State(app): State<AppState>, Path(id): Path<String>) -> Re
     )
 )]
 pub async fn pattern_svg(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
-    let (job, answer) = answer_of(&app, &id).await?;
+    let (job, answer, _) = answer_of(&app, &id).await?;
     Ok(file("image/svg+xml", answer.pattern_svg(&job)).into_response())
 }
 
@@ -240,7 +257,7 @@ pub async fn pattern_svg(State(app): State<AppState>, Path(id): Path<String>) ->
     )
 )]
 pub async fn design_fold(State(app): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
-    let (_, answer) = answer_of(&app, &id).await?;
+    let (_, answer, _) = answer_of(&app, &id).await?;
     Ok(file("application/json", answer.fold_json()).into_response())
 }
 
@@ -284,4 +301,45 @@ pub async fn replan(
 ) -> Result<Response, ApiError> {
     let out = app.jobs.replan(&id, request).await?;
     Ok(answer(StatusCode::CREATED, &out))
+}
+
+#[utoipa::path(
+    post,
+    path = "/v1/jobs/{id}/track",
+    operation_id = "track_job",
+    tag = "jobs",
+    description = "A simulated closed-loop run of the job's answer, queued as a job of its own (202, Location its URL): the world is the \
+model under the job's options with μ90/μ0 multiplied by `friction_ratio` (μ at 0° kept) and `beta_offset_deg` added to the pouch's error; \
+the controller sees the world's cycle-end pose every `every` cycles (with Gaussian noise of `noise_mm`, from `seed`), re-plans as \
+`POST /v1/jobs/{id}/replan` does and runs the first `every` cycles of each new plan, to the target's end. Beside it the open loop, the \
+answer run in the same world. `GET /v1/jobs/{run id}` shows its progress (`evaluations` the re-plans so far, `cycles_done` the world's \
+cycles) and, once done, both paths with their errors; its path.svg draws them; `DELETE` cancels it. The same request while one runs is that \
+run. The id may be a child's: its parent's answer runs. Limits: `friction_ratio` 0.5 to 2, `beta_offset_deg` −3 to 3, `replan_seconds` at \
+most 10 (default 2), and the looks (the job's cycle cap over `every`) times `replan_seconds` within the server's job time (422 naming \
+`every`). 409 while the job has no answer. Needs the server's token, when it has one (401).",
+    params(("id" = String, Path, description = "The job's id, or one of its children's")),
+    request_body(content = TrackRequest, example = json!({"friction_ratio": 0.9, "beta_offset_deg": 0.5, "every": 5})),
+    security((), ("bearer" = [])),
+    responses(
+        (status = 202, description = "Queued or running", body = JobOut, headers(("Location" = String, description = "The run's URL")), links(
+            ("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))),
+            ("CancelJob" = (operation_id = "cancel_job", parameters(("id" = "$response.body#/id")))),
+        )),
+        (status = 400, description = "The body is not JSON", body = ErrorBody),
+        (status = 401, description = "The server has a token and the request did not carry it", body = ErrorBody),
+        (status = 404, description = "No such job", body = ErrorBody),
+        (status = 409, description = "The job has no answer to run (yet)", body = ErrorBody),
+        (status = 413, description = "The body is larger than 2 MiB", body = ErrorBody),
+        (status = 422, description = "Invalid request; `field` names it", body = ErrorBody),
+        (status = 429, description = "The queue is full, or the server is stopping", body = ErrorBody, headers(("Retry-After" = u64, description = "Seconds to wait"))),
+    )
+)]
+pub async fn track(
+    State(app): State<AppState>,
+    Path(id): Path<String>,
+    Body(request): Body<TrackRequest>,
+) -> Result<Response, ApiError> {
+    let (Submitted::Queued(out) | Submitted::Existing(out) | Submitted::Cached(out)) =
+        app.jobs.track(&id, request).await?;
+    Ok(answer(StatusCode::ACCEPTED, &out))
 }

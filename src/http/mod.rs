@@ -192,6 +192,7 @@ fn api() -> OpenApiRouter<AppState> {
         .routes(routes!(jobs::submit, jobs::list))
         .routes(routes!(jobs::get, jobs::cancel))
         .routes(routes!(jobs::replan))
+        .routes(routes!(jobs::track))
         .routes(routes!(jobs::path_svg))
         .routes(routes!(jobs::pattern_svg))
         .routes(routes!(jobs::design_fold))

@@ -9,7 +9,7 @@ use crate::inverse::job::{
     FRICTION_RATIO_HI_RANGE, FRICTION_RATIO_LO_RANGE, MAX_BETA_ERROR_DEG, MAX_EVALUATIONS, MAX_MIN_SECTOR_DEG,
     MAX_SECONDS, MAX_SEGMENTS as MAX_JOB_SEGMENTS, MAX_TARGET_MM, MAX_TARGET_POINTS,
 };
-use crate::inverse::replan::MAX_OBSERVATIONS;
+use crate::inverse::replan::{BETA_OFFSET_RANGE_DEG, FRICTION_RATIO_RANGE, MAX_OBSERVATIONS};
 use crate::jobs::queue::MAX_SERVICE_REPLAN_SECONDS;
 use crate::model::design::{LENGTH_RANGE_MM, SECTOR_RANGE_DEG, THETA_V_RANGE_DEG};
 use crate::model::friction::{MAX_MU, MAX_TABLE_POINTS};
@@ -130,6 +130,14 @@ fn rules() -> Vec<(String, Value)> {
     add("/Fabrication/properties/min_sector_deg", range(0.0, MAX_MIN_SECTOR_DEG));
     add("/ReplanRequest/properties/observed", json!({"minItems": 1, "maxItems": MAX_OBSERVATIONS}));
     add("/ReplanRequest/properties/seconds", json!({"exclusiveMinimum": 0.0, "maximum": MAX_SERVICE_REPLAN_SECONDS}));
+    add("/TrackRequest/properties/friction_ratio", range(FRICTION_RATIO_RANGE.0, FRICTION_RATIO_RANGE.1));
+    add("/TrackRequest/properties/beta_offset_deg", range(BETA_OFFSET_RANGE_DEG.0, BETA_OFFSET_RANGE_DEG.1));
+    add("/TrackRequest/properties/every", json!({"minimum": 1, "maximum": crate::inverse::track::MAX_EVERY}));
+    add("/TrackRequest/properties/noise_mm", range(0.0, crate::inverse::track::MAX_NOISE_MM));
+    add(
+        "/TrackRequest/properties/replan_seconds",
+        json!({"exclusiveMinimum": 0.0, "maximum": MAX_SERVICE_REPLAN_SECONDS}),
+    );
     add("/Observation/properties/com", pair());
     add("/Observation/properties/com/items", range(-MAX_START_MM, MAX_START_MM));
     add("/Observation/properties/heading_deg", range(-3600.0, 3600.0));

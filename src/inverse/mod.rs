@@ -46,7 +46,8 @@ use std::collections::HashSet;
 use std::sync::atomic::AtomicBool;
 use target::{HAUSDORFF_STEP_MM, Polyline};
 
-/// How the search is going, reported after every round and every checked answer.
+/// How the search is going, reported after every round and every checked answer. A closed-loop
+/// run's counts its looks instead: `evaluations` its re-plans, `cycles_done` the world's cycles.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct Progress {
     pub evaluations: u64,
@@ -54,6 +55,9 @@ pub struct Progress {
     /// included (met when within the tolerance).
     pub best_error_mm: Option<f64>,
     pub elapsed_s: f64,
+    /// A closed-loop run's: the cycles its world has run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycles_done: Option<u64>,
 }
 
 /// Why the search ended.
@@ -246,6 +250,7 @@ pub fn optimise(
             evaluations: meter.used(),
             best_error_mm: best.as_ref().map(|b| b.score),
             elapsed_s: meter.seconds(),
+            cycles_done: None,
         })
     };
     let mut ending = Ending::Evaluations;

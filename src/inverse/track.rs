@@ -19,6 +19,11 @@ use rand::{Rng, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 
+/// The most cycles between looks.
+pub const MAX_EVERY: u32 = 10_000;
+/// The largest observation noise, mm.
+pub const MAX_NOISE_MM: f64 = 100.0;
+
 /// How the experiment runs.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -43,16 +48,16 @@ fn default_replan_seconds() -> f64 {
 
 impl TrackSpec {
     pub fn validate(&self) -> Result<(), FieldError> {
-        if self.every == 0 || self.every > 10_000 {
-            return Err(FieldError::new("every", format!("must lie in 1..=10000 cycles (got {})", self.every)));
+        if self.every == 0 || self.every > MAX_EVERY {
+            return Err(FieldError::new("every", format!("must lie in 1..={MAX_EVERY} cycles (got {})", self.every)));
         }
-        in_range("noise_mm", self.noise_mm, 0.0, 100.0, " mm")?;
+        in_range("noise_mm", self.noise_mm, 0.0, MAX_NOISE_MM, " mm")?;
         in_range("replan_seconds", self.replan_seconds, 0.01, super::replan::MAX_REPLAN_SECONDS, " s")
     }
 }
 
 /// One re-plan of the experiment.
-#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ReplanPoint {
     pub cycles_done: u32,
     /// The pose the controller saw (noise included).
@@ -69,7 +74,7 @@ pub struct ReplanPoint {
 }
 
 /// What the experiment saw.
-#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+#[derive(Clone, Debug, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Tracked {
     /// The first answer run in the world: the start, then every cycle's end.
     pub open_loop: Vec<[f64; 2]>,
@@ -103,14 +108,25 @@ fn xy(p: &[Vector2<f64>]) -> Vec<[f64; 2]> {
     p.iter().map(|p| [p.x, p.y]).collect()
 }
 
+/// How far the experiment has got, reported at every look.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TrackProgress {
+    /// Cycles the world has run.
+    pub cycles_done: u64,
+    /// Re-plans made (out of time or not).
+    pub replans: usize,
+}
+
 /// Runs the experiment: `answer` is the open-loop schedule (its start the job's), `truth` the
-/// world's options.
+/// world's options. `progress` hears of every look; `cancel` ends it (as
+/// [`InverseError::NoAnswer`] of [`super::Unanswered::Cancelled`]) within a re-plan's poll.
 pub fn track(
     job: &Job,
     design: &Design,
     answer: &Schedule,
     truth: &ModelOptions,
     spec: &TrackSpec,
+    progress: &dyn Fn(TrackProgress),
     cancel: &AtomicBool,
 ) -> Result<Tracked, InverseError> {
     job.validate()?;
@@ -168,6 +184,10 @@ pub fn track(
             heading_deg: (last.heading + spec.noise_mm / radius * normal(&mut rng)).to_degrees(),
         };
         observed.push(seen);
+        progress(TrackProgress { cycles_done: executed.cycles(), replans: replans.len() + missed });
+        if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(InverseError::NoAnswer(super::Unanswered::Cancelled));
+        }
         if executed.cycles() >= cap {
             break;
         }

@@ -3,7 +3,7 @@
 //! `path.svg`, `pattern.svg` and `design.fold`.
 
 use super::fold::fold_file;
-use super::svg::{Placement, StartPose, path_svg, pattern_svg};
+use super::svg::{Placement, StartPose, path_svg, pattern_svg, track_svg};
 use crate::inverse::{Job, PathError};
 use crate::model::design::Design;
 use crate::model::design::PointId;
@@ -69,6 +69,29 @@ impl Answer {
             robust: d.robust,
             sheet,
         })
+    }
+
+    /// A closed-loop run of this answer: the target, the closed loop (re-plans marked) and the
+    /// open loop in the same world, with the sheet at its start.
+    pub fn track_svg(&self, job: &Job, t: &crate::inverse::track::Tracked) -> String {
+        let xy = |p: &[[f64; 2]]| -> Vec<Vector2<f64>> { p.iter().map(|p| Vector2::new(p[0], p[1])).collect() };
+        let replans: Vec<usize> = t.replans.iter().map(|r| r.cycles_done as usize).collect();
+        let judged = |e: &Option<PathError>| e.map_or("cannot run".to_string(), |e| format!("{:.2} mm", e.judged_mm()));
+        let caption = vec![format!(
+            "Closed loop {} against open loop {} (tolerance {} mm), {} re-plans",
+            judged(&t.closed_loop_error),
+            judged(&t.open_loop_error),
+            crate::error::num(job.tolerance_mm),
+            t.replans.len()
+        )];
+        track_svg(
+            &xy(&job.target.points),
+            &xy(&t.closed_loop),
+            &xy(&t.open_loop),
+            &replans,
+            Some(&self.start_pose(job)),
+            &caption,
+        )
     }
 
     /// The target, the predicted path (segment switches marked), the worst scenario's path and

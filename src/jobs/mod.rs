@@ -8,3 +8,4 @@ pub mod inverse;
 mod pipeline;
 pub mod queue;
 pub mod sweep;
+pub mod track;

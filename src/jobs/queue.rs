@@ -15,7 +15,8 @@ use crate::error::FieldError;
 use crate::inverse::{Ending, InverseError, Job, Progress, Unanswered};
 use crate::io::documents::PlanInHand;
 use crate::jobs::inverse;
-use crate::store::{JobRow, JobStatus, NewJob, Store, StoreError};
+use crate::jobs::track::TrackRequest;
+use crate::store::{JobKind, JobRow, JobStatus, NewJob, Store, StoreError};
 use serde::Serialize;
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -59,9 +60,14 @@ pub struct JobOut {
     pub finished_at: Option<String>,
     /// Why a failed job failed.
     pub error: Option<String>,
-    /// A re-plan's: the job whose sheet it re-plans.
+    /// A re-plan's or a closed-loop run's: the job whose sheet it runs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub parent: Option<String>,
+    /// A closed-loop run's: the world and the looks it was asked for, every default written
+    /// out (left out of listings).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<TrackRequest>)]
+    pub track: Option<serde_json::Value>,
     /// The job's re-plans in the order they were made (left out of listings and of re-plans).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub replans: Vec<ReplanSummary>,
@@ -70,10 +76,19 @@ pub struct JobOut {
     #[schema(value_type = Option<Job>)]
     pub job: Option<serde_json::Value>,
     /// The result document, as `optimise` prints it: once done, or when cancelled after an
-    /// answer was found (its best so far). Left out of listings.
+    /// answer was found (its best so far); a closed-loop run's, as `track` writes it. Left out
+    /// of listings.
     #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<crate::io::documents::InverseOut>)]
+    #[schema(value_type = Option<JobResult<'static>>)]
     pub result: Option<serde_json::Value>,
+}
+
+/// A job's result document: a search's or a re-plan's answer, or a closed-loop run's paths.
+#[derive(Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum JobResult<'a> {
+    Answer(Box<crate::io::documents::InverseOut<'a>>),
+    Track(Box<crate::inverse::track::Tracked>),
 }
 
 impl JobOut {
@@ -103,9 +118,12 @@ impl JobOut {
                 && let Some(started) = lock(&live.started)
             {
                 let elapsed_s = started.elapsed().as_secs_f64();
-                progress = Some(progress.map_or(Progress { evaluations: 0, best_error_mm: None, elapsed_s }, |p| {
-                    Progress { elapsed_s: p.elapsed_s.max(elapsed_s), ..p }
-                }));
+                progress = Some(
+                    progress
+                        .map_or(Progress { evaluations: 0, best_error_mm: None, elapsed_s, cycles_done: None }, |p| {
+                            Progress { elapsed_s: p.elapsed_s.max(elapsed_s), ..p }
+                        }),
+                );
             }
             error = guard(&live.error).clone().or(error);
         }
@@ -121,6 +139,11 @@ impl JobOut {
             job: if documents { serde_json::from_str(&row.job).ok() } else { None },
             result: if documents { parse(&row.result) } else { None },
             parent: row.parent.clone(),
+            track: if documents && row.kind() == JobKind::Track {
+                row.run.as_deref().and_then(|t| serde_json::from_str(t).ok())
+            } else {
+                None
+            },
             replans: Vec::new(),
         }
     }
@@ -206,8 +229,8 @@ pub enum QueueError {
     Finished { id: String, status: JobStatus },
     #[error("{0}")]
     Store(#[from] StoreError),
-    /// A re-plan of a job that has no answer (yet): its sheet is not known.
-    #[error("job {} has no answer to re-plan ({})", crate::error::quote(id), status.name())]
+    /// A re-plan or a closed-loop run of a job that has no answer (yet): its sheet is not known.
+    #[error("job {} has no answer to run ({})", crate::error::quote(id), status.name())]
     Unanswered { id: String, status: JobStatus },
     /// As many re-plans are running as the server has workers.
     #[error("{0} re-plans are running, as many as the server has workers; try again in 1 s")]
@@ -387,51 +410,37 @@ impl JobQueue {
             out.result = Some(doc);
             return Ok(Submitted::Cached(out));
         }
-        if let Some(row) = store.job_by_key(&key, &[JobStatus::Queued, JobStatus::Running]).await? {
+        if let Some(existing) = self.queued_as(&key).await? {
+            return Ok(Submitted::Existing(existing));
+        }
+        let row =
+            store.insert_job(&NewJob { id: &new_id(), key: &key, job: &job.canonical(), cached_result: None }).await?;
+        self.enqueue(&row.id);
+        Ok(Submitted::Queued(JobOut::of(&row, None)))
+    }
+
+    /// The job of `key` if one is queued or running (and has not failed); else room for one
+    /// more, or [`QueueError::Full`]. Called under `submitting`.
+    async fn queued_as(&self, key: &str) -> Result<Option<JobOut>, QueueError> {
+        if let Some(row) = self.inner.store.job_by_key(key, &[JobStatus::Queued, JobStatus::Running]).await? {
             let live = guard(&self.inner.state).live.get(&row.id).cloned();
             if !live.as_ref().is_some_and(|l| l.failed()) {
-                return Ok(Submitted::Existing(JobOut::of(&row, live.as_deref())));
+                return Ok(Some(JobOut::of(&row, live.as_deref())));
             }
         }
         let queued = self.depth();
         if queued >= self.inner.config.capacity {
             return Err(QueueError::Full { queued, retry_after_s: RETRY_AFTER_S });
         }
-        let row =
-            store.insert_job(&NewJob { id: &new_id(), key: &key, job: &job.canonical(), cached_result: None }).await?;
-        {
-            let mut state = guard(&self.inner.state);
-            state.live.insert(row.id.clone(), Live::new(JobStatus::Queued));
-            state.queue.push_back(row.id.clone());
-        }
-        self.inner.wake.notify_one();
-        Ok(Submitted::Queued(JobOut::of(&row, None)))
+        Ok(None)
     }
 
     /// Re-plans the sheet of job `id` (or, for a re-plan's id, of its parent) from a run of it:
     /// fits, plans the rest and stores the answer as a done child job, which it returns.
     pub async fn replan(&self, id: &str, request: ReplanRequest) -> Result<Arc<JobOut>, QueueError> {
-        let seconds = request.seconds.unwrap_or(SERVICE_REPLAN_SECONDS);
-        if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_SERVICE_REPLAN_SECONDS) {
-            return Err(FieldError::new(
-                "seconds",
-                format!("must lie in (0, {MAX_SERVICE_REPLAN_SECONDS}] s (got {})", crate::error::num(seconds)),
-            )
-            .into());
-        }
+        let seconds = service_replan_seconds("seconds", request.seconds)?;
         let store = &self.inner.store;
-        let mut row = store.job(id).await?.ok_or_else(|| QueueError::NotFound(id.to_string()))?;
-        if let Some(parent) = row.parent.clone() {
-            row = store.job(&parent).await?.ok_or(QueueError::NotFound(parent))?;
-        }
-        let answer = row.result.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
-        let (Some(answer), JobStatus::Done | JobStatus::Cancelled) = (answer, row.status) else {
-            return Err(QueueError::Unanswered { id: row.id.clone(), status: row.status });
-        };
-        let job: Job =
-            serde_json::from_str(&row.job).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
-        let parsed = crate::io::artifacts::Answer::of(&answer)
-            .map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
+        let (row, job, parsed) = answered(store, id).await?;
         // The plan in hand: the request's, else the job's answer (never an earlier re-plan that
         // the request does not name: its user may not have followed it).
         let (following, in_hand) = match request.following.clone() {
@@ -476,6 +485,36 @@ impl JobQueue {
         let child = store.insert_replan(&new_id(), &row.id, &row.job, &run, &doc.to_string()).await?;
         self.forget(&row.id);
         Ok(Arc::new(JobOut::of(&child, None)))
+    }
+
+    /// Queues a closed-loop run of job `id`'s answer (or, for a child's id, its parent's): a job
+    /// of its own, which shows its progress and can be cancelled. The same request while one
+    /// is queued or running is that one.
+    pub async fn track(&self, id: &str, request: TrackRequest) -> Result<Submitted, QueueError> {
+        if *self.inner.stopping.borrow() {
+            return Err(QueueError::Stopping);
+        }
+        let store = &self.inner.store;
+        let (row, job, _) = answered(store, id).await?;
+        request.validate(&job, self.inner.config.max_job_seconds)?;
+        let canonical = serde_json::to_string(&request).expect("a request of finite numbers serialises");
+        let key = crate::store::track_key(&row.id, &canonical);
+        let _one_at_a_time = self.inner.submitting.lock().await;
+        if let Some(existing) = self.queued_as(&key).await? {
+            return Ok(Submitted::Existing(existing));
+        }
+        let child = store.insert_track(&new_id(), &row.id, &row.job, &canonical).await?;
+        self.enqueue(&child.id);
+        Ok(Submitted::Queued(JobOut::of(&child, None)))
+    }
+
+    fn enqueue(&self, id: &str) {
+        {
+            let mut state = guard(&self.inner.state);
+            state.live.insert(id.to_string(), Live::new(JobStatus::Queued));
+            state.queue.push_back(id.to_string());
+        }
+        self.inner.wake.notify_one();
     }
 
     /// Drops a finished job from the memory of finished jobs (a re-plan changed its listing).
@@ -604,6 +643,34 @@ impl JobQueue {
 /// A job id: 16 hex digits, random.
 /// Sets its flag when dropped: work on a blocking thread stops when the request waiting for it
 /// is dropped.
+/// A re-plan's time cap over HTTP: `asked`, else the default, within the service's bound.
+pub fn service_replan_seconds(path: &str, asked: Option<f64>) -> Result<f64, FieldError> {
+    let seconds = asked.unwrap_or(SERVICE_REPLAN_SECONDS);
+    if seconds.is_finite() && seconds > 0.0 && seconds <= MAX_SERVICE_REPLAN_SECONDS {
+        Ok(seconds)
+    } else {
+        let got = crate::error::num(seconds);
+        Err(FieldError::new(path, format!("must lie in (0, {MAX_SERVICE_REPLAN_SECONDS}] s (got {got})")))
+    }
+}
+
+/// The job whose answer `id` runs (`id` itself, or a child's parent), its job and its answer;
+/// [`QueueError::Unanswered`] while it has none.
+async fn answered(store: &Store, id: &str) -> Result<(JobRow, Job, crate::io::artifacts::Answer), QueueError> {
+    let mut row = store.job(id).await?.ok_or_else(|| QueueError::NotFound(id.to_string()))?;
+    if let Some(parent) = row.parent.clone() {
+        row = store.job(&parent).await?.ok_or(QueueError::NotFound(parent))?;
+    }
+    let answer = row.result.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
+    let (Some(answer), JobStatus::Done | JobStatus::Cancelled) = (answer, row.status) else {
+        return Err(QueueError::Unanswered { id: row.id.clone(), status: row.status });
+    };
+    let job: Job = serde_json::from_str(&row.job).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
+    let parsed =
+        crate::io::artifacts::Answer::of(&answer).map_err(|e| StoreError::Corrupt(format!("job {}: {e}", row.id)))?;
+    Ok((row, job, parsed))
+}
+
 struct CancelOnDrop(Arc<AtomicBool>);
 
 impl Drop for CancelOnDrop {
@@ -693,35 +760,82 @@ fn fail_when_stored(inner: &Arc<Inner>, id: &str, live: &Arc<Live>, e: &StoreErr
     });
 }
 
+/// What a worker runs: a search, or a closed-loop run of a job's answer.
+enum Work {
+    Search { job: Job, seeds: Vec<crate::model::design::Design> },
+    Track { job: Job, answer: Box<crate::io::artifacts::Answer>, request: TrackRequest },
+}
+
+impl Work {
+    /// The work a stored row asks for; Err says why it cannot run.
+    async fn of(inner: &Inner, row: &JobRow) -> Result<Work, String> {
+        let mut job: Job = crate::io::parse(&row.job).map_err(|e| format!("the stored job cannot be read: {e}"))?;
+        if row.kind() == JobKind::Track {
+            let request = row.run.as_deref().ok_or("the stored run has no request")?;
+            let request: TrackRequest =
+                crate::io::parse(request).map_err(|e| format!("the stored request cannot be read: {e}"))?;
+            let parent = row.parent.as_deref().ok_or("the stored run has no job")?;
+            let (_, _, answer) = answered(&inner.store, parent).await.map_err(|e| e.to_string())?;
+            return Ok(Work::Track { job, answer: Box::new(answer), request });
+        }
+        let seeds = inverse::seeds(&inner.store, &job).await.unwrap_or_else(|e| {
+            tracing::warn!(job = %row.id, "no stored designs to start from: {e}");
+            Vec::new()
+        });
+        // A job with no time cap of its own runs under the server's.
+        job.budget.seconds = Some(job.budget.seconds_or(inner.config.max_job_seconds));
+        Ok(Work::Search { job, seeds })
+    }
+
+    fn job(&self) -> &Job {
+        match self {
+            Work::Search { job, .. } | Work::Track { job, .. } => job,
+        }
+    }
+
+    /// Runs it to its end (CPU-bound: on a blocking thread), telling `live` how it goes.
+    fn run(&self, live: &Live) -> Result<serde_json::Value, InverseError> {
+        match self {
+            Work::Search { job, seeds } => {
+                inverse::solve(job, seeds, &|p: &Progress| *guard(&live.progress) = Some(*p), &live.cancel)
+            }
+            Work::Track { job, answer, request } => {
+                let progress = |p: crate::inverse::track::TrackProgress| {
+                    let elapsed_s = lock(&live.started).map_or(0.0, |t| t.elapsed().as_secs_f64());
+                    *guard(&live.progress) = Some(Progress {
+                        evaluations: p.replans as u64,
+                        best_error_mm: None,
+                        elapsed_s,
+                        cycles_done: Some(p.cycles_done),
+                    });
+                };
+                crate::jobs::track::run(job, &answer.design, &answer.schedule, request, &progress, &live.cancel)
+            }
+        }
+    }
+}
+
 /// Runs one job to its end and records how it ended.
 async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError> {
     let store = &inner.store;
     let Some(row) = store.job(id).await? else { return Ok(()) };
-    let job: Job = match crate::io::parse(&row.job) {
-        Ok(job) => job,
-        Err(e) => {
-            store
-                .finish_job(id, JobStatus::Failed, None, None, Some(&format!("the stored job cannot be read: {e}")))
-                .await?;
+    let work = match Work::of(inner, &row).await {
+        Ok(work) => work,
+        Err(why) => {
+            store.finish_job(id, JobStatus::Failed, None, None, Some(&why)).await?;
             live.status.send_replace(JobStatus::Failed);
             return Ok(());
         }
     };
     store.start_job(id).await?;
     live.status.send_replace(JobStatus::Running);
-    let seeds = inverse::seeds(store, &job).await.unwrap_or_else(|e| {
-        tracing::warn!(job = %id, "no stored designs to start from: {e}");
-        Vec::new()
-    });
+    let job = work.job().clone();
+    let searched = matches!(work, Work::Search { .. });
     let solving = {
-        // A job with no time cap of its own runs under the server's.
-        let mut job = job.clone();
-        job.budget.seconds = Some(job.budget.seconds_or(inner.config.max_job_seconds));
         let live = live.clone();
         tokio::task::spawn_blocking(move || {
             *guard(&live.started) = Some(std::time::Instant::now());
-            let progress = |p: &Progress| *guard(&live.progress) = Some(*p);
-            inverse::solve(&job, &seeds, &progress, &live.cancel)
+            work.run(&live)
         })
     };
     tokio::pin!(solving);
@@ -745,12 +859,16 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
     };
     // The last word on progress is the answer's own: its evaluations include the final checks.
     let last = match &outcome {
-        Ok(Ok(doc)) => Some(Progress {
+        Ok(Ok(doc)) if searched => Some(Progress {
             evaluations: doc["evaluations"].as_u64().unwrap_or_default(),
             best_error_mm: doc["error"]["hausdorff_mm"].as_f64(),
             elapsed_s: doc["seconds"].as_f64().unwrap_or_default(),
+            cycles_done: None,
         }),
-        _ => lock(&live.progress),
+        _ => {
+            let elapsed_s = lock(&live.started).map(|t| t.elapsed().as_secs_f64());
+            lock(&live.progress).map(|p| Progress { elapsed_s: elapsed_s.unwrap_or(p.elapsed_s), ..p })
+        }
     };
     *guard(&live.progress) = last;
     let progress = last.map(|p| serde_json::to_string(&p).unwrap_or_default());
@@ -770,7 +888,9 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
             }
         }
         Ok(Ok(doc)) => {
-            inverse::keep(store, &job, &doc).await?;
+            if searched {
+                inverse::keep(store, &job, &doc).await?;
+            }
             store.finish_job(id, JobStatus::Done, progress.as_deref(), Some(&doc.to_string()), None).await?;
             end(JobStatus::Done);
         }

@@ -41,12 +41,45 @@ pub struct JobRow {
     pub created_at: String,
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
-    /// A re-plan's: the job whose sheet it re-plans.
+    /// A re-plan's or a closed-loop run's: the job whose sheet it runs.
     pub parent: Option<String>,
+    /// A re-plan's or a closed-loop run's request, as JSON.
+    pub run: Option<String>,
+}
+
+/// The kinds of job, told apart by the key's prefix (a search's key is its digest).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JobKind {
+    /// An inverse-design search.
+    Search,
+    /// A re-plan of the parent's sheet from a run of it (recorded done).
+    Replan,
+    /// A simulated closed-loop run of the parent's answer, queued and run as a search is.
+    Track,
+}
+
+const REPLAN_KEY: &str = "replan:";
+const TRACK_KEY: &str = "track:";
+
+/// The key of a closed-loop run of `parent` asked by `request` (canonical JSON).
+pub fn track_key(parent: &str, request: &str) -> String {
+    format!("{TRACK_KEY}{parent}:{request}")
+}
+
+impl JobRow {
+    pub fn kind(&self) -> JobKind {
+        if self.key.starts_with(REPLAN_KEY) {
+            JobKind::Replan
+        } else if self.key.starts_with(TRACK_KEY) {
+            JobKind::Track
+        } else {
+            JobKind::Search
+        }
+    }
 }
 
 const JOB_COLUMNS: &str =
-    "seq, id, key, job, status, cached, progress, result, error, created_at, started_at, finished_at, parent";
+    "seq, id, key, job, status, cached, progress, result, error, created_at, started_at, finished_at, parent, run";
 
 /// A row of `SELECT {JOB_COLUMNS}` as SQLite holds it.
 #[derive(sqlx::FromRow)]
@@ -64,6 +97,7 @@ struct JobRecord {
     started_at: Option<String>,
     finished_at: Option<String>,
     parent: Option<String>,
+    run: Option<String>,
 }
 
 impl TryFrom<JobRecord> for JobRow {
@@ -86,6 +120,7 @@ impl TryFrom<JobRecord> for JobRow {
             started_at: r.started_at,
             finished_at: r.finished_at,
             parent: r.parent,
+            run: r.run,
         })
     }
 }
@@ -147,7 +182,7 @@ impl Store {
         );
         sqlx::query(sqlx::AssertSqlSafe(sql))
             .bind(id)
-            .bind(format!("replan:{parent}"))
+            .bind(format!("{REPLAN_KEY}{parent}"))
             .bind(job)
             .bind(result)
             .bind(parent)
@@ -157,10 +192,30 @@ impl Store {
         self.job(id).await?.ok_or_else(|| StoreError::NotFound(format!("job {id}")))
     }
 
+    /// Queues a closed-loop run of `parent`'s answer: a job holding the parent's job and the
+    /// request, whose key is the request's own (`request` is its canonical JSON), so that the
+    /// same request is one run.
+    pub async fn insert_track(&self, id: &str, parent: &str, job: &str, request: &str) -> Result<JobRow, StoreError> {
+        let sql = format!(
+            "INSERT INTO jobs (id, key, job, status, cached, created_at, parent, run)
+             VALUES (?, ?, ?, 'queued', 0, {NOW}, ?, ?)"
+        );
+        sqlx::query(sqlx::AssertSqlSafe(sql))
+            .bind(id)
+            .bind(track_key(parent, request))
+            .bind(job)
+            .bind(parent)
+            .bind(request)
+            .execute(&self.pool)
+            .await?;
+        self.job(id).await?.ok_or_else(|| StoreError::NotFound(format!("job {id}")))
+    }
+
     /// A job's re-plans in the order they were made, at most [`super::MAX_PAGE`] (the latest).
     pub async fn replans(&self, parent: &str) -> Result<Vec<JobRow>, StoreError> {
         let sql = format!(
-            "SELECT {JOB_COLUMNS} FROM (SELECT {JOB_COLUMNS} FROM jobs WHERE parent = ? ORDER BY seq DESC LIMIT ?) ORDER BY seq"
+            "SELECT {JOB_COLUMNS} FROM (SELECT {JOB_COLUMNS} FROM jobs WHERE parent = ? AND key LIKE '{REPLAN_KEY}%' \
+             ORDER BY seq DESC LIMIT ?) ORDER BY seq"
         );
         job_rows(
             sqlx::query_as(sqlx::AssertSqlSafe(sql))

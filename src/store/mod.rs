@@ -20,7 +20,7 @@ mod query;
 mod results;
 mod sweeps;
 pub use atlas::AtlasInfo;
-pub use jobs::{JobPage, JobRow, JobStatus, NewJob};
+pub use jobs::{JobKind, JobPage, JobRow, JobStatus, NewJob, track_key};
 pub use merge::MergedSweep;
 pub use query::{DesignQuery, Order, Page, RobustFilter, StoredDesign};
 pub use results::result_key;
