@@ -12,17 +12,22 @@
 //! evaluation budget, give the same answer (a time budget may end a rerun elsewhere).
 
 use crate::error::FieldError;
-use crate::inverse::{Ending, InverseError, Job, Progress, Unanswered};
+use crate::inverse::{InverseError, Job, Progress};
 use crate::io::documents::PlanInHand;
 use crate::jobs::inverse;
 use crate::jobs::track::TrackRequest;
-use crate::store::{JobKind, JobRow, JobStatus, NewJob, Store, StoreError};
+use crate::store::{JobRow, JobStatus, NewJob, Store, StoreError};
 use serde::Serialize;
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 use tokio::sync::{Notify, watch};
+
+mod out;
+mod worker;
+
+pub use out::{JobOut, JobResult, ReplanSummary, Submitted};
 
 /// Progress reaches the store at most this often per job; readers of a live job see it fresh.
 pub const PROGRESS_WRITE_INTERVAL: Duration = Duration::from_millis(500);
@@ -42,136 +47,6 @@ pub struct QueueConfig {
     pub capacity: usize,
     /// Longest time budget a job may ask for, seconds (at most the library's 600 s).
     pub max_job_seconds: f64,
-}
-
-/// A job as the service shows it.
-#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
-pub struct JobOut {
-    pub id: String,
-    pub status: JobStatus,
-    /// Answered from the result cache instead of searched (in a submission's answer: this
-    /// submission was answered from the cache at once).
-    pub cached: bool,
-    /// How the search is going (while it runs) or went: evaluations, the best exactly checked
-    /// error so far (mm), seconds. Null before it starts and for cached answers.
-    pub progress: Option<Progress>,
-    pub created_at: String,
-    pub started_at: Option<String>,
-    pub finished_at: Option<String>,
-    /// Why a failed job failed.
-    pub error: Option<String>,
-    /// A re-plan's or a closed-loop run's: the job whose sheet it runs.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub parent: Option<String>,
-    /// A closed-loop run's: the world and the looks it was asked for, every default written
-    /// out (left out of listings).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<TrackRequest>)]
-    pub track: Option<serde_json::Value>,
-    /// The job's re-plans in the order they were made (left out of listings and of re-plans).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub replans: Vec<ReplanSummary>,
-    /// The job as submitted, every default written out (left out of listings).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Job>)]
-    pub job: Option<serde_json::Value>,
-    /// The result document, as `optimise` prints it: once done, or when cancelled after an
-    /// answer was found (its best so far); a closed-loop run's, as `track` writes it. Left out
-    /// of listings.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<JobResult<'static>>)]
-    pub result: Option<serde_json::Value>,
-}
-
-/// A job's result document: a search's or a re-plan's answer, or a closed-loop run's paths.
-#[derive(Serialize, utoipa::ToSchema)]
-#[serde(untagged)]
-pub enum JobResult<'a> {
-    Answer(Box<crate::io::documents::InverseOut<'a>>),
-    Track(Box<crate::inverse::track::Tracked>),
-}
-
-impl JobOut {
-    fn of(row: &JobRow, live: Option<&Live>) -> JobOut {
-        JobOut::build(row, live, true)
-    }
-
-    /// The listing's form: without the job and the result (neither is parsed).
-    fn summary_of(row: &JobRow, live: Option<&Live>) -> JobOut {
-        JobOut::build(row, live, false)
-    }
-
-    fn build(row: &JobRow, live: Option<&Live>, documents: bool) -> JobOut {
-        let parse =
-            |text: &Option<String>| text.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok());
-        let (mut status, mut progress) =
-            (row.status, row.progress.as_deref().and_then(|p| serde_json::from_str::<Progress>(p).ok()));
-        let mut error = row.error.clone();
-        if let Some(live) = live
-            && !row.status.is_final()
-        {
-            status = *live.status.borrow();
-            progress = lock(&live.progress).or(progress);
-            // The search reports between rounds and checks, which can be seconds apart: its
-            // clock is read now, so that a running job's progress moves at every look.
-            if status == JobStatus::Running
-                && let Some(started) = lock(&live.started)
-            {
-                let elapsed_s = started.elapsed().as_secs_f64();
-                progress = Some(
-                    progress
-                        .map_or(Progress { evaluations: 0, best_error_mm: None, elapsed_s, cycles_done: None }, |p| {
-                            Progress { elapsed_s: p.elapsed_s.max(elapsed_s), ..p }
-                        }),
-                );
-            }
-            error = guard(&live.error).clone().or(error);
-        }
-        JobOut {
-            id: row.id.clone(),
-            status,
-            cached: row.cached,
-            progress,
-            created_at: row.created_at.clone(),
-            started_at: row.started_at.clone(),
-            finished_at: row.finished_at.clone(),
-            error,
-            job: if documents { serde_json::from_str(&row.job).ok() } else { None },
-            result: if documents { parse(&row.result) } else { None },
-            parent: row.parent.clone(),
-            track: if documents && row.kind() == JobKind::Track {
-                row.run.as_deref().and_then(|t| serde_json::from_str(t).ok())
-            } else {
-                None
-            },
-            replans: Vec::new(),
-        }
-    }
-}
-
-/// One re-plan as its parent job lists it.
-#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
-pub struct ReplanSummary {
-    pub id: String,
-    pub created_at: String,
-    /// The cycles run when it was made.
-    pub cycles_done: Option<u64>,
-    pub met: Option<bool>,
-    pub verdict: Option<String>,
-}
-
-impl ReplanSummary {
-    fn of(row: &JobRow) -> ReplanSummary {
-        let doc =
-            row.result.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok()).unwrap_or_default();
-        ReplanSummary {
-            id: row.id.clone(),
-            created_at: row.created_at.clone(),
-            cycles_done: doc["fitted"]["cycles_done"].as_u64(),
-            met: doc["met"].as_bool(),
-            verdict: doc["verdict"].as_str().map(str::to_string),
-        }
-    }
 }
 
 /// A re-plan asked of a job: what its sheet ran and what was seen.
@@ -195,25 +70,6 @@ pub struct ReplanRequest {
 /// the answer (the library and the CLI allow [`crate::inverse::replan::MAX_REPLAN_SECONDS`]).
 pub const SERVICE_REPLAN_SECONDS: f64 = 2.0;
 pub const MAX_SERVICE_REPLAN_SECONDS: f64 = 10.0;
-
-/// How a submission was taken.
-#[derive(Clone, Debug)]
-pub enum Submitted {
-    /// A new job, queued.
-    Queued(JobOut),
-    /// The same job was already queued or running: that one.
-    Existing(JobOut),
-    /// Answered from the result cache: a done job.
-    Cached(JobOut),
-}
-
-impl Submitted {
-    pub fn job(&self) -> &JobOut {
-        match self {
-            Submitted::Queued(j) | Submitted::Existing(j) | Submitted::Cached(j) => j,
-        }
-    }
-}
 
 #[derive(Debug, thiserror::Error)]
 pub enum QueueError {
@@ -334,7 +190,7 @@ impl JobQueue {
             workers: Mutex::new(Vec::new()),
             replanning: Arc::new(tokio::sync::Semaphore::new(workers)),
         });
-        let handles = (0..inner.config.workers).map(|_| tokio::spawn(work(inner.clone()))).collect();
+        let handles = (0..inner.config.workers).map(|_| tokio::spawn(worker::work(inner.clone()))).collect();
         *guard(&inner.workers) = handles;
         Ok(JobQueue { inner })
     }
@@ -640,9 +496,6 @@ impl JobQueue {
     }
 }
 
-/// A job id: 16 hex digits, random.
-/// Sets its flag when dropped: work on a blocking thread stops when the request waiting for it
-/// is dropped.
 /// A re-plan's time cap over HTTP: `asked`, else the default, within the service's bound.
 pub fn service_replan_seconds(path: &str, asked: Option<f64>) -> Result<f64, FieldError> {
     let seconds = asked.unwrap_or(SERVICE_REPLAN_SECONDS);
@@ -671,6 +524,8 @@ async fn answered(store: &Store, id: &str) -> Result<(JobRow, Job, crate::io::ar
     Ok((row, job, parsed))
 }
 
+/// Sets its flag when dropped: work on a blocking thread stops when the request waiting for it
+/// is dropped.
 struct CancelOnDrop(Arc<AtomicBool>);
 
 impl Drop for CancelOnDrop {
@@ -679,258 +534,7 @@ impl Drop for CancelOnDrop {
     }
 }
 
+/// A job id: 16 hex digits, random.
 fn new_id() -> String {
     format!("{:016x}", rand::random::<u64>())
-}
-
-/// One worker: takes the oldest queued job and runs it, until the server stops.
-async fn work(inner: Arc<Inner>) {
-    loop {
-        let id = loop {
-            let woken = inner.wake.notified();
-            tokio::pin!(woken);
-            woken.as_mut().enable();
-            if *inner.stopping.borrow() {
-                return;
-            }
-            if let Some(id) = guard(&inner.state).queue.pop_front() {
-                break id;
-            }
-            woken.await;
-        };
-        let live = guard(&inner.state).live.get(&id).cloned();
-        if let Some(live) = live {
-            inner.busy.fetch_add(1, Ordering::Relaxed);
-            match run(&inner, &id, &live).await {
-                Ok(()) => {
-                    guard(&inner.state).live.remove(&id);
-                }
-                Err(e) => fail_when_stored(&inner, &id, &live, &e),
-            }
-            inner.busy.fetch_sub(1, Ordering::Relaxed);
-        }
-    }
-}
-
-/// Why a search failed, in words (not the ending's Rust name).
-fn failure(e: &InverseError) -> String {
-    let why = match e {
-        InverseError::NoAnswer(Unanswered::Time) => "its time budget (budget.seconds) was spent",
-        InverseError::NoAnswer(Unanswered::Evaluations) => "its evaluation budget (budget.evaluations) was spent",
-        InverseError::NoAnswer(Unanswered::Exhausted) => "every design the bounds allow was tried",
-        InverseError::NoAnswer(Unanswered::Cancelled) => "it was cancelled",
-        InverseError::Invalid(_) => return e.to_string(),
-    };
-    format!("the search ended before any schedule was checked: {why}")
-}
-
-/// How often a failure the store refused is offered to it again.
-const RECORD_RETRY: Duration = Duration::from_secs(1);
-
-/// A job whose store write failed (a full disk, a broken database): its search is stopped,
-/// it is failed at once as readers see it (GET, DELETE, a resubmission, the metrics), its
-/// worker is freed, and its failure is written as soon as the store takes it. If the server
-/// stops first, the job is queued again at the next start, like any job a stop interrupted.
-fn fail_when_stored(inner: &Arc<Inner>, id: &str, live: &Arc<Live>, e: &StoreError) {
-    let reason = format!("the database could not be written ({e}); the job was stopped");
-    tracing::error!(job = %id, "job: {reason}");
-    *guard(&live.error) = Some(reason.clone());
-    guard(&inner.state).unrecorded += 1;
-    live.status.send_replace(JobStatus::Failed);
-    let (inner, id, live) = (inner.clone(), id.to_string(), live.clone());
-    tokio::spawn(async move {
-        let progress = lock(&live.progress).map(|p| serde_json::to_string(&p).unwrap_or_default());
-        let mut stopping = inner.stopping.subscribe();
-        loop {
-            match inner.store.finish_job(&id, JobStatus::Failed, progress.as_deref(), None, Some(&reason)).await {
-                Ok(()) => break,
-                Err(e) => tracing::warn!(job = %id, "the job's failure is not recorded yet: {e}"),
-            }
-            if *stopping.borrow() {
-                break;
-            }
-            tokio::select! {
-                _ = tokio::time::sleep(RECORD_RETRY) => {}
-                _ = stopping.changed() => {}
-            }
-        }
-        let mut state = guard(&inner.state);
-        state.unrecorded = state.unrecorded.saturating_sub(1);
-        state.live.remove(&id);
-    });
-}
-
-/// What a worker runs: a search, or a closed-loop run of a job's answer.
-enum Work {
-    Search { job: Job, seeds: Vec<crate::model::design::Design> },
-    Track { job: Job, answer: Box<crate::io::artifacts::Answer>, request: TrackRequest },
-}
-
-impl Work {
-    /// The work a stored row asks for; Err says why it cannot run.
-    async fn of(inner: &Inner, row: &JobRow) -> Result<Work, String> {
-        let mut job: Job = crate::io::parse(&row.job).map_err(|e| format!("the stored job cannot be read: {e}"))?;
-        if row.kind() == JobKind::Track {
-            let request = row.run.as_deref().ok_or("the stored run has no request")?;
-            let request: TrackRequest =
-                crate::io::parse(request).map_err(|e| format!("the stored request cannot be read: {e}"))?;
-            let parent = row.parent.as_deref().ok_or("the stored run has no job")?;
-            let (_, _, answer) = answered(&inner.store, parent).await.map_err(|e| e.to_string())?;
-            return Ok(Work::Track { job, answer: Box::new(answer), request });
-        }
-        let seeds = inverse::seeds(&inner.store, &job).await.unwrap_or_else(|e| {
-            tracing::warn!(job = %row.id, "no stored designs to start from: {e}");
-            Vec::new()
-        });
-        // A job with no time cap of its own runs under the server's.
-        job.budget.seconds = Some(job.budget.seconds_or(inner.config.max_job_seconds));
-        Ok(Work::Search { job, seeds })
-    }
-
-    fn job(&self) -> &Job {
-        match self {
-            Work::Search { job, .. } | Work::Track { job, .. } => job,
-        }
-    }
-
-    /// Runs it to its end (CPU-bound: on a blocking thread), telling `live` how it goes.
-    fn run(&self, live: &Live) -> Result<serde_json::Value, InverseError> {
-        match self {
-            Work::Search { job, seeds } => {
-                inverse::solve(job, seeds, &|p: &Progress| *guard(&live.progress) = Some(*p), &live.cancel)
-            }
-            Work::Track { job, answer, request } => {
-                let progress = |p: crate::inverse::track::TrackProgress| {
-                    let elapsed_s = lock(&live.started).map_or(0.0, |t| t.elapsed().as_secs_f64());
-                    *guard(&live.progress) = Some(Progress {
-                        evaluations: p.replans as u64,
-                        best_error_mm: None,
-                        elapsed_s,
-                        cycles_done: Some(p.cycles_done),
-                    });
-                };
-                crate::jobs::track::run(job, &answer.design, &answer.schedule, request, &progress, &live.cancel)
-            }
-        }
-    }
-}
-
-/// Runs one job to its end and records how it ended.
-async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError> {
-    let store = &inner.store;
-    let Some(row) = store.job(id).await? else { return Ok(()) };
-    let work = match Work::of(inner, &row).await {
-        Ok(work) => work,
-        Err(why) => {
-            store.finish_job(id, JobStatus::Failed, None, None, Some(&why)).await?;
-            live.status.send_replace(JobStatus::Failed);
-            return Ok(());
-        }
-    };
-    store.start_job(id).await?;
-    live.status.send_replace(JobStatus::Running);
-    let job = work.job().clone();
-    let searched = matches!(work, Work::Search { .. });
-    let solving = {
-        let live = live.clone();
-        tokio::task::spawn_blocking(move || {
-            *guard(&live.started) = Some(std::time::Instant::now());
-            work.run(&live)
-        })
-    };
-    tokio::pin!(solving);
-    let mut written: Option<Progress> = None;
-    let outcome = loop {
-        tokio::select! {
-            outcome = &mut solving => break outcome,
-            _ = tokio::time::sleep(PROGRESS_WRITE_INTERVAL) => {
-                let now = lock(&live.progress);
-                if now.is_some() && now != written {
-                    if let Err(e) = store.job_progress(id, &serde_json::to_string(&now).unwrap_or_default()).await {
-                        // The search must not run on, detached, with no one to record it.
-                        live.cancel.store(true, Ordering::Relaxed);
-                        let _ = (&mut solving).await;
-                        return Err(e);
-                    }
-                    written = now;
-                }
-            }
-        }
-    };
-    // The last word on progress is the answer's own: its evaluations include the final checks.
-    let last = match &outcome {
-        Ok(Ok(doc)) if searched => Some(Progress {
-            evaluations: doc["evaluations"].as_u64().unwrap_or_default(),
-            best_error_mm: doc["error"]["hausdorff_mm"].as_f64(),
-            elapsed_s: doc["seconds"].as_f64().unwrap_or_default(),
-            cycles_done: None,
-        }),
-        _ => {
-            let elapsed_s = lock(&live.started).map(|t| t.elapsed().as_secs_f64());
-            lock(&live.progress).map(|p| Progress { elapsed_s: elapsed_s.unwrap_or(p.elapsed_s), ..p })
-        }
-    };
-    *guard(&live.progress) = last;
-    let progress = last.map(|p| serde_json::to_string(&p).unwrap_or_default());
-    let by_user = live.by_user.load(Ordering::Relaxed);
-    let stopped = live.cancel.load(Ordering::Relaxed) && !by_user;
-    let end = |status: JobStatus| {
-        live.status.send_replace(status);
-    };
-    match outcome {
-        Ok(Ok(doc)) if doc["ending"] == serde_json::json!(Ending::Cancelled) => {
-            if stopped {
-                store.unstart_job(id).await?;
-                end(JobStatus::Queued);
-            } else {
-                store.finish_job(id, JobStatus::Cancelled, progress.as_deref(), Some(&doc.to_string()), None).await?;
-                end(JobStatus::Cancelled);
-            }
-        }
-        Ok(Ok(doc)) => {
-            if searched {
-                inverse::keep(store, &job, &doc).await?;
-            }
-            store.finish_job(id, JobStatus::Done, progress.as_deref(), Some(&doc.to_string()), None).await?;
-            end(JobStatus::Done);
-        }
-        Ok(Err(InverseError::NoAnswer(Unanswered::Cancelled))) if stopped => {
-            store.unstart_job(id).await?;
-            end(JobStatus::Queued);
-        }
-        Ok(Err(InverseError::NoAnswer(Unanswered::Cancelled))) => {
-            store.finish_job(id, JobStatus::Cancelled, progress.as_deref(), None, None).await?;
-            end(JobStatus::Cancelled);
-        }
-        Ok(Err(e)) => {
-            store.finish_job(id, JobStatus::Failed, progress.as_deref(), None, Some(&failure(&e))).await?;
-            end(JobStatus::Failed);
-        }
-        Err(e) => {
-            let why = match e.try_into_panic() {
-                Ok(payload) => {
-                    format!("internal error: {} (a bug; please report it)", crate::error::panic_message(&*payload))
-                }
-                Err(_) => "the search was stopped".to_string(),
-            };
-            store.finish_job(id, JobStatus::Failed, progress.as_deref(), None, Some(&why)).await?;
-            end(JobStatus::Failed);
-        }
-    }
-    Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_search_without_an_answer_says_why_in_words() {
-        let text = failure(&InverseError::NoAnswer(Unanswered::Time));
-        assert_eq!(
-            text,
-            "the search ended before any schedule was checked: its time budget (budget.seconds) was spent"
-        );
-        assert!(!failure(&InverseError::NoAnswer(Unanswered::Evaluations)).contains("Evaluations"));
-    }
 }
