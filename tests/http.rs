@@ -204,12 +204,66 @@ async fn simulate_and_analyze_answer_the_cli_documents_and_every_error_class() {
     }
     let page = s.http.get(format!("{}/", s.url)).send().await.unwrap();
     assert!(page.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
-    page_calls_only_the_api(&page.text().await.unwrap());
+    let mut whole = page.text().await.unwrap();
+    for (_, module) in page_modules(&s, &whole).await {
+        whole.push_str(&module);
+    }
+    page_calls_only_the_api(&whole);
+    s.stop().await;
+}
+
+/// Every module of the page's script, by name with its text: those the page loads and those
+/// they import, each served as JavaScript (a module of another type would not run).
+async fn page_modules(s: &Running, page: &str) -> Vec<(String, String)> {
+    // What follows `"/js/` in the page and `'./` in a module, up to the closing quote.
+    let names = |text: &str, opening: &str, close: char| -> Vec<String> {
+        text.match_indices(opening)
+            .filter_map(|(at, _)| text[at + opening.len()..].split(close).next().map(str::to_string))
+            .collect()
+    };
+    let mut todo = names(page, "\"/js/", '"');
+    assert!(!todo.is_empty(), "the page loads no module");
+    let mut modules: Vec<(String, String)> = Vec::new();
+    while let Some(name) = todo.pop() {
+        if modules.iter().any(|(n, _)| *n == name) {
+            continue;
+        }
+        let r = s.http.get(format!("{}/js/{name}", s.url)).send().await.unwrap();
+        assert_eq!(r.status(), StatusCode::OK, "/js/{name}");
+        let content_type = r.headers()["content-type"].to_str().unwrap().to_string();
+        assert_eq!(content_type, "text/javascript; charset=utf-8", "/js/{name}");
+        assert_eq!(r.headers()["cache-control"], "no-cache", "/js/{name}");
+        let text = r.text().await.unwrap();
+        todo.extend(names(&text, "'./", '\''));
+        modules.push((name, text));
+    }
+    modules
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_page_loads_its_modules_from_the_binary_without_the_token() {
+    let s = start("modules", |c| c.token = Some("s3cret".into())).await;
+    let page = s.http.get(format!("{}/", s.url)).send().await.unwrap().text().await.unwrap();
+    assert!(page.contains("<script type=\"module\" src=\"/js/start.js\"></script>"), "{page}");
+    let mut served: Vec<String> = page_modules(&s, &page).await.into_iter().map(|(name, _)| name).collect();
+    served.sort();
+    // Every file of the page's script is reached from the page, and nothing else is.
+    let mut files: Vec<String> =
+        std::fs::read_dir("src/http/page/js").unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    files.sort();
+    assert_eq!(served, files);
+    for path in ["/js/nope.js", "/js/", "/js/start.js/x", "/js/..%2Fpage.rs"] {
+        let (status, doc) = s.get(path).await;
+        assert_eq!((status, error_of(&doc).0), (StatusCode::NOT_FOUND, "not_found"), "{path}");
+    }
+    // They are the page's, not the API's.
+    let (_, doc) = s.get("/openapi.json").await;
+    assert!(doc["paths"].as_object().unwrap().keys().all(|p| !p.starts_with("/js")), "{doc}");
     s.stop().await;
 }
 
 /// The page works offline: nothing from another origin, and every path it names is the
-/// public API's (or the API's document, linked).
+/// public API's (or the API's document, linked), or one of its own modules.
 fn page_calls_only_the_api(page: &str) {
     assert!(page.starts_with("<!doctype html>"), "{}", &page[..100.min(page.len())]);
     for absolute in ["http://", "https://", "\"//", "'//", "`//", "url("] {
@@ -220,7 +274,7 @@ fn page_calls_only_the_api(page: &str) {
         for (at, _) in page.match_indices(&format!("{quote}/")) {
             let rest = &page[at + 1..];
             assert!(
-                rest.starts_with("/v1/") || rest.starts_with("/openapi.json"),
+                rest.starts_with("/v1/") || rest.starts_with("/openapi.json") || rest.starts_with("/js/"),
                 "the page names {}",
                 &rest[..40.min(rest.len())]
             );

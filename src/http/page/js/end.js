@@ -1,2 +1,0 @@
-  // The closure prelude.js opens.
-})();
