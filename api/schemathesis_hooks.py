@@ -235,24 +235,6 @@ def _replan_ok(body):
     return True
 
 
-MAX_CYCLES = 100_000  # the largest cycle cap a job can have (model::schedule::MAX_CYCLES)
-MAX_JOB_SECONDS = 600  # the CI server's job time, the document's own
-
-
-def _track_ok(body):
-    """Every look of a closed-loop run may re-plan for replan_seconds, and the looks (the job's
-    cycle cap over every) times that must fit in the server's job time; the hook cannot see
-    the job, so it spaces the looks for the largest cap."""
-    seconds = body.get("replan_seconds")
-    seconds = seconds if isinstance(seconds, (int, float)) and not isinstance(seconds, bool) else 2
-    every = body.get("every")
-    if isinstance(every, int) and not isinstance(every, bool):
-        body["every"] = min(10_000, max(every, -(-int(MAX_CYCLES * seconds) // MAX_JOB_SECONDS) + 1))
-    elif seconds > 0 and MAX_CYCLES / 5 * seconds > MAX_JOB_SECONDS:
-        body["every"] = 10_000
-    return True
-
-
 @schemathesis.hook
 def filter_case(context, case):
     if not _positive(case):
@@ -277,6 +259,4 @@ def filter_case(context, case):
         return body.get("grid") is not None and _grid_ok(body.get("grid")) and _options_ok(body.get("options"))
     if path == "/v1/jobs/{id}/replan":
         return _replan_ok(body)
-    if path == "/v1/jobs/{id}/track":
-        return _track_ok(body)
     return True

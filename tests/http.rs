@@ -1085,10 +1085,9 @@ async fn a_replan_answers_within_the_request_and_is_listed_under_its_job() {
     assert_eq!((status, error_of(&body).0), (StatusCode::CONFLICT, "conflict"), "{body}");
     for (body, field) in [
         (json!({"every": 0}), "every"),
-        (json!({"every": 1, "replan_seconds": 10}), "every"),
         (json!({"friction_ratio": 3}), "friction_ratio"),
         (json!({"beta_offset_deg": -3.5}), "beta_offset_deg"),
-        (json!({"replan_seconds": 0}), "replan_seconds"),
+        (json!({"replan_seconds": 0.001}), "replan_seconds"),
     ] {
         let (status, answer) = s.post(&format!("/v1/jobs/{id}/track"), &body).await;
         assert_eq!((status, error_of(&answer)), (StatusCode::UNPROCESSABLE_ENTITY, ("invalid", Some(field))), "{body}");

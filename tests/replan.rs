@@ -436,7 +436,7 @@ fn tracking_is_deterministic_and_closes_the_loop() {
     let (job, design, schedule) = arc();
     let world = truth(0.8, 0.75);
     let cancel = AtomicBool::new(false);
-    let spec = TrackSpec { every: 5, noise_mm: 0.5, seed: 3, replan_seconds: 60.0 };
+    let spec = TrackSpec { every: 5, noise_mm: 0.5, seed: 3, replan_seconds: 60.0, seconds: None };
     let strip = |t: &origami_crawl::inverse::track::Tracked| {
         let mut v = serde_json::to_value(t).unwrap();
         for r in v["replans"].as_array_mut().unwrap() {
@@ -477,7 +477,7 @@ fn tracking_is_deterministic_and_closes_the_loop() {
 #[test]
 fn with_no_robust_plan_a_replan_runs_what_holds_at_the_fit() {
     let (job, design, schedule) = spiral();
-    let spec = TrackSpec { every: 5, noise_mm: 0.0, seed: 1, replan_seconds: 60.0 };
+    let spec = TrackSpec { every: 5, noise_mm: 0.0, seed: 1, replan_seconds: 60.0, seconds: None };
     let t = track(&job, &design, &schedule, &truth(0.9, 0.75), &spec, &|_| {}, &AtomicBool::new(false)).unwrap();
     assert!(t.replans.iter().any(|r| r.score_mm > job.tolerance_mm), "every look found a robust plan");
     let closed = t.closed_loop_error.unwrap().judged_mm();

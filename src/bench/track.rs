@@ -108,7 +108,7 @@ pub fn run(jobs: &[(String, Job, Design, Schedule)], every: u32, progress: &dyn 
                     beta_offset_deg: offset,
                     ..job.options.clone()
                 };
-                let spec = TrackSpec { every, noise_mm: noise, seed: 1, replan_seconds: 2.0 };
+                let spec = TrackSpec { every, noise_mm: noise, seed: 1, replan_seconds: 2.0, seconds: None };
                 let mut row = TrackRow {
                     job: name.clone(),
                     tolerance_mm: job.tolerance_mm,

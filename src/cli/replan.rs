@@ -145,8 +145,13 @@ pub fn run_replan(args: ReplanArgs, out: &mut dyn Write) -> Result<(), CliError>
 pub fn run_track(args: TrackArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let job: Job = load(&args.job, Job::validate)?;
     let truth: ModelOptions = load(&args.truth, ModelOptions::validate)?;
-    let spec =
-        TrackSpec { every: args.every, noise_mm: args.noise_mm, seed: args.seed, replan_seconds: args.replan_seconds };
+    let spec = TrackSpec {
+        every: args.every,
+        noise_mm: args.noise_mm,
+        seed: args.seed,
+        replan_seconds: args.replan_seconds,
+        seconds: None,
+    };
     spec.validate().map_err(|e| super::flag_error(&format!("--{}", e.path.replace('_', "-")), e.rule))?;
     let doc = match &args.answer {
         Some(path) => load(path, |_: &serde_json::Value| Ok(()))?,

@@ -315,8 +315,8 @@ the controller sees the world's cycle-end pose every `every` cycles (with Gaussi
 answer run in the same world. `GET /v1/jobs/{run id}` shows its progress (`evaluations` the re-plans so far, `cycles_done` the world's \
 cycles) and, once done, both paths with their errors; its path.svg draws them; `DELETE` cancels it. The same request while one runs is that \
 run. The id may be a child's: its parent's answer runs. Limits: `friction_ratio` 0.5 to 2, `beta_offset_deg` −3 to 3, `replan_seconds` at \
-most 10 (default 2), and the looks (the job's cycle cap over `every`) times `replan_seconds` within the server's job time (422 naming \
-`every`). 409 while the job has no answer. Needs the server's token, when it has one (401).",
+most 10 (default 2); the re-plans share the server's job time, past which the plan in hand runs on without re-plans \
+(`replans_out_of_time`). 409 while the job has no answer. Needs the server's token, when it has one (401).",
     params(("id" = String, Path, description = "The job's id, or one of its children's")),
     request_body(content = TrackRequest, example = json!({"friction_ratio": 0.9, "beta_offset_deg": 0.5, "every": 5})),
     security((), ("bearer" = [])),

@@ -136,7 +136,7 @@ fn rules() -> Vec<(String, Value)> {
     add("/TrackRequest/properties/noise_mm", range(0.0, crate::inverse::track::MAX_NOISE_MM));
     add(
         "/TrackRequest/properties/replan_seconds",
-        json!({"exclusiveMinimum": 0.0, "maximum": MAX_SERVICE_REPLAN_SECONDS}),
+        range(crate::inverse::track::MIN_REPLAN_SECONDS, MAX_SERVICE_REPLAN_SECONDS),
     );
     add("/Observation/properties/com", pair());
     add("/Observation/properties/com/items", range(-MAX_START_MM, MAX_START_MM));

@@ -21,6 +21,8 @@ use std::sync::atomic::AtomicBool;
 
 /// The most cycles between looks.
 pub const MAX_EVERY: u32 = 10_000;
+/// The shortest time cap a look's re-plan may have, seconds.
+pub const MIN_REPLAN_SECONDS: f64 = 0.01;
 /// The largest observation noise, mm.
 pub const MAX_NOISE_MM: f64 = 100.0;
 
@@ -40,6 +42,10 @@ pub struct TrackSpec {
     /// Each re-plan's time cap, seconds.
     #[serde(default = "default_replan_seconds")]
     pub replan_seconds: f64,
+    /// The whole run's time for its re-plans, seconds (none: no bound). Past it the plan in
+    /// hand runs on without re-plans, each look counted out of time.
+    #[serde(default)]
+    pub seconds: Option<f64>,
 }
 
 fn default_replan_seconds() -> f64 {
@@ -52,7 +58,11 @@ impl TrackSpec {
             return Err(FieldError::new("every", format!("must lie in 1..={MAX_EVERY} cycles (got {})", self.every)));
         }
         in_range("noise_mm", self.noise_mm, 0.0, MAX_NOISE_MM, " mm")?;
-        in_range("replan_seconds", self.replan_seconds, 0.01, super::replan::MAX_REPLAN_SECONDS, " s")
+        in_range("replan_seconds", self.replan_seconds, MIN_REPLAN_SECONDS, super::replan::MAX_REPLAN_SECONDS, " s")?;
+        match self.seconds {
+            Some(s) => in_range("seconds", s, 0.0, super::job::MAX_SECONDS, " s"),
+            None => Ok(()),
+        }
     }
 }
 
@@ -95,6 +105,9 @@ pub struct Tracked {
     pub failure: Option<String>,
     pub open_met: bool,
     pub closed_met: bool,
+    /// Cancelled: the closed loop stops where the world was (at a look), short of the end.
+    #[serde(default)]
+    pub cancelled: bool,
 }
 
 /// A standard normal draw (Box–Muller).
@@ -118,8 +131,8 @@ pub struct TrackProgress {
 }
 
 /// Runs the experiment: `answer` is the open-loop schedule (its start the job's), `truth` the
-/// world's options. `progress` hears of every look; `cancel` ends it (as
-/// [`InverseError::NoAnswer`] of [`super::Unanswered::Cancelled`]) within a re-plan's poll.
+/// world's options. `progress` hears of every look; `cancel` ends it within a re-plan's poll,
+/// with the paths so far ([`Tracked::cancelled`]).
 pub fn track(
     job: &Job,
     design: &Design,
@@ -152,6 +165,8 @@ pub fn track(
     let any = Start::flat([0.0, 0.0], 0.0);
     let mut failure = None;
     let mut missed = 0;
+    let mut cancelled = false;
+    let clock = std::time::Instant::now();
     while executed.cycles() < cap {
         let done = executed.cycles();
         let rest = after_cycles(&following.schedule, done - u64::from(following.from_cycle), any);
@@ -186,18 +201,28 @@ pub fn track(
         observed.push(seen);
         progress(TrackProgress { cycles_done: executed.cycles(), replans: replans.len() + missed });
         if cancel.load(std::sync::atomic::Ordering::Relaxed) {
-            return Err(InverseError::NoAnswer(super::Unanswered::Cancelled));
+            cancelled = true;
+            break;
         }
         if executed.cycles() >= cap {
             break;
         }
         let log = RunLog { executed: executed.clone(), observed: observed.clone(), following: Some(following.clone()) };
         // A re-plan that finds nothing in time leaves the controller with the plan in hand.
-        let r = match replan(job, design, &log, spec.replan_seconds, cancel) {
+        let left = spec.seconds.map_or(spec.replan_seconds, |s| s - clock.elapsed().as_secs_f64());
+        if left < MIN_REPLAN_SECONDS {
+            missed += 1;
+            continue;
+        }
+        let r = match replan(job, design, &log, spec.replan_seconds.min(left), cancel) {
             Ok(r) => r,
             Err(InverseError::NoAnswer(super::Unanswered::Time)) => {
                 missed += 1;
                 continue;
+            }
+            Err(InverseError::NoAnswer(super::Unanswered::Cancelled)) => {
+                cancelled = true;
+                break;
             }
             Err(e) => return Err(e),
         };
@@ -240,5 +265,6 @@ pub fn track(
         replans,
         replans_out_of_time: missed,
         failure,
+        cancelled,
     })
 }

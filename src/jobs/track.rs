@@ -7,8 +7,9 @@ use crate::error::{FieldError, in_range, num};
 use crate::inverse::Job;
 use crate::inverse::replan::{BETA_OFFSET_RANGE_DEG, FRICTION_RATIO_RANGE};
 use crate::inverse::robust::scaled_friction;
+use crate::inverse::track::MIN_REPLAN_SECONDS;
 use crate::inverse::track::TrackSpec;
-use crate::jobs::queue::{SERVICE_REPLAN_SECONDS, service_replan_seconds};
+use crate::jobs::queue::{MAX_SERVICE_REPLAN_SECONDS, SERVICE_REPLAN_SECONDS};
 use crate::model::options::{MAX_BETA_OFFSET_DEG, ModelOptions};
 use crate::{inverse, model};
 use serde::{Deserialize, Serialize};
@@ -35,7 +36,7 @@ pub struct TrackRequest {
     /// The noise's seed (default 0): a run repeats for a seed.
     #[serde(default)]
     pub seed: u64,
-    /// Each re-plan's time cap, seconds (default 2, at most 10).
+    /// Each re-plan's time cap, seconds (0.01 to 10, default 2).
     #[serde(default)]
     pub replan_seconds: Option<f64>,
 }
@@ -62,9 +63,10 @@ impl Default for TrackRequest {
 }
 
 impl TrackRequest {
-    /// The experiment's looks and their noise.
-    pub fn spec(&self) -> TrackSpec {
+    /// The experiment's looks and their noise, its re-plans within `seconds` in all.
+    pub fn spec(&self, seconds: f64) -> TrackSpec {
         TrackSpec {
+            seconds: Some(seconds),
             every: self.every,
             noise_mm: self.noise_mm,
             seed: self.seed,
@@ -81,9 +83,8 @@ impl TrackRequest {
         }
     }
 
-    /// Checks the request against the job it runs and a server that runs work of at most
-    /// `max_seconds`: every look may re-plan for `replan_seconds`, so the looks times that must
-    /// fit in it.
+    /// Checks the request against the job it runs, on a server that runs work of at most
+    /// `max_seconds`.
     pub fn validate(&self, job: &Job, max_seconds: f64) -> Result<(), FieldError> {
         let (lo, hi) = FRICTION_RATIO_RANGE;
         in_range("friction_ratio", self.friction_ratio, lo, hi, "")?;
@@ -101,24 +102,10 @@ impl TrackRequest {
                 ),
             ));
         }
-        service_replan_seconds("replan_seconds", self.replan_seconds)?;
-        let spec = self.spec();
-        spec.validate()?;
-        let looks = u64::from(job.cycle_cap()).div_ceil(u64::from(spec.every));
-        let most = (max_seconds / spec.replan_seconds).floor() as u64;
-        if looks > most {
-            let every = u64::from(job.cycle_cap()).div_ceil(most.max(1));
-            return Err(FieldError::new(
-                "every",
-                format!(
-                    "{looks} looks of up to {} s each do not fit in this server's {} s: look every {every} cycles or more, \
-                     or lower replan_seconds",
-                    num(spec.replan_seconds),
-                    num(max_seconds)
-                ),
-            ));
+        if let Some(seconds) = self.replan_seconds {
+            in_range("replan_seconds", seconds, MIN_REPLAN_SECONDS, MAX_SERVICE_REPLAN_SECONDS, " s")?;
         }
-        Ok(())
+        self.spec(max_seconds).validate()
     }
 }
 
@@ -129,11 +116,12 @@ pub fn run(
     design: &model::design::Design,
     answer: &model::schedule::Schedule,
     request: &TrackRequest,
+    seconds: f64,
     progress: &dyn Fn(inverse::track::TrackProgress),
     cancel: &std::sync::atomic::AtomicBool,
 ) -> Result<serde_json::Value, inverse::InverseError> {
     let truth = request.truth(&job.options);
-    let tracked = inverse::track::track(job, design, answer, &truth, &request.spec(), progress, cancel)?;
+    let tracked = inverse::track::track(job, design, answer, &truth, &request.spec(seconds), progress, cancel)?;
     Ok(serde_json::to_value(tracked).expect("the track document serialises"))
 }
 
@@ -157,13 +145,10 @@ mod tests {
     }
 
     #[test]
-    fn a_request_is_bounded_by_what_its_looks_can_spend() {
+    fn a_request_names_the_field_it_breaks() {
         let job = job();
         assert_eq!(TrackRequest::default().validate(&job, 600.0), Ok(()));
-        let every = TrackRequest { every: 1, replan_seconds: Some(10.0), ..TrackRequest::default() };
-        let e = every.validate(&job, 600.0).unwrap_err();
-        assert_eq!(e.path, "every");
-        assert!(e.rule.contains("600 s"), "{}", e.rule);
+        assert_eq!(TrackRequest::default().spec(20.0).seconds, Some(20.0));
         for (r, field) in [
             (TrackRequest { friction_ratio: 3.0, ..TrackRequest::default() }, "friction_ratio"),
             (TrackRequest { friction_ratio: f64::NAN, ..TrackRequest::default() }, "friction_ratio"),

@@ -282,11 +282,12 @@ def run(driver, url, shots):
     # What if the table differs: a world off the model, open and closed loop over the API.
     driver.execute_script("const r = document.getElementById('whatif-ratio'); r.value = '0.8'; r.dispatchEvent(new Event('input'));")
     check(text(driver, "whatif-ratio-out") == "0.80", "the friction slider shows its value")
-    Select(by_id("whatif-every")).select_by_value("10")
+    # Looks every 2 cycles: enough of them that Stop lands while the run is under way.
+    Select(by_id("whatif-every")).select_by_value("2")
     t0 = time.time()
     by_id("whatif-run").click()
     check(by_id("whatif-run").text == "Stop", "while it runs, the button stops it")
-    # A whole loop is tens of re-plans (tests/replan.rs runs whole loops): stop this one after two.
+    # The service runs the loop (POST /v1/jobs/{id}/track); stop this one after two re-plans.
     try:
         wait.until(lambda d: text(d, "whatif-summary").startswith("2 re-plans") or text(d, "err-whatif"))
     except TimeoutException:

@@ -90,7 +90,7 @@ fn fail_when_stored(inner: &Arc<Inner>, id: &str, live: &Arc<Live>, e: &StoreErr
 /// What a worker runs: a search, or a closed-loop run of a job's answer.
 enum Work {
     Search { job: Job, seeds: Vec<crate::model::design::Design> },
-    Track { job: Job, answer: Box<crate::io::artifacts::Answer>, request: TrackRequest },
+    Track { job: Job, answer: Box<crate::io::artifacts::Answer>, request: TrackRequest, seconds: f64 },
 }
 
 impl Work {
@@ -103,7 +103,7 @@ impl Work {
                 crate::io::parse(request).map_err(|e| format!("the stored request cannot be read: {e}"))?;
             let parent = row.parent.as_deref().ok_or("the stored run has no job")?;
             let (_, _, answer) = answered(&inner.store, parent).await.map_err(|e| e.to_string())?;
-            return Ok(Work::Track { job, answer: Box::new(answer), request });
+            return Ok(Work::Track { job, answer: Box::new(answer), request, seconds: inner.config.max_job_seconds });
         }
         let seeds = inverse::seeds(&inner.store, &job).await.unwrap_or_else(|e| {
             tracing::warn!(job = %row.id, "no stored designs to start from: {e}");
@@ -126,7 +126,7 @@ impl Work {
             Work::Search { job, seeds } => {
                 inverse::solve(job, seeds, &|p: &Progress| *guard(&live.progress) = Some(*p), &live.cancel)
             }
-            Work::Track { job, answer, request } => {
+            Work::Track { job, answer, request, seconds } => {
                 let progress = |p: crate::inverse::track::TrackProgress| {
                     let elapsed_s = lock(&live.started).map_or(0.0, |t| t.elapsed().as_secs_f64());
                     *guard(&live.progress) = Some(Progress {
@@ -136,7 +136,15 @@ impl Work {
                         cycles_done: Some(p.cycles_done),
                     });
                 };
-                crate::jobs::track::run(job, &answer.design, &answer.schedule, request, &progress, &live.cancel)
+                crate::jobs::track::run(
+                    job,
+                    &answer.design,
+                    &answer.schedule,
+                    request,
+                    *seconds,
+                    &progress,
+                    &live.cancel,
+                )
             }
         }
     }
@@ -205,7 +213,7 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
         live.status.send_replace(status);
     };
     match outcome {
-        Ok(Ok(doc)) if doc["ending"] == serde_json::json!(Ending::Cancelled) => {
+        Ok(Ok(doc)) if doc["ending"] == serde_json::json!(Ending::Cancelled) || doc["cancelled"] == true => {
             if stopped {
                 store.unstart_job(id).await?;
                 end(JobStatus::Queued);
