@@ -655,3 +655,33 @@ async fn mirror_pairs_are_marked_and_distinct_keeps_one_of_each() {
     assert_eq!(distinct["rows"].as_array().unwrap().len(), 32 - paired / 2);
     s.server.stop().await;
 }
+
+/// A closed-loop run is a queued job: a server stopped with one waiting queues it again at the
+/// next start, and there it runs as a closed-loop run (its result the two loops), not as the
+/// search its row also holds.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_closed_loop_run_left_queued_runs_after_a_restart() {
+    let s = start("track-restart", |_| {}).await;
+    let job: Value = serde_json::from_str(&std::fs::read_to_string("examples/jobs/short-line.json").unwrap()).unwrap();
+    let (status, done) = s.post("/v1/jobs?wait=60", &job).await;
+    assert_eq!((status, &done["status"]), (StatusCode::OK, &json!("done")), "{done}");
+    let id = done["id"].as_str().unwrap().to_string();
+    // The one worker busy with a search that does not end, the run waits behind it.
+    let endless = json!({"target": {"points": [[0, 0], [300, 0], [300, 300]]}, "tolerance_mm": 0.01, "seed": 5,
+        "budget": {"evaluations": 200000, "seconds": 600}});
+    let (_, busy) = s.post("/v1/jobs", &endless).await;
+    let busy = busy["id"].as_str().unwrap().to_string();
+    let (status, run) =
+        s.post(&format!("/v1/jobs/{id}/track"), &json!({"friction_ratio": 0.9, "replan_seconds": 0.5})).await;
+    assert_eq!((status, &run["status"]), (StatusCode::ACCEPTED, &json!("queued")), "{run}");
+    let run_id = run["id"].as_str().unwrap().to_string();
+    s.server.stop().await;
+
+    let s = start_on(s.db, |_| {}).await;
+    s.delete(&format!("/v1/jobs/{busy}")).await;
+    let ran = s.until(&run_id, wall(120), |d| d["status"] == "done").await;
+    assert_eq!((&ran["parent"], &ran["track"]["friction_ratio"]), (&json!(id), &json!(0.9)), "{ran}");
+    assert!(ran["result"]["closed_loop"].as_array().is_some_and(|p| p.len() > 1), "{ran}");
+    assert!(ran["result"]["schedule"].is_null(), "it ran as a search: {ran}");
+    s.stop().await;
+}

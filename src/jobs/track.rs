@@ -28,13 +28,13 @@ pub struct TrackRequest {
     #[serde(default)]
     pub beta_offset_deg: f64,
     /// Cycles between looks (K, default 5).
-    #[serde(default = "five")]
+    #[serde(default = "five", deserialize_with = "crate::whole_number::u32")]
     pub every: u32,
     /// σ of the noise on each observed COM coordinate, mm (default 0).
     #[serde(default)]
     pub noise_mm: f64,
     /// The noise's seed (default 0): a run repeats for a seed.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::whole_number::u64")]
     pub seed: u64,
     /// Each re-plan's time cap, seconds (0.01 to 10, default 2).
     #[serde(default)]
@@ -142,6 +142,13 @@ mod tests {
         assert_eq!(truth.beta_offset_deg, 0.75);
         assert_eq!(truth.friction, scaled_friction(&job.options.friction, 0.9));
         assert_eq!(TrackRequest::default().truth(&job.options), job.options);
+    }
+
+    #[test]
+    fn counts_may_be_written_as_whole_floats() {
+        let r: TrackRequest = serde_json::from_str(r#"{"every": 978.0, "seed": 3.0}"#).unwrap();
+        assert_eq!((r.every, r.seed), (978, 3));
+        assert!(serde_json::from_str::<TrackRequest>(r#"{"every": 2.5}"#).is_err());
     }
 
     #[test]
