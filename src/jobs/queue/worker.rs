@@ -89,14 +89,24 @@ fn fail_when_stored(inner: &Arc<Inner>, id: &str, live: &Arc<Live>, e: &StoreErr
 
 /// What a worker runs: a search, or a closed-loop run of a job's answer.
 enum Work {
-    Search { job: Job, seeds: Vec<crate::model::design::Design> },
-    Track { job: Job, answer: Box<crate::io::artifacts::Answer>, request: TrackRequest, seconds: f64 },
+    /// `job` as stored (the result cache's key) and `seconds` the server's cap where it has none.
+    Search {
+        job: Job,
+        seeds: Vec<crate::model::design::Design>,
+        seconds: f64,
+    },
+    Track {
+        job: Job,
+        answer: Box<crate::io::artifacts::Answer>,
+        request: TrackRequest,
+        seconds: f64,
+    },
 }
 
 impl Work {
     /// The work a stored row asks for; Err says why it cannot run.
     async fn of(inner: &Inner, row: &JobRow) -> Result<Work, String> {
-        let mut job: Job = crate::io::parse(&row.job).map_err(|e| format!("the stored job cannot be read: {e}"))?;
+        let job: Job = crate::io::parse(&row.job).map_err(|e| format!("the stored job cannot be read: {e}"))?;
         if row.kind() == JobKind::Track {
             let request = row.run.as_deref().ok_or("the stored run has no request")?;
             let request: TrackRequest =
@@ -109,9 +119,7 @@ impl Work {
             tracing::warn!(job = %row.id, "no stored designs to start from: {e}");
             Vec::new()
         });
-        // A job with no time cap of its own runs under the server's.
-        job.budget.seconds = Some(job.budget.seconds_or(inner.config.max_job_seconds));
-        Ok(Work::Search { job, seeds })
+        Ok(Work::Search { job, seeds, seconds: inner.config.max_job_seconds })
     }
 
     fn job(&self) -> &Job {
@@ -123,8 +131,11 @@ impl Work {
     /// Runs it to its end (CPU-bound: on a blocking thread), telling `live` how it goes.
     fn run(&self, live: &Live) -> Result<serde_json::Value, InverseError> {
         match self {
-            Work::Search { job, seeds } => {
-                inverse::solve(job, seeds, &|p: &Progress| *guard(&live.progress) = Some(*p), &live.cancel)
+            Work::Search { job, seeds, seconds } => {
+                // A job with no time cap of its own runs under the server's.
+                let mut job = job.clone();
+                job.budget.seconds = Some(job.budget.seconds_or(*seconds));
+                inverse::solve(&job, seeds, &|p: &Progress| *guard(&live.progress) = Some(*p), &live.cancel)
             }
             Work::Track { job, answer, request, seconds } => {
                 let progress = |p: crate::inverse::track::TrackProgress| {
