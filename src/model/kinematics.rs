@@ -313,32 +313,8 @@ mod tests {
     #[test]
     fn reference_values_at_120() {
         let cases = [
-            (
-                Design {
-                    b: 90.0,
-                    h: 130.0,
-                    theta1: 109.0,
-                    theta2: 79.0,
-                    theta3: 80.0,
-                    theta_v: 45.0,
-                    x_v: 45.0,
-                    y_v: 80.0,
-                },
-                [-60.8, -150.4, -139.7],
-            ),
-            (
-                Design {
-                    b: 90.0,
-                    h: 130.0,
-                    theta1: 110.0,
-                    theta2: 70.0,
-                    theta3: 70.0,
-                    theta_v: 90.0,
-                    x_v: 45.0,
-                    y_v: 50.0,
-                },
-                [-60.0, -118.7, -118.7],
-            ),
+            (Design::PAPER_I, [-60.8, -150.4, -139.7]),
+            (Design::PAPER_II, [-60.0, -118.7, -118.7]),
             (Design::PAPER_III, [-76.5, -162.1, -130.3]),
         ];
         for (d, want) in cases {

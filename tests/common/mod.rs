@@ -4,10 +4,10 @@ pub mod server;
 use origami_crawl::Design;
 
 pub fn design_i() -> Design {
-    Design { b: 90.0, h: 130.0, theta1: 109.0, theta2: 79.0, theta3: 80.0, theta_v: 45.0, x_v: 45.0, y_v: 80.0 }
+    Design::PAPER_I
 }
 pub fn design_ii() -> Design {
-    Design { b: 90.0, h: 130.0, theta1: 110.0, theta2: 70.0, theta3: 70.0, theta_v: 90.0, x_v: 45.0, y_v: 50.0 }
+    Design::PAPER_II
 }
 pub fn design_iii() -> Design {
     Design::PAPER_III

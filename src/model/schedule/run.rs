@@ -365,17 +365,7 @@ mod tests {
     use std::f64::consts::PI;
 
     fn design_ii() -> FlatSheet {
-        FlatSheet::new(&Design {
-            b: 90.0,
-            h: 130.0,
-            theta1: 110.0,
-            theta2: 70.0,
-            theta3: 70.0,
-            theta_v: 90.0,
-            x_v: 45.0,
-            y_v: 50.0,
-        })
-        .unwrap()
+        FlatSheet::new(&Design::PAPER_II).unwrap()
     }
 
     #[test]
