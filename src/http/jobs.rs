@@ -339,7 +339,6 @@ pub async fn track(
     Path(id): Path<String>,
     Body(request): Body<TrackRequest>,
 ) -> Result<Response, ApiError> {
-    let (Submitted::Queued(out) | Submitted::Existing(out) | Submitted::Cached(out)) =
-        app.jobs.track(&id, request).await?;
-    Ok(answer(StatusCode::ACCEPTED, &out))
+    let submitted = app.jobs.track(&id, request).await?;
+    Ok(answer(StatusCode::ACCEPTED, submitted.job()))
 }

@@ -122,12 +122,6 @@ impl Work {
         Ok(Work::Search { job, seeds, seconds: inner.config.max_job_seconds })
     }
 
-    fn job(&self) -> &Job {
-        match self {
-            Work::Search { job, .. } | Work::Track { job, .. } => job,
-        }
-    }
-
     /// Runs it to its end (CPU-bound: on a blocking thread), telling `live` how it goes.
     fn run(&self, live: &Live) -> Result<serde_json::Value, InverseError> {
         match self {
@@ -175,8 +169,11 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
     };
     store.start_job(id).await?;
     live.status.send_replace(JobStatus::Running);
-    let job = work.job().clone();
-    let searched = matches!(work, Work::Search { .. });
+    // A search's answer goes to the result cache, under the job as stored.
+    let cached_as = match &work {
+        Work::Search { job, .. } => Some(job.clone()),
+        Work::Track { .. } => None,
+    };
     let solving = {
         let live = live.clone();
         tokio::task::spawn_blocking(move || {
@@ -205,7 +202,7 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
     };
     // The last word on progress is the answer's own: its evaluations include the final checks.
     let last = match &outcome {
-        Ok(Ok(doc)) if searched => Some(Progress {
+        Ok(Ok(doc)) if cached_as.is_some() => Some(Progress {
             evaluations: doc["evaluations"].as_u64().unwrap_or_default(),
             best_error_mm: doc["error"]["hausdorff_mm"].as_f64(),
             elapsed_s: doc["seconds"].as_f64().unwrap_or_default(),
@@ -234,8 +231,8 @@ async fn run(inner: &Inner, id: &str, live: &Arc<Live>) -> Result<(), StoreError
             }
         }
         Ok(Ok(doc)) => {
-            if searched {
-                inverse::keep(store, &job, &doc).await?;
+            if let Some(job) = &cached_as {
+                inverse::keep(store, job, &doc).await?;
             }
             store.finish_job(id, JobStatus::Done, progress.as_deref(), Some(&doc.to_string()), None).await?;
             end(JobStatus::Done);
