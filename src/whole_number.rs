@@ -36,8 +36,10 @@ pub fn u32<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
     d.deserialize_any(Whole(u64::from(u32::MAX))).map(|v| v as u32)
 }
 
+/// Up to 2^63 − 1: the document declares these fields `int64`, so a larger number is a
+/// schema-violating request (and would not fit SQLite's INTEGER either).
 pub fn u64<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
-    d.deserialize_any(Whole(u64::MAX))
+    d.deserialize_any(Whole(i64::MAX as u64))
 }
 
 pub fn option_u32<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u32>, D::Error> {
@@ -78,8 +80,8 @@ mod tests {
 
     #[test]
     fn whole_floats_are_counts_and_fractions_are_not() {
-        let c = parse(r#"{"n": 1025.0, "cap": 7.0, "seed": 18446744073709551615}"#).unwrap();
-        assert_eq!((c.n, c.cap, c.seed), (1025, Some(7), u64::MAX));
+        let c = parse(r#"{"n": 1025.0, "cap": 7.0, "seed": 9223372036854775807}"#).unwrap();
+        assert_eq!((c.n, c.cap, c.seed), (1025, Some(7), i64::MAX as u64));
         let c = parse(r#"{"n": 3, "cap": null}"#).unwrap();
         assert_eq!((c.n, c.cap, c.seed), (3, None, 0));
         for bad in [
@@ -90,6 +92,8 @@ mod tests {
             r#"{"n": 1e300}"#,
             r#"{"n": "3"}"#,
             r#"{"n": 1, "cap": 0.5}"#,
+            r#"{"n": 1, "seed": 9223372036854775808}"#,
+            r#"{"n": 1, "seed": 18446744073709551615}"#,
         ] {
             let e = parse(bad).unwrap_err();
             assert!(e.contains("whole number"), "{bad}: {e}");
