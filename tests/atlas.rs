@@ -4,9 +4,10 @@
 
 mod common;
 use common::{TempDb, block_on, pool};
+use origami_crawl::Design;
 use origami_crawl::ModelOptions;
 use origami_crawl::inverse::Job;
-use origami_crawl::inverse::atlas::{AtlasEntry, AtlasSpec};
+use origami_crawl::inverse::atlas::{AtlasEntry, AtlasReach, AtlasSpec};
 use origami_crawl::jobs::atlas::run_atlas;
 use origami_crawl::jobs::sweep::run_sweep;
 use origami_crawl::store::{DesignQuery, Order, RobustFilter, Store, StoreError};
@@ -193,7 +194,8 @@ fn capability_queries_filter_and_order_as_the_entries_say() {
 fn a_search_starts_from_atlas_designs_inside_its_bounds_the_same_for_a_seed() {
     let plan = Plan::new(grid(), Shard::WHOLE);
     let db = TempDb::new("atlas-seeds");
-    sweep_and_atlas(db.path(), &plan, None);
+    let (sweep_id, _) = sweep_and_atlas(db.path(), &plan, None);
+    let atlas = entries(db.path(), sweep_id);
     // A left turn of about 150 mm.
     let arc: Vec<[f64; 2]> =
         (0..=30).map(|k| (k as f64 / 30.0) * 1.2).map(|t: f64| [150.0 * t.sin(), 150.0 * (1.0 - t.cos())]).collect();
@@ -212,6 +214,18 @@ fn a_search_starts_from_atlas_designs_inside_its_bounds_the_same_for_a_seed() {
         // The first turn left, as the target asks.
         let first = AtlasEntry::of(&seeds[0], &job.options, &AtlasSpec::default()).unwrap();
         assert!(first.left_radius_mm.is_some(), "{first:?}");
+        // The sheet a miss's suggestions would name: to the left, one that turns steadily enough
+        // for the rest of the arc and as tightly as the bend asks, inside the bounds where the
+        // atlas has one; none to the right, where the target does not turn.
+        let reach = origami_crawl::jobs::inverse::reach(&store, &job).await.unwrap().expect("an atlas for the job");
+        let [bend, no_bend] = origami_crawl::inverse::capability::bends(&job.target.points, job.tolerance_mm);
+        assert!(no_bend.is_none() && AtlasReach::needed(&job)[1].is_none());
+        let bend = bend.expect("the arc asks for a left turn");
+        let (left, r) = reach.sheets[0].expect("the atlas turns left tightly enough");
+        assert!(r <= bend.needed_radius_mm && job.bounds.position(&left).is_some(), "{r} mm: {left:?}");
+        let of = |d: &Design| atlas.iter().find(|(i, _)| plan.grid.design(*i) == Some(*d)).map(|(_, e)| e.clone());
+        assert_eq!(of(&left).and_then(|e| e.tightest(1.0, bend.allowed_spread(job.tolerance_mm))), Some(r));
+        assert_eq!(reach.sheets[1], None);
         // A nominal job has no box: no atlas is made for it, and it starts from the sweep.
         job.uncertainty = None;
         let nominal = origami_crawl::jobs::inverse::seeds(&store, &job).await.unwrap();

@@ -837,10 +837,11 @@ async fn a_job_killed_mid_run_runs_again_after_a_restart_with_the_same_result() 
     // The same answer as a run that was never interrupted.
     let job: Job = serde_json::from_value(job_doc).unwrap();
     let never = std::sync::atomic::AtomicBool::new(false);
-    let uninterrupted =
-        tokio::task::spawn_blocking(move || origami_crawl::jobs::inverse::solve(&job, &[], &|_| {}, &never).unwrap())
-            .await
-            .unwrap();
+    let uninterrupted = tokio::task::spawn_blocking(move || {
+        origami_crawl::jobs::inverse::solve(&job, &[], None, &|_| {}, &never).unwrap()
+    })
+    .await
+    .unwrap();
     assert_eq!(done["result"]["design"], uninterrupted["design"]);
     assert_eq!(done["result"]["schedule"], uninterrupted["schedule"]);
     assert_eq!(done["result"]["evaluations"], uninterrupted["evaluations"]);

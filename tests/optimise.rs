@@ -126,6 +126,9 @@ fn a_job_not_met_exits_1_and_fails_its_test_case() {
     let said = format!("A tolerance of {robust_at} mm is met robustly");
     assert!(junit.contains(&said) && String::from_utf8_lossy(&out.stderr).contains(&said), "{junit}");
     assert!(doc["capability"]["holds_within"].is_null(), "it misses at nominal: {}", doc["capability"]);
+    // The document says the figures in the words the CLI prints (the page shows them as given).
+    let summary = doc["capability"]["summary"].as_str().unwrap();
+    assert!(summary.contains("holds in no box") && String::from_utf8_lossy(&out.stderr).contains(summary), "{summary}");
 }
 
 #[test]

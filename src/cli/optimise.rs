@@ -137,8 +137,9 @@ fn solved(
         return Ok(doc);
     }
     let seeds = runtime.block_on(inverse::seeds(store, job)).map_err(|e| super::sweep::store_error(db, e))?;
+    let reach = runtime.block_on(inverse::reach(store, job)).map_err(|e| super::sweep::store_error(db, e))?;
     let progress = progress_reporter(name);
-    let doc = inverse::solve(job, &seeds, &progress, &AtomicBool::new(false))
+    let doc = inverse::solve(job, &seeds, reach.as_ref(), &progress, &AtomicBool::new(false))
         .map_err(|e| CliError::Failed(format!("{name}: {e}")))?;
     runtime.block_on(inverse::keep(store, job, &doc)).map_err(|e| super::sweep::store_error(db, e))?;
     Ok(doc)

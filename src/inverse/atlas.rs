@@ -95,6 +95,17 @@ pub struct AtlasEntry {
 const BIN_DEG: f64 = 1.0;
 
 impl AtlasEntry {
+    /// The tightest radius, mm, of its robust windows in the sense of `turn` whose turn per
+    /// cycle moves from nominal by at most the share `spread` (the rule of
+    /// [`super::turns::Turns::tightest`]).
+    pub fn tightest(&self, turn: f64, spread: f64) -> Option<f64> {
+        self.windows
+            .iter()
+            .filter(|w| w.turn_deg * turn > 0.0 && w.turn_spread_deg <= spread * w.turn_deg.abs())
+            .filter_map(|w| w.radius_mm)
+            .min_by(f64::total_cmp)
+    }
+
     /// The entry of one design under `options` and `spec`; None where the design cannot be
     /// made (the default fabrication limits), is invalid or has no window that holds.
     pub fn of(design: &Design, options: &ModelOptions, spec: &AtlasSpec) -> Option<AtlasEntry> {
@@ -220,6 +231,75 @@ impl AtlasWants {
             candidates.into_iter().map(|(d, e)| (e.covers(&self.needs, straight_kappa), d)).collect();
         ranked.sort_by_key(|(covered, _)| std::cmp::Reverse(*covered));
         ranked.into_iter().take(MAX_ATLAS_SEEDS).map(|(_, d)| d).collect()
+    }
+}
+
+/// For each sense the target turns in, the atlas sheet a job's suggestions name
+/// ([`super::Capability::consider_atlas`]): one that turns that way robustly, and steadily
+/// enough for what follows the bend, as tightly as the bend asks, the nearest to the job's
+/// bounds (the least to widen); else the tightest. Only sheets the job's fabrication limits
+/// allow count (an atlas holds the default limits'). A radius is of the windows the atlas keeps,
+/// so the sheet's own may be tighter.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AtlasReach {
+    /// Left, then right: the design and its tightest steady robust radius, mm (None where the
+    /// target does not turn that way, or no sheet does).
+    pub sheets: [Option<(Design, f64)>; 2],
+}
+
+/// What a store gives one sense of [`AtlasReach`]: sheets whose tightest robust turn is as
+/// tight as the bend asks ([`AtlasReach::needed`]), loosest first, and the tightest sheets.
+pub struct ReachCandidates {
+    pub enough: Vec<(Design, AtlasEntry)>,
+    pub tightest: Vec<(Design, AtlasEntry)>,
+}
+
+impl AtlasReach {
+    /// The target's bends, left then right ([`super::capability::bends`]).
+    fn bends(job: &Job) -> [Option<super::capability::Bend>; 2] {
+        super::capability::bends(&job.target.points, job.tolerance_mm)
+    }
+
+    /// The radii the bends ask for, left then right, that a store filters on.
+    pub fn needed(job: &Job) -> [Option<f64>; 2] {
+        Self::bends(job).map(|b| b.map(|b| b.needed_radius_mm))
+    }
+
+    pub fn of(job: &Job, senses: [ReachCandidates; 2]) -> AtlasReach {
+        let buildable = |d: &Design| {
+            crate::model::sheet::FlatSheet::new(d)
+                .is_ok_and(|s| job.fabrication.shortfall(&super::SheetMeasures::of(&s)) <= 1e-9)
+        };
+        let ranges = job.bounds.ranges();
+        // How far outside the bounds: each parameter's overshoot over its valid range's width.
+        let outside = |d: &Design| -> f64 {
+            ranges
+                .iter()
+                .zip(super::job::parameter_values(d))
+                .zip(super::job::PARAMETER_RANGES)
+                .map(|(([lo, hi], v), (valid_lo, valid_hi))| (lo - v).max(v - hi).max(0.0) / (valid_hi - valid_lo))
+                .sum()
+        };
+        let tol = job.tolerance_mm;
+        let mut sheets = [None, None];
+        for ((sheet, c), (bend, turn)) in
+            sheets.iter_mut().zip(senses).zip(Self::bends(job).into_iter().zip([1.0, -1.0]))
+        {
+            let Some(bend) = bend else { continue };
+            let (spread, needed) = (bend.allowed_spread(tol), bend.needed_radius_mm);
+            // Of the windows the atlas keeps (two a turn-rate bin): at least the sheet's own.
+            let steady = |(d, e): (Design, AtlasEntry)| {
+                buildable(&d).then(|| e.tightest(turn, spread)).flatten().map(|r| (d, r))
+            };
+            let nearest = c
+                .enough
+                .into_iter()
+                .filter_map(steady)
+                .filter(|(_, r)| *r <= needed)
+                .min_by(|a, b| outside(&a.0).total_cmp(&outside(&b.0)));
+            *sheet = nearest.or_else(|| c.tightest.into_iter().filter_map(steady).min_by(|a, b| a.1.total_cmp(&b.1)));
+        }
+        AtlasReach { sheets }
     }
 }
 

@@ -4,6 +4,7 @@
 //!
 //! The box is found on the answer itself, by bisection over exact runs: no new search.
 
+use super::atlas::AtlasReach;
 use super::budget::{Meter, Stop};
 use super::job::{Bounds, Job, PARAMETER_RANGES, PARAMETERS, Uncertainty, parameter_values};
 use super::refine::{Verified, judged_in};
@@ -177,6 +178,37 @@ impl Capability {
             None => "holds in no box (it misses at nominal or at the fine step)".into(),
         });
         parts.join("; ")
+    }
+}
+
+impl Capability {
+    /// Adds what a stored atlas shows past the job's bounds. Where no sheet the search saw turns
+    /// the bend robustly as tightly as it asks, and the atlas holds a buildable sheet outside the
+    /// bounds that turns that way tighter than any seen, says which bounds to widen to take it in.
+    pub fn consider_atlas(&mut self, job: &Job, reach: &AtlasReach) {
+        let (Some(bend), Some(needed)) = (&self.bend, self.needed_radius_mm) else { return };
+        let seen = self.tightest_robust_radius_seen_mm.unwrap_or(f64::INFINITY);
+        let Some((design, radius)) = &reach.sheets[usize::from(bend.turn_deg < 0.0)] else { return };
+        if seen <= needed || *radius >= seen || job.bounds.position(design).is_some() {
+            return;
+        }
+        let widen: Vec<String> = PARAMETERS
+            .iter()
+            .zip(job.bounds.ranges())
+            .zip(parameter_values(design))
+            .filter(|((_, [lo, hi]), v)| v < lo || v > hi)
+            .map(|((name, _), v)| {
+                let unit = if name.starts_with("theta") { "°" } else { " mm" };
+                format!("bounds.{name} to {}{unit}", num(v))
+            })
+            .collect();
+        self.suggestions.push(format!(
+            "The stored atlas holds a sheet outside these bounds that turns {} robustly at {:.0} mm{}: widen {}",
+            sense(bend.turn_deg),
+            radius,
+            if *radius <= needed { ", tight enough for the bend" } else { "" },
+            widen.join(", ")
+        ));
     }
 }
 
@@ -478,6 +510,39 @@ mod tests {
         assert_eq!(bends(&[[0.0, 0.0], [100.0, 0.0], [300.0, 0.0]], 5.0), [None, None]);
         let [l, r] = bends(&[[0.0, 0.0], [100.0, 50.0], [200.0, 0.0], [300.0, 50.0]], 5.0);
         assert!(l.is_some() && r.is_some());
+    }
+
+    #[test]
+    fn an_atlas_sheet_outside_the_bounds_is_named_with_the_bounds_to_widen() {
+        let job = Job::new(vec![[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]], 5.0);
+        let bend = Bend { needed_radius_mm: 50.0, at: [100.0, 0.0], turn_deg: 90.0, rest_mm: 100.0 };
+        let c = Capability {
+            needed_radius_mm: Some(50.0),
+            bend: Some(bend),
+            tightest_robust_radius_mm: Some(140.0),
+            tightest_robust_radius_seen_mm: Some(120.0),
+            robust_at_tolerance_mm: None,
+            holds_within: None,
+            suggestions: vec![],
+        };
+        let taller = Design { h: 150.0, ..Design::PAPER_III };
+        assert!(job.bounds.position(&taller).is_none() && job.bounds.position(&Design::PAPER_III).is_some());
+        let said = |left: Option<(Design, f64)>, right: Option<(Design, f64)>| {
+            let mut c = c.clone();
+            c.consider_atlas(&job, &AtlasReach { sheets: [left, right] });
+            c.suggestions
+        };
+        let s = said(Some((taller, 45.0)), None);
+        assert_eq!(s.len(), 1, "{s:?}");
+        assert!(
+            s[0].contains("turns left robustly at 45 mm, tight enough") && s[0].ends_with("widen bounds.h to 150 mm"),
+            "{s:?}"
+        );
+        assert!(said(Some((taller, 80.0)), None)[0].contains("at 80 mm: widen"));
+        // None tighter than seen, none outside the bounds, or only the other sense: nothing.
+        assert!(said(Some((taller, 130.0)), None).is_empty());
+        assert!(said(Some((Design::PAPER_III, 45.0)), None).is_empty());
+        assert!(said(None, Some((taller, 45.0))).is_empty());
     }
 
     #[test]

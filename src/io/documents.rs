@@ -301,7 +301,7 @@ pub struct InverseOut<'a> {
     /// What the answer would take: the radius the target asks for and the sheets' tightest
     /// robust turns, the tolerance and the box it is robust in, and suggestions. Null for a
     /// cancelled search and a re-plan.
-    pub capability: Option<crate::inverse::Capability>,
+    pub capability: Option<CapabilityOut>,
     /// Why the search ended: met, evaluations, time or cancelled.
     pub ending: crate::inverse::Ending,
     pub evaluations: u64,
@@ -310,6 +310,23 @@ pub struct InverseOut<'a> {
     pub model_version: &'static str,
     /// Answered from the result cache.
     pub cached: bool,
+}
+
+/// An answer's capability, with its figures said in one sentence (`Capability::summary`), so
+/// that a page or a report shows the service's words rather than composing its own.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct CapabilityOut {
+    #[serde(flatten)]
+    pub capability: crate::inverse::Capability,
+    /// The figures for a person: what the target asks, what the sheets turn, the tolerance and
+    /// box the answer holds in.
+    pub summary: String,
+}
+
+impl From<crate::inverse::Capability> for CapabilityOut {
+    fn from(capability: crate::inverse::Capability) -> CapabilityOut {
+        CapabilityOut { summary: capability.summary(), capability }
+    }
 }
 
 impl<'a> InverseOut<'a> {
@@ -354,7 +371,7 @@ impl<'a> InverseOut<'a> {
             },
             convergence: v.convergence,
             fabrication: FabricationOut { met: job.fabrication.shortfall(&measures) <= 1e-9, measures },
-            capability: o.capability.clone(),
+            capability: o.capability.clone().map(CapabilityOut::from),
             ending: o.ending,
             evaluations: o.evaluations,
             seconds: o.seconds,

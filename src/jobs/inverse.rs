@@ -2,13 +2,13 @@
 //! before under this model version and search version, else searched (starting from the
 //! stored sweep's designs that turn both ways, when there is a sweep) and kept.
 
-use crate::inverse::atlas::{AtlasSpec, AtlasWants};
+use crate::inverse::atlas::{AtlasReach, AtlasSpec, AtlasWants, ReachCandidates};
 use crate::inverse::{InverseError, Job, Progress, SEARCH_VERSION, optimise};
 use crate::io::documents::{InverseOut, PlanInHand};
 use crate::model::analysis::ModeKind;
 use crate::model::design::Design;
 use crate::model::options::MODEL_VERSION;
-use crate::store::{DesignQuery, Order, Store, StoreError, result_key};
+use crate::store::{AtlasInfo, DesignQuery, Order, Store, StoreError, result_key};
 use std::sync::atomic::AtomicBool;
 
 /// Stored designs considered as starting points.
@@ -65,14 +65,51 @@ async fn atlas_seeds(store: &Store, job: &Job) -> Result<Option<Vec<Design>>, St
 /// Atlas designs ranked by what they cover, of the store's best by its cheaper rank.
 const ATLAS_CANDIDATES: u32 = 512;
 
-/// Runs the search (CPU-bound: call from a blocking thread) and returns the answer's document.
+/// What an atlas of the job's options and box shows a sheet can turn past the job's bounds, for
+/// the answer's suggestions ([`AtlasReach`]); None when the store holds no such atlas.
+pub async fn reach(store: &Store, job: &Job) -> Result<Option<AtlasReach>, StoreError> {
+    let Some(spec) = AtlasSpec::of(job) else { return Ok(None) };
+    let options = serde_json::to_string(&job.options).map_err(|e| StoreError::BadInput(format!("options: {e}")))?;
+    let Some(atlas) = store.atlas_for(&options, &spec).await? else { return Ok(None) };
+    let [left, right] = AtlasReach::needed(job);
+    let senses =
+        [reach_candidates(store, &atlas, true, left).await?, reach_candidates(store, &atlas, false, right).await?];
+    Ok(Some(AtlasReach::of(job, senses)))
+}
+
+/// One sense's candidates for [`reach`], of a bend that asks for `needed_mm` (None: none).
+async fn reach_candidates(
+    store: &Store,
+    atlas: &AtlasInfo,
+    left: bool,
+    needed_mm: Option<f64>,
+) -> Result<ReachCandidates, StoreError> {
+    let Some(r) = needed_mm else { return Ok(ReachCandidates { enough: Vec::new(), tightest: Vec::new() }) };
+    Ok(ReachCandidates {
+        enough: store.atlas_turning(atlas, left, Some(r), REACH_CANDIDATES).await?,
+        tightest: store.atlas_turning(atlas, left, None, TIGHTEST_CANDIDATES).await?,
+    })
+}
+
+/// Sheets read for [`reach`] that turn as tightly as a bend asks (the loosest of them), of
+/// which the one nearest the bounds counts; and the tightest, of which the first buildable one
+/// counts when none is tight enough.
+const REACH_CANDIDATES: u32 = 256;
+const TIGHTEST_CANDIDATES: u32 = 32;
+
+/// Runs the search (CPU-bound: call from a blocking thread) and returns the answer's document,
+/// its suggestions told what `reach` shows past the bounds.
 pub fn solve(
     job: &Job,
     seeds: &[Design],
+    reach: Option<&AtlasReach>,
     progress: &(dyn Fn(&Progress) + Sync),
     cancel: &AtomicBool,
 ) -> Result<serde_json::Value, InverseError> {
-    let outcome = optimise(job, seeds, progress, cancel)?;
+    let mut outcome = optimise(job, seeds, progress, cancel)?;
+    if let (Some(c), Some(reach)) = (outcome.capability.as_mut(), reach) {
+        c.consider_atlas(job, reach);
+    }
     Ok(serde_json::to_value(InverseOut::new(job, &outcome)).expect("the result document serialises"))
 }
 

@@ -236,10 +236,9 @@ impl Store {
         wants: &AtlasWants,
         limit: u32,
     ) -> Result<Vec<(Design, AtlasEntry)>, StoreError> {
-        let mut qb = QueryBuilder::<Sqlite>::new(
-            "SELECT b, h, theta1, theta2, theta3, theta_v, x_v, y_v, left_radius_mm, right_radius_mm, straight_step_mm, windows \
-             FROM atlas_designs JOIN designs ON designs.sweep_id = ",
-        );
+        let mut qb = QueryBuilder::<Sqlite>::new(format!(
+            "SELECT {DESIGN_AND_ENTRY} FROM atlas_designs JOIN designs ON designs.sweep_id = "
+        ));
         qb.push_bind(atlas.sweep_id)
             .push(" AND designs.design_index = atlas_index WHERE atlas_id = ")
             .push_bind(atlas.id);
@@ -257,7 +256,35 @@ impl Store {
         let rows = qb.build().fetch_all(&self.reads).await?;
         rows.iter().map(|row| Ok((design_of(row)?, entry_of(row)?))).collect()
     }
+
+    /// An atlas's designs that turn left (else right) robustly, in any bounds, with their
+    /// entries: with `at_most_mm`, up to `limit` of those whose tightest turn that way is at most
+    /// that, loosest first; without, the `limit` tightest.
+    pub async fn atlas_turning(
+        &self,
+        atlas: &AtlasInfo,
+        left: bool,
+        at_most_mm: Option<f64>,
+        limit: u32,
+    ) -> Result<Vec<(Design, AtlasEntry)>, StoreError> {
+        let column = if left { "left_radius_mm" } else { "right_radius_mm" };
+        let (filter, order) = if at_most_mm.is_some() { ("<= ?", "DESC") } else { ("IS NOT NULL", "") };
+        let sql = format!(
+            "SELECT {DESIGN_AND_ENTRY} FROM atlas_designs JOIN designs ON designs.sweep_id = ? AND designs.design_index = atlas_index \
+             WHERE atlas_id = ? AND {column} {filter} ORDER BY {column} {order}, atlas_index LIMIT ?"
+        );
+        let mut q = sqlx::query(sqlx::AssertSqlSafe(sql)).bind(atlas.sweep_id).bind(atlas.id);
+        if let Some(r) = at_most_mm {
+            q = q.bind(r);
+        }
+        let rows = q.bind(i64::from(limit)).fetch_all(&self.reads).await?;
+        rows.iter().map(|row| Ok((design_of(row)?, entry_of(row)?))).collect()
+    }
 }
+
+/// The columns [`design_of`] and [`entry_of`] read.
+const DESIGN_AND_ENTRY: &str =
+    "b, h, theta1, theta2, theta3, theta_v, x_v, y_v, left_radius_mm, right_radius_mm, straight_step_mm, windows";
 
 fn design_of(row: &sqlx::sqlite::SqliteRow) -> Result<Design, StoreError> {
     Ok(Design {

@@ -246,7 +246,7 @@ def run(driver, url, shots):
     check(blue_pixels(driver, "path-canvas") > 200, "the predicted path is drawn")
     check(len(driver.find_elements(By.CSS_SELECTOR, "#schedule tbody tr")) >= 1, "the schedule table has rows")
     check("Hausdorff" in text(driver, "errors"), "the error figures show")
-    check(by_id("capability").is_displayed() and "Holds" in text(driver, "capability-summary"), f"what the answer would take shows beside the verdict ({text(driver, 'capability-summary')})")
+    check(by_id("capability").is_displayed() and "holds" in text(driver, "capability-summary").lower(), f"what the answer would take shows beside the verdict ({text(driver, 'capability-summary')})")
     wait.until(lambda d: d.execute_script("const i = document.getElementById('pattern'); return i.complete && i.naturalWidth > 0"))
     check(True, "the crease pattern loads")
     links = {a.text: a.get_attribute("href") for a in driver.find_elements(By.CSS_SELECTOR, "#downloads a")}

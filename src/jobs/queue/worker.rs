@@ -93,6 +93,7 @@ enum Work {
     Search {
         job: Job,
         seeds: Vec<crate::model::design::Design>,
+        reach: Option<crate::inverse::atlas::AtlasReach>,
         seconds: f64,
     },
     Track {
@@ -119,17 +120,27 @@ impl Work {
             tracing::warn!(job = %row.id, "no stored designs to start from: {e}");
             Vec::new()
         });
-        Ok(Work::Search { job, seeds, seconds: inner.config.max_job_seconds })
+        let reach = inverse::reach(&inner.store, &job).await.unwrap_or_else(|e| {
+            tracing::warn!(job = %row.id, "no atlas to suggest from: {e}");
+            None
+        });
+        Ok(Work::Search { job, seeds, reach, seconds: inner.config.max_job_seconds })
     }
 
     /// Runs it to its end (CPU-bound: on a blocking thread), telling `live` how it goes.
     fn run(&self, live: &Live) -> Result<serde_json::Value, InverseError> {
         match self {
-            Work::Search { job, seeds, seconds } => {
+            Work::Search { job, seeds, reach, seconds } => {
                 // A job with no time cap of its own runs under the server's.
                 let mut job = job.clone();
                 job.budget.seconds = Some(job.budget.seconds_or(*seconds));
-                inverse::solve(&job, seeds, &|p: &Progress| *guard(&live.progress) = Some(*p), &live.cancel)
+                inverse::solve(
+                    &job,
+                    seeds,
+                    reach.as_ref(),
+                    &|p: &Progress| *guard(&live.progress) = Some(*p),
+                    &live.cancel,
+                )
             }
             Work::Track { job, answer, request, seconds } => {
                 let progress = |p: crate::inverse::track::TrackProgress| {

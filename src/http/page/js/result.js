@@ -12,22 +12,13 @@ import { whatif } from './whatif.js';
 export let shown = null;
 const pathCanvas = $('path-canvas');
 
-// What the answer would take, beside the verdict: the radius the target asks for against the
-// sheets' tightest robust turns, the tolerance and box it holds in, and the suggestions.
+// What the answer would take, beside the verdict: the service's own summary (the radius the
+// target asks for against the sheets' tightest robust turns, the tolerance and box it holds
+// in), and its suggestions.
 function showCapability(c) {
   $('capability').hidden = !c;
   if (!c) return;
-  const mm = (v) => (v == null ? 'none' : `${fmt(v, 0)} mm`);
-  const parts = [];
-  if (c.bend) {
-    const sense = c.bend.turn_deg > 0 ? 'left' : 'right';
-    parts.push(`The bend at (${fmt(c.bend.at[0], 0)}, ${fmt(c.bend.at[1], 0)}) asks for a turn ${sense} of ${mm(c.needed_radius_mm)} or less; ` +
-      `this sheet turns ${sense} robustly at ${mm(c.tightest_robust_radius_mm)}, the tightest sheet seen at ${mm(c.tightest_robust_radius_seen_mm)}.`);
-  }
-  if (c.robust_at_tolerance_mm != null) parts.push(`Robust at a tolerance of ${fmt(c.robust_at_tolerance_mm, 2)} mm.`);
-  const h = c.holds_within;
-  parts.push(h ? `Holds within μ90/μ0 ×${h.friction_ratio[0]}–×${h.friction_ratio[1]} and β ±${h.beta_error_deg}°.` : 'Holds in no uncertainty box: it misses at nominal or at the fine step.');
-  $('capability-summary').textContent = parts.join(' ');
+  $('capability-summary').textContent = c.summary ? `${c.summary}.` : '';
   $('capability-suggestions').replaceChildren(...(c.suggestions || []).map((s) => elem('li', `${s}.`)));
 }
 
