@@ -179,9 +179,7 @@ impl Capability {
         });
         parts.join("; ")
     }
-}
 
-impl Capability {
     /// Adds what a stored atlas shows past the job's bounds. Where no sheet the search saw turns
     /// the bend robustly as tightly as it asks, and the atlas holds a buildable sheet outside the
     /// bounds that turns that way tighter than any seen, says which bounds to widen to take it in.
@@ -197,10 +195,7 @@ impl Capability {
             .zip(job.bounds.ranges())
             .zip(parameter_values(design))
             .filter(|((_, [lo, hi]), v)| v < lo || v > hi)
-            .map(|((name, _), v)| {
-                let unit = if name.starts_with("theta") { "°" } else { " mm" };
-                format!("bounds.{name} to {}{unit}", num(v))
-            })
+            .map(|((name, _), v)| format!("bounds.{name} to {}{}", num(v), unit(name)))
             .collect();
         self.suggestions.push(format!(
             "The stored atlas holds a sheet outside these bounds that turns {} robustly at {:.0} mm{}: widen {}",
@@ -332,6 +327,11 @@ pub fn assess(cx: &Context, fine: &Polyline, v: &Verified, meter: &Meter) -> Cap
 fn stretch_radius(b: &Bend, tol: f64) -> f64 {
     let t = b.turn_deg.abs().to_radians().min(std::f64::consts::PI);
     b.needed_radius_mm - tol / (0.25 * t).tan().powi(2)
+}
+
+/// A design parameter's unit, as a figure is followed by it.
+fn unit(parameter: &str) -> &'static str {
+    if parameter.starts_with("theta") { "°" } else { " mm" }
 }
 
 fn sense(turn_deg: f64) -> &'static str {
@@ -468,7 +468,6 @@ fn widen(job: &Job, search: &Bounds, design: &Design, turn_deg: f64) -> Vec<Stri
             continue;
         }
         let edge = 0.01 * (hi - lo);
-        let unit = if name.starts_with("theta") { "°" } else { " mm" };
         let (side, bound, past) = if v - lo <= edge && lo == own_lo && lo > valid_lo {
             ("lower", lo, "below")
         } else if hi - v <= edge && hi == own_hi && hi < valid_hi {
@@ -477,9 +476,10 @@ fn widen(job: &Job, search: &Bounds, design: &Design, turn_deg: f64) -> Vec<Stri
             continue;
         };
         out.push(format!(
-            "The sheet seen to turn {} tightest has {name} at its {side} bound ({}{unit}): one {past} it may turn tighter (widen bounds.{name})",
+            "The sheet seen to turn {} tightest has {name} at its {side} bound ({}{}): one {past} it may turn tighter (widen bounds.{name})",
             sense(turn_deg),
-            num(bound)
+            num(bound),
+            unit(name)
         ));
     }
     out
