@@ -266,10 +266,6 @@ impl AtlasReach {
     }
 
     pub fn of(job: &Job, senses: [ReachCandidates; 2]) -> AtlasReach {
-        let buildable = |d: &Design| {
-            crate::model::sheet::FlatSheet::new(d)
-                .is_ok_and(|s| job.fabrication.shortfall(&super::SheetMeasures::of(&s)) <= 1e-9)
-        };
         let ranges = job.bounds.ranges();
         // How far outside the bounds: each parameter's overshoot over its valid range's width.
         let outside = |d: &Design| -> f64 {
@@ -289,7 +285,7 @@ impl AtlasReach {
             let (spread, needed) = (bend.allowed_spread(tol), bend.needed_radius_mm);
             // Of the windows the atlas keeps (two a turn-rate bin): at least the sheet's own.
             let steady = |(d, e): (Design, AtlasEntry)| {
-                buildable(&d).then(|| e.tightest(turn, spread)).flatten().map(|r| (d, r))
+                job.fabrication.allows(&d).then(|| e.tightest(turn, spread)).flatten().map(|r| (d, r))
             };
             let nearest = c
                 .enough
