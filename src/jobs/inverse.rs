@@ -51,12 +51,17 @@ pub async fn seeds(store: &Store, job: &Job) -> Result<Vec<Design>, StoreError> 
     }
 }
 
+/// The store's atlas for the job's model options and uncertainty box, if it holds one.
+async fn atlas_of(store: &Store, job: &Job) -> Result<Option<AtlasInfo>, StoreError> {
+    let Some(spec) = AtlasSpec::of(job) else { return Ok(None) };
+    let options = serde_json::to_string(&job.options).map_err(|e| StoreError::BadInput(format!("options: {e}")))?;
+    store.atlas_for(&options, &spec).await
+}
+
 /// Designs an atlas of the job's options and uncertainty box offers ([`AtlasWants`]); None
 /// when the store holds no such atlas.
 async fn atlas_seeds(store: &Store, job: &Job) -> Result<Option<Vec<Design>>, StoreError> {
-    let Some(spec) = AtlasSpec::of(job) else { return Ok(None) };
-    let options = serde_json::to_string(&job.options).map_err(|e| StoreError::BadInput(format!("options: {e}")))?;
-    let Some(atlas) = store.atlas_for(&options, &spec).await? else { return Ok(None) };
+    let Some(atlas) = atlas_of(store, job).await? else { return Ok(None) };
     let wants = AtlasWants::of(job);
     let candidates = store.atlas_candidates(&atlas, &wants, ATLAS_CANDIDATES).await?;
     Ok(Some(wants.draw(candidates, job.options.analysis.straight_kappa_per_mm)))
@@ -68,9 +73,7 @@ const ATLAS_CANDIDATES: u32 = 512;
 /// What an atlas of the job's options and box shows a sheet can turn past the job's bounds, for
 /// the answer's suggestions ([`AtlasReach`]); None when the store holds no such atlas.
 pub async fn reach(store: &Store, job: &Job) -> Result<Option<AtlasReach>, StoreError> {
-    let Some(spec) = AtlasSpec::of(job) else { return Ok(None) };
-    let options = serde_json::to_string(&job.options).map_err(|e| StoreError::BadInput(format!("options: {e}")))?;
-    let Some(atlas) = store.atlas_for(&options, &spec).await? else { return Ok(None) };
+    let Some(atlas) = atlas_of(store, job).await? else { return Ok(None) };
     let [left, right] = AtlasReach::needed(job);
     let senses =
         [reach_candidates(store, &atlas, true, left).await?, reach_candidates(store, &atlas, false, right).await?];
