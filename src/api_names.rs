@@ -87,10 +87,10 @@ mod tests {
         use crate::inverse::Ending;
         use crate::model::{
             analysis::Class, analysis::ModeKind, contact::StandError, crawl::FailureKind, design::PointId,
-            friction::AnchorRule, options::InflationRule,
+            friction::AnchorRule, options::EdgeHold, options::InflationRule, options::NChangeRule,
         };
         use crate::{store::JobStatus, store::Order, sweep::FailureCode};
-        check!(serde: ModeKind, Class, StandError, FailureKind, PointId, AnchorRule, InflationRule, Reading, Ending, FailureCode, JobStatus; plain: Order);
+        check!(serde: ModeKind, Class, StandError, FailureKind, PointId, AnchorRule, EdgeHold, InflationRule, NChangeRule, Reading, Ending, FailureCode, JobStatus; plain: Order);
     }
 
     #[test]

@@ -52,6 +52,8 @@ pub use model::analysis::{Analysis, Class, Mode, ModeKind, Report, analyze, anal
 pub use model::crawl::{Anchor, Crawler, Failure, Phase, Step};
 pub use model::design::{Design, DesignError, PointId, PointSet};
 pub use model::friction::{AnchorRule, FrictionLaw};
-pub use model::options::{AnalysisOptions, InflationRule, MODEL_VERSION, ModelOptions, StepRule};
+pub use model::options::{
+    AnalysisOptions, EdgeHold, InflationRule, MODEL_VERSION, ModelOptions, NChangeRule, StepRule,
+};
 pub use model::schedule::{CycleResult, FailureAt, Run, Schedule, Segment, Start, run_schedule};
 pub use model::sheet::FlatSheet;

@@ -2,9 +2,9 @@
 
 mod common;
 
-use origami_crawl::ModelOptions;
 use origami_crawl::{AnchorRule, Class, ModeKind, Phase, PointId, PointSet, analyze};
 use origami_crawl::{Design, FlatSheet};
+use origami_crawl::{EdgeHold, ModelOptions, NChangeRule};
 use origami_crawl::{Run, Schedule, run_schedule};
 use proptest::prelude::*;
 
@@ -123,6 +123,79 @@ fn a_change_undone_on_the_unfold_counts_once() {
     assert_eq!((a.n_change, a.contact_changes.clone()), (1, vec![155.0]));
     let old = analyze(&common::design_iii(), &ModelOptions::model_1_2()).unwrap().report;
     assert_eq!((old.n_change, old.contact_changes), (2, vec![154.5, 155.0]));
+}
+
+/// N_change under `rule`, beside the default's report.
+fn counted(design: &Design, rule: NChangeRule) -> origami_crawl::Report {
+    let mut options = ModelOptions::default();
+    options.analysis.n_change_rule = rule;
+    analyze(design, &options).unwrap().report
+}
+
+#[test]
+fn each_n_change_rule_counts_design_iiis_change_its_own_way() {
+    // One change on the unfold at 155°, from an edge and a corner to three corners: one set
+    // change, and more than one contact that joins or leaves.
+    let iii = common::design_iii();
+    let base = counted(&iii, NChangeRule::SetOnUnfold);
+    assert_eq!(base.n_change, 1);
+    assert_eq!(counted(&iii, NChangeRule::SetOverCycle).n_change, 2);
+    let each = counted(&iii, NChangeRule::EachContactOnUnfold);
+    assert!(each.n_change > 1, "a swap of contacts counts each one: {}", each.n_change);
+    let anchored = counted(&iii, NChangeRule::SetAndAnchorOnUnfold);
+    assert_eq!(anchored.n_change, 1 + base.n_anchor_change);
+    // The reading changes the count, never the path or its modes.
+    for rule in NChangeRule::ALL {
+        let r = counted(&iii, rule);
+        assert_eq!((r.modes.clone(), r.l_mm), (base.modes.clone(), base.l_mm), "{rule:?}");
+    }
+}
+
+#[test]
+fn the_older_spelling_of_the_whole_cycle_reads_as_its_rule() {
+    let mut options = ModelOptions::default();
+    options.analysis.n_change_on_deflation = false;
+    assert_eq!(options.analysis.n_change_rule(), NChangeRule::SetOverCycle);
+    let iii = common::design_iii();
+    assert_eq!(analyze(&iii, &options).unwrap().report, counted(&iii, NChangeRule::SetOverCycle));
+    options.analysis.n_change_rule = NChangeRule::TippingOnUnfold;
+    let err = options.validate().unwrap_err();
+    assert_eq!(err.path, "analysis.n_change_on_deflation", "{err}");
+    // The default is not spelled out, so options written before the rule key stored sweeps alike.
+    let json = serde_json::to_string(&ModelOptions::default()).unwrap();
+    assert!(!json.contains("n_change_rule") && json.contains("\"n_change_on_deflation\":true"), "{json}");
+    let back: ModelOptions =
+        serde_json::from_str(r#"{"analysis":{"n_change_rule":"each_contact_on_unfold"}}"#).unwrap();
+    assert_eq!(back.analysis.n_change_rule(), NChangeRule::EachContactOnUnfold);
+}
+
+/// One cycle's turn (radians) and step (mm) of `design` in [lo, hi] under `options`.
+fn cycle_under(design: &Design, lo: f64, hi: f64, options: &ModelOptions) -> (f64, f64) {
+    let sheet = FlatSheet::new(design).unwrap();
+    let run = run_schedule(&sheet, options, &Schedule::single(lo, hi, 1), false).unwrap();
+    (run.cycles[0].turn, run.cycles[0].step_mm)
+}
+
+#[test]
+fn an_edge_held_by_coulombs_law_at_its_ends_turns_design_i_left() {
+    // Design I rests on its top edge K_TR–K_TL, whose end K_TL carries almost no weight near
+    // flat: above about 149° the ends' friction cannot keep the heading, and the sheet moves
+    // as on separate end points. Design II's anchor is a corner, which the rule leaves alone.
+    let default = ModelOptions::default();
+    let ends = ModelOptions { edge_hold: EdgeHold::Ends, ..ModelOptions::default() };
+    let points = ModelOptions { edge_contacts: false, ..ModelOptions::default() };
+    let i = common::design_i();
+    for (lo, hi) in [(120.0, 180.0), (150.0, 170.0)] {
+        let (held, by_ends, by_points) =
+            (cycle_under(&i, lo, hi, &default), cycle_under(&i, lo, hi, &ends), cycle_under(&i, lo, hi, &points));
+        assert!(held.0 < 0.0 && by_ends.0 > 0.0, "[{lo}, {hi}]: {held:?} {by_ends:?}");
+        assert!((by_ends.0 - by_points.0).abs() < 1e-9 && (by_ends.1 - by_points.1).abs() < 1e-6);
+    }
+    // Below it the edge holds: the window is the default's (to rounding).
+    let same = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-9;
+    assert!(same(cycle_under(&i, 120.0, 145.0, &ends), cycle_under(&i, 120.0, 145.0, &default)));
+    let ii = common::design_ii();
+    assert!(same(cycle_under(&ii, 120.0, 180.0, &ends), cycle_under(&ii, 120.0, 180.0, &default)));
 }
 
 #[test]
@@ -275,6 +348,20 @@ proptest! {
     #[test]
     fn mirrored_designs_crawl_as_mirror_images(design in common::valid_design()) {
         assert_mirrored(&design, 140.0, 170.0)?;
+    }
+
+    /// Every reading counts at least the unfold's contact-set changes, and changes only the
+    /// count: a class it gives is the default's.
+    #[test]
+    fn every_n_change_rule_counts_at_least_the_unfolds_set_changes(design in common::valid_design()) {
+        let base = counted(&design, NChangeRule::SetOnUnfold);
+        for rule in NChangeRule::ALL {
+            let r = counted(&design, rule);
+            prop_assert!(r.n_change >= base.n_change, "{rule:?}: {} < {}", r.n_change, base.n_change);
+            prop_assert_eq!(&r.modes, &base.modes, "{:?}", rule);
+            prop_assert!(r.class.is_none() || r.class == base.class, "{:?}: {:?} vs {:?}", rule, r.class, base.class);
+        }
+        prop_assert_eq!(counted(&design, NChangeRule::SetAndAnchorOnUnfold).n_change, base.n_change + base.n_anchor_change);
     }
 
     /// Halfway to its mirror image is a design that is its own mirror image.

@@ -11,7 +11,7 @@ use origami_crawl::calibrate::{
 use origami_crawl::io::documents::{AnalysisOut, SimulationOut};
 use origami_crawl::model::contact::{self, ForceError};
 use origami_crawl::model::friction::{self, AnchorRule, FrictionLaw};
-use origami_crawl::model::options::AnalysisOptions;
+use origami_crawl::model::options::{AnalysisOptions, EdgeHold, NChangeRule};
 use origami_crawl::sweep::{self, Grid};
 use origami_crawl::{
     Design, FlatSheet, InflationRule, ModelOptions, PointId, Schedule, Segment, Start, StepRule, analyze,
@@ -167,11 +167,13 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
         prop::sample::select(vec![120.0, 60.0, 179.5, 1e-300]),
         prop::sample::select(vec![5e-3, 0.0, 1e3]),
         prop::sample::select(vec![0.0, 1.0]),
+        prop::sample::select(NChangeRule::ALL.to_vec()),
     )
-        .prop_map(|(beta_min_deg, straight_kappa_per_mm, no_anchor_max_fraction)| AnalysisOptions {
+        .prop_map(|(beta_min_deg, straight_kappa_per_mm, no_anchor_max_fraction, n_change_rule)| AnalysisOptions {
             beta_min_deg,
             straight_kappa_per_mm,
             no_anchor_max_fraction,
+            n_change_rule,
             ..AnalysisOptions::default()
         });
     (
@@ -188,7 +190,7 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
         prop::sample::select(vec![0.0, 5.0, 10_000.0, 1e-300]),
         prop::sample::select(vec![0.0, 0.65, 1.0]),
         analysis,
-        (any::<bool>(), any::<bool>()),
+        (any::<bool>(), any::<bool>(), prop::sample::select(EdgeHold::ALL.to_vec())),
         prop::sample::select(vec![0.0, 0.75, -2.0, 10.0]),
         prop::sample::select(vec![StepRule::Midpoint, StepRule::End]),
     )
@@ -202,7 +204,7 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
                 pouch_mass_g,
                 pouch_position,
                 analysis,
-                (edge_contacts, vertex_down_fails),
+                (edge_contacts, vertex_down_fails, edge_hold),
                 beta_offset_deg,
                 step_rule,
             )| {
@@ -216,6 +218,7 @@ fn valid_options() -> impl Strategy<Value = ModelOptions> {
                     pouch_position,
                     beta_offset_deg,
                     edge_contacts,
+                    edge_hold,
                     vertex_down_fails,
                     step_rule,
                     analysis,
@@ -392,7 +395,9 @@ fn check_run(sheet: &FlatSheet, o: &ModelOptions, schedule: &Schedule) {
     if run.failure.is_none() {
         assert_eq!(run.cycles.len() as u64, schedule.cycles());
         if record {
-            assert_eq!(run.steps.len() as u64, steps);
+            // The fold to a folded start is taken but not recorded.
+            let unrecorded = Schedule { segments: Vec::new(), ..schedule.clone() }.steps(o);
+            assert_eq!(run.steps.len() as u64, steps - unrecorded);
         }
     }
 }

@@ -61,6 +61,68 @@ pub enum StepRule {
 
 api_names!(StepRule(self) { Midpoint => "midpoint", End => "end" });
 
+/// When a resting edge that sticks holds as a line ([`ModelOptions::edge_contacts`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EdgeHold {
+    /// When the slipping contacts' friction force is at most the edge's Σ μN; the edge carries
+    /// whatever moment keeps its heading (models 1.3 and 1.4).
+    #[default]
+    Force,
+    /// When Coulomb's law holds at each end: each end's tangential force at most its own μN, the
+    /// two together balancing the force and the moment of the contacts that slip. An edge that
+    /// cannot hold so (an end carrying too little weight to keep the heading) is two point
+    /// contacts for the rest of the step, as with `edge_contacts` off.
+    Ends,
+}
+
+api_names!(EdgeHold(self) { Force => "force", Ends => "ends" });
+
+impl EdgeHold {
+    fn is_default(&self) -> bool {
+        *self == EdgeHold::default()
+    }
+}
+
+/// What N_change counts, the number whose excess (over [`crate::model::analysis::MAX_CLASSIFIED_CHANGES`])
+/// leaves a crawler unclassified. The paper's sentence on it is not public; each value is one
+/// reading of "a change in contact points" that its text allows (docs/model.md §7 gives the
+/// sentence each rests on, and the paper grid's classes under each).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum NChangeRule {
+    /// Steps of the slow unfold whose resting contact set differs from the step before's
+    /// (model 1.3): the path the paper classifies.
+    #[default]
+    SetOnUnfold,
+    /// The same over the whole cycle, the fast fold included (model 1.2), so that a change made
+    /// on the fold and undone on the unfold counts twice. `n_change_on_deflation: false` says
+    /// the same.
+    SetOverCycle,
+    /// On the unfold, every contact point that joins or leaves the set counts one: a swap of one
+    /// point for another is two.
+    EachContactOnUnfold,
+    /// Contact-set changes on the unfold plus changes of the anchor (the contact that sticks).
+    SetAndAnchorOnUnfold,
+    /// Contact-set changes on the unfold plus the resting sets the sheet passes through inside
+    /// a step (tipping over an edge, or a second change located in the same step).
+    TippingOnUnfold,
+}
+
+api_names!(NChangeRule(self) {
+    SetOnUnfold => "set_on_unfold",
+    SetOverCycle => "set_over_cycle",
+    EachContactOnUnfold => "each_contact_on_unfold",
+    SetAndAnchorOnUnfold => "set_and_anchor_on_unfold",
+    TippingOnUnfold => "tipping_on_unfold",
+});
+
+impl NChangeRule {
+    fn is_default(&self) -> bool {
+        *self == NChangeRule::default()
+    }
+}
+
 /// The default shortest mode, mm. Why 1 mm: the public designs' classes are the same for any
 /// value from 0 to 5 mm (I left and right, II straight only, III three modes), and their
 /// shortest real mode is Design III's straight run, 7.9 mm; a run under 1 mm spans a few
@@ -87,10 +149,14 @@ pub struct AnalysisOptions {
     pub crawl_min_length_mm: f64,
     /// Runs of one label shorter than this (mm) are absorbed into their neighbours.
     pub min_mode_mm: f64,
-    /// N_change counts contact-set changes on the slow unfold only, the path the paper
-    /// classifies (model 1.3). False: over the whole cycle, the fast fold included (1.2), so
-    /// that a change made on the fold and undone on the unfold counts twice.
+    /// The older spelling of [`NChangeRule::SetOverCycle`]: false counts contact-set changes
+    /// over the whole cycle (model 1.2). Kept so that stored options read, and key their sweeps,
+    /// as before; false with any other `n_change_rule` than the default is refused.
     pub n_change_on_deflation: bool,
+    /// What N_change counts ([`NChangeRule`]). Left out of the JSON at its default, so that
+    /// options written before it keep their spelling.
+    #[serde(skip_serializing_if = "NChangeRule::is_default")]
+    pub n_change_rule: NChangeRule,
     /// κ_T keeps the tangent's change across a contact change: the direction after the jump
     /// against the direction before it, the jump's own chord left out (model 1.3). False: both
     /// turns beside a jump are dropped, and the change across it with them (1.2).
@@ -107,8 +173,16 @@ impl Default for AnalysisOptions {
             crawl_min_length_mm: 1.0,
             min_mode_mm: MIN_MODE_MM,
             n_change_on_deflation: true,
+            n_change_rule: NChangeRule::SetOnUnfold,
             kappa_t_across_changes: true,
         }
+    }
+}
+
+impl AnalysisOptions {
+    /// The rule N_change is counted by, either spelling read.
+    pub fn n_change_rule(&self) -> NChangeRule {
+        if self.n_change_on_deflation { self.n_change_rule } else { NChangeRule::SetOverCycle }
     }
 }
 
@@ -136,6 +210,10 @@ pub struct ModelOptions {
     /// in contact", the edge the anchor). False: its two end points are separate contacts, and
     /// one of them can stick alone while the sheet pivots about it (model 1.2).
     pub edge_contacts: bool,
+    /// When a resting edge that sticks holds as a line ([`EdgeHold`]). Left out of the JSON at
+    /// its default, so that options written before it keep their spelling.
+    #[serde(skip_serializing_if = "EdgeHold::is_default")]
+    pub edge_hold: EdgeHold,
     /// "Cannot stand" when the resting facet contains the vertex V (model 1.2 added this, docs/model.md §3; no
     /// sentence of the paper does). Off by default (model 1.3): a sheet that rests on V rests
     /// there.
@@ -172,6 +250,7 @@ impl ModelOptions {
             pouch_position: 0.5,
             beta_offset_deg: 0.0,
             edge_contacts: true,
+            edge_hold: EdgeHold::Force,
             vertex_down_fails: false,
             step_rule: StepRule::default(),
             analysis: AnalysisOptions::default(),
@@ -242,6 +321,16 @@ impl ModelOptions {
         in_range("analysis.crawl_min_length_mm", a.crawl_min_length_mm, 0.0, 1e6, " mm")?;
         in_range("analysis.min_mode_mm", a.min_mode_mm, 0.0, 1e6, " mm")?;
         in_range("analysis.no_anchor_max_fraction", a.no_anchor_max_fraction, 0.0, 1.0, "")?;
+        if !a.n_change_on_deflation && !matches!(a.n_change_rule, NChangeRule::SetOnUnfold | NChangeRule::SetOverCycle)
+        {
+            return Err(FieldError::new(
+                "analysis.n_change_on_deflation",
+                format!(
+                    "false is n_change_rule \"set_over_cycle\", which contradicts \"{}\"; give n_change_rule alone",
+                    a.n_change_rule.name()
+                ),
+            ));
+        }
         Ok(())
     }
 }

@@ -14,7 +14,7 @@ pub use window::WindowCycle;
 use super::contact::StandError;
 use super::crawl::{Anchor, Crawler, Failure, Phase, Step, beta_deg, ramp, ramp_len};
 use super::design::Design;
-use super::options::ModelOptions;
+use super::options::{ModelOptions, NChangeRule};
 use super::sheet::FlatSheet;
 use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
@@ -29,8 +29,8 @@ pub struct Report {
     pub failure_cause: Option<StandError>,
     /// β (degrees) where the failure showed.
     pub failure_beta: Option<f64>,
-    /// Contact-set changes: on the slow unfold (the path classified), or over the whole cycle
-    /// with `analysis.n_change_on_deflation` off.
+    /// N_change, as `analysis.n_change_rule` counts it: by default the contact-set changes of
+    /// the slow unfold (the path classified), the entries of `contact_changes`.
     pub n_change: usize,
     /// Changes of the anchor (the contact that sticks) on the slow unfold, steps without one
     /// skipped: 0 is the paper's "without altering their anchor point".
@@ -56,19 +56,25 @@ pub struct Report {
     /// Largest difference between straight modes' directions, degrees.
     pub alpha_deg: f64,
     pub crawls: bool,
-    /// β (degrees) of each step whose contact set differs from the step before's.
+    /// β (degrees) of each step whose contact set differs from the step before's, on the span
+    /// `n_change_rule` counts (the unfold, or the whole cycle).
     pub contact_changes: Vec<f64>,
 }
 
 impl Report {
     /// The failure (with the β where it struck, radians) and the contact changes; no modes yet.
-    fn before_modes(failure: Option<(Failure, f64)>, contact_changes: Vec<f64>, n_anchor_change: usize) -> Report {
+    fn before_modes(
+        failure: Option<(Failure, f64)>,
+        contact_changes: Vec<f64>,
+        n_change: usize,
+        n_anchor_change: usize,
+    ) -> Report {
         Report {
             valid: failure.is_none(),
             failure: failure.map(|f| f.0),
             failure_cause: failure.and_then(|f| f.0.cause()),
             failure_beta: failure.map(|f| beta_deg(f.1)),
-            n_change: contact_changes.len(),
+            n_change,
             n_anchor_change,
             modes: Vec::new(),
             class: None,
@@ -144,15 +150,26 @@ pub(crate) fn analyze_validated(sheet: &FlatSheet, options: &ModelOptions) -> An
         let first = deflation.iter().find(|s| s.anchor == Anchor::Slipping).map_or(PI, |s| s.beta);
         failure = Some((Failure::NoAnchor, first));
     }
+    let rule = a.n_change_rule();
     // The unfold starts where the fast fold ended: a change on its first step counts.
-    let counted =
-        if a.n_change_on_deflation { &steps[inflation_steps.saturating_sub(1).min(steps.len())..] } else { &steps[..] };
-    let contact_changes: Vec<f64> = counted
-        .windows(2)
-        .filter(|w| w[0].beta < PI && w[1].beta < PI && w[0].facet != w[1].facet)
-        .map(|w| beta_deg(w[1].beta))
-        .collect();
-    let mut report = Report::before_modes(failure, contact_changes, anchor_changes(deflation));
+    let counted = if rule == NChangeRule::SetOverCycle {
+        &steps[..]
+    } else {
+        &steps[inflation_steps.saturating_sub(1).min(steps.len())..]
+    };
+    let pairs = counted.windows(2).filter(|w| w[0].beta < PI && w[1].beta < PI);
+    let changed = pairs.clone().filter(|w| w[0].facet != w[1].facet);
+    let contact_changes: Vec<f64> = changed.clone().map(|w| beta_deg(w[1].beta)).collect();
+    let n_anchor_change = anchor_changes(deflation);
+    let n_change = match rule {
+        NChangeRule::SetOnUnfold | NChangeRule::SetOverCycle => contact_changes.len(),
+        NChangeRule::EachContactOnUnfold => changed.map(|w| w[0].facet.differences(w[1].facet)).sum(),
+        NChangeRule::SetAndAnchorOnUnfold => contact_changes.len() + n_anchor_change,
+        NChangeRule::TippingOnUnfold => {
+            contact_changes.len() + pairs.map(|w| usize::from(w[1].transient)).sum::<usize>()
+        }
+    };
+    let mut report = Report::before_modes(failure, contact_changes, n_change, n_anchor_change);
     if failure.is_none() && inflation_steps > 0 {
         // The last step lays the sheet flat on all its points: a degenerate contact whose
         // tiny re-seating motion has no direction worth labelling.

@@ -270,7 +270,7 @@ mod tests {
                 transition: changes.contains(&i),
             })
             .collect();
-        let mut report = Report { n_change, ..Report::before_modes(None, Vec::new(), 0) };
+        let mut report = Report::before_modes(None, Vec::new(), n_change, 0);
         describe_path(&path, options, &mut report);
         report
     }

@@ -54,6 +54,8 @@ pub struct Support {
     /// Ground-frame (x, y) of each of the nine points.
     pub(crate) q: [Vector2<f64>; 9],
     pub(crate) com: Vector2<f64>,
+    /// Facets the sheet tipped off before it came to rest on this one.
+    pub(crate) tips: u8,
 }
 
 impl Support {
@@ -61,7 +63,7 @@ impl Support {
         let rotation = ground_rotation(sheet, shape, &facet.normal);
         let q = shape.points.map(|p| (rotation * p).xy());
         let com = (rotation * shape.com).xy();
-        Support { facet, rotation, q, com }
+        Support { facet, rotation, q, com, tips: 0 }
     }
 
     pub fn facet(&self) -> &Facet {
@@ -164,7 +166,7 @@ pub fn settle(
     let support = loop {
         let support = Support::new(sheet, shape, facet);
         match balance(&support, margin) {
-            Balance::Stable => break support,
+            Balance::Stable => break Support { tips, ..support },
             Balance::TipsOver(a, b) => {
                 tips += 1;
                 if tips > 16 {
@@ -234,7 +236,7 @@ mod tests {
             set = set.with(p);
         }
         let facet = Facet { points: set, normal: -Vector3::z(), triple: [points[0].0, points[1].0, points[2].0] };
-        Support { facet, rotation: Matrix3::identity(), q, com }
+        Support { facet, rotation: Matrix3::identity(), q, com, tips: 0 }
     }
 
     #[test]

@@ -97,6 +97,9 @@ pub struct Step {
     /// Per point on the facet, the index of the first point of the contact it belongs to: its
     /// own for a point contact, shared by the points of a resting edge.
     pub body: [u8; 9],
+    /// Resting facets the sheet passed through inside the step, other than the one it ends on:
+    /// those it tipped off, and those of an earlier change located in the same step.
+    pub transient: u8,
 }
 
 impl Step {
@@ -345,6 +348,7 @@ impl<'a> Crawler<'a> {
             mu: [0.0; 9],
             cos_psi: [1.0; 9],
             body: std::array::from_fn(|i| i as u8),
+            transient: support.tips,
         };
         self.forces(&shape, &support, &mut step)?;
         Ok((shape, support, step))

@@ -6,7 +6,7 @@ use crate::math::{Pose, rotation_2d};
 use crate::model::contact::Support;
 use crate::model::design::{PointId, PointSet};
 use crate::model::friction::{self, AnchorRule};
-use crate::model::options::StepRule;
+use crate::model::options::{EdgeHold, StepRule};
 use nalgebra::{Matrix2, Vector2};
 
 /// A slow step's contact problem (see [`friction`]); the first `n` entries are used.
@@ -101,9 +101,17 @@ impl<'a> Crawler<'a> {
         let mut p = self.slip_problem_placed(new, step, placed);
         for _ in 0..SLIP_PASSES {
             let n = p.n;
-            let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], hint);
+            let mut slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], hint);
             if !slip.status.converged() {
                 return Err(Failure::Numerical);
+            }
+            if let Some(ends) = self.edge_that_cannot_hold(&p, &slip) {
+                // Its ends are two contacts for the rest of the step, as without edge contacts.
+                p.body[ends.1] = ends.1 as u8;
+                slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], None);
+                if !slip.status.converged() {
+                    return Err(Failure::Numerical);
+                }
             }
             hint = Some(slip.anchor);
             let pose = placed.0;
@@ -132,6 +140,22 @@ impl<'a> Crawler<'a> {
             p.repose(new, &placed.0, &placed.1);
         }
         Err(Failure::Numerical)
+    }
+
+    /// Under [`EdgeHold::Ends`], the ends (first member, other) of the resting edge that `slip`
+    /// anchors when Coulomb's law at its ends cannot hold the rest's friction.
+    fn edge_that_cannot_hold(&self, p: &SlipProblem, slip: &friction::Slip) -> Option<(usize, usize)> {
+        if self.options.edge_hold != EdgeHold::Ends {
+            return None;
+        }
+        let k = slip.anchor?;
+        let mut members = (0..p.n).filter(|&j| p.body[j] as usize == k);
+        let ends = (members.next()?, members.next()?);
+        if members.next().is_some() {
+            return None;
+        }
+        let n = p.n;
+        (!friction::ends_hold(&p.r[..n], &p.d[..n], &p.w[..n], ends, slip.dt, slip.dphi)).then_some(ends)
     }
 }
 

@@ -52,12 +52,14 @@ impl<'a> Crawler<'a> {
         let (shape, support, step) = self.preview(hi, phase)?;
         let mut last = self.commit(shape, support, step, phase)?;
         if hi != beta {
+            let (passed, before) = (last.facet, last.transient);
             let (shape, support, step) = self.preview(beta, phase)?;
             last = if depth > 0 && support.facet.points != self.support.facet.points {
                 self.located(beta, phase, shape, support, step, depth - 1)?
             } else {
                 self.commit(shape, support, step, phase)?
             };
+            last.transient = before.saturating_add(last.transient).saturating_add(u8::from(last.facet != passed));
         }
         last.anchor = Anchor::Transition;
         last.motion = start.motion_to(&last.pose);

@@ -14,7 +14,8 @@ mod step;
 pub use law::{FrictionLaw, MAX_MU, MAX_TABLE_POINTS};
 pub use status::SolveStatus;
 pub use step::{
-    AnchorRule, Slip, dissipation, least_dissipation_turn, min_dissipation, min_dissipation_hinted, motion, solve_step,
+    AnchorRule, Slip, dissipation, ends_hold, least_dissipation_turn, min_dissipation, min_dissipation_hinted, motion,
+    solve_step,
 };
 
 #[cfg(test)]

@@ -237,6 +237,50 @@ fn bodies_hold(w: &[f64], held: u16, force: Vector2<f64>) -> bool {
     force.norm() <= capacity * (1.0 + 1e-12)
 }
 
+/// Whether a resting edge whose ends `a` and `b` stick can hold the others' friction as a line:
+/// Coulomb's law at each end, the tangential force there at most its own μN (`w`), the two
+/// together balancing the force and the moment of the contacts that slip in the motion (`dt`,
+/// `dphi`). The default test bounds the force alone; this bounds the moment too, to which an end
+/// carrying little weight adds little. The edge's part along its own line is free, so the test
+/// is whether two intervals of it meet.
+pub fn ends_hold(
+    r: &[Vector2<f64>],
+    d: &[Vector2<f64>],
+    w: &[f64],
+    (a, b): (usize, usize),
+    dt: Vector2<f64>,
+    dphi: f64,
+) -> bool {
+    let n = r.len().min(d.len()).min(w.len());
+    let (mut force, mut moment) = (Vector2::zeros(), 0.0);
+    let scale = (0..n).map(|i| d[i].norm()).fold(0.0, f64::max);
+    for i in (0..n).filter(|&i| i != a && i != b) {
+        let u = motion(r[i], d[i], dt, dphi);
+        let un = u.norm();
+        if un > 1e-9 * scale + 1e-300 {
+            let f = -u * (w[i] / un);
+            force += f;
+            moment += r[i].perp(&f);
+        }
+    }
+    let edge = r[a] - r[b];
+    let length = edge.norm();
+    if length <= 0.0 {
+        return bodies_hold(w, (1 << a) | (1 << b), force);
+    }
+    let (along, across) = (edge / length, perp(edge / length));
+    // f_a + f_b = −F and r_a × f_a + r_b × f_b = −M fix f_a's part across the edge.
+    let u = (r[b].perp(&force) - moment) / length;
+    let (ca, cb) = (w[a] * (1.0 + 1e-12), w[b] * (1.0 + 1e-12));
+    let g = -force - across * u;
+    let (ge, gn) = (g.dot(&along), g.dot(&across));
+    if u.abs() > ca || gn.abs() > cb {
+        return false;
+    }
+    let (ta, tb) = ((ca * ca - u * u).sqrt(), (cb * cb - gn * gn).sqrt());
+    (-ta).max(ge - tb) <= ta.min(ge + tb)
+}
+
 /// The turn about the reference point (the origin of `r`) that dissipates least, the reference
 /// held still: Σ wᵢ |Δφ J rᵢ + δᵢ| minimised over Δφ alone, every contact slipping. Not finite:
 /// [`Slip::UNSOLVED`].
@@ -437,4 +481,26 @@ fn pair_holds(rk: Vector2<f64>, rj: Vector2<f64>, wk: f64, wj: f64, force: Vecto
         return false;
     }
     force.dot(&e).abs() <= ak.sqrt() + aj.sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An edge from (10, 0) to (−10, 0); a contact at (0, 10) slipping along +x with μN 4 pulls
+    /// on it with 4 and turns it with 40: each end must take 2 across the edge.
+    fn pulled_edge(w_b: f64) -> bool {
+        let r = [Vector2::new(10.0, 0.0), Vector2::new(-10.0, 0.0), Vector2::new(0.0, 10.0)];
+        let d = [Vector2::zeros(), Vector2::zeros(), Vector2::new(1.0, 0.0)];
+        ends_hold(&r, &d, &[5.0, w_b, 4.0], (0, 1), Vector2::zeros(), 0.0)
+    }
+
+    #[test]
+    fn an_edge_holds_as_a_line_while_each_end_can_take_its_share() {
+        assert!(pulled_edge(5.0));
+        assert!(pulled_edge(2.0 + 1e-9));
+        // Light at one end: the force is within the edge's Σ μN, the moment is not.
+        assert!(!pulled_edge(1.9));
+        assert!(bodies_hold(&[5.0, 1.9], 0b11, Vector2::new(-4.0, 0.0)));
+    }
 }

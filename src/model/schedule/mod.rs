@@ -128,7 +128,7 @@ impl Schedule {
     }
 
     /// The number of β steps a run of this schedule takes under `options` (its step, and the
-    /// pouch's offset on every window).
+    /// pouch's offset on every window), the unrecorded fold to a folded start included.
     pub fn steps(&self, options: &ModelOptions) -> u64 {
         let step = options.step_deg.to_radians();
         let mut beta = PI;
