@@ -42,7 +42,6 @@ use budget::{Meter, Stop};
 use refine::verify;
 use search::{Archive, Context, Effort, Pause};
 use serde::Serialize;
-use std::cell::RefCell;
 use std::collections::HashSet;
 use std::sync::atomic::AtomicBool;
 use target::{HAUSDORFF_STEP_MM, Polyline};
@@ -215,16 +214,12 @@ pub enum InverseError {
 /// 7: the search starts from a matching atlas's designs, and windows are composed from cached
 /// rotations (the same turns, steps that may differ in the last bits, so other answers).
 /// 8: the verdict warns of a tolerance over a tenth of the target's length.
-/// 9: every round is a search of its own, from the job's starting designs and fresh random
-/// draws, rather than from the best designs of the rounds before.
-pub const SEARCH_VERSION: u32 = 9;
+pub const SEARCH_VERSION: u32 = 8;
 
 /// Stored designs used to start the search, at most this many.
 pub const MAX_SEEDS: usize = 64;
 /// Answers checked exactly after each round of the search.
 const CHECKED_PER_ROUND: usize = 3;
-/// The best designs a round keeps.
-const ARCHIVE_SIZE: usize = 64;
 
 /// Searches for a design and schedule whose exact predicted path follows the job's target.
 /// `seeds` are designs to start from (a stored sweep's, say; those outside the bounds are
@@ -245,10 +240,9 @@ pub fn optimise(
     let seconds = job.budget.seconds_or(job::MAX_SECONDS);
     let owed = capability::reserve(job.budget.evaluations);
     let meter = Meter::new(job.budget.evaluations - owed, job.budget.seconds.map_or(seconds, |s| 0.9 * s), cancel);
-    // The current round's designs: each round is a restart (see below).
-    let archive = RefCell::new(Archive::new(ARCHIVE_SIZE));
+    let archive = Archive::new(64);
     let effort = Effort::default();
-    let starts: Vec<Vec<f64>> = seeds.iter().filter_map(|d| cx.bounds.position(d)).take(MAX_SEEDS).collect();
+    let mut starts: Vec<Vec<f64>> = seeds.iter().filter_map(|d| cx.bounds.position(d)).take(MAX_SEEDS).collect();
     let mut checked: HashSet<Vec<u64>> = HashSet::new();
     let mut best: Option<Verified> = None;
     let report = |best: &Option<Verified>| {
@@ -263,7 +257,6 @@ pub fn optimise(
     // After each stage: the best few plans not yet checked, checked exactly.
     let mut checkpoint = || {
         let candidates: Vec<_> = archive
-            .borrow()
             .top(4 * CHECKED_PER_ROUND)
             .into_iter()
             .filter(|s| s.plan.is_some() && !checked.contains(&key(&s.x)))
@@ -293,8 +286,7 @@ pub fn optimise(
         Pause::Go
     };
     for r in 0.. {
-        let stream = search::stream(job.seed, r);
-        match search::round(&cx, &meter, &archive.borrow(), &starts, effort, stream, &mut checkpoint) {
+        match search::round(&cx, &meter, &archive, &starts, effort, search::stream(job.seed, r), &mut checkpoint) {
             Ok(Pause::Halt) => break,
             Ok(Pause::Go) => {}
             Err(stop) => {
@@ -309,11 +301,8 @@ pub fn optimise(
             ending = Ending::Exhausted;
             break;
         }
-        // The next round is a restart: the job's starting designs and new random ones, not
-        // this round's best. A round settles in its basin. On the hard example jobs a first
-        // round met 20% of the runs cold and 30% from an atlas; the three rounds after it, each
-        // from the best before, met 28% and 31% of the rest between them (docs/benchmarks.md).
-        archive.replace(Archive::new(ARCHIVE_SIZE));
+        // The next round starts from the best so far, and new random designs.
+        starts = archive.top(8).into_iter().map(|s| s.x).collect();
     }
     let Some(verified) = best else {
         let why = match ending {
