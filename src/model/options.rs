@@ -86,7 +86,7 @@ impl EdgeHold {
 
 /// What N_change counts, the number whose excess (over [`crate::model::analysis::MAX_CLASSIFIED_CHANGES`])
 /// leaves a crawler unclassified. The paper's sentence on it is not public; each value is one
-/// reading of "a change in contact points" that its text allows (docs/model.md §7 gives the
+/// reading of "a shift in contact points" that its text allows (docs/model.md §13 gives the
 /// sentence each rests on, and the paper grid's classes under each).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
