@@ -2,7 +2,7 @@
 
 mod common;
 
-use origami_crawl::{AnchorRule, Class, ModeKind, Phase, PointId, PointSet, analyze};
+use origami_crawl::{Anchor, AnchorRule, Class, ModeKind, Phase, PointId, PointSet, analyze};
 use origami_crawl::{Design, FlatSheet};
 use origami_crawl::{EdgeHold, ModelOptions, NChangeRule};
 use origami_crawl::{Run, Schedule, run_schedule};
@@ -196,6 +196,22 @@ fn an_edge_held_by_coulombs_law_at_its_ends_turns_design_i_left() {
     assert!(same(cycle_under(&i, 120.0, 145.0, &ends), cycle_under(&i, 120.0, 145.0, &default)));
     let ii = common::design_ii();
     assert!(same(cycle_under(&ii, 120.0, 180.0, &ends), cycle_under(&ii, 120.0, 180.0, &default)));
+}
+
+#[test]
+fn under_ends_design_i_holds_its_top_edge_up_to_149_degrees_and_no_further() {
+    // K_TL's weight falls towards nothing as the sheet unfolds: from 149.5° on, the two ends'
+    // friction cannot keep the heading against the corner K_BL, and no contact sticks.
+    let ends = ModelOptions { edge_hold: EdgeHold::Ends, ..ModelOptions::default() };
+    let sheet = FlatSheet::new(&common::design_i()).unwrap();
+    let run = run_schedule(&sheet, &ends, &Schedule::single(120.0, 180.0, 1), true).unwrap();
+    let unfold: Vec<_> = run.steps.iter().filter(|s| s.phase == Phase::Deflate).collect();
+    let edge = PointSet::EMPTY.with(PointId::KTR).with(PointId::KTL);
+    let held: Vec<f64> =
+        unfold.iter().filter(|s| s.anchor == Anchor::Body(edge)).map(|s| s.beta.to_degrees()).collect();
+    assert_eq!(held.len(), 58, "{held:?}");
+    assert!((held[held.len() - 1] - 149.0).abs() < 1e-6, "{held:?}");
+    assert!(unfold.iter().filter(|s| s.beta.to_degrees() > 149.25).all(|s| s.anchor.points().is_empty()));
 }
 
 #[test]
