@@ -9,9 +9,12 @@ use origami_crawl::{Run, Schedule, run_schedule};
 use proptest::prelude::*;
 
 fn run(design: &Design, beta_min: f64, beta_max: f64, cycles: u32) -> Run {
+    run_under(design, beta_min, beta_max, cycles, &ModelOptions::default())
+}
+
+fn run_under(design: &Design, beta_min: f64, beta_max: f64, cycles: u32, options: &ModelOptions) -> Run {
     let sheet = FlatSheet::new(design).unwrap();
-    let schedule = Schedule::single(beta_min, beta_max, cycles);
-    run_schedule(&sheet, &ModelOptions::default(), &schedule, false).unwrap()
+    run_schedule(&sheet, options, &Schedule::single(beta_min, beta_max, cycles), false).unwrap()
 }
 
 #[test]
@@ -171,8 +174,7 @@ fn the_older_spelling_of_the_whole_cycle_reads_as_its_rule() {
 
 /// One cycle's turn (radians) and step (mm) of `design` in [lo, hi] under `options`.
 fn cycle_under(design: &Design, lo: f64, hi: f64, options: &ModelOptions) -> (f64, f64) {
-    let sheet = FlatSheet::new(design).unwrap();
-    let run = run_schedule(&sheet, options, &Schedule::single(lo, hi, 1), false).unwrap();
+    let run = run_under(design, lo, hi, 1, options);
     (run.cycles[0].turn, run.cycles[0].step_mm)
 }
 

@@ -78,10 +78,10 @@ pub enum EdgeHold {
 
 api_names!(EdgeHold(self) { Force => "force", Ends => "ends" });
 
-impl EdgeHold {
-    fn is_default(&self) -> bool {
-        *self == EdgeHold::default()
-    }
+/// Whether an option holds its default, so that serialising leaves it out and options written
+/// before it keep their spelling.
+fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
 }
 
 /// What N_change counts, the number whose excess (over [`crate::model::analysis::MAX_CLASSIFIED_CHANGES`])
@@ -117,12 +117,6 @@ api_names!(NChangeRule(self) {
     TippingOnUnfold => "tipping_on_unfold",
 });
 
-impl NChangeRule {
-    fn is_default(&self) -> bool {
-        *self == NChangeRule::default()
-    }
-}
-
 /// The default shortest mode, mm. Why 1 mm: the public designs' classes are the same for any
 /// value from 0 to 5 mm (I left and right, II straight only, III three modes), and their
 /// shortest real mode is Design III's straight run, 7.9 mm; a run under 1 mm spans a few
@@ -155,7 +149,7 @@ pub struct AnalysisOptions {
     pub n_change_on_deflation: bool,
     /// What N_change counts ([`NChangeRule`]). Left out of the JSON at its default, so that
     /// options written before it keep their spelling.
-    #[serde(skip_serializing_if = "NChangeRule::is_default")]
+    #[serde(skip_serializing_if = "is_default")]
     pub n_change_rule: NChangeRule,
     /// κ_T keeps the tangent's change across a contact change: the direction after the jump
     /// against the direction before it, the jump's own chord left out (model 1.3). False: both
@@ -212,7 +206,7 @@ pub struct ModelOptions {
     pub edge_contacts: bool,
     /// When a resting edge that sticks holds as a line ([`EdgeHold`]). Left out of the JSON at
     /// its default, so that options written before it keep their spelling.
-    #[serde(skip_serializing_if = "EdgeHold::is_default")]
+    #[serde(skip_serializing_if = "is_default")]
     pub edge_hold: EdgeHold,
     /// "Cannot stand" when the resting facet contains the vertex V (model 1.2 added this, docs/model.md §3; no
     /// sentence of the paper does). Off by default (model 1.3): a sheet that rests on V rests

@@ -99,19 +99,18 @@ impl<'a> Crawler<'a> {
         };
         let mut placed = Pose::placing(self.pose.phi + turn, new.com, self.com());
         let mut p = self.slip_problem_placed(new, step, placed);
+        let solve = |p: &SlipProblem, hint| {
+            let n = p.n;
+            let slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], hint);
+            if slip.status.converged() { Ok(slip) } else { Err(Failure::Numerical) }
+        };
         for _ in 0..SLIP_PASSES {
             let n = p.n;
-            let mut slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], hint);
-            if !slip.status.converged() {
-                return Err(Failure::Numerical);
-            }
+            let mut slip = solve(&p, hint)?;
             if let Some(ends) = self.edge_that_cannot_hold(&p, &slip) {
                 // Its ends are two contacts for the rest of the step, as without edge contacts.
                 p.body[ends.1] = ends.1 as u8;
-                slip = friction::solve_step(rule, &p.r[..n], &p.d[..n], &p.w[..n], &p.body[..n], None);
-                if !slip.status.converged() {
-                    return Err(Failure::Numerical);
-                }
+                slip = solve(&p, None)?;
             }
             hint = Some(slip.anchor);
             let pose = placed.0;

@@ -178,18 +178,7 @@ impl Contacts<'_> {
         let dt = -dc - perp(rc) * dphi;
         let slip =
             Slip { dt, dphi, anchor: Some(k), dissipation: dissipation(r, d, w, dt, dphi), status: SolveStatus::EXACT };
-        let still_tol = 1e-9 * d.iter().map(|v| v.norm()).fold(0.0, f64::max) + 1e-300;
-        let mut force = Vector2::zeros();
-        let mut held = members;
-        for i in (0..r.len()).filter(|&i| !inside(i)) {
-            let u = motion(r[i], d[i], dt, dphi);
-            let un = u.norm();
-            if un <= still_tol {
-                held |= 1 << i;
-            } else {
-                force += u * (w[i] / un);
-            }
-        }
+        let (force, _, held) = slipping_friction(r, d, w, members, dt, dphi);
         (slip, bodies_hold(w, held, force))
     }
 
@@ -237,6 +226,35 @@ fn bodies_hold(w: &[f64], held: u16, force: Vector2<f64>) -> bool {
     force.norm() <= capacity * (1.0 + 1e-12)
 }
 
+/// The friction of the contacts outside `held` (a bit mask) in the motion (`dt`, `dphi`): μN
+/// against the motion of each that slips, as a force and a moment about the origin of `r`; and
+/// `held` with the contacts left still added.
+fn slipping_friction(
+    r: &[Vector2<f64>],
+    d: &[Vector2<f64>],
+    w: &[f64],
+    mut held: u16,
+    dt: Vector2<f64>,
+    dphi: f64,
+) -> (Vector2<f64>, f64, u16) {
+    let n = r.len().min(d.len()).min(w.len());
+    let still_tol = 1e-9 * d[..n].iter().map(|v| v.norm()).fold(0.0, f64::max) + 1e-300;
+    let (mut force, mut moment) = (Vector2::zeros(), 0.0);
+    let given = held;
+    for i in (0..n).filter(|&i| given & (1 << i) == 0) {
+        let u = motion(r[i], d[i], dt, dphi);
+        let un = u.norm();
+        if un <= still_tol {
+            held |= 1 << i;
+        } else {
+            let f = -u * (w[i] / un);
+            force += f;
+            moment += r[i].perp(&f);
+        }
+    }
+    (force, moment, held)
+}
+
 /// Whether a resting edge whose ends `a` and `b` stick can hold the others' friction as a line:
 /// Coulomb's law at each end, the tangential force there at most its own μN (`w`), the two
 /// together balancing the force and the moment of the contacts that slip in the motion (`dt`,
@@ -251,18 +269,7 @@ pub fn ends_hold(
     dt: Vector2<f64>,
     dphi: f64,
 ) -> bool {
-    let n = r.len().min(d.len()).min(w.len());
-    let (mut force, mut moment) = (Vector2::zeros(), 0.0);
-    let scale = (0..n).map(|i| d[i].norm()).fold(0.0, f64::max);
-    for i in (0..n).filter(|&i| i != a && i != b) {
-        let u = motion(r[i], d[i], dt, dphi);
-        let un = u.norm();
-        if un > 1e-9 * scale + 1e-300 {
-            let f = -u * (w[i] / un);
-            force += f;
-            moment += r[i].perp(&f);
-        }
-    }
+    let (force, moment, _) = slipping_friction(r, d, w, (1 << a) | (1 << b), dt, dphi);
     let edge = r[a] - r[b];
     let length = edge.norm();
     if length <= 0.0 {
